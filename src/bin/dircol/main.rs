@@ -1,0 +1,72 @@
+//! The `dircol` command line: `inverse` (inverse dynamics of samples), `solve` (batched
+//! trajectory optimization), and friends. Every command exits non-zero with a message naming the
+//! offending file and field on bad input; nothing panics on user input.
+
+mod inverse;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "dircol",
+    version,
+    about = "Batched direct-collocation trajectory optimization"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Inverse dynamics, mass matrix, bias and site Jacobians for a list of (q, v, a) samples.
+    Inverse {
+        /// Model file: MJCF (.xml) or URDF (.urdf).
+        #[arg(long)]
+        model: PathBuf,
+        /// JSON file {"samples": [{"q": [...], "v": [...], "a": [...]}, ...]}.
+        #[arg(long)]
+        input: PathBuf,
+        /// Where to write the result (standard output when absent).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// An error for the terminal: what went wrong, already in words.
+#[derive(Debug)]
+pub struct CliError(pub String);
+
+impl<E: std::fmt::Display> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError(e.to_string())
+    }
+}
+
+/// Writes `text` to `out`, or to standard output when `out` is `None`.
+pub fn write_output(out: Option<&PathBuf>, text: &str) -> Result<(), CliError> {
+    match out {
+        Some(path) => std::fs::write(path, text)
+            .map_err(|e| CliError(format!("cannot write {}: {e}", path.display()))),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError(message)) => {
+            eprintln!("error: {message}");
+            ExitCode::from(2)
+        }
+    }
+}

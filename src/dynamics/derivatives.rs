@@ -1,0 +1,130 @@
+//! Analytic derivatives of inverse dynamics: ∂τ/∂q, ∂τ/∂v, and M = ∂τ/∂a, in one pass.
+//!
+//! Derivation (world frame, every dof one hinge or slide with world axis S_k; `k ≼ j` means k is
+//! j or an ancestor of j). Rotating joint k moves every body-fixed quantity of its subtree
+//! rigidly, except that the velocity and acceleration of k's parent do not move:
+//!
+//! ```text
+//!     ∂v_i/∂q_k  = S_k × v_i + ν_k,                 ν_k = v_λ(k) × S_k
+//!     ∂a_i/∂q_k  = S_k × a_i + α_k + ν_k × v_i,     α_k = a_λ(k) × S_k − ν_k × v_λ(k)
+//! ```
+//!
+//! (the second follows from a_i = a_λ(k) + Σ_{k≼l≼i} (S_l qdd_l + v_l × S_l qd_l) and the
+//! Jacobi identity). A rigid motion of all quantities leaves τ_j = S_j · F_j unchanged, so only the
+//! non-rigid parts contribute, through the per-body linearization of f = I a + v ×* I v:
+//!
+//! ```text
+//!     δf_i = I_i δa + B_i δv,   B_i ν = −I_i (v_i × ν) + ν ×* (I_i v_i) + v_i ×* (I_i ν)
+//! ```
+//!
+//! Summed over subtrees (composites Ic_j = Σ I_i, Bc_j = Σ B_i) this gives, for k ≼ j,
+//!
+//! ```text
+//!     ∂τ_j/∂q_k  = S_j · (Ic_j α_k + Bc_j ν_k)
+//!     ∂τ_k/∂q_j  = S_k · (S_j ×* F_j + Ic_j α_j + Bc_j ν_j)          (j strictly below k)
+//!     ∂τ_j/∂qd_k = S_j · (Bc_j S_k + 2 Ic_j ν_k)
+//!     ∂τ_k/∂qd_j = S_k · (Bc_j S_j + 2 Ic_j ν_j)                      (j strictly below k)
+//!     M_jk       = S_j · Ic_j S_k
+//! ```
+//!
+//! since ∂v_i/∂qd_k = S_k and ∂a_i/∂qd_k = 2 ν_k − v_i × S_k. The same structure as Carpentier &
+//! Mansard (RSS 2018); cost O(n·depth) 6-vector dot products after O(n) 6×6 work. The
+//! tests check every block against central finite differences.
+
+use super::kinematics::{forward_kinematics, Workspace};
+use super::rnea::{composite_inertias, fill_mass_matrix, rnea_passes};
+use super::spatial::{Bilinear, Motion};
+use crate::model::Model;
+
+/// Inverse dynamics with its derivative blocks, all nv × nv row-major (`d[j * nv + k]` is
+/// ∂τ_j/∂x_k).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Derivatives {
+    pub tau: Vec<f64>,
+    pub dtau_dq: Vec<f64>,
+    pub dtau_dv: Vec<f64>,
+    /// ∂τ/∂a, the mass matrix (armature included).
+    pub mass_matrix: Vec<f64>,
+}
+
+impl Derivatives {
+    pub fn new(nv: usize) -> Self {
+        Derivatives {
+            tau: vec![0.0; nv],
+            dtau_dq: vec![0.0; nv * nv],
+            dtau_dv: vec![0.0; nv * nv],
+            mass_matrix: vec![0.0; nv * nv],
+        }
+    }
+
+    pub fn nv(&self) -> usize {
+        self.tau.len()
+    }
+}
+
+/// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M(q) in one pass (conventions of [`super::inverse_dynamics`]).
+pub fn inverse_dynamics_derivatives(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    let nv = ws.nv();
+    forward_kinematics(model, ws, q);
+    rnea_passes(model, ws, v, Some(a));
+    composite_inertias(ws);
+    fill_mass_matrix(model, ws, &mut out.mass_matrix);
+
+    let root = super::rnea::root_acceleration(model);
+    for j in 0..nv {
+        let s = ws.axis[j];
+        let (v_parent, a_parent) = match ws.dof_parent[j] {
+            Some(p) => (ws.vel[p], ws.acc[p]),
+            None => (Motion::ZERO, root),
+        };
+        let nu = v_parent.cross(s);
+        ws.nu_q[j] = nu;
+        ws.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
+        ws.bilinear[j] = ws.inertia[j].velocity_derivative(ws.vel[j]);
+    }
+    for j in (0..nv).rev() {
+        if let Some(p) = ws.dof_parent[j] {
+            let b = ws.bilinear[j];
+            ws.bilinear[p] += b;
+        }
+    }
+
+    out.dtau_dq.fill(0.0);
+    out.dtau_dv.fill(0.0);
+    for j in 0..nv {
+        let joint = &model.joints[j];
+        let s = ws.axis[j];
+        let ic = &ws.composite[j];
+        let bc: &Bilinear = &ws.bilinear[j];
+        out.tau[j] = s.dot(ws.force[j])
+            + joint.armature * a[j]
+            + joint.damping * v[j]
+            + joint.stiffness * (q[j] - joint.springref);
+        // Row j, columns k ≼ j: u = Ic_j S_j, w = Bc_jᵀ S_j, so that
+        // S_j · (Ic_j x) = x · u and S_j · (Bc_j x) = x · w.
+        let u = ic.apply(s);
+        let w = bc.apply_transpose(s);
+        for k in std::iter::once(j).chain(ws.ancestors(j)) {
+            let (sk, nu, alpha) = (ws.axis[k], ws.nu_q[k], ws.alpha_q[k]);
+            out.dtau_dq[j * nv + k] = alpha.dot(u) + nu.dot(w);
+            out.dtau_dv[j * nv + k] = sk.dot(w) + 2.0 * nu.dot(u);
+        }
+        // Column j, rows k strictly above j.
+        let g = s.cross_force(ws.force[j]) + ic.apply(ws.alpha_q[j]) + bc.apply(ws.nu_q[j]);
+        let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
+        for k in ws.ancestors(j) {
+            let sk = ws.axis[k];
+            out.dtau_dq[k * nv + j] = sk.dot(g);
+            out.dtau_dv[k * nv + j] = sk.dot(e);
+        }
+        out.dtau_dq[j * nv + j] += joint.stiffness;
+        out.dtau_dv[j * nv + j] += joint.damping;
+    }
+}

@@ -1,0 +1,158 @@
+//! Forward kinematics: body poses, world-frame joint motion axes, world-frame spatial inertias
+//! lumped per degree of freedom, and site positions and Jacobians.
+//!
+//! Joint transforms follow MuJoCo's `mj_kinematics`: a body's frame is its parent's frame times
+//! the body offset `(pos, quat)`, then each of its joints in order, each expressed in the frame left
+//! by the previous one. A hinge with axis `a` through `p` rotates by `q − ref` about that line; a
+//! slide translates by `(q − ref) a`.
+
+use super::spatial::{Force, Inertia, Motion};
+use crate::model::{JointKind, Model};
+use glam::{DMat3, DQuat, DVec3};
+
+/// Scratch space for one model topology. Make one per thread with [`Workspace::new`] and reuse it
+/// for every call; it may be used with any model of the same topology (e.g. perturbed masses).
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    /// Parent degree of freedom of each dof (`None`: attached to the world).
+    pub(crate) dof_parent: Vec<Option<usize>>,
+    /// The dof each body moves with (`None`: welded to the world).
+    pub(crate) body_dof: Vec<Option<usize>>,
+    /// World rotation and position of each body frame.
+    pub(crate) body_rot: Vec<DMat3>,
+    pub(crate) body_pos: Vec<DVec3>,
+    /// World-frame motion axis of each dof.
+    pub(crate) axis: Vec<Motion>,
+    /// World-frame spatial inertia of all bodies moving with each dof.
+    pub(crate) inertia: Vec<Inertia>,
+    // Per-dof recursion buffers.
+    pub(crate) vel: Vec<Motion>,
+    pub(crate) acc: Vec<Motion>,
+    pub(crate) force: Vec<Force>,
+    pub(crate) composite: Vec<Inertia>,
+    pub(crate) bilinear: Vec<super::spatial::Bilinear>,
+    pub(crate) nu_q: Vec<Motion>,
+    pub(crate) alpha_q: Vec<Motion>,
+}
+
+impl Workspace {
+    /// Builds the dof tree of `model`. Bodies must be stored parents first and joints in body
+    /// order, which the loaders guarantee.
+    pub fn new(model: &Model) -> Self {
+        let nv = model.nv();
+        let nb = model.bodies.len();
+        let mut dof_parent = vec![None; nv];
+        let mut body_dof: Vec<Option<usize>> = vec![None; nb];
+        for (b, body) in model.bodies.iter().enumerate() {
+            let mut last = body.parent.and_then(|p| body_dof[p]);
+            for &j in &body.joints {
+                dof_parent[j] = last;
+                last = Some(j);
+            }
+            body_dof[b] = last;
+        }
+        Workspace {
+            dof_parent,
+            body_dof,
+            body_rot: vec![DMat3::IDENTITY; nb],
+            body_pos: vec![DVec3::ZERO; nb],
+            axis: vec![Motion::ZERO; nv],
+            inertia: vec![Inertia::ZERO; nv],
+            vel: vec![Motion::ZERO; nv],
+            acc: vec![Motion::ZERO; nv],
+            force: vec![Force::ZERO; nv],
+            composite: vec![Inertia::ZERO; nv],
+            bilinear: vec![Default::default(); nv],
+            nu_q: vec![Motion::ZERO; nv],
+            alpha_q: vec![Motion::ZERO; nv],
+        }
+    }
+
+    /// Number of degrees of freedom this workspace was made for.
+    pub fn nv(&self) -> usize {
+        self.dof_parent.len()
+    }
+
+    /// World position of body `b`'s frame after the last [`forward_kinematics`].
+    pub fn body_position(&self, b: usize) -> DVec3 {
+        self.body_pos[b]
+    }
+
+    /// World orientation of body `b`'s frame after the last [`forward_kinematics`].
+    pub fn body_rotation(&self, b: usize) -> DMat3 {
+        self.body_rot[b]
+    }
+
+    /// Strict ancestors of dof `j`, nearest first.
+    pub(crate) fn ancestors(&self, j: usize) -> impl Iterator<Item = usize> + '_ {
+        std::iter::successors(self.dof_parent[j], move |&k| self.dof_parent[k])
+    }
+}
+
+/// Computes body poses, joint axes and lumped inertias at configuration `q` (length nq).
+pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
+    debug_assert_eq!(q.len(), model.nq());
+    for inertia in ws.inertia.iter_mut() {
+        *inertia = Inertia::ZERO;
+    }
+    for (b, body) in model.bodies.iter().enumerate() {
+        let (parent_rot, parent_pos) = match body.parent {
+            Some(p) => (ws.body_rot[p], ws.body_pos[p]),
+            None => (DMat3::IDENTITY, DVec3::ZERO),
+        };
+        let mut rot = parent_rot * DMat3::from_quat(body.quat);
+        let mut pos = parent_pos + parent_rot * body.pos;
+        for &j in &body.joints {
+            let joint = &model.joints[j];
+            let axis = rot * joint.axis;
+            let angle = q[j] - joint.reference;
+            match joint.kind {
+                JointKind::Hinge => {
+                    let anchor = pos + rot * joint.pos;
+                    ws.axis[j] = Motion::new(axis, anchor.cross(axis));
+                    rot *= DMat3::from_quat(DQuat::from_axis_angle(joint.axis, angle));
+                    pos = anchor - rot * joint.pos;
+                }
+                JointKind::Slide => {
+                    ws.axis[j] = Motion::new(DVec3::ZERO, axis);
+                    pos += axis * angle;
+                }
+            }
+        }
+        ws.body_rot[b] = rot;
+        ws.body_pos[b] = pos;
+        if let Some(d) = ws.body_dof[b] {
+            let com = pos + rot * body.com;
+            let inertia_com = rot * body.inertia * rot.transpose();
+            ws.inertia[d] += Inertia::from_com(body.mass, com, inertia_com);
+        }
+    }
+}
+
+/// World position of site `s` after [`forward_kinematics`].
+pub fn site_position(model: &Model, ws: &Workspace, s: usize) -> DVec3 {
+    let site = &model.sites[s];
+    match site.body {
+        Some(b) => ws.body_pos[b] + ws.body_rot[b] * site.pos,
+        None => site.pos,
+    }
+}
+
+/// Translational Jacobian of site `s` after [`forward_kinematics`]: `out` is 3 × nv, row-major,
+/// with `d p / d t = J v`.
+pub fn site_jacobian(model: &Model, ws: &Workspace, s: usize, out: &mut [f64]) {
+    let nv = ws.nv();
+    debug_assert_eq!(out.len(), 3 * nv);
+    out.fill(0.0);
+    let p = site_position(model, ws, s);
+    let dof = model.sites[s].body.and_then(|b| ws.body_dof[b]);
+    let chain = dof
+        .into_iter()
+        .chain(dof.into_iter().flat_map(|d| ws.ancestors(d)));
+    for k in chain {
+        let col = ws.axis[k].point_velocity(p);
+        out[k] = col.x;
+        out[nv + k] = col.y;
+        out[2 * nv + k] = col.z;
+    }
+}

@@ -1,0 +1,459 @@
+//! The native evaluator: f64 Rust, one instance per rayon task, analytic Jacobians through the
+//! chain rule of the finite differences:
+//!
+//! ```text
+//!     ∂tau_t/∂q_{t−1} = −Dv/h + M/h²
+//!     ∂tau_t/∂q_t     =  Dq + Dv/h − 2M/h²
+//!     ∂tau_t/∂q_{t+1} =  M/h²
+//! ```
+//!
+//! with Dq = ∂tau/∂q, Dv = ∂tau/∂v at (q_t, v_t, a_t).
+
+use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
+use crate::dynamics::{
+    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
+    site_position, Derivatives, Workspace,
+};
+use crate::problem::{Enforcement, Problem};
+use rayon::prelude::*;
+
+/// Per-thread scratch space.
+pub struct Scratch {
+    ws: Workspace,
+    d: Derivatives,
+    tau: Vec<f64>,
+    /// ∂tau/∂(q_{t−1}, q_t, q_{t+1}), nv × 3nv row-major.
+    dtau: Vec<f64>,
+    /// One knot's residual rows and their Jacobian (rows × 3nv, row-major).
+    r: Vec<f64>,
+    jac: Vec<f64>,
+    site_jac: Vec<f64>,
+    /// The 3nv × 3nv window of JᵀJ and its 3nv gradient.
+    hw: Vec<f64>,
+    gw: Vec<f64>,
+}
+
+impl Scratch {
+    pub fn new(problem: &Problem) -> Self {
+        let nv = problem.model.nv();
+        let nu = problem.model.nu();
+        let rows = nu + nv + 2 * nu + 3;
+        Scratch {
+            ws: Workspace::new(&problem.model),
+            d: Derivatives::new(nv),
+            tau: vec![0.0; nv],
+            dtau: vec![0.0; nv * 3 * nv],
+            r: vec![0.0; rows],
+            jac: vec![0.0; rows * 3 * nv],
+            site_jac: vec![0.0; 3 * nv],
+            hw: vec![0.0; 9 * nv * nv],
+            gw: vec![0.0; 3 * nv],
+        }
+    }
+}
+
+/// Finite-difference velocity and acceleration at knot t (1 ≤ t ≤ T−1).
+#[inline]
+pub fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut [f64]) {
+    let (prev, cur, next) = (
+        &q[(t - 1) * nq..t * nq],
+        &q[t * nq..(t + 1) * nq],
+        &q[(t + 1) * nq..(t + 2) * nq],
+    );
+    for i in 0..nq {
+        v[i] = (cur[i] - prev[i]) / h;
+        a[i] = (next[i] - 2.0 * cur[i] + prev[i]) / (h * h);
+    }
+}
+
+/// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major.
+pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
+    let nv = problem.model.nv();
+    let t_max = problem.horizon;
+    let mut ws = Workspace::new(&problem.model);
+    let (mut v, mut a) = (vec![0.0; nv], vec![0.0; nv]);
+    let mut tau = vec![0.0; (t_max - 1) * nv];
+    for t in 1..t_max {
+        knot_state(q, nv, t, problem.timestep, &mut v, &mut a);
+        let q_t = &q[t * nv..(t + 1) * nv];
+        inverse_dynamics(
+            &problem.model,
+            &mut ws,
+            q_t,
+            &v,
+            &a,
+            &mut tau[(t - 1) * nv..t * nv],
+        );
+    }
+    tau
+}
+
+/// Accumulates a residual row `value` with Jacobian `coef * dtau[j, :]` into (r, jac) at `row`.
+#[inline]
+fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64, j: usize) {
+    s.r[row] = value;
+    let src = &s.dtau[j * width..(j + 1) * width];
+    for (dst, &x) in s.jac[row * width..(row + 1) * width].iter_mut().zip(src) {
+        *dst = coef * x;
+    }
+}
+
+/// Adds the window `hw` (3 knots from `first`, lower triangle used) and `gw` into the bands.
+fn scatter(layout: &Layout, bands: &mut Bands, first: usize, knots: usize, hw: &[f64], gw: &[f64]) {
+    let n = layout.nq;
+    let w = knots * n;
+    let bs = 2 * n;
+    for a in 0..knots {
+        let ka = first + a;
+        for i in 0..n {
+            bands.gradient[ka * n + i] += gw[a * n + i];
+        }
+        for b in 0..=a {
+            let kb = first + b;
+            let (pa, pb) = (ka / 2, kb / 2);
+            let (oa, ob) = ((ka % 2) * n, (kb % 2) * n);
+            let storage = if pa == pb {
+                &mut bands.hessian.diagonal_blocks_mut()[pa * bs * bs..(pa + 1) * bs * bs]
+            } else {
+                &mut bands.hessian.sub_diagonal_blocks_mut()[pb * bs * bs..(pb + 1) * bs * bs]
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    let value = hw[(a * n + i) * w + b * n + j];
+                    // Column-major block: (row, col) at row + col * bs.
+                    storage[(oa + i) + (ob + j) * bs] += value;
+                    if pa == pb && a != b {
+                        storage[(ob + j) + (oa + i) * bs] += value;
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// `hw = JᵀJ`, `gw = Jᵀr` for the first `rows` rows of a `width`-column Jacobian.
+fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
+    s.hw[..width * width].fill(0.0);
+    s.gw[..width].fill(0.0);
+    for row in 0..rows {
+        let jr = &s.jac[row * width..(row + 1) * width];
+        let r = s.r[row];
+        for i in 0..width {
+            let ji = jr[i];
+            if ji == 0.0 {
+                continue;
+            }
+            s.gw[i] += ji * r;
+            for j in 0..=i {
+                s.hw[i * width + j] += ji * jr[j];
+            }
+        }
+    }
+}
+
+/// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands.
+pub fn evaluate_instance(
+    problem: &Problem,
+    layout: &Layout,
+    q: &[f64],
+    mult: &Multipliers,
+    mut bands: Option<&mut Bands>,
+    out: &mut Evaluation,
+    s: &mut Scratch,
+) {
+    let model = &*problem.model;
+    let (n, h, t_max) = (layout.nq, problem.timestep, layout.horizon);
+    let width = 3 * n;
+    let rho = mult.rho;
+    let per_knot = layout.constraints_per_knot();
+    out.constraints.resize(layout.constraint_count(), 0.0);
+    let (mut merit, mut cost, mut violation) = (0.0, 0.0, 0.0f64);
+    if let Some(b) = bands.as_deref_mut() {
+        b.hessian.set_zero();
+        b.gradient.fill(0.0);
+    }
+    let (mut v, mut a) = (vec![0.0; n], vec![0.0; n]);
+    let bounds = problem.control_bounds.as_ref();
+    for t in 1..t_max {
+        knot_state(q, n, t, h, &mut v, &mut a);
+        let q_t = &q[t * n..(t + 1) * n];
+        if bands.is_some() {
+            inverse_dynamics_derivatives(model, &mut s.ws, q_t, &v, &a, &mut s.d);
+            s.tau.copy_from_slice(&s.d.tau);
+            let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
+            for j in 0..n {
+                for k in 0..n {
+                    let (dq, dv, m) = (
+                        s.d.dtau_dq[j * n + k],
+                        s.d.dtau_dv[j * n + k],
+                        s.d.mass_matrix[j * n + k],
+                    );
+                    s.dtau[j * width + k] = -dv * ih + m * ih2;
+                    s.dtau[j * width + n + k] = dq + dv * ih - 2.0 * m * ih2;
+                    s.dtau[j * width + 2 * n + k] = m * ih2;
+                }
+            }
+        } else {
+            inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
+        }
+        let mut rows = 0;
+        // Effort: sqrt(h R_k) u_k with u_k = tau_j / gear_k.
+        for k in 0..layout.nu {
+            let j = layout.actuated_joint[k];
+            let coef = (h * problem.effort[k]).sqrt() / layout.gear[k];
+            let r = coef * s.tau[j];
+            cost += r * r;
+            merit += r * r;
+            if bands.is_some() {
+                push_tau_row(s, rows, width, r, coef, j);
+                rows += 1;
+            }
+        }
+        let c_knot = &mut out.constraints[(t - 1) * per_knot..t * per_knot];
+        let l_knot = &mult.lambda[(t - 1) * per_knot..t * per_knot];
+        let mut c_row = 0;
+        // Unactuated dynamics rows.
+        for &j in &layout.unactuated {
+            let c = s.tau[j];
+            match problem.dynamics {
+                Enforcement::Hard => {
+                    let lambda = l_knot[c_row];
+                    c_knot[c_row] = c;
+                    c_row += 1;
+                    violation = violation.max(c.abs());
+                    let shifted = c + lambda / rho;
+                    merit += rho * shifted * shifted - lambda * lambda / rho;
+                    if bands.is_some() {
+                        push_tau_row(s, rows, width, rho.sqrt() * shifted, rho.sqrt(), j);
+                        rows += 1;
+                    }
+                }
+                Enforcement::Soft(w) => {
+                    let r = w.sqrt() * c;
+                    cost += r * r;
+                    merit += r * r;
+                    if bands.is_some() {
+                        push_tau_row(s, rows, width, r, w.sqrt(), j);
+                        rows += 1;
+                    }
+                }
+            }
+        }
+        // Control bounds: upper u − hi ≤ 0, lower lo − u ≤ 0.
+        if let Some(b) = bounds {
+            for k in 0..layout.nu {
+                let j = layout.actuated_joint[k];
+                let u = s.tau[j] / layout.gear[k];
+                for (side, sign, limit) in [(0, 1.0, b.upper[k]), (1, -1.0, b.lower[k])] {
+                    let g = if limit.is_finite() {
+                        sign * (u - limit)
+                    } else {
+                        f64::NEG_INFINITY
+                    };
+                    let coef = sign / layout.gear[k];
+                    match b.enforcement {
+                        Enforcement::Hard => {
+                            let idx = c_row + 2 * k + side;
+                            let lambda = l_knot[idx];
+                            c_knot[idx] = if g.is_finite() { g } else { -1e300 };
+                            if g.is_finite() {
+                                violation = violation.max(g);
+                                let shifted = (g + lambda / rho).max(0.0);
+                                merit += rho * shifted * shifted - lambda * lambda / rho;
+                                if shifted > 0.0 && bands.is_some() {
+                                    push_tau_row(
+                                        s,
+                                        rows,
+                                        width,
+                                        rho.sqrt() * shifted,
+                                        rho.sqrt() * coef,
+                                        j,
+                                    );
+                                    rows += 1;
+                                }
+                            }
+                        }
+                        Enforcement::Soft(w) => {
+                            if g > 0.0 {
+                                let r = w.sqrt() * g;
+                                cost += r * r;
+                                merit += r * r;
+                                if bands.is_some() {
+                                    push_tau_row(s, rows, width, r, w.sqrt() * coef, j);
+                                    rows += 1;
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        if let Some(b) = bands.as_deref_mut() {
+            normal_equations(s, rows, width);
+            scatter(layout, b, t - 1, 3, &s.hw, &s.gw);
+        }
+    }
+
+    // Configuration targets: sqrt(w_i) (q_i − target_i) at one knot.
+    for target in &problem.configuration_targets {
+        let q_t = &q[target.knot * n..(target.knot + 1) * n];
+        for i in 0..n {
+            let w = target.weights[i];
+            let e = q_t[i] - target.target[i];
+            cost += w * e * e;
+            merit += w * e * e;
+            if let Some(b) = bands.as_deref_mut() {
+                b.gradient[target.knot * n + i] += w * e;
+                add_to_diagonal(layout, b, target.knot, i, i, w);
+            }
+        }
+    }
+    // Velocity targets: sqrt(w_i) ((q_t − q_{t−1})/h − v_i), two knots.
+    for target in &problem.velocity_targets {
+        let t = target.knot;
+        s.hw[..4 * n * n].fill(0.0);
+        s.gw[..2 * n].fill(0.0);
+        for i in 0..n {
+            let w = target.weights[i];
+            let e = (q[t * n + i] - q[(t - 1) * n + i]) / h - target.target[i];
+            cost += w * e * e;
+            merit += w * e * e;
+            let (w2, row) = (w / (h * h), 2 * n);
+            s.gw[i] -= w * e / h;
+            s.gw[n + i] += w * e / h;
+            s.hw[i * row + i] += w2;
+            s.hw[(n + i) * row + n + i] += w2;
+            s.hw[(n + i) * row + i] -= w2;
+        }
+        if let Some(b) = bands.as_deref_mut() {
+            scatter(layout, b, t - 1, 2, &s.hw, &s.gw);
+        }
+    }
+    // Site targets: sqrt(w) (p(q_t) − p*).
+    for target in &problem.site_targets {
+        let t = target.knot;
+        forward_kinematics(model, &mut s.ws, &q[t * n..(t + 1) * n]);
+        let p = site_position(model, &s.ws, target.site);
+        let e = [
+            p.x - target.pos[0],
+            p.y - target.pos[1],
+            p.z - target.pos[2],
+        ];
+        let w = target.weight;
+        cost += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+        merit += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
+        if let Some(b) = bands.as_deref_mut() {
+            site_jacobian(model, &s.ws, target.site, &mut s.site_jac);
+            s.hw[..n * n].fill(0.0);
+            s.gw[..n].fill(0.0);
+            for i in 0..n {
+                for r in 0..3 {
+                    s.gw[i] += w * s.site_jac[r * n + i] * e[r];
+                }
+                for j in 0..=i {
+                    let mut acc = 0.0;
+                    for r in 0..3 {
+                        acc += s.site_jac[r * n + i] * s.site_jac[r * n + j];
+                    }
+                    s.hw[i * n + j] += w * acc;
+                }
+            }
+            scatter(layout, b, t, 1, &s.hw, &s.gw);
+        }
+    }
+
+    if let Some(b) = bands.as_deref_mut() {
+        fix_pinned(layout, b);
+    }
+    out.merit = merit;
+    out.cost = cost;
+    out.violation = violation;
+}
+
+fn add_to_diagonal(
+    layout: &Layout,
+    bands: &mut Bands,
+    knot: usize,
+    i: usize,
+    j: usize,
+    value: f64,
+) {
+    let (n, bs) = (layout.nq, 2 * layout.nq);
+    let (p, o) = (knot / 2, (knot % 2) * n);
+    bands.hessian.diagonal_blocks_mut()[p * bs * bs + (o + i) + (o + j) * bs] += value;
+}
+
+/// Pinned knots (and the padding knot) get identity rows and zero gradient, so their step is 0.
+fn fix_pinned(layout: &Layout, bands: &mut Bands) {
+    let (n, bs) = (layout.nq, 2 * layout.nq);
+    let knots = 2 * layout.pairs;
+    for k in 0..knots {
+        if k <= layout.horizon && !layout.pinned[k] {
+            continue;
+        }
+        let (p, o) = (k / 2, (k % 2) * n);
+        if k <= layout.horizon {
+            bands.gradient[k * n..(k + 1) * n].fill(0.0);
+        }
+        let diag = &mut bands.hessian.diagonal_blocks_mut()[p * bs * bs..(p + 1) * bs * bs];
+        for i in 0..n {
+            for c in 0..bs {
+                diag[(o + i) + c * bs] = 0.0;
+                diag[c + (o + i) * bs] = 0.0;
+            }
+            diag[(o + i) + (o + i) * bs] = 1.0;
+        }
+        // Couplings to the neighbouring pairs: rows of this knot in L_{p−1}, columns in L_p.
+        if p > 0 {
+            let sub = &mut bands.hessian.sub_diagonal_blocks_mut()[(p - 1) * bs * bs..p * bs * bs];
+            for i in 0..n {
+                for c in 0..bs {
+                    sub[(o + i) + c * bs] = 0.0;
+                }
+            }
+        }
+        if p + 1 < layout.pairs {
+            let sub = &mut bands.hessian.sub_diagonal_blocks_mut()[p * bs * bs..(p + 1) * bs * bs];
+            for i in 0..n {
+                for r in 0..bs {
+                    sub[r + (o + i) * bs] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// The native evaluator: every request on the rayon pool, one scratch per task.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CpuEvaluator;
+
+impl Evaluator for CpuEvaluator {
+    fn describe(&self) -> String {
+        format!("cpu (native f64, {} threads)", rayon::current_num_threads())
+    }
+
+    fn evaluate(&self, requests: &mut [Request<'_>]) {
+        requests.par_iter_mut().for_each_init(
+            || None::<Scratch>,
+            |slot, req| {
+                let fits = slot.as_ref().is_some_and(|s| {
+                    s.tau.len() == req.problem.model.nv()
+                        && s.r.len() == req.problem.model.nu() * 3 + req.problem.model.nv() + 3
+                });
+                if !fits {
+                    *slot = Some(Scratch::new(req.problem));
+                }
+                let scratch = slot.as_mut().expect("scratch was just made");
+                evaluate_instance(
+                    req.problem,
+                    req.layout,
+                    req.q,
+                    req.multipliers,
+                    req.bands.as_deref_mut(),
+                    req.out,
+                    scratch,
+                );
+            },
+        );
+    }
+}

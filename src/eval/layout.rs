@@ -1,0 +1,79 @@
+//! Index bookkeeping shared by all evaluators: which joints are actuated, which rows are
+//! constraints, which knots are pinned, how knots pair into blocks.
+
+use crate::problem::{Enforcement, Problem};
+
+/// Derived sizes and index maps of one problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Layout {
+    pub nq: usize,
+    pub nu: usize,
+    /// T.
+    pub horizon: usize,
+    /// Joint of each actuator and its gear.
+    pub actuated_joint: Vec<usize>,
+    pub gear: Vec<f64>,
+    /// Joints without a motor: their rows of tau are the dynamics residual.
+    pub unactuated: Vec<usize>,
+    /// Whether the dynamics residual is a hard constraint (else a soft term).
+    pub hard_dynamics: bool,
+    /// Bound rows per knot that are hard constraints (2 per actuator when bounds are hard).
+    pub hard_bounds: bool,
+    /// Knot pairs (block count): ceil((T+1)/2).
+    pub pairs: usize,
+    /// Pinned knots.
+    pub pinned: Vec<bool>,
+}
+
+impl Layout {
+    pub fn new(problem: &Problem) -> Self {
+        let model = &problem.model;
+        let (actuated_joint, by_joint) = problem.actuation();
+        let unactuated = (0..model.nv()).filter(|&j| by_joint[j].is_none()).collect();
+        let mut pinned = vec![false; problem.horizon + 1];
+        for p in &problem.pins {
+            pinned[p.knot] = true;
+        }
+        Layout {
+            nq: model.nq(),
+            nu: model.nu(),
+            horizon: problem.horizon,
+            gear: model.actuators.iter().map(|a| a.gear).collect(),
+            actuated_joint,
+            unactuated,
+            hard_dynamics: problem.dynamics == Enforcement::Hard,
+            hard_bounds: matches!(
+                problem.control_bounds,
+                Some(ref b) if b.enforcement == Enforcement::Hard
+            ),
+            pairs: (problem.horizon + 2) / 2,
+            pinned,
+        }
+    }
+
+    /// Hard-constraint rows at each knot 1..T-1.
+    pub fn constraints_per_knot(&self) -> usize {
+        let dynamics = if self.hard_dynamics {
+            self.unactuated.len()
+        } else {
+            0
+        };
+        let bounds = if self.hard_bounds { 2 * self.nu } else { 0 };
+        dynamics + bounds
+    }
+
+    /// Total hard-constraint rows.
+    pub fn constraint_count(&self) -> usize {
+        self.constraints_per_knot() * (self.horizon - 1)
+    }
+
+    /// Length of the variable vector, (T+1)·nq (pinned knots included, with zero steps).
+    pub fn variables(&self) -> usize {
+        (self.horizon + 1) * self.nq
+    }
+
+    /// Unknowns after pairing (a padding knot when T+1 is odd).
+    pub fn paired_variables(&self) -> usize {
+        2 * self.pairs * self.nq
+    }
+}

@@ -1,0 +1,89 @@
+//! Evaluators: residuals, Jacobian blocks and Gauss-Newton bands of a batch of instances.
+//!
+//! Every instance is a least-squares problem in the stacked residual `r(q)` (cost terms and, for
+//! hard constraints, the augmented-Lagrangian residuals `sqrt(ρ) (c + λ/ρ)`, or for inequalities
+//! `sqrt(ρ) max(0, c + λ/ρ)`). Its merit is
+//!
+//! ```text
+//!     Φ(q) = Σ |r_soft|² + Σ_eq [ρ (c + λ/ρ)² − λ²/ρ] + Σ_ineq [ρ max(0, c + λ/ρ)² − λ²/ρ]
+//! ```
+//!
+//! and an evaluation with bands returns `H = JᵀJ` (block-tridiagonal after pairing knots) and
+//! `g = Jᵀr`, so that the Gauss-Newton model is `Φ(q + δ) ≈ Φ(q) + 2 gᵀδ + δᵀ H δ`.
+
+pub mod cpu;
+pub mod layout;
+
+pub use cpu::CpuEvaluator;
+pub use layout::Layout;
+
+use crate::linalg::BlockTridiagonal;
+use crate::problem::Problem;
+
+/// Augmented-Lagrangian multipliers and penalty of one instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Multipliers {
+    /// Per knot 1..T-1, the unactuated dynamics rows, then the bound rows (upper, lower per
+    /// actuator): `Layout::constraints_per_knot` values a knot.
+    pub lambda: Vec<f64>,
+    /// Penalty ρ.
+    pub rho: f64,
+}
+
+impl Multipliers {
+    pub fn new(layout: &Layout, rho: f64) -> Self {
+        Multipliers {
+            lambda: vec![0.0; layout.constraint_count()],
+            rho,
+        }
+    }
+}
+
+/// What an evaluation returns besides the bands.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Evaluation {
+    /// Φ, the function the Gauss-Newton steps minimize.
+    pub merit: f64,
+    /// Σ of the soft cost terms (what the user asked to minimize).
+    pub cost: f64,
+    /// Largest hard-constraint violation (|c| for equalities, max(0, c) for inequalities).
+    pub violation: f64,
+    /// Constraint values c, laid out like [`Multipliers::lambda`].
+    pub constraints: Vec<f64>,
+}
+
+/// Gauss-Newton bands: `H = JᵀJ` as paired-knot blocks and `g = Jᵀr`, (T+1)·nq long (pinned
+/// knots have identity rows and zero gradient).
+pub struct Bands {
+    pub hessian: BlockTridiagonal,
+    pub gradient: Vec<f64>,
+}
+
+impl Bands {
+    pub fn new(layout: &Layout) -> Self {
+        Bands {
+            hessian: BlockTridiagonal::new(layout.pairs, 2 * layout.nq),
+            gradient: vec![0.0; layout.variables()],
+        }
+    }
+}
+
+/// One instance to evaluate.
+pub struct Request<'a> {
+    pub problem: &'a Problem,
+    pub layout: &'a Layout,
+    pub q: &'a [f64],
+    pub multipliers: &'a Multipliers,
+    /// Bands to fill, or `None` for the merit only (trial points).
+    pub bands: Option<&'a mut Bands>,
+    pub out: &'a mut Evaluation,
+}
+
+/// Evaluates batches of instances. The CPU evaluator is the reference; a GPU one must agree with
+/// it to f32 accuracy.
+pub trait Evaluator: Send + Sync {
+    /// A short description for summaries (backend and device).
+    fn describe(&self) -> String;
+    /// Evaluates every request (in parallel where the backend can).
+    fn evaluate(&self, requests: &mut [Request<'_>]);
+}

@@ -1,0 +1,6 @@
+pub mod dynamics;
+pub mod eval;
+pub mod linalg;
+pub mod model;
+pub mod problem;
+pub mod solver;

@@ -1,0 +1,381 @@
+//! MJCF loader: MuJoCo's XML format, read into a [`Model`] with MuJoCo's semantics.
+//!
+//! Supported: `<compiler>` (angle, eulerseq, inertiafromgeom, inertiagrouprange, autolimits),
+//! `<option>` (timestep, gravity; integrator accepted; `<flag>` gravity, spring, damper, limit
+//! and constraint), `<default>` classes with `childclass`, `<worldbody>` with nested bodies,
+//! hinge and slide joints, `<inertial>`, geoms (sphere, capsule, cylinder, ellipsoid, box;
+//! their inertia as MuJoCo computes it), sites, and `<motor>` actuators on joints.
+//! Assets, visuals, sensors, keyframes, contacts, cameras and lights are skipped.
+//!
+//! Anything that would change the dynamics but is outside this subset (free and ball joints,
+//! tendons, equalities, other actuators, friction loss, mesh inertia, ...) is refused with the
+//! element, attribute and line; unknown elements and attributes too. User input never panics.
+//!
+//! # Example
+//!
+//! ```
+//! let model = dircol::model::mjcf::parse(r#"
+//!     <mujoco model="pendulum">
+//!       <worldbody>
+//!         <body name="pole">
+//!           <joint name="hinge" axis="0 1 0" range="-90 90"/>
+//!           <geom type="capsule" fromto="0 0 0 0 0 -1" size="0.05"/>
+//!         </body>
+//!       </worldbody>
+//!       <actuator><motor joint="hinge" gear="2" ctrlrange="-1 1"/></actuator>
+//!     </mujoco>"#).unwrap();
+//! assert_eq!(model.nv(), 1);
+//! // Degrees by default: the range is stored in radians.
+//! assert!((model.joints[0].range.unwrap()[1] - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+//! assert_eq!(model.actuators[0].gear, 2.0);
+//! ```
+
+use std::collections::HashSet;
+
+use glam::DVec3;
+use roxmltree::{Document, Node};
+
+use super::mjcf_attrs::{elements, invalid, line_of, tag, Attrs, Count, Result};
+use super::mjcf_body::{refuse_element, Tree};
+use super::mjcf_defaults::Defaults;
+use super::mjcf_schema as schema;
+use super::orientation::AngleConvention;
+use super::{Actuator, Joint, Model, ModelError};
+
+/// When a body's inertia comes from its geoms (`<compiler inertiafromgeom>`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum InertiaFromGeom {
+    /// Never: bodies without `<inertial>` have no mass.
+    False,
+    /// Always, replacing any `<inertial>`.
+    True,
+    /// For bodies without `<inertial>` (MuJoCo's default).
+    Auto,
+}
+
+/// The `<compiler>` settings that matter for the dynamics.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Compiler {
+    pub angles: AngleConvention,
+    pub inertia_from_geom: InertiaFromGeom,
+    /// Only geoms whose group is in this range give inertia.
+    pub inertia_group_range: [i64; 2],
+    /// "auto" limits are on when a range is given.
+    pub autolimits: bool,
+}
+
+impl Default for Compiler {
+    fn default() -> Self {
+        Compiler {
+            angles: AngleConvention::default(),
+            inertia_from_geom: InertiaFromGeom::Auto,
+            inertia_group_range: [0, 5],
+            autolimits: true,
+        }
+    }
+}
+
+/// `<option><flag>` switches that change what the model holds (true = enabled).
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Flags {
+    pub gravity: bool,
+    pub spring: bool,
+    pub damper: bool,
+    /// Joint limits (off with `limit` or `constraint` disabled).
+    pub limit: bool,
+}
+
+impl Default for Flags {
+    fn default() -> Self {
+        Flags {
+            gravity: true,
+            spring: true,
+            damper: true,
+            limit: true,
+        }
+    }
+}
+
+/// Parse an MJCF document (the text of a `.xml` file) into a [`Model`].
+pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
+    let doc = Document::parse(text).map_err(|e| ModelError::Xml {
+        line: e.pos().row,
+        column: e.pos().col,
+        message: e.to_string(),
+    })?;
+    let root = doc.root_element();
+    let root_name = tag(root)?;
+    if root_name != "mujoco" {
+        let message = "the root element of an MJCF file must be <mujoco>";
+        return Err(invalid(root_name, None, line_of(root), message));
+    }
+    let name = Attrs::new(root, schema::MUJOCO)?
+        .str("model")
+        .unwrap_or("MuJoCo Model")
+        .to_string();
+
+    // MuJoCo reads the sections in this order wherever they are in the file.
+    let sections: Vec<Node> = elements(root).collect();
+    for section in &sections {
+        match tag(*section)? {
+            "compiler" | "option" | "default" | "worldbody" | "actuator" => {}
+            ignored if schema::IGNORED_SECTIONS.contains(&ignored) => {}
+            other => return Err(refuse_element(*section, other)),
+        }
+    }
+    let named = |wanted: &'static str| {
+        sections
+            .iter()
+            .filter(move |s| s.tag_name().name() == wanted)
+    };
+    let mut compiler = Compiler::default();
+    for section in named("compiler") {
+        read_compiler(*section, &mut compiler)?;
+    }
+    let (mut timestep, mut gravity, mut flags) =
+        (0.002, DVec3::new(0.0, 0.0, -9.81), Flags::default());
+    for section in named("option") {
+        read_option(*section, &mut timestep, &mut gravity, &mut flags)?;
+    }
+    let mut defaults = Defaults::default();
+    for section in named("default") {
+        defaults.read_top_level(*section)?;
+    }
+    let mut tree = Tree::new(&compiler, &flags, &defaults);
+    for section in named("worldbody") {
+        tree.world(*section)?;
+    }
+    tree.check_moving_bodies()?;
+    let mut actuators = Vec::new();
+    for section in named("actuator") {
+        read_actuators(*section, &tree.joints, &defaults, &compiler, &mut actuators)?;
+    }
+
+    let (mut bodies, mut joints, mut sites) = (tree.bodies, tree.joints, tree.sites);
+    fill_names(bodies.iter_mut().map(|b| &mut b.name), "body");
+    fill_names(joints.iter_mut().map(|j| &mut j.name), "joint");
+    fill_names(sites.iter_mut().map(|s| &mut s.name), "site");
+    fill_names(actuators.iter_mut().map(|a| &mut a.name), "actuator");
+    Ok(Model {
+        name,
+        timestep,
+        gravity: if flags.gravity { gravity } else { DVec3::ZERO },
+        bodies,
+        joints,
+        sites,
+        actuators,
+    })
+}
+
+/// Give every unnamed element `{prefix}{index}` (MuJoCo leaves them empty), avoiding the names
+/// already used.
+fn fill_names<'a>(names: impl Iterator<Item = &'a mut String>, prefix: &str) {
+    let mut names: Vec<&mut String> = names.collect();
+    let mut taken: HashSet<String> = names.iter().map(|n| n.to_string()).collect();
+    for (index, name) in names.iter_mut().enumerate() {
+        if name.is_empty() {
+            let mut generated = format!("{prefix}{index}");
+            while taken.contains(&generated) {
+                generated.push('_');
+            }
+            taken.insert(generated.clone());
+            **name = generated;
+        }
+    }
+}
+
+fn read_compiler(node: Node, compiler: &mut Compiler) -> Result<()> {
+    let attrs = Attrs::new(node, schema::COMPILER)?;
+    if let Some(angle) = attrs.keyword("angle", &["degree", "radian"])? {
+        compiler.angles.degree = angle == "degree";
+    }
+    if let Some(seq) = attrs.str("eulerseq") {
+        let bytes = seq.as_bytes();
+        if bytes.len() != 3 || !bytes.iter().all(|b| b"xyzXYZ".contains(b)) {
+            let message = "eulerseq must be three of x, y, z, X, Y, Z";
+            return Err(attrs.invalid(Some("eulerseq"), message));
+        }
+        compiler.angles.eulerseq = [bytes[0], bytes[1], bytes[2]];
+    }
+    if let Some(mode) = attrs.keyword("inertiafromgeom", &["false", "true", "auto"])? {
+        compiler.inertia_from_geom = match mode {
+            "false" => InertiaFromGeom::False,
+            "true" => InertiaFromGeom::True,
+            _ => InertiaFromGeom::Auto,
+        };
+    }
+    if let Some([low, high]) = attrs.array::<2>("inertiagrouprange")? {
+        if low.fract() != 0.0 || high.fract() != 0.0 {
+            let message = "inertiagrouprange must be two integers";
+            return Err(attrs.invalid(Some("inertiagrouprange"), message));
+        }
+        compiler.inertia_group_range = [low as i64, high as i64];
+    }
+    if let Some(on) = attrs.bool("autolimits")? {
+        compiler.autolimits = on;
+    }
+    if attrs.keyword("coordinate", &["local", "global"])? == Some("global") {
+        let reason = "global coordinates are not supported (MuJoCo dropped them too)";
+        return Err(attrs.unsupported(Some("coordinate"), reason));
+    }
+    attrs.refuse_nonzero("boundmass", "boundmass changes body masses")?;
+    attrs.refuse_nonzero("boundinertia", "boundinertia changes body inertias")?;
+    if attrs.f64("settotalmass")?.is_some_and(|m| m > 0.0) {
+        let reason = "settotalmass rescales body masses";
+        return Err(attrs.unsupported(Some("settotalmass"), reason));
+    }
+    attrs.refuse_true("balanceinertia", "balanceinertia changes body inertias")?;
+    attrs.refuse_true("fusestatic", "fusestatic merges bodies")?;
+    for child in elements(node) {
+        match tag(child)? {
+            "lengthrange" => {} // muscle and tendon lengths only
+            other => return Err(refuse_element(child, other)),
+        }
+    }
+    Ok(())
+}
+
+fn read_option(
+    node: Node,
+    timestep: &mut f64,
+    gravity: &mut DVec3,
+    flags: &mut Flags,
+) -> Result<()> {
+    let attrs = Attrs::new(node, schema::OPTION)?;
+    if let Some(h) = attrs.f64("timestep")? {
+        if h <= 0.0 {
+            return Err(attrs.invalid(Some("timestep"), "timestep must be positive"));
+        }
+        *timestep = h;
+    }
+    *gravity = attrs.vec3_or("gravity", *gravity)?;
+    attrs.refuse_nonzero("wind", "wind (fluid forces) is not supported")?;
+    attrs.refuse_nonzero("density", "fluid density (fluid forces) is not supported")?;
+    attrs.refuse_nonzero(
+        "viscosity",
+        "fluid viscosity (fluid forces) is not supported",
+    )?;
+    // The model holds no integrator: every MuJoCo integrator is accepted.
+    attrs.keyword("integrator", &["Euler", "RK4", "implicit", "implicitfast"])?;
+    if attrs
+        .str("actuatorgroupdisable")
+        .is_some_and(|s| !s.trim().is_empty())
+    {
+        let reason = "disabling actuator groups is not supported";
+        return Err(attrs.unsupported(Some("actuatorgroupdisable"), reason));
+    }
+    for child in elements(node) {
+        match tag(child)? {
+            "flag" => read_flags(child, flags)?,
+            other => return Err(refuse_element(child, other)),
+        }
+    }
+    Ok(())
+}
+
+fn read_flags(node: Node, flags: &mut Flags) -> Result<()> {
+    let attrs = Attrs::new(node, schema::FLAG)?;
+    for name in schema::FLAG {
+        let Some(value) = attrs.keyword(name, &["enable", "disable"])? else {
+            continue;
+        };
+        let on = value == "enable";
+        match *name {
+            "gravity" => flags.gravity = on,
+            "spring" => flags.spring = on,
+            "damper" => flags.damper = on,
+            "passive" => (flags.spring, flags.damper) = (on, on),
+            "limit" | "constraint" => flags.limit = on,
+            "actuation" | "clampctrl" if !on => {
+                let reason = format!("disabling {name} is not supported");
+                return Err(attrs.unsupported(Some(name), reason));
+            }
+            _ => {} // contacts, solver and sensor switches: nothing a Model holds
+        }
+    }
+    Ok(())
+}
+
+fn read_actuators(
+    node: Node,
+    joints: &[Joint],
+    defaults: &Defaults,
+    compiler: &Compiler,
+    actuators: &mut Vec<Actuator>,
+) -> Result<()> {
+    Attrs::new(node, &[])?;
+    let mut names: HashSet<String> = actuators.iter().map(|a| a.name.clone()).collect();
+    for child in elements(node) {
+        let name = tag(child)?;
+        if name != "motor" {
+            return Err(refuse_element(child, name));
+        }
+        let actuator = read_motor(child, joints, defaults, compiler)?;
+        if !actuator.name.is_empty() && !names.insert(actuator.name.clone()) {
+            let message = format!("repeated actuator name '{}'", actuator.name);
+            return Err(invalid("motor", Some("name"), line_of(child), message));
+        }
+        actuators.push(actuator);
+    }
+    Ok(())
+}
+
+/// A `<motor>`: force `gear[0] * u` on one joint. Its class is its own or "main" (actuators
+/// are outside bodies, so no childclass applies).
+fn read_motor(
+    node: Node,
+    joints: &[Joint],
+    defaults: &Defaults,
+    compiler: &Compiler,
+) -> Result<Actuator> {
+    let own = Attrs::new(node, schema::MOTOR)?;
+    let class = defaults.class(
+        own.str("class").unwrap_or("main"),
+        "motor",
+        "class",
+        own.line,
+    )?;
+    let attrs = own.with_defaults(&class.actuator);
+    for target in [
+        "tendon",
+        "site",
+        "refsite",
+        "slidersite",
+        "cranksite",
+        "body",
+    ] {
+        if attrs.has(target) {
+            let reason = "only motors on joints are supported";
+            return Err(attrs.unsupported(Some(target), reason));
+        }
+    }
+    let (target, joint_name) = match (attrs.str("joint"), attrs.str("jointinparent")) {
+        (Some(_), Some(_)) => {
+            let message = "joint and jointinparent cannot both be given";
+            return Err(attrs.invalid(Some("jointinparent"), message));
+        }
+        // For hinge and slide joints, jointinparent is the same as joint.
+        (Some(name), None) => ("joint", name),
+        (None, Some(name)) => ("jointinparent", name),
+        (None, None) => return Err(attrs.invalid(None, "a motor needs a 'joint'")),
+    };
+    let joint = joints
+        .iter()
+        .position(|j| !j.name.is_empty() && j.name == joint_name)
+        .ok_or_else(|| attrs.invalid(Some(target), format!("unknown joint '{joint_name}'")))?;
+    let gear = attrs.floats("gear", Count::UpTo(6))?.map_or(1.0, |g| g[0]);
+    let ctrlrange = attrs.limits("ctrllimited", "ctrlrange", compiler.autolimits)?;
+    if attrs
+        .limits("forcelimited", "forcerange", compiler.autolimits)?
+        .is_some()
+    {
+        let reason = "actuator force limits are not supported yet";
+        return Err(attrs.unsupported(Some("forcerange"), reason));
+    }
+    Ok(Actuator {
+        name: attrs.str("name").unwrap_or_default().to_string(),
+        joint,
+        gear,
+        ctrlrange,
+    })
+}

@@ -1,0 +1,625 @@
+//! The MJCF kinematic tree: `<worldbody>`, nested `<body>` elements and their joints, sites,
+//! inertials and geoms (which give a body its inertia when it has no `<inertial>`).
+
+use std::collections::HashSet;
+
+use glam::{DMat3, DQuat, DVec3};
+use roxmltree::Node;
+
+use super::inertia::{self, MassProperties, Shape};
+use super::mjcf::{Compiler, Flags, InertiaFromGeom};
+use super::mjcf_attrs::{elements, invalid, line_of, tag, unsupported, Attrs, Count, Result};
+use super::mjcf_defaults::{Class, Defaults, MAX_DEPTH};
+use super::mjcf_schema::{self as schema, with_name_and_class};
+use super::orientation::{unit, z_to_quat};
+use super::{Body, Joint, JointKind, ModelError, Site};
+
+/// MuJoCo's `mjEPS` and `mjMINVAL`.
+const EPS: f64 = 1e-14;
+const MINVAL: f64 = 1e-15;
+
+/// Relative slack for the inertia triangle inequality, for round-off in rotated inertias.
+const TRIANGLE_TOLERANCE: f64 = 1e-12;
+
+/// Mass, centre of mass and inertia of a body in its frame, with the principal moments.
+#[derive(Clone, Copy, Debug)]
+struct Inertial {
+    mass: f64,
+    com: DVec3,
+    inertia: DMat3,
+    principal: [f64; 3],
+}
+
+const NO_MASS: Inertial = Inertial {
+    mass: 0.0,
+    com: DVec3::ZERO,
+    inertia: DMat3::ZERO,
+    principal: [0.0; 3],
+};
+
+/// One geom's share of its body's mass, in the body frame.
+#[derive(Clone, Copy, Debug)]
+struct GeomMass {
+    mass: f64,
+    pos: DVec3,
+    quat: DQuat,
+    principal: DVec3,
+}
+
+/// Where a geom sits, which decides what its mass means.
+#[derive(Clone, Copy, Debug)]
+struct GeomRole {
+    /// The body's inertia comes from its geoms.
+    from_geoms: bool,
+    /// The body moves (it or an ancestor has a joint).
+    moving: bool,
+}
+
+/// The bodies, joints and sites read so far, in MuJoCo's order (bodies depth-first, parents
+/// first; joints and sites by body, then in document order).
+pub(super) struct Tree<'a> {
+    compiler: &'a Compiler,
+    flags: &'a Flags,
+    defaults: &'a Defaults,
+    pub bodies: Vec<Body>,
+    pub joints: Vec<Joint>,
+    pub sites: Vec<Site>,
+    /// Per body: its line and principal moments, for [`Tree::check_moving_bodies`].
+    body_lines: Vec<u32>,
+    principal: Vec<[f64; 3]>,
+    /// Names given so far, per kind: bodies, joints, sites.
+    names: [HashSet<String>; 3],
+    joint_known: Vec<&'static str>,
+    geom_known: Vec<&'static str>,
+    site_known: Vec<&'static str>,
+}
+
+impl<'a> Tree<'a> {
+    pub fn new(compiler: &'a Compiler, flags: &'a Flags, defaults: &'a Defaults) -> Self {
+        Tree {
+            compiler,
+            flags,
+            defaults,
+            bodies: Vec::new(),
+            joints: Vec::new(),
+            sites: Vec::new(),
+            body_lines: Vec::new(),
+            principal: Vec::new(),
+            names: [
+                HashSet::from(["world".to_string()]),
+                HashSet::new(),
+                HashSet::new(),
+            ],
+            joint_known: with_name_and_class(schema::JOINT_DEFAULT),
+            geom_known: with_name_and_class(schema::GEOM_DEFAULT),
+            site_known: with_name_and_class(schema::SITE_DEFAULT),
+        }
+    }
+
+    /// Read one `<worldbody>`.
+    pub fn world(&mut self, node: Node) -> Result<()> {
+        if let Some(attr) = node.attributes().next() {
+            let line = node.document().text_pos_at(attr.range().start).row;
+            return Err(invalid(
+                "worldbody",
+                Some(attr.name()),
+                line,
+                "the world body cannot have attributes",
+            ));
+        }
+        let world = GeomRole {
+            from_geoms: false,
+            moving: false,
+        };
+        for child in elements(node) {
+            match tag(child)? {
+                "body" => self.body(child, None, "main", 1, false)?,
+                "geom" => {
+                    self.geom(child, "main", world)?;
+                }
+                "site" => self.site(child, None, "main")?,
+                "camera" | "light" => {}
+                name @ ("joint" | "freejoint" | "inertial") => {
+                    let message = format!("the world body cannot have a <{name}>");
+                    return Err(invalid(name, None, line_of(child), message));
+                }
+                other => return Err(refuse_element(child, other)),
+            }
+        }
+        Ok(())
+    }
+
+    /// Refuse a body whose joints move nothing: MuJoCo needs mass and inertia above
+    /// `mjMINVAL` in every moving body, or in a child welded to it.
+    pub fn check_moving_bodies(&self) -> Result<()> {
+        let too_light = |i: usize| {
+            self.bodies[i].mass < MINVAL || self.principal[i].iter().any(|p| *p < MINVAL)
+        };
+        for (i, body) in self.bodies.iter().enumerate() {
+            if body.joints.is_empty() || !too_light(i) {
+                continue;
+            }
+            let welded_child_carries = self.bodies.iter().enumerate().any(|(j, child)| {
+                child.parent == Some(i) && child.joints.is_empty() && !too_light(j)
+            });
+            if !welded_child_carries {
+                let message = format!(
+                    "mass and inertia of moving body '{}' must be larger than 1e-15 (MuJoCo's \
+                     mjMINVAL): give it an <inertial> or geoms with mass",
+                    body.name
+                );
+                return Err(invalid("body", None, self.body_lines[i], message));
+            }
+        }
+        Ok(())
+    }
+
+    /// The default class of an element: its own `class`, else the enclosing `childclass`.
+    fn class_for(&self, own: &Attrs, inherited: &str) -> Result<&'a Class> {
+        let defaults: &'a Defaults = self.defaults;
+        match own.str("class") {
+            Some(name) => defaults.class(name, &own.element, "class", own.line),
+            None => defaults.class(inherited, &own.element, "class", own.line),
+        }
+    }
+
+    /// Record a given name of kind `kind` (0 bodies, 1 joints, 2 sites), refusing repeats.
+    fn claim(&mut self, kind: usize, attrs: &Attrs) -> Result<String> {
+        let name = attrs.str("name").unwrap_or_default().to_string();
+        if !name.is_empty() && !self.names[kind].insert(name.clone()) {
+            let what = ["body", "joint", "site"][kind];
+            return Err(attrs.invalid(Some("name"), format!("repeated {what} name '{name}'")));
+        }
+        Ok(name)
+    }
+
+    fn body(
+        &mut self,
+        node: Node,
+        parent: Option<usize>,
+        inherited: &str,
+        depth: usize,
+        parent_moving: bool,
+    ) -> Result<()> {
+        let attrs = Attrs::new(node, schema::BODY)?;
+        if depth > MAX_DEPTH {
+            return Err(attrs.invalid(None, format!("bodies nested deeper than {MAX_DEPTH}")));
+        }
+        let childclass = match attrs.str("childclass") {
+            Some(name) => {
+                self.defaults
+                    .class(name, "body", "childclass", attrs.line)?;
+                name.to_string()
+            }
+            None => inherited.to_string(),
+        };
+        attrs.refuse_true("mocap", "mocap bodies are not supported")?;
+        attrs.refuse_nonzero("gravcomp", "gravity compensation is not supported")?;
+        let pos = attrs.vec3_or("pos", DVec3::ZERO)?;
+        let quat = attrs
+            .orientation(self.compiler.angles)?
+            .unwrap_or(DQuat::IDENTITY);
+        let name = self.claim(0, &attrs)?;
+        let index = self.bodies.len();
+        self.bodies.push(Body {
+            name,
+            parent,
+            pos,
+            quat,
+            mass: 0.0,
+            com: DVec3::ZERO,
+            inertia: DMat3::ZERO,
+            joints: Vec::new(),
+        });
+        self.body_lines.push(attrs.line);
+        self.principal.push([0.0; 3]);
+
+        // Joints first: whether the body moves decides what its geoms may be.
+        let mut inertial = None;
+        let mut geoms = Vec::new();
+        for child in elements(node) {
+            match tag(child)? {
+                "inertial" if inertial.is_some() => {
+                    return Err(invalid(
+                        "inertial",
+                        None,
+                        line_of(child),
+                        "repeated <inertial>",
+                    ))
+                }
+                "inertial" => inertial = Some(child),
+                "joint" => self.joint(child, index, &childclass)?,
+                "geom" => geoms.push(child),
+                "site" => self.site(child, Some(index), &childclass)?,
+                "body" | "camera" | "light" => {}
+                other => return Err(refuse_element(child, other)),
+            }
+        }
+        let moving = parent_moving || !self.bodies[index].joints.is_empty();
+        let explicit = inertial.map(|n| self.inertial(n)).transpose()?;
+        let role = GeomRole {
+            from_geoms: match self.compiler.inertia_from_geom {
+                InertiaFromGeom::True => true,
+                InertiaFromGeom::Auto => explicit.is_none(),
+                InertiaFromGeom::False => false,
+            },
+            moving,
+        };
+        let mut parts = Vec::new();
+        for geom in geoms {
+            parts.extend(self.geom(geom, &childclass, role)?);
+        }
+        let mass = body_mass(&parts, explicit, &attrs)?;
+        let finite = mass.mass.is_finite()
+            && mass.com.is_finite()
+            && mass.inertia.is_finite()
+            && mass.principal.iter().all(|p| p.is_finite());
+        if !finite {
+            return Err(attrs.invalid(
+                None,
+                "mass properties overflow (sizes or densities too large)",
+            ));
+        }
+        if mass.mass < 0.0 || mass.principal.iter().any(|p| *p < 0.0) {
+            return Err(attrs.invalid(None, "mass and inertia cannot be negative"));
+        }
+        if !inertia::satisfies_triangle_inequality(mass.principal, TRIANGLE_TOLERANCE) {
+            let message = format!(
+                "principal inertia {:?} must satisfy A + B >= C (MuJoCo's balanceinertia is not supported)",
+                mass.principal
+            );
+            return Err(attrs.invalid(None, message));
+        }
+        let body = &mut self.bodies[index];
+        (body.mass, body.com, body.inertia) = (mass.mass, mass.com, mass.inertia);
+        self.principal[index] = mass.principal;
+
+        for child in elements(node).filter(|c| c.tag_name().name() == "body") {
+            self.body(child, Some(index), &childclass, depth + 1, moving)?;
+        }
+        Ok(())
+    }
+
+    fn joint(&mut self, node: Node, body: usize, inherited: &str) -> Result<()> {
+        let own = Attrs::new(node, &self.joint_known)?;
+        let attrs = own
+            .clone()
+            .with_defaults(&self.class_for(&own, inherited)?.joint);
+        let kind = match attrs.keyword("type", &["hinge", "slide", "ball", "free"])? {
+            None | Some("hinge") => JointKind::Hinge,
+            Some("slide") => JointKind::Slide,
+            Some(_) => {
+                let reason = "free and ball joints are not supported yet (they may come later)";
+                return Err(attrs.unsupported(Some("type"), reason));
+            }
+        };
+        let autolimits = self.compiler.autolimits;
+        attrs.refuse_nonzero(
+            "frictionloss",
+            "dry friction (frictionloss) is not supported",
+        )?;
+        attrs.refuse_nonzero(
+            "springdamper",
+            "springdamper is not supported: give stiffness and damping",
+        )?;
+        attrs.refuse_true(
+            "actuatorgravcomp",
+            "actuator gravity compensation is not supported",
+        )?;
+        if attrs
+            .limits("actuatorfrclimited", "actuatorfrcrange", autolimits)?
+            .is_some()
+        {
+            let reason = "joint actuator force limits are not supported";
+            return Err(attrs.unsupported(Some("actuatorfrcrange"), reason));
+        }
+        let axis = unit(attrs.vec3_or("axis", DVec3::Z)?)
+            .ok_or_else(|| attrs.invalid(Some("axis"), "axis too small"))?;
+        // MuJoCo converts hinge angles (range, ref, springref) from degrees; slides are lengths.
+        let angle = |x: f64| match kind {
+            JointKind::Hinge => self.compiler.angles.radians(x),
+            JointKind::Slide => x,
+        };
+        let range = attrs
+            .limits("limited", "range", autolimits)?
+            .map(|[lo, hi]| [angle(lo), angle(hi)])
+            .filter(|_| self.flags.limit);
+        let stiffness = attrs.non_negative_or("stiffness", 0.0)?;
+        let damping = attrs.non_negative_or("damping", 0.0)?;
+        let joint = Joint {
+            name: self.claim(1, &attrs)?,
+            kind,
+            body,
+            axis,
+            pos: attrs.vec3_or("pos", DVec3::ZERO)?,
+            reference: angle(attrs.f64_or("ref", 0.0)?),
+            armature: attrs.non_negative_or("armature", 0.0)?,
+            damping: if self.flags.damper { damping } else { 0.0 },
+            stiffness: if self.flags.spring { stiffness } else { 0.0 },
+            springref: angle(attrs.f64_or("springref", 0.0)?),
+            range,
+        };
+        if self.bodies[body].joints.len() == 6 {
+            return Err(attrs.invalid(None, "more than 6 degrees of freedom in one body"));
+        }
+        self.bodies[body].joints.push(self.joints.len());
+        self.joints.push(joint);
+        Ok(())
+    }
+
+    fn inertial(&self, node: Node) -> Result<Inertial> {
+        let attrs = Attrs::new(node, schema::INERTIAL)?;
+        let required = |name: &str| attrs.invalid(None, format!("missing attribute '{name}'"));
+        let com = DVec3::from_array(attrs.array::<3>("pos")?.ok_or_else(|| required("pos"))?);
+        let mass = attrs.f64("mass")?.ok_or_else(|| required("mass"))?;
+        if mass < 0.0 {
+            return Err(attrs.invalid(Some("mass"), "mass cannot be negative"));
+        }
+        let quat = attrs.orientation(self.compiler.angles)?;
+        let full = attrs.array::<6>("fullinertia")?;
+        let diagonal = attrs.array::<3>("diaginertia")?;
+        let (inertia, principal) = match (full, diagonal) {
+            (Some(_), Some(_)) => {
+                let message = "fullinertia and diaginertia cannot both be given";
+                return Err(attrs.invalid(Some("fullinertia"), message));
+            }
+            (Some([xx, yy, zz, xy, xz, yz]), None) => {
+                // MuJoCo takes fullinertia in the body frame and derives the inertial frame
+                // from it, ignoring a quat; refuse an orientation rather than ignore it.
+                if quat.is_some_and(|q| !q.abs_diff_eq(DQuat::IDENTITY, 1e-12)) {
+                    let message =
+                        "fullinertia is in the body frame and cannot have an inertial orientation";
+                    return Err(attrs.invalid(Some("fullinertia"), message));
+                }
+                let m = DMat3::from_cols(
+                    DVec3::new(xx, xy, xz),
+                    DVec3::new(xy, yy, yz),
+                    DVec3::new(xz, yz, zz),
+                );
+                let principal = inertia::symmetric_eigenvalues(&m);
+                if principal[0] < EPS {
+                    let message = "inertia must have positive eigenvalues";
+                    return Err(attrs.invalid(Some("fullinertia"), message));
+                }
+                (m, principal)
+            }
+            (None, diagonal) => {
+                let diagonal = diagonal.unwrap_or([0.0; 3]);
+                if diagonal.iter().any(|d| *d < 0.0) {
+                    return Err(attrs.invalid(Some("diaginertia"), "inertia cannot be negative"));
+                }
+                let rotation = quat.unwrap_or(DQuat::IDENTITY);
+                let inertia = inertia::rotate_principal(rotation, DVec3::from_array(diagonal));
+                (inertia, diagonal)
+            }
+        };
+        Ok(Inertial {
+            mass,
+            com,
+            inertia,
+            principal,
+        })
+    }
+
+    /// Check a geom; return its mass properties when they count towards its body.
+    fn geom(&self, node: Node, inherited: &str, role: GeomRole) -> Result<Option<GeomMass>> {
+        let own = Attrs::new(node, &self.geom_known)?;
+        let attrs = own
+            .clone()
+            .with_defaults(&self.class_for(&own, inherited)?.geom);
+        let types = [
+            "sphere",
+            "capsule",
+            "ellipsoid",
+            "cylinder",
+            "box",
+            "plane",
+            "hfield",
+            "mesh",
+            "sdf",
+        ];
+        let kind = attrs.keyword("type", &types)?.unwrap_or("sphere");
+        attrs.refuse_true("shellinertia", "shell inertia is not supported")?;
+        let group = attrs.int("group")?.unwrap_or(0);
+        let [low, high] = self.compiler.inertia_group_range;
+        let counts = role.from_geoms && (low..=high).contains(&group);
+        if matches!(kind, "mesh" | "hfield" | "sdf") {
+            if counts {
+                let reason = format!(
+                    "the inertia of {kind} geoms is not supported yet: give the body an <inertial>"
+                );
+                return Err(attrs.unsupported(Some("type"), reason));
+            }
+            return Ok(None);
+        }
+        if kind == "plane" && role.moving {
+            let message = "a plane is only allowed in the world or in bodies welded to it";
+            return Err(attrs.invalid(Some("type"), message));
+        }
+        if counts && (attrs.has("mesh") || attrs.has("hfield")) {
+            let reason =
+                "fitting a primitive geom to a mesh is not supported: give the body an <inertial>";
+            return Err(attrs.unsupported(Some("mesh"), reason));
+        }
+        let mut size = [0.0; 3];
+        let (pos, quat) = self.frame(&attrs, kind, &mut size)?;
+        if !counts {
+            return Ok(None);
+        }
+        let shape = match kind {
+            "sphere" => Some(Shape::Sphere { radius: size[0] }),
+            "capsule" => Some(Shape::Capsule {
+                radius: size[0],
+                half_length: size[1],
+            }),
+            "cylinder" => Some(Shape::Cylinder {
+                radius: size[0],
+                half_length: size[1],
+            }),
+            "ellipsoid" => Some(Shape::Ellipsoid {
+                radii: DVec3::from_array(size),
+            }),
+            "box" => Some(Shape::Box {
+                half_sizes: DVec3::from_array(size),
+            }),
+            _ => None, // a plane in a static body: no volume, no mass
+        };
+        let volume = shape.map_or(0.0, |s| s.volume());
+        // MuJoCo (mjCGeom::Compile): an explicit mass overrides density; a geom too small to
+        // have a volume keeps mass zero.
+        let mass = match attrs.f64("mass")? {
+            Some(m) if m < 0.0 => {
+                return Err(attrs.invalid(Some("mass"), "mass cannot be negative"))
+            }
+            Some(m) if volume > EPS => m,
+            Some(_) => 0.0,
+            None => attrs.non_negative_or("density", 1000.0)? * volume,
+        };
+        let principal = shape.map_or(DVec3::ZERO, |s| s.principal_inertia(mass));
+        Ok(Some(GeomMass {
+            mass,
+            pos,
+            quat,
+            principal,
+        }))
+    }
+
+    fn site(&mut self, node: Node, body: Option<usize>, inherited: &str) -> Result<()> {
+        let own = Attrs::new(node, &self.site_known)?;
+        let attrs = own
+            .clone()
+            .with_defaults(&self.class_for(&own, inherited)?.site);
+        let types = [
+            "sphere",
+            "capsule",
+            "ellipsoid",
+            "cylinder",
+            "box",
+            "plane",
+            "hfield",
+            "mesh",
+            "sdf",
+        ];
+        let kind = attrs.keyword("type", &types)?.unwrap_or("sphere");
+        if matches!(kind, "plane" | "hfield" | "mesh" | "sdf") {
+            let message = "meshes, height fields and planes are not allowed in sites";
+            return Err(attrs.invalid(Some("type"), message));
+        }
+        let mut size = [0.005; 3];
+        let (pos, quat) = self.frame(&attrs, kind, &mut size)?;
+        let name = self.claim(2, &attrs)?;
+        self.sites.push(Site {
+            name,
+            body,
+            pos,
+            quat,
+        });
+        Ok(())
+    }
+
+    /// Size, position and orientation of a geom or site (`size` starts at the defaults).
+    ///
+    /// `fromto` (capsule, cylinder, ellipsoid, box) puts the centre at the midpoint and the z
+    /// axis along the segment (the minimal rotation to from − to, as MuJoCo does), with half
+    /// the length in size[1] — in size[2] for ellipsoids and boxes, whose size[1] becomes
+    /// size[0]. It overrides any orientation and cannot be combined with a non-zero pos.
+    fn frame(&self, attrs: &Attrs, kind: &str, size: &mut [f64; 3]) -> Result<(DVec3, DQuat)> {
+        if let Some(given) = attrs.floats("size", Count::UpTo(3))? {
+            size[..given.len()].copy_from_slice(&given);
+        }
+        let pos = attrs.vec3_or("pos", DVec3::ZERO)?;
+        let quat = attrs.orientation(self.compiler.angles)?;
+        let frame = match attrs.array::<6>("fromto")? {
+            None => (pos, quat.unwrap_or(DQuat::IDENTITY)),
+            Some(_) if !matches!(kind, "capsule" | "cylinder" | "ellipsoid" | "box") => {
+                let message = "fromto needs a capsule, cylinder, ellipsoid or box";
+                return Err(attrs.invalid(Some("fromto"), message));
+            }
+            Some(_) if pos != DVec3::ZERO => {
+                return Err(attrs.invalid(Some("pos"), "both pos and fromto are given"))
+            }
+            Some([x0, y0, z0, x1, y1, z1]) => {
+                // Halves first, so that huge coordinates cannot overflow.
+                let (from, to) = (DVec3::new(x0, y0, z0) / 2.0, DVec3::new(x1, y1, z1) / 2.0);
+                let half_vector = from - to;
+                let direction = unit(half_vector)
+                    .ok_or_else(|| attrs.invalid(Some("fromto"), "fromto points too close"))?;
+                let half = half_vector.dot(direction);
+                if matches!(kind, "ellipsoid" | "box") {
+                    (size[1], size[2]) = (size[0], half);
+                } else {
+                    size[1] = half;
+                }
+                (from + to, z_to_quat(direction))
+            }
+        };
+        let needed = match kind {
+            "sphere" => 1,
+            "capsule" | "cylinder" => 2,
+            "ellipsoid" | "box" => 3,
+            _ => 0,
+        };
+        if kind == "plane" && size[2] <= 0.0 {
+            return Err(attrs.invalid(Some("size"), "size[2] of a plane must be positive"));
+        }
+        if let Some(i) = (0..needed).find(|i| size[*i] <= 0.0) {
+            let message = format!("size[{i}] of a {kind} must be positive");
+            return Err(attrs.invalid(Some("size"), message));
+        }
+        Ok(frame)
+    }
+}
+
+/// A body's mass properties: from its counting geoms when there are any (MuJoCo's
+/// `InertiaFromGeom`: one geom is copied, several are summed), else its `<inertial>`.
+fn body_mass(parts: &[GeomMass], explicit: Option<Inertial>, body: &Attrs) -> Result<Inertial> {
+    match parts {
+        [] => Ok(explicit.unwrap_or(NO_MASS)),
+        [one] => Ok(Inertial {
+            mass: one.mass,
+            com: one.pos,
+            inertia: inertia::rotate_principal(one.quat, one.principal),
+            principal: one.principal.to_array(),
+        }),
+        many => {
+            let too_small = || {
+                body.invalid(
+                    None,
+                    "body mass is too small to compute a centre of mass from its geoms",
+                )
+            };
+            if many.iter().map(|g| g.mass).sum::<f64>() < EPS {
+                return Err(too_small());
+            }
+            let props: Vec<MassProperties> = many
+                .iter()
+                .map(|g| MassProperties {
+                    mass: g.mass,
+                    com: g.pos,
+                    inertia: inertia::rotate_principal(g.quat, g.principal),
+                })
+                .collect();
+            let total = inertia::combine(&props).ok_or_else(too_small)?;
+            let principal = inertia::symmetric_eigenvalues(&total.inertia);
+            if principal[0] < EPS {
+                let message = "the inertia of the body's geoms must have positive eigenvalues";
+                return Err(body.invalid(None, message));
+            }
+            Ok(Inertial {
+                mass: total.mass,
+                com: total.com,
+                inertia: total.inertia,
+                principal,
+            })
+        }
+    }
+}
+
+/// The error for an element that is refused (known to MuJoCo, outside the subset) or unknown.
+pub(super) fn refuse_element(node: Node, name: &str) -> ModelError {
+    let line = line_of(node);
+    match schema::refusal(name) {
+        Some(reason) => unsupported(name, None, line, reason),
+        None => invalid(name, None, line, "unknown element"),
+    }
+}

@@ -1,0 +1,1 @@
+//! Problem files (TOML) — placeholder.

@@ -1,0 +1,378 @@
+//! Trajectory-optimization problems over knot configurations q_0..q_T.
+//!
+//! For t = 1..T-1 (h the time step):
+//!
+//! ```text
+//!     v_t   = (q_t − q_{t−1}) / h
+//!     a_t   = (q_{t+1} − 2 q_t + q_{t−1}) / h²
+//!     tau_t = M(q_t) a_t + bias(q_t, v_t) − passive(q_t, v_t)
+//! ```
+//!
+//! which inverts one semi-implicit Euler step exactly. The actuated rows of tau_t give the controls
+//! (`u_k = tau_{j(k)} / gear_k`, one motor per actuated joint); the unactuated rows are the dynamics
+//! residual, a hard equality constraint by default. Cost terms are sums of squared weighted
+//! residuals (no factor ½): effort `h Σ_k R_k u_k²`, configuration, velocity and site-position
+//! targets at chosen knots, and soft control bounds; pinned knots fix q_t outright.
+
+pub mod file;
+
+use crate::model::Model;
+use std::sync::Arc;
+
+/// Why a problem is not well formed. Each variant names the offending field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ProblemError {
+    #[error("{field}: {message}")]
+    Invalid { field: String, message: String },
+}
+
+pub(crate) fn invalid(field: impl Into<String>, message: impl Into<String>) -> ProblemError {
+    ProblemError::Invalid {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// How a family of residuals enters the optimization.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Enforcement {
+    /// An equality (or, for bounds, inequality) constraint, met by the augmented Lagrangian.
+    Hard,
+    /// A penalty with this weight (cost `weight * residual²`).
+    Soft(f64),
+}
+
+/// `q_t = q` exactly at the given knot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pin {
+    pub knot: usize,
+    pub q: Vec<f64>,
+}
+
+/// Cost `Σ_i w_i (x_i − target_i)²` on q_t (configuration) or v_t (velocity, t ≥ 1).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StateTarget {
+    pub knot: usize,
+    pub target: Vec<f64>,
+    pub weights: Vec<f64>,
+}
+
+/// Cost `w |p_site(q_t) − pos|²`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SiteTarget {
+    pub knot: usize,
+    pub site: usize,
+    pub pos: [f64; 3],
+    pub weight: f64,
+}
+
+/// Control bounds `lower ≤ u_t ≤ upper` at every knot 1..T-1.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ControlBounds {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+    pub enforcement: Enforcement,
+}
+
+/// One trajectory-optimization instance. Build it with [`Problem::new`] and the `with_*`
+/// methods, or from a TOML file ([`file`]); [`Problem::validate`] checks it.
+///
+/// # Example
+///
+/// ```
+/// use dircol::model::mjcf;
+/// use dircol::problem::Problem;
+///
+/// let xml = r#"<mujoco><option timestep="0.02"/><worldbody><body>
+///     <joint name="x" type="slide" axis="1 0 0"/><joint name="z" type="slide" axis="0 0 1"/>
+///     <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+///   </body></worldbody>
+///   <actuator><motor joint="x"/><motor joint="z"/></actuator></mujoco>"#;
+/// let model = mjcf::parse(xml).unwrap();
+/// let problem = Problem::new(model.into(), 50)
+///     .with_pin(0, vec![1.0, 0.5])
+///     .with_pin(1, vec![1.0, 0.5]);
+/// problem.validate().unwrap();
+/// assert_eq!(problem.timestep, 0.02);
+/// ```
+#[derive(Clone, Debug)]
+pub struct Problem {
+    pub model: Arc<Model>,
+    /// T: knots are 0..=T.
+    pub horizon: usize,
+    /// h.
+    pub timestep: f64,
+    /// The unactuated rows of tau_t.
+    pub dynamics: Enforcement,
+    /// R_k per actuator: cost `h Σ_t Σ_k R_k u_{t,k}²`.
+    pub effort: Vec<f64>,
+    pub pins: Vec<Pin>,
+    pub configuration_targets: Vec<StateTarget>,
+    pub velocity_targets: Vec<StateTarget>,
+    pub site_targets: Vec<SiteTarget>,
+    pub control_bounds: Option<ControlBounds>,
+    /// Initial trajectory, (T+1) × nq row-major; `None`: the straight line between the earliest
+    /// and latest pinned configurations (or the model's reference pose).
+    pub initial_guess: Option<Vec<f64>>,
+}
+
+impl Problem {
+    /// A problem with unit effort weights, hard dynamics, the model's time step, the model's
+    /// control ranges as hard bounds, and no other terms.
+    pub fn new(model: Arc<Model>, horizon: usize) -> Self {
+        let nu = model.nu();
+        let control_bounds = if model.actuators.iter().any(|a| a.ctrlrange.is_some()) {
+            let range = |a: &crate::model::Actuator, i: usize| {
+                a.ctrlrange.map_or(
+                    if i == 0 {
+                        f64::NEG_INFINITY
+                    } else {
+                        f64::INFINITY
+                    },
+                    |r| r[i],
+                )
+            };
+            Some(ControlBounds {
+                lower: model.actuators.iter().map(|a| range(a, 0)).collect(),
+                upper: model.actuators.iter().map(|a| range(a, 1)).collect(),
+                enforcement: Enforcement::Hard,
+            })
+        } else {
+            None
+        };
+        Problem {
+            timestep: model.timestep,
+            model,
+            horizon,
+            dynamics: Enforcement::Hard,
+            effort: vec![1.0; nu],
+            pins: Vec::new(),
+            configuration_targets: Vec::new(),
+            velocity_targets: Vec::new(),
+            site_targets: Vec::new(),
+            control_bounds,
+            initial_guess: None,
+        }
+    }
+
+    pub fn with_pin(mut self, knot: usize, q: Vec<f64>) -> Self {
+        self.pins.push(Pin { knot, q });
+        self
+    }
+
+    pub fn with_timestep(mut self, h: f64) -> Self {
+        self.timestep = h;
+        self
+    }
+
+    pub fn with_effort(mut self, weights: Vec<f64>) -> Self {
+        self.effort = weights;
+        self
+    }
+
+    pub fn with_dynamics(mut self, dynamics: Enforcement) -> Self {
+        self.dynamics = dynamics;
+        self
+    }
+
+    pub fn with_configuration_target(
+        mut self,
+        knot: usize,
+        q: Vec<f64>,
+        weights: Vec<f64>,
+    ) -> Self {
+        self.configuration_targets.push(StateTarget {
+            knot,
+            target: q,
+            weights,
+        });
+        self
+    }
+
+    pub fn with_velocity_target(mut self, knot: usize, v: Vec<f64>, weights: Vec<f64>) -> Self {
+        self.velocity_targets.push(StateTarget {
+            knot,
+            target: v,
+            weights,
+        });
+        self
+    }
+
+    pub fn with_site_target(
+        mut self,
+        knot: usize,
+        site: usize,
+        pos: [f64; 3],
+        weight: f64,
+    ) -> Self {
+        self.site_targets.push(SiteTarget {
+            knot,
+            site,
+            pos,
+            weight,
+        });
+        self
+    }
+
+    pub fn with_control_bounds(mut self, bounds: Option<ControlBounds>) -> Self {
+        self.control_bounds = bounds;
+        self
+    }
+
+    pub fn with_initial_guess(mut self, q: Vec<f64>) -> Self {
+        self.initial_guess = Some(q);
+        self
+    }
+
+    pub fn nq(&self) -> usize {
+        self.model.nq()
+    }
+
+    /// Joint driven by each actuator, and for each joint the actuator driving it (if any).
+    pub fn actuation(&self) -> (Vec<usize>, Vec<Option<usize>>) {
+        let mut by_joint = vec![None; self.model.nv()];
+        for (k, a) in self.model.actuators.iter().enumerate() {
+            by_joint[a.joint] = Some(k);
+        }
+        (
+            self.model.actuators.iter().map(|a| a.joint).collect(),
+            by_joint,
+        )
+    }
+
+    /// Checks sizes, finiteness and knot ranges; every message names the field.
+    pub fn validate(&self) -> Result<(), ProblemError> {
+        let (nq, nu, t) = (self.nq(), self.model.nu(), self.horizon);
+        let finite = |field: &str, xs: &[f64]| -> Result<(), ProblemError> {
+            match xs.iter().position(|x| !x.is_finite()) {
+                Some(i) => Err(invalid(format!("{field}[{i}]"), "must be a finite number")),
+                None => Ok(()),
+            }
+        };
+        let length = |field: &str, xs: &[f64], n: usize| -> Result<(), ProblemError> {
+            if xs.len() != n {
+                return Err(invalid(
+                    field,
+                    format!("has {} numbers, expected {n}", xs.len()),
+                ));
+            }
+            finite(field, xs)
+        };
+        let knot = |field: &str, k: usize, lo: usize| -> Result<(), ProblemError> {
+            if k < lo || k > t {
+                return Err(invalid(field, format!("knot {k} is outside {lo}..={t}")));
+            }
+            Ok(())
+        };
+        if t < 2 {
+            return Err(invalid("horizon", format!("must be at least 2, got {t}")));
+        }
+        if !(self.timestep.is_finite() && self.timestep > 0.0) {
+            return Err(invalid(
+                "timestep",
+                format!("must be positive, got {}", self.timestep),
+            ));
+        }
+        let mut seen = vec![0usize; nq];
+        for a in &self.model.actuators {
+            seen[a.joint] += 1;
+            if a.gear == 0.0 {
+                return Err(invalid(
+                    format!("actuator '{}'", a.name),
+                    "has gear 0; the controls could not be recovered from the joint forces",
+                ));
+            }
+        }
+        if let Some(j) = seen.iter().position(|&c| c > 1) {
+            return Err(invalid(
+                format!("joint '{}'", self.model.joints[j].name),
+                "is driven by more than one motor; one motor per joint is supported",
+            ));
+        }
+        length("effort", &self.effort, nu)?;
+        if let Some(i) = self.effort.iter().position(|&w| w < 0.0) {
+            return Err(invalid(
+                format!("effort[{i}]"),
+                "weights must be non-negative",
+            ));
+        }
+        if let Enforcement::Soft(w) = self.dynamics {
+            if !(w.is_finite() && w > 0.0) {
+                return Err(invalid("dynamics.weight", "must be positive"));
+            }
+        }
+        for (i, p) in self.pins.iter().enumerate() {
+            knot(&format!("pins[{i}].knot"), p.knot, 0)?;
+            length(&format!("pins[{i}].q"), &p.q, nq)?;
+        }
+        for (name, targets, lo) in [
+            ("configuration_targets", &self.configuration_targets, 0),
+            ("velocity_targets", &self.velocity_targets, 1),
+        ] {
+            for (i, s) in targets.iter().enumerate() {
+                knot(&format!("{name}[{i}].knot"), s.knot, lo)?;
+                length(&format!("{name}[{i}].target"), &s.target, nq)?;
+                length(&format!("{name}[{i}].weights"), &s.weights, nq)?;
+            }
+        }
+        for (i, s) in self.site_targets.iter().enumerate() {
+            knot(&format!("site_targets[{i}].knot"), s.knot, 0)?;
+            if s.site >= self.model.sites.len() {
+                return Err(invalid(format!("site_targets[{i}].site"), "no such site"));
+            }
+            finite(&format!("site_targets[{i}].pos"), &s.pos)?;
+            finite(&format!("site_targets[{i}].weight"), &[s.weight])?;
+        }
+        if let Some(b) = &self.control_bounds {
+            if b.lower.len() != nu || b.upper.len() != nu {
+                return Err(invalid(
+                    "control_bounds",
+                    format!("need {nu} lower and upper values"),
+                ));
+            }
+            for k in 0..nu {
+                if b.lower[k].is_nan() || b.upper[k].is_nan() || b.lower[k] > b.upper[k] {
+                    return Err(invalid(
+                        format!("control_bounds[{k}]"),
+                        "need lower ≤ upper",
+                    ));
+                }
+            }
+        }
+        if let Some(g) = &self.initial_guess {
+            length("initial_guess", g, (t + 1) * nq)?;
+        }
+        Ok(())
+    }
+
+    /// The initial trajectory, (T+1) × nq, with pinned knots set to their pins.
+    pub fn initial_trajectory(&self) -> Vec<f64> {
+        let (nq, t) = (self.nq(), self.horizon);
+        let mut q = match &self.initial_guess {
+            Some(g) => g.clone(),
+            None => {
+                let reference: Vec<f64> = self.model.joints.iter().map(|j| j.reference).collect();
+                let first = self.pins.iter().min_by_key(|p| p.knot);
+                let last = self.pins.iter().max_by_key(|p| p.knot);
+                let (k0, q0) = first.map_or((0, &reference), |p| (p.knot, &p.q));
+                let (k1, q1) = last.map_or((t, &reference), |p| (p.knot, &p.q));
+                let mut q = vec![0.0; (t + 1) * nq];
+                for k in 0..=t {
+                    let s = if k1 > k0 {
+                        ((k as f64 - k0 as f64) / (k1 - k0) as f64).clamp(0.0, 1.0)
+                    } else {
+                        0.0
+                    };
+                    for i in 0..nq {
+                        q[k * nq + i] = q0[i] + s * (q1[i] - q0[i]);
+                    }
+                }
+                q
+            }
+        };
+        for p in &self.pins {
+            q[p.knot * nq..(p.knot + 1) * nq].copy_from_slice(&p.q);
+        }
+        q
+    }
+}

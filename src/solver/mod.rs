@@ -1,0 +1,455 @@
+//! Damped Gauss-Newton (Levenberg-Marquardt) with an augmented Lagrangian for hard constraints,
+//! over batches of independent instances.
+//!
+//! Each instance minimizes the merit Φ of [`crate::eval`] by Levenberg-Marquardt steps
+//!
+//! ```text
+//!     (H + μ diag(H)) δ = −g,     gain = (Φ(q) − Φ(q + δ)) / (−2 gᵀδ − δᵀ H δ)
+//! ```
+//!
+//! accepting when the gain ratio exceeds 1e-4 and updating μ by Nielsen's rule (Madsen, Nielsen &
+//! Tingleff, "Methods for non-linear least squares problems", 2004, §3.2). When a step predicts
+//! less than `inner_tolerance · (1 + Φ)` decrease, the inner problem is solved to that tolerance
+//! and the multipliers move, `λ ← λ + ρ c` (equalities) and `λ ← max(0, λ + ρ c)`
+//! (inequalities), with ρ growing tenfold whenever the violation fails to fall by 4×
+//! (Nocedal & Wright, *Numerical Optimization*, Alg. 17.4 / §17.4 for the PHR form). At a
+//! minimizer of Φ, `g = Jᵀr + Cᵀ(λ + ρc)`, the Lagrangian gradient with the updated multipliers.
+//!
+//! The batch runs in lockstep: every round evaluates the bands of all instances that need them
+//! in one [`Evaluator`] call (so a GPU can take them all at once), then factors and solves per
+//! instance in parallel, then evaluates all trial points in one call. Converged or failed
+//! instances drop out; a non-finite instance is marked and never touches the others.
+
+pub mod report;
+
+pub use report::{Solution, Status};
+
+use crate::eval::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
+use crate::linalg::FactorError;
+use crate::problem::Problem;
+use rayon::prelude::*;
+
+/// Solver settings; [`Settings::default`] reaches a violation ≤ 1e-8.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Gauss-Newton iterations (linear solves) per instance.
+    pub max_iterations: usize,
+    /// Largest hard-constraint violation accepted at convergence.
+    pub constraint_tolerance: f64,
+    /// Converged when a full step predicts less than this relative decrease of Φ.
+    pub optimality_tolerance: f64,
+    /// First inner (Gauss-Newton) tolerance on the predicted relative decrease.
+    pub inner_tolerance: f64,
+    /// Initial augmented-Lagrangian penalty ρ.
+    pub initial_penalty: f64,
+    /// Factor by which ρ grows when the violation does not fall enough.
+    pub penalty_growth: f64,
+    pub max_penalty: f64,
+    /// Initial Levenberg-Marquardt damping μ (relative to diag H).
+    pub initial_damping: f64,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings {
+            max_iterations: 500,
+            constraint_tolerance: 1e-8,
+            optimality_tolerance: 1e-13,
+            inner_tolerance: 1e-4,
+            initial_penalty: 100.0,
+            penalty_growth: 10.0,
+            max_penalty: 1e12,
+            initial_damping: 1e-4,
+        }
+    }
+}
+
+impl Settings {
+    /// Checks that every setting is in range; names the field otherwise.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = [
+            ("constraint_tolerance", self.constraint_tolerance),
+            ("optimality_tolerance", self.optimality_tolerance),
+            ("inner_tolerance", self.inner_tolerance),
+            ("initial_penalty", self.initial_penalty),
+            ("max_penalty", self.max_penalty),
+            ("initial_damping", self.initial_damping),
+        ];
+        for (name, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(format!("solver.{name} must be a positive number, got {x}"));
+            }
+        }
+        if !(self.penalty_growth.is_finite() && self.penalty_growth > 1.0) {
+            return Err(format!(
+                "solver.penalty_growth must exceed 1, got {}",
+                self.penalty_growth
+            ));
+        }
+        if self.max_iterations == 0 {
+            return Err("solver.max_iterations must be at least 1".into());
+        }
+        Ok(())
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Phase {
+    /// Needs a bands evaluation at q.
+    Evaluate,
+    /// Has bands; will compute a step (possibly again with a larger μ).
+    Step,
+    /// Has a trial point waiting for its merit.
+    Trial,
+    Done,
+}
+
+/// One instance's solver state.
+struct Instance {
+    problem: Problem,
+    layout: Layout,
+    q: Vec<f64>,
+    trial: Vec<f64>,
+    step: Vec<f64>,
+    hstep: Vec<f64>,
+    shift: Vec<f64>,
+    mult: Multipliers,
+    bands: Bands,
+    eval: Evaluation,
+    trial_eval: Evaluation,
+    /// Levenberg-Marquardt damping and its growth factor.
+    mu: f64,
+    nu: f64,
+    predicted: f64,
+    inner_tolerance: f64,
+    last_violation: f64,
+    iterations: usize,
+    outer_iterations: usize,
+    phase: Phase,
+    status: Status,
+}
+
+impl Instance {
+    fn new(problem: Problem, settings: &Settings) -> Self {
+        let layout = Layout::new(&problem);
+        let q = problem.initial_trajectory();
+        let n = layout.paired_variables();
+        Instance {
+            trial: q.clone(),
+            q,
+            step: vec![0.0; n],
+            hstep: vec![0.0; n],
+            shift: vec![0.0; n],
+            mult: Multipliers::new(&layout, settings.initial_penalty),
+            bands: Bands::new(&layout),
+            eval: Evaluation::default(),
+            trial_eval: Evaluation::default(),
+            mu: settings.initial_damping,
+            nu: 2.0,
+            predicted: 0.0,
+            inner_tolerance: settings.inner_tolerance,
+            last_violation: f64::INFINITY,
+            iterations: 0,
+            outer_iterations: 0,
+            phase: Phase::Evaluate,
+            status: Status::MaxIterations,
+            layout,
+            problem,
+        }
+    }
+
+    fn request(&mut self) -> Request<'_> {
+        let trial = self.phase == Phase::Trial;
+        Request {
+            problem: &self.problem,
+            layout: &self.layout,
+            q: if trial { &self.trial } else { &self.q },
+            multipliers: &self.mult,
+            bands: if trial { None } else { Some(&mut self.bands) },
+            out: if trial {
+                &mut self.trial_eval
+            } else {
+                &mut self.eval
+            },
+        }
+    }
+
+    fn finish(&mut self, status: Status) {
+        self.status = status;
+        self.phase = Phase::Done;
+    }
+
+    /// Moves the multipliers; returns false when the penalty cannot grow any more.
+    fn update_multipliers(&mut self, settings: &Settings) {
+        let per_knot = self.layout.constraints_per_knot();
+        let n_eq = if self.layout.hard_dynamics {
+            self.layout.unactuated.len()
+        } else {
+            0
+        };
+        let rho = self.mult.rho;
+        for (i, (l, c)) in self
+            .mult
+            .lambda
+            .iter_mut()
+            .zip(&self.eval.constraints)
+            .enumerate()
+        {
+            if i % per_knot.max(1) < n_eq {
+                *l += rho * c;
+            } else {
+                *l = (*l + rho * c).max(0.0);
+            }
+        }
+        if self.eval.violation > 0.25 * self.last_violation {
+            self.mult.rho = (rho * settings.penalty_growth).min(settings.max_penalty);
+        }
+        self.last_violation = self.eval.violation;
+        self.inner_tolerance = (self.inner_tolerance * 0.1).max(settings.optimality_tolerance);
+        self.outer_iterations += 1;
+        self.phase = Phase::Evaluate;
+    }
+
+    /// After a bands evaluation (or a rejected step): compute the next step, or move the
+    /// multipliers, or stop.
+    fn plan_step(&mut self, settings: &Settings) {
+        if !self.eval.merit.is_finite() || self.bands.gradient.iter().any(|g| !g.is_finite()) {
+            self.finish(Status::NonFinite);
+            return;
+        }
+        if self.iterations >= settings.max_iterations {
+            self.finish(Status::MaxIterations);
+            return;
+        }
+        self.iterations += 1;
+        let n = self.layout.variables();
+        // Marquardt scaling with a floor, so flat directions still get damped.
+        let h = &self.bands.hessian;
+        let bs = h.block_size();
+        let diag = |row: usize| h.diagonal(row / bs)[(row % bs, row % bs)];
+        let floor = (0..self.layout.paired_variables())
+            .map(diag)
+            .fold(0.0f64, f64::max)
+            * 1e-10;
+        for row in 0..self.layout.paired_variables() {
+            self.shift[row] = self.mu * diag(row).max(floor).max(1e-300);
+        }
+        loop {
+            match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
+                Ok(()) => break,
+                Err(FactorError::NonFinite { .. }) => {
+                    self.finish(Status::NonFinite);
+                    return;
+                }
+                Err(FactorError::NotPositiveDefinite { .. }) => {
+                    self.mu *= 10.0;
+                    for s in self.shift.iter_mut() {
+                        *s = (*s * 10.0).max(floor);
+                    }
+                    if self.mu > 1e20 {
+                        self.finish(Status::Stalled);
+                        return;
+                    }
+                }
+            }
+        }
+        self.step[..n]
+            .iter_mut()
+            .zip(&self.bands.gradient)
+            .for_each(|(s, g)| *s = -g);
+        self.step[n..].fill(0.0);
+        self.bands.hessian.solve_in_place(&mut self.step);
+        self.bands
+            .hessian
+            .multiply_into(&self.step, &mut self.hstep);
+        let g_step: f64 = self
+            .bands
+            .gradient
+            .iter()
+            .zip(&self.step)
+            .map(|(g, s)| g * s)
+            .sum();
+        let s_h_s: f64 = self
+            .step
+            .iter()
+            .zip(&self.hstep)
+            .map(|(s, hs)| s * hs)
+            .sum();
+        self.predicted = -2.0 * g_step - s_h_s;
+        let relative = self.predicted / (1.0 + self.eval.merit.abs());
+        let hard = self.layout.constraint_count() > 0;
+        let feasible = !hard || self.eval.violation <= settings.constraint_tolerance;
+        if relative <= settings.optimality_tolerance && self.mu <= settings.initial_damping {
+            if feasible {
+                self.finish(Status::Converged);
+            } else if self.mult.rho >= settings.max_penalty {
+                self.finish(Status::Stalled);
+            } else {
+                self.update_multipliers(settings);
+            }
+            return;
+        }
+        if hard && relative <= self.inner_tolerance && self.mu <= 1.0 {
+            if feasible && relative <= settings.optimality_tolerance {
+                self.finish(Status::Converged);
+            } else {
+                self.update_multipliers(settings);
+            }
+            return;
+        }
+        for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
+            *t = q + s;
+        }
+        self.phase = Phase::Trial;
+    }
+
+    /// After the trial merit: accept or reject (gain ratio) and adapt μ.
+    fn judge_trial(&mut self, settings: &Settings) {
+        let actual = self.eval.merit - self.trial_eval.merit;
+        let gain = actual / self.predicted;
+        if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > 1e-4 {
+            std::mem::swap(&mut self.q, &mut self.trial);
+            let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
+            self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
+            self.nu = 2.0;
+            self.phase = Phase::Evaluate;
+        } else {
+            self.mu *= self.nu;
+            self.nu *= 2.0;
+            if self.mu > 1e16 {
+                // No descent even for tiny steps: as good as it gets at this tolerance.
+                let feasible = self.eval.violation <= settings.constraint_tolerance;
+                self.finish(if feasible {
+                    Status::Converged
+                } else {
+                    Status::Stalled
+                });
+                return;
+            }
+            self.phase = Phase::Step;
+        }
+    }
+
+    fn into_solution(self) -> Solution {
+        Solution::from_trajectory(
+            &self.problem,
+            self.q,
+            self.status,
+            self.iterations,
+            self.outer_iterations,
+        )
+    }
+}
+
+/// Solves one instance on the CPU with default settings.
+///
+/// # Example
+///
+/// ```
+/// use dircol::model::mjcf;
+/// use dircol::problem::Problem;
+///
+/// // A unit point mass in the x-z plane, held still against gravity for 1 s.
+/// let xml = r#"<mujoco><option timestep="0.02"/><worldbody><body>
+///     <joint name="x" type="slide" axis="1 0 0"/><joint name="z" type="slide" axis="0 0 1"/>
+///     <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+///   </body></worldbody>
+///   <actuator><motor joint="x"/><motor joint="z"/></actuator></mujoco>"#;
+/// let model = mjcf::parse(xml).unwrap();
+/// let problem = Problem::new(model.into(), 50)
+///     .with_pin(0, vec![0.0, 1.0])
+///     .with_pin(1, vec![0.0, 1.0])
+///     .with_pin(50, vec![0.0, 1.0]);
+/// let solution = dircol::solver::solve(&problem);
+/// assert!(solution.converged);
+/// // Holding still takes exactly the weight: u_z = 9.81 N.
+/// assert!((solution.u[10 * 2 + 1] - 9.81).abs() < 1e-6);
+/// ```
+pub fn solve(problem: &Problem) -> Solution {
+    let evaluator = crate::eval::CpuEvaluator;
+    solve_batch(
+        std::slice::from_ref(problem),
+        &Settings::default(),
+        &evaluator,
+        None,
+    )
+    .pop()
+    .expect("one problem gives one solution")
+}
+
+/// Progress callback: (finished instances, total instances).
+pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
+
+/// Solves a batch of independent instances in lockstep rounds. Invalid instances come back with
+/// [`Status::Invalid`] and are not run; the others never see them.
+pub fn solve_batch(
+    problems: &[Problem],
+    settings: &Settings,
+    evaluator: &dyn Evaluator,
+    progress: Option<Progress<'_>>,
+) -> Vec<Solution> {
+    let mut invalid: Vec<Option<String>> = problems
+        .iter()
+        .map(|p| p.validate().err().map(|e| e.to_string()))
+        .collect();
+    if let Err(e) = settings.validate() {
+        invalid.iter_mut().for_each(|slot| *slot = Some(e.clone()));
+    }
+    let mut instances: Vec<Instance> = problems
+        .iter()
+        .zip(&invalid)
+        .filter(|(_, bad)| bad.is_none())
+        .map(|(p, _)| Instance::new(p.clone(), settings))
+        .collect();
+    let total = problems.len();
+    loop {
+        let mut requests: Vec<Request<'_>> = instances
+            .iter_mut()
+            .filter(|s| s.phase == Phase::Evaluate)
+            .map(Instance::request)
+            .collect();
+        if !requests.is_empty() {
+            evaluator.evaluate(&mut requests);
+        }
+        drop(requests);
+        instances.par_iter_mut().for_each(|s| {
+            if matches!(s.phase, Phase::Evaluate | Phase::Step) {
+                s.plan_step(settings);
+            }
+        });
+        let mut requests: Vec<Request<'_>> = instances
+            .iter_mut()
+            .filter(|s| s.phase == Phase::Trial)
+            .map(Instance::request)
+            .collect();
+        if !requests.is_empty() {
+            evaluator.evaluate(&mut requests);
+        }
+        drop(requests);
+        instances.par_iter_mut().for_each(|s| {
+            if s.phase == Phase::Trial {
+                s.judge_trial(settings);
+            }
+        });
+        let done = instances.iter().filter(|s| s.phase == Phase::Done).count();
+        if let Some(report) = progress {
+            report(done + invalid.iter().filter(|b| b.is_some()).count(), total);
+        }
+        if done == instances.len() {
+            break;
+        }
+    }
+    let mut solved = instances
+        .into_par_iter()
+        .map(Instance::into_solution)
+        .collect::<Vec<_>>()
+        .into_iter();
+    invalid
+        .into_iter()
+        .zip(problems)
+        .map(|(bad, p)| match bad {
+            Some(message) => Solution::invalid(p, message),
+            None => solved.next().expect("one solution per valid problem"),
+        })
+        .collect()
+}

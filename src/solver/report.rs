@@ -1,0 +1,118 @@
+//! What a solve returns: trajectory, controls, forces, cost, violation, status.
+
+use crate::eval::cpu::{evaluate_instance, knot_forces, Scratch};
+use crate::eval::{Evaluation, Layout, Multipliers};
+use crate::problem::Problem;
+
+/// How an instance ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Status {
+    /// Constraint violation and predicted decrease both below tolerance.
+    Converged,
+    /// Ran out of iterations.
+    MaxIterations,
+    /// No further progress possible before meeting the tolerances.
+    Stalled,
+    /// A residual or Jacobian became NaN or infinite.
+    NonFinite,
+    /// The problem was rejected before solving.
+    Invalid(String),
+}
+
+impl Status {
+    /// The string written to RESULT.json.
+    pub fn as_str(&self) -> String {
+        match self {
+            Status::Converged => "converged".into(),
+            Status::MaxIterations => "max_iterations".into(),
+            Status::Stalled => "stalled".into(),
+            Status::NonFinite => "non_finite".into(),
+            Status::Invalid(m) => format!("invalid: {m}"),
+        }
+    }
+}
+
+/// The result of one instance.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Solution {
+    /// Configurations, (T+1) × nq row-major.
+    pub q: Vec<f64>,
+    /// Controls at knots 1..T-1, (T−1) × nu row-major.
+    pub u: Vec<f64>,
+    /// Generalized forces at knots 1..T-1, (T−1) × nv row-major.
+    pub tau: Vec<f64>,
+    /// Σ of the soft cost terms.
+    pub cost: f64,
+    /// Largest hard-constraint violation.
+    pub constraint_violation: f64,
+    /// Gauss-Newton iterations (linear solves).
+    pub iterations: usize,
+    /// Multiplier updates.
+    pub outer_iterations: usize,
+    pub converged: bool,
+    pub status: Status,
+}
+
+impl Solution {
+    pub(crate) fn from_trajectory(
+        problem: &Problem,
+        q: Vec<f64>,
+        status: Status,
+        iterations: usize,
+        outer_iterations: usize,
+    ) -> Self {
+        let layout = Layout::new(problem);
+        let mut eval = Evaluation::default();
+        let mut scratch = Scratch::new(problem);
+        evaluate_instance(
+            problem,
+            &layout,
+            &q,
+            &Multipliers::new(&layout, 1.0),
+            None,
+            &mut eval,
+            &mut scratch,
+        );
+        let tau = knot_forces(problem, &q);
+        let nv = problem.model.nv();
+        let u = tau
+            .chunks(nv)
+            .flat_map(|tau_t| {
+                layout
+                    .actuated_joint
+                    .iter()
+                    .zip(&layout.gear)
+                    .map(move |(&j, g)| tau_t[j] / g)
+            })
+            .collect();
+        let status = match status {
+            Status::Converged if !eval.cost.is_finite() => Status::NonFinite,
+            s => s,
+        };
+        Solution {
+            q,
+            u,
+            tau,
+            cost: eval.cost,
+            constraint_violation: eval.violation,
+            iterations,
+            outer_iterations,
+            converged: status == Status::Converged,
+            status,
+        }
+    }
+
+    pub(crate) fn invalid(problem: &Problem, message: String) -> Self {
+        Solution {
+            q: Vec::new(),
+            u: Vec::new(),
+            tau: Vec::new(),
+            cost: f64::NAN,
+            constraint_violation: f64::NAN,
+            iterations: 0,
+            outer_iterations: 0,
+            converged: false,
+            status: Status::Invalid(format!("{} (horizon {})", message, problem.horizon)),
+        }
+    }
+}
