@@ -74,9 +74,8 @@ fn robot(body: &str) -> String {
 }
 
 fn joint(name: &str, kind: &str, parent: &str, child: &str, extra: &str) -> String {
-    format!(
-        "<joint name=\"{name}\" type=\"{kind}\"><parent link=\"{parent}\"/><child link=\"{child}\"/>{extra}</joint>\n"
-    )
+    let ends = format!(r#"<parent link="{parent}"/><child link="{child}"/>"#);
+    format!(r#"<joint name="{name}" type="{kind}">{ends}{extra}</joint>"#) + "\n"
 }
 
 fn links(names: &[&str]) -> String {
@@ -220,12 +219,22 @@ fn rpy_is_fixed_axis_roll_pitch_yaw() {
     let (roll, pitch, yaw) = (0.3, -0.7, 1.1);
     let inertia = [[0.3, 0.01, -0.02], [0.01, 0.4, 0.03], [-0.02, 0.03, 0.5]];
     let text = robot(&format!(
-        "{}<link name=\"b\"><inertial><origin xyz=\"0.1 0.2 0.3\" rpy=\"{roll} {pitch} {yaw}\"/><mass value=\"2\"/>\
-         <inertia ixx=\"0.3\" ixy=\"0.01\" ixz=\"-0.02\" iyy=\"0.4\" iyz=\"0.03\" izz=\"0.5\"/></inertial></link>\n{}",
+        r#"{}<link name="b"><inertial>
+             <origin xyz="0.1 0.2 0.3" rpy="{roll} {pitch} {yaw}"/><mass value="2"/>
+             <inertia ixx="0.3" ixy="0.01" ixz="-0.02" iyy="0.4" iyz="0.03" izz="0.5"/>
+           </inertial></link>
+           {}"#,
         links(&["a"]),
-        joint("j", "revolute", "a", "b", &format!(
-            "<origin xyz=\"1 -2 3\" rpy=\"{roll} {pitch} {yaw}\"/><axis xyz=\"1 1 0\"/><limit lower=\"-1\" upper=\"1\" velocity=\"1\"/>"
-        )),
+        joint(
+            "j",
+            "revolute",
+            "a",
+            "b",
+            &format!(
+                r#"<origin xyz="1 -2 3" rpy="{roll} {pitch} {yaw}"/><axis xyz="1 1 0"/>
+               <limit lower="-1" upper="1" velocity="1"/>"#
+            )
+        ),
     ));
     let m = urdf::parse(&text).unwrap();
     let r = rpy_matrix(roll, pitch, yaw);
@@ -290,6 +299,21 @@ fn quat_xyzw_is_exact_near_gimbal_lock() {
     // The same quaternion in a URDF 1.0 file would be silently dropped by urdf-rs.
     let old = text.replace(" version=\"1.1\"", "");
     assert_error(&old, &["quat_xyzw", "version", "joint 'j'"]);
+}
+
+#[test]
+fn axes_are_normalized_without_overflow() {
+    let h = std::f64::consts::FRAC_1_SQRT_2;
+    for (xyz, expected) in [
+        ("0 1e-200 0", [0.0, 1.0, 0.0]),
+        ("1e300 -1e300 0", [h, -h, 0.0]),
+        ("0 0 -1e-320", [0.0, 0.0, -1.0]),
+    ] {
+        let extra = format!(r#"<axis xyz="{xyz}"/>"#);
+        let text = robot(&(links(&["a", "b"]) + &joint("j", "continuous", "a", "b", &extra)));
+        let m = urdf::parse(&text).unwrap();
+        assert_vec(m.joints[0].axis, expected, 1e-15, xyz);
+    }
 }
 
 #[test]
@@ -621,19 +645,31 @@ fn bad_numbers_are_invalid_and_named() {
     };
     let ok_inertia = "<inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"1\"/>";
     let cases: &[(String, &[&str])] = &[
-        (format!("<mass value=\"nan\"/>{ok_inertia}"), &["link 'a'", "'value'"]),
-        (format!("<mass value=\"-1\"/>{ok_inertia}"), &["link 'a'", "negative"]),
-        (ok_inertia.to_string(), &["link 'a'", "missing <mass>"]),
-        ("<mass value=\"1\"/>".to_string(), &["link 'a'", "missing <inertia>"]),
         (
-            "<mass value=\"1\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" iyz=\"0\" izz=\"3\"/>".to_string(),
+            format!("<mass value=\"nan\"/>{ok_inertia}"),
+            &["link 'a'", "'value'"],
+        ),
+        (
+            format!("<mass value=\"-1\"/>{ok_inertia}"),
+            &["link 'a'", "negative"],
+        ),
+        (ok_inertia.to_string(), &["link 'a'", "missing <mass>"]),
+        (
+            "<mass value=\"1\"/>".to_string(),
+            &["link 'a'", "missing <inertia>"],
+        ),
+        (
+            r#"<mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/>"#.into(),
             &["link 'a'", "triangle inequality"],
         ),
         (
-            "<mass value=\"1\"/><inertia ixx=\"1\" ixy=\"0\" ixz=\"0\" iyy=\"1\" izz=\"1\"/>".to_string(),
+            r#"<mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" izz="1"/>"#.into(),
             &["link 'a'", "missing attribute 'iyz'"],
         ),
-        (format!("<origin xyz=\"0 0 1e400\"/><mass value=\"1\"/>{ok_inertia}"), &["link 'a'", "1e400"]),
+        (
+            format!(r#"<origin xyz="0 0 1e400"/><mass value="1"/>{ok_inertia}"#),
+            &["link 'a'", "1e400"],
+        ),
     ];
     for (body, parts) in cases {
         let e = assert_error(&inertial(body), parts);
@@ -720,11 +756,22 @@ proptest! {
     #[test]
     fn numbers_in_attributes_never_panic(value in prop_oneof![
         "-?[0-9]{0,3}(\\.[0-9]{0,3})?([eE][+-]?[0-9]{1,3})?",
-        Just("nan".to_string()), Just("-inf".to_string()), Just("".to_string()), Just("1 2".to_string()),
-    ], slot in 0usize..9) {
+        Just("nan".to_string()),
+        Just("-inf".to_string()),
+        Just("".to_string()),
+        Just("1 2".to_string()),
+    ], slot in 0usize..10) {
         let template = std::fs::read_to_string(data("pendulum2.urdf")).unwrap();
-        let targets = ["\"0.0833\"", "\"-3\"", "\"10\"", "\"0.1\"", "\"1\"", "\"2\"", "\"0.002\"", "\"5\"", "\"0.001\""];
-        let text = template.replacen(targets[slot], &format!("\"{value}\""), 1);
+        let targets = [
+            "\"0.0833\"", "\"-3\"", "\"10\"", "\"0.1\"", "\"1\"",
+            "\"2\"", "\"0.002\"", "\"5\"", "\"0.001\"",
+        ];
+        let text = if slot < targets.len() {
+            template.replacen(targets[slot], &format!("\"{value}\""), 1)
+        } else {
+            // Axes far from unit length are normalized without over- or underflow.
+            template.replacen("xyz=\"0 2 0\"", &format!("xyz=\"{value} {value} 0\""), 1)
+        };
         if let Ok(m) = urdf::parse(&text) {
             for b in &m.bodies {
                 prop_assert!(b.mass.is_finite() && b.mass >= 0.0);

@@ -31,6 +31,14 @@ pub struct Scratch {
     /// The 3nv × 3nv window of JᵀJ and its 3nv gradient.
     hw: Vec<f64>,
     gw: Vec<f64>,
+    /// Second-order terms: W_j = Σ r ∂r/∂tau_j, derivatives at perturbed points, and the
+    /// (q, v, a) and knot-window Hessians of Wᵀtau.
+    weights: Vec<f64>,
+    d2: Derivatives,
+    perturbed: Vec<f64>,
+    hqva: Vec<f64>,
+    g0: Vec<f64>,
+    g1: Vec<f64>,
 }
 
 impl Scratch {
@@ -48,6 +56,12 @@ impl Scratch {
             site_jac: vec![0.0; 3 * nv],
             hw: vec![0.0; 9 * nv * nv],
             gw: vec![0.0; 3 * nv],
+            weights: vec![0.0; nv],
+            d2: Derivatives::new(nv),
+            perturbed: vec![0.0; nv],
+            hqva: vec![0.0; 9 * nv * nv],
+            g0: vec![0.0; 3 * nv],
+            g1: vec![0.0; 3 * nv],
         }
     }
 }
@@ -92,6 +106,7 @@ pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
 #[inline]
 fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64, j: usize) {
     s.r[row] = value;
+    s.weights[j] += value * coef;
     let src = &s.dtau[j * width..(j + 1) * width];
     for (dst, &x) in s.jac[row * width..(row + 1) * width].iter_mut().zip(src) {
         *dst = coef * x;
@@ -151,6 +166,85 @@ fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
     }
 }
 
+/// Adds the second-order term Σ_j W_j ∇²tau_j (knot window t−1, t, t+1) to `hw`, the part of
+/// the Hessian of Σ r² that Gauss-Newton drops (residual curvature and, for the constraint rows,
+/// the multiplier term λ̃ᵀ∇²c). ∇² over (q, v, a) comes from forward differences of the analytic
+/// gradient Gᵀ = [Dqᵀ W, Dvᵀ W, Mᵀ W] in q and v (a enters tau linearly, so its column follows by
+/// symmetry and ∂²/∂a² = 0); the chain rule through v = (q_t − q_{t−1})/h and
+/// a = (q_{t+1} − 2q_t + q_{t−1})/h² gives the knot window `Pᵀ ∇² P`.
+fn add_second_order(model: &crate::model::Model, s: &mut Scratch, q_t: &[f64], v: &[f64], a: &[f64], h: f64) {
+    let n = q_t.len();
+    let w3 = 3 * n;
+    let gradient = |d: &Derivatives, weights: &[f64], out: &mut [f64]| {
+        for k in 0..n {
+            let (mut gq, mut gv, mut ga) = (0.0, 0.0, 0.0);
+            for j in 0..n {
+                gq += d.dtau_dq[j * n + k] * weights[j];
+                gv += d.dtau_dv[j * n + k] * weights[j];
+                ga += d.mass_matrix[j * n + k] * weights[j];
+            }
+            out[k] = gq;
+            out[n + k] = gv;
+            out[2 * n + k] = ga;
+        }
+    };
+    gradient(&s.d, &s.weights, &mut s.g0);
+    s.hqva.fill(0.0);
+    for col in 0..2 * n {
+        let (which, k) = (col / n, col % n);
+        let base = if which == 0 { q_t[k] } else { v[k] };
+        let eps = 1e-7 * base.abs().max(1.0);
+        s.perturbed.copy_from_slice(if which == 0 { q_t } else { v });
+        s.perturbed[k] = base + eps;
+        let eps = s.perturbed[k] - base;
+        if which == 0 {
+            inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
+        } else {
+            inverse_dynamics_derivatives(model, &mut s.ws, q_t, &s.perturbed, a, &mut s.d2);
+        }
+        gradient(&s.d2, &s.weights, &mut s.g1);
+        for row in 0..w3 {
+            s.hqva[row * w3 + col] = (s.g1[row] - s.g0[row]) / eps;
+        }
+    }
+    // Symmetrize the (q, v) block; the a column mirrors the a row; ∂²/∂a² = 0.
+    for i in 0..2 * n {
+        for j in 0..i {
+            let m = 0.5 * (s.hqva[i * w3 + j] + s.hqva[j * w3 + i]);
+            s.hqva[i * w3 + j] = m;
+            s.hqva[j * w3 + i] = m;
+        }
+        for k in 0..n {
+            s.hqva[i * w3 + 2 * n + k] = s.hqva[(2 * n + k) * w3 + i];
+        }
+    }
+    // P maps the knot window (q_{t−1}, q_t, q_{t+1}) to (q, v, a), per coordinate:
+    // q = q_t, v = (q_t − q_{t−1})/h, a = (q_{t+1} − 2 q_t + q_{t−1})/h².
+    let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
+    let p = [[0.0, 1.0, 0.0], [-ih, ih, 0.0], [ih2, -2.0 * ih2, ih2]];
+    // hknots[(a·n+i), (b·n+j)] = Σ_{x,y} p[x][a] hqva[(x n + i), (y n + j)] p[y][b].
+    for ka in 0..3 {
+        for kb in 0..=ka {
+            for i in 0..n {
+                for j in 0..n {
+                    let mut acc = 0.0;
+                    for x in 0..3 {
+                        if p[x][ka] == 0.0 {
+                            continue;
+                        }
+                        for y in 0..3 {
+                            if p[y][kb] != 0.0 {
+                                acc += p[x][ka] * s.hqva[(x * n + i) * w3 + y * n + j] * p[y][kb];
+                            }
+                        }
+                    }
+                    s.hw[(ka * n + i) * w3 + kb * n + j] += acc;
+                }
+            }
+        }
+    }
+}
+
 /// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands.
 pub fn evaluate_instance(
     problem: &Problem,
@@ -158,6 +252,7 @@ pub fn evaluate_instance(
     q: &[f64],
     mult: &Multipliers,
     mut bands: Option<&mut Bands>,
+    second_order: bool,
     out: &mut Evaluation,
     s: &mut Scratch,
 ) {
@@ -197,6 +292,7 @@ pub fn evaluate_instance(
             inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
         }
         let mut rows = 0;
+        s.weights.fill(0.0);
         // Effort: sqrt(h R_k) u_k with u_k = tau_j / gear_k.
         for k in 0..layout.nu {
             let j = layout.actuated_joint[k];
@@ -240,7 +336,7 @@ pub fn evaluate_instance(
             }
         }
         // Control bounds: upper u − hi ≤ 0, lower lo − u ≤ 0.
-        if let Some(b) = bounds {
+        if let Some(b) = bounds.filter(|b| mult.bounds_active || b.enforcement != Enforcement::Hard) {
             for k in 0..layout.nu {
                 let j = layout.actuated_joint[k];
                 let u = s.tau[j] / layout.gear[k];
@@ -290,6 +386,9 @@ pub fn evaluate_instance(
         }
         if let Some(b) = bands.as_deref_mut() {
             normal_equations(s, rows, width);
+            if second_order && s.weights.iter().any(|&w| w != 0.0) {
+                add_second_order(model, s, q_t, &v, &a, h);
+            }
             scatter(layout, b, t - 1, 3, &s.hw, &s.gw);
         }
     }
@@ -450,6 +549,7 @@ impl Evaluator for CpuEvaluator {
                     req.q,
                     req.multipliers,
                     req.bands.as_deref_mut(),
+                    req.second_order,
                     req.out,
                     scratch,
                 );

@@ -28,6 +28,11 @@ pub struct Multipliers {
     pub lambda: Vec<f64>,
     /// Penalty ρ.
     pub rho: f64,
+    /// Whether the hard bound rows take part yet. The solver starts without them and adds them
+    /// once the first inner problem is solved: a dynamically consistent trajectory first, then
+    /// the bounds (continuation; starting with both from a straight-line guess, whose controls are
+    /// far outside any bound, stalls in an infeasible valley).
+    pub bounds_active: bool,
 }
 
 impl Multipliers {
@@ -35,6 +40,7 @@ impl Multipliers {
         Multipliers {
             lambda: vec![0.0; layout.constraint_count()],
             rho,
+            bounds_active: true,
         }
     }
 }
@@ -76,6 +82,8 @@ pub struct Request<'a> {
     pub multipliers: &'a Multipliers,
     /// Bands to fill, or `None` for the merit only (trial points).
     pub bands: Option<&'a mut Bands>,
+    /// Add the second-order terms Σ r ∇²r to H (a Newton rather than Gauss-Newton Hessian).
+    pub second_order: bool,
     pub out: &'a mut Evaluation,
 }
 

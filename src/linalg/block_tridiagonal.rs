@@ -12,40 +12,15 @@ use faer::linalg::triangular_solve::{
 use faer::reborrow::{Reborrow, ReborrowMut};
 use faer::{Accum, Mat, MatMut, MatRef, Par};
 
-use super::small_blocks;
-
-/// Calls `$self.$method::<N>(args)` with `N` the block size `$n` as a constant when it is small,
-/// so that the small-block loops are unrolled for it, and with `N = 0` (run-time size) otherwise.
-macro_rules! for_block_size {
-    ($n:expr, $self:ident.$method:ident($($arg:expr),*)) => {
-        match $n {
-            1 => $self.$method::<1>($($arg),*),
-            2 => $self.$method::<2>($($arg),*),
-            3 => $self.$method::<3>($($arg),*),
-            4 => $self.$method::<4>($($arg),*),
-            5 => $self.$method::<5>($($arg),*),
-            6 => $self.$method::<6>($($arg),*),
-            7 => $self.$method::<7>($($arg),*),
-            8 => $self.$method::<8>($($arg),*),
-            9 => $self.$method::<9>($($arg),*),
-            10 => $self.$method::<10>($($arg),*),
-            11 => $self.$method::<11>($($arg),*),
-            12 => $self.$method::<12>($($arg),*),
-            13 => $self.$method::<13>($($arg),*),
-            14 => $self.$method::<14>($($arg),*),
-            15 => $self.$method::<15>($($arg),*),
-            16 => $self.$method::<16>($($arg),*),
-            _ => $self.$method::<0>($($arg),*),
-        }
-    };
-}
+use super::small_blocks::{self, for_block_size};
 
 /// Why a factorization failed. The assembled blocks are untouched, so the caller can retry with a
 /// larger shift.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 pub enum FactorError {
-    /// The pivot block `D_block (+ shift) − C_{block−1} C_{block−1}ᵀ` has a non-positive (or NaN) pivot in its row
-    /// `pivot`: the matrix is not positive definite, or is only barely so at this shift.
+    /// The eliminated block `D_block (+ shift) − C_{block−1} C_{block−1}ᵀ` has a non-positive (or
+    /// NaN) pivot in its row `pivot`: the matrix is not positive definite, or is only barely so
+    /// at this shift.
     #[error("block {block} is not positive definite (pivot {pivot} of the eliminated block)")]
     NotPositiveDefinite { block: usize, pivot: usize },
     /// An entry of the assembled block at block position (`block_row`, `block_col`) or of the
@@ -65,8 +40,10 @@ pub enum Kernel {
 }
 
 impl Kernel {
-    /// Largest block size for which [`Kernel::for_block_size`] picks [`Kernel::SmallBlocks`],
-    /// from `benches/block_tridiagonal.rs`.
+    /// Largest block size for which [`Kernel::for_block_size`] picks [`Kernel::SmallBlocks`].
+    /// From `benches/block_tridiagonal.rs` (factor + solve, N = 100, 2-core x86-64 without
+    /// `target-cpu=native`): the loops are 2.5–3.5× faster than faer at n ≤ 10, about even at
+    /// n = 12–14, and faer (which dispatches to AVX2/FMA at run time) wins from n = 16 on.
     pub const SMALL_BLOCK_LIMIT: usize = 14;
 
     /// The faster kernel for blocks of size `n` (measured, see [`Self::SMALL_BLOCK_LIMIT`]).
@@ -186,6 +163,7 @@ impl BlockTridiagonal {
         self.n_blocks * self.block_size
     }
 
+    /// The kernel [`factor`](Self::factor) and the solves use.
     pub fn kernel(&self) -> Kernel {
         self.kernel
     }
@@ -261,6 +239,24 @@ impl BlockTridiagonal {
 
     /// Factors `A + λ I` (Levenberg–Marquardt damping) without changing the assembled blocks, so
     /// a failed or rejected step can retry with a larger `λ`.
+    ///
+    /// # Example
+    ///
+    /// ```
+    /// use dircol::linalg::{BlockTridiagonal, FactorError};
+    ///
+    /// // [1 2; 2 1] is indefinite (eigenvalues 3 and −1): damping must exceed 1.
+    /// let mut a = BlockTridiagonal::new(2, 1);
+    /// a.diagonal_mut(0)[(0, 0)] = 1.0;
+    /// a.diagonal_mut(1)[(0, 0)] = 1.0;
+    /// a.sub_diagonal_mut(0)[(0, 0)] = 2.0;
+    /// let mut lambda = 0.375;
+    /// while let Err(FactorError::NotPositiveDefinite { .. }) = a.factor_shifted(lambda) {
+    ///     lambda *= 2.0;
+    /// }
+    /// assert_eq!(lambda, 1.5);
+    /// assert_eq!(a.to_dense()[(0, 0)], 1.0, "the assembled matrix is unchanged");
+    /// ```
     pub fn factor_shifted(&mut self, lambda: f64) -> Result<(), FactorError> {
         self.factor_with(Shift::Uniform(lambda))
     }

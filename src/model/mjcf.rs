@@ -142,9 +142,8 @@ pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
         defaults.read_top_level(*section)?;
     }
     let mut tree = Tree::new(&compiler, &flags, &defaults);
-    for section in named("worldbody") {
-        tree.world(*section)?;
-    }
+    let worlds: Vec<Node> = named("worldbody").copied().collect();
+    tree.world(&worlds)?;
     tree.check_moving_bodies()?;
     let mut actuators = Vec::new();
     for section in named("actuator") {

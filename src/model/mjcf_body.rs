@@ -6,45 +6,16 @@ use std::collections::HashSet;
 use glam::{DMat3, DQuat, DVec3};
 use roxmltree::Node;
 
-use super::inertia::{self, MassProperties, Shape};
 use super::mjcf::{Compiler, Flags, InertiaFromGeom};
 use super::mjcf_attrs::{elements, invalid, line_of, tag, unsupported, Attrs, Count, Result};
 use super::mjcf_defaults::{Class, Defaults, MAX_DEPTH};
+use super::mjcf_mass::{self, body_mass, geom_mass, GeomMass};
 use super::mjcf_schema::{self as schema, with_name_and_class};
 use super::orientation::{unit, z_to_quat};
 use super::{Body, Joint, JointKind, ModelError, Site};
 
-/// MuJoCo's `mjEPS` and `mjMINVAL`.
-const EPS: f64 = 1e-14;
+/// MuJoCo's `mjMINVAL`: the least mass and inertia of a moving body.
 const MINVAL: f64 = 1e-15;
-
-/// Relative slack for the inertia triangle inequality, for round-off in rotated inertias.
-const TRIANGLE_TOLERANCE: f64 = 1e-12;
-
-/// Mass, centre of mass and inertia of a body in its frame, with the principal moments.
-#[derive(Clone, Copy, Debug)]
-struct Inertial {
-    mass: f64,
-    com: DVec3,
-    inertia: DMat3,
-    principal: [f64; 3],
-}
-
-const NO_MASS: Inertial = Inertial {
-    mass: 0.0,
-    com: DVec3::ZERO,
-    inertia: DMat3::ZERO,
-    principal: [0.0; 3],
-};
-
-/// One geom's share of its body's mass, in the body frame.
-#[derive(Clone, Copy, Debug)]
-struct GeomMass {
-    mass: f64,
-    pos: DVec3,
-    quat: DQuat,
-    principal: DVec3,
-}
 
 /// Where a geom sits, which decides what its mass means.
 #[derive(Clone, Copy, Debug)]
@@ -96,53 +67,67 @@ impl<'a> Tree<'a> {
         }
     }
 
-    /// Read one `<worldbody>`.
-    pub fn world(&mut self, node: Node) -> Result<()> {
-        if let Some(attr) = node.attributes().next() {
-            let line = node.document().text_pos_at(attr.range().start).row;
-            return Err(invalid(
-                "worldbody",
-                Some(attr.name()),
-                line,
-                "the world body cannot have attributes",
-            ));
-        }
+    /// Read the `<worldbody>` sections, which MuJoCo merges into one world body: its sites
+    /// (and geoms) first, then the bodies.
+    pub fn world(&mut self, sections: &[Node]) -> Result<()> {
         let world = GeomRole {
             from_geoms: false,
             moving: false,
         };
-        for child in elements(node) {
-            match tag(child)? {
-                "body" => self.body(child, None, "main", 1, false)?,
-                "geom" => {
-                    self.geom(child, "main", world)?;
+        for section in sections {
+            if let Some(attr) = section.attributes().next() {
+                let line = section.document().text_pos_at(attr.range().start).row;
+                let message = "the world body cannot have attributes";
+                return Err(invalid("worldbody", Some(attr.name()), line, message));
+            }
+            for child in elements(*section) {
+                match tag(child)? {
+                    "geom" => {
+                        self.geom(child, "main", world)?;
+                    }
+                    "site" => self.site(child, None, "main")?,
+                    "body" | "camera" | "light" => {}
+                    name @ ("joint" | "freejoint" | "inertial") => {
+                        let message = format!("the world body cannot have a <{name}>");
+                        return Err(invalid(name, None, line_of(child), message));
+                    }
+                    other => return Err(refuse_element(child, other)),
                 }
-                "site" => self.site(child, None, "main")?,
-                "camera" | "light" => {}
-                name @ ("joint" | "freejoint" | "inertial") => {
-                    let message = format!("the world body cannot have a <{name}>");
-                    return Err(invalid(name, None, line_of(child), message));
-                }
-                other => return Err(refuse_element(child, other)),
+            }
+        }
+        for section in sections {
+            for child in elements(*section).filter(|c| c.tag_name().name() == "body") {
+                self.body(child, None, "main", 1, false)?;
             }
         }
         Ok(())
     }
 
     /// Refuse a body whose joints move nothing: MuJoCo needs mass and inertia above
-    /// `mjMINVAL` in every moving body, or in a child welded to it.
+    /// `mjMINVAL` in every moving body, or in a body welded to it (a descendant reached
+    /// through bodies without joints).
     pub fn check_moving_bodies(&self) -> Result<()> {
-        let too_light = |i: usize| {
-            self.bodies[i].mass < MINVAL || self.principal[i].iter().any(|p| *p < MINVAL)
+        let carries = |i: usize| {
+            self.bodies[i].mass >= MINVAL && self.principal[i].iter().all(|p| *p >= MINVAL)
         };
+        // The moving body each body is welded to (itself if it has joints), None for the world.
+        let mut anchor: Vec<Option<usize>> = Vec::with_capacity(self.bodies.len());
         for (i, body) in self.bodies.iter().enumerate() {
-            if body.joints.is_empty() || !too_light(i) {
-                continue;
-            }
-            let welded_child_carries = self.bodies.iter().enumerate().any(|(j, child)| {
-                child.parent == Some(i) && child.joints.is_empty() && !too_light(j)
+            let welded_to = body.parent.and_then(|p| anchor[p]);
+            anchor.push(if body.joints.is_empty() {
+                welded_to
+            } else {
+                Some(i)
             });
-            if !welded_child_carries {
+        }
+        let mut carried = vec![false; self.bodies.len()];
+        for (i, a) in anchor.iter().enumerate() {
+            if let Some(a) = a {
+                carried[*a] |= carries(i);
+            }
+        }
+        for (i, body) in self.bodies.iter().enumerate() {
+            if !body.joints.is_empty() && !carried[i] {
                 let message = format!(
                     "mass and inertia of moving body '{}' must be larger than 1e-15 (MuJoCo's \
                      mjMINVAL): give it an <inertial> or geoms with mass",
@@ -236,7 +221,9 @@ impl<'a> Tree<'a> {
             }
         }
         let moving = parent_moving || !self.bodies[index].joints.is_empty();
-        let explicit = inertial.map(|n| self.inertial(n)).transpose()?;
+        let explicit = inertial
+            .map(|n| mjcf_mass::inertial(n, self.compiler.angles))
+            .transpose()?;
         let role = GeomRole {
             from_geoms: match self.compiler.inertia_from_geom {
                 InertiaFromGeom::True => true,
@@ -250,26 +237,6 @@ impl<'a> Tree<'a> {
             parts.extend(self.geom(geom, &childclass, role)?);
         }
         let mass = body_mass(&parts, explicit, &attrs)?;
-        let finite = mass.mass.is_finite()
-            && mass.com.is_finite()
-            && mass.inertia.is_finite()
-            && mass.principal.iter().all(|p| p.is_finite());
-        if !finite {
-            return Err(attrs.invalid(
-                None,
-                "mass properties overflow (sizes or densities too large)",
-            ));
-        }
-        if mass.mass < 0.0 || mass.principal.iter().any(|p| *p < 0.0) {
-            return Err(attrs.invalid(None, "mass and inertia cannot be negative"));
-        }
-        if !inertia::satisfies_triangle_inequality(mass.principal, TRIANGLE_TOLERANCE) {
-            let message = format!(
-                "principal inertia {:?} must satisfy A + B >= C (MuJoCo's balanceinertia is not supported)",
-                mass.principal
-            );
-            return Err(attrs.invalid(None, message));
-        }
         let body = &mut self.bodies[index];
         (body.mass, body.com, body.inertia) = (mass.mass, mass.com, mass.inertia);
         self.principal[index] = mass.principal;
@@ -347,60 +314,6 @@ impl<'a> Tree<'a> {
         Ok(())
     }
 
-    fn inertial(&self, node: Node) -> Result<Inertial> {
-        let attrs = Attrs::new(node, schema::INERTIAL)?;
-        let required = |name: &str| attrs.invalid(None, format!("missing attribute '{name}'"));
-        let com = DVec3::from_array(attrs.array::<3>("pos")?.ok_or_else(|| required("pos"))?);
-        let mass = attrs.f64("mass")?.ok_or_else(|| required("mass"))?;
-        if mass < 0.0 {
-            return Err(attrs.invalid(Some("mass"), "mass cannot be negative"));
-        }
-        let quat = attrs.orientation(self.compiler.angles)?;
-        let full = attrs.array::<6>("fullinertia")?;
-        let diagonal = attrs.array::<3>("diaginertia")?;
-        let (inertia, principal) = match (full, diagonal) {
-            (Some(_), Some(_)) => {
-                let message = "fullinertia and diaginertia cannot both be given";
-                return Err(attrs.invalid(Some("fullinertia"), message));
-            }
-            (Some([xx, yy, zz, xy, xz, yz]), None) => {
-                // MuJoCo takes fullinertia in the body frame and derives the inertial frame
-                // from it, ignoring a quat; refuse an orientation rather than ignore it.
-                if quat.is_some_and(|q| !q.abs_diff_eq(DQuat::IDENTITY, 1e-12)) {
-                    let message =
-                        "fullinertia is in the body frame and cannot have an inertial orientation";
-                    return Err(attrs.invalid(Some("fullinertia"), message));
-                }
-                let m = DMat3::from_cols(
-                    DVec3::new(xx, xy, xz),
-                    DVec3::new(xy, yy, yz),
-                    DVec3::new(xz, yz, zz),
-                );
-                let principal = inertia::symmetric_eigenvalues(&m);
-                if principal[0] < EPS {
-                    let message = "inertia must have positive eigenvalues";
-                    return Err(attrs.invalid(Some("fullinertia"), message));
-                }
-                (m, principal)
-            }
-            (None, diagonal) => {
-                let diagonal = diagonal.unwrap_or([0.0; 3]);
-                if diagonal.iter().any(|d| *d < 0.0) {
-                    return Err(attrs.invalid(Some("diaginertia"), "inertia cannot be negative"));
-                }
-                let rotation = quat.unwrap_or(DQuat::IDENTITY);
-                let inertia = inertia::rotate_principal(rotation, DVec3::from_array(diagonal));
-                (inertia, diagonal)
-            }
-        };
-        Ok(Inertial {
-            mass,
-            com,
-            inertia,
-            principal,
-        })
-    }
-
     /// Check a geom; return its mass properties when they count towards its body.
     fn geom(&self, node: Node, inherited: &str, role: GeomRole) -> Result<Option<GeomMass>> {
         let own = Attrs::new(node, &self.geom_known)?;
@@ -446,42 +359,7 @@ impl<'a> Tree<'a> {
         if !counts {
             return Ok(None);
         }
-        let shape = match kind {
-            "sphere" => Some(Shape::Sphere { radius: size[0] }),
-            "capsule" => Some(Shape::Capsule {
-                radius: size[0],
-                half_length: size[1],
-            }),
-            "cylinder" => Some(Shape::Cylinder {
-                radius: size[0],
-                half_length: size[1],
-            }),
-            "ellipsoid" => Some(Shape::Ellipsoid {
-                radii: DVec3::from_array(size),
-            }),
-            "box" => Some(Shape::Box {
-                half_sizes: DVec3::from_array(size),
-            }),
-            _ => None, // a plane in a static body: no volume, no mass
-        };
-        let volume = shape.map_or(0.0, |s| s.volume());
-        // MuJoCo (mjCGeom::Compile): an explicit mass overrides density; a geom too small to
-        // have a volume keeps mass zero.
-        let mass = match attrs.f64("mass")? {
-            Some(m) if m < 0.0 => {
-                return Err(attrs.invalid(Some("mass"), "mass cannot be negative"))
-            }
-            Some(m) if volume > EPS => m,
-            Some(_) => 0.0,
-            None => attrs.non_negative_or("density", 1000.0)? * volume,
-        };
-        let principal = shape.map_or(DVec3::ZERO, |s| s.principal_inertia(mass));
-        Ok(Some(GeomMass {
-            mass,
-            pos,
-            quat,
-            principal,
-        }))
+        geom_mass(&attrs, kind, size, pos, quat).map(Some)
     }
 
     fn site(&mut self, node: Node, body: Option<usize>, inherited: &str) -> Result<()> {
@@ -567,51 +445,6 @@ impl<'a> Tree<'a> {
             return Err(attrs.invalid(Some("size"), message));
         }
         Ok(frame)
-    }
-}
-
-/// A body's mass properties: from its counting geoms when there are any (MuJoCo's
-/// `InertiaFromGeom`: one geom is copied, several are summed), else its `<inertial>`.
-fn body_mass(parts: &[GeomMass], explicit: Option<Inertial>, body: &Attrs) -> Result<Inertial> {
-    match parts {
-        [] => Ok(explicit.unwrap_or(NO_MASS)),
-        [one] => Ok(Inertial {
-            mass: one.mass,
-            com: one.pos,
-            inertia: inertia::rotate_principal(one.quat, one.principal),
-            principal: one.principal.to_array(),
-        }),
-        many => {
-            let too_small = || {
-                body.invalid(
-                    None,
-                    "body mass is too small to compute a centre of mass from its geoms",
-                )
-            };
-            if many.iter().map(|g| g.mass).sum::<f64>() < EPS {
-                return Err(too_small());
-            }
-            let props: Vec<MassProperties> = many
-                .iter()
-                .map(|g| MassProperties {
-                    mass: g.mass,
-                    com: g.pos,
-                    inertia: inertia::rotate_principal(g.quat, g.principal),
-                })
-                .collect();
-            let total = inertia::combine(&props).ok_or_else(too_small)?;
-            let principal = inertia::symmetric_eigenvalues(&total.inertia);
-            if principal[0] < EPS {
-                let message = "the inertia of the body's geoms must have positive eigenvalues";
-                return Err(body.invalid(None, message));
-            }
-            Ok(Inertial {
-                mass: total.mass,
-                com: total.com,
-                inertia: total.inertia,
-                principal,
-            })
-        }
     }
 }
 

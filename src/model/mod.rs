@@ -5,6 +5,7 @@ pub mod mjcf;
 mod mjcf_attrs;
 mod mjcf_body;
 mod mjcf_defaults;
+mod mjcf_mass;
 mod mjcf_schema;
 #[allow(clippy::module_inception)]
 mod model;

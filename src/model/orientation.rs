@@ -109,7 +109,7 @@ pub(crate) fn resolve(
 /// `v / |v|`, or `None` when |v| < 1e-14 (MuJoCo's `mjEPS`); no overflow for huge `v`.
 pub(crate) fn unit(v: DVec3) -> Option<DVec3> {
     let scale = v.abs().max_element();
-    if !(scale > 0.0) {
+    if scale.is_nan() || scale <= 0.0 {
         return None;
     }
     let scaled = v / scale;

@@ -1,16 +1,17 @@
 //! URDF loader: a `<robot>` description into a [`Model`].
 //!
-//! The values are read by [`urdf_rs`]. The text is also read with roxmltree first, for three reasons
-//! urdf-rs cannot serve: every error gets a line number and names its link or joint (urdf-rs says
-//! only "missing field `parent`"); numbers are checked strictly (urdf-rs drops words that are not
-//! numbers from vectors, so `xyz="1 abc 2 3"` would read as (1, 2, 3)); and `quat_xyzw` is read
-//! exactly (urdf-rs turns it into roll-pitch-yaw, which loses up to ~5 mrad near pitch = ±90°).
+//! The values are read by [`urdf_rs`]. The text is also read with roxmltree first, for what
+//! urdf-rs cannot do: give every error a line number and the name of its link or joint (urdf-rs
+//! says only "missing field `parent`"); check numbers strictly (urdf-rs drops words that are not
+//! numbers from vectors, so `xyz="1 abc 2 3"` would read as (1, 2, 3)); and read `quat_xyzw`
+//! exactly (urdf-rs turns it into roll-pitch-yaw, which is off by up to ~5 mrad near pitch ±90°).
 //!
 //! # Mapping
 //!
 //! As MuJoCo imports a URDF:
-//! - The root link (the one link that is no joint's child) is a body welded to the world. Gravity is
-//!   (0, 0, −9.81) m/s² and the timestep MuJoCo's default 0.002 s ([`GRAVITY`], [`TIMESTEP`]).
+//! - The root link (the one link that is no joint's child) is a body welded to the world.
+//!   Gravity is (0, 0, −9.81) m/s² and the timestep MuJoCo's default 0.002 s ([`GRAVITY`],
+//!   [`TIMESTEP`]); URDF has neither.
 //! - Every other link is a body whose frame, relative to its parent link, is the joint's
 //!   `<origin xyz rpy>`, with `rpy` fixed-axis roll-pitch-yaw: R = Rz(yaw)·Ry(pitch)·Rx(roll).
 //! - `revolute` and `continuous` joints are hinges, `prismatic` joints slides, with the joint's
@@ -20,30 +21,32 @@
 //! - `<inertial>` gives the mass, the centre of mass (its `origin xyz`) and the inertia about the
 //!   centre of mass, given in the inertial frame and rotated here into the link frame (R I Rᵀ).
 //!   A link without `<inertial>` has no mass.
-//! - `<limit lower upper>` is the range of revolute and prismatic joints (continuous joints have
-//!   none; a revolute or prismatic joint without `<limit>` is unlimited); `<dynamics damping>` is
-//!   viscous damping.
+//! - `<limit lower upper>` is the range of revolute and prismatic joints; continuous joints, and
+//!   revolute or prismatic joints without `<limit>`, are unlimited. Before URDF 1.2 a missing
+//!   `lower` or `upper` is 0 (as urdfdom reads it). `<dynamics damping>` is viscous damping.
 //! - Bodies are ordered depth-first from the root, children in document order, as the same tree
-//!   written in MJCF would be; joints follow their bodies.
+//!   written in MJCF would be; each joint follows its body.
 //!
 //! Not as MuJoCo, which creates no actuators or sites from a URDF:
 //! - **Actuators**: every revolute, continuous and prismatic joint gets a motor named after the
 //!   joint, gear 1, with control range ±`effort` when `<limit effort>` is positive and unlimited
-//!   otherwise — URDF users expect every joint to be driven. Remove motors from the model to
-//!   model passive joints. `<transmission>` elements are ignored.
-//! - **Sites**: every leaf link (a link with no child joint) gets a site at its frame origin named
-//!   after the link, as a handle for end-effector terms.
+//!   otherwise: URDF users expect every joint to be driven. To model a passive joint, remove its
+//!   motor from the model. `<transmission>` elements are ignored.
+//! - **Sites**: every leaf link (a link with no child joint) gets a site at its frame origin,
+//!   named after the link, as a handle for end-effector terms.
 //!
 //! # Refused
 //!
 //! As [`ModelError::Unsupported`], because ignoring them would change the dynamics: `floating`,
 //! `planar` and `spherical` joints, `<mimic>`, non-zero `<dynamics friction>`, one-sided limits
-//! (URDF 1.2), and `quat_xyzw` in a URDF older than 1.1 (urdf-rs would drop it). As
-//! [`ModelError::Invalid`]: numbers that are not finite, wrong counts, negative mass, damping or
-//! effort, inertias that violate the triangle inequality, zero axes, `lower > upper`, duplicate
-//! names, unknown links, and anything that is not one tree. Visuals, collisions, materials,
-//! calibration and safety controllers are ignored (urdf-rs still reads them, and a malformed one
-//! gives [`ModelError::Urdf`]).
+//! (URDF 1.2), and `quat_xyzw` in a URDF older than 1.1 (urdf-rs would drop it).
+//!
+//! As [`ModelError::Invalid`]: numbers that are not finite, wrong counts, negative mass, damping
+//! or effort, inertias that violate the triangle inequality, zero axes, `lower > upper`, missing
+//! or repeated elements, duplicate names, unknown links, and anything that is not one tree.
+//!
+//! Visuals, collisions, materials, calibration and safety controllers are ignored; urdf-rs still
+//! reads them, and a malformed one gives [`ModelError::Urdf`].
 
 use std::collections::HashMap;
 
@@ -165,7 +168,10 @@ fn check_link(link: Node, version: (u32, u32)) -> Result<(), ModelError> {
         return Err(invalid(
             inertia,
             None,
-            format!("{what}: inertia {i:?} is not that of a body: its principal moments must be non-negative and satisfy the triangle inequality"),
+            format!(
+                "{what}: inertia {i:?} is not that of a body: its principal moments must be \
+                 non-negative and satisfy the triangle inequality"
+            ),
         ));
     }
     Ok(())
@@ -178,18 +184,19 @@ fn check_joint(joint: Node, version: (u32, u32)) -> Result<(), ModelError> {
     match kind {
         "revolute" | "continuous" | "prismatic" | "fixed" => {}
         "floating" | "planar" | "spherical" => {
-            return Err(ModelError::Unsupported {
-                element: "joint".into(),
-                attribute: Some("type".into()),
-                line: line(joint),
-                reason: format!("{what} is {kind}: only revolute, continuous, prismatic and fixed joints are"),
-            })
+            let reason = format!(
+                "{what} is {kind}; supported are revolute, continuous, prismatic and fixed"
+            );
+            return Err(unsupported(joint, Some("type"), reason));
         }
         _ => {
             return Err(invalid(
                 joint,
                 Some("type"),
-                format!("{what} has unknown type '{kind}' (expected revolute, continuous, prismatic, fixed, floating, planar or spherical)"),
+                format!(
+                    "{what} has unknown type '{kind}' (expected revolute, continuous, \
+                     prismatic, fixed, floating, planar or spherical)"
+                ),
             ))
         }
     }
@@ -209,22 +216,21 @@ fn check_joint(joint: Node, version: (u32, u32)) -> Result<(), ModelError> {
         required_attribute(required_child(joint, end, &what)?, "link", &what)?;
     }
     if let Some(mimic) = child(joint, "mimic") {
-        return Err(ModelError::Unsupported {
-            element: "mimic".into(),
-            attribute: None,
-            line: line(mimic),
-            reason: format!(
+        return Err(unsupported(
+            mimic,
+            None,
+            format!(
                 "{what} mimics joint '{}': coupled joints would change the dynamics",
                 mimic.attribute("joint").unwrap_or("?")
             ),
-        });
+        ));
     }
     if let Some(origin) = child(joint, "origin") {
         check_origin(origin, version, &what)?;
     }
     if let Some(axis) = child(joint, "axis") {
         let xyz = required_numbers::<3>(axis, "xyz", &what)?;
-        if kind != "fixed" && DVec3::from(xyz).length() == 0.0 {
+        if kind != "fixed" && xyz.iter().all(|&c| c == 0.0) {
             return Err(invalid(
                 axis,
                 Some("xyz"),
@@ -247,14 +253,11 @@ fn check_joint(joint: Node, version: (u32, u32)) -> Result<(), ModelError> {
         // Before URDF 1.2 a missing bound is 0 (as urdfdom reads it); from 1.2 it is no bound.
         let bounded = matches!(kind, "revolute" | "prismatic");
         if bounded && version >= (1, 2) && lower.is_some() != upper.is_some() {
-            return Err(ModelError::Unsupported {
-                element: "limit".into(),
-                attribute: Some(if lower.is_some() { "upper" } else { "lower" }.into()),
-                line: line(limit),
-                reason: format!(
-                    "{what} has a one-sided limit: give both lower and upper, or neither"
-                ),
-            });
+            return Err(unsupported(
+                limit,
+                Some(if lower.is_some() { "upper" } else { "lower" }),
+                format!("{what} has a one-sided limit: give both lower and upper, or neither"),
+            ));
         }
         for attribute in ["effort", "velocity"] {
             if let Some([value]) = numbers::<1>(limit, attribute, &what)? {
@@ -282,14 +285,13 @@ fn check_joint(joint: Node, version: (u32, u32)) -> Result<(), ModelError> {
         }
         if let Some([friction]) = numbers::<1>(dynamics, "friction", &what)? {
             if friction != 0.0 {
-                return Err(ModelError::Unsupported {
-                    element: "dynamics".into(),
-                    attribute: Some("friction".into()),
-                    line: line(dynamics),
-                    reason: format!(
+                return Err(unsupported(
+                    dynamics,
+                    Some("friction"),
+                    format!(
                         "{what} has friction {friction}: dry friction would change the dynamics"
                     ),
-                });
+                ));
             }
         }
     }
@@ -301,12 +303,11 @@ fn check_origin(origin: Node, version: (u32, u32), what: &str) -> Result<(), Mod
     numbers::<3>(origin, "rpy", what)?;
     if let Some(q) = numbers::<4>(origin, "quat_xyzw", what)? {
         if version < (1, 1) {
-            return Err(ModelError::Unsupported {
-                element: "origin".into(),
-                attribute: Some("quat_xyzw".into()),
-                line: line(origin),
-                reason: format!("{what}: quat_xyzw needs <robot version=\"1.1\"> or later"),
-            });
+            return Err(unsupported(
+                origin,
+                Some("quat_xyzw"),
+                format!("{what}: quat_xyzw needs <robot version=\"1.1\"> or later"),
+            ));
         }
         if origin.attribute("rpy").is_some() {
             return Err(invalid(
@@ -315,7 +316,7 @@ fn check_origin(origin: Node, version: (u32, u32), what: &str) -> Result<(), Mod
                 format!("{what}: give either rpy or quat_xyzw, not both"),
             ));
         }
-        if DVec3::from([q[0], q[1], q[2]]).length() == 0.0 && q[3] == 0.0 {
+        if q.iter().all(|&c| c == 0.0) {
             return Err(invalid(
                 origin,
                 Some("quat_xyzw"),
@@ -421,7 +422,8 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
                 node,
                 Some("link"),
                 format!(
-                    "link '{}' is the child of both joint '{}' (line {}) and joint '{}': a URDF must be a tree",
+                    "link '{}' is the child of both joint '{}' (line {}) and joint '{}': \
+                     a URDF must be a tree",
                     joint.child.link,
                     robot.joints[other].name,
                     line(joint_node(other)),
@@ -450,7 +452,8 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
                 source.find(false, second, &robot.links[second].name),
                 None,
                 format!(
-                    "links '{}' (line {}) and '{}' are both no joint's child: a URDF must have exactly one root link ({} found)",
+                    "links '{}' (line {}) and '{}' are both no joint's child: a URDF must \
+                     have exactly one root link ({} found)",
                     robot.links[first].name,
                     link_line(first),
                     robot.links[second].name,
@@ -527,7 +530,8 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
             source.find(false, lost, &robot.links[lost].name),
             None,
             format!(
-                "link '{}' is not connected to the root link '{}': the joints above it form a cycle",
+                "link '{}' is not connected to the root link '{}': \
+                 the joints above it form a cycle",
                 robot.links[lost].name, robot.links[root].name
             ),
         ));
@@ -567,7 +571,7 @@ fn convert_joint(
         name: joint.name.clone(),
         kind,
         body,
-        axis: DVec3::from(joint.axis.xyz.0).normalize(),
+        axis: DVec3::from(unit(joint.axis.xyz.0)),
         pos: DVec3::ZERO,
         reference: 0.0,
         armature: 0.0,
@@ -592,19 +596,38 @@ fn pose(origin: &urdf_rs::Pose, node: Option<Node>) -> (DVec3, DQuat) {
         .and_then(|n| n.attribute("quat_xyzw"))
         .and_then(parse_numbers::<4>)
     {
-        Some([x, y, z, w]) => DQuat::from_xyzw(x, y, z, w).normalize(),
+        Some(xyzw) => DQuat::from_vec4(unit(xyzw).into()),
         None => rpy_to_quat(origin.rpy.0),
     };
     (DVec3::from(origin.xyz.0), quat)
 }
 
-/// Fixed-axis roll, pitch, yaw (the URDF convention) as a quaternion: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+/// Fixed-axis roll, pitch, yaw (the URDF convention) as a quaternion:
+/// R = Rz(yaw)·Ry(pitch)·Rx(roll).
 pub fn rpy_to_quat([roll, pitch, yaw]: [f64; 3]) -> DQuat {
     DQuat::from_rotation_z(yaw) * DQuat::from_rotation_y(pitch) * DQuat::from_rotation_x(roll)
 }
 
+/// `v / |v|` for a non-zero `v`, scaled first so that neither 1e-200 nor 1e200 under- or
+/// overflows.
+fn unit<const N: usize>(v: [f64; N]) -> [f64; N] {
+    let largest = v.iter().fold(0.0f64, |m, c| m.max(c.abs()));
+    let scaled = v.map(|c| c / largest);
+    let norm = scaled.iter().map(|c| c * c).sum::<f64>().sqrt();
+    scaled.map(|c| c / norm)
+}
+
 fn line(node: Node) -> u32 {
     node.document().text_pos_at(node.range().start).row
+}
+
+fn unsupported(node: Node, attribute: Option<&str>, reason: impl Into<String>) -> ModelError {
+    ModelError::Unsupported {
+        element: node.tag_name().name().to_string(),
+        attribute: attribute.map(str::to_string),
+        line: line(node),
+        reason: reason.into(),
+    }
 }
 
 fn invalid(node: Node, attribute: Option<&str>, message: impl Into<String>) -> ModelError {

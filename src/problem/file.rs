@@ -1,1 +1,463 @@
-//! Problem files (TOML) — placeholder.
+//! Problem files: one problem, or a batch of instances, in TOML.
+//!
+//! ```toml
+//! name = "cartpole_swingup"        # optional; default: the file's stem
+//! model = "../models/cartpole.xml" # MJCF (.xml) or URDF (.urdf), relative to this file
+//! horizon = 100                    # T: knots 0..=T
+//! timestep = 0.02                  # h; default: the model's <option timestep>
+//! dynamics = "hard"                # unactuated rows of tau: "hard" (default) or { soft = 1000.0 }
+//! effort = 1.0                     # R: cost h Σ_t Σ_k R_k u_tk²; scalar or one per actuator
+//! initial_guess = "linear"         # straight line between the first and last pin (default),
+//!                                  # or a list of T+1 configurations
+//!
+//! [pins.start]                     # q_t = q exactly at these knots; any name
+//! knots = [0, 1]                   # "all", one knot or a list; -1 is T, -2 is T-1
+//! q = [0.0, 0.0]
+//! [pins.goal]
+//! knots = [-2, -1]
+//! q = [0.0, 3.141592653589793]
+//!
+//! [targets.upright]                # cost Σ_i w_i (q_ti − q_i)² at each knot
+//! knots = "all"
+//! q = [0.0, 3.14159]
+//! weight = 1.0                     # scalar or one per coordinate; default 1
+//! [velocity_targets.rest]          # cost Σ_i w_i (v_ti − v_i)², knots 1..=T
+//! knots = [-1]
+//! v = [0.0, 0.0]
+//! [site_targets.tip]               # cost w |p_site(q_t) − pos|²
+//! site = "tip"
+//! knots = [-1]
+//! pos = [0.0, 0.0, 1.0]
+//! weight = 100.0
+//!
+//! [bounds]                         # default: the model's ctrlrange, hard; `bounds = false`: none
+//! lower = -10.0                    # scalar or one per actuator; absent: the model's (or −∞)
+//! upper = 10.0
+//! mode = "hard"                    # or { soft = 100.0 }
+//!
+//! [bodies.pole]                    # model-parameter overrides (per instance)
+//! mass = 0.3                       # the inertia scales with it (same shape, new density)
+//! com = [0.0, 0.0, -0.5]           # optional
+//! inertia = [0.001, 0.001, 0.001]  # optional: diagonal, or ixx iyy izz ixy ixz iyz
+//!
+//! [solver]                         # optional overrides of solver::Settings (whole file)
+//! max_iterations = 500
+//! ```
+//!
+//! A batch is either a **sampled family** or a **list of instances** (not both):
+//!
+//! ```toml
+//! [batch]
+//! count = 1024
+//! seed = 1                         # default 0; the same seed gives the same instances
+//! [batch.uniform]                  # "path" = [lo, hi]: paths into this file's own tables
+//! "pins.goal.q[0]" = [-1.0, 1.0]
+//! [batch.normal]                   # "path" = [mean, std]
+//! "bodies.pole.mass" = [0.3, 0.03]
+//! ```
+//!
+//! ```toml
+//! [[instances]]                    # partial tables, each deep-merged over the rest of the file
+//! pins.goal.q = [0.5, 3.141592653589793]
+//! [[instances]]
+//! horizon = 80                     # negative knots resolve per instance
+//! ```
+//!
+//! A family draws (ChaCha8, seeded) instance by instance, the `uniform` paths then the `normal`
+//! ones, each in sorted order; a path must name a number that the file itself states. Each
+//! instance is checked like a written file. Errors name the file, line and column, the field
+//! (`pins.goal.q`), and, within a batch, the instance; unknown keys are errors.
+//!
+//! # Example
+//!
+//! ```
+//! let text = r#"
+//!     model = "models/cartpole.xml"
+//!     horizon = 100
+//!     bounds = false
+//!     [pins.start]
+//!     knots = [0, 1]
+//!     q = [0.0, 0.0]
+//!     [pins.goal]
+//!     knots = [-2, -1]
+//!     q = [0.0, 3.141592653589793]
+//!     [batch]
+//!     count = 4
+//!     [batch.uniform]
+//!     "pins.goal.q[0]" = [-1.0, 1.0]
+//! "#;
+//! let file = dircol::problem::file::parse(text, env!("CARGO_MANIFEST_DIR")).unwrap();
+//! assert_eq!(file.problems.len(), 4);
+//! assert_eq!(file.problems[0].pins[3].knot, 100);
+//!
+//! let err = dircol::problem::file::parse("model = 'models/cartpole.xml'\nhorizon = 'ten'\n", ".")
+//!     .unwrap_err();
+//! assert!(err.to_string().contains("2:11: horizon: invalid type"), "{err}");
+//! ```
+
+mod batch;
+mod spec;
+
+use crate::model::ModelError;
+use crate::problem::Problem;
+use crate::solver::Settings;
+use batch::{FieldPath, Segment};
+use spec::{BuildError, Models, Spec};
+use std::fmt;
+use std::path::{Path, PathBuf};
+use toml::de::{DeTable, DeValue};
+use toml::Spanned;
+
+/// A problem file read: its name, the instances, and the solver settings for all of them.
+#[derive(Clone, Debug)]
+pub struct ProblemFile {
+    pub name: String,
+    pub problems: Vec<Problem>,
+    pub settings: Settings,
+}
+
+/// A 1-based line and column in the problem file.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Location {
+    pub line: usize,
+    pub column: usize,
+}
+
+impl fmt::Display for Location {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}", self.line, self.column)
+    }
+}
+
+/// Why a problem file could not be read. Displays as `file:line:column: field: message`.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    #[error("cannot read problem file {}: {error}", .path.display())]
+    Io {
+        path: PathBuf,
+        error: std::io::Error,
+    },
+    /// Malformed TOML.
+    #[error("{file}:{location}: invalid TOML: {message}")]
+    Syntax {
+        file: String,
+        location: Location,
+        message: String,
+    },
+    /// A missing, unknown, mistyped or out-of-range value; `field` is its path (`pins.goal.q`).
+    #[error("{}{}{message}", prefix(.file, .location, .instance), field_prefix(.field))]
+    Invalid {
+        file: String,
+        field: String,
+        location: Option<Location>,
+        /// The batch instance, when the problem is only in one instance.
+        instance: Option<usize>,
+        message: String,
+    },
+    /// The model file (at `path`, resolved against the problem file's folder) failed to load.
+    #[error("{}{}", prefix(.file, .location, .instance), model_message(.path, .error))]
+    Model {
+        file: String,
+        path: PathBuf,
+        location: Option<Location>,
+        instance: Option<usize>,
+        error: ModelError,
+    },
+}
+
+fn prefix(file: &str, location: &Option<Location>, instance: &Option<usize>) -> String {
+    let at = location.map(|l| format!(":{l}")).unwrap_or_default();
+    let which = instance.map(|i| format!("instance {i}: ")).unwrap_or_default();
+    format!("{file}{at}: {which}")
+}
+
+fn field_prefix(field: &str) -> String {
+    if field.is_empty() {
+        String::new()
+    } else {
+        format!("{field}: ")
+    }
+}
+
+fn model_message(path: &Path, error: &ModelError) -> String {
+    match error {
+        ModelError::Io { source: e, .. } => {
+            format!("model: cannot read model file {}: {e}", path.display())
+        }
+        e => format!("model {}: {e}", path.display()),
+    }
+}
+
+/// Reads a problem file; relative model paths resolve against the file's folder.
+pub fn load(path: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|error| FileError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    let base_dir = path.parent().unwrap_or(Path::new(""));
+    let stem = path.file_stem().map_or("problem".into(), |s| s.to_string_lossy());
+    read(&text, base_dir, &path.display().to_string(), &stem)
+}
+
+/// Reads a problem file from text; relative model paths resolve against `base_dir`. Errors name
+/// the file `<problem>`.
+pub fn parse(text: &str, base_dir: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
+    read(text, base_dir.as_ref(), "<problem>", "problem")
+}
+
+/// The parsed document with its spans, for turning field paths into lines and columns.
+struct Document<'a> {
+    text: &'a str,
+    file: &'a str,
+    root: Spanned<DeTable<'a>>,
+}
+
+fn line_column(text: &str, offset: usize) -> Location {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    Location {
+        line: before.matches('\n').count() + 1,
+        column: before[line_start..].chars().count() + 1,
+    }
+}
+
+/// The path of the innermost key or value whose span contains `offset`.
+fn path_at(table: &DeTable<'_>, offset: usize) -> FieldPath {
+    fn visit_table(table: &DeTable<'_>, offset: usize, path: &mut FieldPath) -> bool {
+        for (k, v) in table.iter() {
+            path.0.push(Segment::Key(k.get_ref().to_string()));
+            if visit(v, offset, path) || k.span().contains(&offset) {
+                return true;
+            }
+            path.0.pop();
+        }
+        false
+    }
+    fn visit(value: &Spanned<DeValue<'_>>, offset: usize, path: &mut FieldPath) -> bool {
+        match value.get_ref() {
+            DeValue::Table(t) if visit_table(t, offset, path) => return true,
+            DeValue::Array(a) => {
+                for (i, v) in a.iter().enumerate() {
+                    path.0.push(Segment::Index(i));
+                    if visit(v, offset, path) {
+                        return true;
+                    }
+                    path.0.pop();
+                }
+            }
+            _ => {}
+        }
+        value.span().contains(&offset)
+    }
+    let mut path = FieldPath::default();
+    visit_table(table, offset, &mut path);
+    path
+}
+
+impl<'a> Document<'a> {
+    fn new(text: &'a str, file: &'a str) -> Result<Self, FileError> {
+        let root = DeTable::parse(text).map_err(|e| FileError::Syntax {
+            file: file.to_string(),
+            location: line_column(text, e.span().map_or(0, |s| s.start)),
+            message: e.message().to_string(),
+        })?;
+        Ok(Document { text, file, root })
+    }
+
+    /// Where `path`, or its longest prefix present in the file, is written; and whether that is
+    /// the whole path.
+    fn locate(&self, path: &FieldPath) -> Option<(Location, bool)> {
+        let mut found = None;
+        let mut table = Some(self.root.get_ref());
+        let mut array: Option<&toml::de::DeArray<'_>> = None;
+        for (depth, segment) in path.0.iter().enumerate() {
+            let value = match (segment, table, array) {
+                (Segment::Key(k), Some(t), _) => {
+                    t.iter().find(|(x, _)| x.get_ref() == k).map(|(_, v)| v)
+                }
+                (Segment::Index(i), _, Some(a)) => a.get(*i),
+                _ => None,
+            };
+            let Some(value) = value else { break };
+            found = Some((value.span().start, depth + 1 == path.0.len()));
+            table = value.get_ref().as_table();
+            array = value.get_ref().as_array();
+        }
+        found.map(|(offset, whole)| (line_column(self.text, offset), whole))
+    }
+
+    /// A field error located in the file; for `[[instances]]` entry `i`, inside the entry when
+    /// it states the field.
+    fn invalid(
+        &self,
+        field: FieldPath,
+        message: String,
+        instance: Option<usize>,
+        in_entry: bool,
+    ) -> FileError {
+        let inside = instance.filter(|_| in_entry).and_then(|i| {
+            let mut inside = FieldPath::default().key("instances").index(i);
+            inside.0.extend(field.0.iter().cloned());
+            self.locate(&inside)
+        });
+        let location = match (inside, self.locate(&field)) {
+            (Some((here, true)), _) => Some(here),
+            (_, Some((there, _))) => Some(there),
+            (Some((here, false)), None) => Some(here),
+            (None, None) => None,
+        };
+        FileError::Invalid {
+            file: self.file.to_string(),
+            field: field.to_string(),
+            location,
+            instance,
+            message,
+        }
+    }
+
+    fn build_error(&self, e: BuildError, instance: Option<usize>, in_entry: bool) -> FileError {
+        match e {
+            BuildError::Field { field, message } => self.invalid(field, message, instance, in_entry),
+            BuildError::Model { path, error } => {
+                let model = FieldPath::default().key("model");
+                let location = match self.invalid(model, String::new(), instance, in_entry) {
+                    FileError::Invalid { location, .. } => location,
+                    _ => None,
+                };
+                FileError::Model {
+                    file: self.file.to_string(),
+                    path,
+                    location,
+                    instance,
+                    error,
+                }
+            }
+            BuildError::Problem(e) => FileError::Invalid {
+                file: self.file.to_string(),
+                field: String::new(),
+                location: None,
+                instance,
+                message: e.to_string(),
+            },
+        }
+    }
+
+    /// A deserialization error of the file's own text, located by its span.
+    fn serde_error(&self, e: &toml::de::Error) -> FileError {
+        let offset = e.span().map_or(0, |s| s.start);
+        FileError::Invalid {
+            file: self.file.to_string(),
+            field: path_at(self.root.get_ref(), offset).to_string(),
+            location: e.span().map(|_| line_column(self.text, offset)),
+            instance: None,
+            message: e.message().to_string(),
+        }
+    }
+
+    /// A deserialization error of an edited table (a batch instance): the table is written back
+    /// to text and read again, which gives the span and so the field.
+    fn instance_error(
+        &self,
+        table: &toml::Table,
+        e: &toml::de::Error,
+        instance: usize,
+        in_entry: bool,
+    ) -> FileError {
+        let field = toml::to_string(table).ok().and_then(|text| {
+            let span = toml::from_str::<Spec>(&text).err()?.span()?;
+            Some(path_at(DeTable::parse(&text).ok()?.get_ref(), span.start))
+        });
+        self.invalid(
+            field.unwrap_or_default(),
+            e.message().to_string(),
+            Some(instance),
+            in_entry,
+        )
+    }
+}
+
+/// Keys an `[[instances]]` entry may not set, since they describe the whole file.
+const FILE_WIDE: [&str; 4] = ["name", "solver", "batch", "instances"];
+
+fn read(
+    text: &str,
+    base_dir: &Path,
+    file: &str,
+    default_name: &str,
+) -> Result<ProblemFile, FileError> {
+    let doc = Document::new(text, file)?;
+    let spec: Spec = toml::from_str(text).map_err(|e| doc.serde_error(&e))?;
+    let settings = match &spec.solver {
+        Some(s) => s
+            .settings()
+            .map_err(|(field, message)| doc.invalid(field, message, None, false))?,
+        None => Settings::default(),
+    };
+    let name = spec.name.clone().unwrap_or_else(|| default_name.to_string());
+    let mut models = Models::new(base_dir);
+    let mut base: toml::Table = toml::from_str(text).map_err(|e| doc.serde_error(&e))?;
+    base.remove("batch");
+    base.remove("instances");
+    let mut instance = |table: toml::Table, i: usize, in_entry: bool| {
+        let spec: Spec = table
+            .clone()
+            .try_into()
+            .map_err(|e| doc.instance_error(&table, &e, i, in_entry))?;
+        spec.build(&mut models)
+            .map_err(|e| doc.build_error(e, Some(i), in_entry))
+    };
+    let problems = match (&spec.batch, &spec.instances) {
+        (None, None) => vec![spec
+            .build(&mut models)
+            .map_err(|e| doc.build_error(e, None, false))?],
+        (Some(_), Some(_)) => {
+            return Err(doc.invalid(
+                FieldPath::default().key("instances"),
+                "a file gives either [batch] or [[instances]], not both".into(),
+                None,
+                false,
+            ))
+        }
+        (Some(family), None) => batch::sample_tables(&base, family)
+            .map_err(|e| doc.invalid(e.field, e.message, None, false))?
+            .into_iter()
+            .enumerate()
+            .map(|(i, t)| instance(t, i, false))
+            .collect::<Result<_, _>>()?,
+        (None, Some(entries)) => {
+            if entries.is_empty() {
+                return Err(doc.invalid(
+                    FieldPath::default().key("instances"),
+                    "lists no instances".into(),
+                    None,
+                    false,
+                ));
+            }
+            let mut problems = Vec::with_capacity(entries.len());
+            for (i, entry) in entries.iter().enumerate() {
+                if let Some(k) = entry.keys().find(|k| FILE_WIDE.contains(&k.as_str())) {
+                    return Err(doc.invalid(
+                        FieldPath::default().key("instances").index(i).key(k),
+                        format!("`{k}` applies to the whole file; set it outside [[instances]]"),
+                        Some(i),
+                        false,
+                    ));
+                }
+                let mut table = base.clone();
+                batch::deep_merge(&mut table, entry);
+                problems.push(instance(table, i, true)?);
+            }
+            problems
+        }
+    };
+    Ok(ProblemFile {
+        name,
+        problems,
+        settings,
+    })
+}

@@ -47,6 +47,10 @@ pub struct Settings {
     pub max_penalty: f64,
     /// Initial Levenberg-Marquardt damping μ (relative to diag H).
     pub initial_damping: f64,
+    /// Newton steps: add the residual and multiplier curvature Σ r ∇²r to the Gauss-Newton
+    /// Hessian (from differences of the analytic Jacobians; costs 2·nv extra derivative
+    /// evaluations per knot, and converges quadratically instead of linearly).
+    pub second_order: bool,
 }
 
 impl Default for Settings {
@@ -54,12 +58,13 @@ impl Default for Settings {
         Settings {
             max_iterations: 500,
             constraint_tolerance: 1e-8,
-            optimality_tolerance: 1e-13,
+            optimality_tolerance: 1e-12,
             inner_tolerance: 1e-4,
             initial_penalty: 100.0,
             penalty_growth: 10.0,
             max_penalty: 1e12,
             initial_damping: 1e-4,
+            second_order: true,
         }
     }
 }
@@ -125,6 +130,9 @@ struct Instance {
     last_violation: f64,
     iterations: usize,
     outer_iterations: usize,
+    /// Whether steps use the second-order Hessian (switched on once Gauss-Newton has brought
+    /// the first inner problem near its minimum, where Newton converges quadratically).
+    newton: bool,
     phase: Phase,
     status: Status,
 }
@@ -140,7 +148,10 @@ impl Instance {
             step: vec![0.0; n],
             hstep: vec![0.0; n],
             shift: vec![0.0; n],
-            mult: Multipliers::new(&layout, settings.initial_penalty),
+            mult: Multipliers {
+                bounds_active: !layout.hard_bounds,
+                ..Multipliers::new(&layout, settings.initial_penalty)
+            },
             bands: Bands::new(&layout),
             eval: Evaluation::default(),
             trial_eval: Evaluation::default(),
@@ -151,6 +162,7 @@ impl Instance {
             last_violation: f64::INFINITY,
             iterations: 0,
             outer_iterations: 0,
+            newton: false,
             phase: Phase::Evaluate,
             status: Status::MaxIterations,
             layout,
@@ -158,7 +170,7 @@ impl Instance {
         }
     }
 
-    fn request(&mut self) -> Request<'_> {
+    fn request(&mut self, second_order: bool) -> Request<'_> {
         let trial = self.phase == Phase::Trial;
         Request {
             problem: &self.problem,
@@ -166,6 +178,7 @@ impl Instance {
             q: if trial { &self.trial } else { &self.q },
             multipliers: &self.mult,
             bands: if trial { None } else { Some(&mut self.bands) },
+            second_order,
             out: if trial {
                 &mut self.trial_eval
             } else {
@@ -201,12 +214,20 @@ impl Instance {
                 *l = (*l + rho * c).max(0.0);
             }
         }
+        if !self.mult.bounds_active {
+            // First inner solve done without the bounds: switch them on (multipliers start at 0).
+            self.mult.bounds_active = true;
+            self.phase = Phase::Evaluate;
+            self.outer_iterations += 1;
+            return;
+        }
         if self.eval.violation > 0.25 * self.last_violation {
             self.mult.rho = (rho * settings.penalty_growth).min(settings.max_penalty);
         }
         self.last_violation = self.eval.violation;
         self.inner_tolerance = (self.inner_tolerance * 0.1).max(settings.optimality_tolerance);
         self.outer_iterations += 1;
+        self.newton = true;
         self.phase = Phase::Evaluate;
     }
 
@@ -277,9 +298,14 @@ impl Instance {
             .sum();
         self.predicted = -2.0 * g_step - s_h_s;
         let relative = self.predicted / (1.0 + self.eval.merit.abs());
+        // DIRCOL_TRACE=1 prints every iteration on stderr (for diagnosing a problem).
+        if std::env::var_os("DIRCOL_TRACE").is_some() {
+            eprintln!("it {:3} merit {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} rho {:.1e}", self.iterations, self.eval.merit, self.eval.cost, self.eval.violation, relative, self.mu, self.mult.rho);
+        }
         let hard = self.layout.constraint_count() > 0;
-        let feasible = !hard || self.eval.violation <= settings.constraint_tolerance;
-        if relative <= settings.optimality_tolerance && self.mu <= settings.initial_damping {
+        let feasible = !hard
+            || (self.mult.bounds_active && self.eval.violation <= settings.constraint_tolerance);
+        if relative <= settings.optimality_tolerance && self.mu <= 1.0 {
             if feasible {
                 self.finish(Status::Converged);
             } else if self.mult.rho >= settings.max_penalty {
@@ -289,7 +315,13 @@ impl Instance {
             }
             return;
         }
-        if hard && relative <= self.inner_tolerance && self.mu <= 1.0 {
+        if !hard && settings.second_order && !self.newton && relative <= self.inner_tolerance {
+            // Close enough for Newton's quadratic convergence: redo this point with curvature.
+            self.newton = true;
+            self.phase = Phase::Evaluate;
+            return;
+        }
+        if hard && relative <= self.inner_tolerance && self.mu <= 1e-2 {
             if feasible && relative <= settings.optimality_tolerance {
                 self.finish(Status::Converged);
             } else {
@@ -406,7 +438,10 @@ pub fn solve_batch(
         let mut requests: Vec<Request<'_>> = instances
             .iter_mut()
             .filter(|s| s.phase == Phase::Evaluate)
-            .map(Instance::request)
+            .map(|s| {
+                let newton = settings.second_order && s.newton;
+                s.request(newton)
+            })
             .collect();
         if !requests.is_empty() {
             evaluator.evaluate(&mut requests);
@@ -420,7 +455,10 @@ pub fn solve_batch(
         let mut requests: Vec<Request<'_>> = instances
             .iter_mut()
             .filter(|s| s.phase == Phase::Trial)
-            .map(Instance::request)
+            .map(|s| {
+                let newton = settings.second_order && s.newton;
+                s.request(newton)
+            })
             .collect();
         if !requests.is_empty() {
             evaluator.evaluate(&mut requests);

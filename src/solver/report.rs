@@ -70,6 +70,7 @@ impl Solution {
             &q,
             &Multipliers::new(&layout, 1.0),
             None,
+            false,
             &mut eval,
             &mut scratch,
         );

@@ -3,6 +3,8 @@
 //! offending file and field on bad input; nothing panics on user input.
 
 mod inverse;
+mod plot;
+mod solve;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -33,6 +35,8 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Solve the trajectory-optimization problem (or batch) of a TOML problem file.
+    Solve(solve::SolveArgs),
 }
 
 /// An error for the terminal: what went wrong, already in words.
@@ -61,6 +65,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
+        Command::Solve(args) => solve::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -4,10 +4,8 @@
   <compiler angle="radian"/>
   <default>
     <joint damping="0.1" armature="0.01"/>
-    <geom size="0.1" density="500"/>
     <site pos="0 0 0.5"/>
     <motor gear="2" ctrlrange="-1 1"/>
-    <!-- A nested class sees its parent's elements even when they come after it. -->
     <default class="stiff">
       <joint stiffness="5" damping="0.5"/>
       <default class="stiffer">
@@ -21,7 +19,8 @@
       <!-- Actuator shortcuts share one default: this ctrlrange reaches motors too. -->
       <position ctrlrange="-3 3" kp="10"/>
     </default>
-    <geom type="sphere"/>
+    <!-- The nested classes above see this too: a class's own elements are read first. -->
+    <geom type="sphere" size="0.1" density="500"/>
   </default>
 
   <worldbody>

@@ -1,0 +1,46 @@
+//! Per-knot cost of the model layer: tau + ∂tau/∂q + ∂tau/∂v + M in one pass, against RNEA alone,
+//! for every shipped model, on one core.
+//!
+//! `cargo bench --bench dynamics`
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use dircol::dynamics::{inverse_dynamics, inverse_dynamics_derivatives, Derivatives, Workspace};
+use std::hint::black_box;
+
+fn state(n: usize, seed: u64) -> Vec<f64> {
+    let mut s = seed;
+    (0..n)
+        .map(|_| {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("per_knot");
+    for name in ["particle", "cartpole", "acrobot", "chain5", "arm7", "walker"] {
+        let path = format!("{}/models/{name}.xml", env!("CARGO_MANIFEST_DIR"));
+        let model = dircol::model::load(path).unwrap();
+        let nv = model.nv();
+        let (q, v, a) = (state(nv, 1), state(nv, 2), state(nv, 3));
+        let mut ws = Workspace::new(&model);
+        let mut d = Derivatives::new(nv);
+        group.bench_with_input(BenchmarkId::new("derivatives", name), &(), |b, _| {
+            b.iter(|| inverse_dynamics_derivatives(&model, &mut ws, black_box(&q), &v, &a, &mut d))
+        });
+        let mut tau = vec![0.0; nv];
+        group.bench_with_input(BenchmarkId::new("rnea", name), &(), |b, _| {
+            b.iter(|| inverse_dynamics(&model, &mut ws, black_box(&q), &v, &a, &mut tau))
+        });
+    }
+    group.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500))
+        .measurement_time(std::time::Duration::from_secs(2));
+    targets = bench
+}
+criterion_main!(benches);

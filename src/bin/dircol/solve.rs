@@ -1,0 +1,204 @@
+//! `dircol solve`: read a problem file, solve its instances as one batch, print a summary, and
+//! optionally write RESULT.json and an SVG figure.
+
+use crate::{plot, CliError};
+use dircol::eval::{CpuEvaluator, Evaluator};
+use dircol::problem::file;
+use dircol::solver::{solve_batch, Solution};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::{json, Value};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Which evaluator runs the residuals and Gauss-Newton bands.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Backend {
+    /// The GPU when it is available, else the CPU (today: the CPU).
+    Auto,
+    Cpu,
+    Gpu,
+}
+
+#[derive(clap::Args)]
+pub struct SolveArgs {
+    /// Problem file (TOML); see examples/*.toml and the README for the format.
+    pub problem: PathBuf,
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    pub backend: Backend,
+    /// Write every instance's trajectory, controls, forces and status as JSON.
+    #[arg(long, value_name = "RESULT.json")]
+    pub out: Option<PathBuf>,
+    /// Draw q and u over time (a fan for a batch) as SVG.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+pub fn run(args: &SolveArgs) -> Result<(), CliError> {
+    if args.backend == Backend::Gpu {
+        return Err(CliError(
+            "the GPU backend is not built yet (see issue 4); use --backend cpu".into(),
+        ));
+    }
+    if let Some(n) = args.threads {
+        if n == 0 {
+            return Err(CliError("--threads must be at least 1".into()));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| CliError(format!("cannot start {n} threads: {e}")))?;
+    }
+    let problem_file = file::load(&args.problem)?;
+    let evaluator = CpuEvaluator;
+    let total = problem_file.problems.len();
+    let bar = if total > 1 {
+        ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr())
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} instances  {elapsed} (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let report = |done: usize, _total: usize| bar.set_position(done as u64);
+    let start = Instant::now();
+    let solutions = solve_batch(
+        &problem_file.problems,
+        &problem_file.settings,
+        &evaluator,
+        Some(&report),
+    );
+    let wall = start.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    let backend = evaluator.describe();
+    print!(
+        "{}",
+        summary(&problem_file.name, &backend, &solutions, wall)
+    );
+    if let Some(out) = &args.out {
+        let text = result_json(&backend, wall, &problem_file.problems, &solutions).to_string();
+        std::fs::write(out, text)
+            .map_err(|e| CliError(format!("cannot write {}: {e}", out.display())))?;
+        println!("  wrote {}", out.display());
+    }
+    if let Some(fig) = &args.plot {
+        plot::draw(fig, &problem_file.name, &problem_file.problems, &solutions)?;
+        println!("  wrote {}", fig.display());
+    }
+    Ok(())
+}
+
+/// The value at quantile `p` (nearest rank) of the finite values, or NaN when there are none.
+fn quantile(values: &[f64], p: f64) -> f64 {
+    let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn duration(seconds: f64) -> String {
+    if seconds < 1.0 {
+        format!("{:.1} ms", seconds * 1e3)
+    } else {
+        format!("{seconds:.2} s")
+    }
+}
+
+/// The terminal summary: counts, cost, violation and iteration statistics, timing, failures.
+pub fn summary(name: &str, backend: &str, solutions: &[Solution], wall: f64) -> String {
+    let n = solutions.len();
+    let converged = solutions.iter().filter(|s| s.converged).count();
+    let costs: Vec<f64> = solutions.iter().map(|s| s.cost).collect();
+    let violations: Vec<f64> = solutions.iter().map(|s| s.constraint_violation).collect();
+    let iterations: Vec<f64> = solutions.iter().map(|s| s.iterations as f64).collect();
+    let mut out = format!(
+        "{name}: {n} instance{} on {backend}\n",
+        if n == 1 { "" } else { "s" }
+    );
+    out += &format!("  converged    {converged} of {n}\n");
+    if n == 1 {
+        out += &format!("  cost         {:.6}\n", costs[0]);
+        out += &format!("  violation    {:.2e}\n", violations[0]);
+        out += &format!("  iterations   {}\n", solutions[0].iterations);
+    } else {
+        out += &format!(
+            "  cost         min {:.6}  median {:.6}  max {:.6}\n",
+            quantile(&costs, 0.0),
+            quantile(&costs, 0.5),
+            quantile(&costs, 1.0)
+        );
+        out += &format!(
+            "  violation    median {:.2e}  max {:.2e}\n",
+            quantile(&violations, 0.5),
+            quantile(&violations, 1.0)
+        );
+        out += &format!(
+            "  iterations   median {}  max {}\n",
+            quantile(&iterations, 0.5),
+            quantile(&iterations, 1.0)
+        );
+    }
+    out += &format!(
+        "  wall time    {}  ({:.1} instances/s)\n",
+        duration(wall),
+        n as f64 / wall.max(1e-9)
+    );
+    let failed: Vec<(usize, &Solution)> = solutions
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| !s.converged)
+        .collect();
+    if !failed.is_empty() {
+        out += &format!("  not converged ({}):\n", failed.len());
+        for (i, s) in failed.iter().take(5) {
+            out += &format!(
+                "    instance {i}: {} (cost {:.6}, violation {:.2e}, {} iterations)\n",
+                s.status.as_str(),
+                s.cost,
+                s.constraint_violation,
+                s.iterations
+            );
+        }
+        if failed.len() > 5 {
+            out += &format!("    ... and {} more\n", failed.len() - 5);
+        }
+    }
+    out
+}
+
+fn rows(values: &[f64], columns: usize) -> Value {
+    Value::Array(values.chunks(columns.max(1)).map(|r| json!(r)).collect())
+}
+
+/// RESULT.json. serde_json writes non-finite numbers (the NaN cost of an invalid instance) as
+/// null.
+pub fn result_json(
+    backend: &str,
+    wall: f64,
+    problems: &[dircol::problem::Problem],
+    solutions: &[Solution],
+) -> Value {
+    let instances: Vec<Value> = problems
+        .iter()
+        .zip(solutions)
+        .map(|(p, s)| {
+            json!({
+                "timestep": p.timestep,
+                "q": rows(&s.q, p.model.nq()),
+                "u": rows(&s.u, p.model.nu()),
+                "tau": rows(&s.tau, p.model.nv()),
+                "cost": s.cost,
+                "constraint_violation": s.constraint_violation,
+                "iterations": s.iterations,
+                "converged": s.converged,
+                "status": s.status.as_str(),
+            })
+        })
+        .collect();
+    json!({"backend": backend, "wall_seconds": wall, "instances": instances})
+}

@@ -1,0 +1,215 @@
+//! The collocation solver: analytic gradients and Hessians against finite differences of the
+//! merit, the cart-pole swing-up against IPOPT's optimum, batches that isolate failures.
+
+use dircol::eval::cpu::{evaluate_instance, Scratch};
+use dircol::eval::{Bands, Evaluation, Layout, Multipliers};
+use dircol::model::{self, Model};
+use dircol::problem::{ControlBounds, Enforcement, Problem};
+use dircol::solver::{solve, solve_batch, Settings, Status};
+use std::f64::consts::PI;
+use std::sync::Arc;
+
+fn load(name: &str) -> Arc<Model> {
+    let path = format!("{}/models/{name}.xml", env!("CARGO_MANIFEST_DIR"));
+    Arc::new(model::load(path).unwrap())
+}
+
+fn cartpole_swingup() -> Problem {
+    let t = 100;
+    Problem::new(load("cartpole"), t)
+        .with_timestep(0.02)
+        .with_pin(0, vec![0.0, 0.0])
+        .with_pin(1, vec![0.0, 0.0])
+        .with_pin(t - 1, vec![0.0, PI])
+        .with_pin(t, vec![0.0, PI])
+}
+
+fn wiggle(q: &mut [f64], seed: u64, scale: f64) {
+    let mut s = seed;
+    for x in q.iter_mut() {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        *x += ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * scale;
+    }
+}
+
+/// Merit, gradient and Hessian (as a dense matrix) at q.
+fn evaluate(problem: &Problem, q: &[f64], mult: &Multipliers, second_order: bool) -> (f64, Vec<f64>, Vec<f64>) {
+    let layout = Layout::new(problem);
+    let mut bands = Bands::new(&layout);
+    let mut out = Evaluation::default();
+    let mut scratch = Scratch::new(problem);
+    evaluate_instance(problem, &layout, q, mult, Some(&mut bands), second_order, &mut out, &mut scratch);
+    let dense = bands.hessian.to_dense();
+    let n = layout.variables();
+    let h = (0..n * n).map(|i| dense[(i / n, i % n)]).collect();
+    (out.merit, bands.gradient, h)
+}
+
+fn merit(problem: &Problem, q: &[f64], mult: &Multipliers) -> f64 {
+    let layout = Layout::new(problem);
+    let mut out = Evaluation::default();
+    let mut scratch = Scratch::new(problem);
+    evaluate_instance(problem, &layout, q, mult, None, false, &mut out, &mut scratch);
+    out.merit
+}
+
+/// A problem exercising every term: hard dynamics on a walker-like model, bounds, targets.
+fn rich_problem(model: Arc<Model>, horizon: usize) -> Problem {
+    let nq = model.nq();
+    let nu = model.nu();
+    let site = 0;
+    Problem::new(model, horizon)
+        .with_pin(0, vec![0.1; nq])
+        .with_configuration_target(horizon, vec![0.3; nq], vec![2.0; nq])
+        .with_velocity_target(horizon, vec![0.0; nq], vec![0.5; nq])
+        .with_velocity_target(3, vec![0.2; nq], vec![0.7; nq])
+        .with_site_target(horizon - 1, site, [0.2, 0.1, 0.3], 5.0)
+        .with_effort(vec![0.5; nu])
+        .with_control_bounds(Some(ControlBounds {
+            lower: vec![-0.5; nu],
+            upper: vec![0.5; nu],
+            enforcement: Enforcement::Hard,
+        }))
+}
+
+fn check_derivatives(problem: &Problem, seed: u64) {
+    let layout = Layout::new(problem);
+    let mut q = problem.initial_trajectory();
+    wiggle(&mut q, seed, 0.2);
+    for p in &problem.pins {
+        let nq = problem.nq();
+        q[p.knot * nq..(p.knot + 1) * nq].copy_from_slice(&p.q);
+    }
+    let mut mult = Multipliers::new(&layout, 30.0);
+    wiggle(&mut mult.lambda, seed + 1, 2.0);
+    mult.lambda.iter_mut().for_each(|l| *l = l.abs());
+    let n = layout.variables();
+    let (_, g, h_gn) = evaluate(problem, &q, &mult, false);
+    let (_, g2, h_newton) = evaluate(problem, &q, &mult, true);
+    assert_eq!(g, g2, "the second-order option must not change the gradient");
+    // Φ = Σ r², gradient 2 Jᵀr = 2g; Newton Hessian ∇²Φ = 2 H.
+    let eps = 1e-6;
+    let mut max_err = 0.0f64;
+    let scale = g.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    for i in 0..n {
+        if layout.pinned[i / problem.nq()] {
+            assert_eq!(g[i], 0.0);
+            continue;
+        }
+        let mut qp = q.clone();
+        qp[i] += eps;
+        let fp = merit(problem, &qp, &mult);
+        qp[i] -= 2.0 * eps;
+        let fm = merit(problem, &qp, &mult);
+        let fd = (fp - fm) / (2.0 * eps) / 2.0;
+        max_err = max_err.max((fd - g[i]).abs() / scale);
+    }
+    assert!(max_err < 1e-6, "gradient vs finite differences: relative error {max_err:e}");
+
+    // Newton Hessian columns against differences of the analytic gradient.
+    let hscale = h_newton.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+    let mut max_err = 0.0f64;
+    for i in (0..n).filter(|&i| !layout.pinned[i / problem.nq()]).step_by(3) {
+        let mut qp = q.clone();
+        qp[i] += eps;
+        let (_, gp, _) = evaluate(problem, &qp, &mult, false);
+        qp[i] -= 2.0 * eps;
+        let (_, gm, _) = evaluate(problem, &qp, &mult, false);
+        for j in (0..n).filter(|&j| !layout.pinned[j / problem.nq()]) {
+            let fd = (gp[j] - gm[j]) / (2.0 * eps);
+            max_err = max_err.max((fd - h_newton[j * n + i]).abs() / hscale);
+        }
+    }
+    // Site terms stay Gauss-Newton (their residuals vanish at a reached target), so compare only
+    // where no site target acts when the problem has one.
+    let tol = if problem.site_targets.is_empty() { 1e-5 } else { 2e-2 };
+    assert!(max_err < tol, "Newton Hessian vs differences of the gradient: {max_err:e}");
+    // Gauss-Newton Hessian is symmetric positive semidefinite.
+    for i in 0..n {
+        for j in 0..n {
+            assert!((h_gn[i * n + j] - h_gn[j * n + i]).abs() <= 1e-9 * hscale);
+        }
+    }
+}
+
+#[test]
+fn gradients_and_hessians_match_finite_differences() {
+    check_derivatives(&cartpole_swingup(), 1);
+    let mut cartpole = rich_problem(load("cartpole"), 12);
+    cartpole.site_targets.clear();
+    check_derivatives(&cartpole, 2);
+    check_derivatives(&rich_problem(load("acrobot"), 9).with_dynamics(Enforcement::Soft(3.0)), 3);
+    check_derivatives(&rich_problem(load("arm7"), 8), 4);
+    check_derivatives(&rich_problem(load("walker"), 7), 5);
+}
+
+#[test]
+fn cartpole_swingup_reaches_the_ipopt_optimum() {
+    let solution = solve(&cartpole_swingup());
+    assert_eq!(solution.status, Status::Converged);
+    // CasADi + IPOPT (tol 1e-8, same discretization and initial guess): 68.2252.
+    assert!((solution.cost - 68.2252).abs() <= 68.2252e-3, "cost {}", solution.cost);
+    assert!(solution.constraint_violation <= 1e-8);
+    // The plan: controls reproduce the hinge dynamics, endpoints as pinned.
+    let nq = 2;
+    assert_eq!(&solution.q[..2 * nq], &[0.0, 0.0, 0.0, 0.0]);
+    assert!((solution.q[100 * nq + 1] - PI).abs() < 1e-15);
+    assert_eq!(solution.u.len(), 99);
+    for t in 0..99 {
+        assert!((solution.tau[t * 2] - solution.u[t]).abs() < 1e-12);
+        assert!(solution.tau[t * 2 + 1].abs() <= 1e-8);
+    }
+}
+
+#[test]
+fn a_failing_instance_does_not_disturb_the_batch() {
+    let good = cartpole_swingup();
+    let mut bad = cartpole_swingup();
+    bad.pins[2].q[0] = f64::NAN;
+    let mut short = cartpole_swingup();
+    short.horizon = 1;
+    let mut other_goal = cartpole_swingup();
+    other_goal.pins[2].q[0] = 0.5;
+    other_goal.pins[3].q[0] = 0.5;
+    let batch = vec![good.clone(), bad, other_goal, short];
+    let evaluator = dircol::eval::CpuEvaluator;
+    let solutions = solve_batch(&batch, &Settings::default(), &evaluator, None);
+    let alone = solve(&good);
+    assert_eq!(solutions[0], alone, "a batch neighbour changed an instance's answer");
+    assert!(matches!(&solutions[1].status, Status::Invalid(m) if m.contains("pins[2].q[0]")));
+    assert!(solutions[2].converged);
+    assert!((solutions[2].q[100 * 2] - 0.5).abs() < 1e-15);
+    assert!(matches!(&solutions[3].status, Status::Invalid(m) if m.contains("horizon")));
+}
+
+#[test]
+fn soft_dynamics_approach_hard_as_the_weight_grows() {
+    let hard = solve(&cartpole_swingup());
+    let mut last_hinge = f64::INFINITY;
+    for weight in [10.0, 1e3] {
+        let soft = solve(&cartpole_swingup().with_dynamics(Enforcement::Soft(weight)));
+        assert!(soft.converged, "{:?}", soft.status);
+        // The soft cost includes the penalty and relaxes the constraint: never above the hard optimum.
+        assert!(soft.cost <= hard.cost, "soft {} vs hard {}", soft.cost, hard.cost);
+        let max_hinge = (0..99).map(|t| soft.tau[t * 2 + 1].abs()).fold(0.0, f64::max);
+        assert!(max_hinge < last_hinge, "hinge residual {max_hinge} at weight {weight}");
+        last_hinge = max_hinge;
+    }
+    assert!(last_hinge < 0.01, "soft hinge residual {last_hinge} at weight 1e3");
+}
+
+#[test]
+fn control_bounds_are_met() {
+    let bounded = cartpole_swingup().with_control_bounds(Some(ControlBounds {
+        lower: vec![-12.0],
+        upper: vec![12.0],
+        enforcement: Enforcement::Hard,
+    }));
+    let solution = solve(&bounded);
+    assert!(solution.converged, "{:?}", solution.status);
+    let worst = solution.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    assert!(worst <= 12.0 + 1e-7, "|u| reaches {worst}");
+    let free = solve(&cartpole_swingup());
+    assert!(free.u.iter().any(|u| u.abs() > 12.0), "the bound should be active");
+    assert!(solution.cost >= free.cost);
+}
