@@ -11,7 +11,9 @@ fn state(n: usize, seed: u64) -> Vec<f64> {
     let mut s = seed;
     (0..n)
         .map(|_| {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
         })
         .collect()
@@ -19,7 +21,9 @@ fn state(n: usize, seed: u64) -> Vec<f64> {
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("per_knot");
-    for name in ["particle", "cartpole", "acrobot", "chain5", "arm7", "walker"] {
+    for name in [
+        "particle", "cartpole", "acrobot", "chain5", "arm7", "walker",
+    ] {
         let path = format!("{}/models/{name}.xml", env!("CARGO_MANIFEST_DIR"));
         let model = dircol::model::load(path).unwrap();
         let nv = model.nv();

@@ -45,7 +45,16 @@ fn iteration_time(problem: &Problem, second_order: bool, reps: usize) -> f64 {
     let times = (0..reps)
         .map(|_| {
             let start = Instant::now();
-            evaluate_instance(problem, &layout, &q, &mult, Some(&mut bands), second_order, &mut out, &mut scratch);
+            evaluate_instance(
+                problem,
+                &layout,
+                &q,
+                &mult,
+                Some(&mut bands),
+                second_order,
+                &mut out,
+                &mut scratch,
+            );
             bands.hessian.factor_shifted_diagonal(&shift).unwrap();
             rhs[..layout.variables()].copy_from_slice(&bands.gradient);
             bands.hessian.solve_in_place(&mut rhs);
@@ -58,17 +67,23 @@ fn iteration_time(problem: &Problem, second_order: bool, reps: usize) -> f64 {
 fn main() {
     let settings = Settings::default();
     let evaluator = CpuEvaluator;
-    let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
     let problem = swingup(0.0);
     let times: Vec<f64> = (0..21)
         .map(|_| {
             let start = Instant::now();
-            let s = one.install(|| solve_batch(std::slice::from_ref(&problem), &settings, &evaluator, None));
+            let s = one.install(|| {
+                solve_batch(std::slice::from_ref(&problem), &settings, &evaluator, None)
+            });
             assert!(s[0].converged);
             start.elapsed().as_secs_f64()
         })
         .collect();
-    let sol = one.install(|| solve_batch(std::slice::from_ref(&problem), &settings, &evaluator, None));
+    let sol =
+        one.install(|| solve_batch(std::slice::from_ref(&problem), &settings, &evaluator, None));
     println!(
         "cartpole swing-up, one solve, 1 thread: median {:.2} ms ({} iterations, cost {:.4})",
         median(times) * 1e3,
@@ -76,7 +91,9 @@ fn main() {
         sol[0].cost
     );
 
-    let batch: Vec<Problem> = (0..1024).map(|i| swingup(-1.0 + 2.0 * (i as f64 + 0.5) / 1024.0)).collect();
+    let batch: Vec<Problem> = (0..1024)
+        .map(|i| swingup(-1.0 + 2.0 * (i as f64 + 0.5) / 1024.0))
+        .collect();
     let rates: Vec<f64> = (0..3)
         .map(|_| {
             let start = Instant::now();
@@ -93,22 +110,41 @@ fn main() {
     );
 
     println!("\ntime per iteration (bands + factor + solve, 1 thread) against T, cart-pole:");
-    println!("{:>6} {:>14} {:>14} {:>12}", "T", "Gauss-Newton", "Newton", "per knot GN");
+    println!(
+        "{:>6} {:>14} {:>14} {:>12}",
+        "T", "Gauss-Newton", "Newton", "per knot GN"
+    );
     for t in [50, 100, 200, 400, 800] {
         let mut p = swingup(0.0);
         p.horizon = t;
         p.pins[2].knot = t - 1;
         p.pins[3].knot = t;
-        let (gn, newton) = one.install(|| (iteration_time(&p, false, 51), iteration_time(&p, true, 21)));
-        println!("{t:>6} {:>11.1} µs {:>11.1} µs {:>9.3} µs", gn * 1e6, newton * 1e6, gn * 1e6 / t as f64);
+        let (gn, newton) =
+            one.install(|| (iteration_time(&p, false, 51), iteration_time(&p, true, 21)));
+        println!(
+            "{t:>6} {:>11.1} µs {:>11.1} µs {:>9.3} µs",
+            gn * 1e6,
+            newton * 1e6,
+            gn * 1e6 / t as f64
+        );
     }
     println!("\ntime per iteration against DOF (T = 100, 1 thread):");
-    println!("{:>10} {:>4} {:>14} {:>14}", "model", "nv", "Gauss-Newton", "Newton");
+    println!(
+        "{:>10} {:>4} {:>14} {:>14}",
+        "model", "nv", "Gauss-Newton", "Newton"
+    );
     for name in ["particle", "cartpole", "chain5", "arm7", "walker"] {
         let m = model(name);
         let nv = m.nv();
-        let p = Problem::new(m, 100).with_pin(0, vec![0.1; nv]).with_pin(1, vec![0.1; nv]);
-        let (gn, newton) = one.install(|| (iteration_time(&p, false, 31), iteration_time(&p, true, 11)));
-        println!("{name:>10} {nv:>4} {:>11.1} µs {:>11.1} µs", gn * 1e6, newton * 1e6);
+        let p = Problem::new(m, 100)
+            .with_pin(0, vec![0.1; nv])
+            .with_pin(1, vec![0.1; nv]);
+        let (gn, newton) =
+            one.install(|| (iteration_time(&p, false, 31), iteration_time(&p, true, 11)));
+        println!(
+            "{name:>10} {nv:>4} {:>11.1} µs {:>11.1} µs",
+            gn * 1e6,
+            newton * 1e6
+        );
     }
 }

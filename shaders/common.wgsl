@@ -133,7 +133,7 @@ fn i_velocity_derivative(i: Inertia, v: Motion) -> Bilinear {
     let ff = skew(momentum.f);
     let wh = skew(cross(v.w, i.h));
     let mv = vv * i.mass;
-    return Bilinear(om * i.rot - i.rot * om - (vv * hh + hh * vv) - nf, wh + mv - ff, -wh - mv - ff);
+    return Bilinear(om * i.rot - i.rot * om - (vv * hh + hh * vv) - nf, wh + mv - ff, mat3x3<f32>() - wh - mv - ff);
 }
 
 fn b_add(a: Bilinear, b: Bilinear) -> Bilinear { return Bilinear(a.b11 + b.b11, a.b12 + b.b12, a.b21 + b.b21); }

@@ -1,4 +1,5 @@
 pub mod dynamics;
+pub mod ensemble;
 pub mod eval;
 pub mod linalg;
 pub mod model;

@@ -392,7 +392,10 @@ fn which_geoms_count() {
     let b = body(&m, "with_inertial");
     assert_eq!((b.mass, b.com), (4.0, DVec3::new(0.0, 0.0, 0.1)));
     assert_mat(b.inertia, diag([0.1, 0.2, 0.25]), "explicit inertia");
-    assert_eq!(body(&m, "carrier").mass, 0.0);
+    assert_eq!(
+        (body(&m, "carrier").mass, body(&m, "bracket").mass),
+        (0.0, 0.0)
+    );
     assert_close(
         &[body(&m, "payload").mass],
         &[4.0 / 3.0 * PI],
@@ -643,7 +646,7 @@ fn errors_name_element_attribute_and_line() {
         }
         count += 1;
     }
-    assert_eq!(count, 35);
+    assert_eq!(count, 37);
 }
 
 #[test]

@@ -49,7 +49,7 @@ struct Axis {
 /// The optimal positions q_0..q_T along one axis, and that axis's cost.
 fn optimum(axis: &Axis, t: usize, h: f64, m: f64, wq: f64, wv: f64, r: f64) -> (Vec<f64>, f64) {
     let n = t - 1; // unknowns q_2..q_T
-    // Each residual is Σ_j coeff_j q_j + constant over knots j; known knots fold into b.
+                   // Each residual is Σ_j coeff_j q_j + constant over knots j; known knots fold into b.
     let mut rows: Vec<(Vec<(usize, f64)>, f64)> = Vec::new();
     for k in 0..=t {
         rows.push((vec![(k, wq.sqrt())], 0.0));
@@ -136,18 +136,20 @@ fn particle_matches_the_analytic_least_squares_optimum() {
     for (i, axis) in axes.iter().enumerate() {
         let (q, cost) = optimum(axis, t, h, m, wq, wv, r);
         total += cost;
-        for k in 0..=t {
+        for (k, expected) in q.iter().enumerate() {
             let got = solution.q[k * 2 + i];
             assert!(
-                (got - q[k]).abs() < 1e-6,
-                "axis {i} knot {k}: {got} vs {}",
-                q[k]
+                (got - expected).abs() < 1e-6,
+                "axis {i} knot {k}: {got} vs {expected}"
             );
         }
         for k in 1..t {
             let u = m * ((q[k + 1] - 2.0 * q[k] + q[k - 1]) / (h * h) - axis.gravity);
             let got = solution.u[(k - 1) * 2 + i];
-            assert!((got - u).abs() < 1e-6, "axis {i} u at knot {k}: {got} vs {u}");
+            assert!(
+                (got - u).abs() < 1e-6,
+                "axis {i} u at knot {k}: {got} vs {u}"
+            );
         }
     }
     assert!(

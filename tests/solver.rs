@@ -27,18 +27,34 @@ fn cartpole_swingup() -> Problem {
 fn wiggle(q: &mut [f64], seed: u64, scale: f64) {
     let mut s = seed;
     for x in q.iter_mut() {
-        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        s = s
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         *x += ((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * scale;
     }
 }
 
 /// Merit, gradient and Hessian (as a dense matrix) at q.
-fn evaluate(problem: &Problem, q: &[f64], mult: &Multipliers, second_order: bool) -> (f64, Vec<f64>, Vec<f64>) {
+fn evaluate(
+    problem: &Problem,
+    q: &[f64],
+    mult: &Multipliers,
+    second_order: bool,
+) -> (f64, Vec<f64>, Vec<f64>) {
     let layout = Layout::new(problem);
     let mut bands = Bands::new(&layout);
     let mut out = Evaluation::default();
     let mut scratch = Scratch::new(problem);
-    evaluate_instance(problem, &layout, q, mult, Some(&mut bands), second_order, &mut out, &mut scratch);
+    evaluate_instance(
+        problem,
+        &layout,
+        q,
+        mult,
+        Some(&mut bands),
+        second_order,
+        &mut out,
+        &mut scratch,
+    );
     let dense = bands.hessian.to_dense();
     let n = layout.variables();
     let h = (0..n * n).map(|i| dense[(i / n, i % n)]).collect();
@@ -49,7 +65,16 @@ fn merit(problem: &Problem, q: &[f64], mult: &Multipliers) -> f64 {
     let layout = Layout::new(problem);
     let mut out = Evaluation::default();
     let mut scratch = Scratch::new(problem);
-    evaluate_instance(problem, &layout, q, mult, None, false, &mut out, &mut scratch);
+    evaluate_instance(
+        problem,
+        &layout,
+        q,
+        mult,
+        None,
+        false,
+        &mut out,
+        &mut scratch,
+    );
     out.merit
 }
 
@@ -86,7 +111,10 @@ fn check_derivatives(problem: &Problem, seed: u64) {
     let n = layout.variables();
     let (_, g, h_gn) = evaluate(problem, &q, &mult, false);
     let (_, g2, h_newton) = evaluate(problem, &q, &mult, true);
-    assert_eq!(g, g2, "the second-order option must not change the gradient");
+    assert_eq!(
+        g, g2,
+        "the second-order option must not change the gradient"
+    );
     // Φ = Σ r², gradient 2 Jᵀr = 2g; Newton Hessian ∇²Φ = 2 H.
     let eps = 1e-6;
     let mut max_err = 0.0f64;
@@ -104,12 +132,18 @@ fn check_derivatives(problem: &Problem, seed: u64) {
         let fd = (fp - fm) / (2.0 * eps) / 2.0;
         max_err = max_err.max((fd - g[i]).abs() / scale);
     }
-    assert!(max_err < 1e-6, "gradient vs finite differences: relative error {max_err:e}");
+    assert!(
+        max_err < 1e-6,
+        "gradient vs finite differences: relative error {max_err:e}"
+    );
 
     // Newton Hessian columns against differences of the analytic gradient.
     let hscale = h_newton.iter().fold(1.0f64, |m, x| m.max(x.abs()));
     let mut max_err = 0.0f64;
-    for i in (0..n).filter(|&i| !layout.pinned[i / problem.nq()]).step_by(3) {
+    for i in (0..n)
+        .filter(|&i| !layout.pinned[i / problem.nq()])
+        .step_by(3)
+    {
         let mut qp = q.clone();
         qp[i] += eps;
         let (_, gp, _) = evaluate(problem, &qp, &mult, false);
@@ -122,8 +156,15 @@ fn check_derivatives(problem: &Problem, seed: u64) {
     }
     // Site terms stay Gauss-Newton (their residuals vanish at a reached target), so compare only
     // where no site target acts when the problem has one.
-    let tol = if problem.site_targets.is_empty() { 1e-5 } else { 2e-2 };
-    assert!(max_err < tol, "Newton Hessian vs differences of the gradient: {max_err:e}");
+    let tol = if problem.site_targets.is_empty() {
+        1e-5
+    } else {
+        2e-2
+    };
+    assert!(
+        max_err < tol,
+        "Newton Hessian vs differences of the gradient: {max_err:e}"
+    );
     // Gauss-Newton Hessian is symmetric positive semidefinite.
     for i in 0..n {
         for j in 0..n {
@@ -138,7 +179,10 @@ fn gradients_and_hessians_match_finite_differences() {
     let mut cartpole = rich_problem(load("cartpole"), 12);
     cartpole.site_targets.clear();
     check_derivatives(&cartpole, 2);
-    check_derivatives(&rich_problem(load("acrobot"), 9).with_dynamics(Enforcement::Soft(3.0)), 3);
+    check_derivatives(
+        &rich_problem(load("acrobot"), 9).with_dynamics(Enforcement::Soft(3.0)),
+        3,
+    );
     check_derivatives(&rich_problem(load("arm7"), 8), 4);
     check_derivatives(&rich_problem(load("walker"), 7), 5);
 }
@@ -148,7 +192,11 @@ fn cartpole_swingup_reaches_the_ipopt_optimum() {
     let solution = solve(&cartpole_swingup());
     assert_eq!(solution.status, Status::Converged);
     // CasADi + IPOPT (tol 1e-8, same discretization and initial guess): 68.2252.
-    assert!((solution.cost - 68.2252).abs() <= 68.2252e-3, "cost {}", solution.cost);
+    assert!(
+        (solution.cost - 68.2252).abs() <= 68.2252e-3,
+        "cost {}",
+        solution.cost
+    );
     assert!(solution.constraint_violation <= 1e-8);
     // The plan: controls reproduce the hinge dynamics, endpoints as pinned.
     let nq = 2;
@@ -175,7 +223,10 @@ fn a_failing_instance_does_not_disturb_the_batch() {
     let evaluator = dircol::eval::CpuEvaluator;
     let solutions = solve_batch(&batch, &Settings::default(), &evaluator, None);
     let alone = solve(&good);
-    assert_eq!(solutions[0], alone, "a batch neighbour changed an instance's answer");
+    assert_eq!(
+        solutions[0], alone,
+        "a batch neighbour changed an instance's answer"
+    );
     assert!(matches!(&solutions[1].status, Status::Invalid(m) if m.contains("pins[2].q[0]")));
     assert!(solutions[2].converged);
     assert!((solutions[2].q[100 * 2] - 0.5).abs() < 1e-15);
@@ -190,12 +241,25 @@ fn soft_dynamics_approach_hard_as_the_weight_grows() {
         let soft = solve(&cartpole_swingup().with_dynamics(Enforcement::Soft(weight)));
         assert!(soft.converged, "{:?}", soft.status);
         // The soft cost includes the penalty and relaxes the constraint: never above the hard optimum.
-        assert!(soft.cost <= hard.cost, "soft {} vs hard {}", soft.cost, hard.cost);
-        let max_hinge = (0..99).map(|t| soft.tau[t * 2 + 1].abs()).fold(0.0, f64::max);
-        assert!(max_hinge < last_hinge, "hinge residual {max_hinge} at weight {weight}");
+        assert!(
+            soft.cost <= hard.cost,
+            "soft {} vs hard {}",
+            soft.cost,
+            hard.cost
+        );
+        let max_hinge = (0..99)
+            .map(|t| soft.tau[t * 2 + 1].abs())
+            .fold(0.0, f64::max);
+        assert!(
+            max_hinge < last_hinge,
+            "hinge residual {max_hinge} at weight {weight}"
+        );
         last_hinge = max_hinge;
     }
-    assert!(last_hinge < 0.01, "soft hinge residual {last_hinge} at weight 1e3");
+    assert!(
+        last_hinge < 0.01,
+        "soft hinge residual {last_hinge} at weight 1e3"
+    );
 }
 
 #[test]
@@ -210,6 +274,9 @@ fn control_bounds_are_met() {
     let worst = solution.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
     assert!(worst <= 12.0 + 1e-7, "|u| reaches {worst}");
     let free = solve(&cartpole_swingup());
-    assert!(free.u.iter().any(|u| u.abs() > 12.0), "the bound should be active");
+    assert!(
+        free.u.iter().any(|u| u.abs() > 12.0),
+        "the bound should be active"
+    );
     assert!(solution.cost >= free.cost);
 }

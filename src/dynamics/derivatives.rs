@@ -71,8 +71,22 @@ pub fn inverse_dynamics_derivatives(
     a: &[f64],
     out: &mut Derivatives,
 ) {
-    let nv = ws.nv();
     forward_kinematics(model, ws, q);
+    inverse_dynamics_derivatives_at_same_q(model, ws, q, v, a, out);
+}
+
+/// [`inverse_dynamics_derivatives`] reusing the forward kinematics of the last call, which must
+/// have been at this same `q` (saves a third of the work when only v or a change, e.g. for
+/// finite differences in v).
+pub fn inverse_dynamics_derivatives_at_same_q(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    let nv = ws.nv();
     rnea_passes(model, ws, v, Some(a));
     composite_inertias(ws);
     fill_mass_matrix(model, ws, &mut out.mass_matrix);
@@ -111,15 +125,19 @@ pub fn inverse_dynamics_derivatives(
         // S_j · (Ic_j x) = x · u and S_j · (Bc_j x) = x · w.
         let u = ic.apply(s);
         let w = bc.apply_transpose(s);
-        for k in std::iter::once(j).chain(ws.ancestors(j)) {
+        let (row_q, row_v) = (
+            &mut out.dtau_dq[j * nv..(j + 1) * nv],
+            &mut out.dtau_dv[j * nv..(j + 1) * nv],
+        );
+        for &k in ws.self_and_ancestors(j) {
             let (sk, nu, alpha) = (ws.axis[k], ws.nu_q[k], ws.alpha_q[k]);
-            out.dtau_dq[j * nv + k] = alpha.dot(u) + nu.dot(w);
-            out.dtau_dv[j * nv + k] = sk.dot(w) + 2.0 * nu.dot(u);
+            row_q[k] = alpha.dot(u) + nu.dot(w);
+            row_v[k] = sk.dot(w) + 2.0 * nu.dot(u);
         }
         // Column j, rows k strictly above j.
         let g = s.cross_force(ws.force[j]) + ic.apply(ws.alpha_q[j]) + bc.apply(ws.nu_q[j]);
         let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
-        for k in ws.ancestors(j) {
+        for &k in ws.ancestors(j) {
             let sk = ws.axis[k];
             out.dtau_dq[k * nv + j] = sk.dot(g);
             out.dtau_dv[k * nv + j] = sk.dot(e);

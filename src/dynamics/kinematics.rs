@@ -16,8 +16,14 @@ use glam::{DMat3, DQuat, DVec3};
 pub struct Workspace {
     /// Parent degree of freedom of each dof (`None`: attached to the world).
     pub(crate) dof_parent: Vec<Option<usize>>,
+    /// Dof j and then its strict ancestors, nearest first: `chain[chain_start[j]..chain_start[j + 1]]`.
+    pub(crate) chain: Vec<usize>,
+    pub(crate) chain_start: Vec<usize>,
     /// The dof each body moves with (`None`: welded to the world).
     pub(crate) body_dof: Vec<Option<usize>>,
+    /// Body offset rotations, cached with the quaternion they came from.
+    pub(crate) offset_quat: Vec<DQuat>,
+    pub(crate) offset_rot: Vec<DMat3>,
     /// World rotation and position of each body frame.
     pub(crate) body_rot: Vec<DMat3>,
     pub(crate) body_pos: Vec<DVec3>,
@@ -51,7 +57,25 @@ impl Workspace {
             }
             body_dof[b] = last;
         }
+        let mut chain = Vec::new();
+        let mut chain_start = vec![0];
+        for j in 0..nv {
+            let mut k = Some(j);
+            while let Some(d) = k {
+                chain.push(d);
+                k = dof_parent[d];
+            }
+            chain_start.push(chain.len());
+        }
         Workspace {
+            chain,
+            chain_start,
+            offset_quat: model.bodies.iter().map(|b| b.quat).collect(),
+            offset_rot: model
+                .bodies
+                .iter()
+                .map(|b| DMat3::from_quat(b.quat))
+                .collect(),
             dof_parent,
             body_dof,
             body_rot: vec![DMat3::IDENTITY; nb],
@@ -84,8 +108,15 @@ impl Workspace {
     }
 
     /// Strict ancestors of dof `j`, nearest first.
-    pub(crate) fn ancestors(&self, j: usize) -> impl Iterator<Item = usize> + '_ {
-        std::iter::successors(self.dof_parent[j], move |&k| self.dof_parent[k])
+    #[inline]
+    pub(crate) fn ancestors(&self, j: usize) -> &[usize] {
+        &self.chain[self.chain_start[j] + 1..self.chain_start[j + 1]]
+    }
+
+    /// Dof `j` followed by its strict ancestors.
+    #[inline]
+    pub(crate) fn self_and_ancestors(&self, j: usize) -> &[usize] {
+        &self.chain[self.chain_start[j]..self.chain_start[j + 1]]
     }
 }
 
@@ -100,7 +131,11 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
             Some(p) => (ws.body_rot[p], ws.body_pos[p]),
             None => (DMat3::IDENTITY, DVec3::ZERO),
         };
-        let mut rot = parent_rot * DMat3::from_quat(body.quat);
+        if ws.offset_quat[b] != body.quat {
+            ws.offset_quat[b] = body.quat;
+            ws.offset_rot[b] = DMat3::from_quat(body.quat);
+        }
+        let mut rot = parent_rot * ws.offset_rot[b];
         let mut pos = parent_pos + parent_rot * body.pos;
         for &j in &body.joints {
             let joint = &model.joints[j];
@@ -110,7 +145,7 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
                 JointKind::Hinge => {
                     let anchor = pos + rot * joint.pos;
                     ws.axis[j] = Motion::new(axis, anchor.cross(axis));
-                    rot *= DMat3::from_quat(DQuat::from_axis_angle(joint.axis, angle));
+                    rot *= DMat3::from_axis_angle(joint.axis, angle);
                     pos = anchor - rot * joint.pos;
                 }
                 JointKind::Slide => {
@@ -146,10 +181,8 @@ pub fn site_jacobian(model: &Model, ws: &Workspace, s: usize, out: &mut [f64]) {
     out.fill(0.0);
     let p = site_position(model, ws, s);
     let dof = model.sites[s].body.and_then(|b| ws.body_dof[b]);
-    let chain = dof
-        .into_iter()
-        .chain(dof.into_iter().flat_map(|d| ws.ancestors(d)));
-    for k in chain {
+    let chain = dof.map_or(&[][..], |d| ws.self_and_ancestors(d));
+    for &k in chain {
         let col = ws.axis[k].point_velocity(p);
         out[k] = col.x;
         out[nv + k] = col.y;

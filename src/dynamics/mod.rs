@@ -21,8 +21,11 @@
 pub mod derivatives;
 pub mod kinematics;
 pub mod rnea;
+pub mod simulate;
 pub mod spatial;
 
-pub use derivatives::{inverse_dynamics_derivatives, Derivatives};
+pub use derivatives::{
+    inverse_dynamics_derivatives, inverse_dynamics_derivatives_at_same_q, Derivatives,
+};
 pub use kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
 pub use rnea::{bias_force, inverse_dynamics, mass_matrix};

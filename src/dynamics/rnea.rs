@@ -97,7 +97,7 @@ pub(crate) fn fill_mass_matrix(model: &Model, ws: &Workspace, out: &mut [f64]) {
     for j in 0..nv {
         let u: Force = ws.composite[j].apply(ws.axis[j]);
         out[j * nv + j] = ws.axis[j].dot(u) + model.joints[j].armature;
-        for k in ws.ancestors(j) {
+        for &k in ws.ancestors(j) {
             let m = ws.axis[k].dot(u);
             out[j * nv + k] = m;
             out[k * nv + j] = m;

@@ -11,8 +11,8 @@
 
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
-    site_position, Derivatives, Workspace,
+    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives,
+    inverse_dynamics_derivatives_at_same_q, site_jacobian, site_position, Derivatives, Workspace,
 };
 use crate::problem::{Enforcement, Problem};
 use rayon::prelude::*;
@@ -172,7 +172,14 @@ fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
 /// gradient Gᵀ = [Dqᵀ W, Dvᵀ W, Mᵀ W] in q and v (a enters tau linearly, so its column follows by
 /// symmetry and ∂²/∂a² = 0); the chain rule through v = (q_t − q_{t−1})/h and
 /// a = (q_{t+1} − 2q_t + q_{t−1})/h² gives the knot window `Pᵀ ∇² P`.
-fn add_second_order(model: &crate::model::Model, s: &mut Scratch, q_t: &[f64], v: &[f64], a: &[f64], h: f64) {
+fn add_second_order(
+    model: &crate::model::Model,
+    s: &mut Scratch,
+    q_t: &[f64],
+    v: &[f64],
+    a: &[f64],
+    h: f64,
+) {
     let n = q_t.len();
     let w3 = 3 * n;
     let gradient = |d: &Derivatives, weights: &[f64], out: &mut [f64]| {
@@ -190,17 +197,26 @@ fn add_second_order(model: &crate::model::Model, s: &mut Scratch, q_t: &[f64], v
     };
     gradient(&s.d, &s.weights, &mut s.g0);
     s.hqva.fill(0.0);
-    for col in 0..2 * n {
+    // v columns first: they reuse the kinematics at q_t; then the q columns.
+    for col in (n..2 * n).chain(0..n) {
         let (which, k) = (col / n, col % n);
         let base = if which == 0 { q_t[k] } else { v[k] };
         let eps = 1e-7 * base.abs().max(1.0);
-        s.perturbed.copy_from_slice(if which == 0 { q_t } else { v });
+        s.perturbed
+            .copy_from_slice(if which == 0 { q_t } else { v });
         s.perturbed[k] = base + eps;
         let eps = s.perturbed[k] - base;
         if which == 0 {
             inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
         } else {
-            inverse_dynamics_derivatives(model, &mut s.ws, q_t, &s.perturbed, a, &mut s.d2);
+            inverse_dynamics_derivatives_at_same_q(
+                model,
+                &mut s.ws,
+                q_t,
+                &s.perturbed,
+                a,
+                &mut s.d2,
+            );
         }
         gradient(&s.d2, &s.weights, &mut s.g1);
         for row in 0..w3 {
@@ -336,7 +352,8 @@ pub fn evaluate_instance(
             }
         }
         // Control bounds: upper u − hi ≤ 0, lower lo − u ≤ 0.
-        if let Some(b) = bounds.filter(|b| mult.bounds_active || b.enforcement != Enforcement::Hard) {
+        if let Some(b) = bounds.filter(|b| mult.bounds_active || b.enforcement != Enforcement::Hard)
+        {
             for k in 0..layout.nu {
                 let j = layout.actuated_joint[k];
                 let u = s.tau[j] / layout.gear[k];

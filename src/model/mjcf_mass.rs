@@ -169,9 +169,11 @@ pub(super) fn body_mass(
     Ok(mass)
 }
 
-/// One geom is copied, several are summed (MuJoCo's `InertiaFromGeom`); none: the `<inertial>`.
+/// The geoms' masses summed (one geom is copied: MuJoCo's `InertiaFromGeom`). As in MuJoCo 4,
+/// geoms without mass take no part, and when none has mass the `<inertial>` (if any) stays.
 fn sum_of_parts(parts: &[GeomMass], explicit: Option<Inertial>, body: &Attrs) -> Result<Inertial> {
-    match parts {
+    let massive: Vec<GeomMass> = parts.iter().filter(|g| g.mass > 0.0).copied().collect();
+    match massive.as_slice() {
         [] => Ok(explicit.unwrap_or(NO_MASS)),
         [one] => Ok(Inertial {
             mass: one.mass,
@@ -180,11 +182,8 @@ fn sum_of_parts(parts: &[GeomMass], explicit: Option<Inertial>, body: &Attrs) ->
             principal: one.principal.to_array(),
         }),
         many => {
-            // MuJoCo 4 leaves a body whose geoms weigh (next to) nothing massless; older
-            // versions refused it. A moving one is refused later unless something welded to it
-            // has mass.
             if many.iter().map(|g| g.mass).sum::<f64>() < EPS {
-                return Ok(NO_MASS);
+                return Ok(explicit.unwrap_or(NO_MASS));
             }
             let props: Vec<MassProperties> = many
                 .iter()
@@ -195,7 +194,7 @@ fn sum_of_parts(parts: &[GeomMass], explicit: Option<Inertial>, body: &Attrs) ->
                 })
                 .collect();
             let Some(total) = inertia::combine(&props) else {
-                return Ok(NO_MASS);
+                return Ok(explicit.unwrap_or(NO_MASS));
             };
             let principal = inertia::symmetric_eigenvalues(&total.inertia);
             if principal[0] < EPS {

@@ -88,7 +88,8 @@
 //! "#;
 //! let file = dircol::problem::file::parse(text, env!("CARGO_MANIFEST_DIR")).unwrap();
 //! assert_eq!(file.problems.len(), 4);
-//! assert_eq!(file.problems[0].pins[3].knot, 100);
+//! // -1 is the last knot, T = 100.
+//! assert_eq!(file.problems[0].pins.iter().map(|p| p.knot).max(), Some(100));
 //!
 //! let err = dircol::problem::file::parse("model = 'models/cartpole.xml'\nhorizon = 'ten'\n", ".")
 //!     .unwrap_err();
@@ -161,13 +162,15 @@ pub enum FileError {
         path: PathBuf,
         location: Option<Location>,
         instance: Option<usize>,
-        error: ModelError,
+        error: Box<ModelError>,
     },
 }
 
 fn prefix(file: &str, location: &Option<Location>, instance: &Option<usize>) -> String {
     let at = location.map(|l| format!(":{l}")).unwrap_or_default();
-    let which = instance.map(|i| format!("instance {i}: ")).unwrap_or_default();
+    let which = instance
+        .map(|i| format!("instance {i}: "))
+        .unwrap_or_default();
     format!("{file}{at}: {which}")
 }
 
@@ -196,7 +199,9 @@ pub fn load(path: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
         error,
     })?;
     let base_dir = path.parent().unwrap_or(Path::new(""));
-    let stem = path.file_stem().map_or("problem".into(), |s| s.to_string_lossy());
+    let stem = path
+        .file_stem()
+        .map_or("problem".into(), |s| s.to_string_lossy());
     read(&text, base_dir, &path.display().to_string(), &stem)
 }
 
@@ -322,7 +327,9 @@ impl<'a> Document<'a> {
 
     fn build_error(&self, e: BuildError, instance: Option<usize>, in_entry: bool) -> FileError {
         match e {
-            BuildError::Field { field, message } => self.invalid(field, message, instance, in_entry),
+            BuildError::Field { field, message } => {
+                self.invalid(field, message, instance, in_entry)
+            }
             BuildError::Model { path, error } => {
                 let model = FieldPath::default().key("model");
                 let location = match self.invalid(model, String::new(), instance, in_entry) {
@@ -334,7 +341,7 @@ impl<'a> Document<'a> {
                     path,
                     location,
                     instance,
-                    error,
+                    error: Box::new(error),
                 }
             }
             BuildError::Problem(e) => FileError::Invalid {
@@ -398,7 +405,10 @@ fn read(
             .map_err(|(field, message)| doc.invalid(field, message, None, false))?,
         None => Settings::default(),
     };
-    let name = spec.name.clone().unwrap_or_else(|| default_name.to_string());
+    let name = spec
+        .name
+        .clone()
+        .unwrap_or_else(|| default_name.to_string());
     let mut models = Models::new(base_dir);
     let mut base: toml::Table = toml::from_str(text).map_err(|e| doc.serde_error(&e))?;
     base.remove("batch");

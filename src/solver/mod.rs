@@ -300,7 +300,16 @@ impl Instance {
         let relative = self.predicted / (1.0 + self.eval.merit.abs());
         // DIRCOL_TRACE=1 prints every iteration on stderr (for diagnosing a problem).
         if std::env::var_os("DIRCOL_TRACE").is_some() {
-            eprintln!("it {:3} merit {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} rho {:.1e}", self.iterations, self.eval.merit, self.eval.cost, self.eval.violation, relative, self.mu, self.mult.rho);
+            eprintln!(
+                "it {:3} merit {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} rho {:.1e}",
+                self.iterations,
+                self.eval.merit,
+                self.eval.cost,
+                self.eval.violation,
+                relative,
+                self.mu,
+                self.mult.rho
+            );
         }
         let hard = self.layout.constraint_count() > 0;
         let feasible = !hard

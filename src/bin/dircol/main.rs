@@ -4,6 +4,7 @@
 
 mod inverse;
 mod plot;
+mod robust;
 mod solve;
 
 use clap::{Parser, Subcommand};
@@ -37,6 +38,9 @@ enum Command {
     },
     /// Solve the trajectory-optimization problem (or batch) of a TOML problem file.
     Solve(solve::SolveArgs),
+    /// A robust plan over perturbed models against the nominal plan, both executed open loop on
+    /// held-out models.
+    Robust(robust::RobustArgs),
 }
 
 /// An error for the terminal: what went wrong, already in words.
@@ -66,6 +70,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
         Command::Solve(args) => solve::run(&args),
+        Command::Robust(args) => robust::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -103,10 +103,7 @@ fn panel<DB: DrawingBackend>(
     }
     if let Some(first) = curves.first() {
         chart
-            .draw_series(LineSeries::new(
-                first.iter().copied(),
-                bold.stroke_width(2),
-            ))
+            .draw_series(LineSeries::new(first.iter().copied(), bold.stroke_width(2)))
             .map_err(|e| e.to_string())?;
     }
     Ok(())
@@ -136,7 +133,11 @@ pub fn draw(
     let same_shape = drawn
         .iter()
         .all(|(p, _)| p.model.nq() == nq && p.model.nu() == nu);
-    let drawn: Vec<_> = if same_shape { drawn } else { drawn[..1].to_vec() };
+    let drawn: Vec<_> = if same_shape {
+        drawn
+    } else {
+        drawn[..1].to_vec()
+    };
     let t_end = drawn
         .iter()
         .map(|(p, _)| p.horizon as f64 * p.timestep)
@@ -171,7 +172,14 @@ pub fn draw(
             .map(|(p, s)| curve(&s.q, nq, i, 0, p.timestep))
             .collect();
         let title = format!("q[{i}] {} ({unit})", joint.name);
-        panel(&panels[i * columns as usize], &title, &curves, Q_COLOURS, t_end).map_err(fail)?;
+        panel(
+            &panels[i * columns as usize],
+            &title,
+            &curves,
+            Q_COLOURS,
+            t_end,
+        )
+        .map_err(fail)?;
     }
     for k in 0..nu {
         let actuator = &model.actuators[k];

@@ -13,7 +13,9 @@
 //! in f64 matters: the augmented-Lagrangian rows are `√ρ (c + λ/ρ)`, and an f32 c times a
 //! penalty of 1e4..1e8 would swamp the multiplier.
 
-use crate::dynamics::{forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace};
+use crate::dynamics::{
+    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
+};
 use crate::eval::cpu::knot_state;
 use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
@@ -153,14 +155,17 @@ pub fn finish_bands(
         }
     };
     widen(bands.hessian.diagonal_blocks_mut(), &raw[..d_len]);
-    widen(bands.hessian.sub_diagonal_blocks_mut(), &raw[d_len..d_len + l_len]);
+    widen(
+        bands.hessian.sub_diagonal_blocks_mut(),
+        &raw[d_len..d_len + l_len],
+    );
     widen(&mut bands.gradient, &raw[d_len + l_len..]);
 
     for target in &problem.configuration_targets {
         let q_t = &q[target.knot * n..(target.knot + 1) * n];
-        for i in 0..n {
-            let w = target.weights[i];
-            let e = q_t[i] - target.target[i];
+        let terms = q_t.iter().zip(&target.target).zip(&target.weights);
+        for (i, ((&q_i, &target_i), &w)) in terms.enumerate() {
+            let e = q_i - target_i;
             bands.gradient[target.knot * n + i] += w * e;
             let (p, o) = (target.knot / 2, (target.knot % 2) * n);
             bands.hessian.diagonal_blocks_mut()[p * block + (o + i) + (o + i) * 2 * n] += w;
@@ -186,14 +191,18 @@ pub fn finish_bands(
         let t = target.knot;
         forward_kinematics(model, &mut sc.ws, &q[t * n..(t + 1) * n]);
         let p = site_position(model, &sc.ws, target.site);
-        let e = [p.x - target.pos[0], p.y - target.pos[1], p.z - target.pos[2]];
+        let e = [
+            p.x - target.pos[0],
+            p.y - target.pos[1],
+            p.z - target.pos[2],
+        ];
         let w = target.weight;
         site_jacobian(model, &sc.ws, target.site, &mut sc.site_jac);
         sc.hw[..n * n].fill(0.0);
         sc.gw[..n].fill(0.0);
         for i in 0..n {
-            for r in 0..3 {
-                sc.gw[i] += w * sc.site_jac[r * n + i] * e[r];
+            for (r, e_r) in e.iter().enumerate() {
+                sc.gw[i] += w * sc.site_jac[r * n + i] * e_r;
             }
             for j in 0..=i {
                 let acc: f64 = (0..3)

@@ -7,7 +7,10 @@ use crate::model::{JointKind, Model};
 pub const SHADER_FILES: [(&str, &str); 3] = [
     ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("rnea.wgsl", include_str!("../../../shaders/rnea.wgsl")),
-    ("assemble.wgsl", include_str!("../../../shaders/assemble.wgsl")),
+    (
+        "assemble.wgsl",
+        include_str!("../../../shaders/assemble.wgsl"),
+    ),
 ];
 
 /// Largest number of degrees of freedom a GPU kernel handles; bigger models run on the CPU.
@@ -154,7 +157,12 @@ pub fn push_model_record(model: &Model, out: &mut Vec<f32>) {
         out.push(body.mass as f32);
         out.extend(body.com.to_array().map(|x| x as f32));
         let i = body.inertia;
-        out.extend([i.x_axis.x, i.y_axis.y, i.z_axis.z, i.y_axis.x, i.z_axis.x, i.z_axis.y].map(|x| x as f32));
+        out.extend(
+            [
+                i.x_axis.x, i.y_axis.y, i.z_axis.z, i.y_axis.x, i.z_axis.x, i.z_axis.y,
+            ]
+            .map(|x| x as f32),
+        );
     }
     for joint in &model.joints {
         out.extend(joint.axis.to_array().map(|x| x as f32));

@@ -192,7 +192,10 @@ pub(crate) fn sample_tables(base: &Table, spec: &BatchSpec) -> Result<Vec<Table>
                     } else {
                         "[mean, std]"
                     };
-                    return Err(batch_error(field, format!("must be two finite numbers {what}")));
+                    return Err(batch_error(
+                        field,
+                        format!("must be two finite numbers {what}"),
+                    ));
                 }
             };
             let distribution = if kind == "uniform" {

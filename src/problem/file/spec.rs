@@ -136,12 +136,11 @@ impl SolverSpec {
         }
         s.validate().map_err(|message| {
             // Settings::validate starts its message with the field, "solver.<name> ...".
-            let field = message
-                .split_whitespace()
-                .next()
-                .and_then(|w| FieldPath::parse(w).ok())
-                .unwrap_or_else(|| root("solver"));
-            (field, message)
+            let (first, rest) = message.split_once(' ').unwrap_or(("", &message));
+            match FieldPath::parse(first) {
+                Ok(field) => (field, rest.to_string()),
+                Err(_) => (root("solver"), message.clone()),
+            }
         })?;
         Ok(s)
     }
@@ -194,11 +193,17 @@ fn check_list(
     infinite_ok: bool,
 ) -> Result<()> {
     if xs.len() != n {
-        return bad(field, format!("has {} numbers, expected {n} ({what})", xs.len()));
+        return bad(
+            field,
+            format!("has {} numbers, expected {n} ({what})", xs.len()),
+        );
     }
     for (i, &x) in xs.iter().enumerate() {
         if x.is_nan() || (!infinite_ok && x.is_infinite()) {
-            return bad(&field.clone().index(i), format!("must be a finite number, got {x}"));
+            return bad(
+                &field.clone().index(i),
+                format!("must be a finite number, got {x}"),
+            );
         }
     }
     Ok(())
@@ -265,11 +270,18 @@ fn knots(v: &Value, field: &FieldPath, horizon: usize, first: usize) -> Result<V
     let t = horizon as i64;
     let resolve = |k: &Value, field: &FieldPath| -> Result<usize> {
         let Some(k) = k.as_integer() else {
-            return bad(field, "knots are integers (negative ones count from the end)");
+            return bad(
+                field,
+                "knots are integers (negative ones count from the end)",
+            );
         };
         let resolved = if k < 0 { t + 1 + k } else { k };
         if resolved < first as i64 || resolved > t {
-            let from_end = if k < 0 { format!(" (= {resolved})") } else { String::new() };
+            let from_end = if k < 0 {
+                format!(" (= {resolved})")
+            } else {
+                String::new()
+            };
             return bad(
                 field,
                 format!("knot {k}{from_end} is outside {first}..={t} (-1 is the last knot, {t})"),
@@ -299,13 +311,19 @@ fn override_bodies(model: &Model, bodies: &BTreeMap<String, BodySpec>) -> Result
             let names: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
             return bad(
                 &field,
-                format!("the model has no body '{name}'; its bodies are: {}", names.join(", ")),
+                format!(
+                    "the model has no body '{name}'; its bodies are: {}",
+                    names.join(", ")
+                ),
             );
         };
         let body = &mut model.bodies[b];
         if let Some(mass) = spec.mass {
             if !(mass.is_finite() && mass > 0.0) {
-                return bad(&field.key("mass"), format!("must be a positive number, got {mass}"));
+                return bad(
+                    &field.key("mass"),
+                    format!("must be a positive number, got {mass}"),
+                );
             }
             // Same shape, new density: the inertia about the centre of mass scales with the mass.
             if body.mass > 0.0 {
@@ -345,21 +363,37 @@ impl Spec {
         }
         let t = self.horizon;
         if !(2..=MAX_HORIZON).contains(&t) {
-            return bad(&root("horizon"), format!("must be between 2 and {MAX_HORIZON}, got {t}"));
+            return bad(
+                &root("horizon"),
+                format!("must be between 2 and {MAX_HORIZON}, got {t}"),
+            );
         }
         let (nq, nu) = (model.nq(), model.nu());
         let coordinates = format!(
             "one per coordinate: {}",
-            model.joints.iter().map(|j| j.name.as_str()).collect::<Vec<_>>().join(", ")
+            model
+                .joints
+                .iter()
+                .map(|j| j.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         let actuators = format!(
             "one per actuator: {}",
-            model.actuators.iter().map(|a| a.name.as_str()).collect::<Vec<_>>().join(", ")
+            model
+                .actuators
+                .iter()
+                .map(|a| a.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         );
         let mut p = Problem::new(model.clone(), t);
         if let Some(h) = self.timestep {
             if !(h.is_finite() && h > 0.0) {
-                return bad(&root("timestep"), format!("must be a positive number, got {h}"));
+                return bad(
+                    &root("timestep"),
+                    format!("must be a positive number, got {h}"),
+                );
             }
             p.timestep = h;
         }
@@ -381,16 +415,30 @@ impl Spec {
                         format!("knot {k} is already pinned by pins.{other}"),
                     );
                 }
-                p.pins.push(Pin { knot: k, q: pin.q.clone() });
+                p.pins.push(Pin {
+                    knot: k,
+                    q: pin.q.clone(),
+                });
             }
         }
         let state_targets = [
-            ("targets", "q", 0, self.targets.iter().map(|(n, s)| (n, &s.knots, &s.q, &s.weight)).collect::<Vec<_>>()),
+            (
+                "targets",
+                "q",
+                0,
+                self.targets
+                    .iter()
+                    .map(|(n, s)| (n, &s.knots, &s.q, &s.weight))
+                    .collect::<Vec<_>>(),
+            ),
             (
                 "velocity_targets",
                 "v",
                 1,
-                self.velocity_targets.iter().map(|(n, s)| (n, &s.knots, &s.v, &s.weight)).collect(),
+                self.velocity_targets
+                    .iter()
+                    .map(|(n, s)| (n, &s.knots, &s.v, &s.weight))
+                    .collect(),
             ),
         ];
         for (table, key, first, entries) in state_targets {
@@ -407,7 +455,11 @@ impl Spec {
                     None => vec![1.0; nq],
                 };
                 for k in knots(knot_list, &field.clone().key("knots"), t, first)? {
-                    let term = StateTarget { knot: k, target: target.clone(), weights: weights.clone() };
+                    let term = StateTarget {
+                        knot: k,
+                        target: target.clone(),
+                        weights: weights.clone(),
+                    };
                     if first == 0 {
                         p.configuration_targets.push(term);
                     } else {
@@ -420,7 +472,11 @@ impl Spec {
             let field = root("site_targets").key(name);
             let Some(site) = model.site_index(&s.site) else {
                 let names: Vec<&str> = model.sites.iter().map(|s| s.name.as_str()).collect();
-                let list = if names.is_empty() { "none".to_string() } else { names.join(", ") };
+                let list = if names.is_empty() {
+                    "none".to_string()
+                } else {
+                    names.join(", ")
+                };
                 return bad(
                     &field.key("site"),
                     format!("the model has no site '{}'; its sites are: {list}", s.site),
@@ -429,7 +485,10 @@ impl Spec {
             check_list(&s.pos, &field.clone().key("pos"), 3, "x, y, z", false)?;
             let weight = s.weight.unwrap_or(1.0);
             if !(weight.is_finite() && weight >= 0.0) {
-                return bad(&field.key("weight"), format!("must be a number ≥ 0, got {weight}"));
+                return bad(
+                    &field.key("weight"),
+                    format!("must be a number ≥ 0, got {weight}"),
+                );
             }
             for k in knots(&s.knots, &field.clone().key("knots"), t, 0)? {
                 p = p.with_site_target(k, site, [s.pos[0], s.pos[1], s.pos[2]], weight);
@@ -444,7 +503,10 @@ impl Spec {
             Some(Value::Array(rows)) => {
                 let field = root("initial_guess");
                 if rows.len() != t + 1 {
-                    return bad(&field, format!("has {} rows, expected T+1 = {}", rows.len(), t + 1));
+                    return bad(
+                        &field,
+                        format!("has {} rows, expected T+1 = {}", rows.len(), t + 1),
+                    );
                 }
                 let mut q = Vec::with_capacity((t + 1) * nq);
                 for (k, row) in rows.iter().enumerate() {
@@ -482,9 +544,17 @@ impl Spec {
             Value::Boolean(false) => return Ok(None),
             Value::Boolean(true) => return Ok(model_bounds),
             Value::Table(t) => t,
-            _ => return bad(&field, "must be false, true or a table { lower, upper, mode }"),
+            _ => {
+                return bad(
+                    &field,
+                    "must be false, true or a table { lower, upper, mode }",
+                )
+            }
         };
-        if let Some(k) = table.keys().find(|k| !["lower", "upper", "mode"].contains(&k.as_str())) {
+        if let Some(k) = table
+            .keys()
+            .find(|k| !["lower", "upper", "mode"].contains(&k.as_str()))
+        {
             return bad(
                 &field.key(k),
                 format!("unknown key `{k}`, expected `lower`, `upper` or `mode`"),

@@ -71,11 +71,14 @@
       <inertial pos="0 0 0.1" mass="4" diaginertia="0.1 0.2 0.25"/>
     </body>
 
-    <!-- A moving body without mass of its own is fine when a child welded to it has mass. -->
+    <!-- A moving body without mass of its own is fine when a body welded to it has mass,
+         here a grandchild through a massless child without joints (MuJoCo 4). -->
     <body name="carrier">
       <joint/>
-      <body name="payload">
-        <geom size="0.1"/>
+      <body name="bracket">
+        <body name="payload">
+          <geom size="0.1"/>
+        </body>
       </body>
     </body>
 

@@ -1,0 +1,304 @@
+//! Forward simulation of the collocation discretization: semi-implicit Euler,
+//!
+//! ```text
+//!     v_t     = (q_t − q_{t−1}) / h
+//!     a_t     = M(q_t)⁻¹ (B u_t − bias(q_t, v_t) + passive(q_t, v_t))
+//!     v_{t+1} = v_t + h a_t,      q_{t+1} = q_t + h v_{t+1}
+//! ```
+//!
+//! for t = 1..T−1 from the given q_0, q_1 and controls u_1..u_{T−1}. This is exactly the inverse of
+//! the map of [`crate::problem`]: the inverse dynamics of the simulated trajectory at knot t gives
+//! back `B u_t` (and zero on the unactuated rows), so a plan executed open loop on its own model
+//! reproduces its configurations up to rounding. `bias − passive` is the inverse dynamics at zero
+//! acceleration; M (armature included) is factored by a dense Cholesky (nv is small).
+
+use super::{inverse_dynamics, mass_matrix, Workspace};
+use crate::model::Model;
+use rayon::prelude::*;
+use std::borrow::Borrow;
+
+/// Why a simulation stopped.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SimulateError {
+    #[error("q0, q1 and u have lengths {q0}, {q1} and {u}; expected nq = {nq}, nq and (T−1)·nu = {expected_u}")]
+    Size {
+        q0: usize,
+        q1: usize,
+        u: usize,
+        nq: usize,
+        expected_u: usize,
+    },
+    #[error("the mass matrix is not positive definite at knot {knot}")]
+    NotPositiveDefinite { knot: usize },
+    #[error("the state became non-finite at knot {knot}")]
+    NonFinite { knot: usize },
+}
+
+/// Reusable scratch for simulating models of one topology (no allocation per step).
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    ws: Workspace,
+    mass: Vec<f64>,
+    force: Vec<f64>,
+    bias: Vec<f64>,
+    v: Vec<f64>,
+    zero: Vec<f64>,
+}
+
+impl Simulator {
+    /// Scratch for `model` and any model of the same topology.
+    pub fn new(model: &Model) -> Self {
+        let nv = model.nv();
+        Simulator {
+            ws: Workspace::new(model),
+            mass: vec![0.0; nv * nv],
+            force: vec![0.0; nv],
+            bias: vec![0.0; nv],
+            v: vec![0.0; nv],
+            zero: vec![0.0; nv],
+        }
+    }
+
+    fn fits(&self, model: &Model) -> bool {
+        self.ws.nv() == model.nv()
+    }
+
+    /// Simulates `horizon` knots into `q` ((T+1) × nq row-major): q_0 and q_1 are copied, then
+    /// q_2..q_T follow from `u` ((T−1) × nu row-major, knots 1..T−1) with step `h`. On an error
+    /// the knots from the failing one on are NaN.
+    ///
+    /// # Example
+    ///
+    /// ```
+    /// use dircol::dynamics::simulate::Simulator;
+    /// use dircol::model::mjcf;
+    ///
+    /// // A 1 kg point on a vertical slide, pushed up by exactly its weight: it stays put.
+    /// let xml = r#"<mujoco><worldbody><body><joint name="z" type="slide" axis="0 0 1"/>
+    ///     <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody>
+    ///     <actuator><motor joint="z"/></actuator></mujoco>"#;
+    /// let model = mjcf::parse(xml).unwrap();
+    /// let (t, h) = (10, 0.01);
+    /// let mut q = vec![0.0; t + 1];
+    /// Simulator::new(&model)
+    ///     .run(&model, &[0.5], &[0.5], &vec![9.81; t - 1], h, t, &mut q)
+    ///     .unwrap();
+    /// assert!(q.iter().all(|z| (z - 0.5).abs() < 1e-12));
+    /// ```
+    #[allow(clippy::too_many_arguments)]
+    pub fn run(
+        &mut self,
+        model: &Model,
+        q0: &[f64],
+        q1: &[f64],
+        u: &[f64],
+        h: f64,
+        horizon: usize,
+        q: &mut [f64],
+    ) -> Result<(), SimulateError> {
+        let (nq, nu) = (model.nq(), model.nu());
+        let expected_u = horizon.saturating_sub(1) * nu;
+        if q0.len() != nq
+            || q1.len() != nq
+            || u.len() != expected_u
+            || q.len() != (horizon + 1) * nq
+        {
+            return Err(SimulateError::Size {
+                q0: q0.len(),
+                q1: q1.len(),
+                u: u.len(),
+                nq,
+                expected_u,
+            });
+        }
+        if !self.fits(model) {
+            *self = Simulator::new(model);
+        }
+        q[..nq].copy_from_slice(q0);
+        if horizon >= 1 {
+            q[nq..2 * nq].copy_from_slice(q1);
+        }
+        for t in 1..horizon {
+            if let Err(e) = self.step(model, q, t, &u[(t - 1) * nu..t * nu], h) {
+                q[(t + 1) * nq..].fill(f64::NAN);
+                return Err(e);
+            }
+        }
+        Ok(())
+    }
+
+    /// Fills q_{t+1} from q_{t−1}, q_t and u_t.
+    fn step(
+        &mut self,
+        model: &Model,
+        q: &mut [f64],
+        t: usize,
+        u_t: &[f64],
+        h: f64,
+    ) -> Result<(), SimulateError> {
+        let n = model.nv();
+        let (past, future) = q.split_at_mut((t + 1) * n);
+        let (q_prev, q_t) = (&past[(t - 1) * n..t * n], &past[t * n..]);
+        for i in 0..n {
+            self.v[i] = (q_t[i] - q_prev[i]) / h;
+        }
+        // bias − passive = inverse dynamics at a = 0.
+        inverse_dynamics(
+            model,
+            &mut self.ws,
+            q_t,
+            &self.v,
+            &self.zero,
+            &mut self.bias,
+        );
+        self.force
+            .iter_mut()
+            .zip(&self.bias)
+            .for_each(|(f, b)| *f = -b);
+        for (act, &u) in model.actuators.iter().zip(u_t) {
+            self.force[act.joint] += act.gear * u;
+        }
+        mass_matrix(model, &mut self.ws, q_t, &mut self.mass);
+        cholesky_in_place(&mut self.mass, n)
+            .map_err(|_| SimulateError::NotPositiveDefinite { knot: t })?;
+        cholesky_solve(&self.mass, n, &mut self.force);
+        let next = &mut future[..n];
+        for i in 0..n {
+            let v_next = self.v[i] + h * self.force[i];
+            next[i] = q_t[i] + h * v_next;
+        }
+        if next.iter().any(|x| !x.is_finite()) {
+            return Err(SimulateError::NonFinite { knot: t });
+        }
+        Ok(())
+    }
+}
+
+/// Simulates one model open loop (see [`Simulator::run`]); returns (T+1) × nq configurations.
+pub fn simulate(
+    model: &Model,
+    q0: &[f64],
+    q1: &[f64],
+    u: &[f64],
+    h: f64,
+    horizon: usize,
+) -> Result<Vec<f64>, SimulateError> {
+    let mut q = vec![0.0; (horizon + 1) * model.nq()];
+    Simulator::new(model).run(model, q0, q1, u, h, horizon, &mut q)?;
+    Ok(q)
+}
+
+/// Simulates the same start and controls on every model (samples of one topology), in parallel.
+/// Each result is that model's (T+1) × nq trajectory or why it stopped.
+pub fn simulate_batch<M: Borrow<Model> + Sync>(
+    models: &[M],
+    q0: &[f64],
+    q1: &[f64],
+    u: &[f64],
+    h: f64,
+    horizon: usize,
+) -> Vec<Result<Vec<f64>, SimulateError>> {
+    models
+        .par_iter()
+        .map_init(
+            || None::<Simulator>,
+            |slot, model| {
+                let model = model.borrow();
+                let sim = slot.get_or_insert_with(|| Simulator::new(model));
+                let mut q = vec![0.0; (horizon + 1) * model.nq()];
+                sim.run(model, q0, q1, u, h, horizon, &mut q).map(|()| q)
+            },
+        )
+        .collect()
+}
+
+/// In-place Cholesky `A = L Lᵀ` of a symmetric positive-definite n × n row-major matrix; the
+/// lower triangle receives L (the upper one is left as is). Fails with the index of the first
+/// non-positive (or non-finite) pivot.
+pub fn cholesky_in_place(a: &mut [f64], n: usize) -> Result<(), usize> {
+    for j in 0..n {
+        let mut d = a[j * n + j];
+        for k in 0..j {
+            d -= a[j * n + k] * a[j * n + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return Err(j);
+        }
+        let d = d.sqrt();
+        a[j * n + j] = d;
+        for i in j + 1..n {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= a[i * n + k] * a[j * n + k];
+            }
+            a[i * n + j] = s / d;
+        }
+    }
+    Ok(())
+}
+
+/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_in_place`].
+pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::random::random_tree;
+
+    #[test]
+    fn inverse_dynamics_of_the_simulation_gives_back_the_controls() {
+        let model = random_tree(5, 3);
+        let (nq, nu, t, h) = (model.nq(), model.nu(), 20, 0.005);
+        let q0 = vec![0.1; nq];
+        let q1: Vec<f64> = (0..nq).map(|i| 0.1 + 0.001 * i as f64).collect();
+        let u: Vec<f64> = (0..(t - 1) * nu).map(|i| (i as f64 * 0.37).sin()).collect();
+        let q = simulate(&model, &q0, &q1, &u, h, t).unwrap();
+        let mut ws = Workspace::new(&model);
+        let (mut v, mut a, mut tau) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
+        for k in 1..t {
+            crate::eval::cpu::knot_state(&q, nq, k, h, &mut v, &mut a);
+            inverse_dynamics(&model, &mut ws, &q[k * nq..(k + 1) * nq], &v, &a, &mut tau);
+            let mut expected = vec![0.0; nq];
+            for (i, act) in model.actuators.iter().enumerate() {
+                expected[act.joint] += act.gear * u[(k - 1) * nu + i];
+            }
+            for j in 0..nq {
+                assert!(
+                    (tau[j] - expected[j]).abs() < 1e-6 * (1.0 + expected[j].abs()),
+                    "knot {k} joint {j}: {} vs {}",
+                    tau[j],
+                    expected[j]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn cholesky_solves() {
+        let mut a = vec![4.0, 2.0, 0.4, 2.0, 5.0, 1.0, 0.4, 1.0, 3.0];
+        let full = a.clone();
+        cholesky_in_place(&mut a, 3).unwrap();
+        let mut x = vec![1.0, 2.0, 3.0];
+        cholesky_solve(&a, 3, &mut x);
+        for i in 0..3 {
+            let ax: f64 = (0..3).map(|j| full[i * 3 + j] * x[j]).sum();
+            assert!((ax - [1.0, 2.0, 3.0][i]).abs() < 1e-12);
+        }
+        assert!(cholesky_in_place(&mut [1.0, 2.0, 2.0, 1.0], 2).is_err());
+    }
+}

@@ -1,0 +1,174 @@
+//! Device buffers that persist across evaluations and grow on demand, the bind groups over them,
+//! and the blocking readback.
+
+use super::context::{GpuContext, GpuError};
+use std::sync::mpsc;
+
+/// A storage (or uniform) buffer that is reused while big enough and replaced by a larger one
+/// (1.5× growth) when not.
+pub struct GrowBuffer {
+    label: &'static str,
+    usage: wgpu::BufferUsages,
+    buffer: Option<wgpu::Buffer>,
+    capacity: u64,
+}
+
+impl GrowBuffer {
+    pub fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
+        GrowBuffer {
+            label,
+            usage,
+            buffer: None,
+            capacity: 0,
+        }
+    }
+
+    /// Makes room for `bytes` (at least 16, rounded up to 4); returns whether the buffer was
+    /// replaced (bind groups over it must be rebuilt).
+    pub fn ensure(&mut self, ctx: &GpuContext, bytes: u64) -> bool {
+        let bytes = bytes.max(16).next_multiple_of(16);
+        if self.buffer.is_some() && self.capacity >= bytes {
+            return false;
+        }
+        let limit = ctx.limits.max_buffer_size;
+        let capacity = (bytes + bytes / 2)
+            .next_multiple_of(16)
+            .min(limit)
+            .max(bytes);
+        self.buffer = Some(ctx.device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(self.label),
+            size: capacity,
+            usage: self.usage,
+            mapped_at_creation: false,
+        }));
+        self.capacity = capacity;
+        true
+    }
+
+    pub fn buffer(&self) -> &wgpu::Buffer {
+        self.buffer.as_ref().expect("ensure() before use")
+    }
+
+    /// Uploads `data` at offset 0 (growing first).
+    pub fn write<T: bytemuck::Pod>(&mut self, ctx: &GpuContext, data: &[T]) -> bool {
+        let bytes: &[u8] = bytemuck::cast_slice(data);
+        let grew = self.ensure(ctx, bytes.len() as u64);
+        if !bytes.is_empty() {
+            // write_buffer needs a multiple of 4 bytes; every element here is 4 bytes wide.
+            ctx.queue.write_buffer(self.buffer(), 0, bytes);
+        }
+        grew
+    }
+
+    pub fn capacity(&self) -> u64 {
+        self.capacity
+    }
+}
+
+/// The buffers of common.wgsl, in binding order, plus the readback staging buffer.
+pub struct Buffers {
+    pub params: GrowBuffer,
+    pub topo: GrowBuffer,
+    pub models: GrowBuffer,
+    pub instances: GrowBuffer,
+    pub owners: GrowBuffer,
+    pub knots: GrowBuffer,
+    pub blocks: GrowBuffer,
+    pub bands: GrowBuffer,
+    pub staging: GrowBuffer,
+}
+
+impl Buffers {
+    pub fn new() -> Self {
+        use wgpu::BufferUsages as U;
+        let storage = U::STORAGE | U::COPY_DST;
+        Buffers {
+            params: GrowBuffer::new("params", U::UNIFORM | U::COPY_DST),
+            topo: GrowBuffer::new("topo", storage),
+            models: GrowBuffer::new("models", storage),
+            instances: GrowBuffer::new("instances", storage),
+            owners: GrowBuffer::new("owners", storage),
+            knots: GrowBuffer::new("knots", storage),
+            blocks: GrowBuffer::new("blocks", storage | U::COPY_SRC),
+            bands: GrowBuffer::new("bands", storage | U::COPY_SRC),
+            staging: GrowBuffer::new("staging", U::MAP_READ | U::COPY_DST),
+        }
+    }
+
+    /// A bind group of every binding `layout` (a pipeline's auto layout) uses. Entries a
+    /// pipeline does not use must be left out, so the caller names them.
+    pub fn bind_group(
+        &self,
+        ctx: &GpuContext,
+        layout: &wgpu::BindGroupLayout,
+        bindings: &[u32],
+    ) -> wgpu::BindGroup {
+        let all = [
+            &self.params,
+            &self.topo,
+            &self.models,
+            &self.instances,
+            &self.owners,
+            &self.knots,
+            &self.blocks,
+            &self.bands,
+        ];
+        let entries: Vec<wgpu::BindGroupEntry<'_>> = bindings
+            .iter()
+            .map(|&b| wgpu::BindGroupEntry {
+                binding: b,
+                resource: all[b as usize].buffer().as_entire_binding(),
+            })
+            .collect();
+        ctx.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("dircol"),
+            layout,
+            entries: &entries,
+        })
+    }
+}
+
+impl Default for Buffers {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+/// Blocks until the device has finished all submitted work.
+pub fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
+    ctx.device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map(|_| ())
+        .map_err(|e| GpuError::Runtime(e.to_string()))
+}
+
+/// Maps the first `bytes` of `staging` (already filled by a submitted copy), hands the f32
+/// contents to `read`, and unmaps.
+pub fn read_mapped<R>(
+    ctx: &GpuContext,
+    staging: &wgpu::Buffer,
+    bytes: u64,
+    read: impl FnOnce(&[f32]) -> R,
+) -> Result<R, GpuError> {
+    if bytes == 0 {
+        return Ok(read(&[]));
+    }
+    let slice = staging.slice(..bytes);
+    let (sender, receiver) = mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |result| {
+        let _ = sender.send(result);
+    });
+    wait(ctx)?;
+    receiver
+        .recv()
+        .map_err(|e| GpuError::Runtime(e.to_string()))?
+        .map_err(|e| GpuError::Runtime(e.to_string()))?;
+    let out = {
+        let view = slice
+            .get_mapped_range()
+            .map_err(|e| GpuError::Runtime(e.to_string()))?;
+        read(bytemuck::cast_slice(&view))
+    };
+    staging.unmap();
+    Ok(out)
+}

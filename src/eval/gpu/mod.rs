@@ -1,0 +1,431 @@
+//! The GPU evaluator: WGSL compute kernels (`shaders/*.wgsl`) run through wgpu evaluate the
+//! Jacobian blocks and Gauss-Newton bands of many instances at once; the block-tridiagonal solve
+//! stays on the CPU. Without a hardware GPU it runs on the software adapter (Mesa's llvmpipe
+//! through Vulkan), which is a correctness path, not a fast one.
+//!
+//! # Data flow of one [`Evaluator::evaluate`] call
+//!
+//! 1. Requests are split: those with bands, without `second_order`, whose model fits the kernels
+//!    ([`kernels::MAX_DOFS`] = 16 dofs, [`kernels::MAX_BODIES`] = 64 bodies, a body's joints
+//!    consecutive) go to the GPU, grouped by [`kernels::Topology`] (models of one topology may
+//!    differ in every parameter: masses, inertias, frames, axes, armature, damping, springs,
+//!    gravity, and in horizon and time step). Everything else runs on the CPU evaluator's code.
+//! 2. Host, f64, in parallel: the merit, cost, violation and constraint values (exactly the CPU
+//!    evaluator's, from [`cpu::evaluate_instance`] without bands), and per knot the differences
+//!    v_t, a_t and the residual weights w, s of [`host`] (RNEA only: cheap).
+//! 3. GPU, f32: kernel `knot_blocks` (one invocation per instance × knot: forward kinematics,
+//!    RNEA, ∂τ/∂q, ∂τ/∂v, M), then kernel `assemble_bands` (one invocation per instance × knot
+//!    pair × row: gathers the three overlapping knot windows of JᵀJ and Jᵀr into the paired
+//!    blocks, no atomics). Only the bands come back.
+//! 4. Host: widen to f64, add the target terms and the pinned-knot identity rows.
+//!
+//! Buffers persist across calls and grow when needed; a group larger than the adapter's
+//! `max_storage_buffer_binding_size` / `max_buffer_size` (capped at 1 GiB) runs in chunks.
+//!
+//! # Precision
+//!
+//! WGSL computes in f32. What needs f64 stays in f64:
+//!
+//! - v = Δq/h and a = Δ²q/h² are formed in f64 before upload (in f32 the second difference of
+//!   q ≈ π at h = 0.02 would carry errors of ~1e-3 rad/s²).
+//! - The merit, constraint values and residuals r come from the host in f64: the trial points
+//!   (merit only) run on the CPU, so the gain ratio compares f64 merits, and the gradient
+//!   weights s = Σ coef·r are f64 values rounded once. Computing r from the kernels' f32 τ would
+//!   not do: the augmented-Lagrangian rows are √ρ (c + λ/ρ) with ρ up to 1e8.
+//! - The f32 parts are the derivative blocks, hence H (a model of the merit's curvature, whose
+//!   relative error of ~1e-6 only perturbs the step) and g = Σ dtauᵀ s, whose error of
+//!   ~1e-7·|dtau|·|s| displaces the fixed point of pure Gauss-Newton slightly.
+//! - Requests with `second_order` (the solver's Newton phase, after the first multiplier update)
+//!   run on the CPU in f64: that phase is the f64 refinement, and it converges to the CPU's
+//!   answer.
+//!
+//! Measured on the cart-pole swing-up (tests/gpu.rs, llvmpipe), see the README's GPU section.
+
+pub mod bench;
+pub mod buffers;
+mod chunks;
+pub mod context;
+pub mod host;
+pub mod kernels;
+
+pub use bench::{benchmark, BenchReport, PhaseTimes};
+pub use context::{AdapterSummary, GpuContext, GpuError, GpuOptions};
+
+use super::cpu::{self, Scratch};
+use super::{Evaluator, Request};
+use crate::dynamics::Derivatives;
+use crate::model::Model;
+use buffers::{read_mapped, Buffers};
+use host::HostScratch;
+use kernels::{InstanceRecord, Params, SizeClass, Topology};
+use rayon::prelude::*;
+use std::collections::HashMap;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Where the time of GPU evaluations went, summed since the last [`GpuEvaluator::take_timings`].
+/// Without [`GpuOptions::profile`] the transfers overlap the kernels: `upload` is then the time
+/// to queue the writes and `dispatch` runs from submit to the mapped readback.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timings {
+    /// Host f64 work: merits, knot inputs, widening the bands, targets and pins.
+    pub host: Duration,
+    pub upload: Duration,
+    pub dispatch: Duration,
+    pub readback: Duration,
+    /// Knots (instance × t) evaluated on the GPU.
+    pub knots: u64,
+    /// Time spent on requests the GPU does not take (trial points, Newton steps).
+    pub cpu: Duration,
+    /// Requests evaluated on the GPU and on the CPU.
+    pub gpu_requests: u64,
+    pub cpu_requests: u64,
+}
+
+struct Pipelines {
+    knot_blocks: wgpu::ComputePipeline,
+    assemble: wgpu::ComputePipeline,
+}
+
+struct State {
+    /// Test hook: a smaller chunk limit (floats per buffer) than the adapter's.
+    max_chunk_floats: Option<usize>,
+    pipelines: HashMap<SizeClass, Pipelines>,
+    buffers: Buffers,
+    timings: Timings,
+}
+
+/// Per-thread scratch of both halves, for one (nv, nu).
+struct ThreadScratch {
+    key: (usize, usize),
+    cpu: Scratch,
+    host: HostScratch,
+}
+
+fn scratch_for<'s>(
+    slot: &'s mut Option<ThreadScratch>,
+    problem: &crate::problem::Problem,
+) -> &'s mut ThreadScratch {
+    let key = (problem.model.nv(), problem.model.nu());
+    if slot
+        .as_ref()
+        .is_none_or(|s| s.key != key || !s.host.fits(problem))
+    {
+        *slot = Some(ThreadScratch {
+            key,
+            cpu: Scratch::new(problem),
+            host: HostScratch::new(problem),
+        });
+    }
+    slot.as_mut().expect("just filled")
+}
+
+/// The GPU evaluator. See the module documentation.
+///
+/// # Example
+///
+/// ```no_run
+/// use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
+/// use dircol::eval::Evaluator;
+///
+/// match GpuEvaluator::new(GpuOptions::default()) {
+///     Ok(gpu) => println!("evaluating on {}", gpu.describe()),
+///     Err(e) => println!("CPU only: {e}"),
+/// }
+/// ```
+pub struct GpuEvaluator {
+    ctx: GpuContext,
+    profile: AtomicBool,
+    state: Mutex<State>,
+}
+
+impl GpuEvaluator {
+    /// Opens the device (hardware first, then the software fallback).
+    pub fn new(options: GpuOptions) -> Result<GpuEvaluator, GpuError> {
+        let ctx = GpuContext::new(&options)?;
+        Ok(GpuEvaluator {
+            ctx,
+            profile: AtomicBool::new(options.profile),
+            state: Mutex::new(State {
+                max_chunk_floats: None,
+                pipelines: HashMap::new(),
+                buffers: Buffers::new(),
+                timings: Timings::default(),
+            }),
+        })
+    }
+
+    pub fn adapter(&self) -> &AdapterSummary {
+        &self.ctx.adapter
+    }
+
+    pub fn context(&self) -> &GpuContext {
+        &self.ctx
+    }
+
+    /// Whether the kernels can evaluate `model` (else its requests run on the CPU).
+    pub fn supports(model: &Model) -> bool {
+        Topology::of(model).is_some()
+    }
+
+    /// Turns [`GpuOptions::profile`] on or off.
+    pub fn set_profile(&self, on: bool) {
+        self.profile.store(on, Ordering::Relaxed);
+    }
+
+    pub fn profiling(&self) -> bool {
+        self.profile.load(Ordering::Relaxed)
+    }
+
+    /// Caps every chunk's buffers at `floats` f32 values (below the adapter's limit), so that
+    /// tests can exercise the chunking with small batches. `None` restores the adapter's limit.
+    pub fn set_max_chunk_floats(&self, floats: Option<usize>) {
+        self.lock().max_chunk_floats = floats;
+    }
+
+    /// Returns and resets the accumulated [`Timings`].
+    pub fn take_timings(&self) -> Timings {
+        std::mem::take(&mut self.lock().timings)
+    }
+
+    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// Kernel `knot_blocks` alone, for testing it against the CPU: τ, ∂τ/∂q, ∂τ/∂v and M at each
+    /// of the states (q, v, a given as count × nv, row-major), computed in f32.
+    pub fn knot_derivatives(
+        &self,
+        model: &Model,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+    ) -> Result<Vec<Derivatives>, GpuError> {
+        let topo = Topology::of(model).ok_or_else(|| {
+            GpuError::Unsupported(format!(
+                "{} dofs, {} bodies",
+                model.nv(),
+                model.bodies.len()
+            ))
+        })?;
+        let nv = topo.nv;
+        let count = q.len() / nv;
+        let mut records = Vec::new();
+        kernels::push_model_record(model, &mut records);
+        let inst = [InstanceRecord {
+            horizon: count as u32 + 1,
+            ..Default::default()
+        }];
+        let mut knots = vec![0f32; count * kernels::knot_stride(nv)];
+        for (k, rec) in knots.chunks_exact_mut(kernels::knot_stride(nv)).enumerate() {
+            for (f, src) in [q, v, a].iter().enumerate() {
+                for i in 0..nv {
+                    rec[f * nv + i] = src[k * nv + i] as f32;
+                }
+            }
+        }
+        let owners = vec![0u32; count];
+        let mut st = self.lock();
+        let st = &mut *st;
+        let block_stride = kernels::block_stride(nv);
+        let bytes = (count * block_stride * 4) as u64;
+        self.upload(st, &topo, &records, &inst, &owners, &knots, count, 0, 0)?;
+        st.buffers.staging.ensure(&self.ctx, bytes);
+        let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
+        self.encode_kernels(st, &topo, &mut encoder, count, 0)?;
+        encoder.copy_buffer_to_buffer(
+            st.buffers.blocks.buffer(),
+            0,
+            st.buffers.staging.buffer(),
+            0,
+            bytes,
+        );
+        self.ctx.queue.submit([encoder.finish()]);
+        read_mapped(&self.ctx, st.buffers.staging.buffer(), bytes, |raw| {
+            raw.chunks_exact(block_stride)
+                .map(|b| {
+                    let wide = |s: &[f32]| s.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+                    let n2 = nv * nv;
+                    Derivatives {
+                        tau: wide(&b[..nv]),
+                        dtau_dq: wide(&b[nv..nv + n2]),
+                        dtau_dv: wide(&b[nv + n2..nv + 2 * n2]),
+                        mass_matrix: wide(&b[nv + 2 * n2..nv + 3 * n2]),
+                    }
+                })
+                .collect()
+        })
+    }
+
+    /// Compiles (once per size class) and returns the pipelines.
+    fn pipelines<'s>(
+        &self,
+        st: &'s mut State,
+        class: SizeClass,
+    ) -> Result<&'s Pipelines, GpuError> {
+        if let std::collections::hash_map::Entry::Vacant(slot) = st.pipelines.entry(class) {
+            let device = &self.ctx.device;
+            let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+            let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                label: Some("dircol kernels"),
+                source: wgpu::ShaderSource::Wgsl(kernels::shader_source(class).into()),
+            });
+            let make = |entry: &str| {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some(entry),
+                    layout: None,
+                    module: &module,
+                    entry_point: Some(entry),
+                    compilation_options: Default::default(),
+                    cache: None,
+                })
+            };
+            let pipelines = Pipelines {
+                knot_blocks: make("knot_blocks"),
+                assemble: make("assemble_bands"),
+            };
+            if let Some(e) = pollster::block_on(scope.pop()) {
+                return Err(GpuError::Runtime(format!("compiling the kernels: {e}")));
+            }
+            slot.insert(pipelines);
+        }
+        Ok(&st.pipelines[&class])
+    }
+
+    /// Writes the inputs of one dispatch and makes room for its outputs.
+    #[allow(clippy::too_many_arguments)]
+    fn upload(
+        &self,
+        st: &mut State,
+        topo: &Topology,
+        models: &[f32],
+        instances: &[InstanceRecord],
+        owners: &[u32],
+        knots: &[f32],
+        knot_count: usize,
+        row_count: usize,
+        band_floats: usize,
+    ) -> Result<(), GpuError> {
+        let nv = topo.nv;
+        let params = Params {
+            knot_count: knot_count as u32,
+            row_count: row_count as u32,
+            nv: nv as u32,
+            nb: topo.nb as u32,
+            knot_stride: kernels::knot_stride(nv) as u32,
+            block_stride: kernels::block_stride(nv) as u32,
+            pad: [0; 2],
+        };
+        let ctx = &self.ctx;
+        let b = &mut st.buffers;
+        b.params.write(ctx, &[params]);
+        b.topo.write(ctx, &topo.words);
+        b.models.write(ctx, models);
+        b.instances.write(ctx, instances);
+        b.owners.write(ctx, owners);
+        b.knots.write(ctx, knots);
+        b.blocks
+            .ensure(ctx, (knot_count * kernels::block_stride(nv) * 4) as u64);
+        b.bands.ensure(ctx, (band_floats * 4) as u64);
+        Ok(())
+    }
+
+    /// Records both kernels (the second only when `row_count > 0`).
+    fn encode_kernels(
+        &self,
+        st: &mut State,
+        topo: &Topology,
+        encoder: &mut wgpu::CommandEncoder,
+        knot_count: usize,
+        row_count: usize,
+    ) -> Result<(), GpuError> {
+        let max_groups = self.ctx.limits.max_compute_workgroups_per_dimension;
+        self.pipelines(st, topo.class())?;
+        let p = &st.pipelines[&topo.class()];
+        let group_a = st.buffers.bind_group(
+            &self.ctx,
+            &p.knot_blocks.get_bind_group_layout(0),
+            &[0, 1, 2, 3, 4, 5, 6],
+        );
+        let group_b = (row_count > 0).then(|| {
+            st.buffers.bind_group(
+                &self.ctx,
+                &p.assemble.get_bind_group_layout(0),
+                &[0, 3, 4, 5, 6, 7],
+            )
+        });
+        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+            label: Some("dircol"),
+            timestamp_writes: None,
+        });
+        pass.set_pipeline(&p.knot_blocks);
+        pass.set_bind_group(0, &group_a, &[]);
+        let (x, y) = kernels::workgroups(knot_count, max_groups);
+        pass.dispatch_workgroups(x, y, 1);
+        if let Some(group_b) = &group_b {
+            pass.set_pipeline(&p.assemble);
+            pass.set_bind_group(0, group_b, &[]);
+            let (x, y) = kernels::workgroups(row_count, max_groups);
+            pass.dispatch_workgroups(x, y, 1);
+        }
+        Ok(())
+    }
+}
+
+/// Evaluates requests with the CPU evaluator's code, in parallel.
+fn evaluate_on_cpu(requests: &mut [&mut Request<'_>]) {
+    requests.par_iter_mut().for_each_init(
+        || None,
+        |slot, r| {
+            let sc = scratch_for(slot, r.problem);
+            cpu::evaluate_instance(
+                r.problem,
+                r.layout,
+                r.q,
+                r.multipliers,
+                r.bands.as_deref_mut(),
+                r.second_order,
+                r.out,
+                &mut sc.cpu,
+            );
+        },
+    );
+}
+
+impl Evaluator for GpuEvaluator {
+    fn describe(&self) -> String {
+        format!(
+            "gpu ({}; f32 bands, f64 merits and refinement on the CPU)",
+            self.ctx.adapter
+        )
+    }
+
+    fn evaluate(&self, requests: &mut [Request<'_>]) {
+        let mut on_cpu = Vec::new();
+        let mut groups: HashMap<Topology, Vec<&mut Request<'_>>> = HashMap::new();
+        for r in requests.iter_mut() {
+            let topo = (r.bands.is_some() && !r.second_order)
+                .then(|| Topology::of(&r.problem.model))
+                .flatten();
+            match topo {
+                Some(topo) => groups.entry(topo).or_default().push(r),
+                None => on_cpu.push(r),
+            }
+        }
+        let t0 = Instant::now();
+        let cpu_count = on_cpu.len();
+        evaluate_on_cpu(&mut on_cpu);
+        let cpu_time = t0.elapsed();
+        let mut st = self.lock();
+        st.timings.cpu_requests += cpu_count as u64;
+        st.timings.cpu += cpu_time;
+        for (topo, mut group) in groups {
+            if let Err(e) = self.evaluate_group(&mut st, &topo, &mut group) {
+                // The device failed (lost, out of memory): these requests still get answers.
+                eprintln!("dircol: GPU evaluation failed ({e}); evaluating on the CPU");
+                evaluate_on_cpu(&mut group);
+            }
+        }
+    }
+}

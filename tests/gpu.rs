@@ -1,0 +1,436 @@
+//! The GPU evaluator against its CPU twin: shaders validated by naga (no adapter needed), the
+//! knot kernel against the f64 dynamics on every shipped model and random trees, the bands
+//! against the CPU evaluator's, chunking, mixed batches, and the cart-pole swing-up batch solved
+//! end to end.
+//!
+//! Without an adapter the GPU tests print why and pass; with `DIRCOL_REQUIRE_GPU=1` (CI, which
+//! installs Mesa's software Vulkan driver) they fail instead.
+//!
+//! Tolerances (f32 has a unit roundoff of 6e-8; every kernel output is a chain of a few dozen
+//! rounded operations on O(1) data): τ, ∂τ/∂q, ∂τ/∂v, M within 5e-5 of each block's largest
+//! magnitude (at least 1e-3); bands within 1e-4 of the largest |H| entry (H is
+//! dominated by M²/h⁴) and gradients within 1e-4 of Σ|terms| (see `gradient_scale`).
+
+use dircol::dynamics::{inverse_dynamics_derivatives, Derivatives, Workspace};
+use dircol::eval::gpu::kernels::{shader_line, shader_source, SizeClass};
+use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
+use dircol::eval::{Bands, CpuEvaluator, Evaluation, Evaluator, Layout, Multipliers, Request};
+use dircol::model::random::random_tree;
+use dircol::model::{self, Model};
+use dircol::problem::{ControlBounds, Enforcement, Problem};
+use dircol::solver::{solve_batch, Settings, Status};
+use std::f64::consts::PI;
+use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
+
+const MODELS: [&str; 6] = [
+    "particle", "cartpole", "acrobot", "chain5", "arm7", "walker",
+];
+
+/// Models come from `$DIRCOL_ROOT/models` (scripts/device-check.sh runs this binary away from
+/// the build tree), else from the crate's own folder.
+fn load(name: &str) -> Arc<Model> {
+    let root =
+        std::env::var("DIRCOL_ROOT").unwrap_or_else(|_| env!("CARGO_MANIFEST_DIR").to_string());
+    let path = format!("{root}/models/{name}.xml");
+    Arc::new(model::load(path).unwrap())
+}
+
+/// The shared evaluator, or `None` (skip) when there is no adapter and CI did not ask for one.
+/// The guard serializes the GPU tests (they read the evaluator's shared counters, and the
+/// software adapter uses every core anyway).
+fn gpu() -> Option<(MutexGuard<'static, ()>, &'static GpuEvaluator)> {
+    static LOCK: Mutex<()> = Mutex::new(());
+    let guard = LOCK.lock().unwrap_or_else(|e| e.into_inner());
+    static GPU: OnceLock<Option<GpuEvaluator>> = OnceLock::new();
+    let gpu = GPU.get_or_init(|| match GpuEvaluator::new(GpuOptions::default()) {
+        Ok(g) => {
+            eprintln!("GPU tests on {}", g.describe());
+            Some(g)
+        }
+        Err(e) => {
+            if std::env::var("DIRCOL_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("DIRCOL_REQUIRE_GPU=1 but {e}");
+            }
+            eprintln!("skipping GPU test: {e} (install libvulkan1 and mesa-vulkan-drivers)");
+            None
+        }
+    });
+    gpu.as_ref().map(|g| (guard, g))
+}
+
+fn random_vec(n: usize, seed: u64, scale: f64) -> Vec<f64> {
+    let mut s = seed
+        .wrapping_mul(6364136223846793005)
+        .wrapping_add(1442695040888963407);
+    (0..n)
+        .map(|_| {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0) * scale
+        })
+        .collect()
+}
+
+/// Largest |gpu − cpu| over a block relative to the block's largest |cpu| entry (at least 1e-3).
+fn block_error(got: &[f64], want: &[f64]) -> f64 {
+    let scale = want.iter().fold(1e-3f64, |m, x| m.max(x.abs()));
+    got.iter()
+        .zip(want)
+        .map(|(g, w)| (g - w).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+#[test]
+fn shaders_parse_and_validate() {
+    for (nv, nb) in [(2, 2), (7, 9), (16, 64)] {
+        let class = SizeClass::for_model(nv, nb).unwrap();
+        let source = shader_source(class);
+        let module = naga::front::wgsl::parse_str(&source).unwrap_or_else(|e| {
+            let (file, line) = e
+                .location(&source)
+                .map_or(("?", 0), |l| shader_line(l.line_number as usize));
+            panic!("{file}:{line}: {}", e.emit_to_string(&source));
+        });
+        let mut validator = naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::empty(),
+        );
+        if let Err(e) = validator.validate(&module) {
+            let (file, line) = e
+                .location(&source)
+                .map_or(("?", 0), |l| shader_line(l.line_number as usize));
+            panic!("{file}:{line}: {}", e.emit_to_string(&source));
+        }
+        for entry in ["knot_blocks", "assemble_bands"] {
+            assert!(
+                module.entry_points.iter().any(|e| e.name == entry),
+                "{entry} missing"
+            );
+        }
+    }
+}
+
+fn check_knot_kernel(gpu: &GpuEvaluator, model: &Model, seed: u64) -> f64 {
+    let (nv, count) = (model.nv(), 24);
+    let q = random_vec(count * nv, seed, 1.5);
+    let v = random_vec(count * nv, seed + 1, 2.0);
+    let a = random_vec(count * nv, seed + 2, 4.0);
+    let got = gpu.knot_derivatives(model, &q, &v, &a).unwrap();
+    let mut ws = Workspace::new(model);
+    let mut want = Derivatives::new(nv);
+    let mut worst = 0.0f64;
+    for (k, g) in got.iter().enumerate() {
+        let r = k * nv..(k + 1) * nv;
+        inverse_dynamics_derivatives(
+            model,
+            &mut ws,
+            &q[r.clone()],
+            &v[r.clone()],
+            &a[r],
+            &mut want,
+        );
+        for (name, g, w) in [
+            ("tau", &g.tau, &want.tau),
+            ("dtau_dq", &g.dtau_dq, &want.dtau_dq),
+            ("dtau_dv", &g.dtau_dv, &want.dtau_dv),
+            ("M", &g.mass_matrix, &want.mass_matrix),
+        ] {
+            let e = block_error(g, w);
+            assert!(
+                e < 5e-5,
+                "{}: state {k}: {name} off by {e:.2e} (relative)\n gpu {g:?}\n cpu {w:?}",
+                model.name
+            );
+            worst = worst.max(e);
+        }
+    }
+    worst
+}
+
+#[test]
+fn knot_kernel_matches_cpu_dynamics_on_every_model() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    for (i, name) in MODELS.iter().enumerate() {
+        let worst = check_knot_kernel(gpu, &load(name), 10 + i as u64);
+        eprintln!("{name}: worst relative block error {worst:.2e}");
+    }
+}
+
+#[test]
+fn knot_kernel_matches_cpu_dynamics_on_random_trees() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    for seed in 0..6 {
+        // Several joints per body, welded bodies, slides, armature, damping and springs.
+        let model = random_tree(3 + seed as usize, 100 + seed);
+        if !GpuEvaluator::supports(&model) {
+            continue;
+        }
+        let worst = check_knot_kernel(gpu, &model, seed);
+        eprintln!(
+            "random tree {seed} ({} dofs): worst {worst:.2e}",
+            model.nv()
+        );
+    }
+}
+
+/// A problem with every term: hard dynamics, hard bounds, configuration, velocity and site
+/// targets, pins, and nonzero multipliers.
+fn rich_problem(model: Arc<Model>, horizon: usize, seed: u64) -> (Problem, Vec<f64>, Multipliers) {
+    let (nq, nu) = (model.nq(), model.nu());
+    let mut problem = Problem::new(model.clone(), horizon)
+        .with_pin(0, vec![0.1; nq])
+        .with_pin(1, vec![0.1; nq])
+        .with_configuration_target(horizon, vec![0.3; nq], vec![2.0; nq])
+        .with_velocity_target(horizon, vec![0.0; nq], vec![0.5; nq])
+        .with_velocity_target(3, vec![0.2; nq], vec![0.7; nq])
+        .with_effort(vec![0.5; nu])
+        .with_control_bounds(Some(ControlBounds {
+            lower: vec![-0.5; nu],
+            upper: vec![0.5; nu],
+            enforcement: Enforcement::Hard,
+        }));
+    if !model.sites.is_empty() {
+        problem = problem.with_site_target(horizon - 1, 0, [0.2, 0.1, 0.3], 5.0);
+    }
+    let layout = Layout::new(&problem);
+    let mut q = problem.initial_trajectory();
+    let noise = random_vec(q.len(), seed, 0.2);
+    for (x, d) in q.iter_mut().zip(noise) {
+        *x += d;
+    }
+    let mut mult = Multipliers::new(&layout, 1e3);
+    mult.lambda = random_vec(mult.lambda.len(), seed + 7, 3.0)
+        .iter()
+        .map(|x| x.abs())
+        .collect();
+    (problem, q, mult)
+}
+
+struct Case {
+    problem: Problem,
+    layout: Layout,
+    q: Vec<f64>,
+    mult: Multipliers,
+}
+
+impl Case {
+    fn new(problem: Problem, q: Vec<f64>, mult: Multipliers) -> Case {
+        Case {
+            layout: Layout::new(&problem),
+            problem,
+            q,
+            mult,
+        }
+    }
+}
+
+fn evaluate_all(evaluator: &dyn Evaluator, cases: &[Case]) -> Vec<(Bands, Evaluation)> {
+    let mut outs: Vec<(Bands, Evaluation)> = cases
+        .iter()
+        .map(|c| (Bands::new(&c.layout), Evaluation::default()))
+        .collect();
+    let mut requests: Vec<Request<'_>> = cases
+        .iter()
+        .zip(outs.iter_mut())
+        .map(|(c, (b, e))| Request {
+            problem: &c.problem,
+            layout: &c.layout,
+            q: &c.q,
+            multipliers: &c.mult,
+            bands: Some(b),
+            second_order: false,
+            out: e,
+        })
+        .collect();
+    evaluator.evaluate(&mut requests);
+    drop(requests);
+    outs
+}
+
+/// Σ over the gradient's terms of their magnitudes is not available from the outputs; the
+/// largest entry of |H| · |q|-scale bounds it: use max |g| and max |H| · 1e-3 together.
+fn gradient_scale(g: &[f64], h_max: f64) -> f64 {
+    g.iter()
+        .fold(0.0f64, |m, x| m.max(x.abs()))
+        .max(h_max * 1e-3)
+}
+
+fn compare_bands(
+    name: &str,
+    case: &Case,
+    got: &(Bands, Evaluation),
+    want: &(Bands, Evaluation),
+) -> (f64, f64) {
+    assert_eq!(got.1, want.1, "{name}: merits must be the CPU's own");
+    let (gh, wh) = (got.0.hessian.to_dense(), want.0.hessian.to_dense());
+    let n = case.layout.paired_variables();
+    let h_max = (0..n * n)
+        .map(|i| wh[(i / n, i % n)].abs())
+        .fold(0.0, f64::max);
+    let mut h_err = 0.0f64;
+    for r in 0..n {
+        for c in 0..n {
+            h_err = h_err.max((gh[(r, c)] - wh[(r, c)]).abs());
+        }
+    }
+    let g_scale = gradient_scale(&want.0.gradient, h_max);
+    let g_err = got
+        .0
+        .gradient
+        .iter()
+        .zip(&want.0.gradient)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let (h_rel, g_rel) = (h_err / h_max, g_err / g_scale);
+    assert!(
+        h_rel < 1e-4,
+        "{name}: H off by {h_rel:.2e} of max |H| = {h_max:.3e}"
+    );
+    assert!(
+        g_rel < 1e-4,
+        "{name}: g off by {g_rel:.2e} of {g_scale:.3e}"
+    );
+    (h_rel, g_rel)
+}
+
+#[test]
+fn bands_match_cpu_on_every_model() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let cases: Vec<Case> = MODELS
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let (p, q, m) = rich_problem(load(name), 12 + i % 2, i as u64);
+            Case::new(p, q, m)
+        })
+        .collect();
+    gpu.take_timings();
+    let got = evaluate_all(gpu, &cases);
+    assert_eq!(
+        gpu.take_timings().gpu_requests,
+        cases.len() as u64,
+        "every request on the GPU"
+    );
+    let want = evaluate_all(&CpuEvaluator, &cases);
+    for (i, name) in MODELS.iter().enumerate() {
+        let (h, g) = compare_bands(name, &cases[i], &got[i], &want[i]);
+        eprintln!("{name}: H error {h:.2e}, g error {g:.2e} (relative)");
+    }
+}
+
+#[test]
+fn chunked_and_mixed_batches_match_cpu() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    // Two topologies in one call, models of one topology with different masses and horizons,
+    // and chunks forced down to a few instances each.
+    let cartpole = load("cartpole");
+    let mut heavy = (*cartpole).clone();
+    heavy.bodies.iter_mut().for_each(|b| b.mass *= 1.7);
+    let heavy = Arc::new(heavy);
+    let mut cases = Vec::new();
+    for i in 0..9u64 {
+        let model = match i % 3 {
+            0 => cartpole.clone(),
+            1 => heavy.clone(),
+            _ => load("acrobot"),
+        };
+        let (p, q, m) = rich_problem(model, 10 + i as usize, 50 + i);
+        cases.push(Case::new(p, q, m));
+    }
+    gpu.set_max_chunk_floats(Some(3000));
+    gpu.take_timings();
+    let got = evaluate_all(gpu, &cases);
+    assert_eq!(
+        gpu.take_timings().gpu_requests,
+        cases.len() as u64,
+        "every request on the GPU"
+    );
+    gpu.set_max_chunk_floats(None);
+    let want = evaluate_all(&CpuEvaluator, &cases);
+    for (i, c) in cases.iter().enumerate() {
+        compare_bands(&format!("case {i}"), c, &got[i], &want[i]);
+    }
+}
+
+fn cartpole_batch(count: usize) -> Vec<Problem> {
+    let model = load("cartpole");
+    let t = 100;
+    (0..count)
+        .map(|i| {
+            let x = -1.0 + 2.0 * (i as f64 + 0.5) / count as f64;
+            Problem::new(model.clone(), t)
+                .with_timestep(0.02)
+                .with_pin(0, vec![0.0, 0.0])
+                .with_pin(1, vec![0.0, 0.0])
+                .with_pin(t - 1, vec![x, PI])
+                .with_pin(t, vec![x, PI])
+        })
+        .collect()
+}
+
+#[test]
+fn cartpole_swingup_batch_matches_cpu() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let problems = cartpole_batch(16);
+    let settings = Settings::default();
+    gpu.take_timings();
+    let on_gpu = solve_batch(&problems, &settings, gpu, None);
+    let timings = gpu.take_timings();
+    let on_cpu = solve_batch(&problems, &settings, &CpuEvaluator, None);
+    let mut worst = 0.0f64;
+    for (i, (g, c)) in on_gpu.iter().zip(&on_cpu).enumerate() {
+        assert_eq!(
+            g.status,
+            Status::Converged,
+            "instance {i} on the GPU: {:?}",
+            g.status
+        );
+        assert_eq!(c.status, Status::Converged);
+        let rel = (g.cost - c.cost).abs() / c.cost;
+        worst = worst.max(rel);
+        assert!(
+            rel < 1e-6,
+            "instance {i}: cost {} vs {} (relative {rel:.2e})",
+            g.cost,
+            c.cost
+        );
+        assert!(
+            g.constraint_violation <= 1e-6,
+            "instance {i}: violation {}",
+            g.constraint_violation
+        );
+    }
+    eprintln!(
+        "cart-pole batch: worst cost difference {worst:.2e}; GPU took {} band evaluations ({} knots), CPU {} requests",
+        timings.gpu_requests, timings.knots, timings.cpu_requests
+    );
+    assert!(
+        timings.gpu_requests > 0,
+        "the GPU must take the Gauss-Newton evaluations"
+    );
+}
+
+/// Pure Gauss-Newton (no f64 Newton refinement): every band evaluation on the GPU. Shows what
+/// f32 bands alone reach; the figures go in the module doc and the README.
+#[test]
+fn cartpole_gauss_newton_only_on_the_gpu() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let problems = cartpole_batch(4);
+    let settings = Settings {
+        second_order: false,
+        ..Settings::default()
+    };
+    let on_gpu = solve_batch(&problems, &settings, gpu, None);
+    let on_cpu = solve_batch(&problems, &settings, &CpuEvaluator, None);
+    for (g, c) in on_gpu.iter().zip(&on_cpu) {
+        let rel = (g.cost - c.cost).abs() / c.cost;
+        eprintln!(
+            "GN only: gpu cost {:.10} ({:?}, {} it, violation {:.2e}) cpu cost {:.10} ({:?}, {} it, violation {:.2e}) relative {rel:.2e}",
+            g.cost, g.status, g.iterations, g.constraint_violation, c.cost, c.status, c.iterations, c.constraint_violation
+        );
+        assert!(rel < 1e-4, "GN-only GPU cost {} vs CPU {}", g.cost, c.cost);
+        assert!(g.constraint_violation <= 1e-6);
+    }
+}
