@@ -213,14 +213,21 @@ impl Inertia {
     ///
     /// Its lower-right 3×3 block is zero (derivation in `derivatives.rs`).
     pub fn velocity_derivative(&self, v: Motion) -> Bilinear {
-        let (om, vv) = (skew(v.w), skew(v.v));
-        let hh = skew(self.h);
+        // [ω] R − R [ω] = P + Pᵀ with P = [ω] R (R symmetric), and
+        // [v][h] + [h][v] = h vᵀ + v hᵀ − 2 (v·h) 1, from [a][b] = b aᵀ − (a·b) 1.
+        let p = DMat3::from_cols(
+            v.w.cross(self.rot.x_axis),
+            v.w.cross(self.rot.y_axis),
+            v.w.cross(self.rot.z_axis),
+        );
+        let vh = outer(self.h, v.v) + outer(v.v, self.h);
         let momentum = self.apply(v);
-        let (nf, ff) = (skew(momentum.n), skew(momentum.f));
+        let two_vh = DMat3::from_diagonal(DVec3::splat(2.0 * v.v.dot(self.h)));
         let wh = skew(v.w.cross(self.h));
-        let mv = vv * self.mass;
+        let mv = skew(v.v * self.mass);
+        let ff = skew(momentum.f);
         Bilinear {
-            b11: om * self.rot - self.rot * om - (vv * hh + hh * vv) - nf,
+            b11: p + p.transpose() - vh + two_vh - skew(momentum.n),
             b12: wh + mv - ff,
             b21: -wh - mv - ff,
         }
