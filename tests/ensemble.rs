@@ -10,7 +10,9 @@ fn scratch() {
     ))
     .unwrap();
     let p = &rf.problem.problems[0];
+    let t0 = std::time::Instant::now();
     let sol = dircol::solver::solve(p);
+    println!("nominal {:.3} s", t0.elapsed().as_secs_f64());
     println!("{:?} cost {} it {}", sol.status, sol.cost, sol.iterations);
     let n = 7;
     let q = simulate(
@@ -39,7 +41,7 @@ fn scratch() {
             p.timestep,
             p.horizon,
         ) {
-            Ok(q) => println!("final q {:?}", &q[100 * n..]),
+            Ok(q) => println!("final err {:e}", dircol::ensemble::experiment::ErrorMeasure::Site.error(p, &m, &q)),
             Err(e) => println!("{e}"),
         }
     }

@@ -402,9 +402,19 @@ fn cartpole_swingup_batch_matches_cpu() {
             g.constraint_violation
         );
     }
+    let violation = on_gpu
+        .iter()
+        .map(|g| g.constraint_violation)
+        .fold(0.0, f64::max);
+    let iterations = |s: &[dircol::solver::Solution]| s.iter().map(|x| x.iterations).sum::<usize>();
     eprintln!(
-        "cart-pole batch: worst cost difference {worst:.2e}; GPU took {} band evaluations ({} knots), CPU {} requests",
-        timings.gpu_requests, timings.knots, timings.cpu_requests
+        "cart-pole batch: worst cost difference {worst:.2e}, max violation {violation:.2e}, \
+         iterations {} (gpu) vs {} (cpu); GPU took {} band evaluations ({} knots), CPU {} requests",
+        iterations(&on_gpu),
+        iterations(&on_cpu),
+        timings.gpu_requests,
+        timings.knots,
+        timings.cpu_requests
     );
     assert!(
         timings.gpu_requests > 0,
@@ -433,4 +443,39 @@ fn cartpole_gauss_newton_only_on_the_gpu() {
         assert!(rel < 1e-4, "GN-only GPU cost {} vs CPU {}", g.cost, c.cost);
         assert!(g.constraint_violation <= 1e-6);
     }
+}
+
+/// The shipped 1024-instance swing-up batch, GPU vs CPU, with timings. Slow on the software
+/// adapter: `cargo test --release --test gpu -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn cartpole_1024_batch_timing() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let problems = cartpole_batch(1024);
+    let settings = Settings::default();
+    gpu.take_timings();
+    let t = std::time::Instant::now();
+    let on_gpu = solve_batch(&problems, &settings, gpu, None);
+    let gpu_wall = t.elapsed();
+    let tm = gpu.take_timings();
+    let t = std::time::Instant::now();
+    let on_cpu = solve_batch(&problems, &settings, &CpuEvaluator, None);
+    let cpu_wall = t.elapsed();
+    let worst = on_gpu
+        .iter()
+        .zip(&on_cpu)
+        .map(|(g, c)| (g.cost - c.cost).abs() / c.cost)
+        .fold(0.0, f64::max);
+    let violation = on_gpu
+        .iter()
+        .map(|g| g.constraint_violation)
+        .fold(0.0, f64::max);
+    let converged = on_gpu.iter().filter(|g| g.converged).count();
+    eprintln!(
+        "1024 swing-ups: gpu {gpu_wall:?} (converged {converged}, worst cost difference {worst:.2e}, \
+         max violation {violation:.2e}; {} GPU band evaluations: host {:?}, upload {:?}, dispatch {:?}; \
+         {} CPU requests {:?}), cpu {cpu_wall:?}",
+        tm.gpu_requests, tm.host, tm.upload, tm.dispatch, tm.cpu_requests, tm.cpu
+    );
+    assert!(worst < 1e-6 && violation <= 1e-6 && converged == 1024);
 }

@@ -26,10 +26,15 @@ fn body<'m>(model: &'m Model, name: &str) -> &'m Body {
 
 /// |got − want| ≤ 1e-12 |want| entrywise, relative to the largest entry of `want`.
 fn assert_close(got: &[f64], want: &[f64], what: &str) {
+    assert_within(got, want, 1e-12, what);
+}
+
+fn assert_within(got: &[f64], want: &[f64], tolerance: f64, what: &str) {
     let scale = want.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+    assert_eq!(got.len(), want.len(), "{what}");
     for (g, w) in got.iter().zip(want) {
         assert!(
-            (g - w).abs() <= 1e-12 * scale,
+            (g - w).abs() <= tolerance * scale,
             "{what}: got {got:?}, want {want:?}"
         );
     }
@@ -449,6 +454,122 @@ fn inertial_orientations_and_full_inertia() {
     );
 }
 
+/// The loader against MuJoCo itself: `mjcf/mujoco/reference.json` holds what MuJoCo 4.0.1
+/// compiles the random models beside it into (written by `reference.py` there). MuJoCo's
+/// inertia passes through an eigen-decomposition, hence the looser tolerance on it.
+#[test]
+fn random_models_match_mujoco() {
+    use serde_json::Value;
+    let text = std::fs::read_to_string(data("mjcf/mujoco/reference.json")).unwrap();
+    let reference: Value = serde_json::from_str(&text).unwrap();
+    let numbers = |v: &Value| -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let index = |v: &Value| v.as_u64().map(|i| i as usize);
+    let rotation = |q: &Value| quat_matrix(numbers(q).try_into().unwrap());
+    let rotation_of = |q: DQuat| DMat3::from_quat(q).to_cols_array();
+    let models = reference["models"].as_array().unwrap();
+    assert_eq!(models.len(), 16);
+    for want in models {
+        let file = want["file"].as_str().unwrap();
+        let m = model(&format!("mjcf/mujoco/{file}"));
+        let what = |part: &str, i: usize| format!("{file} {part} {i}");
+        assert_close(&[m.timestep], &[want["timestep"].as_f64().unwrap()], file);
+        assert_close(&m.gravity.to_array(), &numbers(&want["gravity"]), file);
+        let bodies = want["bodies"].as_array().unwrap();
+        assert_eq!(m.bodies.len(), bodies.len(), "{file}");
+        for (i, (got, b)) in m.bodies.iter().zip(bodies).enumerate() {
+            assert_eq!(got.parent, index(&b["parent"]), "{}", what("parent", i));
+            assert_close(&got.pos.to_array(), &numbers(&b["pos"]), &what("pos", i));
+            let frame = rotation(&b["quat"]).to_cols_array();
+            assert_close(&rotation_of(got.quat), &frame, &what("quat", i));
+            assert_close(
+                &[got.mass],
+                &[b["mass"].as_f64().unwrap()],
+                &what("mass", i),
+            );
+            if got.mass > 0.0 {
+                assert_close(&got.com.to_array(), &numbers(&b["com"]), &what("com", i));
+                let inertia = got.inertia.to_cols_array(); // symmetric: rows = columns
+                assert_within(
+                    &inertia,
+                    &numbers(&b["inertia"]),
+                    1e-10,
+                    &what("inertia", i),
+                );
+            }
+        }
+        let joints = want["joints"].as_array().unwrap();
+        assert_eq!(m.joints.len(), joints.len(), "{file}");
+        for (i, (got, j)) in m.joints.iter().zip(joints).enumerate() {
+            let slide = j["slide"].as_bool().unwrap();
+            assert_eq!(got.kind == JointKind::Slide, slide, "{}", what("kind", i));
+            assert_eq!(Some(got.body), index(&j["body"]), "{}", what("body", i));
+            assert_close(&got.axis.to_array(), &numbers(&j["axis"]), &what("axis", i));
+            assert_close(&got.pos.to_array(), &numbers(&j["pos"]), &what("pos", i));
+            let scalars = [
+                got.reference,
+                got.springref,
+                got.armature,
+                got.damping,
+                got.stiffness,
+            ];
+            let keys = ["ref", "springref", "armature", "damping", "stiffness"];
+            for (value, key) in scalars.iter().zip(keys) {
+                assert_close(&[*value], &[j[key].as_f64().unwrap()], &what(key, i));
+            }
+            let range = j["range"].as_array().map(|_| numbers(&j["range"]));
+            assert_eq!(
+                got.range.is_some(),
+                range.is_some(),
+                "{}",
+                what("limited", i)
+            );
+            if let (Some(got), Some(range)) = (got.range, range) {
+                assert_close(&got, &range, &what("range", i));
+            }
+        }
+        let sites = want["sites"].as_array().unwrap();
+        assert_eq!(m.sites.len(), sites.len(), "{file}");
+        for (i, (got, s)) in m.sites.iter().zip(sites).enumerate() {
+            assert_eq!(got.body, index(&s["body"]), "{}", what("site body", i));
+            assert_close(
+                &got.pos.to_array(),
+                &numbers(&s["pos"]),
+                &what("site pos", i),
+            );
+            let frame = rotation(&s["quat"]).to_cols_array();
+            assert_close(&rotation_of(got.quat), &frame, &what("site quat", i));
+        }
+        let actuators = want["actuators"].as_array().unwrap();
+        assert_eq!(m.actuators.len(), actuators.len(), "{file}");
+        for (i, (got, a)) in m.actuators.iter().zip(actuators).enumerate() {
+            assert_eq!(
+                Some(got.joint),
+                index(&a["joint"]),
+                "{}",
+                what("actuator", i)
+            );
+            assert_close(
+                &[got.gear],
+                &[a["gear"].as_f64().unwrap()],
+                &what("gear", i),
+            );
+            let range = a["ctrlrange"].as_array().map(|_| numbers(&a["ctrlrange"]));
+            assert_eq!(
+                got.ctrlrange.map(Vec::from),
+                range,
+                "{}",
+                what("ctrlrange", i)
+            );
+        }
+    }
+}
+
 // ---------------------------------------------------------------- default classes
 
 #[test]
@@ -812,7 +933,7 @@ fn apply(text: &mut String, edit: &Edit) {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 512, ..ProptestConfig::default() })]
 
     #[test]
     fn arbitrary_text_never_panics(text in any::<String>()) {

@@ -11,6 +11,12 @@
 //! tendons, equalities, other actuators, friction loss, mesh inertia, ...) is refused with the
 //! element, attribute and line; unknown elements and attributes too. User input never panics.
 //!
+//! Where MuJoCo versions differ, this follows MuJoCo 4 (massless geoms take no part in a body's
+//! inertia; a moving body may take its mass from any body welded to it). `tests/mjcf.rs`
+//! checks the loader against what MuJoCo 4.0.1 compiles random models into. Deliberately
+//! stricter than MuJoCo: a reversed "auto" range (MuJoCo quietly leaves it unlimited), negative
+//! damping, stiffness or armature, and fullinertia beside an inertial orientation are refused.
+//!
 //! # Example
 //!
 //! ```

@@ -198,17 +198,24 @@ pub fn load(path: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
         path: path.to_path_buf(),
         error,
     })?;
-    let base_dir = path.parent().unwrap_or(Path::new(""));
-    let stem = path
-        .file_stem()
-        .map_or("problem".into(), |s| s.to_string_lossy());
-    read(&text, base_dir, &path.display().to_string(), &stem)
+    parse_as(&text, path)
 }
 
 /// Reads a problem file from text; relative model paths resolve against `base_dir`. Errors name
 /// the file `<problem>`.
 pub fn parse(text: &str, base_dir: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
     read(text, base_dir.as_ref(), "<problem>", "problem")
+}
+
+/// Reads the text of the problem file at `path` (for callers that preprocess the file): models
+/// resolve against its folder, errors name it, and the default name is its stem.
+pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
+    let path = path.as_ref();
+    let base_dir = path.parent().unwrap_or(Path::new(""));
+    let stem = path
+        .file_stem()
+        .map_or("problem".into(), |s| s.to_string_lossy());
+    read(text, base_dir, &path.display().to_string(), &stem)
 }
 
 /// The parsed document with its spans, for turning field paths into lines and columns.

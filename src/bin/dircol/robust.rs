@@ -17,7 +17,7 @@ use dircol::ensemble::RobustProblem;
 use dircol::eval::CpuEvaluator;
 use dircol::model::Model;
 use dircol::problem::Problem;
-use dircol::solver::{solve_batch, Solution};
+use dircol::solver::{solve_batch, Settings, Solution};
 use plotters::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -72,6 +72,55 @@ fn executed(
     }
 }
 
+/// The nominal plan: the plain solver's, or, when that does not converge, the same problem
+/// finished by the coupled solver with the nominal model as its only sample (the same cost and
+/// constraints, stepped in the controls, which is far better conditioned when only the torque
+/// effort regularizes the motion).
+struct NominalPlan {
+    q: Vec<f64>,
+    u: Vec<f64>,
+    cost: f64,
+    violation: f64,
+    iterations: usize,
+    status: String,
+    /// The plain solver's result when the coupled solver finished the job.
+    refined_from: Option<Solution>,
+}
+
+fn nominal_plan(problem: &Problem, settings: &Settings) -> Result<NominalPlan, CliError> {
+    let plain = solve_batch(std::slice::from_ref(problem), settings, &CpuEvaluator, None)
+        .pop()
+        .expect("one problem, one solution");
+    if plain.q.is_empty() {
+        return Err(CliError(format!(
+            "the nominal problem: {}",
+            plain.status.as_str()
+        )));
+    }
+    if plain.converged {
+        return Ok(NominalPlan {
+            q: plain.q,
+            u: plain.u,
+            cost: plain.cost,
+            violation: plain.constraint_violation,
+            iterations: plain.iterations,
+            status: plain.status.as_str(),
+            refined_from: None,
+        });
+    }
+    let alone = RobustProblem::new(problem.clone(), vec![problem.model.clone()])?;
+    let mut refined = solve_robust(&alone, &plain.u, settings)?;
+    Ok(NominalPlan {
+        q: refined.q.pop().expect("one sample"),
+        u: refined.u,
+        cost: refined.cost,
+        violation: refined.constraint_violation,
+        iterations: refined.iterations,
+        status: refined.status.as_str(),
+        refined_from: Some(plain),
+    })
+}
+
 fn models_of(nominal: &Model, samples: &[ModelSample]) -> Vec<Arc<Model>> {
     samples.iter().map(|s| Arc::new(s.apply(nominal))).collect()
 }
@@ -103,21 +152,8 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
     let held_out = perturbation.sample(&nominal_model, spec.eval_samples, spec.held_out_seed())?;
 
     let start = Instant::now();
-    let nominal = solve_batch(
-        std::slice::from_ref(&problem),
-        &settings,
-        &CpuEvaluator,
-        None,
-    )
-    .pop()
-    .expect("one problem, one solution");
+    let nominal = nominal_plan(&problem, &settings)?;
     let nominal_seconds = start.elapsed().as_secs_f64();
-    if nominal.q.is_empty() {
-        return Err(CliError(format!(
-            "{name}: the nominal problem: {}",
-            nominal.status.as_str()
-        )));
-    }
     let start = Instant::now();
     let rp = RobustProblem::new(problem.clone(), models_of(&nominal_model, &train))?;
     let robust = solve_robust(&rp, &nominal.u, &settings)?;
@@ -189,7 +225,7 @@ fn summary(
     name: &str,
     spec: &RobustSpec,
     measure: ErrorMeasure,
-    nominal: &Solution,
+    nominal: &NominalPlan,
     nominal_seconds: f64,
     robust: &RobustSolution,
     robust_seconds: f64,
@@ -204,13 +240,17 @@ fn summary(
         spec.eval_samples,
         spec.held_out_seed()
     );
+    if let Some(plain) = &nominal.refined_from {
+        out += &format!(
+            "  nominal solve  plain solver: {} (cost {:.6}, {} iterations); finished by the coupled solver on the nominal model:\n",
+            plain.status.as_str(),
+            plain.cost,
+            plain.iterations
+        );
+    }
     out += &format!(
-        "  nominal solve  {}  cost {:.6}  violation {:.1e}  {} iterations  {:.2} s\n",
-        nominal.status.as_str(),
-        nominal.cost,
-        nominal.constraint_violation,
-        nominal.iterations,
-        nominal_seconds
+        "  nominal plan   {}  cost {:.6}  violation {:.1e}  {} iterations  {:.2} s\n",
+        nominal.status, nominal.cost, nominal.violation, nominal.iterations, nominal_seconds
     );
     out += &format!(
         "  robust solve   {}  cost {:.6} (task {:.6}, effort {:.6})  violation {:.1e}  {} iterations ({} multiplier updates)  {:.2} s\n",
@@ -261,7 +301,7 @@ fn result_json(
     problem: &Problem,
     spec: &RobustSpec,
     measure: ErrorMeasure,
-    nominal: &Solution,
+    nominal: &NominalPlan,
     robust: &RobustSolution,
     robust_seconds: f64,
     train: &[ModelSample],
@@ -294,9 +334,11 @@ fn result_json(
             "q": rows(&nominal.q, nq),
             "u": rows(&nominal.u, nu),
             "cost": nominal.cost,
-            "constraint_violation": nominal.constraint_violation,
+            "constraint_violation": nominal.violation,
             "iterations": nominal.iterations,
-            "status": nominal.status.as_str(),
+            "status": nominal.status,
+            "plain_solver_status": nominal.refined_from.as_ref().map_or(nominal.status.clone(), |p| p.status.as_str()),
+            "refined_by_coupled_solver": nominal.refined_from.is_some(),
         },
         "robust": {
             "u": rows(&robust.u, nu),

@@ -43,15 +43,11 @@ pub struct AdapterSummary {
 
 impl fmt::Display for AdapterSummary {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "{} via {} ({})",
-            self.name, self.backend, self.device_type
-        )?;
+        write!(f, "{} [{}, {}", self.name, self.backend, self.device_type)?;
         if !self.driver.is_empty() {
             write!(f, ", {}", self.driver)?;
         }
-        Ok(())
+        write!(f, "]")
     }
 }
 

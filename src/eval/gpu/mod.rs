@@ -39,7 +39,20 @@
 //!   run on the CPU in f64: that phase is the f64 refinement, and it converges to the CPU's
 //!   answer.
 //!
-//! Measured on the cart-pole swing-up (tests/gpu.rs, llvmpipe), see the README's GPU section.
+//! Measured on the cart-pole swing-up to goals x ∈ [−1, 1] (tests/gpu.rs, llvmpipe; CPU figures
+//! from the CPU evaluator on the same problems):
+//!
+//! | strategy | cost vs CPU (relative) | violation | iterations |
+//! | --- | --- | --- | --- |
+//! | f32 bands for Gauss-Newton, f64 Newton phase on the CPU (default), 16 instances | ≤ 2.1e-9 | ≤ 8.6e-9 | 615 in all vs the CPU's 633 |
+//! | the same, the shipped 1024-instance batch (all converged) | ≤ 8.6e-9 | ≤ 1.0e-8 | |
+//! | f32 bands for every step (`second_order: false`), 4 instances | ≤ 1.6e-8 | ≤ 2.6e-10 | 51–189 vs the CPU's 68–135 |
+//!
+//! So f32 bands with f64 residuals already reach the CPU's optimum; the f64 refinement buys the
+//! quadratic Newton convergence (pure Gauss-Newton on f32 bands needs up to 1.4× the
+//! iterations), not the accuracy. Per
+//! kernel, the f32 blocks agree with the f64 dynamics to ≤ 1e-5 of each block's largest entry
+//! and the bands to ≤ 1.1e-6 of max |H| on every shipped model.
 
 pub mod bench;
 pub mod buffers;
@@ -396,7 +409,7 @@ fn evaluate_on_cpu(requests: &mut [&mut Request<'_>]) {
 impl Evaluator for GpuEvaluator {
     fn describe(&self) -> String {
         format!(
-            "gpu ({}; f32 bands, f64 merits and refinement on the CPU)",
+            "gpu: {} (f32 bands; f64 merits and Newton steps on the CPU)",
             self.ctx.adapter
         )
     }
