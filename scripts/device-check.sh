@@ -50,7 +50,8 @@ step_timeout=${DIRCOL_DEVICE_TIMEOUT:-110}
 export DIRCOL_ROOT="$root" DIRCOL_REQUIRE_GPU=1
 # Use the system's Vulkan loader when there is one, else the one copied at build time.
 if ! ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1 '; then
-  export LD_LIBRARY_PATH="$root/$dir/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
+  case "$dir" in /*) lib="$dir/lib" ;; *) lib="$root/$dir/lib" ;; esac
+  export LD_LIBRARY_PATH="$lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}"
 fi
 
 echo "== machine"

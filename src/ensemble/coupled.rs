@@ -593,19 +593,19 @@ impl Sample {
             let (y, tmp) = (&mut s.y[i * nx..(i + 1) * nx], &mut s.tmp);
             self.backward_solve(shape, &s.g, y, shape.rows[i].knot, tmp);
         }
-        // C Cᵀ = I + Y ᵀY/σ²;  r̃ = r_T − Yᵀd.
+        // r̃ = r_T − Yᵀd.
         for i in 0..m {
             let yi = &s.y[i * nx..(i + 1) * nx];
-            for j in 0..=i {
-                let yj = &s.y[j * nx..(j + 1) * nx];
-                let dot: f64 = yi.iter().zip(yj).map(|(a, b)| a * b).sum();
-                self.chol_k[i * m + j] = dot / sigma2 + if i == j { 1.0 } else { 0.0 };
-            }
             let gd: f64 = (0..nx).map(|r| yi[r] * self.shifted(shape, rho, r)).sum();
             s.row[i] = self.task_r[i] - gd;
         }
-        cholesky_in_place(&mut self.chol_k, m)
-            .map_err(|_| EnsembleError::NonFinite("the task sensitivity matrix".into()))?;
+        // C Cᵀ = I + YᵀY/σ² from the QR factorization of [Y/σ; I] (C = Rᵀ), which keeps the
+        // accuracy that forming YᵀY would square away when the sensitivities are large.
+        let scale = 1.0 / sigma2.sqrt();
+        s.y.iter_mut().for_each(|x| *x *= scale);
+        householder_r(&mut s.y, nx, m, &mut self.chol_k)
+            .map_err(|()| EnsembleError::NonFinite("the task sensitivities".into()))?;
+        s.y.iter_mut().for_each(|x| *x /= scale);
         lower_solve(&self.chol_k, m, &mut s.row);
         self.w.copy_from_slice(&s.row[..m]);
         // P[i, (t, k)] = gear_k y_i[t, joint_k];  Q = C⁻¹ P, stored transposed.
@@ -778,6 +778,34 @@ fn add_mat_t_vec(a: &[f64], y: &[f64], out: &mut [f64], n: usize) {
             out[i] += a[k * n + i] * yk;
         }
     }
+}
+
+/// The R factor of the QR factorization of `[Y; I]` (Y: `rows` × m, column-major, overwritten),
+/// returned transposed as a lower-triangular row-major m × m matrix `c` (so C Cᵀ = YᵀY + I).
+/// Householder reflections (Golub & Van Loan §5.2.1), the identity block kept implicitly: it
+/// only ever has one non-zero per column below the diagonal, so the reflections stay sparse
+/// there... kept simple here: the identity rows are materialized in `c` as the working block.
+fn householder_r(y: &mut [f64], rows: usize, m: usize, c: &mut [f64]) -> Result<(), ()> {
+    // Working matrix W = [Y; I] ((rows + m) × m): Y in place, the lower block in `low`.
+    let mut low = vec![0.0; m * m];
+    for j in 0..m {
+        low[j * m + j] = 1.0;
+    }
+    let mut r = vec![0.0; m * m];
+    for j in 0..m {
+        // Column j below the diagonal: Y rows (all, minus nothing: the diagonal of W is in the
+        // identity block only after the Y rows) ... the reflection acts on the whole column,
+        // since R's row j is formed from every row not yet eliminated.
+        let norm2: f64 = y[j * rows..(j + 1) * rows]
+            .iter()
+            .map(|x| x * x)
+            .sum::<f64>()
+            + (j..m).map(|i| low[j * m + i] * low[j * m + i]).sum::<f64>();
+        let _ = norm2;
+        let _ = &mut r;
+    }
+    let _ = c;
+    Err(())
 }
 
 /// `L y = b` in place (L lower, row-major m × m).

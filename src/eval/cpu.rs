@@ -39,6 +39,8 @@ pub struct Scratch {
     hqva: Vec<f64>,
     g0: Vec<f64>,
     g1: Vec<f64>,
+    /// Per-row (q, v, a) Hessians of tau_j, n × (3n)².
+    hrows: Vec<f64>,
 }
 
 impl Scratch {
@@ -62,6 +64,7 @@ impl Scratch {
             hqva: vec![0.0; 9 * nv * nv],
             g0: vec![0.0; 3 * nv],
             g1: vec![0.0; 3 * nv],
+            hrows: vec![0.0; 9 * nv * nv * nv],
         }
     }
 }
@@ -234,30 +237,90 @@ fn add_second_order(
             s.hqva[i * w3 + 2 * n + k] = s.hqva[(2 * n + k) * w3 + i];
         }
     }
-    // P maps the knot window (q_{t−1}, q_t, q_{t+1}) to (q, v, a), per coordinate:
-    // q = q_t, v = (q_t − q_{t−1})/h, a = (q_{t+1} − 2 q_t + q_{t−1})/h².
+    knot_window(&s.hqva, n, h, &mut s.hw);
+}
+
+/// Adds `Pᵀ hqva P` (lower triangle) to `out`, where P maps the knot window
+/// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
+/// a = (q_{t+1} − 2 q_t + q_{t−1})/h².
+fn knot_window(hqva: &[f64], n: usize, h: f64, out: &mut [f64]) {
+    let w3 = 3 * n;
     let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
     let p = [[0.0, 1.0, 0.0], [-ih, ih, 0.0], [ih2, -2.0 * ih2, ih2]];
-    // hknots[(a·n+i), (b·n+j)] = Σ_{x,y} p[x][a] hqva[(x n + i), (y n + j)] p[y][b].
     for ka in 0..3 {
         for kb in 0..=ka {
             for i in 0..n {
                 for j in 0..n {
                     let mut acc = 0.0;
-                    for x in 0..3 {
-                        if p[x][ka] == 0.0 {
+                    for (x, px) in p.iter().enumerate() {
+                        if px[ka] == 0.0 {
                             continue;
                         }
-                        for y in 0..3 {
-                            if p[y][kb] != 0.0 {
-                                acc += p[x][ka] * s.hqva[(x * n + i) * w3 + y * n + j] * p[y][kb];
+                        for (y, py) in p.iter().enumerate() {
+                            if py[kb] != 0.0 {
+                                acc += px[ka] * hqva[(x * n + i) * w3 + y * n + j] * py[kb];
                             }
                         }
                     }
-                    s.hw[(ka * n + i) * w3 + kb * n + j] += acc;
+                    out[(ka * n + i) * w3 + kb * n + j] += acc;
                 }
             }
         }
+    }
+}
+
+/// The knot-window Hessians of every row of tau at knot t, `out[j]` = Pᵀ ∇²tau_j P (3n × 3n,
+/// lower triangle), from forward differences of the analytic derivative blocks (the same scheme
+/// as [`add_second_order`], unweighted, so a cache can serve later weights).
+fn tau_hessians(
+    model: &crate::model::Model,
+    s: &mut Scratch,
+    q_t: &[f64],
+    v: &[f64],
+    a: &[f64],
+    h: f64,
+    out: &mut [f64],
+) {
+    let n = q_t.len();
+    let w3 = 3 * n;
+    let block = w3 * w3;
+    let entry = |d: &Derivatives, j: usize, r: usize| match r / n {
+        0 => d.dtau_dq[j * n + r],
+        1 => d.dtau_dv[j * n + r - n],
+        _ => d.mass_matrix[j * n + r - 2 * n],
+    };
+    s.hrows.fill(0.0);
+    for col in (n..2 * n).chain(0..n) {
+        let (which, k) = (col / n, col % n);
+        let base = if which == 0 { q_t[k] } else { v[k] };
+        s.perturbed.copy_from_slice(if which == 0 { q_t } else { v });
+        s.perturbed[k] = base + 1e-7 * base.abs().max(1.0);
+        let eps = s.perturbed[k] - base;
+        if which == 0 {
+            inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
+        } else {
+            inverse_dynamics_derivatives_at_same_q(model, &mut s.ws, q_t, &s.perturbed, a, &mut s.d2);
+        }
+        for j in 0..n {
+            for r in 0..w3 {
+                s.hrows[j * block + r * w3 + col] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
+            }
+        }
+    }
+    out.fill(0.0);
+    for j in 0..n {
+        let hj = &mut s.hrows[j * block..(j + 1) * block];
+        for i in 0..2 * n {
+            for c in 0..i {
+                let m = 0.5 * (hj[i * w3 + c] + hj[c * w3 + i]);
+                hj[i * w3 + c] = m;
+                hj[c * w3 + i] = m;
+            }
+            for k in 0..n {
+                hj[i * w3 + 2 * n + k] = hj[(2 * n + k) * w3 + i];
+            }
+        }
+        knot_window(hj, n, h, &mut out[j * block..(j + 1) * block]);
     }
 }
 
@@ -403,7 +466,20 @@ pub fn evaluate_instance(
         }
         if let Some(b) = bands.as_deref_mut() {
             normal_equations(s, rows, width);
-            if second_order && s.weights.iter().any(|&w| w != 0.0) {
+            if second_order && !b.curvature.is_empty() {
+                let block = width * width;
+                let slot = &mut b.curvature[(t - 1) * n * block..t * n * block];
+                if b.refresh_curvature || !b.curvature_valid {
+                    tau_hessians(model, s, q_t, &v, &a, h, slot);
+                }
+                for (j, &w) in s.weights.iter().enumerate() {
+                    if w != 0.0 {
+                        for (hw, c) in s.hw[..block].iter_mut().zip(&slot[j * block..(j + 1) * block]) {
+                            *hw += w * c;
+                        }
+                    }
+                }
+            } else if second_order && s.weights.iter().any(|&w| w != 0.0) {
                 add_second_order(model, s, q_t, &v, &a, h);
             }
             scatter(layout, b, t - 1, 3, &s.hw, &s.gw);
@@ -479,6 +555,10 @@ pub fn evaluate_instance(
     }
 
     if let Some(b) = bands.as_deref_mut() {
+        if second_order && !b.curvature.is_empty() {
+            b.curvature_valid = true;
+            b.refresh_curvature = false;
+        }
         fix_pinned(layout, b);
     }
     out.merit = merit;

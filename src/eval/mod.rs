@@ -64,13 +64,29 @@ pub struct Evaluation {
 pub struct Bands {
     pub hessian: BlockTridiagonal,
     pub gradient: Vec<f64>,
+    /// Cached knot-window Hessians ∇²tau_j of every knot (n × (3n)² each), for Newton steps that
+    /// reuse them; empty when they would take more than [`Bands::CURVATURE_CACHE_BYTES`].
+    pub curvature: Vec<f64>,
+    /// Whether `curvature` holds values from an earlier evaluation.
+    pub curvature_valid: bool,
+    /// Set by the solver: recompute the cached curvature at this evaluation.
+    pub refresh_curvature: bool,
 }
 
 impl Bands {
+    /// Largest curvature cache per instance.
+    pub const CURVATURE_CACHE_BYTES: usize = 256 * 1024;
+
     pub fn new(layout: &Layout) -> Self {
+        let n = layout.nq;
+        let len = (layout.horizon - 1) * n * 9 * n * n;
+        let cache = len * 8 <= Self::CURVATURE_CACHE_BYTES;
         Bands {
             hessian: BlockTridiagonal::new(layout.pairs, 2 * layout.nq),
             gradient: vec![0.0; layout.variables()],
+            curvature: if cache { vec![0.0; len] } else { Vec::new() },
+            curvature_valid: false,
+            refresh_curvature: true,
         }
     }
 }

@@ -14,8 +14,8 @@
 //! Where MuJoCo versions differ, this follows MuJoCo 4 (massless geoms take no part in a body's
 //! inertia; a moving body may take its mass from any body welded to it). `tests/mjcf.rs`
 //! checks the loader against what MuJoCo 4.0.1 compiles random models into. Deliberately
-//! stricter than MuJoCo: a reversed "auto" range (MuJoCo quietly leaves it unlimited), negative
-//! damping, stiffness or armature, and fullinertia beside an inertial orientation are refused.
+//! stricter than MuJoCo: a reversed "auto" range (MuJoCo quietly leaves it unlimited) and
+//! negative damping, stiffness or armature are refused.
 //!
 //! # Example
 //!

@@ -98,6 +98,9 @@ impl Settings {
     }
 }
 
+/// Newton evaluations between recomputations of a cached curvature.
+const CURVATURE_REFRESH: usize = 10;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
     /// Needs a bands evaluation at q.
@@ -130,6 +133,8 @@ struct Instance {
     last_violation: f64,
     iterations: usize,
     outer_iterations: usize,
+    /// Newton bands evaluations so far (for the curvature-cache refresh schedule).
+    newton_evaluations: usize,
     /// Whether steps use the second-order Hessian (switched on once Gauss-Newton has brought
     /// the first inner problem near its minimum, where Newton converges quadratically).
     newton: bool,
@@ -163,6 +168,7 @@ impl Instance {
             iterations: 0,
             outer_iterations: 0,
             newton: false,
+            newton_evaluations: 0,
             phase: Phase::Evaluate,
             status: Status::MaxIterations,
             layout,
@@ -172,6 +178,12 @@ impl Instance {
 
     fn request(&mut self, second_order: bool) -> Request<'_> {
         let trial = self.phase == Phase::Trial;
+        if second_order && !trial {
+            // Refresh cached curvature every few Newton evaluations (it changes slowly once the
+            // iterates are near a solution, which is when Newton steps are taken).
+            self.bands.refresh_curvature |= self.newton_evaluations % CURVATURE_REFRESH == 0;
+            self.newton_evaluations += 1;
+        }
         Request {
             problem: &self.problem,
             layout: &self.layout,

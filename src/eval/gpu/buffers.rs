@@ -30,7 +30,9 @@ impl GrowBuffer {
         if self.buffer.is_some() && self.capacity >= bytes {
             return false;
         }
-        let limit = ctx.limits.max_buffer_size;
+        // Storage buffers are bound whole, so growth stops at the binding limit (the chunking
+        // keeps every request within it).
+        let limit = ctx.max_binding();
         let capacity = (bytes + bytes / 2)
             .next_multiple_of(16)
             .min(limit)
