@@ -40,7 +40,6 @@ fn iteration_time(problem: &Problem, second_order: bool, reps: usize) -> f64 {
     let mut scratch = Scratch::new(problem);
     let mult = Multipliers::new(&layout, 100.0);
     let q = problem.initial_trajectory();
-    let shift = vec![1e-6; layout.paired_variables()];
     let mut rhs = vec![0.0; layout.paired_variables()];
     let times = (0..reps)
         .map(|_| {
@@ -55,7 +54,12 @@ fn iteration_time(problem: &Problem, second_order: bool, reps: usize) -> f64 {
                 &mut out,
                 &mut scratch,
             );
-            bands.hessian.factor_shifted_diagonal(&shift).unwrap();
+            // The Newton Hessian may be indefinite far from a solution: damp until it factors,
+            // as the solver does.
+            let mut damping = 1e-6;
+            while bands.hessian.factor_shifted(damping).is_err() {
+                damping *= 10.0;
+            }
             rhs[..layout.variables()].copy_from_slice(&bands.gradient);
             bands.hessian.solve_in_place(&mut rhs);
             start.elapsed().as_secs_f64()

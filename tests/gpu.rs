@@ -20,6 +20,7 @@ use dircol::model::{self, Model};
 use dircol::problem::{ControlBounds, Enforcement, Problem};
 use dircol::solver::{solve_batch, Settings, Status};
 use std::f64::consts::PI;
+use std::io::Write;
 use std::sync::{Arc, Mutex, MutexGuard, OnceLock};
 
 const MODELS: [&str; 6] = [
@@ -51,7 +52,11 @@ fn gpu() -> Option<(MutexGuard<'static, ()>, &'static GpuEvaluator)> {
             if std::env::var("DIRCOL_REQUIRE_GPU").is_ok_and(|v| v == "1") {
                 panic!("DIRCOL_REQUIRE_GPU=1 but {e}");
             }
-            eprintln!("skipping GPU test: {e} (install libvulkan1 and mesa-vulkan-drivers)");
+            // Straight to stderr: the harness captures eprintln! of passing tests.
+            let _ = writeln!(
+                std::io::stderr(),
+                "skipping GPU tests: {e} (install libvulkan1 and mesa-vulkan-drivers)"
+            );
             None
         }
     });

@@ -34,6 +34,9 @@
 //!     (r̃ + P δu)ᵀ K (r̃ + P δu),     K = (I + G Gᵀ/σ²)⁻¹ = C⁻ᵀ C⁻¹
 //! ```
 //!
+//! where C comes from the QR factorization of `[Gᵀ/σ; I]` (not the Cholesky factor of the
+//! formed matrix, whose condition number squares that of the sensitivities).
+//!
 //! (substitute z = d + A x − B δu, minimize over z, push-through identity). This is exactly the
 //! Schur complement of the coupled normal matrix onto u, in factored form: summed over samples,
 //!
@@ -47,7 +50,10 @@
 //! `x = A⁻¹(z − d + B δu)`, `z = Gᵀα = A⁻ᵀ Tᵀ α`, `α = −K (r̃ + P δu)/σ²`.
 //!
 //! Levenberg-Marquardt damping is applied to u only (x is always determined, since A is
-//! invertible); the predicted decrease `−Σ (Jδ)_i (2 r_i + (Jδ)_i)` is computed row by row.
+//! invertible). The Gauss-Newton model of the merit after the step is
+//! `Σ_s |w^s + Q^s δu|² + |r_u + J_u δu|²`, so the predicted decrease is
+//! `Σ_s (Σ r_s² − |w^s|²) − 2 gᵀδu − δuᵀ S δu` (S, g the Schur complement and reduced
+//! half-gradient), without the cancellation of summing `(Jδ)(2r + Jδ)` over the rows.
 
 use super::{EnsembleError, RobustProblem};
 use crate::dynamics::simulate::{cholesky_in_place, cholesky_solve};
@@ -210,6 +216,9 @@ pub(crate) struct Sample {
     /// C (m × m lower, row-major) with C Cᵀ = I + G Gᵀ/σ², and w = C⁻¹ r̃.
     pub chol_k: Vec<f64>,
     pub w: Vec<f64>,
+    /// Σ r² over this sample's rows minus |w|²: the decrease the configuration step alone
+    /// predicts at δu = 0 (zero when the sample is dynamically consistent for its multipliers).
+    pub x_only: f64,
     /// The configuration step on knots 2..T.
     pub dx: Vec<f64>,
 }
@@ -235,6 +244,8 @@ pub(crate) struct Scratch {
     site_jac: Vec<f64>,
     /// Adjoint vectors y_i = A⁻ᵀ Tᵀ e_i, one per task row, nx each.
     y: Vec<f64>,
+    /// [Y/σ; I] for its QR factorization, (nx + m) × m column-major.
+    w: Vec<f64>,
     g: Vec<f64>,
     b: Vec<f64>,
     tmp: Vec<f64>,
@@ -252,6 +263,7 @@ impl Scratch {
             tau: vec![0.0; n],
             site_jac: vec![0.0; 3 * n],
             y: vec![0.0; nx * m],
+            w: vec![0.0; (nx + m) * m],
             g: vec![0.0; nx],
             b: vec![0.0; nx],
             tmp: vec![0.0; n.max(m)],
@@ -275,6 +287,7 @@ impl Sample {
             task_jac: vec![0.0; m * 2 * n],
             chol_k: vec![0.0; m * m],
             w: vec![0.0; m],
+            x_only: 0.0,
             dx: vec![0.0; nx],
         }
     }
@@ -601,13 +614,22 @@ impl Sample {
         }
         // C Cᵀ = I + YᵀY/σ² from the QR factorization of [Y/σ; I] (C = Rᵀ), which keeps the
         // accuracy that forming YᵀY would square away when the sensitivities are large.
-        let scale = 1.0 / sigma2.sqrt();
-        s.y.iter_mut().for_each(|x| *x *= scale);
-        householder_r(&mut s.y, nx, m, &mut self.chol_k)
+        let (scale, ld) = (1.0 / sigma2.sqrt(), nx + m);
+        for i in 0..m {
+            let col = &mut s.w[i * ld..(i + 1) * ld];
+            for (x, y) in col.iter_mut().zip(&s.y[i * nx..(i + 1) * nx]) {
+                *x = scale * y;
+            }
+            col[nx..].fill(0.0);
+            col[nx + i] = 1.0;
+        }
+        householder_lower(&mut s.w, ld, m, &mut self.chol_k)
             .map_err(|()| EnsembleError::NonFinite("the task sensitivities".into()))?;
-        s.y.iter_mut().for_each(|x| *x /= scale);
         lower_solve(&self.chol_k, m, &mut s.row);
         self.w.copy_from_slice(&s.row[..m]);
+        let dynamics: f64 = (0..nx).map(|r| self.shifted(shape, rho, r).powi(2)).sum();
+        let task: f64 = self.task_r.iter().map(|r| r * r).sum();
+        self.x_only = sigma2 * dynamics + task - self.w.iter().map(|w| w * w).sum::<f64>();
         // P[i, (t, k)] = gear_k y_i[t, joint_k];  Q = C⁻¹ P, stored transposed.
         for col in 0..ndu {
             let (t, a) = (col / nu, col % nu);
@@ -624,8 +646,7 @@ impl Sample {
     }
 
     /// Back-substitution: the configuration step `dx` for the control step `du`, given this
-    /// sample's Qᵀ block. Returns Σ over this sample's rows of (Jδ)_i (2 r_i + (Jδ)_i), the
-    /// negated predicted decrease of its rows.
+    /// sample's Qᵀ block.
     pub fn back_substitute(
         &mut self,
         shape: &Shape,
@@ -633,7 +654,7 @@ impl Sample {
         qt: &[f64],
         du: &[f64],
         s: &mut Scratch,
-    ) -> f64 {
+    ) {
         let (n, nx, m, nu, ndu) = (shape.n, shape.nx(), shape.m(), shape.nu, shape.ndu());
         let sigma2 = if shape.hard { rho } else { shape.soft_weight };
         // α = −C⁻ᵀ (w + Q δu)/σ².
@@ -672,30 +693,6 @@ impl Sample {
         let mut dx = std::mem::take(&mut self.dx);
         self.forward_solve(shape, &s.b, &mut dx, &mut s.tmp);
         self.dx = dx;
-        self.model_terms(shape, rho, du, s)
-    }
-
-    /// Σ (Jδ)_i (2 r_i + (Jδ)_i) over this sample's rows for the step (self.dx, du).
-    pub fn model_terms(&self, shape: &Shape, rho: f64, du: &[f64], s: &mut Scratch) -> f64 {
-        let (n, nx, nu) = (shape.n, shape.nx(), shape.nu);
-        let sigma2 = if shape.hard { rho } else { shape.soft_weight };
-        let (ax, tmp) = (&mut s.g, &mut s.tmp);
-        self.multiply(shape, &self.dx, ax, tmp);
-        for t in 0..shape.horizon - 1 {
-            for (a, &j) in shape.act_joint.iter().enumerate() {
-                ax[t * n + j] -= shape.gear[a] * du[t * nu + a];
-            }
-        }
-        let mut acc = 0.0;
-        for (r, &jd) in ax.iter().enumerate().take(nx) {
-            // Row σ d with Jδ = σ (A x − B δu).
-            acc += sigma2 * jd * (2.0 * self.shifted(shape, rho, r) + jd);
-        }
-        for i in 0..shape.m() {
-            let jd = self.task_row_times(shape, i, &self.dx);
-            acc += jd * (2.0 * self.task_r[i] + jd);
-        }
-        acc
     }
 
     /// Half the merit gradient in x: σ² Aᵀ d + Tᵀ r_T (variable-shaped).
@@ -780,32 +777,35 @@ fn add_mat_t_vec(a: &[f64], y: &[f64], out: &mut [f64], n: usize) {
     }
 }
 
-/// The R factor of the QR factorization of `[Y; I]` (Y: `rows` × m, column-major, overwritten),
-/// returned transposed as a lower-triangular row-major m × m matrix `c` (so C Cᵀ = YᵀY + I).
-/// Householder reflections (Golub & Van Loan §5.2.1), the identity block kept implicitly: it
-/// only ever has one non-zero per column below the diagonal, so the reflections stay sparse
-/// there... kept simple here: the identity rows are materialized in `c` as the working block.
-fn householder_r(y: &mut [f64], rows: usize, m: usize, c: &mut [f64]) -> Result<(), ()> {
-    // Working matrix W = [Y; I] ((rows + m) × m): Y in place, the lower block in `low`.
-    let mut low = vec![0.0; m * m];
+/// From W ((ld × m), column-major, overwritten) of full column rank, the lower-triangular
+/// row-major m × m matrix `c = Rᵀ` of its QR factorization, so that `c cᵀ = WᵀW`, with a
+/// positive diagonal. Householder reflections (Golub & Van Loan, *Matrix Computations*, §5.2.1):
+/// backward stable, unlike the Cholesky factor of the formed WᵀW.
+fn householder_lower(w: &mut [f64], ld: usize, m: usize, c: &mut [f64]) -> Result<(), ()> {
+    c.fill(0.0);
     for j in 0..m {
-        low[j * m + j] = 1.0;
+        let (left, right) = w.split_at_mut((j + 1) * ld);
+        let v = &mut left[j * ld + j..];
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if !(norm > 0.0 && norm.is_finite()) {
+            return Err(());
+        }
+        let beta = if v[0] > 0.0 { -norm } else { norm };
+        v[0] -= beta;
+        let tau = 2.0 / v.iter().map(|x| x * x).sum::<f64>();
+        // R[j][j] = beta; row j is flipped so that the diagonal is positive.
+        let sign = if beta < 0.0 { -1.0 } else { 1.0 };
+        c[j * m + j] = sign * beta;
+        for k in j + 1..m {
+            let col = &mut right[(k - j - 1) * ld + j..(k - j) * ld];
+            let s = tau * v.iter().zip(col.iter()).map(|(a, b)| a * b).sum::<f64>();
+            col.iter_mut()
+                .zip(v.iter())
+                .for_each(|(x, vi)| *x -= s * vi);
+            c[k * m + j] = sign * col[0];
+        }
     }
-    let mut r = vec![0.0; m * m];
-    for j in 0..m {
-        // Column j below the diagonal: Y rows (all, minus nothing: the diagonal of W is in the
-        // identity block only after the Y rows) ... the reflection acts on the whole column,
-        // since R's row j is formed from every row not yet eliminated.
-        let norm2: f64 = y[j * rows..(j + 1) * rows]
-            .iter()
-            .map(|x| x * x)
-            .sum::<f64>()
-            + (j..m).map(|i| low[j * m + i] * low[j * m + i]).sum::<f64>();
-        let _ = norm2;
-        let _ = &mut r;
-    }
-    let _ = c;
-    Err(())
+    Ok(())
 }
 
 /// `L y = b` in place (L lower, row-major m × m).

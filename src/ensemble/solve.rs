@@ -324,14 +324,23 @@ impl<'a> CoupledState<'a> {
         let m = shape.m();
         let du = &self.du;
         let qt = &self.qt;
-        let terms = std::sync::Mutex::new(0.0);
         for_each_sample(rp, shape, &mut self.samples, |i, sample, s| {
             let block = &qt[i * m * ndu..(i + 1) * m * ndu];
-            let t = sample.back_substitute(shape, rho, block, du, s);
-            *terms.lock().expect("no panics while holding the lock") += t;
+            sample.back_substitute(shape, rho, block, du, s);
         });
-        let control = control_model(shape, bounds_of(rp), &self.u, &self.bound_lambda, rho, du);
-        Some(-(terms.into_inner().expect("not poisoned") + control))
+        // −2 gᵀδu − δuᵀ S δu with S stored as its lower triangle.
+        let mut quadratic = 0.0;
+        for j in 0..ndu {
+            let col = self.hessian.col(j);
+            let mut acc = 0.5 * col[j] * du[j];
+            for i in j + 1..ndu {
+                acc += col[i] * du[i];
+            }
+            quadratic += 2.0 * acc * du[j];
+        }
+        let linear: f64 = self.gradient.iter().zip(du).map(|(g, d)| g * d).sum();
+        let x_only: f64 = self.samples.iter().map(|s| s.x_only).sum();
+        Some(x_only - 2.0 * linear - quadratic)
     }
 
     /// Sets the trial point: the current point plus the last step.
@@ -556,41 +565,6 @@ fn control_terms(
     t
 }
 
-/// Σ (Jδ)(2r + Jδ) over the effort and bound rows for the control step `du`.
-fn control_model(
-    shape: &Shape,
-    bounds: Option<&ControlBounds>,
-    u: &[f64],
-    bound_lambda: &[f64],
-    rho: f64,
-    du: &[f64],
-) -> f64 {
-    let mut acc = 0.0;
-    for (i, (&ui, &di)) in u.iter().zip(du).enumerate() {
-        let w = shape.h * shape.effort[i % shape.nu];
-        acc += w * di * (2.0 * ui + di);
-    }
-    if let Some(b) = bounds {
-        for_each_bound(shape, b, u, |idx, g, coef| {
-            let di = coef * du[idx / 2];
-            match b.enforcement {
-                Enforcement::Hard => {
-                    let shifted = (g + bound_lambda[idx] / rho).max(0.0);
-                    if shifted > 0.0 {
-                        acc += rho * di * (2.0 * shifted + di);
-                    }
-                }
-                Enforcement::Soft(w) => {
-                    if g > 0.0 {
-                        acc += w * di * (2.0 * g + di);
-                    }
-                }
-            }
-        });
-    }
-    acc
-}
-
 /// Solves the robust problem from the controls `u0` (e.g. the nominal plan's), with the
 /// solver's settings (`second_order` is ignored: the steps are Gauss-Newton).
 pub fn solve_robust(
@@ -635,6 +609,15 @@ pub fn solve_robust(
                 continue;
             };
             let relative = predicted / (1.0 + totals.merit.abs());
+            if !(relative >= -settings.optimality_tolerance) {
+                // A model that predicts an increase: rounding in an ill-conditioned linearization.
+                mu *= 10.0;
+                if mu > 1e16 {
+                    return finish(st, totals, iterations, outer, Status::Stalled);
+                }
+                continue;
+            }
+            let (predicted, relative) = (predicted.max(0.0), relative.max(0.0));
             if trace {
                 eprintln!("robust it {iterations:3} merit {:.10e} task {:.6e} viol {:.2e} pred {relative:.2e} mu {mu:.1e} rho {:.1e}", totals.merit, totals.task, totals.violation, st.rho);
             }
