@@ -565,6 +565,33 @@ fn control_terms(
     t
 }
 
+/// Controls that hold the start: at every knot, the actuated forces of the inverse dynamics at
+/// (q_1, v_1, a = 0), v_1 = (q_1 − q_0)/h. From rest at an equilibrium the simulation stays
+/// put; it is a benign initial guess when no plan is known, (T−1) × nu.
+pub fn hold_controls(rp: &RobustProblem) -> Vec<f64> {
+    let p = &rp.problem;
+    let model = &p.model;
+    let (q0, q1) = rp.start();
+    let v: Vec<f64> = q0
+        .iter()
+        .zip(&q1)
+        .map(|(a, b)| (b - a) / p.timestep)
+        .collect();
+    let mut tau = vec![0.0; model.nv()];
+    let mut ws = crate::dynamics::Workspace::new(model);
+    crate::dynamics::inverse_dynamics(model, &mut ws, &q1, &v, &vec![0.0; model.nv()], &mut tau);
+    let u: Vec<f64> = model
+        .actuators
+        .iter()
+        .map(|a| tau[a.joint] / a.gear)
+        .collect();
+    u.iter()
+        .copied()
+        .cycle()
+        .take(u.len() * (p.horizon - 1))
+        .collect()
+}
+
 /// Solves the robust problem from the controls `u0` (e.g. the nominal plan's), with the
 /// solver's settings (`second_order` is ignored: the steps are Gauss-Newton).
 pub fn solve_robust(

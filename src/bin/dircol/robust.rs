@@ -12,7 +12,7 @@ use dircol::ensemble::experiment::{
 };
 use dircol::ensemble::file::{self, RobustSpec};
 use dircol::ensemble::sampling::ModelSample;
-use dircol::ensemble::solve::{solve_robust, RobustSolution};
+use dircol::ensemble::solve::{hold_controls, solve_robust, RobustSolution};
 use dircol::ensemble::RobustProblem;
 use dircol::eval::CpuEvaluator;
 use dircol::model::Model;
@@ -108,8 +108,14 @@ fn nominal_plan(problem: &Problem, settings: &Settings) -> Result<NominalPlan, C
             refined_from: None,
         });
     }
+    // From the plain solver's controls when they execute sensibly, else from holding still.
     let alone = RobustProblem::new(problem.clone(), vec![problem.model.clone()])?;
-    let mut refined = solve_robust(&alone, &plain.u, settings)?;
+    let from_plain = solve_robust(&alone, &plain.u, settings).ok();
+    let from_rest = solve_robust(&alone, &hold_controls(&alone), settings)?;
+    let mut refined = match from_plain {
+        Some(p) if p.converged && p.cost <= from_rest.cost => p,
+        _ => from_rest,
+    };
     Ok(NominalPlan {
         q: refined.q.pop().expect("one sample"),
         u: refined.u,

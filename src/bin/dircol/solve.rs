@@ -2,6 +2,7 @@
 //! optionally write RESULT.json and an SVG figure.
 
 use crate::{plot, CliError};
+use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
 use dircol::eval::{CpuEvaluator, Evaluator};
 use dircol::problem::file;
 use dircol::solver::{solve_batch, Solution};
@@ -13,10 +14,60 @@ use std::time::Instant;
 /// Which evaluator runs the residuals and Gauss-Newton bands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Backend {
-    /// The GPU when it is available, else the CPU (today: the CPU).
+    /// A hardware GPU when there is one and the batch has at least
+    /// [`AUTO_GPU_MIN_INSTANCES`] instances, else the native CPU path.
     Auto,
+    /// The native CPU evaluator (f64).
     Cpu,
+    /// The GPU evaluator: a hardware adapter, else the software fallback (llvmpipe).
     Gpu,
+}
+
+/// The smallest batch for which `--backend auto` takes a hardware GPU.
+///
+/// A placeholder, not a measurement: the machine this was written on has no hardware GPU (only
+/// llvmpipe, which `auto` never picks), so here `auto` always runs on the CPU. The crossover
+/// must be measured on a GPU machine with `dircol bench` (the batch where the `ratio` column
+/// passes 1 for the model at hand, with the CPU solve added to both sides) and set here.
+pub const AUTO_GPU_MIN_INSTANCES: usize = 256;
+
+/// The evaluator `backend` asks for, for a batch of `instances`. `gpu` without any adapter is an
+/// error; `auto` then notes it on stderr and takes the CPU.
+pub fn choose_evaluator(
+    backend: Backend,
+    instances: usize,
+) -> Result<Box<dyn Evaluator>, CliError> {
+    // GpuEvaluator::new tries a hardware adapter first and falls back to the software one
+    // itself, so force_fallback stays off.
+    let open = || {
+        GpuEvaluator::new(GpuOptions {
+            force_fallback: false,
+            profile: false,
+        })
+    };
+    match backend {
+        Backend::Cpu => Ok(Box::new(CpuEvaluator)),
+        Backend::Gpu => match open() {
+            Ok(gpu) => Ok(Box::new(gpu)),
+            Err(e) => Err(CliError(format!(
+                "--backend gpu: {e} (install a Vulkan driver, e.g. Debian's libvulkan1 and \
+                 mesa-vulkan-drivers, or use --backend cpu)"
+            ))),
+        },
+        Backend::Auto => {
+            if instances < AUTO_GPU_MIN_INSTANCES {
+                return Ok(Box::new(CpuEvaluator));
+            }
+            match open() {
+                Ok(gpu) if !gpu.adapter().software => Ok(Box::new(gpu)),
+                Ok(_) => Ok(Box::new(CpuEvaluator)),
+                Err(e) => {
+                    eprintln!("note: {e}; solving on the CPU");
+                    Ok(Box::new(CpuEvaluator))
+                }
+            }
+        }
+    }
 }
 
 #[derive(clap::Args)]
@@ -37,11 +88,6 @@ pub struct SolveArgs {
 }
 
 pub fn run(args: &SolveArgs) -> Result<(), CliError> {
-    if args.backend == Backend::Gpu {
-        return Err(CliError(
-            "the GPU backend is not built yet (see issue 4); use --backend cpu".into(),
-        ));
-    }
     if let Some(n) = args.threads {
         if n == 0 {
             return Err(CliError("--threads must be at least 1".into()));
@@ -52,8 +98,8 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
             .map_err(|e| CliError(format!("cannot start {n} threads: {e}")))?;
     }
     let problem_file = file::load(&args.problem)?;
-    let evaluator = CpuEvaluator;
     let total = problem_file.problems.len();
+    let evaluator = choose_evaluator(args.backend, total)?;
     let bar = if total > 1 {
         ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr())
     } else {
@@ -68,7 +114,7 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
     let solutions = solve_batch(
         &problem_file.problems,
         &problem_file.settings,
-        &evaluator,
+        evaluator.as_ref(),
         Some(&report),
     );
     let wall = start.elapsed().as_secs_f64();
