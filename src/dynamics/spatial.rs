@@ -311,6 +311,7 @@ pub fn outer(a: DVec3, b: DVec3) -> DMat3 {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)]
 mod tests {
     use super::*;
 

@@ -9,6 +9,9 @@
 //!
 //! with Dq = ∂tau/∂q, Dv = ∂tau/∂v at (q_t, v_t, a_t).
 
+// Index loops over rows and columns read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives,
@@ -325,6 +328,7 @@ fn tau_hessians(
 }
 
 /// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands.
+#[allow(clippy::too_many_arguments)]
 pub fn evaluate_instance(
     problem: &Problem,
     layout: &Layout,
@@ -554,7 +558,7 @@ pub fn evaluate_instance(
         }
     }
 
-    if let Some(b) = bands.as_deref_mut() {
+    if let Some(b) = bands {
         if second_order && !b.curvature.is_empty() {
             b.curvature_valid = true;
             b.refresh_curvature = false;
