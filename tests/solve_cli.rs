@@ -179,9 +179,6 @@ fn bad_input_exits_2_with_the_message() {
     );
     let example = root().join("examples/cartpole_swingup.toml");
     let example = example.to_str().unwrap();
-    fails_with(
-        &["solve", example, "--backend", "gpu"],
-        &["GPU backend is not built yet", "--backend cpu"],
-    );
+    fails_with(&["solve", example, "--backend", "tpu"], &["--backend"]);
     fails_with(&["solve", example, "--threads", "0"], &["--threads"]);
 }

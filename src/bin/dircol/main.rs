@@ -2,6 +2,7 @@
 //! trajectory optimization), and friends. Every command exits non-zero with a message naming the
 //! offending file and field on bad input; nothing panics on user input.
 
+mod bench;
 mod inverse;
 mod plot;
 mod robust;
@@ -41,6 +42,9 @@ enum Command {
     /// A robust plan over perturbed models against the nominal plan, both executed open loop on
     /// held-out models.
     Robust(robust::RobustArgs),
+    /// Knot evaluations per second, GPU vs native CPU, per model and batch, with the
+    /// per-iteration breakdown (upload, dispatch, readback, CPU solve).
+    Bench(bench::BenchArgs),
 }
 
 /// An error for the terminal: what went wrong, already in words.
@@ -71,6 +75,7 @@ fn main() -> ExitCode {
         Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
         Command::Solve(args) => solve::run(&args),
         Command::Robust(args) => robust::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

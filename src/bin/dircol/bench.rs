@@ -1,0 +1,119 @@
+//! `dircol bench`: knot evaluations per second (residual rows, Jacobian blocks and band
+//! assembly) of one Gauss-Newton iteration on the GPU and on the native CPU path, per model and
+//! batch, with the per-iteration breakdown (host, upload, dispatch, readback, CPU solve). The
+//! timing itself is [`dircol::eval::gpu::benchmark`], shared with `benches/gpu.rs`.
+
+use crate::solve::Backend;
+use crate::CliError;
+use dircol::eval::gpu::{benchmark, BenchReport, GpuEvaluator, GpuOptions};
+use std::path::PathBuf;
+use std::sync::Arc;
+
+#[derive(clap::Args)]
+pub struct BenchArgs {
+    /// Shipped models to measure (models/NAME.xml), comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "cartpole,arm7,walker",
+        value_name = "NAMES"
+    )]
+    pub models: Vec<String>,
+    /// Batch sizes (instances), comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,16,256,4096",
+        value_name = "SIZES"
+    )]
+    pub batches: Vec<usize>,
+    /// Knots per instance (T).
+    #[arg(long, default_value_t = 100, value_name = "T")]
+    pub horizon: usize,
+    /// Timed iterations per row (after one warm-up).
+    #[arg(long, default_value_t = 3, value_name = "N")]
+    pub reps: usize,
+    /// `cpu`: CPU figures only; `gpu`: fail without an adapter; `auto`: the GPU column when
+    /// any adapter (the software one included) exists.
+    #[arg(long, value_enum, default_value_t = Backend::Auto)]
+    pub backend: Backend,
+}
+
+/// `models/NAME.xml` under `$DIRCOL_ROOT`, else the current folder, else the source tree the
+/// binary was built from.
+fn model_path(name: &str) -> PathBuf {
+    let file = PathBuf::from("models").join(format!("{name}.xml"));
+    if let Ok(root) = std::env::var("DIRCOL_ROOT") {
+        return PathBuf::from(root).join(file);
+    }
+    if file.exists() {
+        return file;
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(file)
+}
+
+pub fn run(args: &BenchArgs) -> Result<(), CliError> {
+    if args.models.is_empty() || args.batches.is_empty() {
+        return Err(CliError(
+            "--models and --batches need at least one entry".into(),
+        ));
+    }
+    if args.batches.contains(&0) {
+        return Err(CliError(
+            "--batches: every batch needs at least 1 instance".into(),
+        ));
+    }
+    // The benchmark pins knots 0, 1, T - 1 and T; fewer than 4 knots leave nothing to solve.
+    if args.horizon < 4 {
+        return Err(CliError("--horizon must be at least 4".into()));
+    }
+    if args.reps == 0 {
+        return Err(CliError("--reps must be at least 1".into()));
+    }
+    // Load every model before the (slow) measurements, so a bad name fails at once.
+    let mut models = Vec::with_capacity(args.models.len());
+    for name in &args.models {
+        let path = model_path(name);
+        let model =
+            dircol::model::load(&path).map_err(|e| CliError(format!("--models {name}: {e}")))?;
+        models.push(Arc::new(model));
+    }
+    let options = GpuOptions {
+        force_fallback: false,
+        profile: true,
+    };
+    let gpu = match args.backend {
+        Backend::Cpu => None,
+        Backend::Gpu => {
+            Some(GpuEvaluator::new(options).map_err(|e| CliError(format!("--backend gpu: {e}")))?)
+        }
+        Backend::Auto => match GpuEvaluator::new(options) {
+            Ok(g) => Some(g),
+            Err(e) => {
+                eprintln!("note: {e}; CPU figures only");
+                None
+            }
+        },
+    };
+    match &gpu {
+        Some(g) => println!("gpu: {}", g.adapter()),
+        None => println!("gpu: none"),
+    }
+    println!(
+        "cpu: {} rayon threads; T = {}; {} timed iterations per row",
+        rayon::current_num_threads(),
+        args.horizon,
+        args.reps
+    );
+    println!(
+        "times in ms per iteration; rates in knot evaluations per second; ratio = gpu/s / cpu/s"
+    );
+    println!("{}", BenchReport::header());
+    for model in &models {
+        for &batch in &args.batches {
+            let report = benchmark(gpu.as_ref(), model.clone(), batch, args.horizon, args.reps);
+            println!("{}", report.row());
+        }
+    }
+    Ok(())
+}
