@@ -402,7 +402,7 @@ impl Instance {
 /// use dircol::model::mjcf;
 /// use dircol::problem::Problem;
 ///
-/// // A unit point mass in the x-z plane, held still against gravity for 1 s.
+/// // A unit point mass in the x-z plane that starts and ends at rest at the same place 1 s later.
 /// let xml = r#"<mujoco><option timestep="0.02"/><worldbody><body>
 ///     <joint name="x" type="slide" axis="1 0 0"/><joint name="z" type="slide" axis="0 0 1"/>
 ///     <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
@@ -412,11 +412,13 @@ impl Instance {
 /// let problem = Problem::new(model.into(), 50)
 ///     .with_pin(0, vec![0.0, 1.0])
 ///     .with_pin(1, vec![0.0, 1.0])
+///     .with_pin(49, vec![0.0, 1.0])
 ///     .with_pin(50, vec![0.0, 1.0]);
 /// let solution = dircol::solver::solve(&problem);
 /// assert!(solution.converged);
-/// // Holding still takes exactly the weight: u_z = 9.81 N.
-/// assert!((solution.u[10 * 2 + 1] - 9.81).abs() < 1e-6);
+/// // From rest to rest, the vertical impulse balances the weight: mean u_z = m g = 9.81 N.
+/// let mean_uz = solution.u.chunks(2).map(|u| u[1]).sum::<f64>() / 49.0;
+/// assert!((mean_uz - 9.81).abs() < 1e-9);
 /// ```
 pub fn solve(problem: &Problem) -> Solution {
     let evaluator = crate::eval::CpuEvaluator;
