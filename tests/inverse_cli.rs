@@ -40,13 +40,24 @@ fn command_reproduces_mujoco() {
     assert_eq!(code, 0, "{stderr}");
     let got: Value = serde_json::from_str(&stdout).unwrap();
     let want: Value = serde_json::from_str(&std::fs::read_to_string(&reference).unwrap()).unwrap();
-    let (got, want) = (got["samples"].as_array().unwrap(), want["samples"].as_array().unwrap());
+    let (got, want) = (
+        got["samples"].as_array().unwrap(),
+        want["samples"].as_array().unwrap(),
+    );
     assert_eq!(got.len(), want.len());
     for (g, w) in got.iter().zip(want) {
         for field in ["tau", "bias"] {
-            for (a, b) in g[field].as_array().unwrap().iter().zip(w[field].as_array().unwrap()) {
+            for (a, b) in g[field]
+                .as_array()
+                .unwrap()
+                .iter()
+                .zip(w[field].as_array().unwrap())
+            {
                 let (a, b) = (a.as_f64().unwrap(), b.as_f64().unwrap());
-                assert!((a - b).abs() <= 1e-9 * b.abs().max(0.1), "{field}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 1e-9 * b.abs().max(0.1),
+                    "{field}: {a} vs {b}"
+                );
             }
         }
         let toe = &g["sites"]["toe_l"]["jacp"];
@@ -58,11 +69,26 @@ fn command_reproduces_mujoco() {
 #[test]
 fn bad_input_names_the_field() {
     let cases = [
-        (r#"{"samples": [{"q": [0, 0], "v": [0, 0], "a": [0]}]}"#, "samples[0].a has 1 numbers"),
-        (r#"{"samples": [{"q": [0, 0], "v": [0, 0]}]}"#, "samples[0].a is missing"),
-        (r#"{"samples": [{"q": [0, "x"], "v": [0, 0], "a": [0, 0]}]}"#, "samples[0].q[1]"),
-        (r#"{"samples": [{"q": [0, 1e999], "v": [0, 0], "a": [0, 0]}]}"#, "not valid JSON"),
-        (r#"{"samples": [{"q": [0, 0], "v": [0, 0], "a": [0, 0]}, {"q": 3}]}"#, "samples[1].q"),
+        (
+            r#"{"samples": [{"q": [0, 0], "v": [0, 0], "a": [0]}]}"#,
+            "samples[0].a has 1 numbers",
+        ),
+        (
+            r#"{"samples": [{"q": [0, 0], "v": [0, 0]}]}"#,
+            "samples[0].a is missing",
+        ),
+        (
+            r#"{"samples": [{"q": [0, "x"], "v": [0, 0], "a": [0, 0]}]}"#,
+            "samples[0].q[1]",
+        ),
+        (
+            r#"{"samples": [{"q": [0, 1e999], "v": [0, 0], "a": [0, 0]}]}"#,
+            "not valid JSON",
+        ),
+        (
+            r#"{"samples": [{"q": [0, 0], "v": [0, 0], "a": [0, 0]}, {"q": 3}]}"#,
+            "samples[1].q",
+        ),
         (r#"{"sample": []}"#, "\"samples\""),
         (r#"{"samples": [{"q": [0, 0], "v"#, "not valid JSON"),
     ];
@@ -70,7 +96,10 @@ fn bad_input_names_the_field() {
         let path = temp_file(&format!("case{i}.json"), text);
         let (code, _, stderr) = run("models/cartpole.xml", &path);
         assert_eq!(code, 2, "case {i}: {stderr}");
-        assert!(stderr.contains(expected), "case {i}: expected '{expected}' in: {stderr}");
+        assert!(
+            stderr.contains(expected),
+            "case {i}: expected '{expected}' in: {stderr}"
+        );
     }
     let path = temp_file("ok.json", r#"{"samples": []}"#);
     let (code, _, stderr) = run("models/no_such_model.xml", &path);

@@ -12,7 +12,9 @@
 //! reproduces its configurations up to rounding. `bias − passive` is the inverse dynamics at zero
 //! acceleration; M (armature included) is factored by a dense Cholesky (nv is small).
 
-use super::{inverse_dynamics, mass_matrix, Workspace};
+use super::kinematics::forward_kinematics;
+use super::rnea::{composite_inertias, fill_mass_matrix, rnea_passes};
+use super::Workspace;
 use crate::model::Model;
 use rayon::prelude::*;
 use std::borrow::Borrow;
@@ -40,9 +42,7 @@ pub struct Simulator {
     ws: Workspace,
     mass: Vec<f64>,
     force: Vec<f64>,
-    bias: Vec<f64>,
     v: Vec<f64>,
-    zero: Vec<f64>,
 }
 
 impl Simulator {
@@ -53,9 +53,7 @@ impl Simulator {
             ws: Workspace::new(model),
             mass: vec![0.0; nv * nv],
             force: vec![0.0; nv],
-            bias: vec![0.0; nv],
             v: vec![0.0; nv],
-            zero: vec![0.0; nv],
         }
     }
 
@@ -142,23 +140,20 @@ impl Simulator {
         for i in 0..n {
             self.v[i] = (q_t[i] - q_prev[i]) / h;
         }
-        // bias − passive = inverse dynamics at a = 0.
-        inverse_dynamics(
-            model,
-            &mut self.ws,
-            q_t,
-            &self.v,
-            &self.zero,
-            &mut self.bias,
-        );
-        self.force
-            .iter_mut()
-            .zip(&self.bias)
-            .for_each(|(f, b)| *f = -b);
+        // bias − passive (the inverse dynamics at a = 0) and M(q_t) from one kinematics pass.
+        forward_kinematics(model, &mut self.ws, q_t);
+        rnea_passes(model, &mut self.ws, &self.v, None);
+        for (j, joint) in model.joints.iter().enumerate() {
+            let bias = self.ws.axis[j].dot(self.ws.force[j])
+                + joint.damping * self.v[j]
+                + joint.stiffness * (q_t[j] - joint.springref);
+            self.force[j] = -bias;
+        }
         for (act, &u) in model.actuators.iter().zip(u_t) {
             self.force[act.joint] += act.gear * u;
         }
-        mass_matrix(model, &mut self.ws, q_t, &mut self.mass);
+        composite_inertias(&mut self.ws);
+        fill_mass_matrix(model, &self.ws, &mut self.mass);
         cholesky_in_place(&mut self.mass, n)
             .map_err(|_| SimulateError::NotPositiveDefinite { knot: t })?;
         cholesky_solve(&self.mass, n, &mut self.force);
@@ -269,6 +264,7 @@ mod tests {
         let u: Vec<f64> = (0..(t - 1) * nu).map(|i| (i as f64 * 0.37).sin()).collect();
         let q = simulate(&model, &q0, &q1, &u, h, t).unwrap();
         let mut ws = Workspace::new(&model);
+        use crate::dynamics::inverse_dynamics;
         let (mut v, mut a, mut tau) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
         for k in 1..t {
             crate::eval::cpu::knot_state(&q, nq, k, h, &mut v, &mut a);

@@ -14,6 +14,10 @@
 //! error = "site"           # optional: "site" or "state" (default: site if a site is targeted
 //!                          # at the last knot)
 //! bootstrap = 2000         # resamples for the interval of the ratio of medians
+//! method = "feasible"      # hard dynamics: "feasible" (re-simulate every trial point, the
+//!                          # default) or "lagrangian" (augmented Lagrangian, as the solver)
+//! max_iterations = 200     # optional overrides of [solver] for the robust solve alone
+//! optimality_tolerance = 1e-6
 //! ```
 //!
 //! The rest of the file is read by [`crate::problem::file::parse`] with the `[robust]` table
@@ -21,7 +25,9 @@
 
 use super::experiment::ErrorMeasure;
 use super::sampling::Perturbation;
+use super::solve::Method;
 use crate::problem::file::{self, ProblemFile};
+use crate::solver::Settings;
 use serde::Deserialize;
 use std::path::Path;
 
@@ -50,6 +56,9 @@ pub struct RobustSpec {
     pub error: Option<String>,
     #[serde(default = "default_bootstrap")]
     pub bootstrap: usize,
+    pub method: Option<String>,
+    pub max_iterations: Option<usize>,
+    pub optimality_tolerance: Option<f64>,
 }
 
 fn default_train() -> usize {
@@ -78,6 +87,9 @@ impl Default for RobustSpec {
             eval_seed: None,
             error: None,
             bootstrap: default_bootstrap(),
+            method: None,
+            max_iterations: None,
+            optimality_tolerance: None,
         }
     }
 }
@@ -110,7 +122,31 @@ impl RobustSpec {
         }
     }
 
-    /// Checks counts and the error name.
+    /// The solve method named by `method` (default: the feasible path).
+    pub fn method(&self) -> Result<Method, String> {
+        match self.method.as_deref() {
+            None | Some("feasible") => Ok(Method::FeasiblePath),
+            Some("lagrangian") => Ok(Method::AugmentedLagrangian),
+            Some(other) => Err(format!(
+                "robust.method: must be \"feasible\" or \"lagrangian\", got \"{other}\""
+            )),
+        }
+    }
+
+    /// The file's solver settings with this table's overrides, for the robust solve.
+    pub fn settings(&self, solver: &Settings) -> Result<Settings, String> {
+        let mut s = solver.clone();
+        if let Some(n) = self.max_iterations {
+            s.max_iterations = n;
+        }
+        if let Some(t) = self.optimality_tolerance {
+            s.optimality_tolerance = t;
+        }
+        s.validate().map_err(|e| format!("robust: {e}"))?;
+        Ok(s)
+    }
+
+    /// Checks counts and the names.
     pub fn validate(&self) -> Result<(), String> {
         for (name, n) in [
             ("train_samples", self.train_samples),
@@ -122,6 +158,7 @@ impl RobustSpec {
                 ));
             }
         }
+        self.method()?;
         self.measure().map(|_| ())
     }
 }

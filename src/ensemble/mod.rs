@@ -38,14 +38,17 @@
 //! let robust = RobustProblem::new(problem, models).unwrap();
 //! let solution = solve_robust(&robust, &nominal.u, &Default::default()).unwrap();
 //! assert!(solution.converged, "{:?}", solution.status);
-//! assert_eq!(solution.u.len(), (t - 1) * 1);
+//! assert_eq!(solution.u.len(), t - 1);
 //! ```
 
+mod controls;
 pub mod coupled;
+pub mod elimination;
 pub mod experiment;
 pub mod file;
 pub mod sampling;
 pub mod solve;
+mod state;
 
 use crate::model::Model;
 use crate::problem::Problem;

@@ -296,13 +296,21 @@ fn tau_hessians(
     for col in (n..2 * n).chain(0..n) {
         let (which, k) = (col / n, col % n);
         let base = if which == 0 { q_t[k] } else { v[k] };
-        s.perturbed.copy_from_slice(if which == 0 { q_t } else { v });
+        s.perturbed
+            .copy_from_slice(if which == 0 { q_t } else { v });
         s.perturbed[k] = base + 1e-7 * base.abs().max(1.0);
         let eps = s.perturbed[k] - base;
         if which == 0 {
             inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
         } else {
-            inverse_dynamics_derivatives_at_same_q(model, &mut s.ws, q_t, &s.perturbed, a, &mut s.d2);
+            inverse_dynamics_derivatives_at_same_q(
+                model,
+                &mut s.ws,
+                q_t,
+                &s.perturbed,
+                a,
+                &mut s.d2,
+            );
         }
         for j in 0..n {
             for r in 0..w3 {
@@ -478,7 +486,10 @@ pub fn evaluate_instance(
                 }
                 for (j, &w) in s.weights.iter().enumerate() {
                     if w != 0.0 {
-                        for (hw, c) in s.hw[..block].iter_mut().zip(&slot[j * block..(j + 1) * block]) {
+                        for (hw, c) in s.hw[..block]
+                            .iter_mut()
+                            .zip(&slot[j * block..(j + 1) * block])
+                        {
                             *hw += w * c;
                         }
                     }

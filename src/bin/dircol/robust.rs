@@ -12,7 +12,7 @@ use dircol::ensemble::experiment::{
 };
 use dircol::ensemble::file::{self, RobustSpec};
 use dircol::ensemble::sampling::ModelSample;
-use dircol::ensemble::solve::{hold_controls, solve_robust, RobustSolution};
+use dircol::ensemble::solve::{hold_controls, solve_robust, solve_robust_with, RobustSolution};
 use dircol::ensemble::RobustProblem;
 use dircol::eval::CpuEvaluator;
 use dircol::model::Model;
@@ -108,13 +108,29 @@ fn nominal_plan(problem: &Problem, settings: &Settings) -> Result<NominalPlan, C
             refined_from: None,
         });
     }
-    // From the plain solver's controls when they execute sensibly, else from holding still.
+    // From the plain solver's controls (when they execute at all) and from holding still; the
+    // lower cost wins, the plain solver's own plan included.
     let alone = RobustProblem::new(problem.clone(), vec![problem.model.clone()])?;
-    let from_plain = solve_robust(&alone, &plain.u, settings).ok();
-    let from_rest = solve_robust(&alone, &hold_controls(&alone), settings)?;
-    let mut refined = match from_plain {
-        Some(p) if p.converged && p.cost <= from_rest.cost => p,
-        _ => from_rest,
+    let mut candidates: Vec<RobustSolution> = [plain.u.clone(), hold_controls(&alone)]
+        .iter()
+        .filter_map(|u0| solve_robust(&alone, u0, settings).ok())
+        .filter(|r| r.cost.is_finite())
+        .collect();
+    candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
+    let Some(mut refined) = candidates
+        .into_iter()
+        .next()
+        .filter(|r| r.cost < plain.cost)
+    else {
+        return Ok(NominalPlan {
+            q: plain.q.clone(),
+            u: plain.u.clone(),
+            cost: plain.cost,
+            violation: plain.constraint_violation,
+            iterations: plain.iterations,
+            status: plain.status.as_str(),
+            refined_from: None,
+        });
     };
     Ok(NominalPlan {
         q: refined.q.pop().expect("one sample"),
@@ -162,7 +178,9 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
     let nominal_seconds = start.elapsed().as_secs_f64();
     let start = Instant::now();
     let rp = RobustProblem::new(problem.clone(), models_of(&nominal_model, &train))?;
-    let robust = solve_robust(&rp, &nominal.u, &settings)?;
+    let robust_settings = spec.settings(&settings).map_err(CliError)?;
+    let method = spec.method().map_err(CliError)?;
+    let robust = solve_robust_with(&rp, &nominal.u, &robust_settings, method)?;
     let robust_seconds = start.elapsed().as_secs_f64();
 
     let eval_models = models_of(&nominal_model, &held_out);
@@ -375,6 +393,13 @@ const NOMINAL: RGBColor = RGBColor(215, 80, 40);
 const ROBUST: RGBColor = RGBColor(30, 100, 190);
 
 type Curve = Vec<(f64, f64)>;
+/// A fan panel: title, (x, y) axis descriptions, the (nominal, robust) curves, the target.
+type Panel = (
+    String,
+    (String, String),
+    [Vec<Curve>; 2],
+    Option<(f64, f64)>,
+);
 
 /// The fan panels: for a site error the site's path in the x–z plane (target marked), for a
 /// state error every coordinate with a final target against time.
@@ -383,7 +408,7 @@ fn fans(
     models: &[Arc<Model>],
     measure: ErrorMeasure,
     runs: [&Executed; 2],
-) -> Vec<(String, [Vec<Curve>; 2], Option<(f64, f64)>)> {
+) -> Vec<Panel> {
     let (n, t_max, h) = (problem.model.nq(), problem.horizon, problem.timestep);
     let mut panels = Vec::new();
     match measure {
@@ -413,7 +438,8 @@ fn fans(
                         .collect()
                 });
                 panels.push((
-                    format!("site '{site_name}' path, x–z (m)"),
+                    format!("site '{site_name}' path in the x–z plane"),
+                    ("x (m)".to_string(), "z (m)".to_string()),
                     curves,
                     Some((target.pos[0], target.pos[2])),
                 ));
@@ -446,9 +472,14 @@ fn fans(
                     .configuration_targets
                     .iter()
                     .find(|s| s.knot == t_max && s.weights[i] > 0.0);
-                let joint = &problem.model.joints[i].name;
+                let joint = &problem.model.joints[i];
+                let unit = match joint.kind {
+                    dircol::model::JointKind::Hinge => "rad",
+                    dircol::model::JointKind::Slide => "m",
+                };
                 panels.push((
-                    format!("q[{i}] {joint} over time (s)"),
+                    format!("q[{i}] {} over time", joint.name),
+                    ("time (s)".to_string(), format!("q[{i}] ({unit})")),
                     curves,
                     target.map(|s| (t_max as f64 * h, s.target[i])),
                 ));
@@ -508,18 +539,20 @@ fn draw(
         .map_err(|e| e.to_string())?;
     let areas = root.split_evenly((1, columns));
     draw_errors(&areas[0], measure, nominal, robust)?;
-    for (area, (title, [nom, rob], target)) in areas[1..].iter().zip(panels) {
+    for (area, (title, (x_desc, y_desc), [nom, rob], target)) in areas[1..].iter().zip(panels) {
         let all = nom.iter().chain(&rob).flatten().copied().chain(target);
         let ((x0, x1), (y0, y1)) = bounds(all);
         let mut chart = ChartBuilder::on(area)
             .caption(title, ("sans-serif", 15))
             .margin(10)
-            .x_label_area_size(34)
-            .y_label_area_size(56)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
             .build_cartesian_2d(x0..x1, y0..y1)
             .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
             .max_light_lines(2)
             .light_line_style(RGBColor(238, 238, 238))
             .label_style(("sans-serif", 12))
@@ -546,13 +579,14 @@ fn draw(
         }
         if let Some(p) = target {
             chart
-                .draw_series(std::iter::once(Cross::new(p, 7, BLACK.stroke_width(2))))
+                .draw_series(std::iter::once(Cross::new(p, 9, BLACK.stroke_width(3))))
                 .map_err(|e| e.to_string())?
                 .label("target")
                 .legend(|(x, y)| Cross::new((x + 9, y), 5, BLACK.stroke_width(2)));
         }
         chart
             .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(180, 180, 180))
             .label_font(("sans-serif", 12))
@@ -603,7 +637,7 @@ fn draw_errors<DB: DrawingBackend>(
     chart
         .configure_mesh()
         .disable_x_mesh()
-        .x_labels(3)
+        .x_labels(5)
         .x_label_formatter(&|x: &f64| match (*x * 2.0).round() as i64 {
             1 => "nominal".into(),
             3 => "robust".into(),
