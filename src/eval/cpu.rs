@@ -39,9 +39,8 @@ pub struct Scratch {
     weights: Vec<f64>,
     d2: Derivatives,
     perturbed: Vec<f64>,
-    hqva: Vec<f64>,
-    g0: Vec<f64>,
-    g1: Vec<f64>,
+    /// Knot-window Hessians of tau's rows when the bands keep no cache, n × (3n)².
+    tensors: Vec<f64>,
     /// Per-row (q, v, a) Hessians of tau_j, n × (3n)².
     hrows: Vec<f64>,
 }
@@ -64,9 +63,7 @@ impl Scratch {
             weights: vec![0.0; nv],
             d2: Derivatives::new(nv),
             perturbed: vec![0.0; nv],
-            hqva: vec![0.0; 9 * nv * nv],
-            g0: vec![0.0; 3 * nv],
-            g1: vec![0.0; 3 * nv],
+            tensors: vec![0.0; 9 * nv * nv * nv],
             hrows: vec![0.0; 9 * nv * nv * nv],
         }
     }
@@ -172,77 +169,6 @@ fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
     }
 }
 
-/// Adds the second-order term Σ_j W_j ∇²tau_j (knot window t−1, t, t+1) to `hw`, the part of
-/// the Hessian of Σ r² that Gauss-Newton drops (residual curvature and, for the constraint rows,
-/// the multiplier term λ̃ᵀ∇²c). ∇² over (q, v, a) comes from forward differences of the analytic
-/// gradient Gᵀ = [Dqᵀ W, Dvᵀ W, Mᵀ W] in q and v (a enters tau linearly, so its column follows by
-/// symmetry and ∂²/∂a² = 0); the chain rule through v = (q_t − q_{t−1})/h and
-/// a = (q_{t+1} − 2q_t + q_{t−1})/h² gives the knot window `Pᵀ ∇² P`.
-fn add_second_order(
-    model: &crate::model::Model,
-    s: &mut Scratch,
-    q_t: &[f64],
-    v: &[f64],
-    a: &[f64],
-    h: f64,
-) {
-    let n = q_t.len();
-    let w3 = 3 * n;
-    let gradient = |d: &Derivatives, weights: &[f64], out: &mut [f64]| {
-        for k in 0..n {
-            let (mut gq, mut gv, mut ga) = (0.0, 0.0, 0.0);
-            for j in 0..n {
-                gq += d.dtau_dq[j * n + k] * weights[j];
-                gv += d.dtau_dv[j * n + k] * weights[j];
-                ga += d.mass_matrix[j * n + k] * weights[j];
-            }
-            out[k] = gq;
-            out[n + k] = gv;
-            out[2 * n + k] = ga;
-        }
-    };
-    gradient(&s.d, &s.weights, &mut s.g0);
-    s.hqva.fill(0.0);
-    // v columns first: they reuse the kinematics at q_t; then the q columns.
-    for col in (n..2 * n).chain(0..n) {
-        let (which, k) = (col / n, col % n);
-        let base = if which == 0 { q_t[k] } else { v[k] };
-        let eps = 1e-7 * base.abs().max(1.0);
-        s.perturbed
-            .copy_from_slice(if which == 0 { q_t } else { v });
-        s.perturbed[k] = base + eps;
-        let eps = s.perturbed[k] - base;
-        if which == 0 {
-            inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
-        } else {
-            inverse_dynamics_derivatives_at_same_q(
-                model,
-                &mut s.ws,
-                q_t,
-                &s.perturbed,
-                a,
-                &mut s.d2,
-            );
-        }
-        gradient(&s.d2, &s.weights, &mut s.g1);
-        for row in 0..w3 {
-            s.hqva[row * w3 + col] = (s.g1[row] - s.g0[row]) / eps;
-        }
-    }
-    // Symmetrize the (q, v) block; the a column mirrors the a row; ∂²/∂a² = 0.
-    for i in 0..2 * n {
-        for j in 0..i {
-            let m = 0.5 * (s.hqva[i * w3 + j] + s.hqva[j * w3 + i]);
-            s.hqva[i * w3 + j] = m;
-            s.hqva[j * w3 + i] = m;
-        }
-        for k in 0..n {
-            s.hqva[i * w3 + 2 * n + k] = s.hqva[(2 * n + k) * w3 + i];
-        }
-    }
-    knot_window(&s.hqva, n, h, &mut s.hw);
-}
-
 /// Adds `Pᵀ hqva P` (lower triangle) to `out`, where P maps the knot window
 /// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
 /// a = (q_{t+1} − 2 q_t + q_{t−1})/h².
@@ -273,8 +199,11 @@ fn knot_window(hqva: &[f64], n: usize, h: f64, out: &mut [f64]) {
 }
 
 /// The knot-window Hessians of every row of tau at knot t, `out[j]` = Pᵀ ∇²tau_j P (3n × 3n,
-/// lower triangle), from forward differences of the analytic derivative blocks (the same scheme
-/// as [`add_second_order`], unweighted, so a cache can serve later weights).
+/// lower triangle): the second-order term Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual
+/// curvature and, for constraint rows, the multiplier term λ̃ᵀ∇²c) is their W-weighted sum.
+/// ∇² over (q, v, a) comes from forward differences of the analytic blocks Dq, Dv, M in q and v;
+/// a enters tau linearly, so the a column follows by symmetry and ∂²/∂a² = 0. Unweighted, so a
+/// cache can serve later weights.
 fn tau_hessians(
     model: &crate::model::Model,
     s: &mut Scratch,
@@ -478,24 +407,27 @@ pub fn evaluate_instance(
         }
         if let Some(b) = bands.as_deref_mut() {
             normal_equations(s, rows, width);
-            if second_order && !b.curvature.is_empty() {
+            if second_order {
                 let block = width * width;
-                let slot = &mut b.curvature[(t - 1) * n * block..t * n * block];
-                if b.refresh_curvature || !b.curvature_valid {
+                let cached = !b.curvature.is_empty();
+                let mut fresh = std::mem::take(&mut s.tensors);
+                let slot = if cached {
+                    &mut b.curvature[(t - 1) * n * block..t * n * block]
+                } else {
+                    &mut fresh[..]
+                };
+                if !cached || b.refresh_curvature || !b.curvature_valid {
                     tau_hessians(model, s, q_t, &v, &a, h, slot);
                 }
                 for (j, &w) in s.weights.iter().enumerate() {
                     if w != 0.0 {
-                        for (hw, c) in s.hw[..block]
-                            .iter_mut()
-                            .zip(&slot[j * block..(j + 1) * block])
-                        {
+                        let tensor = &slot[j * block..(j + 1) * block];
+                        for (hw, c) in s.hw[..block].iter_mut().zip(tensor) {
                             *hw += w * c;
                         }
                     }
                 }
-            } else if second_order && s.weights.iter().any(|&w| w != 0.0) {
-                add_second_order(model, s, q_t, &v, &a, h);
+                s.tensors = fresh;
             }
             scatter(layout, b, t - 1, 3, &s.hw, &s.gw);
         }
@@ -595,7 +527,7 @@ fn add_to_diagonal(
 }
 
 /// Pinned knots (and the padding knot) get identity rows and zero gradient, so their step is 0.
-fn fix_pinned(layout: &Layout, bands: &mut Bands) {
+pub(crate) fn fix_pinned(layout: &Layout, bands: &mut Bands) {
     let (n, bs) = (layout.nq, 2 * layout.nq);
     let knots = 2 * layout.pairs;
     for k in 0..knots {

@@ -16,7 +16,7 @@
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
 };
-use crate::eval::cpu::knot_state;
+use crate::eval::cpu::{fix_pinned, knot_state};
 use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
 
@@ -241,44 +241,6 @@ fn scatter(layout: &Layout, bands: &mut Bands, first: usize, knots: usize, hw: &
                     if pa == pb && a != b {
                         storage[(ob + j) + (oa + i) * bs] += value;
                     }
-                }
-            }
-        }
-    }
-}
-
-/// Pinned knots (and the padding knot) get identity rows and zero gradient.
-fn fix_pinned(layout: &Layout, bands: &mut Bands) {
-    let (n, bs) = (layout.nq, 2 * layout.nq);
-    for k in 0..2 * layout.pairs {
-        if k <= layout.horizon && !layout.pinned[k] {
-            continue;
-        }
-        let (p, o) = (k / 2, (k % 2) * n);
-        if k <= layout.horizon {
-            bands.gradient[k * n..(k + 1) * n].fill(0.0);
-        }
-        let diag = &mut bands.hessian.diagonal_blocks_mut()[p * bs * bs..(p + 1) * bs * bs];
-        for i in 0..n {
-            for c in 0..bs {
-                diag[(o + i) + c * bs] = 0.0;
-                diag[c + (o + i) * bs] = 0.0;
-            }
-            diag[(o + i) + (o + i) * bs] = 1.0;
-        }
-        if p > 0 {
-            let sub = &mut bands.hessian.sub_diagonal_blocks_mut()[(p - 1) * bs * bs..p * bs * bs];
-            for i in 0..n {
-                for c in 0..bs {
-                    sub[(o + i) + c * bs] = 0.0;
-                }
-            }
-        }
-        if p + 1 < layout.pairs {
-            let sub = &mut bands.hessian.sub_diagonal_blocks_mut()[p * bs * bs..(p + 1) * bs * bs];
-            for i in 0..n {
-                for r in 0..bs {
-                    sub[r + (o + i) * bs] = 0.0;
                 }
             }
         }
