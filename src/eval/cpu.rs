@@ -116,8 +116,16 @@ fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64
     }
 }
 
-/// Adds the window `hw` (3 knots from `first`, lower triangle used) and `gw` into the bands.
-fn scatter(layout: &Layout, bands: &mut Bands, first: usize, knots: usize, hw: &[f64], gw: &[f64]) {
+/// Adds the window `hw` (`knots` knots from `first`, lower triangle used) and `gw` into the
+/// bands.
+pub(crate) fn scatter(
+    layout: &Layout,
+    bands: &mut Bands,
+    first: usize,
+    knots: usize,
+    hw: &[f64],
+    gw: &[f64],
+) {
     let n = layout.nq;
     let w = knots * n;
     let bs = 2 * n;

@@ -16,7 +16,7 @@
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
 };
-use crate::eval::cpu::{fix_pinned, knot_state};
+use crate::eval::cpu::{fix_pinned, knot_state, scatter};
 use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
 
@@ -214,35 +214,4 @@ pub fn finish_bands(
         scatter(layout, bands, t, 1, &sc.hw, &sc.gw);
     }
     fix_pinned(layout, bands);
-}
-
-/// Adds a window `hw` (`knots` knots from `first`, lower triangle) and `gw` into the bands.
-fn scatter(layout: &Layout, bands: &mut Bands, first: usize, knots: usize, hw: &[f64], gw: &[f64]) {
-    let n = layout.nq;
-    let (w, bs) = (knots * n, 2 * n);
-    for a in 0..knots {
-        let ka = first + a;
-        for i in 0..n {
-            bands.gradient[ka * n + i] += gw[a * n + i];
-        }
-        for b in 0..=a {
-            let kb = first + b;
-            let (pa, pb) = (ka / 2, kb / 2);
-            let (oa, ob) = ((ka % 2) * n, (kb % 2) * n);
-            let storage = if pa == pb {
-                &mut bands.hessian.diagonal_blocks_mut()[pa * bs * bs..(pa + 1) * bs * bs]
-            } else {
-                &mut bands.hessian.sub_diagonal_blocks_mut()[pb * bs * bs..(pb + 1) * bs * bs]
-            };
-            for i in 0..n {
-                for j in 0..n {
-                    let value = hw[(a * n + i) * w + b * n + j];
-                    storage[(oa + i) + (ob + j) * bs] += value;
-                    if pa == pb && a != b {
-                        storage[(ob + j) + (oa + i) * bs] += value;
-                    }
-                }
-            }
-        }
-    }
 }
