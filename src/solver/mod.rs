@@ -98,6 +98,12 @@ impl Settings {
     }
 }
 
+/// Whether `DIRCOL_TRACE` is set (read once, not per iteration).
+fn trace_enabled() -> bool {
+    static TRACE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
+    *TRACE.get_or_init(|| std::env::var_os("DIRCOL_TRACE").is_some())
+}
+
 /// Newton evaluations between recomputations of a cached curvature.
 const CURVATURE_REFRESH: usize = 10;
 
@@ -311,7 +317,7 @@ impl Instance {
         self.predicted = -2.0 * g_step - s_h_s;
         let relative = self.predicted / (1.0 + self.eval.merit.abs());
         // DIRCOL_TRACE=1 prints every iteration on stderr (for diagnosing a problem).
-        if std::env::var_os("DIRCOL_TRACE").is_some() {
+        if trace_enabled() {
             eprintln!(
                 "it {:3} merit {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} rho {:.1e}",
                 self.iterations,
