@@ -185,6 +185,39 @@ fn gradients_and_hessians_match_finite_differences() {
     );
     check_derivatives(&rich_problem(load("arm7"), 8), 4);
     check_derivatives(&rich_problem(load("walker"), 7), 5);
+    let mut referenced = rich_problem(load("arm7"), 8);
+    let nu = referenced.model.nu();
+    let mut reference = vec![0.0; (referenced.horizon - 1) * nu];
+    wiggle(&mut reference, 6, 3.0);
+    check_derivatives(
+        &referenced.clone().with_control_reference(reference.clone()),
+        6,
+    );
+    referenced.control_reference = Some(reference);
+    assert!(referenced.validate().is_ok());
+}
+
+#[test]
+fn a_control_reference_shifts_the_effort() {
+    // Pulled towards the swing-up's own optimal controls, the optimum is that same plan at
+    // zero effort cost.
+    let plain = solve(&cartpole_swingup());
+    let referenced = solve(&cartpole_swingup().with_control_reference(plain.u.clone()));
+    assert!(referenced.converged, "{:?}", referenced.status);
+    assert!(referenced.cost < 1e-8, "cost {}", referenced.cost);
+    let gap = plain
+        .q
+        .iter()
+        .zip(&referenced.q)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(gap < 1e-4, "plans differ by {gap}");
+    // Sizes are checked and named.
+    let mut wrong = cartpole_swingup().with_control_reference(vec![0.0; 3]);
+    let message = wrong.validate().unwrap_err().to_string();
+    assert!(message.contains("control_reference"), "{message}");
+    wrong.control_reference = Some(vec![f64::NAN; 99]);
+    let message = wrong.validate().unwrap_err().to_string();
+    assert!(message.contains("control_reference[0]"), "{message}");
 }
 
 #[test]

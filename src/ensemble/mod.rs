@@ -97,6 +97,13 @@ impl RobustProblem {
                 "need at least one model sample",
             ));
         }
+        if problem.control_reference.is_some() {
+            return Err(EnsembleError::invalid(
+                "control_reference",
+                "the robust problem does not support a control reference (its effort is on the \
+                 shared controls from zero)",
+            ));
+        }
         let mut pinned = [false; 2];
         for p in &problem.pins {
             if p.knot > 1 {

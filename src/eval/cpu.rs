@@ -272,6 +272,15 @@ fn tau_hessians(
     }
 }
 
+/// ū_{t,k} of the effort term (zero without a reference).
+pub(crate) fn control_reference(problem: &Problem, t: usize, k: usize) -> f64 {
+    let nu = problem.effort.len();
+    problem
+        .control_reference
+        .as_ref()
+        .map_or(0.0, |r| r[(t - 1) * nu + k])
+}
+
 /// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_instance(
@@ -325,7 +334,7 @@ pub fn evaluate_instance(
         for k in 0..layout.nu {
             let j = layout.actuated_joint[k];
             let coef = (h * problem.effort[k]).sqrt() / layout.gear[k];
-            let r = coef * s.tau[j];
+            let r = coef * (s.tau[j] - layout.gear[k] * control_reference(problem, t, k));
             cost += r * r;
             merit += r * r;
             if bands.is_some() {

@@ -104,8 +104,12 @@ pub struct Problem {
     pub timestep: f64,
     /// The unactuated rows of tau_t.
     pub dynamics: Enforcement,
-    /// R_k per actuator: cost `h Σ_t Σ_k R_k u_{t,k}²`.
+    /// R_k per actuator: cost `h Σ_t Σ_k R_k (u_{t,k} − ū_{t,k})²`.
     pub effort: Vec<f64>,
+    /// ū: the controls the effort term pulls towards, (T−1) × nu row-major for knots 1..T−1;
+    /// `None`: zero (plain effort). A policy's controls make this the "stay close to the
+    /// policy" term of joint policy optimization.
+    pub control_reference: Option<Vec<f64>>,
     pub pins: Vec<Pin>,
     pub configuration_targets: Vec<StateTarget>,
     pub velocity_targets: Vec<StateTarget>,
@@ -146,6 +150,7 @@ impl Problem {
             horizon,
             dynamics: Enforcement::Hard,
             effort: vec![1.0; nu],
+            control_reference: None,
             pins: Vec::new(),
             configuration_targets: Vec::new(),
             velocity_targets: Vec::new(),
@@ -167,6 +172,12 @@ impl Problem {
 
     pub fn with_effort(mut self, weights: Vec<f64>) -> Self {
         self.effort = weights;
+        self
+    }
+
+    /// Effort measured from `reference` ((T−1) × nu, knots 1..T−1) instead of from zero.
+    pub fn with_control_reference(mut self, reference: Vec<f64>) -> Self {
+        self.control_reference = Some(reference);
         self
     }
 
@@ -290,6 +301,9 @@ impl Problem {
             ));
         }
         length("effort", &self.effort, nu)?;
+        if let Some(r) = &self.control_reference {
+            length("control_reference", r, (t - 1) * nu)?;
+        }
         if let Some(i) = self.effort.iter().position(|&w| w < 0.0) {
             return Err(invalid(
                 format!("effort[{i}]"),

@@ -16,7 +16,7 @@
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
 };
-use crate::eval::cpu::{fix_pinned, knot_state, scatter};
+use crate::eval::cpu::{control_reference, fix_pinned, knot_state, scatter};
 use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
 
@@ -83,7 +83,8 @@ pub fn knot_inputs(
         for k in 0..layout.nu {
             let j = layout.actuated_joint[k];
             let coef = (h * problem.effort[k]).sqrt() / layout.gear[k];
-            push(j, coef * tau[j], coef);
+            let reference = layout.gear[k] * control_reference(problem, t, k);
+            push(j, coef * (tau[j] - reference), coef);
         }
         let l_knot = &mult.lambda[(t - 1) * per_knot..t * per_knot];
         let mut c_row = 0;
