@@ -313,3 +313,143 @@ fn control_bounds_are_met() {
     );
     assert!(solution.cost >= free.cost);
 }
+
+/// The SQP evaluation: its Hessian is the Lagrangian's, H_f + Σ λ ∇²c + ρ CᵀC, which equals the
+/// (finite-difference-checked) augmented-Lagrangian Hessian at multipliers λ − ρc; its recorded
+/// constraint Jacobian matches central differences of c; `merit − penalty` is the cost.
+#[test]
+fn sqp_evaluation_gives_the_lagrangian_hessian_and_constraint_jacobian() {
+    for (problem, seed) in [
+        (cartpole_swingup(), 11),
+        (
+            rich_problem(load("walker"), 7).with_control_bounds(None),
+            12,
+        ),
+    ] {
+        let layout = Layout::new(&problem);
+        let nq = problem.nq();
+        let mut q = problem.initial_trajectory();
+        wiggle(&mut q, seed, 0.2);
+        let mut mult = Multipliers::new(&layout, 50.0);
+        wiggle(&mut mult.lambda, seed + 1, 2.0);
+        mult.sqp = true;
+        let run = |q: &[f64], mult: &Multipliers| {
+            let mut bands = Bands::new(&layout);
+            let mut out = Evaluation::default();
+            let mut scratch = Scratch::new(&problem);
+            evaluate_instance(
+                &problem,
+                &layout,
+                q,
+                mult,
+                Some(&mut bands),
+                true,
+                &mut out,
+                &mut scratch,
+            );
+            (bands.hessian.to_dense(), out)
+        };
+        let (h_sqp, out) = run(&q, &mult);
+        assert!(
+            (out.merit - out.penalty - out.cost).abs() <= 1e-9 * out.cost.abs().max(1.0),
+            "merit {} − penalty {} ≠ cost {}",
+            out.merit,
+            out.penalty,
+            out.cost
+        );
+        let mut shifted = mult.clone();
+        shifted.sqp = false;
+        for (l, c) in shifted.lambda.iter_mut().zip(&out.constraints) {
+            *l -= mult.rho * c;
+        }
+        let (h_al, _) = run(&q, &shifted);
+        let scale = (0..h_al.nrows())
+            .flat_map(|i| (0..h_al.ncols()).map(move |j| (i, j)))
+            .fold(0.0f64, |m, (i, j)| m.max(h_al[(i, j)].abs()));
+        for i in 0..h_al.nrows() {
+            for j in 0..h_al.ncols() {
+                let d = (h_sqp[(i, j)] - h_al[(i, j)]).abs();
+                assert!(
+                    d <= 1e-9 * scale,
+                    "H[{i},{j}]: {} vs {}",
+                    h_sqp[(i, j)],
+                    h_al[(i, j)]
+                );
+            }
+        }
+        // Constraint Jacobian rows against central differences of c.
+        let n_eq = layout.unactuated.len();
+        let width = 3 * nq;
+        assert_eq!(
+            out.constraint_jacobian.len(),
+            (problem.horizon - 1) * n_eq * width
+        );
+        let eps = 1e-6;
+        let mut max_err = 0.0f64;
+        for var in (0..layout.variables()).step_by(5) {
+            let mut qp = q.clone();
+            qp[var] += eps;
+            let (_, plus) = run(&qp, &mult);
+            qp[var] -= 2.0 * eps;
+            let (_, minus) = run(&qp, &mult);
+            for (row, jr) in out.constraint_jacobian.chunks_exact(width).enumerate() {
+                let first = (row / n_eq) * nq;
+                let analytic = if (first..first + width).contains(&var) {
+                    jr[var - first]
+                } else {
+                    0.0
+                };
+                let fd = (plus.constraints[row] - minus.constraints[row]) / (2.0 * eps);
+                max_err = max_err.max((fd - analytic).abs() / (1.0 + analytic.abs()));
+            }
+        }
+        assert!(
+            max_err < 1e-5,
+            "constraint Jacobian vs differences: {max_err:e}"
+        );
+    }
+}
+
+#[test]
+fn sqp_and_augmented_lagrangian_reach_the_same_optimum() {
+    let evaluator = dircol::eval::CpuEvaluator;
+    let mut batch = vec![cartpole_swingup()];
+    let mut moved = cartpole_swingup();
+    for pin in &mut moved.pins[2..] {
+        pin.q[0] = -0.97;
+    }
+    batch.push(moved);
+    let sqp = solve_batch(&batch, &Settings::default(), &evaluator, None);
+    let al = solve_batch(
+        &batch,
+        &Settings {
+            sqp: false,
+            ..Settings::default()
+        },
+        &evaluator,
+        None,
+    );
+    for (s, a) in sqp.iter().zip(&al) {
+        assert!(s.converged && a.converged, "{:?} {:?}", s.status, a.status);
+        assert!(s.constraint_violation <= 1e-8);
+        assert!(
+            (s.cost - a.cost).abs() <= 1e-7 * a.cost,
+            "SQP {} vs AL {}",
+            s.cost,
+            a.cost
+        );
+        let gap =
+            s.q.iter()
+                .zip(&a.q)
+                .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
+        assert!(gap < 1e-4, "plans differ by {gap}");
+    }
+    // The swing-up from rest: SQP's Newton-KKT endgame is quadratic (16–17 iterations against
+    // the augmented Lagrangian's 38).
+    assert!(
+        sqp[0].iterations < al[0].iterations,
+        "SQP {} vs AL {} iterations",
+        sqp[0].iterations,
+        al[0].iterations
+    );
+}

@@ -39,6 +39,10 @@ pub struct Workspace {
     pub(crate) bilinear: Vec<super::spatial::Bilinear>,
     pub(crate) nu_q: Vec<Motion>,
     pub(crate) alpha_q: Vec<Motion>,
+    /// Dofs that only translate everything below them (a slide whose ancestors all slide): by
+    /// Galilean invariance under uniform gravity, tau and its derivatives do not depend on their
+    /// q or v except through the linear spring and damper terms.
+    pub(crate) translation_only: Vec<bool>,
 }
 
 impl Workspace {
@@ -67,7 +71,15 @@ impl Workspace {
             }
             chain_start.push(chain.len());
         }
+        let translation_only = (0..nv)
+            .map(|j| {
+                chain[chain_start[j]..chain_start[j + 1]]
+                    .iter()
+                    .all(|&k| model.joints[k].kind == JointKind::Slide)
+            })
+            .collect();
         Workspace {
+            translation_only,
             chain,
             chain_start,
             offset_quat: model.bodies.iter().map(|b| b.quat).collect(),

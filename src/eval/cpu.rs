@@ -232,6 +232,10 @@ fn tau_hessians(
     s.hrows.fill(0.0);
     for col in (n..2 * n).chain(0..n) {
         let (which, k) = (col / n, col % n);
+        if s.ws.translation_only[k] {
+            // tau is affine in this dof's q and v: its Hessian columns are zero.
+            continue;
+        }
         let base = if which == 0 { q_t[k] } else { v[k] };
         s.perturbed
             .copy_from_slice(if which == 0 { q_t } else { v });
@@ -299,7 +303,17 @@ pub fn evaluate_instance(
     let rho = mult.rho;
     let per_knot = layout.constraints_per_knot();
     out.constraints.resize(layout.constraint_count(), 0.0);
-    let (mut merit, mut cost, mut violation) = (0.0, 0.0, 0.0f64);
+    let (mut merit, mut cost, mut violation, mut penalty) = (0.0, 0.0, 0.0f64, 0.0);
+    let n_eq = if layout.hard_dynamics {
+        layout.unactuated.len()
+    } else {
+        0
+    };
+    let record_jacobian = mult.sqp && bands.is_some();
+    if record_jacobian {
+        out.constraint_jacobian
+            .resize((t_max - 1) * n_eq * width, 0.0);
+    }
     if let Some(b) = bands.as_deref_mut() {
         b.hessian.set_zero();
         b.gradient.fill(0.0);
@@ -356,9 +370,17 @@ pub fn evaluate_instance(
                     violation = violation.max(c.abs());
                     let shifted = c + lambda / rho;
                     merit += rho * shifted * shifted - lambda * lambda / rho;
+                    penalty += rho * c * c + 2.0 * lambda * c;
                     if bands.is_some() {
                         push_tau_row(s, rows, width, rho.sqrt() * shifted, rho.sqrt(), j);
                         rows += 1;
+                    }
+                    if record_jacobian {
+                        // Lagrangian curvature: λ ∇²c rather than (λ + ρ c) ∇²c.
+                        s.weights[j] -= rho * c;
+                        let row = ((t - 1) * n_eq + c_row - 1) * width;
+                        out.constraint_jacobian[row..row + width]
+                            .copy_from_slice(&s.dtau[j * width..(j + 1) * width]);
                     }
                 }
                 Enforcement::Soft(w) => {
@@ -528,6 +550,7 @@ pub fn evaluate_instance(
     out.merit = merit;
     out.cost = cost;
     out.violation = violation;
+    out.penalty = penalty;
 }
 
 fn add_to_diagonal(
@@ -590,6 +613,10 @@ pub struct CpuEvaluator;
 impl Evaluator for CpuEvaluator {
     fn describe(&self) -> String {
         format!("cpu (native f64, {} threads)", rayon::current_num_threads())
+    }
+
+    fn supports_sqp(&self) -> bool {
+        true
     }
 
     fn evaluate(&self, requests: &mut [Request<'_>]) {

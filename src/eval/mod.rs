@@ -34,6 +34,12 @@ pub struct Multipliers {
     /// the bounds (continuation; starting with both from a straight-line guess, whose controls are
     /// far outside any bound, stalls in an infeasible valley).
     pub bounds_active: bool,
+    /// Sequential-quadratic-programming evaluation (the solver's default for equality
+    /// constraints): the second-order term of each equality row is weighted by λ alone, so
+    /// `H = J_fᵀJ_f + Σ r_f ∇²r_f + Σ λ ∇²c + ρ CᵀC` is the Lagrangian Hessian plus the
+    /// regularization of the KKT system, and bands evaluations record the constraint Jacobian
+    /// rows ([`Evaluation::constraint_jacobian`]).
+    pub sqp: bool,
 }
 
 impl Multipliers {
@@ -42,6 +48,7 @@ impl Multipliers {
             lambda: vec![0.0; layout.constraint_count()],
             rho,
             bounds_active: true,
+            sqp: false,
         }
     }
 }
@@ -57,6 +64,11 @@ pub struct Evaluation {
     pub violation: f64,
     /// Constraint values c, laid out like [`Multipliers::lambda`].
     pub constraints: Vec<f64>,
+    /// The equality rows' part of Φ, `Σ (ρ c² + 2 λ c)`: `merit − penalty` is the objective.
+    pub penalty: f64,
+    /// With [`Multipliers::sqp`] and bands: ∂c/∂(q_{t−1}, q_t, q_{t+1}) of every equality row,
+    /// per knot 1..T−1 and row, 3·nq numbers each.
+    pub constraint_jacobian: Vec<f64>,
 }
 
 /// Gauss-Newton bands: `H = JᵀJ` as paired-knot blocks and `g = Jᵀr`, (T+1)·nq long (pinned
@@ -111,4 +123,9 @@ pub trait Evaluator: Send + Sync {
     fn describe(&self) -> String;
     /// Evaluates every request (in parallel where the backend can).
     fn evaluate(&self, requests: &mut [Request<'_>]);
+    /// Whether the evaluator honours [`Multipliers::sqp`] (the solver falls back to the
+    /// augmented Lagrangian otherwise).
+    fn supports_sqp(&self) -> bool {
+        false
+    }
 }

@@ -42,6 +42,7 @@
 //!
 //! [solver]                         # optional overrides of solver::Settings (whole file)
 //! max_iterations = 500
+//! sqp = true                       # false: augmented Lagrangian for the dynamics rows too
 //! ```
 //!
 //! A batch is either a **sampled family** or a **list of instances** (not both):

@@ -1,5 +1,7 @@
 //! Damped Gauss-Newton (Levenberg-Marquardt) with an augmented Lagrangian for hard constraints,
-//! over batches of independent instances.
+//! over batches of independent instances; when the dynamics rows are the only hard constraints,
+//! the augmented Lagrangian's first Gauss-Newton steps hand over to sequential quadratic
+//! programming ([`sqp`]) for a quadratic endgame.
 //!
 //! Each instance minimizes the merit Φ of [`crate::eval`] by Levenberg-Marquardt steps
 //!
@@ -21,6 +23,7 @@
 //! instances drop out; a non-finite instance is marked and never touches the others.
 
 pub mod report;
+mod sqp;
 
 pub use report::{Solution, Status};
 
@@ -51,6 +54,9 @@ pub struct Settings {
     /// Hessian (from differences of the analytic Jacobians; costs 2·nv extra derivative
     /// evaluations per knot, and converges quadratically instead of linearly).
     pub second_order: bool,
+    /// Hard equality constraints by sequential quadratic programming (see [`sqp`]); `false`, or
+    /// hard control bounds, or an evaluator without SQP support: the augmented Lagrangian.
+    pub sqp: bool,
 }
 
 impl Default for Settings {
@@ -65,6 +71,7 @@ impl Default for Settings {
             max_penalty: 1e12,
             initial_damping: 1e-4,
             second_order: true,
+            sqp: true,
         }
     }
 }
@@ -106,6 +113,8 @@ fn trace_enabled() -> bool {
 
 /// Newton evaluations between recomputations of a cached curvature.
 const CURVATURE_REFRESH: usize = 10;
+/// The same for SQP steps.
+const SQP_CURVATURE_REFRESH: usize = 2;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -146,14 +155,24 @@ struct Instance {
     newton: bool,
     phase: Phase,
     status: Status,
+    /// Whether this instance runs the SQP iteration, and its state.
+    use_sqp: bool,
+    sqp_eligible: bool,
+    sqp: sqp::SqpState,
 }
 
 impl Instance {
-    fn new(problem: Problem, settings: &Settings) -> Self {
+    fn new(problem: Problem, settings: &Settings, evaluator_sqp: bool) -> Self {
         let layout = Layout::new(&problem);
         let q = problem.initial_trajectory();
         let n = layout.paired_variables();
+        let sqp_eligible =
+            settings.sqp && evaluator_sqp && layout.constraint_count() > 0 && !layout.hard_bounds;
+        let rho = settings.initial_penalty;
         Instance {
+            use_sqp: false,
+            sqp_eligible,
+            sqp: Default::default(),
             trial: q.clone(),
             q,
             step: vec![0.0; n],
@@ -161,7 +180,7 @@ impl Instance {
             shift: vec![0.0; n],
             mult: Multipliers {
                 bounds_active: !layout.hard_bounds,
-                ..Multipliers::new(&layout, settings.initial_penalty)
+                ..Multipliers::new(&layout, rho)
             },
             bands: Bands::new(&layout),
             eval: Evaluation::default(),
@@ -187,7 +206,16 @@ impl Instance {
         if second_order && !trial {
             // Refresh cached curvature every few Newton evaluations (it changes slowly once the
             // iterates are near a solution, which is when Newton steps are taken).
-            self.bands.refresh_curvature |= self.newton_evaluations % CURVATURE_REFRESH == 0;
+            // SQP steps refresh the curvature every other evaluation: their endgame is quadratic
+            // only with a near-exact Lagrangian Hessian (cart-pole swing-up: 16 iterations
+            // refreshed every evaluation, 17 every other, 68 every tenth; the batch of 48 takes
+            // 11% fewer instructions every other than every one).
+            let every = if self.use_sqp {
+                SQP_CURVATURE_REFRESH
+            } else {
+                CURVATURE_REFRESH
+            };
+            self.bands.refresh_curvature |= self.newton_evaluations % every == 0;
             self.newton_evaluations += 1;
         }
         Request {
@@ -261,6 +289,10 @@ impl Instance {
             return;
         }
         self.iterations += 1;
+        if self.use_sqp {
+            self.plan_sqp_step(settings);
+            return;
+        }
         let n = self.layout.variables();
         // Marquardt scaling with a floor, so flat directions still get damped.
         let h = &self.bands.hessian;
@@ -348,6 +380,10 @@ impl Instance {
             self.phase = Phase::Evaluate;
             return;
         }
+        if self.sqp_eligible && relative <= sqp::SWITCH && self.mu <= 1e-2 {
+            self.start_sqp();
+            return;
+        }
         if hard && relative <= self.inner_tolerance && self.mu <= 1e-2 {
             if feasible && relative <= settings.optimality_tolerance {
                 self.finish(Status::Converged);
@@ -364,6 +400,10 @@ impl Instance {
 
     /// After the trial merit: accept or reject (gain ratio) and adapt μ.
     fn judge_trial(&mut self, settings: &Settings) {
+        if self.use_sqp {
+            self.judge_sqp_trial(settings);
+            return;
+        }
         let actual = self.eval.merit - self.trial_eval.merit;
         let gain = actual / self.predicted;
         if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > 1e-4 {
@@ -460,7 +500,7 @@ pub fn solve_batch(
         .iter()
         .zip(&invalid)
         .filter(|(_, bad)| bad.is_none())
-        .map(|(p, _)| Instance::new(p.clone(), settings))
+        .map(|(p, _)| Instance::new(p.clone(), settings, evaluator.supports_sqp()))
         .collect();
     let total = problems.len();
     loop {

@@ -92,6 +92,7 @@ pub(super) struct SolverSpec {
     penalty_growth: Option<f64>,
     max_penalty: Option<f64>,
     initial_damping: Option<f64>,
+    sqp: Option<bool>,
 }
 
 /// Why one instance could not be built.
@@ -133,6 +134,9 @@ impl SolverSpec {
         }
         if let Some(n) = self.max_iterations {
             s.max_iterations = n;
+        }
+        if let Some(sqp) = self.sqp {
+            s.sqp = sqp;
         }
         s.validate().map_err(|message| {
             // Settings::validate starts its message with the field, "solver.<name> ...".

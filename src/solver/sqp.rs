@@ -1,0 +1,336 @@
+//! Sequential quadratic programming for hard equality constraints (the unactuated dynamics).
+//!
+//! With the merit's conventions (objective `f = Σ r²`, half-gradient `g_f = J_fᵀ r`, Lagrangian
+//! `L = f + 2 λᵀc`), each step solves the KKT system of the local quadratic model, regularized by
+//! `−I/ρ` in its multiplier block (Nocedal & Wright, *Numerical Optimization*, §18.1; the
+//! regularization is what makes it banded and positive definite):
+//!
+//! ```text
+//!     [ H_L   Cᵀ  ] [ δ  ]     [ g_f + Cᵀλ ]
+//!     [ C   −I/ρ  ] [ Δλ ] = − [ c         ]
+//!
+//!     ⇔  (H_L + ρ CᵀC) δ = −(g_f + Cᵀ(λ + ρ c)),     λ⁺ = λ + ρ (c + C δ)
+//! ```
+//!
+//! with `H_L = J_fᵀJ_f + Σ r_f ∇²r_f + Σ λ ∇²c` (Gauss-Newton in `f` until the first steps have
+//! settled, then Newton). The left-hand side is exactly the bands an evaluation with
+//! [`crate::eval::Multipliers::sqp`] returns, so the block-tridiagonal factorization is
+//! unchanged; as ρ grows the step tends to the exact SQP step, and `λ⁺` to its multipliers.
+//!
+//! Globalization: Levenberg-Marquardt damping of `H_L` alone (μ·diag(H_L), not of the penalty
+//! block, which would stall the constraint directions) with the gain-ratio test on the ℓ1 merit
+//! `φ = f + ν ‖c‖₁`, whose predicted decrease is `−2 g_fᵀδ − δᵀH_Lδ + ν (‖c‖₁ − ‖c + Cδ‖₁)`
+//! (N&W eq. 18.36), and ν kept above twice the largest multiplier (`‖2λ‖∞`, the exactness
+//! threshold of the ℓ1 penalty, N&W Thm 17.3).
+
+use super::{Instance, Phase, Settings};
+use crate::linalg::FactorError;
+use crate::solver::Status;
+
+/// The regularization ρ of the KKT system's multiplier block.
+pub(super) const REGULARIZATION: f64 = 1e6;
+
+/// The augmented-Lagrangian Gauss-Newton phase hands over to SQP when its steps predict less
+/// than this relative decrease.
+pub(super) const SWITCH: f64 = 1e-2;
+
+/// Margin of the ℓ1 penalty over ‖2λ‖∞.
+const PENALTY_MARGIN: f64 = 2.0;
+
+/// SQP bookkeeping of one instance.
+#[derive(Default)]
+pub(super) struct SqpState {
+    /// λ⁺ of the last computed step, adopted when the step is accepted.
+    lambda_next: Vec<f64>,
+    /// C δ per equality row.
+    jstep: Vec<f64>,
+    /// ρ·diag(CᵀC) per variable, to damp H_L alone.
+    penalty_diagonal: Vec<f64>,
+    /// ℓ1 penalty ν and the merit φ at the current point.
+    nu: f64,
+    phi: f64,
+    /// The uncorrected trial point and its evaluation and gain, while a second-order
+    /// correction is being tried.
+    first_trial: Vec<f64>,
+    first_eval: crate::eval::Evaluation,
+    first_gain: Option<f64>,
+    correction: Vec<f64>,
+}
+
+/// ‖c‖₁.
+fn l1(c: &[f64]) -> f64 {
+    c.iter().map(|x| x.abs()).sum()
+}
+
+impl Instance {
+    /// Hands over from the augmented-Lagrangian Gauss-Newton phase: first-order multipliers
+    /// `λ + ρc`, the large regularization, Newton curvature.
+    pub(super) fn start_sqp(&mut self) {
+        let rho = self.mult.rho;
+        for (l, c) in self.mult.lambda.iter_mut().zip(&self.eval.constraints) {
+            *l += rho * c;
+        }
+        self.mult.rho = REGULARIZATION;
+        self.mult.sqp = true;
+        self.use_sqp = true;
+        self.newton = true;
+        self.outer_iterations += 1;
+        self.phase = Phase::Evaluate;
+    }
+
+    /// After a bands evaluation (or a rejected step): the damped SQP step, its predicted ℓ1
+    /// decrease, and the convergence test.
+    pub(super) fn plan_sqp_step(&mut self, settings: &Settings) {
+        let layout = &self.layout;
+        let (nq, n) = (layout.nq, layout.variables());
+        let width = 3 * nq;
+        let n_eq = layout.unactuated.len();
+        let rho = self.mult.rho;
+        let jac = &self.eval.constraint_jacobian;
+        let sqp = &mut self.sqp;
+        sqp.penalty_diagonal.clear();
+        sqp.penalty_diagonal.resize(n, 0.0);
+        for (row, jr) in jac.chunks_exact(width).enumerate() {
+            let first = (row / n_eq) * nq;
+            for (k, x) in jr.iter().enumerate() {
+                sqp.penalty_diagonal[first + k] += rho * x * x;
+            }
+        }
+        let h = &self.bands.hessian;
+        let bs = h.block_size();
+        let diag = |row: usize| h.diagonal(row / bs)[(row % bs, row % bs)];
+        let lagrangian_diag = |row: usize| {
+            if row < n && !layout.pinned[row / nq] {
+                (diag(row) - sqp.penalty_diagonal[row]).abs()
+            } else {
+                1.0
+            }
+        };
+        let floor = (0..n).map(lagrangian_diag).fold(0.0f64, f64::max) * 1e-10;
+        for row in 0..layout.paired_variables() {
+            self.shift[row] = self.mu * lagrangian_diag(row).max(floor).max(1e-300);
+        }
+        loop {
+            match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
+                Ok(()) => break,
+                Err(FactorError::NonFinite { .. }) => {
+                    self.finish(Status::NonFinite);
+                    return;
+                }
+                Err(FactorError::NotPositiveDefinite { .. }) => {
+                    self.mu *= 10.0;
+                    for s in self.shift.iter_mut() {
+                        *s = (*s * 10.0).max(floor);
+                    }
+                    if self.mu > 1e20 {
+                        self.finish(Status::Stalled);
+                        return;
+                    }
+                }
+            }
+        }
+        self.step[..n]
+            .iter_mut()
+            .zip(&self.bands.gradient)
+            .for_each(|(s, g)| *s = -g);
+        self.step[n..].fill(0.0);
+        self.bands.hessian.solve_in_place(&mut self.step);
+        self.bands
+            .hessian
+            .multiply_into(&self.step, &mut self.hstep);
+
+        // C δ, λ⁺ and the pieces of the predicted decrease.
+        let sqp = &mut self.sqp;
+        let c = &self.eval.constraints;
+        sqp.jstep.clear();
+        sqp.jstep.extend(
+            self.eval
+                .constraint_jacobian
+                .chunks_exact(width)
+                .enumerate()
+                .map(|(row, jr)| {
+                    let first = (row / n_eq) * nq;
+                    jr.iter()
+                        .zip(&self.step[first..first + width])
+                        .map(|(a, b)| a * b)
+                        .sum::<f64>()
+                }),
+        );
+        sqp.lambda_next.clear();
+        sqp.lambda_next.extend(
+            self.mult
+                .lambda
+                .iter()
+                .zip(c)
+                .zip(&sqp.jstep)
+                .map(|((l, c), js)| l + rho * (c + js)),
+        );
+        let g_step: f64 = self
+            .bands
+            .gradient
+            .iter()
+            .zip(&self.step)
+            .map(|(g, s)| g * s)
+            .sum();
+        // g = g_f + Cᵀ(λ + ρc), so g_fᵀδ = gᵀδ − (λ + ρc)ᵀCδ.
+        let multiplier_part: f64 = self
+            .mult
+            .lambda
+            .iter()
+            .zip(c)
+            .zip(&sqp.jstep)
+            .map(|((l, c), js)| (l + rho * c) * js)
+            .sum();
+        let s_h_s: f64 = self
+            .step
+            .iter()
+            .zip(&self.hstep)
+            .map(|(s, hs)| s * hs)
+            .sum();
+        let penalty_part: f64 = rho * sqp.jstep.iter().map(|x| x * x).sum::<f64>();
+        let largest = sqp.lambda_next.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+        let objective = self.eval.merit - self.eval.penalty;
+        let norm = l1(c);
+        let linearized: f64 = c.iter().zip(&sqp.jstep).map(|(c, js)| (c + js).abs()).sum();
+        let lagrangian_decrease = -2.0 * (g_step - multiplier_part) - (s_h_s - penalty_part);
+        // ν large enough that the step is a descent direction of φ with a margin (N&W 18.36):
+        // pred ≥ 0.1 ν (‖c‖₁ − ‖c + Cδ‖₁).
+        let reduction = norm - linearized;
+        let needed = if reduction > 0.0 {
+            (-lagrangian_decrease).max(0.0) / (0.9 * reduction)
+        } else {
+            0.0
+        };
+        sqp.nu = (PENALTY_MARGIN * 2.0 * largest).max(needed);
+        sqp.phi = objective + sqp.nu * norm;
+        self.predicted = lagrangian_decrease + sqp.nu * reduction;
+        let relative = self.predicted / (1.0 + sqp.phi.abs());
+        if super::trace_enabled() {
+            eprintln!(
+                "sqp {:3} phi {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} nu {:.1e} {}",
+                self.iterations,
+                sqp.phi,
+                self.eval.cost,
+                self.eval.violation,
+                relative,
+                self.mu,
+                sqp.nu,
+                if self.newton { "newton" } else { "gn" }
+            );
+        }
+        let feasible = self.eval.violation <= settings.constraint_tolerance;
+        // A negative prediction this small is rounding (g_f and Cᵀλ cancel): nothing left to gain.
+        let flat = relative <= settings.optimality_tolerance && relative >= -1e-9;
+        if flat && self.mu <= 1.0 && feasible {
+            self.finish(Status::Converged);
+            return;
+        }
+        if settings.second_order && !self.newton && relative.abs() <= self.inner_tolerance {
+            // Near the solution of the Gauss-Newton model: redo this point with the curvature.
+            self.newton = true;
+            self.outer_iterations += 1;
+            self.phase = Phase::Evaluate;
+            return;
+        }
+        for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
+            *t = q + s;
+        }
+        self.phase = Phase::Trial;
+    }
+
+    /// Second-order correction (N&W §18.3, Maratos effect): the constraints are strongly curved
+    /// (M(q) a), so c(q + δ) keeps a term ½ δᵀ∇²c δ that the linear model does not see and the
+    /// ℓ1 merit rejects or shrinks good steps. The correction `d` solves
+    /// `(H_L + ρCᵀC) d = −ρ Cᵀ c(q + δ)` with the factorization at hand (≈ the least-norm `d`
+    /// with `C d = −c(q + δ)` as ρ grows) and the trial moves to q + δ + d.
+    fn start_correction(&mut self) {
+        let layout = &self.layout;
+        let (nq, width) = (layout.nq, 3 * layout.nq);
+        let n_eq = layout.unactuated.len();
+        let rho = self.mult.rho;
+        let sqp = &mut self.sqp;
+        sqp.correction.clear();
+        sqp.correction.resize(layout.paired_variables(), 0.0);
+        for (row, jr) in self
+            .eval
+            .constraint_jacobian
+            .chunks_exact(width)
+            .enumerate()
+        {
+            let first = (row / n_eq) * nq;
+            let c = self.trial_eval.constraints[row];
+            for (k, x) in jr.iter().enumerate() {
+                sqp.correction[first + k] -= rho * x * c;
+            }
+        }
+        for (k, pinned) in layout.pinned.iter().enumerate() {
+            if *pinned {
+                sqp.correction[k * nq..(k + 1) * nq].fill(0.0);
+            }
+        }
+        self.bands.hessian.solve_in_place(&mut sqp.correction);
+        sqp.first_trial.clone_from(&self.trial);
+        std::mem::swap(&mut sqp.first_eval, &mut self.trial_eval);
+        for (t, d) in self.trial.iter_mut().zip(&sqp.correction) {
+            *t += d;
+        }
+        self.phase = Phase::Trial;
+    }
+
+    /// After the trial evaluation: accept (and adopt λ⁺) or reject by the ℓ1 gain ratio,
+    /// trying a second-order correction first when the gain is poor.
+    pub(super) fn judge_sqp_trial(&mut self, settings: &Settings) {
+        let objective = self.trial_eval.merit - self.trial_eval.penalty;
+        let phi_trial = objective + self.sqp.nu * l1(&self.trial_eval.constraints);
+        let mut gain = if phi_trial.is_finite() && self.predicted > 0.0 {
+            (self.sqp.phi - phi_trial) / self.predicted
+        } else {
+            f64::NEG_INFINITY
+        };
+        if super::trace_enabled() {
+            eprintln!(
+                "    gain {gain:.3}{}",
+                if self.sqp.first_gain.is_some() {
+                    " (corrected)"
+                } else {
+                    ""
+                }
+            );
+        }
+        match self.sqp.first_gain.take() {
+            None if gain < 0.75 && self.predicted > 0.0 && self.eval.violation < 1e-2 => {
+                self.sqp.first_gain = Some(gain);
+                self.start_correction();
+                return;
+            }
+            Some(first) if first > gain => {
+                // The correction did worse: judge the uncorrected step.
+                std::mem::swap(&mut self.trial, &mut self.sqp.first_trial);
+                std::mem::swap(&mut self.trial_eval, &mut self.sqp.first_eval);
+                gain = first;
+            }
+            _ => {}
+        }
+        if gain > 1e-4 {
+            std::mem::swap(&mut self.q, &mut self.trial);
+            std::mem::swap(&mut self.mult.lambda, &mut self.sqp.lambda_next);
+            let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
+            self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
+            self.nu = 2.0;
+            self.phase = Phase::Evaluate;
+        } else {
+            self.mu *= self.nu;
+            self.nu *= 2.0;
+            if self.mu > 1e16 {
+                let feasible = self.eval.violation <= settings.constraint_tolerance;
+                self.finish(if feasible {
+                    Status::Converged
+                } else {
+                    Status::Stalled
+                });
+                return;
+            }
+            self.phase = Phase::Step;
+        }
+    }
+}
