@@ -528,7 +528,7 @@ impl<'a> CoupledState<'a> {
     }
 
     /// Meets hard dynamics by re-simulating every trial point (σ = ∞) instead of by the
-    /// augmented Lagrangian; see [`Method`].
+    /// augmented Lagrangian; see [`super::solve::Method`].
     pub fn set_feasible_path(&mut self, feasible: bool) {
         self.shape.feasible = feasible && self.shape.hard;
     }

@@ -75,7 +75,7 @@ pub struct ControlBounds {
 }
 
 /// One trajectory-optimization instance. Build it with [`Problem::new`] and the `with_*`
-/// methods, or from a TOML file ([`file`]); [`Problem::validate`] checks it.
+/// methods, or from a TOML file ([`file`](mod@file)); [`Problem::validate`] checks it.
 ///
 /// # Example
 ///

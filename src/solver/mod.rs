@@ -1,7 +1,7 @@
 //! Damped Gauss-Newton (Levenberg-Marquardt) with an augmented Lagrangian for hard constraints,
 //! over batches of independent instances; when the dynamics rows are the only hard constraints,
 //! the augmented Lagrangian's first Gauss-Newton steps hand over to sequential quadratic
-//! programming ([`sqp`]) for a quadratic endgame.
+//! programming (`solver/sqp.rs`) for a quadratic endgame.
 //!
 //! Each instance minimizes the merit Φ of [`crate::eval`] by Levenberg-Marquardt steps
 //!
@@ -54,7 +54,7 @@ pub struct Settings {
     /// Hessian (from differences of the analytic Jacobians; costs 2·nv extra derivative
     /// evaluations per knot, and converges quadratically instead of linearly).
     pub second_order: bool,
-    /// Hard equality constraints by sequential quadratic programming (see [`sqp`]); `false`, or
+    /// Hard equality constraints by sequential quadratic programming (`solver/sqp.rs`); `false`, or
     /// hard control bounds, or an evaluator without SQP support: the augmented Lagrangian.
     pub sqp: bool,
 }
