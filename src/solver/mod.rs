@@ -167,7 +167,14 @@ impl Instance {
         let q = problem.initial_trajectory();
         let n = layout.paired_variables();
         let sqp_eligible =
-            settings.sqp && evaluator_sqp && layout.constraint_count() > 0 && !layout.hard_bounds;
+        // With hard bounds the augmented Lagrangian stays in charge: SQP from the first inner
+        // solve (before the bounds join) switched too early on the acrobot (cost 46.4 after 751
+        // iterations, against 44.6 after 315).
+            settings.sqp
+                && evaluator_sqp
+                && layout.hard_dynamics
+                && !layout.unactuated.is_empty()
+                && !layout.hard_bounds;
         let rho = settings.initial_penalty;
         Instance {
             use_sqp: false,

@@ -40,6 +40,10 @@ const PENALTY_MARGIN: f64 = 2.0;
 /// SQP bookkeeping of one instance.
 #[derive(Default)]
 pub(super) struct SqpState {
+    /// The equality rows' multipliers and constraint values (every knot's first `n_eq` rows
+    /// of [`crate::eval::Multipliers::lambda`]; the bound rows after them are not used here).
+    lambda: Vec<f64>,
+    c: Vec<f64>,
     /// λ⁺ of the last computed step, adopted when the step is accepted.
     lambda_next: Vec<f64>,
     /// C δ per equality row.
@@ -62,14 +66,34 @@ fn l1(c: &[f64]) -> f64 {
     c.iter().map(|x| x.abs()).sum()
 }
 
+/// The equality rows of a per-knot constraint vector (n_eq of every `per_knot`).
+fn equality_rows(full: &[f64], n_eq: usize, per_knot: usize, out: &mut Vec<f64>) {
+    out.clear();
+    for knot in full.chunks_exact(per_knot) {
+        out.extend_from_slice(&knot[..n_eq]);
+    }
+}
+
 impl Instance {
     /// Hands over from the augmented-Lagrangian Gauss-Newton phase: first-order multipliers
     /// `λ + ρc`, the large regularization, Newton curvature.
     pub(super) fn start_sqp(&mut self) {
         let rho = self.mult.rho;
-        for (l, c) in self.mult.lambda.iter_mut().zip(&self.eval.constraints) {
-            *l += rho * c;
+        let (n_eq, per_knot) = (
+            self.layout.unactuated.len(),
+            self.layout.constraints_per_knot(),
+        );
+        for (l, c) in self
+            .mult
+            .lambda
+            .chunks_exact_mut(per_knot)
+            .zip(self.eval.constraints.chunks_exact(per_knot))
+        {
+            for (l, c) in l[..n_eq].iter_mut().zip(&c[..n_eq]) {
+                *l += rho * c;
+            }
         }
+        self.sqp_eligible = false;
         self.mult.rho = REGULARIZATION;
         self.mult.sqp = true;
         self.use_sqp = true;
@@ -88,6 +112,9 @@ impl Instance {
         let rho = self.mult.rho;
         let jac = &self.eval.constraint_jacobian;
         let sqp = &mut self.sqp;
+        let per_knot = layout.constraints_per_knot();
+        equality_rows(&self.mult.lambda, n_eq, per_knot, &mut sqp.lambda);
+        equality_rows(&self.eval.constraints, n_eq, per_knot, &mut sqp.c);
         sqp.penalty_diagonal.clear();
         sqp.penalty_diagonal.resize(n, 0.0);
         for (row, jr) in jac.chunks_exact(width).enumerate() {
@@ -141,7 +168,7 @@ impl Instance {
 
         // C δ, λ⁺ and the pieces of the predicted decrease.
         let sqp = &mut self.sqp;
-        let c = &self.eval.constraints;
+        let c = &sqp.c;
         sqp.jstep.clear();
         sqp.jstep.extend(
             self.eval
@@ -158,8 +185,7 @@ impl Instance {
         );
         sqp.lambda_next.clear();
         sqp.lambda_next.extend(
-            self.mult
-                .lambda
+            sqp.lambda
                 .iter()
                 .zip(c)
                 .zip(&sqp.jstep)
@@ -173,8 +199,7 @@ impl Instance {
             .map(|(g, s)| g * s)
             .sum();
         // g = g_f + Cᵀ(λ + ρc), so g_fᵀδ = gᵀδ − (λ + ρc)ᵀCδ.
-        let multiplier_part: f64 = self
-            .mult
+        let multiplier_part: f64 = sqp
             .lambda
             .iter()
             .zip(c)
@@ -247,6 +272,7 @@ impl Instance {
         let layout = &self.layout;
         let (nq, width) = (layout.nq, 3 * layout.nq);
         let n_eq = layout.unactuated.len();
+        let per_knot = layout.constraints_per_knot();
         let rho = self.mult.rho;
         let sqp = &mut self.sqp;
         sqp.correction.clear();
@@ -258,7 +284,7 @@ impl Instance {
             .enumerate()
         {
             let first = (row / n_eq) * nq;
-            let c = self.trial_eval.constraints[row];
+            let c = self.trial_eval.constraints[(row / n_eq) * per_knot + row % n_eq];
             for (k, x) in jr.iter().enumerate() {
                 sqp.correction[first + k] -= rho * x * c;
             }
@@ -280,8 +306,18 @@ impl Instance {
     /// After the trial evaluation: accept (and adopt λ⁺) or reject by the ℓ1 gain ratio,
     /// trying a second-order correction first when the gain is poor.
     pub(super) fn judge_sqp_trial(&mut self, settings: &Settings) {
+        let (n_eq, per_knot) = (
+            self.layout.unactuated.len(),
+            self.layout.constraints_per_knot(),
+        );
         let objective = self.trial_eval.merit - self.trial_eval.penalty;
-        let phi_trial = objective + self.sqp.nu * l1(&self.trial_eval.constraints);
+        let violation: f64 = self
+            .trial_eval
+            .constraints
+            .chunks_exact(per_knot)
+            .map(|knot| l1(&knot[..n_eq]))
+            .sum();
+        let phi_trial = objective + self.sqp.nu * violation;
         let mut gain = if phi_trial.is_finite() && self.predicted > 0.0 {
             (self.sqp.phi - phi_trial) / self.predicted
         } else {
@@ -313,7 +349,14 @@ impl Instance {
         }
         if gain > 1e-4 {
             std::mem::swap(&mut self.q, &mut self.trial);
-            std::mem::swap(&mut self.mult.lambda, &mut self.sqp.lambda_next);
+            for (full, next) in self
+                .mult
+                .lambda
+                .chunks_exact_mut(per_knot)
+                .zip(self.sqp.lambda_next.chunks_exact(n_eq))
+            {
+                full[..n_eq].copy_from_slice(next);
+            }
             let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
             self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
             self.nu = 2.0;
