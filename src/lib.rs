@@ -1,3 +1,4 @@
+pub mod contact;
 pub mod dynamics;
 pub mod ensemble;
 pub mod eval;

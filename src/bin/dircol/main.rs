@@ -3,6 +3,8 @@
 //! offending file and field on bad input; nothing panics on user input.
 
 mod bench;
+mod contact;
+mod filmstrip;
 mod inverse;
 mod plot;
 mod robust;

@@ -85,6 +85,11 @@ pub struct SolveArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
+    /// Contact problems: exit non-zero unless every instance meets the contact figures
+    /// (unexplained force, force where inactive, loaded sites on the ground and not slipping,
+    /// friction cone, and the file's `contact.min_advance`).
+    #[arg(long)]
+    pub check: bool,
 }
 
 pub fn run(args: &SolveArgs) -> Result<(), CliError> {
@@ -97,7 +102,22 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
             .build_global()
             .map_err(|e| CliError(format!("cannot start {n} threads: {e}")))?;
     }
-    let problem_file = file::load(&args.problem)?;
+    // A problem with a [contact] table is a contact-invariant problem (dircol::contact).
+    let text = std::fs::read_to_string(&args.problem).map_err(|e| {
+        CliError(format!(
+            "cannot read problem file {}: {e}",
+            args.problem.display()
+        ))
+    })?;
+    if dircol::contact::file::has_contact_table(&text) {
+        return crate::contact::run(args, &text);
+    }
+    if args.check {
+        return Err(CliError(
+            "--check applies to problems with a [contact] table".into(),
+        ));
+    }
+    let problem_file = file::parse_as(&text, &args.problem)?;
     let total = problem_file.problems.len();
     let evaluator = choose_evaluator(args.backend, total)?;
     let bar = if total > 1 {

@@ -1,0 +1,620 @@
+//! Residuals of a contact-invariant problem and their Gauss-Newton normal matrix.
+//!
+//! # Variables and blocks
+//!
+//! x holds every knot's configuration q_t and, per contact phase of `P = phase_knots` knots,
+//! one logit s per site, with activity `c = 1 / (1 + e^{−s})` (so c stays in (0, 1) without
+//! constraints). Block b of the normal matrix is the P knots `bP .. bP + P − 1` followed by
+//! phase b's logits: `n = P nq + K` variables. Every residual reads at most three consecutive
+//! knots and the logits of one phase (or of two neighbouring phases), and P ≥ 2, so it touches
+//! at most two neighbouring blocks: the normal matrix is block tridiagonal — the plain problem's
+//! knot pairing, with the contact phase riding along. Knots past T in the last block are
+//! padding, held fixed like pinned knots.
+//!
+//! # Residuals (cost = their sum of squares)
+//!
+//! - dynamics consistency, t = 1..T−1: `√w_phys ρ*_t`, the inner solve's residual
+//!   ([`super::inner`]): unexplained force, `√w(c) f`, `√R u`;
+//! - contact consistency, per site: `√(w_d c) p_z` (t = 0..T) and `√(w_s c) ṗ_x` (t = 1..T, the
+//!   backward difference): `c (w_d d² + w_s |ṗ_tangential|²)`, the term with weights;
+//! - non-penetration `√w_pen min(p_z, 0)` for every site at every knot, whatever c;
+//! - joint limits `√w_lim (q − clamp(q, lo, hi))`;
+//! - the plain problem's configuration, velocity and site targets;
+//! - activity smoothness between neighbouring phases, `√w_sm (c_b − c_{b−1})`.
+
+use super::inner::{bounded_least_squares, residual_jacobian, InnerError};
+use super::kinematics::site_hessian;
+use super::{ContactProblem, Stage};
+use crate::dynamics::derivatives::{inverse_dynamics_derivatives, Derivatives};
+use crate::dynamics::kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
+use crate::dynamics::rnea::inverse_dynamics;
+
+/// Where each variable lives in x (and in the block-tridiagonal matrix).
+#[derive(Clone, Copy, Debug)]
+pub struct VariableLayout {
+    pub nq: usize,
+    pub sites: usize,
+    pub phase_knots: usize,
+    pub horizon: usize,
+    /// Variables per block, `P nq + K`.
+    pub block: usize,
+    pub blocks: usize,
+}
+
+impl VariableLayout {
+    pub fn new(nq: usize, sites: usize, phase_knots: usize, horizon: usize) -> Self {
+        let blocks = (horizon + 1).div_ceil(phase_knots);
+        VariableLayout {
+            nq,
+            sites,
+            phase_knots,
+            horizon,
+            block: phase_knots * nq + sites,
+            blocks,
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.blocks * self.block
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.blocks == 0
+    }
+
+    /// Index of q_t[0].
+    pub fn q(&self, t: usize) -> usize {
+        (t / self.phase_knots) * self.block + (t % self.phase_knots) * self.nq
+    }
+
+    /// Index of the logit of site k in phase b.
+    pub fn s(&self, phase: usize, k: usize) -> usize {
+        phase * self.block + self.phase_knots * self.nq + k
+    }
+
+    pub fn phase(&self, t: usize) -> usize {
+        t / self.phase_knots
+    }
+
+    pub fn configuration<'a>(&self, x: &'a [f64], t: usize) -> &'a [f64] {
+        &x[self.q(t)..self.q(t) + self.nq]
+    }
+}
+
+/// The activity `c = 1 / (1 + e^{−s})`.
+pub fn activity(s: f64) -> f64 {
+    1.0 / (1.0 + (-s).exp())
+}
+
+/// Inverse of [`activity`], for c in (0, 1).
+pub fn logit(c: f64) -> f64 {
+    (c / (1.0 - c)).ln()
+}
+
+/// Weights of one continuation stage, resolved.
+#[derive(Clone, Copy, Debug)]
+pub struct StageWeights {
+    pub physics: f64,
+    pub consistency: f64,
+}
+
+impl From<&Stage> for StageWeights {
+    fn from(s: &Stage) -> Self {
+        StageWeights {
+            physics: s.physics,
+            consistency: s.consistency,
+        }
+    }
+}
+
+/// Force-regularization weight `w(c) = w_on e^{κ (1 − c)}` and `d√w/dc = −(κ/2) √w`.
+///
+/// Mordatch et al. use `k0 / (c² + k1)`, whose ratio w(0.1) / w(1) is at most 100: then a
+/// site at c = 0.1–0.3 can still carry tens of newtons while off the ground, and the inner
+/// solve prefers that to leaving force unexplained. The exponential keeps w(c)/w(1) =
+/// e^{κ(1−c)} (5·10⁴ at c = 0.1 for κ = 12), so load sits only where c is near 1.
+pub fn force_weight(c: f64, w_on: f64, steepness: f64) -> (f64, f64) {
+    let w = w_on * (steepness * (1.0 - c)).exp();
+    let sqrt_w = w.sqrt();
+    (w, -0.5 * steepness * sqrt_w)
+}
+
+/// The Gauss-Newton normal equations `JᵀJ`, `Jᵀr` in block-tridiagonal layout (column-major
+/// blocks, as [`crate::linalg::BlockTridiagonal`] stores them).
+pub struct Normal {
+    pub n: usize,
+    pub diagonal: Vec<f64>,
+    pub sub_diagonal: Vec<f64>,
+    pub gradient: Vec<f64>,
+}
+
+impl Normal {
+    pub fn new(layout: &VariableLayout) -> Self {
+        let (n, nb) = (layout.block, layout.blocks);
+        Normal {
+            n,
+            diagonal: vec![0.0; nb * n * n],
+            sub_diagonal: vec![0.0; nb.saturating_sub(1) * n * n],
+            gradient: vec![0.0; nb * n],
+        }
+    }
+
+    fn clear(&mut self) {
+        self.diagonal.fill(0.0);
+        self.sub_diagonal.fill(0.0);
+        self.gradient.fill(0.0);
+    }
+
+    /// Adds rows `r` with Jacobian `jac` (`rows × cols.len()`, row-major) over the variables
+    /// `cols`; columns marked fixed are skipped.
+    fn add(&mut self, cols: &[usize], jac: &[f64], r: &[f64], fixed: &[bool]) {
+        let (n, nc) = (self.n, cols.len());
+        for (a, &ga) in cols.iter().enumerate() {
+            if fixed[ga] {
+                continue;
+            }
+            let mut g = 0.0;
+            for (row, ri) in r.iter().enumerate() {
+                g += jac[row * nc + a] * ri;
+            }
+            self.gradient[ga] += g;
+            for (b, &gb) in cols.iter().enumerate() {
+                if fixed[gb] || gb > ga {
+                    continue;
+                }
+                let mut v = 0.0;
+                for row in 0..r.len() {
+                    v += jac[row * nc + a] * jac[row * nc + b];
+                }
+                if v == 0.0 {
+                    continue;
+                }
+                let (ba, bb) = (ga / n, gb / n);
+                let (ia, ib) = (ga % n, gb % n);
+                if ba == bb {
+                    let base = ba * n * n;
+                    self.diagonal[base + ia + ib * n] += v;
+                    if ia != ib {
+                        self.diagonal[base + ib + ia * n] += v;
+                    }
+                } else {
+                    debug_assert_eq!(ba, bb + 1, "residual spans non-neighbouring blocks");
+                    self.sub_diagonal[bb * n * n + ia + ib * n] += v;
+                }
+            }
+        }
+    }
+}
+
+/// What the evaluation reports per knot besides the cost (for results and checks).
+#[derive(Clone, Debug, Default)]
+pub struct KnotReport {
+    /// Per knot 1..T−1: controls (nu), site forces (K × 2: x, z), unexplained force norm.
+    pub u: Vec<f64>,
+    pub force: Vec<f64>,
+    pub unexplained: Vec<f64>,
+}
+
+/// Scratch for one evaluation.
+pub struct Scratch {
+    ws: Workspace,
+    deriv: Derivatives,
+    site_pos: Vec<[f64; 3]>,
+    site_jac: Vec<f64>,
+    jac_buf: Vec<f64>,
+    hess: Vec<f64>,
+}
+
+impl Scratch {
+    pub fn new(cp: &ContactProblem) -> Self {
+        let model = &cp.problem.model;
+        let (nv, k, t) = (model.nv(), cp.contact.sites.len(), cp.problem.horizon);
+        Scratch {
+            ws: Workspace::new(model),
+            deriv: Derivatives::new(nv),
+            site_pos: vec![[0.0; 3]; (t + 1) * k],
+            site_jac: vec![0.0; (t + 1) * k * 3 * nv],
+            jac_buf: vec![0.0; 3 * nv],
+            hess: vec![0.0; k * 3 * nv * nv],
+        }
+    }
+}
+
+/// Why an evaluation failed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EvalError {
+    #[error("knot {knot}: {source}")]
+    Inner { knot: usize, source: InnerError },
+    #[error("the cost is not finite")]
+    NonFinite,
+}
+
+/// The fixed-variable mask: pinned knots and padding.
+pub fn fixed_mask(cp: &ContactProblem, layout: &VariableLayout) -> Vec<bool> {
+    let mut fixed = vec![false; layout.len()];
+    for b in 0..layout.blocks {
+        for slot in 0..layout.phase_knots {
+            let t = b * layout.phase_knots + slot;
+            if t > layout.horizon {
+                let start = b * layout.block + slot * layout.nq;
+                fixed[start..start + layout.nq].fill(true);
+            }
+        }
+    }
+    for pin in &cp.problem.pins {
+        let start = layout.q(pin.knot);
+        fixed[start..start + layout.nq].fill(true);
+    }
+    fixed
+}
+
+/// The inner solve of knot t (1 ≤ t ≤ T−1), after [`evaluate`] (or [`site_pass`]) has filled
+/// the site data of `scratch` at x. Returns ρ* (`m = nv + 2K + nu` rows: unexplained force,
+/// `√w(c) f`, `√R u`), when `derivatives` its Jacobian (`m × (3 nq + K)`, row-major, over
+/// `[q_{t−1}, q_t, q_{t+1}, s_phase(t)]`), the forces (K × (x, z)) and the controls.
+#[allow(clippy::type_complexity)]
+pub fn dynamics_knot(
+    cp: &ContactProblem,
+    layout: &VariableLayout,
+    x: &[f64],
+    t: usize,
+    scratch: &mut Scratch,
+    derivatives: bool,
+) -> Result<(Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>), InnerError> {
+    let model = &cp.problem.model;
+    let spec = &cp.contact;
+    let (nv, nu, kk) = (model.nv(), model.nu(), spec.sites.len());
+    let h = cp.problem.timestep;
+    let (q0, q1, q2) = (
+        layout.configuration(x, t - 1),
+        layout.configuration(x, t),
+        layout.configuration(x, t + 1),
+    );
+    let v: Vec<f64> = (0..nv).map(|i| (q1[i] - q0[i]) / h).collect();
+    let a: Vec<f64> = (0..nv)
+        .map(|i| (q2[i] - 2.0 * q1[i] + q0[i]) / (h * h))
+        .collect();
+    let mut tau = vec![0.0; nv];
+    if derivatives {
+        inverse_dynamics_derivatives(model, &mut scratch.ws, q1, &v, &a, &mut scratch.deriv);
+        tau.copy_from_slice(&scratch.deriv.tau);
+    } else {
+        inverse_dynamics(model, &mut scratch.ws, q1, &v, &a, &mut tau);
+    }
+    // ws now holds the kinematics at q_t.
+    let mu = spec.friction;
+    let edges = [[mu, 1.0], [-mu, 1.0]];
+    let m = nv + 2 * kk + nu;
+    let ncol = nu + 2 * kk;
+    let mut amat = vec![0.0; m * ncol];
+    let mut b = vec![0.0; m];
+    b[..nv].copy_from_slice(&tau);
+    let mut c = vec![0.0; kk];
+    let mut dsqrtw = vec![0.0; kk];
+    let jac_t = t * kk * 3 * nv;
+    for (k, &site) in spec.sites.iter().enumerate() {
+        let s = x[layout.s(layout.phase(t), k)];
+        c[k] = activity(s);
+        let (w, ds) = force_weight(c[k], spec.force_weight, spec.force_steepness);
+        dsqrtw[k] = ds * c[k] * (1.0 - c[k]);
+        let _ = site;
+        let jac = &scratch.site_jac[jac_t + k * 3 * nv..jac_t + (k + 1) * 3 * nv];
+        for (e, edge) in edges.iter().enumerate() {
+            let col = nu + 2 * k + e;
+            for j in 0..nv {
+                amat[j * ncol + col] = edge[0] * jac[j] + edge[1] * jac[2 * nv + j];
+            }
+            amat[(nv + 2 * k) * ncol + col] = -w.sqrt() * edge[0];
+            amat[(nv + 2 * k + 1) * ncol + col] = -w.sqrt() * edge[1];
+        }
+    }
+    for (ai, act) in model.actuators.iter().enumerate() {
+        amat[act.joint * ncol + ai] = act.gear;
+        amat[(nv + 2 * kk + ai) * ncol + ai] = -cp.problem.effort[ai].sqrt();
+    }
+    let sol = bounded_least_squares(&amat, &b, m, ncol, nu)?;
+    let u = sol.z[..nu].to_vec();
+    let mut force = vec![0.0; 2 * kk];
+    for k in 0..kk {
+        for (e, edge) in edges.iter().enumerate() {
+            let alpha = sol.z[nu + 2 * k + e];
+            force[2 * k] += alpha * edge[0];
+            force[2 * k + 1] += alpha * edge[1];
+        }
+    }
+    if !derivatives {
+        return Ok((sol.residual, None, force, u));
+    }
+    // G = ∂ρ/∂x at fixed z, x = [q_{t−1}, q_t, q_{t+1}, s_phase(t)].
+    let nx = 3 * nv + kk;
+    let d = &scratch.deriv;
+    let mut g = vec![0.0; m * nx];
+    for j in 0..nv {
+        for i in 0..nv {
+            let (dq, dv, mm) = (
+                d.dtau_dq[j * nv + i],
+                d.dtau_dv[j * nv + i],
+                d.mass_matrix[j * nv + i],
+            );
+            g[j * nx + i] = -dv / h + mm / (h * h);
+            g[j * nx + nv + i] = dq + dv / h - 2.0 * mm / (h * h);
+            g[j * nx + 2 * nv + i] = mm / (h * h);
+        }
+    }
+    // − ∂(Jᵀ f)/∂q_t and dA_Fᵀ ρ.
+    let mut dmat = vec![0.0; ncol * nx];
+    for (k, &site) in spec.sites.iter().enumerate() {
+        let hk = &mut scratch.hess[k * 3 * nv * nv..(k + 1) * 3 * nv * nv];
+        site_hessian(model, &scratch.ws, site, hk);
+        let (fx, fz) = (force[2 * k], force[2 * k + 1]);
+        for j in 0..nv {
+            for i in 0..nv {
+                let hx = hk[j * nv + i];
+                let hz = hk[(2 * nv + j) * nv + i];
+                g[j * nx + nv + i] -= fx * hx + fz * hz;
+            }
+        }
+        for (e, edge) in edges.iter().enumerate() {
+            let col = nu + 2 * k + e;
+            for i in 0..nv {
+                let mut s = 0.0;
+                for j in 0..nv {
+                    s += sol.residual[j]
+                        * (edge[0] * hk[j * nv + i] + edge[1] * hk[(2 * nv + j) * nv + i]);
+                }
+                dmat[col * nx + nv + i] = s;
+            }
+            dmat[col * nx + 3 * nv + k] = -dsqrtw[k]
+                * (edge[0] * sol.residual[nv + 2 * k] + edge[1] * sol.residual[nv + 2 * k + 1]);
+        }
+        g[(nv + 2 * k) * nx + 3 * nv + k] = dsqrtw[k] * fx;
+        g[(nv + 2 * k + 1) * nx + 3 * nv + k] = dsqrtw[k] * fz;
+    }
+    let jac = residual_jacobian(&amat, m, ncol, &sol, &g, &dmat, nx)?;
+    Ok((sol.residual, Some(jac), force, u))
+}
+
+/// Site positions and Jacobians at every knot of x, into `scratch` (the first pass of
+/// [`evaluate`]; [`dynamics_knot`] reads them).
+pub fn site_pass(cp: &ContactProblem, layout: &VariableLayout, x: &[f64], scratch: &mut Scratch) {
+    let model = &cp.problem.model;
+    let (nv, kk) = (model.nv(), cp.contact.sites.len());
+    for t in 0..=cp.problem.horizon {
+        let q = layout.configuration(x, t);
+        forward_kinematics(model, &mut scratch.ws, q);
+        for (k, &site) in cp.contact.sites.iter().enumerate() {
+            let p = site_position(model, &scratch.ws, site);
+            scratch.site_pos[t * kk + k] = [p.x, p.y, p.z];
+            site_jacobian(model, &scratch.ws, site, &mut scratch.jac_buf);
+            let at = (t * kk + k) * 3 * nv;
+            scratch.site_jac[at..at + 3 * nv].copy_from_slice(&scratch.jac_buf);
+        }
+    }
+}
+
+/// Evaluates the cost at x; with `normal`, also assembles JᵀJ and Jᵀr (fixed variables
+/// excluded); with `report`, records the per-knot inner solutions.
+#[allow(clippy::too_many_arguments, clippy::needless_range_loop)]
+pub fn evaluate(
+    cp: &ContactProblem,
+    layout: &VariableLayout,
+    x: &[f64],
+    weights: StageWeights,
+    fixed: &[bool],
+    scratch: &mut Scratch,
+    mut normal: Option<&mut Normal>,
+    mut report: Option<&mut KnotReport>,
+) -> Result<f64, EvalError> {
+    let model = &cp.problem.model;
+    let spec = &cp.contact;
+    let (nq, nv, kk, big_t) = (model.nq(), model.nv(), spec.sites.len(), cp.problem.horizon);
+    let h = cp.problem.timestep;
+    let want = normal.is_some();
+    if let Some(n) = normal.as_deref_mut() {
+        n.clear();
+    }
+    if let Some(r) = report.as_deref_mut() {
+        *r = KnotReport::default();
+    }
+    let mut cost = 0.0;
+    site_pass(cp, layout, x, scratch);
+    let add = |normal: &mut Option<&mut Normal>, cols: &[usize], jac: &[f64], r: &[f64]| {
+        if let Some(n) = normal.as_deref_mut() {
+            n.add(cols, jac, r, fixed);
+        }
+    };
+    // Dynamics consistency.
+    let sw = weights.physics.sqrt();
+    for t in 1..big_t {
+        let (rho, jac, force, u) = dynamics_knot(cp, layout, x, t, scratch, want)
+            .map_err(|source| EvalError::Inner { knot: t, source })?;
+        cost += weights.physics * rho.iter().map(|r| r * r).sum::<f64>();
+        if let Some(rep) = report.as_deref_mut() {
+            rep.u.extend_from_slice(&u);
+            rep.force.extend_from_slice(&force);
+            rep.unexplained
+                .push(rho[..nv].iter().map(|r| r * r).sum::<f64>().sqrt());
+        }
+        if let Some(jac) = jac {
+            let mut cols = Vec::with_capacity(3 * nq + kk);
+            for tt in [t - 1, t, t + 1] {
+                cols.extend(layout.q(tt)..layout.q(tt) + nq);
+            }
+            cols.extend((0..kk).map(|k| layout.s(layout.phase(t), k)));
+            let r: Vec<f64> = rho.iter().map(|r| r * sw).collect();
+            let jac: Vec<f64> = jac.iter().map(|j| j * sw).collect();
+            add(&mut normal, &cols, &jac, &r);
+        }
+    }
+    // Contact consistency and non-penetration.
+    let (wd, wsl) = (
+        spec.distance_weight * weights.consistency,
+        spec.slip_weight * weights.consistency,
+    );
+    let mut cols = Vec::with_capacity(2 * nq + 1);
+    let mut jac = Vec::with_capacity(2 * nq + 1);
+    for t in 0..=big_t {
+        for k in 0..kk {
+            let si = layout.s(layout.phase(t), k);
+            let c = activity(x[si]);
+            let dc = c * (1.0 - c);
+            let sqrt_c = c.sqrt();
+            let dsqrt_c = 0.5 * dc / sqrt_c.max(1e-300);
+            let at = (t * kk + k) * 3 * nv;
+            let pz = scratch.site_pos[t * kk + k][2];
+            // distance
+            let r = (wd).sqrt() * sqrt_c * pz;
+            cost += r * r;
+            if want {
+                cols.clear();
+                jac.clear();
+                cols.extend(layout.q(t)..layout.q(t) + nq);
+                cols.push(si);
+                for i in 0..nv {
+                    jac.push(wd.sqrt() * sqrt_c * scratch.site_jac[at + 2 * nv + i]);
+                }
+                jac.push(wd.sqrt() * dsqrt_c * pz);
+                add(&mut normal, &cols, &jac, &[r]);
+            }
+            // penetration
+            if pz < 0.0 {
+                let wp = spec.penetration_weight.sqrt();
+                let r = wp * pz;
+                cost += r * r;
+                if want {
+                    cols.clear();
+                    jac.clear();
+                    cols.extend(layout.q(t)..layout.q(t) + nq);
+                    for i in 0..nv {
+                        jac.push(wp * scratch.site_jac[at + 2 * nv + i]);
+                    }
+                    add(&mut normal, &cols, &jac, &[r]);
+                }
+            }
+            // slip
+            if t >= 1 {
+                let prev = ((t - 1) * kk + k) * 3 * nv;
+                let vx =
+                    (scratch.site_pos[t * kk + k][0] - scratch.site_pos[(t - 1) * kk + k][0]) / h;
+                let r = wsl.sqrt() * sqrt_c * vx;
+                cost += r * r;
+                if want {
+                    cols.clear();
+                    jac.clear();
+                    cols.extend(layout.q(t - 1)..layout.q(t - 1) + nq);
+                    cols.extend(layout.q(t)..layout.q(t) + nq);
+                    cols.push(si);
+                    let f = wsl.sqrt() * sqrt_c / h;
+                    for i in 0..nv {
+                        jac.push(-f * scratch.site_jac[prev + i]);
+                    }
+                    for i in 0..nv {
+                        jac.push(f * scratch.site_jac[at + i]);
+                    }
+                    jac.push(wsl.sqrt() * dsqrt_c * vx);
+                    add(&mut normal, &cols, &jac, &[r]);
+                }
+            }
+        }
+    }
+    // Joint limits.
+    let wl = spec.limit_weight.sqrt();
+    for t in 0..=big_t {
+        let q = layout.configuration(x, t);
+        for lim in &spec.limits {
+            let v = q[lim.joint];
+            let excess = if v > lim.upper {
+                v - lim.upper
+            } else if v < lim.lower {
+                v - lim.lower
+            } else {
+                continue;
+            };
+            let r = wl * excess;
+            cost += r * r;
+            add(&mut normal, &[layout.q(t) + lim.joint], &[wl], &[r]);
+        }
+    }
+    // The plain problem's targets.
+    let p = &cp.problem;
+    for tg in &p.configuration_targets {
+        let q = layout.configuration(x, tg.knot);
+        for i in 0..nq {
+            if tg.weights[i] == 0.0 {
+                continue;
+            }
+            let w = tg.weights[i].sqrt();
+            let r = w * (q[i] - tg.target[i]);
+            cost += r * r;
+            add(&mut normal, &[layout.q(tg.knot) + i], &[w], &[r]);
+        }
+    }
+    for tg in &p.velocity_targets {
+        let (qa, qb) = (
+            layout.configuration(x, tg.knot - 1),
+            layout.configuration(x, tg.knot),
+        );
+        for i in 0..nq {
+            if tg.weights[i] == 0.0 {
+                continue;
+            }
+            let w = tg.weights[i].sqrt();
+            let r = w * ((qb[i] - qa[i]) / h - tg.target[i]);
+            cost += r * r;
+            add(
+                &mut normal,
+                &[layout.q(tg.knot - 1) + i, layout.q(tg.knot) + i],
+                &[-w / h, w / h],
+                &[r],
+            );
+        }
+    }
+    for tg in &p.site_targets {
+        forward_kinematics(model, &mut scratch.ws, layout.configuration(x, tg.knot));
+        let pos = site_position(model, &scratch.ws, tg.site);
+        site_jacobian(model, &scratch.ws, tg.site, &mut scratch.jac_buf);
+        let w = tg.weight.sqrt();
+        let cols: Vec<usize> = (layout.q(tg.knot)..layout.q(tg.knot) + nq).collect();
+        for (c, (pc, target)) in [pos.x, pos.y, pos.z].into_iter().zip(tg.pos).enumerate() {
+            let r = w * (pc - target);
+            cost += r * r;
+            let jac: Vec<f64> = scratch.jac_buf[c * nv..(c + 1) * nv]
+                .iter()
+                .map(|j| w * j)
+                .collect();
+            add(&mut normal, &cols, &jac, &[r]);
+        }
+    }
+    // Activity smoothness between phases.
+    let wsm = spec.activity_smoothness.sqrt();
+    if wsm > 0.0 {
+        for b in 1..layout.blocks {
+            for k in 0..kk {
+                let (sa, sb) = (layout.s(b - 1, k), layout.s(b, k));
+                let (ca, cb) = (activity(x[sa]), activity(x[sb]));
+                let r = wsm * (cb - ca);
+                cost += r * r;
+                add(
+                    &mut normal,
+                    &[sa, sb],
+                    &[-wsm * ca * (1.0 - ca), wsm * cb * (1.0 - cb)],
+                    &[r],
+                );
+            }
+        }
+    }
+    if let Some(n) = normal {
+        let nb = n.n;
+        for (i, &f) in fixed.iter().enumerate() {
+            if f {
+                let (b, r) = (i / nb, i % nb);
+                n.diagonal[b * nb * nb + r + r * nb] = 1.0;
+                n.gradient[i] = 0.0;
+            }
+        }
+    }
+    if !cost.is_finite() {
+        return Err(EvalError::NonFinite);
+    }
+    Ok(cost)
+}

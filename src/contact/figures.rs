@@ -1,0 +1,138 @@
+//! The figures a contact solution is judged by (the issue's acceptance figures), computed from a
+//! [`ContactSolution`] alone, so the CLI's `--check`, the tests and the README agree.
+
+use super::{ContactProblem, ContactSolution};
+use crate::dynamics::kinematics::{forward_kinematics, Workspace};
+
+/// Thresholds: a site "carries" load above `loaded_force`; "inactive" below `inactive_activity`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Thresholds {
+    pub loaded_force: f64,
+    pub inactive_activity: f64,
+}
+
+impl Default for Thresholds {
+    fn default() -> Self {
+        Thresholds {
+            loaded_force: 5.0,
+            inactive_activity: 0.1,
+        }
+    }
+}
+
+/// Summary figures of a solution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Figures {
+    /// x advance of the root body's origin from knot 0 to knot T (m).
+    pub advance: f64,
+    /// Total mass × |g| (N).
+    pub body_weight: f64,
+    /// max over knots 1..T−1 of |τ − Bu − Σ Jᵀf| (N, N·m).
+    pub max_unexplained: f64,
+    /// max |f_k| over (knot, site) with c < 0.1 (N); 0 when there are none.
+    pub max_inactive_force: f64,
+    /// max |d| and |ṗ_x| over (knot, site) with |f| > 5 N (m, m/s).
+    pub max_loaded_distance: f64,
+    pub max_loaded_slip: f64,
+    /// max over sites and knots of max(|f_x| − μ f_z, −f_z) (N): ≤ 0 inside the cone.
+    pub max_cone_violation: f64,
+    /// Lowest height of the root body's origin over knots 0..=T (m), for the task's "origin
+    /// above 0.9 m" (reported, not one of the issue's pass/fail figures).
+    pub min_root_height: f64,
+    /// Deepest site below the ground plane over every site and knot, loaded or not (m; 0 when
+    /// none penetrates). Reported so an unloaded foot sunk into the floor cannot hide.
+    pub max_penetration: f64,
+    /// Per site, one character per knot 1..T−1: '#' loaded (|f| > 5 N), '.' not.
+    pub schedule: Vec<String>,
+}
+
+impl Figures {
+    pub fn of(cp: &ContactProblem, sol: &ContactSolution, th: Thresholds) -> Figures {
+        let model = &cp.problem.model;
+        let (kk, big_t) = (cp.contact.sites.len(), cp.problem.horizon);
+        let nq = model.nq();
+        let mut ws = Workspace::new(model);
+        forward_kinematics(model, &mut ws, &sol.q[..nq]);
+        let x0 = ws.body_position(0).x;
+        let mut min_root_height = f64::INFINITY;
+        for t in 0..=big_t {
+            forward_kinematics(model, &mut ws, &sol.q[t * nq..(t + 1) * nq]);
+            min_root_height = min_root_height.min(ws.body_position(0).z);
+        }
+        let advance = ws.body_position(0).x - x0;
+        let mu = cp.contact.friction;
+        let mut f = Figures {
+            advance,
+            body_weight: model.total_mass() * model.gravity.length(),
+            max_unexplained: sol.unexplained.iter().fold(0.0, |m, &u| m.max(u)),
+            max_inactive_force: 0.0,
+            max_loaded_distance: 0.0,
+            max_loaded_slip: 0.0,
+            max_cone_violation: f64::NEG_INFINITY,
+            min_root_height,
+            max_penetration: sol.distance.iter().fold(0.0, |m, &d| m.max(-d)),
+            schedule: vec![String::new(); kk],
+        };
+        for t in 1..big_t {
+            for k in 0..kk {
+                let at = ((t - 1) * kk + k) * 3;
+                let (fx, fz) = (sol.force[at], sol.force[at + 2]);
+                let norm = (fx * fx + fz * fz).sqrt();
+                let c = sol.activity[t * kk + k];
+                if c < th.inactive_activity {
+                    f.max_inactive_force = f.max_inactive_force.max(norm);
+                }
+                let loaded = norm > th.loaded_force;
+                if loaded {
+                    f.max_loaded_distance =
+                        f.max_loaded_distance.max(sol.distance[t * kk + k].abs());
+                    f.max_loaded_slip = f.max_loaded_slip.max(sol.slip[t * kk + k]);
+                }
+                f.max_cone_violation = f.max_cone_violation.max((fx.abs() - mu * fz).max(-fz));
+                f.schedule[k].push(if loaded { '#' } else { '.' });
+            }
+        }
+        f
+    }
+
+    /// Lines of the issue's targets that these figures miss (empty: all met). `advance` is the
+    /// required advance in metres.
+    pub fn misses(&self, advance: f64) -> Vec<String> {
+        let mut out = Vec::new();
+        if self.advance < advance {
+            out.push(format!("advance {:.4} m < {advance} m", self.advance));
+        }
+        if self.max_unexplained > 0.01 * self.body_weight {
+            out.push(format!(
+                "unexplained force {:.3} N > 1% of body weight ({:.3} N)",
+                self.max_unexplained,
+                0.01 * self.body_weight
+            ));
+        }
+        if self.max_inactive_force > 1.0 {
+            out.push(format!(
+                "force {:.3} N where c < 0.1 (> 1 N)",
+                self.max_inactive_force
+            ));
+        }
+        if self.max_loaded_distance > 0.01 {
+            out.push(format!(
+                "a loaded site {:.4} m from the ground (> 1 cm)",
+                self.max_loaded_distance
+            ));
+        }
+        if self.max_loaded_slip >= 0.05 {
+            out.push(format!(
+                "a loaded site slips {:.4} m/s (≥ 5 cm/s)",
+                self.max_loaded_slip
+            ));
+        }
+        if self.max_cone_violation > 1e-9 {
+            out.push(format!(
+                "a force leaves the friction cone by {:.3e} N",
+                self.max_cone_violation
+            ));
+        }
+        out
+    }
+}

@@ -1,0 +1,316 @@
+//! The inner solve of contact-invariant optimization: controls and contact forces that best
+//! explain one knot's inverse dynamics, and the derivative of what is left over.
+//!
+//! At knot t, with tau = ID(q_t, v_t, a_t) (gravity included), find the controls u and the
+//! contact forces f_k of the sites k,
+//!
+//! ```text
+//!     min_{u, f}  |tau − B u − Σ_k J_kᵀ f_k|² + Σ_k w(c_k) |f_k|² + Σ_a R_a u_a²
+//!     subject to  f_k in the friction cone of site k
+//! ```
+//!
+//! (w(c) = w_on e^{κ(1−c)}, see [`super::eval::force_weight`]; Mordatch, Todorov & Popović, "Discovery of complex behaviors through contact-invariant
+//! optimization", SIGGRAPH 2012, §4.2). Forces are planar (x, z); the 2-D cone
+//! `|f_x| ≤ μ f_z` is exactly the set of non-negative combinations of its two edges
+//! `(μ, 1)` and `(−μ, 1)`, so `f_k = α_k1 (μ, 1) + α_k2 (−μ, 1)` with α ≥ 0 and the problem is a
+//! bound-constrained linear least-squares problem in z = (u, α):
+//!
+//! ```text
+//!     min_z |b − A z|²,  α ≥ 0,    b = [tau; 0; 0],
+//!     A = [ B        Jᵀ E      ]      rows: generalized forces (nv)
+//!         [ 0     −√w(c) E     ]            force regularization (2 per site)
+//!         [ −√R      0         ]            effort (nu)
+//! ```
+//!
+//! solved exactly by the Lawson–Hanson active-set method (Lawson & Hanson, *Solving Least
+//! Squares Problems*, 1974, ch. 23), with u always free. The residual `ρ = b − A z*` is what
+//! the outer optimization sees: its first nv rows are the unexplained generalized force.
+//!
+//! # Derivatives: implicit differentiation
+//!
+//! With the active set F of the solution held fixed (free u and free α), `z_F* = N⁻¹ A_Fᵀ b`,
+//! `N = A_Fᵀ A_F`. Differentiating the normal equations `A_Fᵀ (b − A_F z_F) = 0` gives
+//!
+//! ```text
+//!     dρ* = G − A_F N⁻¹ (A_Fᵀ G + dA_Fᵀ ρ),    G = ∂ρ/∂x at fixed z = db − dA z*
+//! ```
+//!
+//! the exact Jacobian of ρ*(x) wherever the active set is locally constant (everywhere except on
+//! the measure-zero set where a force enters or leaves the cone's edge). We use it rather than
+//! the envelope argument (Kaufman's variable-projection approximation, which drops the
+//! `dA_Fᵀ ρ` term) because it costs one extra small solve per knot and makes the Gauss-Newton
+//! model exact to first order even where ρ is large (early stages with weak physics); both give
+//! the same gradient, `dρ*ᵀ ρ = Gᵀ ρ`, since `A_Fᵀ ρ = 0` and `N⁻¹` is symmetric — the envelope
+//! theorem — which `tests/contact.rs` checks along with the Jacobian itself against finite
+//! differences.
+
+/// Dense Cholesky factor of a small SPD matrix (row-major `n × n`); `None` if not SPD.
+#[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN pivots
+pub(crate) fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
+    let mut l = vec![0.0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[i * n + j];
+            for k in 0..j {
+                s -= l[i * n + k] * l[j * n + k];
+            }
+            if i == j {
+                if !(s > 0.0) || !s.is_finite() {
+                    return None;
+                }
+                l[i * n + i] = s.sqrt();
+            } else {
+                l[i * n + j] = s / l[j * n + j];
+            }
+        }
+    }
+    Some(l)
+}
+
+/// Solves `L Lᵀ x = b` in place.
+pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[i * n + k] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[k * n + i] * b[k];
+        }
+        b[i] = s / l[i * n + i];
+    }
+}
+
+/// Why the inner solve failed: only non-finite or degenerate input (a zero effort weight, zero
+/// friction) can make the normal matrix singular.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+pub enum InnerError {
+    #[error("the inner least-squares problem is singular or not finite")]
+    Singular,
+}
+
+/// The solution of `min |b − A z|², z_i ≥ 0 for i ≥ n_free` (A row-major, `m × n`).
+#[derive(Clone, Debug)]
+pub struct BoundedSolution {
+    pub z: Vec<f64>,
+    /// Whether each variable is free (not held at its bound) in the final active set.
+    pub free: Vec<bool>,
+    /// `ρ = b − A z`.
+    pub residual: Vec<f64>,
+}
+
+/// Lawson–Hanson active-set solution of a bound-constrained linear least-squares problem whose
+/// first `n_free` variables are unconstrained and the rest non-negative. `A` must have full
+/// column rank (the regularization rows make it so here).
+pub fn bounded_least_squares(
+    a: &[f64],
+    b: &[f64],
+    m: usize,
+    n: usize,
+    n_free: usize,
+) -> Result<BoundedSolution, InnerError> {
+    // Normal equations: H = AᵀA, g = Aᵀb; the problem is min ½ zᵀHz − gᵀz.
+    let mut h = vec![0.0; n * n];
+    let mut g = vec![0.0; n];
+    for r in 0..m {
+        let row = &a[r * n..(r + 1) * n];
+        for i in 0..n {
+            if row[i] == 0.0 {
+                continue;
+            }
+            g[i] += row[i] * b[r];
+            for j in 0..=i {
+                h[i * n + j] += row[i] * row[j];
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..i {
+            h[j * n + i] = h[i * n + j];
+        }
+    }
+    if h.iter().chain(&g).any(|x| !x.is_finite()) {
+        return Err(InnerError::Singular);
+    }
+    let scale = (0..n)
+        .map(|i| h[i * n + i])
+        .fold(0.0_f64, f64::max)
+        .max(1e-300);
+    let gscale = g.iter().fold(0.0_f64, |s, x| s.max(x.abs())).max(1e-300);
+    let tol = 1e-13 * gscale.max(scale);
+    let mut free: Vec<bool> = (0..n).map(|i| i < n_free).collect();
+    let mut z = vec![0.0; n];
+    // Solution of the unconstrained problem restricted to the free set.
+    let solve_free = |free: &[bool]| -> Result<Vec<f64>, InnerError> {
+        let idx: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
+        let k = idx.len();
+        let mut s = vec![0.0; n];
+        if k == 0 {
+            return Ok(s);
+        }
+        let mut hf = vec![0.0; k * k];
+        let mut rhs = vec![0.0; k];
+        for (p, &i) in idx.iter().enumerate() {
+            rhs[p] = g[i];
+            for (q, &j) in idx.iter().enumerate() {
+                hf[p * k + q] = h[i * n + j];
+            }
+        }
+        let l = cholesky(&hf, k).ok_or(InnerError::Singular)?;
+        cholesky_solve(&l, k, &mut rhs);
+        for (p, &i) in idx.iter().enumerate() {
+            s[i] = rhs[p];
+        }
+        Ok(s)
+    };
+    z.copy_from_slice(&solve_free(&free)?);
+    // Each outer pass frees one variable; each inner pass fixes at least one. 3n passes bound
+    // the work against cycling from round-off.
+    for _ in 0..3 * n + 3 {
+        // w = g − H z: the negative gradient; a bound variable with w_j > 0 wants to move up.
+        let mut best = None;
+        let mut best_w = tol;
+        for j in n_free..n {
+            if free[j] {
+                continue;
+            }
+            let w = g[j] - (0..n).map(|i| h[j * n + i] * z[i]).sum::<f64>();
+            if w > best_w {
+                best_w = w;
+                best = Some(j);
+            }
+        }
+        let Some(j) = best else { break };
+        free[j] = true;
+        for _ in 0..n + 1 {
+            let s = solve_free(&free)?;
+            let blocking = (n_free..n).filter(|&i| free[i] && s[i] <= 0.0);
+            let mut step = 1.0_f64;
+            let mut any = false;
+            for i in blocking {
+                any = true;
+                let denom = z[i] - s[i];
+                let t = if denom > 0.0 { z[i] / denom } else { 0.0 };
+                step = step.min(t);
+            }
+            if !any {
+                z = s;
+                break;
+            }
+            for i in 0..n {
+                z[i] += step * (s[i] - z[i]);
+            }
+            for i in n_free..n {
+                if free[i] && z[i] <= 1e-14 * (1.0 + z[i].abs()) {
+                    free[i] = false;
+                    z[i] = 0.0;
+                }
+            }
+        }
+    }
+    for i in n_free..n {
+        if z[i] < 0.0 {
+            z[i] = 0.0;
+            free[i] = false;
+        }
+    }
+    let residual = (0..m)
+        .map(|r| b[r] - (0..n).map(|i| a[r * n + i] * z[i]).sum::<f64>())
+        .collect();
+    Ok(BoundedSolution { z, free, residual })
+}
+
+/// The exact Jacobian of ρ*(x) with the active set of `sol` held fixed (see the module docs):
+/// `dρ* = G − A_F N⁻¹ (A_Fᵀ G + D)` with `G = ∂ρ/∂x` at fixed z (`m × nx`, row-major) and
+/// `D = dA_Fᵀ ρ` given for all n variables (`n × nx`, row-major; rows of bound variables are
+/// ignored). Returns `m × nx`, row-major.
+pub fn residual_jacobian(
+    a: &[f64],
+    m: usize,
+    n: usize,
+    sol: &BoundedSolution,
+    g: &[f64],
+    d: &[f64],
+    nx: usize,
+) -> Result<Vec<f64>, InnerError> {
+    let idx: Vec<usize> = (0..n).filter(|&i| sol.free[i]).collect();
+    let k = idx.len();
+    let mut out = g.to_vec();
+    if k == 0 {
+        return Ok(out);
+    }
+    let mut nmat = vec![0.0; k * k];
+    for r in 0..m {
+        for (p, &i) in idx.iter().enumerate() {
+            let ai = a[r * n + i];
+            if ai == 0.0 {
+                continue;
+            }
+            for (q, &j) in idx.iter().enumerate() {
+                nmat[p * k + q] += ai * a[r * n + j];
+            }
+        }
+    }
+    let l = cholesky(&nmat, k).ok_or(InnerError::Singular)?;
+    // Y = A_Fᵀ G + D_F, one column per x; X = N⁻¹ Y; out = G − A_F X.
+    let mut col = vec![0.0; k];
+    for x in 0..nx {
+        for (p, &i) in idx.iter().enumerate() {
+            let mut s = d[i * nx + x];
+            for r in 0..m {
+                s += a[r * n + i] * g[r * nx + x];
+            }
+            col[p] = s;
+        }
+        cholesky_solve(&l, k, &mut col);
+        for r in 0..m {
+            let s: f64 = idx
+                .iter()
+                .enumerate()
+                .map(|(p, &i)| a[r * n + i] * col[p])
+                .sum();
+            out[r * nx + x] -= s;
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bounded_least_squares_meets_the_kkt_conditions() {
+        // 5 × 4, first variable free; the unconstrained optimum has negative entries.
+        let a = [
+            1.0, 0.5, -0.3, 0.2, //
+            0.0, 1.0, 0.4, -0.7, //
+            0.3, -0.2, 1.0, 0.1, //
+            0.1, 0.2, 0.3, 1.0, //
+            0.5, 0.5, 0.5, 0.5,
+        ];
+        let b = [1.0, -2.0, 0.5, -1.0, 0.3];
+        let sol = bounded_least_squares(&a, &b, 5, 4, 1).unwrap();
+        // Gradient of ½|b − Az|²: −Aᵀρ; zero on free variables, ≥ 0 on bound ones.
+        for i in 0..4 {
+            let grad: f64 = -(0..5).map(|r| a[r * 4 + i] * sol.residual[r]).sum::<f64>();
+            if sol.free[i] {
+                assert!(grad.abs() < 1e-12, "free {i}: {grad}");
+            } else {
+                assert_eq!(sol.z[i], 0.0);
+                assert!(grad >= -1e-12, "bound {i}: {grad}");
+            }
+            if i >= 1 {
+                assert!(sol.z[i] >= 0.0);
+            }
+        }
+        assert!(
+            sol.free.iter().skip(1).any(|f| !f),
+            "some bound must be active"
+        );
+    }
+}

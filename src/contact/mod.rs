@@ -1,0 +1,247 @@
+//! Contact-invariant optimization (CIO): contact activity as optimization variables.
+//!
+//! Mordatch, Todorov & Popović, "Discovery of complex behaviors through contact-invariant
+//! optimization" (SIGGRAPH 2012), in the lecture's form. Each knot's state is `[q_t, c_t]` with
+//! `c_{k,t} ∈ (0, 1)` the activity of contact site k, held constant over phases of
+//! `phase_knots` knots. The cost is the plain problem's targets plus
+//!
+//! - **dynamics consistency**: at every knot a small regularized solve finds the controls and the
+//!   contact forces (inside the friction cone) that best explain the inverse dynamics; forces are
+//!   expensive where c ≈ 0, and what is left unexplained is a residual ([`inner`]);
+//! - **contact consistency**: `c (w_d d² + w_s |ṗ_tangential|²)` — an active site touches the
+//!   ground plane z = 0 and does not slide;
+//! - non-penetration, joint limits and activity smoothness ([`eval`] lists every residual).
+//!
+//! Solved by Levenberg-Marquardt on the block-tridiagonal normal matrix ([`eval`] explains the
+//! blocks), in continuation stages ([`Stage`]): the task with weak physics first, then the full
+//! physics, with small seeded perturbations of the configurations between stages.
+//!
+//! # Why a separate solver loop
+//!
+//! The style guide wants contacts to extend the problem and the evaluator rather than add a
+//! solver. Here they do not, yet, for three reasons: the plain [`crate::eval::Evaluator`] fixes
+//! the variables to `q` per knot, while CIO adds per-phase activity variables and a block that
+//! holds `phase_knots` knots; the plain residuals (controls = actuated rows of τ, hard dynamics
+//! on the unactuated rows by an augmented Lagrangian) are replaced by the inner solve, whose
+//! Jacobian needs the site Hessians; and the continuation schedule reweights terms between
+//! stages, which the plain solver has no notion of. The pieces it shares are the model,
+//! the dynamics layer (RNEA and its derivatives, site Jacobians), the problem file and its terms
+//! (pins, targets, effort), and [`crate::linalg::BlockTridiagonal`]. Folding it into the
+//! evaluator would mean a variable layout per problem in [`crate::eval::Layout`] — a larger
+//! change to shared code than this issue should make on its own.
+
+pub mod eval;
+pub mod figures;
+pub mod file;
+pub mod inner;
+pub mod kinematics;
+pub mod solve;
+
+pub use solve::{solve_contact, ContactSolution};
+
+use crate::problem::{Enforcement, Problem};
+
+/// Why a contact problem is not well formed; names the field.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ContactError {
+    #[error("contact.{field}: {message}")]
+    Invalid { field: String, message: String },
+}
+
+fn invalid(field: impl Into<String>, message: impl Into<String>) -> ContactError {
+    ContactError::Invalid {
+        field: field.into(),
+        message: message.into(),
+    }
+}
+
+/// Soft limits `lower ≤ q_joint ≤ upper` at every knot.
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointLimit {
+    pub joint: usize,
+    pub lower: f64,
+    pub upper: f64,
+}
+
+/// One continuation stage: the weights it scales and how long it runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Stage {
+    /// w_phys: weight of the dynamics-consistency residual (the inner solve's value).
+    pub physics: f64,
+    /// Scale on the contact-consistency weights (distance and slip).
+    pub consistency: f64,
+    /// Levenberg-Marquardt iterations at most.
+    pub iterations: usize,
+    /// Standard deviation of the seeded Gaussian perturbation of the free configurations
+    /// before the stage starts (0: none).
+    pub perturbation: f64,
+}
+
+/// The contact part of a CIO problem (the `[contact]` table of a problem file).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ContactSpec {
+    /// Contact sites (model site indices); the ground is the plane z = 0.
+    pub sites: Vec<usize>,
+    /// Friction coefficient μ: `|f_x| ≤ μ f_z`.
+    pub friction: f64,
+    /// Initial activity of every site at every phase.
+    pub initial_activity: f64,
+    /// Knots per contact phase (c constant within a phase), at least 2.
+    pub phase_knots: usize,
+    /// w_on: force-regularization weight of a fully active site, `w(c) = w_on e^{κ(1−c)}`.
+    pub force_weight: f64,
+    /// κ of `w(c)`: `w(0) / w(1) = e^κ`.
+    pub force_steepness: f64,
+    /// w_d, w_s: contact-consistency weights on d² (m²) and |ṗ_x|² (m²/s²).
+    pub distance_weight: f64,
+    pub slip_weight: f64,
+    /// Weight on min(p_z, 0)² for every site at every knot.
+    pub penetration_weight: f64,
+    pub limits: Vec<JointLimit>,
+    pub limit_weight: f64,
+    /// Weight on (c_b − c_{b−1})² between neighbouring phases.
+    pub activity_smoothness: f64,
+    pub stages: Vec<Stage>,
+    /// Seed of the stage perturbations (ChaCha8).
+    pub seed: u64,
+    /// Levenberg-Marquardt stops a stage when a step predicts less than this relative decrease.
+    pub tolerance: f64,
+}
+
+impl Default for ContactSpec {
+    fn default() -> Self {
+        ContactSpec {
+            sites: Vec::new(),
+            friction: 1.0,
+            initial_activity: 0.5,
+            phase_knots: 2,
+            force_weight: 1e-3,
+            force_steepness: 12.0,
+            distance_weight: 1e4,
+            slip_weight: 1e2,
+            penetration_weight: 1e5,
+            limits: Vec::new(),
+            limit_weight: 1e3,
+            activity_smoothness: 0.0,
+            stages: vec![
+                Stage {
+                    physics: 1e-3,
+                    consistency: 1.0,
+                    iterations: 100,
+                    perturbation: 0.0,
+                },
+                Stage {
+                    physics: 1.0,
+                    consistency: 1.0,
+                    iterations: 200,
+                    perturbation: 0.01,
+                },
+            ],
+            seed: 0,
+            tolerance: 1e-9,
+        }
+    }
+}
+
+/// A contact-invariant problem: a plain problem (model, horizon, time step, effort R, pins,
+/// targets) and its contacts.
+#[derive(Clone, Debug)]
+pub struct ContactProblem {
+    pub problem: Problem,
+    pub contact: ContactSpec,
+}
+
+impl ContactProblem {
+    /// Checks the plain problem and the contact table; every message names the field.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN weights
+    pub fn validate(&self) -> Result<(), ContactError> {
+        self.problem
+            .validate()
+            .map_err(|e| invalid("problem", e.to_string()))?;
+        let p = &self.problem;
+        let c = &self.contact;
+        if c.sites.is_empty() {
+            return Err(invalid("sites", "lists no contact sites"));
+        }
+        if let Some(&s) = c.sites.iter().find(|&&s| s >= p.model.sites.len()) {
+            return Err(invalid("sites", format!("no site with index {s}")));
+        }
+        let positive = |field: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(field, format!("must be positive, got {v}")))
+            }
+        };
+        let non_negative = |field: &str, v: f64| {
+            if v.is_finite() && v >= 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(field, format!("must be non-negative, got {v}")))
+            }
+        };
+        positive("friction", c.friction)?;
+        positive("force_weight", c.force_weight)?;
+        positive("force_steepness", c.force_steepness)?;
+        non_negative("distance_weight", c.distance_weight)?;
+        non_negative("slip_weight", c.slip_weight)?;
+        non_negative("penetration_weight", c.penetration_weight)?;
+        non_negative("limit_weight", c.limit_weight)?;
+        non_negative("activity_smoothness", c.activity_smoothness)?;
+        non_negative("tolerance", c.tolerance)?;
+        if !(c.initial_activity > 0.0 && c.initial_activity < 1.0) {
+            return Err(invalid(
+                "initial_activity",
+                format!(
+                    "must lie strictly between 0 and 1, got {}",
+                    c.initial_activity
+                ),
+            ));
+        }
+        if c.phase_knots < 2 {
+            return Err(invalid(
+                "phase_knots",
+                format!("must be at least 2, got {}", c.phase_knots),
+            ));
+        }
+        for (i, l) in c.limits.iter().enumerate() {
+            if l.joint >= p.model.nq() || l.lower.is_nan() || l.upper.is_nan() || l.lower > l.upper
+            {
+                return Err(invalid(
+                    format!("limits[{i}]"),
+                    "need a joint and lower ≤ upper",
+                ));
+            }
+        }
+        if c.stages.is_empty() {
+            return Err(invalid("stages", "lists no stages"));
+        }
+        for (i, s) in c.stages.iter().enumerate() {
+            positive(&format!("stages[{i}].physics"), s.physics)?;
+            non_negative(&format!("stages[{i}].consistency"), s.consistency)?;
+            non_negative(&format!("stages[{i}].perturbation"), s.perturbation)?;
+        }
+        if let Some(i) = p.effort.iter().position(|&r| !(r > 0.0)) {
+            return Err(invalid(
+                format!("effort[{i}]"),
+                "must be positive for the inner solve to be well posed",
+            ));
+        }
+        if p.control_bounds.is_some() {
+            return Err(invalid(
+                "bounds",
+                "control bounds are not supported with contacts; set `bounds = false`",
+            ));
+        }
+        if p.dynamics != Enforcement::Hard {
+            return Err(invalid(
+                "dynamics",
+                "is set by the stages' physics weights with contacts; leave it out",
+            ));
+        }
+        if p.velocity_targets.iter().any(|v| v.knot == 0) {
+            return Err(invalid("velocity_targets", "knot 0 has no velocity"));
+        }
+        Ok(())
+    }
+}

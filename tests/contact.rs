@@ -1,0 +1,250 @@
+//! Contact-invariant optimization: derivatives against finite differences, the inner solve's
+//! properties, and the walker example's figures.
+
+use dircol::contact::eval::{
+    dynamics_knot, evaluate, fixed_mask, site_pass, Normal, Scratch, StageWeights, VariableLayout,
+};
+use dircol::contact::figures::{Figures, Thresholds};
+use dircol::contact::kinematics::site_hessian;
+use dircol::contact::{file, solve_contact, ContactProblem};
+use dircol::dynamics::kinematics::{forward_kinematics, site_jacobian, Workspace};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn walker() -> ContactProblem {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/walker_cio.toml");
+    file::load(path).unwrap().problems.remove(0)
+}
+
+/// A generic point: standing plus seeded noise in q (every knot, including pinned ones, so
+/// that no knot sits at a kink of a one-sided term), random logits.
+fn random_point(cp: &ContactProblem, layout: &VariableLayout, seed: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut x = vec![0.0; layout.len()];
+    for t in 0..=cp.problem.horizon {
+        for i in 0..layout.nq {
+            x[layout.q(t) + i] = rng.random_range(-0.05..0.05) + if i == 1 { 0.02 } else { 0.0 };
+        }
+    }
+    for b in 0..layout.blocks {
+        for k in 0..layout.sites {
+            x[layout.s(b, k)] = rng.random_range(-2.0..2.0);
+        }
+    }
+    x
+}
+
+#[test]
+fn site_hessian_matches_finite_differences_of_the_site_jacobian() {
+    let cp = walker();
+    let model = &cp.problem.model;
+    let nv = model.nv();
+    let mut ws = Workspace::new(model);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let q: Vec<f64> = (0..nv).map(|_| rng.random_range(-0.8..0.8)).collect();
+    for &s in &cp.contact.sites {
+        forward_kinematics(model, &mut ws, &q);
+        let mut hess = vec![0.0; 3 * nv * nv];
+        site_hessian(model, &ws, s, &mut hess);
+        let eps = 1e-6;
+        for i in 0..nv {
+            let (mut jp, mut jm) = (vec![0.0; 3 * nv], vec![0.0; 3 * nv]);
+            let mut qq = q.clone();
+            qq[i] += eps;
+            forward_kinematics(model, &mut ws, &qq);
+            site_jacobian(model, &ws, s, &mut jp);
+            qq[i] -= 2.0 * eps;
+            forward_kinematics(model, &mut ws, &qq);
+            site_jacobian(model, &ws, s, &mut jm);
+            for c in 0..3 {
+                for j in 0..nv {
+                    let fd = (jp[c * nv + j] - jm[c * nv + j]) / (2.0 * eps);
+                    let an = hess[(c * nv + j) * nv + i];
+                    assert!(
+                        (fd - an).abs() < 1e-7,
+                        "site {s} c {c} j {j} i {i}: {fd} vs {an}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn inner_residual_jacobian_matches_finite_differences() {
+    let cp = walker();
+    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let mut scratch = Scratch::new(&cp);
+    let mut checked_active = 0;
+    for (seed, t) in [(1, 5), (2, 20), (3, 47), (4, 80)] {
+        let x = random_point(&cp, &layout, seed);
+        site_pass(&cp, &layout, &x, &mut scratch);
+        let (rho, jac, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true).unwrap();
+        let jac = jac.unwrap();
+        let m = rho.len();
+        let mut cols: Vec<usize> = Vec::new();
+        for tt in [t - 1, t, t + 1] {
+            cols.extend(layout.q(tt)..layout.q(tt) + 9);
+        }
+        cols.extend((0..4).map(|k| layout.s(layout.phase(t), k)));
+        let nx = cols.len();
+        let eps = 1e-6;
+        for (a, &col) in cols.iter().enumerate() {
+            let mut xp = x.clone();
+            xp[col] += eps;
+            site_pass(&cp, &layout, &xp, &mut scratch);
+            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false).unwrap();
+            let mut xm = x.clone();
+            xm[col] -= eps;
+            site_pass(&cp, &layout, &xm, &mut scratch);
+            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false).unwrap();
+            for r in 0..m {
+                let fd = (rp[r] - rm[r]) / (2.0 * eps);
+                let an = jac[r * nx + a];
+                let tol = 1e-5 * (1.0 + an.abs().max(fd.abs()));
+                assert!(
+                    (fd - an).abs() < tol,
+                    "t {t} row {r} var {a}: fd {fd} vs {an}"
+                );
+            }
+        }
+        // At least some points must have forces on the cone's edge or zero (an active set).
+        checked_active += force
+            .chunks(2)
+            .filter(|f| (f[0].abs() - cp.contact.friction * f[1]).abs() < 1e-9)
+            .count();
+    }
+    assert!(
+        checked_active > 0,
+        "no knot exercised an active cone constraint"
+    );
+}
+
+#[test]
+fn cost_gradient_matches_finite_differences() {
+    let cp = walker();
+    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let fixed = fixed_mask(&cp, &layout);
+    let mut scratch = Scratch::new(&cp);
+    let mut normal = Normal::new(&layout);
+    let x = random_point(&cp, &layout, 11);
+    let w = StageWeights {
+        physics: 1.0,
+        consistency: 1.0,
+    };
+    let cost = evaluate(
+        &cp,
+        &layout,
+        &x,
+        w,
+        &fixed,
+        &mut scratch,
+        Some(&mut normal),
+        None,
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..40 {
+        let i = rng.random_range(0..layout.len());
+        if fixed[i] {
+            continue;
+        }
+        let eps = 1e-6;
+        let mut xp = x.clone();
+        xp[i] += eps;
+        let cp_ = evaluate(&cp, &layout, &xp, w, &fixed, &mut scratch, None, None).unwrap();
+        let mut xm = x.clone();
+        xm[i] -= eps;
+        let cm = evaluate(&cp, &layout, &xm, w, &fixed, &mut scratch, None, None).unwrap();
+        let fd = (cp_ - cm) / (2.0 * eps);
+        let an = 2.0 * normal.gradient[i];
+        // Round-off of the difference quotient: about cost · 1e-16 / eps (the random point
+        // has a large cost); truncation is O(eps²).
+        assert!(
+            (fd - an).abs() < 1e-6 * an.abs() + 1e-8 * cost / eps,
+            "variable {i}: fd {fd} vs 2Jᵀr {an}"
+        );
+    }
+}
+
+#[test]
+fn inner_solve_keeps_forces_in_the_cone_and_off_inactive_sites() {
+    let cp = walker();
+    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let mut scratch = Scratch::new(&cp);
+    let mu = cp.contact.friction;
+    // Standing still with the right foot's sites inactive (c ≈ 3e-4) and the left active
+    // (c ≈ 1): the left foot must carry the weight, the right nothing.
+    let mut x = vec![0.0; layout.len()];
+    for b in 0..layout.blocks {
+        for (k, s) in [-8.0, -8.0, 8.0, 8.0].into_iter().enumerate() {
+            x[layout.s(b, k)] = s;
+        }
+    }
+    // A forward lean of the torso, so friction is needed as well.
+    for t in 0..=cp.problem.horizon {
+        x[layout.q(t)] = 1e-4 * (t as f64).powi(2);
+    }
+    site_pass(&cp, &layout, &x, &mut scratch);
+    let weight = cp.problem.model.total_mass() * 9.81;
+    for t in [10, 50, 90] {
+        let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, false).unwrap();
+        for f in force.chunks(2) {
+            assert!(
+                f[1] >= 0.0 && f[0].abs() <= mu * f[1] + 1e-9,
+                "outside the cone: {f:?}"
+            );
+        }
+        let inactive = (force[0].hypot(force[1])).max(force[2].hypot(force[3]));
+        let active: f64 = force[5] + force[7];
+        assert!(
+            inactive < 1e-3 * weight,
+            "inactive sites carry {inactive} N"
+        );
+        assert!(
+            (active - weight).abs() < 0.02 * weight,
+            "active sites carry {active} N of {weight} N"
+        );
+        let unexplained = rho[..9].iter().map(|r| r * r).sum::<f64>().sqrt();
+        assert!(unexplained < 0.02 * weight, "unexplained {unexplained} N");
+    }
+}
+
+/// The shipped example meets the figures (about 10–25 s in release on 2 cores), with
+/// the torso origin above 0.9 m, no site sunk more than 1 cm into the floor, and a gait: each
+/// foot carries load in several separate stance phases, alternating with the other foot.
+#[test]
+fn walker_example_walks_with_consistent_contacts() {
+    let cp = walker();
+    let sol = solve_contact(&cp).unwrap();
+    let f = Figures::of(&cp, &sol, Thresholds::default());
+    let misses = f.misses(1.0);
+    assert!(misses.is_empty(), "{misses:?}\n{:#?}", f.schedule);
+    assert!(
+        f.min_root_height > 0.9,
+        "torso origin at {} m",
+        f.min_root_height
+    );
+    assert!(
+        f.max_penetration < 0.01,
+        "a site {} m below ground",
+        f.max_penetration
+    );
+    // Per foot (sites 0, 1: right; 2, 3: left), loaded when either site is; count the stance
+    // phases that start after the initial double support.
+    let foot = |a: usize, b: usize| -> Vec<bool> {
+        let (sa, sb) = (f.schedule[a].as_bytes(), f.schedule[b].as_bytes());
+        (0..sa.len())
+            .map(|t| sa[t] == b'#' || sb[t] == b'#')
+            .collect()
+    };
+    let (right, left) = (foot(0, 1), foot(2, 3));
+    let stances = |s: &[bool]| (1..s.len()).filter(|&t| s[t] && !s[t - 1]).count();
+    assert!(
+        stances(&right) >= 3 && stances(&left) >= 3,
+        "not a gait: {} right and {} left stance phases\n{:#?}",
+        stances(&right),
+        stances(&left),
+        f.schedule
+    );
+}
