@@ -3,5 +3,6 @@ pub mod ensemble;
 pub mod eval;
 pub mod linalg;
 pub mod model;
+pub mod policy;
 pub mod problem;
 pub mod solver;

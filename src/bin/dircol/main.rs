@@ -5,6 +5,7 @@
 mod bench;
 mod inverse;
 mod plot;
+mod policy;
 mod robust;
 mod solve;
 
@@ -42,6 +43,10 @@ enum Command {
     /// A robust plan over perturbed models against the nominal plan, both executed open loop on
     /// held-out models.
     Robust(robust::RobustArgs),
+    /// Learn a feedback policy jointly with many optimized trajectories, or evaluate one
+    /// closed loop.
+    #[command(subcommand)]
+    Policy(policy::PolicyCommand),
     /// Knot evaluations per second, GPU vs native CPU, per model and batch, with the
     /// per-iteration breakdown (upload, dispatch, readback, CPU solve).
     Bench(bench::BenchArgs),
@@ -75,6 +80,7 @@ fn main() -> ExitCode {
         Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
         Command::Solve(args) => solve::run(&args),
         Command::Robust(args) => robust::run(&args),
+        Command::Policy(command) => policy::run(&command),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

@@ -1,0 +1,447 @@
+//! `dircol policy train` and `dircol policy eval`: a feedback policy learned jointly with many
+//! optimized trajectories, and its closed-loop evaluation from initial states it never saw.
+
+use crate::{plot, CliError};
+use dircol::eval::CpuEvaluator;
+use dircol::policy::file::{self, instance, PolicyFile, Stream};
+use dircol::policy::train::{Event, IterationRecord};
+use dircol::policy::{rollout, store, train, Method, Rollout, TrainOptions};
+use dircol::solver::{Solution, Status};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use plotters::prelude::*;
+use rayon::prelude::*;
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::time::Instant;
+
+#[derive(clap::Subcommand)]
+pub enum PolicyCommand {
+    /// Train a policy on a problem file with a [policy] table (see examples/cartpole_policy.toml).
+    Train(TrainArgs),
+    /// Roll a policy out closed loop from fresh initial states; print success rate and cost.
+    Eval(EvalArgs),
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MethodArg {
+    /// Alternate batched trajectory solves (with the "stay close to the policy" term) and
+    /// regression with noise injection through the feedback gains.
+    Joint,
+    /// Regression on independently optimized trajectories, no joint term, no noise (baseline).
+    Plain,
+}
+
+#[derive(clap::Args)]
+pub struct TrainArgs {
+    /// Problem file (TOML) with a [policy] table.
+    pub problem: PathBuf,
+    /// Trajectories optimized with the policy (overrides policy.trajectories).
+    #[arg(long, value_name = "N")]
+    pub trajectories: Option<usize>,
+    /// Where to write the policy (safetensors).
+    #[arg(long, value_name = "POLICY", default_value = "policy.safetensors")]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value = "joint")]
+    pub method: MethodArg,
+    /// Noisy copies per sample and epoch (overrides policy.noise_copies; 0: no noise). The
+    /// plain method defaults to 0.
+    #[arg(long, value_name = "C")]
+    pub noise_copies: Option<usize>,
+    /// Alternations (overrides policy.iterations).
+    #[arg(long)]
+    pub iterations: Option<usize>,
+    /// Regression epochs per alternation (overrides policy.epochs).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Seed of training states, weights and noise (overrides policy.seed).
+    #[arg(long, value_name = "K")]
+    pub seed: Option<u64>,
+    /// Draw the learning curve (loss per epoch, validation success per alternation) as SVG.
+    #[arg(long, value_name = "CURVE.svg")]
+    pub plot: Option<PathBuf>,
+    /// Write the learning curve as JSON.
+    #[arg(long, value_name = "CURVE.json")]
+    pub curve: Option<PathBuf>,
+}
+
+#[derive(clap::Args)]
+pub struct EvalArgs {
+    /// Policy file (safetensors) written by `dircol policy train`.
+    pub policy: PathBuf,
+    /// The problem file the policy was trained on (task, initial-state ranges, success).
+    pub problem: PathBuf,
+    /// Initial states to evaluate (overrides policy.eval_states).
+    #[arg(long, value_name = "E")]
+    pub initial_states: Option<usize>,
+    /// Seed of the initial states (default: policy.seed + 1; evaluation states come from their
+    /// own stream, so even the training seed gives states training never saw).
+    #[arg(long, value_name = "K")]
+    pub seed: Option<u64>,
+    /// Write {"success_rate", "successes", "costs", ...} as JSON.
+    #[arg(long, value_name = "EVAL.json")]
+    pub out: Option<PathBuf>,
+    /// Draw the closed-loop trajectories as SVG.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// Closed-loop runs drawn by `eval --plot`.
+const MAX_PLOTTED: usize = 48;
+
+pub fn run(command: &PolicyCommand) -> Result<(), CliError> {
+    match command {
+        PolicyCommand::Train(args) => run_train(args),
+        PolicyCommand::Eval(args) => run_eval(args),
+    }
+}
+
+fn load(path: &Path) -> Result<PolicyFile, CliError> {
+    file::load(path).map_err(|e| CliError(e.to_string()))
+}
+
+fn run_train(args: &TrainArgs) -> Result<(), CliError> {
+    let mut file = load(&args.problem)?;
+    let spec = &mut file.policy;
+    if let Some(n) = args.trajectories {
+        spec.trajectories = n;
+    }
+    if let Some(n) = args.iterations {
+        spec.iterations = n;
+    }
+    if let Some(n) = args.epochs {
+        spec.epochs = n;
+    }
+    if let Some(k) = args.seed {
+        spec.seed = k;
+    }
+    let base = file.problem.problems[0].clone();
+    spec.validate(base.nq())
+        .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
+    let method = match args.method {
+        MethodArg::Joint => Method::Joint,
+        MethodArg::Plain => Method::Plain,
+    };
+    let noise_copies = args.noise_copies.unwrap_or(match method {
+        Method::Joint => spec.noise_copies,
+        Method::Plain => 0,
+    });
+    if noise_copies > 0 && spec.noise.len() != 2 * base.nq() {
+        return Err(CliError(format!(
+            "{}: policy.noise: noise injection needs {} standard deviations",
+            args.problem.display(),
+            2 * base.nq()
+        )));
+    }
+    let spec = spec.clone();
+    let (iterations, epochs) = match method {
+        Method::Joint => (spec.iterations, spec.epochs),
+        Method::Plain => (1, spec.iterations * spec.epochs),
+    };
+    eprintln!(
+        "training a {:?} policy ({}) on {} trajectories of {}: {} alternation(s) × {} epochs, \
+         {} noisy cop{} per sample",
+        method,
+        spec.hidden
+            .iter()
+            .map(|w| w.to_string())
+            .collect::<Vec<_>>()
+            .join("×"),
+        spec.trajectories,
+        file.problem.name,
+        iterations,
+        epochs,
+        noise_copies,
+        if noise_copies == 1 { "y" } else { "ies" }
+    );
+    let bar = if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        ProgressBar::with_draw_target(
+            Some((iterations * (epochs + 1)) as u64),
+            ProgressDrawTarget::stderr(),
+        )
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {elapsed} (eta {eta})  {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let lines = Mutex::new(Vec::<String>::new());
+    let on_event = |event: Event| match event {
+        Event::Solving {
+            iteration,
+            done,
+            total,
+        } => {
+            bar.set_message(format!("alternation {iteration}: solving {done}/{total}"));
+            if done == total {
+                bar.inc(1);
+            }
+        }
+        Event::Epoch {
+            iteration,
+            epoch,
+            loss,
+        } => {
+            bar.set_message(format!(
+                "alternation {iteration}: epoch {epoch} loss {loss:.3e}"
+            ));
+            bar.inc(1);
+        }
+        Event::Iteration(r) => {
+            let line = curve_line(&r);
+            bar.println(&line);
+            if bar.is_hidden() {
+                eprintln!("{line}");
+            }
+            lines
+                .lock()
+                .expect("no panics while holding the lock")
+                .push(line);
+        }
+    };
+    eprintln!("{}", curve_header());
+    let report = train(
+        &base,
+        &file.problem.settings,
+        &spec,
+        &TrainOptions {
+            method,
+            noise_copies,
+        },
+        &CpuEvaluator,
+        &on_event,
+    )
+    .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
+    bar.finish_and_clear();
+    store::save(&report.policy, &args.out).map_err(|e| CliError(e.to_string()))?;
+    println!(
+        "trained in {:.1} s ({} alternations, final validation success {:.0}%), wrote {}",
+        report.seconds,
+        report.iterations.len(),
+        100.0
+            * report
+                .iterations
+                .last()
+                .map_or(0.0, |r| r.validation_success),
+        args.out.display()
+    );
+    if noise_copies > 0 {
+        println!(
+            "feedback gains: multiplier-fit stationarity residual ≤ {:.1e} (relative)",
+            report.gain_stationarity
+        );
+    }
+    if let Some(path) = &args.curve {
+        let value = json!({
+            "method": format!("{method:?}").to_lowercase(),
+            "noise_copies": noise_copies,
+            "seconds": report.seconds,
+            "epoch_losses": report.epoch_losses,
+            "iterations": report.iterations.iter().map(|r| json!({
+                "iteration": r.iteration,
+                "converged": r.converged,
+                "trajectory_cost": r.trajectory_cost,
+                "trajectory_success": r.trajectory_success,
+                "mismatch_before": if r.mismatch_before.is_finite() { json!(r.mismatch_before) } else { json!(null) },
+                "mismatch_after": r.mismatch_after,
+                "loss": r.loss,
+                "validation_success": r.validation_success,
+                "seconds": r.seconds,
+            })).collect::<Vec<_>>(),
+        });
+        crate::write_output(Some(path), &serde_json::to_string_pretty(&value)?)?;
+    }
+    if let Some(path) = &args.plot {
+        draw_curve(path, &report.epoch_losses, &report.iterations, epochs)?;
+    }
+    Ok(())
+}
+
+fn curve_header() -> String {
+    "alt  converged  traj ok  traj cost  mismatch before → after  loss       validation  time"
+        .into()
+}
+
+fn curve_line(r: &IterationRecord) -> String {
+    let before = if r.mismatch_before.is_finite() {
+        format!("{:.2e}", r.mismatch_before)
+    } else {
+        "—".into()
+    };
+    format!(
+        "{:3}  {:9}  {:6.0}%  {:9.3}  {:>8} → {:.2e}       {:.3e}  {:9.0}%  {:.1} s",
+        r.iteration,
+        r.converged,
+        100.0 * r.trajectory_success,
+        r.trajectory_cost,
+        before,
+        r.mismatch_after,
+        r.loss,
+        100.0 * r.validation_success,
+        r.seconds
+    )
+}
+
+fn draw_curve(
+    path: &Path,
+    losses: &[f64],
+    records: &[IterationRecord],
+    epochs: usize,
+) -> Result<(), CliError> {
+    let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
+    let root = SVGBackend::new(path, (900, 360)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let panels = root.split_evenly((1, 2));
+    let finite: Vec<f64> = losses
+        .iter()
+        .copied()
+        .filter(|l| l.is_finite() && *l > 0.0)
+        .collect();
+    let (lo, hi) = finite
+        .iter()
+        .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+    if !finite.is_empty() {
+        let mut chart = ChartBuilder::on(&panels[0])
+            .caption("training loss per epoch", ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(
+                0f64..losses.len().max(1) as f64,
+                (lo * 0.8..hi * 1.2).log_scale(),
+            )
+            .map_err(|e| fail(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("epoch")
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+        chart
+            .draw_series(LineSeries::new(
+                losses
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, l)| l.is_finite() && **l > 0.0)
+                    .map(|(i, &l)| (i as f64 + 1.0, l)),
+                BLUE.stroke_width(2),
+            ))
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    let mut chart = ChartBuilder::on(&panels[1])
+        .caption("closed-loop validation success", ("sans-serif", 16))
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0f64..(records.len() * epochs).max(1) as f64, 0f64..100f64)
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("epoch")
+        .y_desc("%")
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    let points: Vec<(f64, f64)> = records
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (((i + 1) * epochs) as f64, 100.0 * r.validation_success))
+        .collect();
+    chart
+        .draw_series(LineSeries::new(points.iter().copied(), RED.stroke_width(2)))
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .draw_series(points.iter().map(|&p| Circle::new(p, 4, RED.filled())))
+        .map_err(|e| fail(e.to_string()))?;
+    root.present().map_err(|e| fail(e.to_string()))?;
+    Ok(())
+}
+
+fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
+    let file = load(&args.problem)?;
+    let policy = store::load(&args.policy).map_err(|e| CliError(e.to_string()))?;
+    let spec = &file.policy;
+    let base = file.base();
+    let count = args.initial_states.unwrap_or(spec.eval_states);
+    if !(1..=file::MAX_COUNT).contains(&count) {
+        return Err(CliError(format!(
+            "--initial-states: must be between 1 and {}, got {count}",
+            file::MAX_COUNT
+        )));
+    }
+    let seed = args.seed.unwrap_or(spec.seed.wrapping_add(1));
+    let criterion = spec
+        .criterion(base.nq())
+        .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
+    let problems: Vec<_> = spec
+        .initial_states(count, seed, Stream::Evaluation)
+        .iter()
+        .map(|(q, v)| instance(base, q, v))
+        .collect();
+    let start = Instant::now();
+    let runs: Vec<Rollout> = problems
+        .par_iter()
+        .map(|p| rollout(&policy, p, &criterion))
+        .collect::<Result<_, _>>()
+        .map_err(|e| CliError(format!("{}: {e}", args.policy.display())))?;
+    let wall = start.elapsed().as_secs_f64();
+    let successes: Vec<bool> = runs.iter().map(|r| r.success).collect();
+    let rate = successes.iter().filter(|&&s| s).count() as f64 / count as f64;
+    let mut costs: Vec<f64> = runs.iter().filter_map(|r| r.cost).collect();
+    costs.sort_by(f64::total_cmp);
+    let median = if costs.is_empty() {
+        f64::NAN
+    } else {
+        costs[costs.len() / 2]
+    };
+    println!(
+        "{}: {} of {count} initial states succeed ({:.1}%), cost median {:.3} (min {:.3}, max {:.3}), {} diverged, {:.2} s",
+        file.problem.name,
+        successes.iter().filter(|&&s| s).count(),
+        100.0 * rate,
+        median,
+        costs.first().copied().unwrap_or(f64::NAN),
+        costs.last().copied().unwrap_or(f64::NAN),
+        runs.iter().filter(|r| r.cost.is_none()).count(),
+        wall
+    );
+    if let Some(path) = &args.out {
+        let value = json!({
+            "success_rate": rate,
+            "successes": successes,
+            "costs": runs.iter().map(|r| r.cost).collect::<Vec<_>>(),
+            "seed": seed,
+            "initial_states": problems.iter().map(|p| {
+                let h = p.timestep;
+                let q1 = &p.pins.iter().find(|pin| pin.knot == 1).expect("instance pins knot 1").q;
+                let q0 = &p.pins.iter().find(|pin| pin.knot == 0).expect("instance pins knot 0").q;
+                json!({"q": q1, "v": q1.iter().zip(q0).map(|(a, b)| (a - b) / h).collect::<Vec<_>>()})
+            }).collect::<Vec<_>>(),
+        });
+        crate::write_output(Some(path), &serde_json::to_string_pretty(&value)?)?;
+    }
+    if let Some(path) = &args.plot {
+        // A representative prefix (the states are i.i.d.), so the figure stays small.
+        let shown = runs.len().min(MAX_PLOTTED);
+        let solutions: Vec<Solution> = runs[..shown]
+            .iter()
+            .map(|r| Solution {
+                q: r.q.clone(),
+                u: r.u.clone(),
+                tau: Vec::new(),
+                cost: r.cost.unwrap_or(f64::NAN),
+                constraint_violation: 0.0,
+                iterations: 0,
+                outer_iterations: 0,
+                converged: r.success,
+                status: Status::Converged,
+            })
+            .collect();
+        let title = format!(
+            "{} closed loop: {:.0}% of {count} succeed (first {shown} drawn)",
+            file.problem.name,
+            100.0 * rate
+        );
+        plot::draw(path, &title, &problems[..shown], &solutions)?;
+    }
+    Ok(())
+}

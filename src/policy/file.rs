@@ -1,0 +1,431 @@
+//! Policy problem files: a problem file ([`crate::problem::file`]) stating one problem (the
+//! task from one initial state) plus a `[policy]` table.
+//!
+//! ```toml
+//! [policy]
+//! trajectories = 100         # N trajectories optimized jointly with the policy
+//! iterations = 6             # alternations (trajectory solve, regression)
+//! epochs = 30                # regression epochs per alternation
+//! batch_size = 256
+//! learning_rate = 1e-3       # Adam
+//! hidden = [64, 64]          # tanh hidden widths; inputs (q, v), outputs u
+//! noise = [0.05, 0.05, 0.3, 0.3]  # std of ε on (q, v); targets u + K ε
+//! noise_copies = 4           # noisy visits of every sample per epoch (streamed, not stored)
+//! consistency = 1.0          # R of the "stay close to the policy" term (default: effort)
+//! seed = 0                   # training states, initial weights, shuffling, noise
+//! validation_states = 50     # closed-loop success per alternation (the learning curve)
+//! eval_states = 200          # `dircol policy eval` default
+//! [policy.initial_state]     # uniform ranges; knot 1 holds (q, v), knot 0 = q − h v
+//! q_low = [-0.5, -0.5]
+//! q_high = [0.5, 0.5]
+//! v_low = [-0.3, -0.3]
+//! v_high = [0.3, 0.3]
+//! [policy.success]           # |q_i − target_i| ≤ tolerance_i at every knot from `from` s on
+//! target = [0.0, 3.141592653589793]
+//! tolerance = [1.0, 0.1]
+//! wrap = [false, true]       # compare modulo 2π
+//! from = 3.0
+//! ```
+//!
+//! The rest of the file is read by [`crate::problem::file::parse_as`] with the `[policy]` table
+//! blanked out line by line, so its errors keep their lines and columns.
+
+use super::rollout::SuccessCriterion;
+use super::PolicyError;
+use crate::problem::file::{self, ProblemFile};
+use crate::problem::{Pin, Problem};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Deserialize;
+use std::path::Path;
+
+/// Largest trajectory or state count a file may ask for (a guard against typos).
+pub const MAX_COUNT: usize = 1 << 20;
+
+/// Uniform ranges of the initial state.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InitialStates {
+    pub q_low: Vec<f64>,
+    pub q_high: Vec<f64>,
+    pub v_low: Vec<f64>,
+    pub v_high: Vec<f64>,
+}
+
+/// The `[policy.success]` table.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SuccessSpec {
+    pub target: Vec<f64>,
+    pub tolerance: Vec<f64>,
+    #[serde(default)]
+    pub wrap: Vec<bool>,
+    pub from: f64,
+}
+
+/// The `[policy]` table.
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicySpec {
+    #[serde(default = "default_trajectories")]
+    pub trajectories: usize,
+    #[serde(default = "default_iterations")]
+    pub iterations: usize,
+    #[serde(default = "default_epochs")]
+    pub epochs: usize,
+    #[serde(default = "default_batch")]
+    pub batch_size: usize,
+    #[serde(default = "default_rate")]
+    pub learning_rate: f64,
+    #[serde(default = "default_hidden")]
+    pub hidden: Vec<usize>,
+    #[serde(default)]
+    pub noise: Vec<f64>,
+    #[serde(default)]
+    pub noise_copies: usize,
+    pub consistency: Option<f64>,
+    #[serde(default)]
+    pub seed: u64,
+    #[serde(default = "default_validation")]
+    pub validation_states: usize,
+    #[serde(default = "default_eval")]
+    pub eval_states: usize,
+    pub initial_state: InitialStates,
+    pub success: SuccessSpec,
+}
+
+fn default_trajectories() -> usize {
+    64
+}
+fn default_iterations() -> usize {
+    5
+}
+fn default_epochs() -> usize {
+    20
+}
+fn default_batch() -> usize {
+    256
+}
+fn default_rate() -> f64 {
+    1e-3
+}
+fn default_hidden() -> Vec<usize> {
+    vec![64, 64]
+}
+fn default_validation() -> usize {
+    50
+}
+fn default_eval() -> usize {
+    200
+}
+
+/// Which sample stream of a seed: training states, validation states, evaluation states.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stream {
+    Training = 0,
+    Validation = 1,
+    Evaluation = 2,
+}
+
+impl PolicySpec {
+    /// Checks counts, rates and sizes against the model's nq; every message names the field.
+    pub fn validate(&self, nq: usize) -> Result<(), PolicyError> {
+        for (name, n) in [
+            ("trajectories", self.trajectories),
+            ("iterations", self.iterations),
+            ("epochs", self.epochs),
+            ("batch_size", self.batch_size),
+            ("validation_states", self.validation_states),
+            ("eval_states", self.eval_states),
+        ] {
+            if !(1..=MAX_COUNT).contains(&n) {
+                return Err(PolicyError::invalid(
+                    format!("policy.{name}"),
+                    format!("must be between 1 and {MAX_COUNT}, got {n}"),
+                ));
+            }
+        }
+        if self.noise_copies > 1024 {
+            return Err(PolicyError::invalid(
+                "policy.noise_copies",
+                "must be at most 1024",
+            ));
+        }
+        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+            return Err(PolicyError::invalid(
+                "policy.learning_rate",
+                "must be a positive number",
+            ));
+        }
+        if self.hidden.is_empty() || self.hidden.iter().any(|&w| w == 0 || w > 4096) {
+            return Err(PolicyError::invalid(
+                "policy.hidden",
+                "needs at least one width, each between 1 and 4096",
+            ));
+        }
+        if let Some(c) = self.consistency {
+            if !(c.is_finite() && c > 0.0) {
+                return Err(PolicyError::invalid(
+                    "policy.consistency",
+                    "must be a positive number",
+                ));
+            }
+        }
+        if !self.noise.is_empty() {
+            check_len("policy.noise", &self.noise, 2 * nq)?;
+            if self.noise.iter().any(|&s| !(s.is_finite() && s >= 0.0)) {
+                return Err(PolicyError::invalid(
+                    "policy.noise",
+                    "standard deviations must be finite and non-negative",
+                ));
+            }
+        } else if self.noise_copies > 0 {
+            return Err(PolicyError::invalid(
+                "policy.noise",
+                format!(
+                    "noise_copies > 0 needs noise: {} standard deviations",
+                    2 * nq
+                ),
+            ));
+        }
+        let s = &self.initial_state;
+        for (name, lo, hi) in [("q", &s.q_low, &s.q_high), ("v", &s.v_low, &s.v_high)] {
+            check_len(&format!("policy.initial_state.{name}_low"), lo, nq)?;
+            check_len(&format!("policy.initial_state.{name}_high"), hi, nq)?;
+            if let Some(i) = (0..nq).find(|&i| lo[i] > hi[i]) {
+                return Err(PolicyError::invalid(
+                    format!("policy.initial_state.{name}_low[{i}]"),
+                    "must not exceed the high end",
+                ));
+            }
+        }
+        self.criterion(nq).map(|_| ())
+    }
+
+    /// The success criterion of `[policy.success]`.
+    pub fn criterion(&self, nq: usize) -> Result<SuccessCriterion, PolicyError> {
+        let s = &self.success;
+        check_len("policy.success.target", &s.target, nq)?;
+        check_len("policy.success.tolerance", &s.tolerance, nq)?;
+        if s.tolerance.iter().any(|&x| x < 0.0) {
+            return Err(PolicyError::invalid(
+                "policy.success.tolerance",
+                "must be non-negative",
+            ));
+        }
+        if !s.wrap.is_empty() && s.wrap.len() != nq {
+            return Err(PolicyError::invalid(
+                "policy.success.wrap",
+                format!("has {} values, expected {nq}", s.wrap.len()),
+            ));
+        }
+        if !(s.from.is_finite() && s.from >= 0.0) {
+            return Err(PolicyError::invalid(
+                "policy.success.from",
+                "must be a non-negative time in seconds",
+            ));
+        }
+        Ok(SuccessCriterion {
+            target: s.target.clone(),
+            tolerance: s.tolerance.clone(),
+            wrap: if s.wrap.is_empty() {
+                vec![false; nq]
+            } else {
+                s.wrap.clone()
+            },
+            from: s.from,
+        })
+    }
+
+    /// `count` initial states (q, v) of `stream` of `seed`: the same arguments give the same
+    /// states, and a count's states are a prefix of a larger count's.
+    pub fn initial_states(
+        &self,
+        count: usize,
+        seed: u64,
+        stream: Stream,
+    ) -> Vec<(Vec<f64>, Vec<f64>)> {
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(seed ^ (stream as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+        let s = &self.initial_state;
+        let mut draw = |lo: &[f64], hi: &[f64]| -> Vec<f64> {
+            lo.iter()
+                .zip(hi)
+                .map(|(&a, &b)| if b > a { rng.random_range(a..b) } else { a })
+                .collect()
+        };
+        (0..count)
+            .map(|_| {
+                let q = draw(&s.q_low, &s.q_high);
+                let v = draw(&s.v_low, &s.v_high);
+                (q, v)
+            })
+            .collect()
+    }
+}
+
+fn check_len(field: &str, xs: &[f64], n: usize) -> Result<(), PolicyError> {
+    if xs.len() != n {
+        return Err(PolicyError::invalid(
+            field,
+            format!("has {} values, expected {n}", xs.len()),
+        ));
+    }
+    if let Some(i) = xs.iter().position(|x| !x.is_finite()) {
+        return Err(PolicyError::invalid(
+            format!("{field}[{i}]"),
+            "must be finite",
+        ));
+    }
+    Ok(())
+}
+
+/// `base` started from (q, v) at knot 1: q_1 = q and q_0 = q − h v replace the pins at knots
+/// 0 and 1.
+pub fn instance(base: &Problem, q: &[f64], v: &[f64]) -> Problem {
+    let h = base.timestep;
+    let mut p = base.clone();
+    p.pins.retain(|pin| pin.knot > 1);
+    p.pins.push(Pin {
+        knot: 0,
+        q: q.iter().zip(v).map(|(q, v)| q - h * v).collect(),
+    });
+    p.pins.push(Pin {
+        knot: 1,
+        q: q.to_vec(),
+    });
+    p
+}
+
+/// A problem file with its `[policy]` table.
+#[derive(Clone, Debug)]
+pub struct PolicyFile {
+    pub problem: ProblemFile,
+    pub policy: PolicySpec,
+}
+
+impl PolicyFile {
+    /// The file's one problem (the task from one initial state).
+    pub fn base(&self) -> &Problem {
+        &self.problem.problems[0]
+    }
+}
+
+/// The text with every line of the `[policy]` table (and its sub-tables) blanked.
+pub fn without_policy_table(text: &str) -> String {
+    let mut inside = false;
+    let mut out = String::with_capacity(text.len());
+    for line in text.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        if trimmed.starts_with('[') {
+            let header = trimmed.trim_start_matches('[').trim_start();
+            inside = header.starts_with("policy]")
+                || header.starts_with("policy.")
+                || header.starts_with("policy ");
+        }
+        if inside {
+            if line.ends_with('\n') {
+                out.push('\n');
+            }
+        } else {
+            out.push_str(line);
+        }
+    }
+    out
+}
+
+fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let mut offset = offset.min(text.len());
+    while !text.is_char_boundary(offset) {
+        offset -= 1;
+    }
+    let before = &text[..offset];
+    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
+    (
+        before.matches('\n').count() + 1,
+        before[line_start..].chars().count() + 1,
+    )
+}
+
+/// Reads a policy problem file from `text` as if it were at `path` (models resolve against
+/// its folder; errors name it as `file:line:column: field: message`).
+pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, PolicyError> {
+    let path = path.as_ref();
+    let name = path.display().to_string();
+    #[derive(Deserialize)]
+    struct Outer {
+        policy: Option<PolicySpec>,
+    }
+    let located = |e: toml::de::Error| {
+        let at = e
+            .span()
+            .map(|s| line_column(text, s.start))
+            .map(|(l, c)| format!(":{l}:{c}"))
+            .unwrap_or_default();
+        PolicyError::File {
+            path: format!("{name}{at}"),
+            message: format!("policy: {}", e.message()),
+        }
+    };
+    let outer: Outer = toml::from_str(text).map_err(located)?;
+    let policy = outer.policy.ok_or_else(|| PolicyError::File {
+        path: name.clone(),
+        message: "no [policy] table (trajectories, initial_state, success, ...)".into(),
+    })?;
+    let problem =
+        file::parse_as(&without_policy_table(text), path).map_err(|e| PolicyError::File {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+    if problem.problems.len() != 1 {
+        return Err(PolicyError::File {
+            path: name.clone(),
+            message: format!(
+                "a policy problem file states one problem, not a batch of {}",
+                problem.problems.len()
+            ),
+        });
+    }
+    policy
+        .validate(problem.problems[0].nq())
+        .map_err(|e| PolicyError::File {
+            path: name.clone(),
+            message: e.to_string(),
+        })?;
+    Ok(PolicyFile { problem, policy })
+}
+
+/// Reads a policy problem file.
+pub fn load(path: impl AsRef<Path>) -> Result<PolicyFile, PolicyError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|e| PolicyError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    parse_as(&text, path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_policy_table_is_blanked_keeping_lines() {
+        let text =
+            "a = 1\n[policy]\nseed = 3\n[policy.success]\nfrom = 1\n[pins.start]\nknots = [0]\n";
+        let out = without_policy_table(text);
+        assert_eq!(out, "a = 1\n\n\n\n\n[pins.start]\nknots = [0]\n");
+    }
+
+    #[test]
+    fn errors_in_the_policy_table_have_lines_and_fields() {
+        let e = parse_as("model = 'x.xml'\n[policy]\nseed = 'no'\n", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("f.toml:3:8"), "{e}");
+        let e = parse_as("[policy]\ntrajectorys = 1\n", "f.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("trajectorys"), "{e}");
+    }
+}

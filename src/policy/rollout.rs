@@ -1,0 +1,158 @@
+//! Closed-loop rollouts: the policy drives the forward simulator (semi-implicit Euler, the exact
+//! inverse of the collocation map), u_t = π(q_t, v_t) with v_t = (q_t − q_{t−1}) / h, from the
+//! problem's pinned knots 0 and 1 for T knots. Knot t is at time (t − 1) h (knot 1 holds the
+//! initial state).
+
+use super::{Policy, PolicyError};
+use crate::dynamics::simulate::Simulator;
+use crate::eval::cpu::{evaluate_instance, Scratch};
+use crate::eval::{Evaluation, Layout, Multipliers};
+use crate::problem::Problem;
+use std::f64::consts::PI;
+
+/// Success: `|q_i − target_i| ≤ tolerance_i` (modulo 2π where `wrap_i`) at every knot whose time
+/// is at least `from` seconds, to the end of the horizon.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SuccessCriterion {
+    pub target: Vec<f64>,
+    pub tolerance: Vec<f64>,
+    pub wrap: Vec<bool>,
+    pub from: f64,
+}
+
+impl SuccessCriterion {
+    /// Whether the trajectory q ((T+1) × nq, step h) meets the criterion.
+    pub fn holds(&self, q: &[f64], h: f64) -> bool {
+        let n = self.target.len();
+        let t_max = q.len() / n - 1;
+        (1..=t_max)
+            .filter(|&t| (t - 1) as f64 * h >= self.from - 1e-9)
+            .all(|t| {
+                (0..n).all(|i| {
+                    let mut e = q[t * n + i] - self.target[i];
+                    if self.wrap[i] {
+                        e = (e + PI).rem_euclid(2.0 * PI) - PI;
+                    }
+                    e.abs() <= self.tolerance[i]
+                })
+            })
+    }
+}
+
+/// One closed-loop run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Rollout {
+    /// (T+1) × nq; NaN from the knot where the simulation failed.
+    pub q: Vec<f64>,
+    /// Controls at knots 1..T−1.
+    pub u: Vec<f64>,
+    /// The problem's cost of the closed-loop trajectory (effort and targets; the dynamics hold
+    /// by construction), `None` when the simulation diverged.
+    pub cost: Option<f64>,
+    pub success: bool,
+}
+
+/// Runs `policy` closed loop on `problem` (its knots 0 and 1 give the start).
+///
+/// # Example
+///
+/// ```
+/// use dircol::model::mjcf;
+/// use dircol::policy::{rollout, Policy, SuccessCriterion};
+/// use dircol::problem::Problem;
+///
+/// let xml = r#"<mujoco><option timestep="0.05"/><worldbody><body>
+///     <joint name="x" type="slide" axis="1 0 0"/>
+///     <inertial pos="0 0 0" mass="1" diaginertia="1 1 1"/></body></worldbody>
+///     <actuator><motor joint="x"/></actuator></mujoco>"#;
+/// let model = mjcf::parse(xml).unwrap();
+/// let problem = Problem::new(model.into(), 20).with_pin(0, vec![0.0]).with_pin(1, vec![0.0]);
+/// let mut policy = Policy::new(1, 1, &[4], 0).unwrap();
+/// policy.net.params.iter_mut().for_each(|p| *p = 0.0); // u = 0: it stays at rest
+/// let stays = SuccessCriterion { target: vec![0.0], tolerance: vec![1e-12], wrap: vec![false], from: 0.0 };
+/// let run = rollout(&policy, &problem, &stays).unwrap();
+/// assert!(run.success && run.cost == Some(0.0));
+/// ```
+pub fn rollout(
+    policy: &Policy,
+    problem: &Problem,
+    criterion: &SuccessCriterion,
+) -> Result<Rollout, PolicyError> {
+    let model = &*problem.model;
+    let (n, nu, t_max, h) = (problem.nq(), model.nu(), problem.horizon, problem.timestep);
+    if policy.nq != n || policy.nu != nu {
+        return Err(PolicyError::invalid(
+            "policy",
+            format!(
+                "maps nq = {} to nu = {}; the model has nq = {n}, nu = {nu}",
+                policy.nq, policy.nu
+            ),
+        ));
+    }
+    if criterion.target.len() != n || criterion.tolerance.len() != n || criterion.wrap.len() != n {
+        return Err(PolicyError::invalid(
+            "success",
+            format!("target, tolerance and wrap need {n} values"),
+        ));
+    }
+    problem
+        .validate()
+        .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
+    let mut q = problem.initial_trajectory();
+    let mut u = vec![0.0; (t_max - 1) * nu];
+    let mut sim = Simulator::new(model);
+    let mut ws = policy.net.workspace();
+    let (mut x, mut v, mut window) = (vec![0.0; 2 * n], vec![0.0; n], vec![0.0; 3 * n]);
+    let mut diverged = false;
+    for t in 1..t_max {
+        for i in 0..n {
+            v[i] = (q[t * n + i] - q[(t - 1) * n + i]) / h;
+        }
+        let u_t = &mut u[(t - 1) * nu..t * nu];
+        policy.control(&q[t * n..(t + 1) * n], &v, &mut x, &mut ws, u_t);
+        let ok = u_t.iter().all(|c| c.is_finite())
+            && sim
+                .run(
+                    model,
+                    &q[(t - 1) * n..t * n],
+                    &q[t * n..(t + 1) * n],
+                    u_t,
+                    h,
+                    2,
+                    &mut window,
+                )
+                .is_ok()
+            && window[2 * n..].iter().all(|z| z.abs() < 1e6);
+        if !ok {
+            q[(t + 1) * n..].fill(f64::NAN);
+            diverged = true;
+            break;
+        }
+        q[(t + 1) * n..(t + 2) * n].copy_from_slice(&window[2 * n..]);
+    }
+    let cost = if diverged {
+        None
+    } else {
+        let mut plain = problem.clone();
+        plain.control_reference = None;
+        let layout = Layout::new(&plain);
+        let mut eval = Evaluation::default();
+        evaluate_instance(
+            &plain,
+            &layout,
+            &q,
+            &Multipliers::new(&layout, 1.0),
+            None,
+            false,
+            &mut eval,
+            &mut Scratch::new(&plain),
+        );
+        Some(eval.cost)
+    };
+    Ok(Rollout {
+        success: !diverged && criterion.holds(&q, h),
+        q,
+        u,
+        cost,
+    })
+}

@@ -1,0 +1,200 @@
+//! Policies on disk: safetensors (an 8-byte little-endian header length, a JSON header naming
+//! each tensor's dtype, shape and byte range, then the raw little-endian data), readable from
+//! Python with `safetensors.numpy.load_file`.
+//!
+//! Tensors (all F64): `layers.{l}.weight` (out × in), `layers.{l}.bias` (out), `input_mean`,
+//! `input_std` (2·nq), `output_mean`, `output_std` (nu). Metadata: `format = "dircol-policy"`,
+//! `version = "1"`, `activation = "tanh"`, `nq`, `nu`, `inputs = "q,v"`.
+
+use super::mlp::Mlp;
+use super::{Policy, PolicyError};
+use safetensors::tensor::{Dtype, TensorView};
+use safetensors::SafeTensors;
+use std::collections::HashMap;
+use std::path::Path;
+
+const FORMAT: &str = "dircol-policy";
+const VERSION: &str = "1";
+
+fn bytes(values: &[f64]) -> Vec<u8> {
+    values.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+/// The policy as safetensors bytes.
+pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
+    let net = &policy.net;
+    let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
+    let mut at = 0;
+    for (l, w) in net.sizes.windows(2).enumerate() {
+        let (n_in, n_out) = (w[0], w[1]);
+        owned.push((
+            format!("layers.{l}.weight"),
+            vec![n_out, n_in],
+            bytes(&net.params[at..at + n_in * n_out]),
+        ));
+        at += n_in * n_out;
+        owned.push((
+            format!("layers.{l}.bias"),
+            vec![n_out],
+            bytes(&net.params[at..at + n_out]),
+        ));
+        at += n_out;
+    }
+    for (name, v) in [
+        ("input_mean", &net.input_mean),
+        ("input_std", &net.input_std),
+        ("output_mean", &net.output_mean),
+        ("output_std", &net.output_std),
+    ] {
+        owned.push((name.to_string(), vec![v.len()], bytes(v)));
+    }
+    let views = owned
+        .iter()
+        .map(|(name, shape, data)| {
+            TensorView::new(Dtype::F64, shape.clone(), data).map(|view| (name.clone(), view))
+        })
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| PolicyError::Format(e.to_string()))?;
+    let metadata: HashMap<String, String> = [
+        ("format", FORMAT.to_string()),
+        ("version", VERSION.to_string()),
+        ("activation", "tanh".to_string()),
+        ("inputs", "q,v".to_string()),
+        ("nq", policy.nq.to_string()),
+        ("nu", policy.nu.to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect();
+    safetensors::serialize(views, Some(metadata)).map_err(|e| PolicyError::Format(e.to_string()))
+}
+
+fn tensor(st: &SafeTensors<'_>, name: &str, shape: &[usize]) -> Result<Vec<f64>, PolicyError> {
+    let view = st
+        .tensor(name)
+        .map_err(|_| PolicyError::invalid(name, "missing tensor"))?;
+    if view.dtype() != Dtype::F64 {
+        return Err(PolicyError::invalid(
+            name,
+            format!("dtype {:?}, expected F64", view.dtype()),
+        ));
+    }
+    if view.shape() != shape {
+        return Err(PolicyError::invalid(
+            name,
+            format!("shape {:?}, expected {shape:?}", view.shape()),
+        ));
+    }
+    Ok(view
+        .data()
+        .chunks_exact(8)
+        .map(|c| f64::from_le_bytes(c.try_into().expect("chunks of 8 bytes")))
+        .collect())
+}
+
+/// Reads a policy from safetensors bytes; every problem names the tensor or metadata key.
+pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
+    let (_, header) =
+        SafeTensors::read_metadata(data).map_err(|e| PolicyError::Format(e.to_string()))?;
+    let st = SafeTensors::deserialize(data).map_err(|e| PolicyError::Format(e.to_string()))?;
+    let empty = HashMap::new();
+    let meta = header.metadata().as_ref().unwrap_or(&empty);
+    let key = |k: &str| {
+        meta.get(k)
+            .ok_or_else(|| PolicyError::invalid(format!("metadata.{k}"), "missing"))
+    };
+    if key("format")? != FORMAT {
+        return Err(PolicyError::invalid(
+            "metadata.format",
+            format!("is \"{}\", expected \"{FORMAT}\"", key("format")?),
+        ));
+    }
+    if key("version")? != VERSION {
+        return Err(PolicyError::invalid(
+            "metadata.version",
+            format!(
+                "{} is not supported (this build reads {VERSION})",
+                key("version")?
+            ),
+        ));
+    }
+    if key("activation")? != "tanh" {
+        return Err(PolicyError::invalid(
+            "metadata.activation",
+            "only tanh is supported",
+        ));
+    }
+    let count = |k: &str| -> Result<usize, PolicyError> {
+        key(k)?
+            .parse::<usize>()
+            .ok()
+            .filter(|&n| (1..=1 << 16).contains(&n))
+            .ok_or_else(|| PolicyError::invalid(format!("metadata.{k}"), "not a positive count"))
+    };
+    let (nq, nu) = (count("nq")?, count("nu")?);
+    let layers = st
+        .names()
+        .iter()
+        .filter(|n| n.starts_with("layers.") && n.ends_with(".weight"))
+        .count();
+    if layers == 0 {
+        return Err(PolicyError::invalid("layers.0.weight", "missing tensor"));
+    }
+    let mut sizes = vec![2 * nq];
+    let mut params = Vec::new();
+    for l in 0..layers {
+        let name = format!("layers.{l}.weight");
+        let shape = st
+            .tensor(&name)
+            .map_err(|_| PolicyError::invalid(&name, "missing tensor"))?
+            .shape()
+            .to_vec();
+        if shape.len() != 2 || shape[1] != sizes[l] || shape[0] == 0 {
+            return Err(PolicyError::invalid(
+                &name,
+                format!("shape {shape:?}, expected [width, {}]", sizes[l]),
+            ));
+        }
+        params.extend(tensor(&st, &name, &shape)?);
+        params.extend(tensor(&st, &format!("layers.{l}.bias"), &shape[..1])?);
+        sizes.push(shape[0]);
+    }
+    if sizes[layers] != nu {
+        return Err(PolicyError::invalid(
+            format!("layers.{}.weight", layers - 1),
+            format!("has {} outputs, metadata.nu is {nu}", sizes[layers]),
+        ));
+    }
+    let net = Mlp {
+        input_mean: tensor(&st, "input_mean", &[2 * nq])?,
+        input_std: tensor(&st, "input_std", &[2 * nq])?,
+        output_mean: tensor(&st, "output_mean", &[nu])?,
+        output_std: tensor(&st, "output_std", &[nu])?,
+        sizes,
+        params,
+    };
+    net.validate()?;
+    Ok(Policy { net, nq, nu })
+}
+
+/// Writes the policy to `path`.
+pub fn save(policy: &Policy, path: impl AsRef<Path>) -> Result<(), PolicyError> {
+    let path = path.as_ref();
+    std::fs::write(path, to_bytes(policy)?).map_err(|e| PolicyError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}
+
+/// Reads a policy from `path`; errors name the file.
+pub fn load(path: impl AsRef<Path>) -> Result<Policy, PolicyError> {
+    let path = path.as_ref();
+    let data = std::fs::read(path).map_err(|e| PolicyError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    from_bytes(&data).map_err(|e| PolicyError::File {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })
+}

@@ -1,0 +1,468 @@
+//! Training: joint optimization of the policy and N trajectories by alternation, or plain
+//! regression on independently optimized trajectories (the baseline).
+//!
+//! Joint (iteration k = 0, 1, …): (a) solve the N trajectory problems as one batch — at k = 0
+//! plainly, after that with the effort measured from the policy's controls along the previous
+//! trajectories (`h Σ R (u_t − π(x_t))²`, the "stay close to the policy" term, R =
+//! `consistency`), warm-started from the previous trajectories; (b) regress the policy (warm
+//! start, same Adam state) onto the trajectories' (x_t, u_t), with noise injection x_t + ε →
+//! u_t + K_t ε when noise is on. It stops after `iterations` alternations, or earlier once the
+//! policy reproduces the optimized controls (relative mismatch below 1e-3).
+//!
+//! Noise is streamed: every epoch visits each sample once clean and `noise_copies` times with a
+//! fresh ε drawn per visit from the seeded generator, so memory is that of the clean data set
+//! (N·(T−1) samples with their gains) whatever the number of copies.
+
+// Index loops over layer rows and sample coordinates read like the formulas.
+#![allow(clippy::needless_range_loop)]
+
+use super::file::{instance, PolicySpec, Stream};
+use super::gain::feedback_gains;
+use super::mlp::{Adam, Mlp};
+use super::rollout::{rollout, SuccessCriterion};
+use super::{Policy, PolicyError};
+use crate::eval::Evaluator;
+use crate::problem::Problem;
+use crate::solver::{solve_batch, Settings, Solution};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// How the policy is trained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Alternate joint trajectory solves and regression (the lecture's method).
+    Joint,
+    /// Regress once on independently optimized trajectories (same epochs in total).
+    Plain,
+}
+
+/// Options beyond the `[policy]` table.
+#[derive(Clone, Debug)]
+pub struct TrainOptions {
+    pub method: Method,
+    /// Noise copies per sample and epoch (0: no noise injection).
+    pub noise_copies: usize,
+}
+
+/// What the caller hears during training.
+#[derive(Clone, Debug)]
+pub enum Event {
+    /// A trajectory batch solve progressed.
+    Solving {
+        iteration: usize,
+        done: usize,
+        total: usize,
+    },
+    /// An epoch ended with this mean training loss.
+    Epoch {
+        iteration: usize,
+        epoch: usize,
+        loss: f64,
+    },
+    Iteration(IterationRecord),
+}
+
+/// One alternation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IterationRecord {
+    pub iteration: usize,
+    /// Trajectories that converged (only those are regressed on).
+    pub converged: usize,
+    /// Mean trajectory cost (with the joint term when present).
+    pub trajectory_cost: f64,
+    /// Fraction of the optimized trajectories (converged ones) that meet the success criterion.
+    pub trajectory_success: f64,
+    /// Σ|π(x) − u|² / Σ|u|² over the trajectories, before this iteration's regression.
+    pub mismatch_before: f64,
+    /// The same after the regression.
+    pub mismatch_after: f64,
+    /// Mean training loss of the last epoch.
+    pub loss: f64,
+    /// Closed-loop success rate on the validation states.
+    pub validation_success: f64,
+    /// Wall time since training began.
+    pub seconds: f64,
+}
+
+/// The trained policy and its learning curve.
+#[derive(Clone, Debug)]
+pub struct TrainReport {
+    pub policy: Policy,
+    pub iterations: Vec<IterationRecord>,
+    /// Mean training loss per epoch, all iterations in order.
+    pub epoch_losses: Vec<f64>,
+    /// Largest relative stationarity residual of the multiplier fits (gains).
+    pub gain_stationarity: f64,
+    pub seconds: f64,
+}
+
+/// The clean data set: x_t = (q_t, v_t), u_t and K_t of every knot 1..T−1 of every trajectory.
+struct Dataset {
+    nx: usize,
+    nu: usize,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    /// nu × nx per sample, empty without noise.
+    k: Vec<f64>,
+}
+
+impl Dataset {
+    fn len(&self) -> usize {
+        self.u.len() / self.nu
+    }
+}
+
+fn states_and_controls(solution: &Solution, n: usize, nu: usize, h: f64, data: &mut Dataset) {
+    let t_max = solution.q.len() / n - 1;
+    let q = &solution.q;
+    for t in 1..t_max {
+        data.x.extend_from_slice(&q[t * n..(t + 1) * n]);
+        data.x
+            .extend((0..n).map(|i| (q[t * n + i] - q[(t - 1) * n + i]) / h));
+        data.u.extend_from_slice(&solution.u[(t - 1) * nu..t * nu]);
+    }
+}
+
+/// Σ|π(x) − u|² / Σ|u|².
+fn mismatch(policy: &Policy, data: &Dataset) -> f64 {
+    let mut ws = policy.net.workspace();
+    let mut u = vec![0.0; data.nu];
+    let (mut num, mut den) = (0.0, 0.0);
+    for s in 0..data.len() {
+        policy
+            .net
+            .forward(&data.x[s * data.nx..(s + 1) * data.nx], &mut ws, &mut u);
+        for k in 0..data.nu {
+            let target = data.u[s * data.nu + k];
+            num += (u[k] - target).powi(2);
+            den += target * target;
+        }
+    }
+    num / den.max(1e-300)
+}
+
+/// Sets the input and output normalization from the data (mean, std with a floor).
+fn normalize(net: &mut Mlp, data: &Dataset) {
+    let stats = |values: &[f64], width: usize, j: usize| {
+        let count = values.len() / width;
+        let mean = (0..count).map(|s| values[s * width + j]).sum::<f64>() / count as f64;
+        let var = (0..count)
+            .map(|s| (values[s * width + j] - mean).powi(2))
+            .sum::<f64>()
+            / count as f64;
+        (mean, var.sqrt().max(1e-6))
+    };
+    for j in 0..data.nx {
+        (net.input_mean[j], net.input_std[j]) = stats(&data.x, data.nx, j);
+    }
+    for k in 0..data.nu {
+        (net.output_mean[k], net.output_std[k]) = stats(&data.u, data.nu, k);
+    }
+}
+
+/// A standard normal draw (Box-Muller).
+fn normal(rng: &mut ChaCha8Rng) -> f64 {
+    let u1: f64 = 1.0 - rng.random::<f64>();
+    let u2: f64 = rng.random::<f64>();
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}
+
+/// Samples per parallel slice of a minibatch gradient.
+const GRADIENT_SLICE: usize = 64;
+
+/// One epoch of minibatch Adam; returns the mean loss over the visits.
+#[allow(clippy::too_many_arguments)]
+fn epoch(
+    net: &mut Mlp,
+    adam: &mut Adam,
+    data: &Dataset,
+    noise: &[f64],
+    copies: usize,
+    batch: usize,
+    rng: &mut ChaCha8Rng,
+    order: &mut Vec<usize>,
+) -> f64 {
+    let (nx, nu) = (data.nx, data.nu);
+    let passes = 1 + if data.k.is_empty() { 0 } else { copies };
+    let mut total = 0.0;
+    let mut visits = 0usize;
+    // Noisy inputs and targets of one minibatch: batch-sized buffers, refilled per batch.
+    let mut xb = vec![0.0; batch * nx];
+    let mut ub = vec![0.0; batch * nu];
+    let mut eps = vec![0.0; nx];
+    let mut grad = vec![0.0; net.params.len()];
+    for pass in 0..passes {
+        order.clear();
+        order.extend(0..data.len());
+        for i in (1..order.len()).rev() {
+            let j = rng.random_range(0..=i);
+            order.swap(i, j);
+        }
+        for chunk in order.chunks(batch) {
+            for (b, &s) in chunk.iter().enumerate() {
+                let (x, u) = (&mut xb[b * nx..(b + 1) * nx], &mut ub[b * nu..(b + 1) * nu]);
+                x.copy_from_slice(&data.x[s * nx..(s + 1) * nx]);
+                u.copy_from_slice(&data.u[s * nu..(s + 1) * nu]);
+                if pass > 0 {
+                    for (e, sd) in eps.iter_mut().zip(noise) {
+                        *e = sd * normal(rng);
+                    }
+                    let k = &data.k[s * nu * nx..(s + 1) * nu * nx];
+                    for j in 0..nx {
+                        x[j] += eps[j];
+                    }
+                    for c in 0..nu {
+                        u[c] += (0..nx).map(|j| k[c * nx + j] * eps[j]).sum::<f64>();
+                    }
+                }
+            }
+            let weight = 1.0 / chunk.len() as f64;
+            let shared: &Mlp = net;
+            // Fixed slices of the minibatch, summed in order: the same gradient bit for bit
+            // whatever the thread count or scheduling.
+            let parts: Vec<(Vec<f64>, f64)> = (0..chunk.len())
+                .collect::<Vec<_>>()
+                .par_chunks(GRADIENT_SLICE)
+                .map(|slice| {
+                    let mut g = vec![0.0; shared.params.len()];
+                    let mut ws = shared.workspace();
+                    let mut l = 0.0;
+                    for &b in slice {
+                        l += shared.accumulate_gradient(
+                            &xb[b * nx..(b + 1) * nx],
+                            &ub[b * nu..(b + 1) * nu],
+                            weight,
+                            &mut ws,
+                            &mut g,
+                        );
+                    }
+                    (g, l)
+                })
+                .collect();
+            grad.fill(0.0);
+            let mut loss = 0.0;
+            for (g, l) in &parts {
+                grad.iter_mut().zip(g).for_each(|(a, b)| *a += b);
+                loss += l;
+            }
+            adam.step(&mut net.params, &grad);
+            total += loss * chunk.len() as f64;
+            visits += chunk.len();
+        }
+    }
+    total / visits.max(1) as f64
+}
+
+/// The task solved from the centre of the initial-state box (with a larger iteration budget):
+/// the initial guess of every training trajectory, which are then a warm start away (from the
+/// file's straight-line guess a swing-up takes thousands of Gauss-Newton iterations).
+fn seed_trajectory(
+    base: &Problem,
+    solver: &Settings,
+    spec: &PolicySpec,
+    evaluator: &dyn Evaluator,
+) -> Result<Vec<f64>, PolicyError> {
+    let s = &spec.initial_state;
+    let mid = |lo: &[f64], hi: &[f64]| -> Vec<f64> {
+        lo.iter().zip(hi).map(|(a, b)| 0.5 * (a + b)).collect()
+    };
+    let centre = instance(base, &mid(&s.q_low, &s.q_high), &mid(&s.v_low, &s.v_high));
+    let settings = Settings {
+        max_iterations: solver.max_iterations.max(SEED_ITERATIONS),
+        ..solver.clone()
+    };
+    let solution = solve_batch(std::slice::from_ref(&centre), &settings, evaluator, None)
+        .pop()
+        .expect("one problem gives one solution");
+    if !solution.converged {
+        return Err(PolicyError::Numerical(format!(
+            "the task from the centre of the initial-state box did not converge ({}) in {} \
+             iterations; give the problem file an initial_guess",
+            solution.status.as_str(),
+            solution.iterations
+        )));
+    }
+    Ok(solution.q)
+}
+
+/// Iteration budget of the seed solve.
+const SEED_ITERATIONS: usize = 10_000;
+
+/// Trains a policy for `base` (the task from one initial state) as the `[policy]` table says.
+/// Deterministic for a given spec and seed, whatever the thread count (gradient slices are
+/// summed in a fixed order).
+pub fn train(
+    base: &Problem,
+    solver: &Settings,
+    spec: &PolicySpec,
+    options: &TrainOptions,
+    evaluator: &dyn Evaluator,
+    on_event: &(dyn Fn(Event) + Sync),
+) -> Result<TrainReport, PolicyError> {
+    let start = Instant::now();
+    let (n, nu, h) = (base.nq(), base.model.nu(), base.timestep);
+    spec.validate(n)?;
+    base.validate()
+        .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
+    let criterion: SuccessCriterion = spec.criterion(n)?;
+    let noisy = options.noise_copies > 0;
+    if noisy && spec.noise.len() != 2 * n {
+        return Err(PolicyError::invalid(
+            "policy.noise",
+            format!("noise injection needs {} standard deviations", 2 * n),
+        ));
+    }
+    let seed_guess = seed_trajectory(base, solver, spec, evaluator)?;
+    let problems: Vec<Problem> = spec
+        .initial_states(spec.trajectories, spec.seed, Stream::Training)
+        .iter()
+        .map(|(q, v)| {
+            let mut p = instance(base, q, v);
+            if p.initial_guess.is_none() {
+                p.initial_guess = Some(seed_guess.clone());
+            }
+            p
+        })
+        .collect();
+    let validation: Vec<Problem> = spec
+        .initial_states(spec.validation_states, spec.seed, Stream::Validation)
+        .iter()
+        .map(|(q, v)| instance(base, q, v))
+        .collect();
+    let consistency = spec.consistency.map(|c| vec![c; nu]);
+    let mut policy = Policy::new(n, nu, &spec.hidden, spec.seed)?;
+    let mut adam = Adam::new(policy.net.params.len(), spec.learning_rate);
+    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_add(0x5eed));
+    let mut order = Vec::new();
+    let (iterations, epochs) = match options.method {
+        Method::Joint => (spec.iterations, spec.epochs),
+        Method::Plain => (1, spec.iterations * spec.epochs),
+    };
+    let mut current: Vec<Problem> = problems.clone();
+    let mut solutions: Vec<Solution> = Vec::new();
+    let mut records = Vec::new();
+    let mut epoch_losses = Vec::new();
+    let mut gain_stationarity = 0.0f64;
+    for it in 0..iterations {
+        if it > 0 {
+            // The joint term: effort measured from the policy along the current trajectories.
+            current = problems
+                .iter()
+                .zip(&solutions)
+                .map(|(p, s)| {
+                    let mut p = p.clone();
+                    if s.converged {
+                        p.control_reference = Some(policy.controls_along(&s.q, h));
+                        p.initial_guess = Some(s.q.clone());
+                    } else {
+                        p.control_reference =
+                            Some(policy.controls_along(&p.initial_trajectory(), h));
+                    }
+                    if let Some(r) = &consistency {
+                        p.effort = r.clone();
+                    }
+                    p
+                })
+                .collect();
+        }
+        let report = |done: usize, total: usize| {
+            on_event(Event::Solving {
+                iteration: it,
+                done,
+                total,
+            })
+        };
+        solutions = solve_batch(&current, solver, evaluator, Some(&report));
+        let converged: Vec<usize> = (0..solutions.len())
+            .filter(|&i| solutions[i].converged)
+            .collect();
+        if converged.is_empty() {
+            return Err(PolicyError::Numerical(format!(
+                "iteration {it}: no trajectory converged"
+            )));
+        }
+        let mut data = Dataset {
+            nx: 2 * n,
+            nu,
+            x: Vec::new(),
+            u: Vec::new(),
+            k: Vec::new(),
+        };
+        for &i in &converged {
+            states_and_controls(&solutions[i], n, nu, h, &mut data);
+        }
+        if noisy {
+            let gains = converged
+                .par_iter()
+                .map(|&i| feedback_gains(&current[i], &solutions[i].q))
+                .collect::<Result<Vec<_>, _>>()?;
+            for g in gains {
+                gain_stationarity = gain_stationarity.max(g.stationarity);
+                data.k.extend_from_slice(&g.values);
+            }
+        }
+        if it == 0 {
+            normalize(&mut policy.net, &data);
+        }
+        let mismatch_before = if it == 0 {
+            f64::NAN
+        } else {
+            mismatch(&policy, &data)
+        };
+        let mut loss = f64::NAN;
+        for e in 0..epochs {
+            loss = epoch(
+                &mut policy.net,
+                &mut adam,
+                &data,
+                &spec.noise,
+                options.noise_copies,
+                spec.batch_size,
+                &mut rng,
+                &mut order,
+            );
+            epoch_losses.push(loss);
+            on_event(Event::Epoch {
+                iteration: it,
+                epoch: e,
+                loss,
+            });
+        }
+        let mismatch_after = mismatch(&policy, &data);
+        let successes = validation
+            .par_iter()
+            .map(|p| rollout(&policy, p, &criterion).map(|r| r.success))
+            .collect::<Result<Vec<_>, _>>()?;
+        let record = IterationRecord {
+            iteration: it,
+            converged: converged.len(),
+            trajectory_cost: converged.iter().map(|&i| solutions[i].cost).sum::<f64>()
+                / converged.len() as f64,
+            trajectory_success: converged
+                .iter()
+                .filter(|&&i| criterion.holds(&solutions[i].q, h))
+                .count() as f64
+                / converged.len() as f64,
+            mismatch_before,
+            mismatch_after,
+            loss,
+            validation_success: successes.iter().filter(|&&s| s).count() as f64
+                / successes.len() as f64,
+            seconds: start.elapsed().as_secs_f64(),
+        };
+        on_event(Event::Iteration(record.clone()));
+        records.push(record);
+        if it > 0 && mismatch_before < 1e-3 {
+            break;
+        }
+    }
+    Ok(TrainReport {
+        policy,
+        iterations: records,
+        epoch_losses,
+        gain_stationarity,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
