@@ -114,38 +114,6 @@ pub fn has_contact_table(text: &str) -> bool {
     toml::from_str::<Probe>(text).is_ok_and(|p| p.contact.is_some())
 }
 
-/// The text with every line of the `[contact]` table (and its sub-tables) blanked.
-fn without_contact_table(text: &str) -> String {
-    let mut inside = false;
-    let mut out = String::with_capacity(text.len());
-    for line in text.split_inclusive('\n') {
-        let trimmed = line.trim_start();
-        if trimmed.starts_with('[') {
-            let header = trimmed.trim_start_matches('[').trim_start();
-            inside = header.starts_with("contact]")
-                || header.starts_with("contact.")
-                || header.starts_with("contact ");
-        }
-        if inside {
-            if line.ends_with('\n') {
-                out.push('\n');
-            }
-        } else {
-            out.push_str(line);
-        }
-    }
-    out
-}
-
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (
-        before.matches('\n').count() + 1,
-        before[line_start..].chars().count() + 1,
-    )
-}
-
 /// Reads a contact problem file from its text; `path` names it in messages and resolves the
 /// model path.
 pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<ContactFile, ContactFileError> {
@@ -165,10 +133,10 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<ContactFile, Conta
         name: problem_name,
         problems,
         ..
-    } = file::parse_as(&without_contact_table(text), path)?;
+    } = file::parse_as(&file::without_table(text, "contact"), path)?;
     let outer: Outer = toml::from_str(text).map_err(|e| {
         contact_error(
-            e.span().map(|s| line_column(text, s.start)),
+            e.span().map(|s| file::line_column(text, s.start).into()),
             format!("contact: {}", e.message()),
         )
     })?;
@@ -300,7 +268,7 @@ mod tests {
         let text =
             "a = 1\n[contact]\nsites = []\n[[contact.stages]]\nphysics = 1\n[pins.s]\nq = 1\n";
         assert_eq!(
-            without_contact_table(text),
+            file::without_table(text, "contact"),
             "a = 1\n\n\n\n\n[pins.s]\nq = 1\n"
         );
         assert!(has_contact_table(text));

@@ -185,38 +185,6 @@ pub enum RobustFileError {
     },
 }
 
-/// The text with every line of the `[robust]` table (and its sub-tables) blanked.
-fn without_robust_table(text: &str) -> String {
-    let mut inside = false;
-    let mut out = String::with_capacity(text.len());
-    for line in text.split_inclusive('\n') {
-        let trimmed = line.trim_start();
-        if trimmed.starts_with('[') {
-            let header = trimmed.trim_start_matches('[').trim_start();
-            inside = header.starts_with("robust]")
-                || header.starts_with("robust.")
-                || header.starts_with("robust ");
-        }
-        if inside {
-            if line.ends_with('\n') {
-                out.push('\n');
-            }
-        } else {
-            out.push_str(line);
-        }
-    }
-    out
-}
-
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (
-        before.matches('\n').count() + 1,
-        before[line_start..].chars().count() + 1,
-    )
-}
-
 /// Reads a robust problem file from text (`name` is used in messages; relative model paths
 /// resolve against `base_dir`).
 pub fn parse(
@@ -230,7 +198,7 @@ pub fn parse(
     }
     let outer: Outer = toml::from_str(text).map_err(|e| RobustFileError::Robust {
         file: name.to_string(),
-        location: e.span().map(|s| line_column(text, s.start)),
+        location: e.span().map(|s| file::line_column(text, s.start).into()),
         message: e.message().to_string(),
     })?;
     let robust = outer.robust.ok_or_else(|| RobustFileError::Robust {
@@ -245,7 +213,7 @@ pub fn parse(
             location: None,
             message,
         })?;
-    let problem = file::parse(&without_robust_table(text), base_dir)
+    let problem = file::parse(&file::without_table(text, "robust"), base_dir)
         .map_err(|e| RobustFileError::Problem(e.to_string().replacen("<problem>", name, 1)))?;
     if problem.problems.len() != 1 {
         return Err(RobustFileError::Robust {
@@ -287,7 +255,7 @@ mod tests {
     #[test]
     fn the_robust_table_is_blanked_keeping_lines() {
         let text = "a = 1\n[robust]\nseed = 3\n[pins.start]\nknots = [0]\n";
-        let out = without_robust_table(text);
+        let out = file::without_table(text, "robust");
         assert_eq!(out, "a = 1\n\n\n[pins.start]\nknots = [0]\n");
     }
 

@@ -311,42 +311,6 @@ impl PolicyFile {
     }
 }
 
-/// The text with every line of the `[policy]` table (and its sub-tables) blanked.
-pub fn without_policy_table(text: &str) -> String {
-    let mut inside = false;
-    let mut out = String::with_capacity(text.len());
-    for line in text.split_inclusive('\n') {
-        let trimmed = line.trim_start();
-        if trimmed.starts_with('[') {
-            let header = trimmed.trim_start_matches('[').trim_start();
-            inside = header.starts_with("policy]")
-                || header.starts_with("policy.")
-                || header.starts_with("policy ");
-        }
-        if inside {
-            if line.ends_with('\n') {
-                out.push('\n');
-            }
-        } else {
-            out.push_str(line);
-        }
-    }
-    out
-}
-
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let mut offset = offset.min(text.len());
-    while !text.is_char_boundary(offset) {
-        offset -= 1;
-    }
-    let before = &text[..offset];
-    let line_start = before.rfind('\n').map_or(0, |i| i + 1);
-    (
-        before.matches('\n').count() + 1,
-        before[line_start..].chars().count() + 1,
-    )
-}
-
 /// Reads a policy problem file from `text` as if it were at `path` (models resolve against
 /// its folder; errors name it as `file:line:column: field: message`).
 pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, PolicyError> {
@@ -359,7 +323,7 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
     let located = |e: toml::de::Error| {
         let at = e
             .span()
-            .map(|s| line_column(text, s.start))
+            .map(|s| file::line_column(text, s.start).into())
             .map(|(l, c)| format!(":{l}:{c}"))
             .unwrap_or_default();
         PolicyError::File {
@@ -372,11 +336,12 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
         path: name.clone(),
         message: "no [policy] table (trajectories, initial_state, success, ...)".into(),
     })?;
-    let problem =
-        file::parse_as(&without_policy_table(text), path).map_err(|e| PolicyError::File {
+    let problem = file::parse_as(&file::without_table(text, "policy"), path).map_err(|e| {
+        PolicyError::File {
             path: name.clone(),
             message: e.to_string(),
-        })?;
+        }
+    })?;
     if problem.problems.len() != 1 {
         return Err(PolicyError::File {
             path: name.clone(),
@@ -413,7 +378,7 @@ mod tests {
     fn the_policy_table_is_blanked_keeping_lines() {
         let text =
             "a = 1\n[policy]\nseed = 3\n[policy.success]\nfrom = 1\n[pins.start]\nknots = [0]\n";
-        let out = without_policy_table(text);
+        let out = file::without_table(text, "policy");
         assert_eq!(out, "a = 1\n\n\n\n\n[pins.start]\nknots = [0]\n");
     }
 

@@ -125,6 +125,12 @@ pub struct Location {
     pub column: usize,
 }
 
+impl From<Location> for (usize, usize) {
+    fn from(l: Location) -> Self {
+        (l.line, l.column)
+    }
+}
+
 impl fmt::Display for Location {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}:{}", self.line, self.column)
@@ -226,7 +232,34 @@ struct Document<'a> {
     root: Spanned<DeTable<'a>>,
 }
 
-fn line_column(text: &str, offset: usize) -> Location {
+/// The text with every line of the table `[name]` (and its sub-tables `[name.…]`) blanked, so
+/// that a command with its own table (`[robust]`, `[contact]`, `[policy]`) can hand the rest to
+/// [`parse`], which refuses unknown keys. Line numbers are kept, so messages still point at the
+/// user's lines.
+pub fn without_table(text: &str, name: &str) -> String {
+    let mut inside = false;
+    let mut out = String::with_capacity(text.len());
+    for line in text.split_inclusive('\n') {
+        let trimmed = line.trim_start();
+        if trimmed.starts_with('[') {
+            let header = trimmed.trim_start_matches('[').trim_start();
+            inside = header
+                .strip_prefix(name)
+                .is_some_and(|rest| rest.starts_with([']', '.', ' ']));
+        }
+        if inside {
+            if line.ends_with('\n') {
+                out.push('\n');
+            }
+        } else {
+            out.push_str(line);
+        }
+    }
+    out
+}
+
+/// Line and column (1-based, in characters) of byte `offset` in `text`.
+pub fn line_column(text: &str, offset: usize) -> Location {
     let mut offset = offset.min(text.len());
     while !text.is_char_boundary(offset) {
         offset -= 1;

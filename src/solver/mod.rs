@@ -284,6 +284,42 @@ impl Instance {
         self.phase = Phase::Evaluate;
     }
 
+    /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
+    /// definite), then solves for the step `δ = −(H + shift)⁻¹ g` and forms `H δ`. Returns false
+    /// (and finishes the instance) when no damping makes it factor.
+    fn damped_step(&mut self, floor: f64) -> bool {
+        loop {
+            match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
+                Ok(()) => break,
+                Err(FactorError::NonFinite { .. }) => {
+                    self.finish(Status::NonFinite);
+                    return false;
+                }
+                Err(FactorError::NotPositiveDefinite { .. }) => {
+                    self.mu *= 10.0;
+                    for s in self.shift.iter_mut() {
+                        *s = (*s * 10.0).max(floor);
+                    }
+                    if self.mu > 1e20 {
+                        self.finish(Status::Stalled);
+                        return false;
+                    }
+                }
+            }
+        }
+        let n = self.layout.variables();
+        self.step[..n]
+            .iter_mut()
+            .zip(&self.bands.gradient)
+            .for_each(|(s, g)| *s = -g);
+        self.step[n..].fill(0.0);
+        self.bands.hessian.solve_in_place(&mut self.step);
+        self.bands
+            .hessian
+            .multiply_into(&self.step, &mut self.hstep);
+        true
+    }
+
     /// After a bands evaluation (or a rejected step): compute the next step, or move the
     /// multipliers, or stop.
     fn plan_step(&mut self, settings: &Settings) {
@@ -300,7 +336,6 @@ impl Instance {
             self.plan_sqp_step(settings);
             return;
         }
-        let n = self.layout.variables();
         // Marquardt scaling with a floor, so flat directions still get damped.
         let h = &self.bands.hessian;
         let bs = h.block_size();
@@ -312,34 +347,9 @@ impl Instance {
         for row in 0..self.layout.paired_variables() {
             self.shift[row] = self.mu * diag(row).max(floor).max(1e-300);
         }
-        loop {
-            match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
-                Ok(()) => break,
-                Err(FactorError::NonFinite { .. }) => {
-                    self.finish(Status::NonFinite);
-                    return;
-                }
-                Err(FactorError::NotPositiveDefinite { .. }) => {
-                    self.mu *= 10.0;
-                    for s in self.shift.iter_mut() {
-                        *s = (*s * 10.0).max(floor);
-                    }
-                    if self.mu > 1e20 {
-                        self.finish(Status::Stalled);
-                        return;
-                    }
-                }
-            }
+        if !self.damped_step(floor) {
+            return;
         }
-        self.step[..n]
-            .iter_mut()
-            .zip(&self.bands.gradient)
-            .for_each(|(s, g)| *s = -g);
-        self.step[n..].fill(0.0);
-        self.bands.hessian.solve_in_place(&mut self.step);
-        self.bands
-            .hessian
-            .multiply_into(&self.step, &mut self.hstep);
         let g_step: f64 = self
             .bands
             .gradient

@@ -24,7 +24,6 @@
 //! threshold of the ℓ1 penalty, N&W Thm 17.3).
 
 use super::{Instance, Phase, Settings};
-use crate::linalg::FactorError;
 use crate::solver::Status;
 
 /// The regularization ρ of the KKT system's multiplier block.
@@ -137,34 +136,9 @@ impl Instance {
         for row in 0..layout.paired_variables() {
             self.shift[row] = self.mu * lagrangian_diag(row).max(floor).max(1e-300);
         }
-        loop {
-            match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
-                Ok(()) => break,
-                Err(FactorError::NonFinite { .. }) => {
-                    self.finish(Status::NonFinite);
-                    return;
-                }
-                Err(FactorError::NotPositiveDefinite { .. }) => {
-                    self.mu *= 10.0;
-                    for s in self.shift.iter_mut() {
-                        *s = (*s * 10.0).max(floor);
-                    }
-                    if self.mu > 1e20 {
-                        self.finish(Status::Stalled);
-                        return;
-                    }
-                }
-            }
+        if !self.damped_step(floor) {
+            return;
         }
-        self.step[..n]
-            .iter_mut()
-            .zip(&self.bands.gradient)
-            .for_each(|(s, g)| *s = -g);
-        self.step[n..].fill(0.0);
-        self.bands.hessian.solve_in_place(&mut self.step);
-        self.bands
-            .hessian
-            .multiply_into(&self.step, &mut self.hstep);
 
         // C δ, λ⁺ and the pieces of the predicted decrease.
         let sqp = &mut self.sqp;
