@@ -44,6 +44,8 @@
 //! theorem — which `tests/contact.rs` checks along with the Jacobian itself against finite
 //! differences.
 
+use crate::dynamics::simulate::cholesky_solve;
+
 /// Dense Cholesky factor of a small SPD matrix (row-major `n × n`); `None` if not SPD.
 #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN pivots
 pub(crate) fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
@@ -65,24 +67,6 @@ pub(crate) fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
         }
     }
     Some(l)
-}
-
-/// Solves `L Lᵀ x = b` in place.
-pub(crate) fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
 }
 
 /// Why the inner solve failed: only non-finite or degenerate input (a zero effort weight, zero

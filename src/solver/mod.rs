@@ -425,25 +425,35 @@ impl Instance {
         let gain = actual / self.predicted;
         if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > 1e-4 {
             std::mem::swap(&mut self.q, &mut self.trial);
-            let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
-            self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
-            self.nu = 2.0;
-            self.phase = Phase::Evaluate;
+            self.accepted(gain, settings);
         } else {
-            self.mu *= self.nu;
-            self.nu *= 2.0;
-            if self.mu > 1e16 {
-                // No descent even for tiny steps: as good as it gets at this tolerance.
-                let feasible = self.eval.violation <= settings.constraint_tolerance;
-                self.finish(if feasible {
-                    Status::Converged
-                } else {
-                    Status::Stalled
-                });
-                return;
-            }
-            self.phase = Phase::Step;
+            self.rejected(settings);
         }
+    }
+
+    /// An accepted step: μ shrinks by Nielsen's rule, the next point needs bands.
+    fn accepted(&mut self, gain: f64, settings: &Settings) {
+        let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
+        self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
+        self.nu = 2.0;
+        self.phase = Phase::Evaluate;
+    }
+
+    /// A rejected step: μ grows (ν doubling), and the same bands give a shorter step.
+    fn rejected(&mut self, settings: &Settings) {
+        self.mu *= self.nu;
+        self.nu *= 2.0;
+        if self.mu > 1e16 {
+            // No descent even for tiny steps: as good as it gets at this tolerance.
+            let feasible = self.eval.violation <= settings.constraint_tolerance;
+            self.finish(if feasible {
+                Status::Converged
+            } else {
+                Status::Stalled
+            });
+            return;
+        }
+        self.phase = Phase::Step;
     }
 
     fn into_solution(self) -> Solution {

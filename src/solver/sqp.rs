@@ -331,23 +331,9 @@ impl Instance {
             {
                 full[..n_eq].copy_from_slice(next);
             }
-            let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
-            self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
-            self.nu = 2.0;
-            self.phase = Phase::Evaluate;
+            self.accepted(gain, settings);
         } else {
-            self.mu *= self.nu;
-            self.nu *= 2.0;
-            if self.mu > 1e16 {
-                let feasible = self.eval.violation <= settings.constraint_tolerance;
-                self.finish(if feasible {
-                    Status::Converged
-                } else {
-                    Status::Stalled
-                });
-                return;
-            }
-            self.phase = Phase::Step;
+            self.rejected(settings);
         }
     }
 }
