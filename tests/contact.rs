@@ -211,8 +211,9 @@ fn inner_solve_keeps_forces_in_the_cone_and_off_inactive_sites() {
 }
 
 /// The shipped example meets the figures (about 10–25 s in release on 2 cores), with
-/// the torso origin above 0.9 m, no site sunk more than 1 cm into the floor, and a gait: each
-/// foot carries load in several separate stance phases, alternating with the other foot.
+/// the torso origin above 0.9 m, no site sunk more than 1 cm into the floor, at rest at the
+/// end, and a gait: each foot carries load in several separate stance phases, alternating with
+/// the other foot.
 #[test]
 fn walker_example_walks_with_consistent_contacts() {
     let cp = walker();
@@ -229,6 +230,13 @@ fn walker_example_walks_with_consistent_contacts() {
         f.max_penetration < 0.01,
         "a site {} m below ground",
         f.max_penetration
+    );
+    // "End at rest" (also one of `misses`): the torso and every hinge still at the last knot.
+    assert!(
+        f.final_root_speed <= 0.05 && f.final_max_angular_speed <= 0.1,
+        "not at rest: torso {} m/s, max hinge {} rad/s",
+        f.final_root_speed,
+        f.final_max_angular_speed
     );
     // Per foot (sites 0, 1: right; 2, 3: left), loaded when either site is; count the stance
     // phases that start after the initial double support.

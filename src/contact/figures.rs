@@ -3,6 +3,7 @@
 
 use super::{ContactProblem, ContactSolution};
 use crate::dynamics::kinematics::{forward_kinematics, Workspace};
+use crate::model::JointKind;
 
 /// Thresholds: a site "carries" load above `loaded_force`; "inactive" below `inactive_activity`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,9 +43,20 @@ pub struct Figures {
     /// Deepest site below the ground plane over every site and knot, loaded or not (m; 0 when
     /// none penetrates). Reported so an unloaded foot sunk into the floor cannot hide.
     pub max_penetration: f64,
+    /// "End at rest": the root body origin's linear speed |p_T − p_{T−1}|/h at the last knot
+    /// (m/s).
+    pub final_root_speed: f64,
+    /// "End at rest": max |q_T,i − q_{T−1},i|/h over the hinge coordinates at the last knot
+    /// (torso pitch and every joint, rad/s).
+    pub final_max_angular_speed: f64,
     /// Per site, one character per knot 1..T−1: '#' loaded (|f| > 5 N), '.' not.
     pub schedule: Vec<String>,
 }
+
+/// The "end at rest" thresholds `misses` applies: root linear speed (m/s) and hinge speed
+/// (rad/s) at the last knot.
+pub const REST_LINEAR_SPEED: f64 = 0.05;
+pub const REST_ANGULAR_SPEED: f64 = 0.1;
 
 impl Figures {
     pub fn of(cp: &ContactProblem, sol: &ContactSolution, th: Thresholds) -> Figures {
@@ -60,6 +72,21 @@ impl Figures {
             min_root_height = min_root_height.min(ws.body_position(0).z);
         }
         let advance = ws.body_position(0).x - x0;
+        let h = cp.problem.timestep;
+        let p_end = ws.body_position(0);
+        let (q_prev, q_end) = (
+            &sol.q[(big_t - 1) * nq..big_t * nq],
+            &sol.q[big_t * nq..(big_t + 1) * nq],
+        );
+        forward_kinematics(model, &mut ws, q_prev);
+        let final_root_speed = (p_end - ws.body_position(0)).length() / h;
+        let final_max_angular_speed = model
+            .joints
+            .iter()
+            .enumerate()
+            .filter(|(_, j)| j.kind == JointKind::Hinge)
+            .map(|(i, _)| ((q_end[i] - q_prev[i]) / h).abs())
+            .fold(0.0, f64::max);
         let mu = cp.contact.friction;
         let mut f = Figures {
             advance,
@@ -71,6 +98,8 @@ impl Figures {
             max_cone_violation: f64::NEG_INFINITY,
             min_root_height,
             max_penetration: sol.distance.iter().fold(0.0, |m, &d| m.max(-d)),
+            final_root_speed,
+            final_max_angular_speed,
             schedule: vec![String::new(); kk],
         };
         for t in 1..big_t {
@@ -95,8 +124,8 @@ impl Figures {
         f
     }
 
-    /// Lines of the issue's targets that these figures miss (empty: all met). `advance` is the
-    /// required advance in metres.
+    /// Lines of the issue's targets that these figures miss (empty: all met), "end at rest"
+    /// included. `advance` is the required advance in metres.
     pub fn misses(&self, advance: f64) -> Vec<String> {
         let mut out = Vec::new();
         if self.advance < advance {
@@ -131,6 +160,19 @@ impl Figures {
             out.push(format!(
                 "a force leaves the friction cone by {:.3e} N",
                 self.max_cone_violation
+            ));
+        }
+        if self.final_root_speed > REST_LINEAR_SPEED {
+            out.push(format!(
+                "not at rest: torso moves {:.4} m/s at the last knot (> {REST_LINEAR_SPEED} m/s)",
+                self.final_root_speed
+            ));
+        }
+        if self.final_max_angular_speed > REST_ANGULAR_SPEED {
+            out.push(format!(
+                "not at rest: a hinge turns {:.4} rad/s at the last knot \
+                 (> {REST_ANGULAR_SPEED} rad/s)",
+                self.final_max_angular_speed
             ));
         }
         out

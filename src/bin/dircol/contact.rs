@@ -111,6 +111,10 @@ fn summary(
             f.min_root_height,
             1e3 * f.max_penetration
         );
+        out += &format!(
+            "  final speed  torso {:.4} m/s, max hinge {:.4} rad/s (last knot)\n",
+            f.final_root_speed, f.final_max_angular_speed
+        );
         out += "  schedule     (# = carries > 5 N, knots 1..T−1)\n";
         for (k, &site) in p.contact.sites.iter().enumerate() {
             out += &format!(
@@ -186,6 +190,8 @@ fn result_json(
                     "max_cone_violation": f.max_cone_violation,
                     "min_root_height": f.min_root_height,
                     "max_penetration": f.max_penetration,
+                    "final_root_speed": f.final_root_speed,
+                    "final_max_angular_speed": f.final_max_angular_speed,
                     "schedule": f.schedule,
                 },
             })
