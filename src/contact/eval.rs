@@ -28,6 +28,7 @@ use super::{ContactProblem, Stage};
 use crate::dynamics::derivatives::{inverse_dynamics_derivatives, Derivatives};
 use crate::dynamics::kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
 use crate::dynamics::rnea::inverse_dynamics;
+use crate::eval::cpu::collocation_jacobian;
 
 /// Where each variable lives in x (and in the block-tridiagonal matrix).
 #[derive(Clone, Copy, Debug)]
@@ -329,18 +330,7 @@ pub fn dynamics_knot(
     let nx = 3 * nv + kk;
     let d = &scratch.deriv;
     let mut g = vec![0.0; m * nx];
-    for j in 0..nv {
-        for i in 0..nv {
-            let (dq, dv, mm) = (
-                d.dtau_dq[j * nv + i],
-                d.dtau_dv[j * nv + i],
-                d.mass_matrix[j * nv + i],
-            );
-            g[j * nx + i] = -dv / h + mm / (h * h);
-            g[j * nx + nv + i] = dq + dv / h - 2.0 * mm / (h * h);
-            g[j * nx + 2 * nv + i] = mm / (h * h);
-        }
-    }
+    collocation_jacobian(d, h, nx, &mut g);
     // − ∂(Jᵀ f)/∂q_t and dA_Fᵀ ρ.
     let mut dmat = vec![0.0; ncol * nx];
     for (k, &site) in spec.sites.iter().enumerate() {

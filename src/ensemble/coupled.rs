@@ -85,33 +85,27 @@ impl Shape {
         let model = &p.model;
         let s = rp.models.len().max(1) as f64;
         let mut rows = Vec::new();
-        for target in &p.configuration_targets {
-            for (joint, (&w, &goal)) in target.weights.iter().zip(&target.target).enumerate() {
-                if w > 0.0 {
-                    let kind = TaskKind::Configuration {
-                        joint,
-                        target: goal,
-                    };
-                    rows.push(TaskRow {
-                        knot: target.knot,
-                        kind,
-                        scale: (w / s).sqrt(),
-                    });
-                }
-            }
-        }
-        for target in &p.velocity_targets {
-            for (joint, (&w, &goal)) in target.weights.iter().zip(&target.target).enumerate() {
-                if w > 0.0 {
-                    let kind = TaskKind::Velocity {
-                        joint,
-                        target: goal,
-                    };
-                    rows.push(TaskRow {
-                        knot: target.knot,
-                        kind,
-                        scale: (w / s).sqrt(),
-                    });
+        // One row per weighted coordinate of the configuration and velocity targets.
+        type Kind = fn(usize, f64) -> TaskKind;
+        let state_targets: [(&[crate::problem::StateTarget], Kind); 2] = [
+            (&p.configuration_targets, |joint, target| {
+                TaskKind::Configuration { joint, target }
+            }),
+            (&p.velocity_targets, |joint, target| TaskKind::Velocity {
+                joint,
+                target,
+            }),
+        ];
+        for (targets, kind) in state_targets {
+            for target in targets {
+                for (joint, (&w, &goal)) in target.weights.iter().zip(&target.target).enumerate() {
+                    if w > 0.0 {
+                        rows.push(TaskRow {
+                            knot: target.knot,
+                            kind: kind(joint, goal),
+                            scale: (w / s).sqrt(),
+                        });
+                    }
                 }
             }
         }

@@ -83,6 +83,27 @@ pub fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut
     }
 }
 
+/// ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) by the chain rule of the finite differences (the formula in
+/// the module docs), from Dq, Dv and M at knot t: row j of the nv × 3nv window goes to
+/// `out[j * stride..j * stride + 3 nv]` (a wider `stride` leaves room for more columns).
+pub fn collocation_jacobian(d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
+    let n = d.nv();
+    let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
+    for j in 0..n {
+        let row = &mut out[j * stride..j * stride + 3 * n];
+        for k in 0..n {
+            let (dq, dv, m) = (
+                d.dtau_dq[j * n + k],
+                d.dtau_dv[j * n + k],
+                d.mass_matrix[j * n + k],
+            );
+            row[k] = -dv * ih + m * ih2;
+            row[n + k] = dq + dv * ih - 2.0 * m * ih2;
+            row[2 * n + k] = m * ih2;
+        }
+    }
+}
+
 /// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major.
 pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
     let nv = problem.model.nv();
@@ -326,19 +347,7 @@ pub fn evaluate_instance(
         if bands.is_some() {
             inverse_dynamics_derivatives(model, &mut s.ws, q_t, &v, &a, &mut s.d);
             s.tau.copy_from_slice(&s.d.tau);
-            let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
-            for j in 0..n {
-                for k in 0..n {
-                    let (dq, dv, m) = (
-                        s.d.dtau_dq[j * n + k],
-                        s.d.dtau_dv[j * n + k],
-                        s.d.mass_matrix[j * n + k],
-                    );
-                    s.dtau[j * width + k] = -dv * ih + m * ih2;
-                    s.dtau[j * width + n + k] = dq + dv * ih - 2.0 * m * ih2;
-                    s.dtau[j * width + 2 * n + k] = m * ih2;
-                }
-            }
+            collocation_jacobian(&s.d, h, width, &mut s.dtau);
         } else {
             inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
         }

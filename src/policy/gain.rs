@@ -50,7 +50,7 @@
 use super::PolicyError;
 use crate::dynamics::simulate::{cholesky_in_place, cholesky_solve};
 use crate::dynamics::{inverse_dynamics_derivatives, Derivatives, Workspace};
-use crate::eval::cpu::{evaluate_instance, knot_state, Scratch};
+use crate::eval::cpu::{collocation_jacobian, evaluate_instance, knot_state, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
 use crate::problem::{Enforcement, Pin, Problem, StateTarget};
 
@@ -202,19 +202,7 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
     for t in 1..t_max {
         knot_state(q, n, t, h, &mut v, &mut a);
         inverse_dynamics_derivatives(model, &mut ws, &q[t * n..(t + 1) * n], &v, &a, &mut d);
-        let win = &mut windows[(t - 1) * n * w3..t * n * w3];
-        for j in 0..n {
-            for k in 0..n {
-                let (dq, dv, mm) = (
-                    d.dtau_dq[j * n + k],
-                    d.dtau_dv[j * n + k],
-                    d.mass_matrix[j * n + k],
-                );
-                win[j * w3 + k] = -dv / h + mm / (h * h);
-                win[j * w3 + n + k] = dq + dv / h - 2.0 * mm / (h * h);
-                win[j * w3 + 2 * n + k] = mm / (h * h);
-            }
-        }
+        collocation_jacobian(&d, h, w3, &mut windows[(t - 1) * n * w3..t * n * w3]);
     }
     // Constraint row (t, r): windows[t][unactuated[r]], over knots t−1..t+1.
     let c_row = |t: usize, r: usize| {

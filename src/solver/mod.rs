@@ -285,15 +285,15 @@ impl Instance {
     }
 
     /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
-    /// definite), then solves for the step `δ = −(H + shift)⁻¹ g` and forms `H δ`. Returns false
-    /// (and finishes the instance) when no damping makes it factor.
-    fn damped_step(&mut self, floor: f64) -> bool {
+    /// definite), then solves for the step `δ = −(H + shift)⁻¹ g` and forms `H δ`. Returns
+    /// `(gᵀδ, δᵀHδ)`, or `None` (and finishes the instance) when no damping makes it factor.
+    fn damped_step(&mut self, floor: f64) -> Option<(f64, f64)> {
         loop {
             match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
                 Ok(()) => break,
                 Err(FactorError::NonFinite { .. }) => {
                     self.finish(Status::NonFinite);
-                    return false;
+                    return None;
                 }
                 Err(FactorError::NotPositiveDefinite { .. }) => {
                     self.mu *= 10.0;
@@ -302,7 +302,7 @@ impl Instance {
                     }
                     if self.mu > 1e20 {
                         self.finish(Status::Stalled);
-                        return false;
+                        return None;
                     }
                 }
             }
@@ -317,7 +317,20 @@ impl Instance {
         self.bands
             .hessian
             .multiply_into(&self.step, &mut self.hstep);
-        true
+        let g_step = self
+            .bands
+            .gradient
+            .iter()
+            .zip(&self.step)
+            .map(|(g, s)| g * s)
+            .sum();
+        let s_h_s = self
+            .step
+            .iter()
+            .zip(&self.hstep)
+            .map(|(s, hs)| s * hs)
+            .sum();
+        Some((g_step, s_h_s))
     }
 
     /// After a bands evaluation (or a rejected step): compute the next step, or move the
@@ -347,22 +360,9 @@ impl Instance {
         for row in 0..self.layout.paired_variables() {
             self.shift[row] = self.mu * diag(row).max(floor).max(1e-300);
         }
-        if !self.damped_step(floor) {
+        let Some((g_step, s_h_s)) = self.damped_step(floor) else {
             return;
-        }
-        let g_step: f64 = self
-            .bands
-            .gradient
-            .iter()
-            .zip(&self.step)
-            .map(|(g, s)| g * s)
-            .sum();
-        let s_h_s: f64 = self
-            .step
-            .iter()
-            .zip(&self.hstep)
-            .map(|(s, hs)| s * hs)
-            .sum();
+        };
         self.predicted = -2.0 * g_step - s_h_s;
         let relative = self.predicted / (1.0 + self.eval.merit.abs());
         // DIRCOL_TRACE=1 prints every iteration on stderr (for diagnosing a problem).

@@ -73,6 +73,19 @@ fn equality_rows(full: &[f64], n_eq: usize, per_knot: usize, out: &mut Vec<f64>)
     }
 }
 
+/// The recorded equality-row Jacobians ([`crate::eval::Evaluation::constraint_jacobian`]),
+/// each with the index of its window's first variable (knot t − 1 of row (t, r)).
+fn constraint_rows<'a>(
+    jacobian: &'a [f64],
+    layout: &crate::eval::Layout,
+) -> impl Iterator<Item = (usize, &'a [f64])> + 'a {
+    let (nq, n_eq) = (layout.nq, layout.unactuated.len());
+    jacobian
+        .chunks_exact(3 * nq)
+        .enumerate()
+        .map(move |(row, jr)| ((row / n_eq) * nq, jr))
+}
+
 impl Instance {
     /// Hands over from the augmented-Lagrangian Gauss-Newton phase: first-order multipliers
     /// `λ + ρc`, the large regularization, Newton curvature.
@@ -116,8 +129,7 @@ impl Instance {
         equality_rows(&self.eval.constraints, n_eq, per_knot, &mut sqp.c);
         sqp.penalty_diagonal.clear();
         sqp.penalty_diagonal.resize(n, 0.0);
-        for (row, jr) in jac.chunks_exact(width).enumerate() {
-            let first = (row / n_eq) * nq;
+        for (first, jr) in constraint_rows(jac, layout) {
             for (k, x) in jr.iter().enumerate() {
                 sqp.penalty_diagonal[first + k] += rho * x * x;
             }
@@ -136,26 +148,21 @@ impl Instance {
         for row in 0..layout.paired_variables() {
             self.shift[row] = self.mu * lagrangian_diag(row).max(floor).max(1e-300);
         }
-        if !self.damped_step(floor) {
+        let Some((g_step, s_h_s)) = self.damped_step(floor) else {
             return;
-        }
+        };
 
         // C δ, λ⁺ and the pieces of the predicted decrease.
         let sqp = &mut self.sqp;
         let c = &sqp.c;
         sqp.jstep.clear();
         sqp.jstep.extend(
-            self.eval
-                .constraint_jacobian
-                .chunks_exact(width)
-                .enumerate()
-                .map(|(row, jr)| {
-                    let first = (row / n_eq) * nq;
-                    jr.iter()
-                        .zip(&self.step[first..first + width])
-                        .map(|(a, b)| a * b)
-                        .sum::<f64>()
-                }),
+            constraint_rows(&self.eval.constraint_jacobian, &self.layout).map(|(first, jr)| {
+                jr.iter()
+                    .zip(&self.step[first..first + width])
+                    .map(|(a, b)| a * b)
+                    .sum::<f64>()
+            }),
         );
         sqp.lambda_next.clear();
         sqp.lambda_next.extend(
@@ -165,13 +172,6 @@ impl Instance {
                 .zip(&sqp.jstep)
                 .map(|((l, c), js)| l + rho * (c + js)),
         );
-        let g_step: f64 = self
-            .bands
-            .gradient
-            .iter()
-            .zip(&self.step)
-            .map(|(g, s)| g * s)
-            .sum();
         // g = g_f + Cᵀ(λ + ρc), so g_fᵀδ = gᵀδ − (λ + ρc)ᵀCδ.
         let multiplier_part: f64 = sqp
             .lambda
@@ -179,12 +179,6 @@ impl Instance {
             .zip(c)
             .zip(&sqp.jstep)
             .map(|((l, c), js)| (l + rho * c) * js)
-            .sum();
-        let s_h_s: f64 = self
-            .step
-            .iter()
-            .zip(&self.hstep)
-            .map(|(s, hs)| s * hs)
             .sum();
         let penalty_part: f64 = rho * sqp.jstep.iter().map(|x| x * x).sum::<f64>();
         let largest = sqp.lambda_next.iter().fold(0.0f64, |m, l| m.max(l.abs()));
@@ -244,20 +238,16 @@ impl Instance {
     /// with `C d = −c(q + δ)` as ρ grows) and the trial moves to q + δ + d.
     fn start_correction(&mut self) {
         let layout = &self.layout;
-        let (nq, width) = (layout.nq, 3 * layout.nq);
+        let nq = layout.nq;
         let n_eq = layout.unactuated.len();
         let per_knot = layout.constraints_per_knot();
         let rho = self.mult.rho;
         let sqp = &mut self.sqp;
         sqp.correction.clear();
         sqp.correction.resize(layout.paired_variables(), 0.0);
-        for (row, jr) in self
-            .eval
-            .constraint_jacobian
-            .chunks_exact(width)
-            .enumerate()
+        for (row, (first, jr)) in
+            constraint_rows(&self.eval.constraint_jacobian, layout).enumerate()
         {
-            let first = (row / n_eq) * nq;
             let c = self.trial_eval.constraints[(row / n_eq) * per_knot + row % n_eq];
             for (k, x) in jr.iter().enumerate() {
                 sqp.correction[first + k] -= rho * x * c;

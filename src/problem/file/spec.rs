@@ -93,6 +93,7 @@ pub(super) struct SolverSpec {
     max_penalty: Option<f64>,
     initial_damping: Option<f64>,
     sqp: Option<bool>,
+    second_order: Option<bool>,
 }
 
 /// Why one instance could not be built.
@@ -137,6 +138,9 @@ impl SolverSpec {
         }
         if let Some(sqp) = self.sqp {
             s.sqp = sqp;
+        }
+        if let Some(second_order) = self.second_order {
+            s.second_order = second_order;
         }
         s.validate().map_err(|message| {
             // Settings::validate starts its message with the field, "solver.<name> ...".
