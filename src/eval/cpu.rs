@@ -628,6 +628,12 @@ impl Evaluator for CpuEvaluator {
         true
     }
 
+    /// Bands cost about three merit evaluations here (derivatives against RNEA alone), and with
+    /// the SQP filter nearly every step is accepted.
+    fn speculative_bands(&self) -> bool {
+        true
+    }
+
     fn evaluate(&self, requests: &mut [Request<'_>]) {
         requests.par_iter_mut().for_each_init(
             || None::<Scratch>,

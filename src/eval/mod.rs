@@ -128,4 +128,10 @@ pub trait Evaluator: Send + Sync {
     fn supports_sqp(&self) -> bool {
         false
     }
+    /// Whether trial points should be evaluated with their bands (speculatively, at the
+    /// multipliers they would adopt): worth it where bands cost a few merit evaluations and most
+    /// steps are accepted, so an accepted step needs no second evaluation of its point.
+    fn speculative_bands(&self) -> bool {
+        false
+    }
 }

@@ -114,7 +114,7 @@ fn trace_enabled() -> bool {
 /// Newton evaluations between recomputations of a cached curvature.
 const CURVATURE_REFRESH: usize = 10;
 /// The same for SQP steps.
-const SQP_CURVATURE_REFRESH: usize = 2;
+const SQP_CURVATURE_REFRESH: usize = 1;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -140,6 +140,13 @@ struct Instance {
     bands: Bands,
     eval: Evaluation,
     trial_eval: Evaluation,
+    /// Speculative bands at the trial point (see [`Evaluator::speculative_bands`]): an accepted
+    /// step adopts them instead of evaluating its new point again. `None` when not used.
+    trial_bands: Option<Bands>,
+    /// The multipliers a trial point is evaluated with: the ones it would adopt (λ⁺ for SQP).
+    trial_mult: Multipliers,
+    /// Whether the pending trial evaluation fills `trial_bands`.
+    trial_has_bands: bool,
     /// Levenberg-Marquardt damping and its growth factor.
     mu: f64,
     nu: f64,
@@ -162,7 +169,7 @@ struct Instance {
 }
 
 impl Instance {
-    fn new(problem: Problem, settings: &Settings, evaluator_sqp: bool) -> Self {
+    fn new(problem: Problem, settings: &Settings, evaluator_sqp: bool, speculate: bool) -> Self {
         let layout = Layout::new(&problem);
         let q = problem.initial_trajectory();
         let n = layout.paired_variables();
@@ -176,6 +183,10 @@ impl Instance {
                 && !layout.unactuated.is_empty()
                 && !layout.hard_bounds;
         let rho = settings.initial_penalty;
+        let mult = Multipliers {
+            bounds_active: !layout.hard_bounds,
+            ..Multipliers::new(&layout, rho)
+        };
         Instance {
             use_sqp: false,
             sqp_eligible,
@@ -185,13 +196,13 @@ impl Instance {
             step: vec![0.0; n],
             hstep: vec![0.0; n],
             shift: vec![0.0; n],
-            mult: Multipliers {
-                bounds_active: !layout.hard_bounds,
-                ..Multipliers::new(&layout, rho)
-            },
+            trial_mult: mult.clone(),
+            mult,
             bands: Bands::new(&layout),
             eval: Evaluation::default(),
             trial_eval: Evaluation::default(),
+            trial_bands: speculate.then(|| Bands::new(&layout)),
+            trial_has_bands: false,
             mu: settings.initial_damping,
             nu: 2.0,
             predicted: 0.0,
@@ -209,14 +220,16 @@ impl Instance {
     }
 
     fn request(&mut self, second_order: bool) -> Request<'_> {
-        let trial = self.phase == Phase::Trial;
-        if second_order && !trial {
+        if self.phase == Phase::Trial {
+            return self.trial_request(second_order);
+        }
+        if second_order {
             // Refresh cached curvature every few Newton evaluations (it changes slowly once the
             // iterates are near a solution, which is when Newton steps are taken).
-            // SQP steps refresh the curvature every other evaluation: their endgame is quadratic
-            // only with a near-exact Lagrangian Hessian (cart-pole swing-up: 16 iterations
-            // refreshed every evaluation, 17 every other, 68 every tenth; the batch of 48 takes
-            // 11% fewer instructions every other than every one).
+            // SQP steps refresh the curvature at every evaluation: their endgame is quadratic
+            // only with an exact Lagrangian Hessian (with the filter, the batch of 48 swing-ups
+            // takes 6% fewer instructions refreshed every evaluation than every other one:
+            // median 17 against 20 iterations).
             let every = if self.use_sqp {
                 SQP_CURVATURE_REFRESH
             } else {
@@ -228,15 +241,56 @@ impl Instance {
         Request {
             problem: &self.problem,
             layout: &self.layout,
-            q: if trial { &self.trial } else { &self.q },
+            q: &self.q,
             multipliers: &self.mult,
-            bands: if trial { None } else { Some(&mut self.bands) },
+            bands: Some(&mut self.bands),
             second_order,
-            out: if trial {
-                &mut self.trial_eval
+            out: &mut self.eval,
+        }
+    }
+
+    /// The trial point's request: the merit alone, or speculative bands with the multipliers the
+    /// step would adopt. Not with a cached curvature that is refreshed only now and then (the
+    /// augmented Lagrangian's Newton steps), whose schedule belongs to the current point.
+    fn trial_request(&mut self, second_order: bool) -> Request<'_> {
+        self.trial_has_bands = self.trial_bands.is_some() && (!second_order || self.use_sqp);
+        if self.trial_has_bands && self.use_sqp {
+            self.trial_mult.clone_from(&self.mult);
+            self.adopt_sqp_multipliers_into_trial();
+        }
+        let bands = match self.trial_bands.as_mut() {
+            Some(b) if self.trial_has_bands => {
+                b.refresh_curvature = true;
+                Some(b)
+            }
+            _ => None,
+        };
+        Request {
+            problem: &self.problem,
+            layout: &self.layout,
+            q: &self.trial,
+            multipliers: if self.trial_has_bands && self.use_sqp {
+                &self.trial_mult
             } else {
-                &mut self.eval
+                &self.mult
             },
+            bands,
+            second_order,
+            out: &mut self.trial_eval,
+        }
+    }
+
+    /// Moves to the trial point; with speculative bands there, they and its evaluation become
+    /// the current ones and the next phase is a step, otherwise a bands evaluation.
+    fn adopt_trial(&mut self) {
+        std::mem::swap(&mut self.q, &mut self.trial);
+        match self.trial_bands.as_mut() {
+            Some(trial_bands) if self.trial_has_bands => {
+                std::mem::swap(&mut self.bands, trial_bands);
+                std::mem::swap(&mut self.eval, &mut self.trial_eval);
+                self.phase = Phase::Step;
+            }
+            _ => self.phase = Phase::Evaluate,
         }
     }
 
@@ -424,19 +478,18 @@ impl Instance {
         let actual = self.eval.merit - self.trial_eval.merit;
         let gain = actual / self.predicted;
         if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > 1e-4 {
-            std::mem::swap(&mut self.q, &mut self.trial);
             self.accepted(gain, settings);
+            self.adopt_trial();
         } else {
             self.rejected(settings);
         }
     }
 
-    /// An accepted step: μ shrinks by Nielsen's rule, the next point needs bands.
+    /// An accepted step: μ shrinks by Nielsen's rule.
     fn accepted(&mut self, gain: f64, settings: &Settings) {
         let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
         self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
         self.nu = 2.0;
-        self.phase = Phase::Evaluate;
     }
 
     /// A rejected step: μ grows (ν doubling), and the same bands give a shorter step.
@@ -527,7 +580,14 @@ pub fn solve_batch(
         .iter()
         .zip(&invalid)
         .filter(|(_, bad)| bad.is_none())
-        .map(|(p, _)| Instance::new(p.clone(), settings, evaluator.supports_sqp()))
+        .map(|(p, _)| {
+            Instance::new(
+                p.clone(),
+                settings,
+                evaluator.supports_sqp(),
+                evaluator.speculative_bands(),
+            )
+        })
         .collect();
     let total = problems.len();
     loop {

@@ -18,10 +18,25 @@
 //! unchanged; as ρ grows the step tends to the exact SQP step, and `λ⁺` to its multipliers.
 //!
 //! Globalization: Levenberg-Marquardt damping of `H_L` alone (μ·diag(H_L), not of the penalty
-//! block, which would stall the constraint directions) with the gain-ratio test on the ℓ1 merit
-//! `φ = f + ν ‖c‖₁`, whose predicted decrease is `−2 g_fᵀδ − δᵀH_Lδ + ν (‖c‖₁ − ‖c + Cδ‖₁)`
-//! (N&W eq. 18.36), and ν kept above twice the largest multiplier (`‖2λ‖∞`, the exactness
-//! threshold of the ℓ1 penalty, N&W Thm 17.3).
+//! block, which would stall the constraint directions) and a filter (Fletcher & Leyffer 2002; the
+//! line-search filter of Wächter & Biegler 2006, §2.3, with damping in place of backtracking):
+//! a trial is accepted when no earlier pair (θ, f) of constraint violation `θ = ‖c‖₁` and
+//! objective dominates it, θ stays below 10× its value at the hand-over, and it improves on the
+//! current point, either by an Armijo decrease of f (when the linear model promises an objective
+//! decrease large against θ and θ is already small) or by a small decrease of θ or of f; the
+//! latter steps add their point to the filter. A trial is also accepted when it decreases the ℓ1
+//! merit `φ = f + ν ‖c‖₁` by a gain ratio above 1e-4 (ν above twice the largest multiplier, the
+//! exactness threshold of the ℓ1 penalty, N&W Thm 17.3; predicted decrease
+//! `−2 g_fᵀδ − δᵀH_Lδ + ν (‖c‖₁ − ‖c + Cδ‖₁)`, N&W eq. 18.36, which the convergence test also
+//! reads): there is no restoration phase, and this descent step is the way out where the
+//! filter's history blocks every nearby point. A trial that is rejected and does not lower θ
+//! gets a second-order correction first.
+//!
+//! Why a filter: the ℓ1 merit alone rejected good Newton steps after the hand-over (gains −3 to
+//! −28 on steps the filter accepts) and grew μ until the damping slowed the endgame to linear
+//! convergence (a swing-up to x = −0.9 m: 38 iterations, 21 with the filter). On the 48-instance
+//! batch the filter takes 17% fewer instructions (median 17 against 22 iterations, max 21
+//! against 40).
 
 use super::{Instance, Phase, Settings};
 use crate::solver::Status;
@@ -33,8 +48,26 @@ pub(super) const REGULARIZATION: f64 = 1e6;
 /// than this relative decrease.
 pub(super) const SWITCH: f64 = 1e-2;
 
+/// Changes of φ below this relative size are rounding (φ is a sum over the knots): a trial
+/// must improve f, or θ weighted by ν, by more. Without it the filter accepted noise for 2000
+/// iterations when asked for an optimality tolerance of 1e-15; with it such trials are
+/// rejected until the damping gives up, which ends the solve at the rounding floor.
+const ROUNDING: f64 = 1e-13;
+
 /// Margin of the ℓ1 penalty over ‖2λ‖∞.
 const PENALTY_MARGIN: f64 = 2.0;
+
+/// The filter's margins γ_θ = γ_f and Armijo constant η, and the switching condition's exponents
+/// s_f and s_θ (Wächter & Biegler 2006, §2.3 and Table 1 of the IPOPT paper).
+const FILTER_MARGIN: f64 = 1e-5;
+const ARMIJO: f64 = 1e-4;
+const SWITCHING_F: f64 = 2.3;
+const SWITCHING_THETA: f64 = 1.1;
+
+/// Largest violation a trial may reach, relative to the hand-over point's (IPOPT allows 10⁴×;
+/// the hand-over point is nearly feasible, and with 10⁴× a swing-up started from ρ = 1000
+/// wandered to 70× its violation and back, stalling 9 of 48 instances).
+const THETA_MAX: f64 = 10.0;
 
 /// SQP bookkeeping of one instance.
 #[derive(Default)]
@@ -52,11 +85,17 @@ pub(super) struct SqpState {
     /// ℓ1 penalty ν and the merit φ at the current point.
     nu: f64,
     phi: f64,
-    /// The uncorrected trial point and its evaluation and gain, while a second-order
-    /// correction is being tried.
-    first_trial: Vec<f64>,
-    first_eval: crate::eval::Evaluation,
-    first_gain: Option<f64>,
+    /// Objective f and violation θ = ‖c‖₁ at the current point, and the linear model's
+    /// objective decrease −2 g_fᵀδ for the current step.
+    f: f64,
+    theta: f64,
+    decrease_f: f64,
+    /// The filter's entries (θ, f), already shifted by their margins, and its bounds on θ.
+    filter: Vec<(f64, f64)>,
+    theta_max: f64,
+    theta_min: f64,
+    /// Whether the trial is a second-order correction, and the correction.
+    correcting: bool,
     correction: Vec<f64>,
 }
 
@@ -106,6 +145,8 @@ impl Instance {
             }
         }
         self.sqp_eligible = false;
+        self.sqp.filter.clear();
+        self.sqp.theta_max = 0.0;
         self.mult.rho = REGULARIZATION;
         self.mult.sqp = true;
         self.use_sqp = true;
@@ -196,6 +237,14 @@ impl Instance {
         };
         sqp.nu = (PENALTY_MARGIN * 2.0 * largest).max(needed);
         sqp.phi = objective + sqp.nu * norm;
+        sqp.f = objective;
+        sqp.theta = norm;
+        sqp.decrease_f = -2.0 * (g_step - multiplier_part);
+        if sqp.theta_max == 0.0 {
+            // Bounds relative to the hand-over point's violation.
+            sqp.theta_max = (THETA_MAX * norm).max(1e-6);
+            sqp.theta_min = 1e-4 * norm.max(1.0);
+        }
         self.predicted = lagrangian_decrease + sqp.nu * reduction;
         let relative = self.predicted / (1.0 + sqp.phi.abs());
         if super::trace_enabled() {
@@ -233,7 +282,7 @@ impl Instance {
 
     /// Second-order correction (N&W §18.3, Maratos effect): the constraints are strongly curved
     /// (M(q) a), so c(q + δ) keeps a term ½ δᵀ∇²c δ that the linear model does not see and the
-    /// ℓ1 merit rejects or shrinks good steps. The correction `d` solves
+    /// filter rejects good steps. The correction `d` solves
     /// `(H_L + ρCᵀC) d = −ρ Cᵀ c(q + δ)` with the factorization at hand (≈ the least-norm `d`
     /// with `C d = −c(q + δ)` as ρ grows) and the trial moves to q + δ + d.
     fn start_correction(&mut self) {
@@ -259,71 +308,110 @@ impl Instance {
             }
         }
         self.bands.hessian.solve_in_place(&mut sqp.correction);
-        sqp.first_trial.clone_from(&self.trial);
-        std::mem::swap(&mut sqp.first_eval, &mut self.trial_eval);
+        sqp.correcting = true;
         for (t, d) in self.trial.iter_mut().zip(&sqp.correction) {
             *t += d;
         }
         self.phase = Phase::Trial;
     }
 
-    /// After the trial evaluation: accept (and adopt λ⁺) or reject by the ℓ1 gain ratio,
-    /// trying a second-order correction first when the gain is poor.
+    /// After the trial evaluation: accept (and adopt λ⁺) or reject by the filter, trying a
+    /// second-order correction first when a rejected trial did not lower the violation.
     pub(super) fn judge_sqp_trial(&mut self, settings: &Settings) {
         let (n_eq, per_knot) = (
             self.layout.unactuated.len(),
             self.layout.constraints_per_knot(),
         );
-        let objective = self.trial_eval.merit - self.trial_eval.penalty;
-        let violation: f64 = self
+        let f_trial = self.trial_eval.merit - self.trial_eval.penalty;
+        let theta_trial: f64 = self
             .trial_eval
             .constraints
             .chunks_exact(per_knot)
             .map(|knot| l1(&knot[..n_eq]))
             .sum();
-        let phi_trial = objective + self.sqp.nu * violation;
-        let mut gain = if phi_trial.is_finite() && self.predicted > 0.0 {
-            (self.sqp.phi - phi_trial) / self.predicted
+        let sqp = &mut self.sqp;
+        let acceptable_to_filter = f_trial.is_finite()
+            && theta_trial <= sqp.theta_max
+            && sqp
+                .filter
+                .iter()
+                .all(|&(theta, f)| theta_trial <= theta || f_trial <= f);
+        // An objective step: the model promises a decrease of f that dominates θ, and θ is small.
+        let objective_step = sqp.theta <= sqp.theta_min
+            && sqp.decrease_f > 0.0
+            && sqp.decrease_f.powf(SWITCHING_F) > sqp.theta.powf(SWITCHING_THETA);
+        let f_noise = ROUNDING * (1.0 + sqp.f.abs());
+        let theta_noise = f_noise / sqp.nu.max(1e-300);
+        let improves = if objective_step {
+            f_trial <= sqp.f - ARMIJO * sqp.decrease_f - f_noise
         } else {
-            f64::NEG_INFINITY
+            theta_trial <= (1.0 - FILTER_MARGIN) * sqp.theta - theta_noise
+                || f_trial <= sqp.f - FILTER_MARGIN * sqp.theta - f_noise
         };
+        // Or a sufficient decrease of the ℓ1 merit (a descent step the filter's history blocks).
+        let gain = (sqp.phi - (f_trial + sqp.nu * theta_trial)) / self.predicted;
+        let merit_decrease = self.predicted > 0.0 && gain > 1e-4;
+        let accept = (acceptable_to_filter && improves) || merit_decrease;
         if super::trace_enabled() {
             eprintln!(
-                "    gain {gain:.3}{}",
-                if self.sqp.first_gain.is_some() {
-                    " (corrected)"
+                "    trial f {f_trial:.10e} theta {theta_trial:.3e}: {}{}{}",
+                if accept { "accepted" } else { "rejected" },
+                if objective_step {
+                    " (objective step)"
                 } else {
                     ""
-                }
+                },
+                if sqp.correcting { " (corrected)" } else { "" }
             );
         }
-        match self.sqp.first_gain.take() {
-            None if gain < 0.75 && self.predicted > 0.0 && self.eval.violation < 1e-2 => {
-                self.sqp.first_gain = Some(gain);
-                self.start_correction();
-                return;
-            }
-            Some(first) if first > gain => {
-                // The correction did worse: judge the uncorrected step.
-                std::mem::swap(&mut self.trial, &mut self.sqp.first_trial);
-                std::mem::swap(&mut self.trial_eval, &mut self.sqp.first_eval);
-                gain = first;
-            }
-            _ => {}
+        let corrected = std::mem::take(&mut sqp.correcting);
+        if !accept && !corrected && theta_trial >= sqp.theta && self.predicted > 0.0 {
+            self.start_correction();
+            return;
         }
-        if gain > 1e-4 {
-            std::mem::swap(&mut self.q, &mut self.trial);
-            for (full, next) in self
-                .mult
-                .lambda
-                .chunks_exact_mut(per_knot)
-                .zip(self.sqp.lambda_next.chunks_exact(n_eq))
-            {
-                full[..n_eq].copy_from_slice(next);
-            }
-            self.accepted(gain, settings);
-        } else {
+        if !accept {
             self.rejected(settings);
+            return;
         }
+        if !objective_step {
+            let entry = (
+                (1.0 - FILTER_MARGIN) * sqp.theta,
+                sqp.f - FILTER_MARGIN * sqp.theta,
+            );
+            sqp.filter
+                .retain(|&(theta, f)| theta < entry.0 || f < entry.1);
+            sqp.filter.push(entry);
+        }
+        self.adopt_sqp_multipliers();
+        // No gain ratio under a filter: an accepted step shrinks the damping threefold (the
+        // most Nielsen's rule allows).
+        self.mu = (self.mu / 3.0).max(settings.initial_damping * 1e-6);
+        self.nu = 2.0;
+        self.adopt_trial();
+    }
+
+    /// λ ← λ⁺ on the equality rows.
+    fn adopt_sqp_multipliers(&mut self) {
+        copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
+    }
+
+    /// The same into the multipliers a speculative trial evaluation uses.
+    pub(super) fn adopt_sqp_multipliers_into_trial(&mut self) {
+        copy_equality_rows(
+            &self.sqp.lambda_next,
+            &self.layout,
+            &mut self.trial_mult.lambda,
+        );
+    }
+}
+
+/// Writes the equality rows `rows` (n_eq a knot) into a per-knot multiplier vector.
+fn copy_equality_rows(rows: &[f64], layout: &crate::eval::Layout, lambda: &mut [f64]) {
+    let (n_eq, per_knot) = (layout.unactuated.len(), layout.constraints_per_knot());
+    for (full, next) in lambda
+        .chunks_exact_mut(per_knot)
+        .zip(rows.chunks_exact(n_eq))
+    {
+        full[..n_eq].copy_from_slice(next);
     }
 }
