@@ -39,10 +39,11 @@ pub struct Scratch {
     weights: Vec<f64>,
     d2: Derivatives,
     perturbed: Vec<f64>,
-    /// Knot-window Hessians of tau's rows when the bands keep no cache, n × (3n)².
+    /// (q, v, a) Hessians of tau's rows when the bands keep no cache, n × (3n)².
     tensors: Vec<f64>,
-    /// Per-row (q, v, a) Hessians of tau_j, n × (3n)².
-    hrows: Vec<f64>,
+    /// Their weighted sum Σ W_j ∇²tau_j (3n × 3n) and its product with the window map P.
+    hqva: Vec<f64>,
+    hqva_p: Vec<f64>,
 }
 
 impl Scratch {
@@ -64,7 +65,8 @@ impl Scratch {
             d2: Derivatives::new(nv),
             perturbed: vec![0.0; nv],
             tensors: vec![0.0; 9 * nv * nv * nv],
-            hrows: vec![0.0; 9 * nv * nv * nv],
+            hqva: vec![0.0; 9 * nv * nv],
+            hqva_p: vec![0.0; 9 * nv * nv],
         }
     }
 }
@@ -200,46 +202,47 @@ fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
 
 /// Adds `Pᵀ hqva P` (lower triangle) to `out`, where P maps the knot window
 /// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
-/// a = (q_{t+1} − 2 q_t + q_{t−1})/h².
-fn knot_window(hqva: &[f64], n: usize, h: f64, out: &mut [f64]) {
+/// a = (q_{t+1} − 2 q_t + q_{t−1})/h². `hqva` is symmetric, 3n × 3n; `g` is 9n² scratch for
+/// `hqva P`.
+fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
     let w3 = 3 * n;
     let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
+    // p[x][k]: coefficient of window knot k in x ∈ (q, v, a).
     let p = [[0.0, 1.0, 0.0], [-ih, ih, 0.0], [ih2, -2.0 * ih2, ih2]];
+    for r in 0..w3 {
+        let row = &hqva[r * w3..(r + 1) * w3];
+        let (hq, hv, ha) = (&row[..n], &row[n..2 * n], &row[2 * n..]);
+        let grow = &mut g[r * w3..(r + 1) * w3];
+        for j in 0..n {
+            grow[j] = p[1][0] * hv[j] + p[2][0] * ha[j];
+            grow[n + j] = hq[j] + p[1][1] * hv[j] + p[2][1] * ha[j];
+            grow[2 * n + j] = p[2][2] * ha[j];
+        }
+    }
     for ka in 0..3 {
-        for kb in 0..=ka {
-            for i in 0..n {
-                for j in 0..n {
-                    let mut acc = 0.0;
-                    for (x, px) in p.iter().enumerate() {
-                        if px[ka] == 0.0 {
-                            continue;
-                        }
-                        for (y, py) in p.iter().enumerate() {
-                            if py[kb] != 0.0 {
-                                acc += px[ka] * hqva[(x * n + i) * w3 + y * n + j] * py[kb];
-                            }
-                        }
-                    }
-                    out[(ka * n + i) * w3 + kb * n + j] += acc;
-                }
+        for i in 0..n {
+            let (gq, gv, ga) = (&g[i * w3..], &g[(n + i) * w3..], &g[(2 * n + i) * w3..]);
+            let (cq, cv, ca) = (p[0][ka], p[1][ka], p[2][ka]);
+            let orow = &mut out[(ka * n + i) * w3..];
+            for c in 0..(ka + 1) * n {
+                orow[c] += cq * gq[c] + cv * gv[c] + ca * ga[c];
             }
         }
     }
 }
 
-/// The knot-window Hessians of every row of tau at knot t, `out[j]` = Pᵀ ∇²tau_j P (3n × 3n,
-/// lower triangle): the second-order term Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual
-/// curvature and, for constraint rows, the multiplier term λ̃ᵀ∇²c) is their W-weighted sum.
-/// ∇² over (q, v, a) comes from forward differences of the analytic blocks Dq, Dv, M in q and v;
-/// a enters tau linearly, so the a column follows by symmetry and ∂²/∂a² = 0. Unweighted, so a
-/// cache can serve later weights.
+/// The (q, v, a) Hessians of every row of tau at knot t, `out[j]` = ∇²tau_j (3n × 3n,
+/// symmetric): the second-order term Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual curvature
+/// and, for constraint rows, the multiplier term λ̃ᵀ∇²c) is their W-weighted sum, carried to the
+/// knot window by [`knot_window`]. ∇² over (q, v, a) comes from forward differences of the
+/// analytic blocks Dq, Dv, M in q and v; a enters tau linearly, so the a column follows by
+/// symmetry and ∂²/∂a² = 0. Unweighted, so a cache can serve later weights.
 fn tau_hessians(
     model: &crate::model::Model,
     s: &mut Scratch,
     q_t: &[f64],
     v: &[f64],
     a: &[f64],
-    h: f64,
     out: &mut [f64],
 ) {
     let n = q_t.len();
@@ -250,7 +253,7 @@ fn tau_hessians(
         1 => d.dtau_dv[j * n + r - n],
         _ => d.mass_matrix[j * n + r - 2 * n],
     };
-    s.hrows.fill(0.0);
+    out.fill(0.0);
     for col in (n..2 * n).chain(0..n) {
         let (which, k) = (col / n, col % n);
         if s.ws.translation_only[k] {
@@ -276,13 +279,12 @@ fn tau_hessians(
         }
         for j in 0..n {
             for r in 0..w3 {
-                s.hrows[j * block + r * w3 + col] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
+                out[j * block + r * w3 + col] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
             }
         }
     }
-    out.fill(0.0);
     for j in 0..n {
-        let hj = &mut s.hrows[j * block..(j + 1) * block];
+        let hj = &mut out[j * block..(j + 1) * block];
         for i in 0..2 * n {
             for c in 0..i {
                 let m = 0.5 * (hj[i * w3 + c] + hj[c * w3 + i]);
@@ -293,7 +295,6 @@ fn tau_hessians(
                 hj[i * w3 + 2 * n + k] = hj[(2 * n + k) * w3 + i];
             }
         }
-        knot_window(hj, n, h, &mut out[j * block..(j + 1) * block]);
     }
 }
 
@@ -465,16 +466,18 @@ pub fn evaluate_instance(
                     &mut fresh[..]
                 };
                 if !cached || b.refresh_curvature || !b.curvature_valid {
-                    tau_hessians(model, s, q_t, &v, &a, h, slot);
+                    tau_hessians(model, s, q_t, &v, &a, slot);
                 }
+                s.hqva.fill(0.0);
                 for (j, &w) in s.weights.iter().enumerate() {
                     if w != 0.0 {
                         let tensor = &slot[j * block..(j + 1) * block];
-                        for (hw, c) in s.hw[..block].iter_mut().zip(tensor) {
+                        for (hw, c) in s.hqva.iter_mut().zip(tensor) {
                             *hw += w * c;
                         }
                     }
                 }
+                knot_window(&s.hqva, n, h, &mut s.hqva_p, &mut s.hw);
                 s.tensors = fresh;
             }
             scatter(layout, b, t - 1, 3, &s.hw, &s.gw);

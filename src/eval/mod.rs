@@ -76,7 +76,7 @@ pub struct Evaluation {
 pub struct Bands {
     pub hessian: BlockTridiagonal,
     pub gradient: Vec<f64>,
-    /// Cached knot-window Hessians ∇²tau_j of every knot (n × (3n)² each), for Newton steps that
+    /// Cached (q, v, a) Hessians ∇²tau_j of every knot (n × (3n)² each), for Newton steps that
     /// reuse them; empty when they would take more than [`Bands::CURVATURE_CACHE_BYTES`].
     pub curvature: Vec<f64>,
     /// Whether `curvature` holds values from an earlier evaluation.
