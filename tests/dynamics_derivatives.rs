@@ -4,7 +4,7 @@
 
 use dircol::dynamics::{
     bias_force, forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, mass_matrix,
-    site_jacobian, site_position, Derivatives, Workspace,
+    site_jacobian, site_position, velocity_hessian_column, Derivatives, Workspace,
 };
 use dircol::model::random::random_tree;
 use dircol::model::Model;
@@ -209,5 +209,46 @@ proptest! {
     fn derivatives_match_finite_differences_proptest(n in 1usize..9, seed in 1000u64..100000) {
         let model = random_tree(n, seed);
         check_model(&model, seed);
+    }
+}
+
+#[test]
+fn velocity_hessian_columns_match_differences_of_the_velocity_jacobian() {
+    // ∂τ/∂v is affine in v, so a central difference of it is exact up to rounding.
+    for seed in 0..40u64 {
+        let model = random_tree(1 + (seed as usize % 7), seed);
+        let nv = model.nv();
+        let q = random_vec(nv, seed + 1, 1.5);
+        let v = random_vec(nv, seed + 2, 2.0);
+        let a = random_vec(nv, seed + 3, 3.0);
+        let mut ws = Workspace::new(&model);
+        let mut d = Derivatives::new(nv);
+        let mut column = vec![0.0; nv * nv];
+        for k in 0..nv {
+            let step = 1e-3;
+            let mut dv = |v: &[f64]| {
+                inverse_dynamics_derivatives(&model, &mut ws, &q, v, &a, &mut d);
+                d.dtau_dv.clone()
+            };
+            let (mut plus, mut minus) = (v.clone(), v.clone());
+            plus[k] += step;
+            minus[k] -= step;
+            let (hi, lo) = (dv(&plus), dv(&minus));
+            let want: Vec<f64> = hi
+                .iter()
+                .zip(&lo)
+                .map(|(p, m)| (p - m) / (2.0 * step))
+                .collect();
+            // The column reuses the kinematics of the last derivative pass (any v at this q).
+            inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
+            velocity_hessian_column(&mut ws, k, &mut column);
+            assert_close(
+                &format!("seed {seed} column {k}"),
+                &column,
+                &want,
+                1e-8,
+                1e-8,
+            );
+        }
     }
 }

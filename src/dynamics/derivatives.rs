@@ -146,3 +146,42 @@ pub fn inverse_dynamics_derivatives_at_same_q(
         out.dtau_dv[j * nv + j] += joint.damping;
     }
 }
+
+/// `∂(∂τ/∂v)/∂v_k` (nv × nv row-major, `out[j * nv + l]` = ∂²τ_j/∂v_l∂v_k) at the configuration
+/// of the last [`inverse_dynamics_derivatives`] (its kinematics and composite inertias are
+/// reused). τ is quadratic in v, so ∂τ/∂v is affine in v and this is its formula evaluated at the
+/// unit velocity `e_k` without the damping constant: exact, and about a third of a derivative
+/// pass (no accelerations, forces, ∂τ/∂q or mass matrix).
+pub fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
+    let nv = ws.nv();
+    for j in 0..nv {
+        let parent = ws.dof_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);
+        let s = ws.axis[j];
+        ws.nu_q[j] = parent.cross(s);
+        ws.vel[j] = if j == k { parent + s } else { parent };
+    }
+    for j in 0..nv {
+        ws.bilinear[j] = ws.inertia[j].velocity_derivative(ws.vel[j]);
+    }
+    for j in (0..nv).rev() {
+        if let Some(p) = ws.dof_parent[j] {
+            let b = ws.bilinear[j];
+            ws.bilinear[p] += b;
+        }
+    }
+    out.fill(0.0);
+    for j in 0..nv {
+        let s = ws.axis[j];
+        let ic = &ws.composite[j];
+        let bc = &ws.bilinear[j];
+        let u = ic.apply(s);
+        let w = bc.apply_transpose(s);
+        for &l in ws.self_and_ancestors(j) {
+            out[j * nv + l] = ws.axis[l].dot(w) + 2.0 * ws.nu_q[l].dot(u);
+        }
+        let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
+        for &l in ws.ancestors(j) {
+            out[l * nv + j] = ws.axis[l].dot(e);
+        }
+    }
+}

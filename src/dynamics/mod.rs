@@ -25,7 +25,8 @@ pub mod simulate;
 pub mod spatial;
 
 pub use derivatives::{
-    inverse_dynamics_derivatives, inverse_dynamics_derivatives_at_same_q, Derivatives,
+    inverse_dynamics_derivatives, inverse_dynamics_derivatives_at_same_q, velocity_hessian_column,
+    Derivatives,
 };
 pub use kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
 pub use rnea::{bias_force, inverse_dynamics, mass_matrix};

@@ -14,8 +14,8 @@
 
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives,
-    inverse_dynamics_derivatives_at_same_q, site_jacobian, site_position, Derivatives, Workspace,
+    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
+    site_position, velocity_hessian_column, Derivatives, Workspace,
 };
 use crate::problem::{Enforcement, Problem};
 use rayon::prelude::*;
@@ -39,6 +39,8 @@ pub struct Scratch {
     weights: Vec<f64>,
     d2: Derivatives,
     perturbed: Vec<f64>,
+    /// One column of the exact (v, v) Hessian, n × n.
+    vv: Vec<f64>,
     /// (q, v, a) Hessians of tau's rows when the bands keep no cache, n × (3n)².
     tensors: Vec<f64>,
     /// Their weighted sum Σ W_j ∇²tau_j (3n × 3n) and its product with the window map P.
@@ -64,6 +66,7 @@ impl Scratch {
             weights: vec![0.0; nv],
             d2: Derivatives::new(nv),
             perturbed: vec![0.0; nv],
+            vv: vec![0.0; nv * nv],
             tensors: vec![0.0; 9 * nv * nv * nv],
             hqva: vec![0.0; 9 * nv * nv],
             hqva_p: vec![0.0; 9 * nv * nv],
@@ -232,11 +235,13 @@ fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
 }
 
 /// The (q, v, a) Hessians of every row of tau at knot t, `out[j]` = ∇²tau_j (3n × 3n,
-/// symmetric): the second-order term Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual curvature
-/// and, for constraint rows, the multiplier term λ̃ᵀ∇²c) is their W-weighted sum, carried to the
-/// knot window by [`knot_window`]. ∇² over (q, v, a) comes from forward differences of the
-/// analytic blocks Dq, Dv, M in q and v; a enters tau linearly, so the a column follows by
-/// symmetry and ∂²/∂a² = 0. Unweighted, so a cache can serve later weights.
+/// symmetric), after the derivatives at this knot are in `s.d` and `s.ws`: the second-order term
+/// Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual curvature and, for constraint rows, the
+/// multiplier term λ̃ᵀ∇²c) is their W-weighted sum, carried to the knot window by
+/// [`knot_window`]. The q columns come from forward differences of the analytic blocks Dq, Dv,
+/// M in q; the (v, v) block exactly from [`velocity_hessian_column`] (tau is quadratic in v);
+/// the (q, v) block from the q columns by symmetry; a enters tau linearly, so the a column
+/// follows by symmetry too and ∂²/∂a² = 0. Unweighted, so a cache can serve later weights.
 fn tau_hessians(
     model: &crate::model::Model,
     s: &mut Scratch,
@@ -248,51 +253,51 @@ fn tau_hessians(
     let n = q_t.len();
     let w3 = 3 * n;
     let block = w3 * w3;
+    out.fill(0.0);
+    // (v, v) first: it reuses the kinematics at q_t, which the q differences overwrite.
+    for k in 0..n {
+        if s.ws.translation_only[k] {
+            // tau is affine in this dof's q and v: its Hessian columns are zero.
+            continue;
+        }
+        velocity_hessian_column(&mut s.ws, k, &mut s.vv);
+        for j in 0..n {
+            for l in 0..n {
+                out[j * block + (n + l) * w3 + n + k] = s.vv[j * n + l];
+            }
+        }
+    }
     let entry = |d: &Derivatives, j: usize, r: usize| match r / n {
         0 => d.dtau_dq[j * n + r],
         1 => d.dtau_dv[j * n + r - n],
         _ => d.mass_matrix[j * n + r - 2 * n],
     };
-    out.fill(0.0);
-    for col in (n..2 * n).chain(0..n) {
-        let (which, k) = (col / n, col % n);
+    for k in 0..n {
         if s.ws.translation_only[k] {
-            // tau is affine in this dof's q and v: its Hessian columns are zero.
             continue;
         }
-        let base = if which == 0 { q_t[k] } else { v[k] };
-        s.perturbed
-            .copy_from_slice(if which == 0 { q_t } else { v });
-        s.perturbed[k] = base + 1e-7 * base.abs().max(1.0);
-        let eps = s.perturbed[k] - base;
-        if which == 0 {
-            inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
-        } else {
-            inverse_dynamics_derivatives_at_same_q(
-                model,
-                &mut s.ws,
-                q_t,
-                &s.perturbed,
-                a,
-                &mut s.d2,
-            );
-        }
+        s.perturbed.copy_from_slice(q_t);
+        s.perturbed[k] = q_t[k] + 1e-7 * q_t[k].abs().max(1.0);
+        let eps = s.perturbed[k] - q_t[k];
+        inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
         for j in 0..n {
             for r in 0..w3 {
-                out[j * block + r * w3 + col] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
+                out[j * block + r * w3 + k] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
             }
         }
     }
     for j in 0..n {
         let hj = &mut out[j * block..(j + 1) * block];
-        for i in 0..2 * n {
+        for i in 0..n {
             for c in 0..i {
                 let m = 0.5 * (hj[i * w3 + c] + hj[c * w3 + i]);
                 hj[i * w3 + c] = m;
                 hj[c * w3 + i] = m;
             }
-            for k in 0..n {
-                hj[i * w3 + 2 * n + k] = hj[(2 * n + k) * w3 + i];
+            // (q, v) and (q, a) from the (v, q) and (a, q) rows of the q columns; (v, a) and
+            // (a, a) are zero.
+            for c in n..w3 {
+                hj[i * w3 + c] = hj[c * w3 + i];
             }
         }
     }
