@@ -27,6 +27,8 @@ pub struct Workspace {
     /// World rotation and position of each body frame.
     pub(crate) body_rot: Vec<DMat3>,
     pub(crate) body_pos: Vec<DVec3>,
+    /// Whether a body's world rotation is exactly the identity.
+    pub(crate) body_identity: Vec<bool>,
     /// World-frame motion axis of each dof.
     pub(crate) axis: Vec<Motion>,
     /// World-frame spatial inertia of all bodies moving with each dof.
@@ -92,6 +94,7 @@ impl Workspace {
             body_dof,
             body_rot: vec![DMat3::IDENTITY; nb],
             body_pos: vec![DVec3::ZERO; nb],
+            body_identity: vec![true; nb],
             axis: vec![Motion::ZERO; nv],
             inertia: vec![Inertia::ZERO; nv],
             vel: vec![Motion::ZERO; nv],
@@ -139,25 +142,47 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
         *inertia = Inertia::ZERO;
     }
     for (b, body) in model.bodies.iter().enumerate() {
-        let (parent_rot, parent_pos) = match body.parent {
-            Some(p) => (ws.body_rot[p], ws.body_pos[p]),
-            None => (DMat3::IDENTITY, DVec3::ZERO),
+        // Rotations that are exactly the identity (world children, slide-only chains, bodies
+        // without an offset rotation) skip their matrix products.
+        let (parent_rot, parent_pos, parent_identity) = match body.parent {
+            Some(p) => (ws.body_rot[p], ws.body_pos[p], ws.body_identity[p]),
+            None => (DMat3::IDENTITY, DVec3::ZERO, true),
         };
-        if ws.offset_quat[b] != body.quat {
+        let offset_identity = body.quat == DQuat::IDENTITY;
+        if !offset_identity && ws.offset_quat[b] != body.quat {
             ws.offset_quat[b] = body.quat;
             ws.offset_rot[b] = DMat3::from_quat(body.quat);
         }
-        let mut rot = parent_rot * ws.offset_rot[b];
-        let mut pos = parent_pos + parent_rot * body.pos;
+        let mut identity = parent_identity && offset_identity;
+        let mut rot = match (parent_identity, offset_identity) {
+            (_, true) => parent_rot,
+            (true, false) => ws.offset_rot[b],
+            (false, false) => parent_rot * ws.offset_rot[b],
+        };
+        let mut pos = if parent_identity {
+            parent_pos + body.pos
+        } else {
+            parent_pos + parent_rot * body.pos
+        };
         for &j in &body.joints {
             let joint = &model.joints[j];
-            let axis = rot * joint.axis;
+            let axis = if identity {
+                joint.axis
+            } else {
+                rot * joint.axis
+            };
             let angle = q[j] - joint.reference;
             match joint.kind {
                 JointKind::Hinge => {
-                    let anchor = pos + rot * joint.pos;
+                    let anchor = if identity {
+                        pos + joint.pos
+                    } else {
+                        pos + rot * joint.pos
+                    };
                     ws.axis[j] = Motion::new(axis, anchor.cross(axis));
-                    rot *= DMat3::from_axis_angle(joint.axis, angle);
+                    let turn = DMat3::from_axis_angle(joint.axis, angle);
+                    rot = if identity { turn } else { rot * turn };
+                    identity = false;
                     pos = anchor - rot * joint.pos;
                 }
                 JointKind::Slide => {
@@ -168,9 +193,13 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
         }
         ws.body_rot[b] = rot;
         ws.body_pos[b] = pos;
+        ws.body_identity[b] = identity;
         if let Some(d) = ws.body_dof[b] {
-            let com = pos + rot * body.com;
-            let inertia_com = rot * body.inertia * rot.transpose();
+            let (com, inertia_com) = if identity {
+                (pos + body.com, body.inertia)
+            } else {
+                (pos + rot * body.com, rot * body.inertia * rot.transpose())
+            };
             ws.inertia[d] += Inertia::from_com(body.mass, com, inertia_com);
         }
     }
