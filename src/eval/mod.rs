@@ -92,7 +92,19 @@ impl Bands {
     pub fn new(layout: &Layout) -> Self {
         let n = layout.nq;
         let len = (layout.horizon - 1) * n * 9 * n * n;
-        let cache = len * 8 <= Self::CURVATURE_CACHE_BYTES;
+        Self::with_cache(layout, len * 8 <= Self::CURVATURE_CACHE_BYTES)
+    }
+
+    /// Bands without a curvature cache, for evaluations that recompute the curvature every
+    /// time (SQP steps, speculative trial points): a cache there would only cost memory and
+    /// cache misses.
+    pub fn without_curvature_cache(layout: &Layout) -> Self {
+        Self::with_cache(layout, false)
+    }
+
+    fn with_cache(layout: &Layout, cache: bool) -> Self {
+        let n = layout.nq;
+        let len = (layout.horizon - 1) * n * 9 * n * n;
         Bands {
             hessian: BlockTridiagonal::new(layout.pairs, 2 * layout.nq),
             gradient: vec![0.0; layout.variables()],

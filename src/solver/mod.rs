@@ -187,6 +187,15 @@ impl Instance {
             bounds_active: !layout.hard_bounds,
             ..Multipliers::new(&layout, rho)
         };
+        // SQP refreshes the curvature at every evaluation: no cache to keep for it (and the
+        // speculative bands, which swap with the current ones, follow the same rule).
+        let bands = || {
+            if sqp_eligible {
+                Bands::without_curvature_cache(&layout)
+            } else {
+                Bands::new(&layout)
+            }
+        };
         Instance {
             use_sqp: false,
             sqp_eligible,
@@ -198,10 +207,10 @@ impl Instance {
             shift: vec![0.0; n],
             trial_mult: mult.clone(),
             mult,
-            bands: Bands::new(&layout),
+            bands: bands(),
             eval: Evaluation::default(),
             trial_eval: Evaluation::default(),
-            trial_bands: speculate.then(|| Bands::new(&layout)),
+            trial_bands: speculate.then(bands),
             trial_has_bands: false,
             mu: settings.initial_damping,
             nu: 2.0,
