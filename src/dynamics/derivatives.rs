@@ -32,7 +32,7 @@
 //! tests check every block against central finite differences.
 
 use super::kinematics::{forward_kinematics, Workspace};
-use super::rnea::{composite_inertias, fill_mass_matrix, rnea_passes};
+use super::rnea::{composite_inertias, rnea_passes};
 use super::spatial::{Bilinear, Motion};
 use crate::model::Model;
 
@@ -89,7 +89,6 @@ pub fn inverse_dynamics_derivatives_at_same_q(
     let nv = ws.nv();
     rnea_passes(model, ws, v, Some(a));
     composite_inertias(ws);
-    fill_mass_matrix(model, ws, &mut out.mass_matrix);
 
     let root = super::rnea::root_acceleration(model);
     for j in 0..nv {
@@ -112,6 +111,7 @@ pub fn inverse_dynamics_derivatives_at_same_q(
 
     out.dtau_dq.fill(0.0);
     out.dtau_dv.fill(0.0);
+    out.mass_matrix.fill(0.0);
     for j in 0..nv {
         let joint = &model.joints[j];
         let s = ws.axis[j];
@@ -133,7 +133,12 @@ pub fn inverse_dynamics_derivatives_at_same_q(
             let (sk, nu, alpha) = (ws.axis[k], ws.nu_q[k], ws.alpha_q[k]);
             row_q[k] = alpha.dot(u) + nu.dot(w);
             row_v[k] = sk.dot(w) + 2.0 * nu.dot(u);
+            // M_jk = S_k · Ic_j S_j (the composite-rigid-body formula of `fill_mass_matrix`).
+            let m = sk.dot(u);
+            out.mass_matrix[j * nv + k] = m;
+            out.mass_matrix[k * nv + j] = m;
         }
+        out.mass_matrix[j * nv + j] += joint.armature;
         // Column j, rows k strictly above j.
         let g = s.cross_force(ws.force[j]) + ic.apply(ws.alpha_q[j]) + bc.apply(ws.nu_q[j]);
         let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;

@@ -134,7 +134,6 @@ struct Instance {
     q: Vec<f64>,
     trial: Vec<f64>,
     step: Vec<f64>,
-    hstep: Vec<f64>,
     shift: Vec<f64>,
     mult: Multipliers,
     bands: Bands,
@@ -203,7 +202,6 @@ impl Instance {
             trial: q.clone(),
             q,
             step: vec![0.0; n],
-            hstep: vec![0.0; n],
             shift: vec![0.0; n],
             trial_mult: mult.clone(),
             mult,
@@ -348,7 +346,7 @@ impl Instance {
     }
 
     /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
-    /// definite), then solves for the step `δ = −(H + shift)⁻¹ g` and forms `H δ`. Returns
+    /// definite), then solves for the step `δ = −(H + shift)⁻¹ g`. Returns
     /// `(gᵀδ, δᵀHδ)`, or `None` (and finishes the instance) when no damping makes it factor.
     fn damped_step(&mut self, floor: f64) -> Option<(f64, f64)> {
         loop {
@@ -377,23 +375,22 @@ impl Instance {
             .for_each(|(s, g)| *s = -g);
         self.step[n..].fill(0.0);
         self.bands.hessian.solve_in_place(&mut self.step);
-        self.bands
-            .hessian
-            .multiply_into(&self.step, &mut self.hstep);
-        let g_step = self
+        let g_step: f64 = self
             .bands
             .gradient
             .iter()
             .zip(&self.step)
             .map(|(g, s)| g * s)
             .sum();
-        let s_h_s = self
+        // (H + S) δ = −g, so δᵀHδ = −gᵀδ − δᵀSδ (no product with H needed: that cost as much
+        // as the factorization).
+        let shifted: f64 = self
             .step
             .iter()
-            .zip(&self.hstep)
-            .map(|(s, hs)| s * hs)
+            .zip(&self.shift)
+            .map(|(s, d)| d * s * s)
             .sum();
-        Some((g_step, s_h_s))
+        Some((g_step, -g_step - shifted))
     }
 
     /// After a bands evaluation (or a rejected step): compute the next step, or move the
