@@ -90,8 +90,18 @@ pub fn inverse_dynamics_derivatives_at_same_q(
     rnea_passes(model, ws, v, Some(a));
     composite_inertias(ws);
 
+    // A translation-only dof (a slide with only slides above it) moves its subtree without
+    // changing any force (Galilean invariance under uniform gravity): its ν and α vanish, its
+    // Dq and Dv columns are zero but for the spring and damper, and its bilinear term is never
+    // read (no dof that rotates lies above it). Those parts are skipped.
     let root = super::rnea::root_acceleration(model);
     for j in 0..nv {
+        if ws.translation_only[j] {
+            ws.nu_q[j] = Motion::ZERO;
+            ws.alpha_q[j] = Motion::ZERO;
+            ws.bilinear[j] = Bilinear::ZERO;
+            continue;
+        }
         let s = ws.axis[j];
         let (v_parent, a_parent) = match ws.dof_parent[j] {
             Some(p) => (ws.vel[p], ws.acc[p]),
@@ -124,6 +134,18 @@ pub fn inverse_dynamics_derivatives_at_same_q(
         // Row j, columns k ≼ j: u = Ic_j S_j, w = Bc_jᵀ S_j, so that
         // S_j · (Ic_j x) = x · u and S_j · (Bc_j x) = x · w.
         let u = ic.apply(s);
+        if ws.translation_only[j] {
+            // Every k ≼ j is translation-only too: only the mass matrix row is not zero.
+            for &k in ws.self_and_ancestors(j) {
+                let m = ws.axis[k].dot(u);
+                out.mass_matrix[j * nv + k] = m;
+                out.mass_matrix[k * nv + j] = m;
+            }
+            out.mass_matrix[j * nv + j] += joint.armature;
+            out.dtau_dq[j * nv + j] += joint.stiffness;
+            out.dtau_dv[j * nv + j] += joint.damping;
+            continue;
+        }
         let w = bc.apply_transpose(s);
         let (row_q, row_v) = (
             &mut out.dtau_dq[j * nv..(j + 1) * nv],
@@ -166,7 +188,12 @@ pub fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
         ws.vel[j] = if j == k { parent + s } else { parent };
     }
     for j in 0..nv {
-        ws.bilinear[j] = ws.inertia[j].velocity_derivative(ws.vel[j]);
+        // Outside k's subtree the velocity is zero, and so is the bilinear term.
+        ws.bilinear[j] = if ws.vel[j] == Motion::ZERO {
+            Bilinear::ZERO
+        } else {
+            ws.inertia[j].velocity_derivative(ws.vel[j])
+        };
     }
     for j in (0..nv).rev() {
         if let Some(p) = ws.dof_parent[j] {
