@@ -91,8 +91,13 @@ pub fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut
 /// ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) by the chain rule of the finite differences (the formula in
 /// the module docs), from Dq, Dv and M at knot t: row j of the nv × 3nv window goes to
 /// `out[j * stride..j * stride + 3 nv]` (a wider `stride` leaves room for more columns).
+#[inline(always)]
 pub fn collocation_jacobian(d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
-    let n = d.nv();
+    collocation_jacobian_sized(d.nv(), d, h, stride, out)
+}
+
+#[inline(always)]
+fn collocation_jacobian_sized(n: usize, d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
     let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
     for j in 0..n {
         let row = &mut out[j * stride..j * stride + 3 * n];
@@ -132,7 +137,7 @@ pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
 }
 
 /// Accumulates a residual row `value` with Jacobian `coef * dtau[j, :]` into (r, jac) at `row`.
-#[inline]
+#[inline(always)]
 fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64, j: usize) {
     s.r[row] = value;
     s.weights[j] += value * coef;
@@ -152,7 +157,29 @@ pub(crate) fn scatter(
     hw: &[f64],
     gw: &[f64],
 ) {
-    let n = layout.nq;
+    // Small models get a copy with the block size known at compile time (unrolled loops: the
+    // scatter took a tenth of a cart-pole solve with run-time sizes).
+    match layout.nq {
+        1 => scatter_sized::<1>(bands, first, knots, hw, gw),
+        2 => scatter_sized::<2>(bands, first, knots, hw, gw),
+        3 => scatter_sized::<3>(bands, first, knots, hw, gw),
+        4 => scatter_sized::<4>(bands, first, knots, hw, gw),
+        n => scatter_any(n, bands, first, knots, hw, gw),
+    }
+}
+
+fn scatter_sized<const N: usize>(
+    bands: &mut Bands,
+    first: usize,
+    knots: usize,
+    hw: &[f64],
+    gw: &[f64],
+) {
+    scatter_any(N, bands, first, knots, hw, gw)
+}
+
+#[inline(always)]
+fn scatter_any(n: usize, bands: &mut Bands, first: usize, knots: usize, hw: &[f64], gw: &[f64]) {
     let w = knots * n;
     let bs = 2 * n;
     for a in 0..knots {
@@ -184,6 +211,7 @@ pub(crate) fn scatter(
 }
 
 /// `hw = JᵀJ`, `gw = Jᵀr` for the first `rows` rows of a `width`-column Jacobian.
+#[inline(always)]
 fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
     s.hw[..width * width].fill(0.0);
     s.gw[..width].fill(0.0);
@@ -207,6 +235,7 @@ fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
 /// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
 /// a = (q_{t+1} − 2 q_t + q_{t−1})/h². `hqva` is symmetric, 3n × 3n; `g` is 9n² scratch for
 /// `hqva P`.
+#[inline(always)]
 fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
     let w3 = 3 * n;
     let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
@@ -242,7 +271,9 @@ fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
 /// M in q; the (v, v) block exactly from [`velocity_hessian_column`] (tau is quadratic in v);
 /// the (q, v) block from the q columns by symmetry; a enters tau linearly, so the a column
 /// follows by symmetry too and ∂²/∂a² = 0. Unweighted, so a cache can serve later weights.
+#[inline(always)]
 fn tau_hessians(
+    n: usize,
     model: &crate::model::Model,
     s: &mut Scratch,
     q_t: &[f64],
@@ -250,7 +281,6 @@ fn tau_hessians(
     a: &[f64],
     out: &mut [f64],
 ) {
-    let n = q_t.len();
     let w3 = 3 * n;
     let block = w3 * w3;
     out.fill(0.0);
@@ -319,13 +349,44 @@ pub fn evaluate_instance(
     layout: &Layout,
     q: &[f64],
     mult: &Multipliers,
-    mut bands: Option<&mut Bands>,
+    bands: Option<&mut Bands>,
     second_order: bool,
     out: &mut Evaluation,
     s: &mut Scratch,
 ) {
+    // Small models get a copy compiled for their size (the per-knot loops unroll; a cart-pole
+    // evaluation spent more on loop control than on arithmetic with run-time sizes).
+    let args = (problem, layout, q, mult, bands, second_order, out, s);
+    match layout.nq {
+        1 => evaluate_sized::<1>(args),
+        2 => evaluate_sized::<2>(args),
+        3 => evaluate_sized::<3>(args),
+        4 => evaluate_sized::<4>(args),
+        n => evaluate_with(n, args),
+    }
+}
+
+type EvaluateArgs<'a, 'b> = (
+    &'a Problem,
+    &'a Layout,
+    &'a [f64],
+    &'a Multipliers,
+    Option<&'b mut Bands>,
+    bool,
+    &'b mut Evaluation,
+    &'b mut Scratch,
+);
+
+fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
+    evaluate_with(N, args)
+}
+
+/// [`evaluate_instance`] for `n = layout.nq` (a constant in the sized copies).
+#[inline(always)]
+fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
+    let (problem, layout, q, mult, mut bands, second_order, out, s) = args;
     let model = &*problem.model;
-    let (n, h, t_max) = (layout.nq, problem.timestep, layout.horizon);
+    let (h, t_max) = (problem.timestep, layout.horizon);
     let width = 3 * n;
     let rho = mult.rho;
     let per_knot = layout.constraints_per_knot();
@@ -353,7 +414,7 @@ pub fn evaluate_instance(
         if bands.is_some() {
             inverse_dynamics_derivatives(model, &mut s.ws, q_t, &v, &a, &mut s.d);
             s.tau.copy_from_slice(&s.d.tau);
-            collocation_jacobian(&s.d, h, width, &mut s.dtau);
+            collocation_jacobian_sized(n, &s.d, h, width, &mut s.dtau);
         } else {
             inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
         }
@@ -471,7 +532,7 @@ pub fn evaluate_instance(
                     &mut fresh[..]
                 };
                 if !cached || b.refresh_curvature || !b.curvature_valid {
-                    tau_hessians(model, s, q_t, &v, &a, slot);
+                    tau_hessians(n, model, s, q_t, &v, &a, slot);
                 }
                 s.hqva.fill(0.0);
                 for (j, &w) in s.weights.iter().enumerate() {
@@ -485,7 +546,7 @@ pub fn evaluate_instance(
                 knot_window(&s.hqva, n, h, &mut s.hqva_p, &mut s.hw);
                 s.tensors = fresh;
             }
-            scatter(layout, b, t - 1, 3, &s.hw, &s.gw);
+            scatter_any(n, b, t - 1, 3, &s.hw, &s.gw);
         }
     }
 
