@@ -98,7 +98,8 @@ fn main() {
     let batch: Vec<Problem> = (0..1024)
         .map(|i| swingup(-1.0 + 2.0 * (i as f64 + 0.5) / 1024.0))
         .collect();
-    let rates: Vec<f64> = (0..3)
+    // Seven runs: this 2-core machine is shared, and single runs vary by ±30%.
+    let rates: Vec<f64> = (0..7)
         .map(|_| {
             let start = Instant::now();
             let s = solve_batch(&batch, &settings, &evaluator, None);
@@ -107,10 +108,12 @@ fn main() {
             batch.len() as f64 / start.elapsed().as_secs_f64()
         })
         .collect();
+    let rate = median(rates);
     println!(
-        "cartpole swing-up batch of 1024, {} threads: median {:.0} solves/s",
+        "cartpole swing-up batch of 1024, {} threads: median {rate:.0} solves/s \
+         ({:.1}x the issue's CasADi + IPOPT figure, 127 solves/s on two processes)",
         rayon::current_num_threads(),
-        median(rates)
+        rate / 127.0
     );
 
     println!("\ntime per iteration (bands + factor + solve, 1 thread) against T, cart-pole:");

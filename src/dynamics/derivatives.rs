@@ -32,7 +32,7 @@
 //! tests check every block against central finite differences.
 
 use super::kinematics::{forward_kinematics, Workspace};
-use super::rnea::{composite_inertias, rnea_passes};
+use super::rnea::{composite_inertias, rnea_passes_sized};
 use super::spatial::{Bilinear, Motion};
 use crate::model::Model;
 
@@ -86,8 +86,38 @@ pub fn inverse_dynamics_derivatives_at_same_q(
     a: &[f64],
     out: &mut Derivatives,
 ) {
-    let nv = ws.nv();
-    rnea_passes(model, ws, v, Some(a));
+    // Small trees get a copy compiled for their size (unrolled dof loops).
+    match ws.nv() {
+        1 => derivatives_sized::<1>(model, ws, q, v, a, out),
+        2 => derivatives_sized::<2>(model, ws, q, v, a, out),
+        3 => derivatives_sized::<3>(model, ws, q, v, a, out),
+        4 => derivatives_sized::<4>(model, ws, q, v, a, out),
+        nv => derivatives_with(nv, model, ws, q, v, a, out),
+    }
+}
+
+fn derivatives_sized<const NV: usize>(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    derivatives_with(NV, model, ws, q, v, a, out)
+}
+
+#[inline(always)]
+fn derivatives_with(
+    nv: usize,
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    rnea_passes_sized(nv, model, ws, v, Some(a));
     composite_inertias(ws);
 
     // A translation-only dof (a slide with only slides above it) moves its subtree without

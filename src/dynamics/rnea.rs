@@ -25,7 +25,18 @@ pub(crate) fn root_acceleration(model: &Model) -> Motion {
 /// Forward and backward RNEA passes after [`forward_kinematics`]; leaves v, a and the subtree
 /// forces F_j in the workspace. `a = None` means zero joint acceleration (the bias force).
 pub(crate) fn rnea_passes(model: &Model, ws: &mut Workspace, v: &[f64], a: Option<&[f64]>) {
-    let nv = ws.nv();
+    rnea_passes_sized(ws.nv(), model, ws, v, a)
+}
+
+/// [`rnea_passes`] with `nv` passed in (a constant where the caller is compiled per size).
+#[inline(always)]
+pub(crate) fn rnea_passes_sized(
+    nv: usize,
+    model: &Model,
+    ws: &mut Workspace,
+    v: &[f64],
+    a: Option<&[f64]>,
+) {
     let root = root_acceleration(model);
     for j in 0..nv {
         let s = ws.axis[j];
@@ -79,6 +90,7 @@ pub fn bias_force(model: &Model, ws: &mut Workspace, q: &[f64], v: &[f64], bias:
 }
 
 /// Composite inertias Ic_j (sum over j's subtree) after [`forward_kinematics`].
+#[inline(always)]
 pub(crate) fn composite_inertias(ws: &mut Workspace) {
     ws.composite.copy_from_slice(&ws.inertia);
     for j in (0..ws.nv()).rev() {
