@@ -233,6 +233,10 @@ pub fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
     }
     out.fill(0.0);
     for j in 0..nv {
+        if ws.translation_only[j] {
+            // Its row and column vanish (see `inverse_dynamics_derivatives_at_same_q`).
+            continue;
+        }
         let s = ws.axis[j];
         let ic = &ws.composite[j];
         let bc = &ws.bilinear[j];
