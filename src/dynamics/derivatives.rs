@@ -149,9 +149,9 @@ fn derivatives_with(
         }
     }
 
-    out.dtau_dq.fill(0.0);
-    out.dtau_dv.fill(0.0);
-    out.mass_matrix.fill(0.0);
+    out.dtau_dq[..nv * nv].fill(0.0);
+    out.dtau_dv[..nv * nv].fill(0.0);
+    out.mass_matrix[..nv * nv].fill(0.0);
     for j in 0..nv {
         let joint = &model.joints[j];
         let s = ws.axis[j];

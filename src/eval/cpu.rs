@@ -283,7 +283,7 @@ fn tau_hessians(
 ) {
     let w3 = 3 * n;
     let block = w3 * w3;
-    out.fill(0.0);
+    out[..n * block].fill(0.0);
     // (v, v) first: it reuses the kinematics at q_t, which the q differences overwrite.
     for k in 0..n {
         if s.ws.translation_only[k] {
@@ -419,7 +419,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
         }
         let mut rows = 0;
-        s.weights.fill(0.0);
+        s.weights[..n].fill(0.0);
         // Effort: sqrt(h R_k) u_k with u_k = tau_j / gear_k.
         for k in 0..layout.nu {
             let j = layout.actuated_joint[k];
@@ -534,7 +534,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                 if !cached || b.refresh_curvature || !b.curvature_valid {
                     tau_hessians(n, model, s, q_t, &v, &a, slot);
                 }
-                s.hqva.fill(0.0);
+                s.hqva[..9 * n * n].fill(0.0);
                 for (j, &w) in s.weights.iter().enumerate() {
                     if w != 0.0 {
                         let tensor = &slot[j * block..(j + 1) * block];
