@@ -63,7 +63,7 @@ impl VariableLayout {
         self.blocks == 0
     }
 
-    /// Index of q_t[0].
+    /// Index of `q_t[0]`.
     pub fn q(&self, t: usize) -> usize {
         (t / self.phase_knots) * self.block + (t % self.phase_knots) * self.nq
     }

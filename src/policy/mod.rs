@@ -9,14 +9,14 @@
 //!     Σ_{i,t} C(x^{i,t}) + R ||π_θ(x^{i,t}) − u^{i,t}||²
 //! ```
 //!
-//! by alternating ([`train`]): (a) one batched trajectory solve in which the effort term is
+//! by alternating ([`train()`]): (a) one batched trajectory solve in which the effort term is
 //! measured from the policy's controls along the current trajectories (the problem's control
 //! reference, "stay close to the policy"), and (b) a regression of the policy onto the
 //! trajectories' states and controls. The regression injects noise through the trajectory
 //! optimizer's feedback gains: inputs x + ε, targets u + K ε ([`gain`] derives K from the
 //! Gauss-Newton/KKT system), streamed per minibatch so memory does not grow with the number of
-//! noise copies. [`rollout`] runs a policy closed loop in the forward simulator; [`store`] saves
-//! and loads policies as safetensors; [`file`] reads the `[policy]` table of a problem file.
+//! noise copies. [`rollout()`] runs a policy closed loop in the forward simulator; [`store`] saves
+//! and loads policies as safetensors; [`mod@file`] reads the `[policy]` table of a problem file.
 
 pub mod file;
 pub mod gain;
