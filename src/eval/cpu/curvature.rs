@@ -1,0 +1,110 @@
+//! Newton curvature of the dynamics rows at one knot: the (q, v, a) Hessians of tau's rows and
+//! their map to the knot window (q_{t−1}, q_t, q_{t+1}).
+
+// Index loops over rows and columns read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+use super::Scratch;
+use crate::dynamics::{inverse_dynamics_derivatives, velocity_hessian_column, Derivatives};
+
+/// Adds `Pᵀ hqva P` (lower triangle) to `out`, where P maps the knot window
+/// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
+/// a = (q_{t+1} − 2 q_t + q_{t−1})/h². `hqva` is symmetric, 3n × 3n; `g` is 9n² scratch for
+/// `hqva P`.
+#[inline(always)]
+pub(super) fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
+    let w3 = 3 * n;
+    let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
+    // p[x][k]: coefficient of window knot k in x ∈ (q, v, a).
+    let p = [[0.0, 1.0, 0.0], [-ih, ih, 0.0], [ih2, -2.0 * ih2, ih2]];
+    for r in 0..w3 {
+        let row = &hqva[r * w3..(r + 1) * w3];
+        let (hq, hv, ha) = (&row[..n], &row[n..2 * n], &row[2 * n..]);
+        let grow = &mut g[r * w3..(r + 1) * w3];
+        for j in 0..n {
+            grow[j] = p[1][0] * hv[j] + p[2][0] * ha[j];
+            grow[n + j] = hq[j] + p[1][1] * hv[j] + p[2][1] * ha[j];
+            grow[2 * n + j] = p[2][2] * ha[j];
+        }
+    }
+    for ka in 0..3 {
+        for i in 0..n {
+            let (gq, gv, ga) = (&g[i * w3..], &g[(n + i) * w3..], &g[(2 * n + i) * w3..]);
+            let (cq, cv, ca) = (p[0][ka], p[1][ka], p[2][ka]);
+            let orow = &mut out[(ka * n + i) * w3..];
+            for c in 0..(ka + 1) * n {
+                orow[c] += cq * gq[c] + cv * gv[c] + ca * ga[c];
+            }
+        }
+    }
+}
+
+/// The (q, v, a) Hessians of every row of tau at knot t, `out[j]` = ∇²tau_j (3n × 3n,
+/// symmetric), after the derivatives at this knot are in `s.d` and `s.ws`: the second-order term
+/// Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual curvature and, for constraint rows, the
+/// multiplier term λ̃ᵀ∇²c) is their W-weighted sum, carried to the knot window by
+/// [`knot_window`]. The q columns come from forward differences of the analytic blocks Dq, Dv,
+/// M in q; the (v, v) block exactly from [`velocity_hessian_column`] (tau is quadratic in v);
+/// the (q, v) block from the q columns by symmetry; a enters tau linearly, so the a column
+/// follows by symmetry too and ∂²/∂a² = 0. Unweighted, so a cache can serve later weights.
+#[inline(always)]
+pub(super) fn tau_hessians(
+    n: usize,
+    model: &crate::model::Model,
+    s: &mut Scratch,
+    q_t: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut [f64],
+) {
+    let w3 = 3 * n;
+    let block = w3 * w3;
+    out[..n * block].fill(0.0);
+    // (v, v) first: it reuses the kinematics at q_t, which the q differences overwrite.
+    for k in 0..n {
+        if s.ws.translation_only[k] {
+            // tau is affine in this dof's q and v: its Hessian columns are zero.
+            continue;
+        }
+        velocity_hessian_column(&mut s.ws, k, &mut s.vv);
+        for j in 0..n {
+            for l in 0..n {
+                out[j * block + (n + l) * w3 + n + k] = s.vv[j * n + l];
+            }
+        }
+    }
+    let entry = |d: &Derivatives, j: usize, r: usize| match r / n {
+        0 => d.dtau_dq[j * n + r],
+        1 => d.dtau_dv[j * n + r - n],
+        _ => d.mass_matrix[j * n + r - 2 * n],
+    };
+    for k in 0..n {
+        if s.ws.translation_only[k] {
+            continue;
+        }
+        s.perturbed.copy_from_slice(q_t);
+        s.perturbed[k] = q_t[k] + 1e-7 * q_t[k].abs().max(1.0);
+        let eps = s.perturbed[k] - q_t[k];
+        inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
+        for j in 0..n {
+            for r in 0..w3 {
+                out[j * block + r * w3 + k] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
+            }
+        }
+    }
+    for j in 0..n {
+        let hj = &mut out[j * block..(j + 1) * block];
+        for i in 0..n {
+            for c in 0..i {
+                let m = 0.5 * (hj[i * w3 + c] + hj[c * w3 + i]);
+                hj[i * w3 + c] = m;
+                hj[c * w3 + i] = m;
+            }
+            // (q, v) and (q, a) from the (v, q) and (a, q) rows of the q columns; (v, a) and
+            // (a, a) are zero.
+            for c in n..w3 {
+                hj[i * w3 + c] = hj[c * w3 + i];
+            }
+        }
+    }
+}
