@@ -98,7 +98,7 @@ fn main() {
     let batch: Vec<Problem> = (0..1024)
         .map(|i| swingup(-1.0 + 2.0 * (i as f64 + 0.5) / 1024.0))
         .collect();
-    // Seven runs: this 2-core machine is shared, and single runs vary by ±30%.
+    // Seven runs: this 2-core machine is shared, and single runs vary by ±20%.
     let rates: Vec<f64> = (0..7)
         .map(|_| {
             let start = Instant::now();

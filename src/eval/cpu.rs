@@ -160,27 +160,12 @@ pub(crate) fn scatter(
     hw: &[f64],
     gw: &[f64],
 ) {
-    // Small models get a copy with the block size known at compile time (unrolled loops: the
-    // scatter took a tenth of a cart-pole solve with run-time sizes).
-    match layout.nq {
-        1 => scatter_sized::<1>(bands, first, knots, hw, gw),
-        2 => scatter_sized::<2>(bands, first, knots, hw, gw),
-        3 => scatter_sized::<3>(bands, first, knots, hw, gw),
-        4 => scatter_sized::<4>(bands, first, knots, hw, gw),
-        n => scatter_any(n, bands, first, knots, hw, gw),
-    }
+    scatter_any(layout.nq, bands, first, knots, hw, gw)
 }
 
-fn scatter_sized<const N: usize>(
-    bands: &mut Bands,
-    first: usize,
-    knots: usize,
-    hw: &[f64],
-    gw: &[f64],
-) {
-    scatter_any(N, bands, first, knots, hw, gw)
-}
-
+/// [`scatter`] for `n = layout.nq`; inlined into the evaluation's sized copies, where the
+/// per-knot window's loops then unroll (with run-time sizes the scatter took a tenth of a
+/// cart-pole solve).
 #[inline(always)]
 fn scatter_any(n: usize, bands: &mut Bands, first: usize, knots: usize, hw: &[f64], gw: &[f64]) {
     let w = knots * n;

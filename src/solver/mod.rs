@@ -113,8 +113,6 @@ fn trace_enabled() -> bool {
 
 /// Newton evaluations between recomputations of a cached curvature.
 const CURVATURE_REFRESH: usize = 10;
-/// The same for SQP steps.
-const SQP_CURVATURE_REFRESH: usize = 1;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Phase {
@@ -186,8 +184,11 @@ impl Instance {
             bounds_active: !layout.hard_bounds,
             ..Multipliers::new(&layout, rho)
         };
-        // SQP refreshes the curvature at every evaluation: no cache to keep for it (and the
-        // speculative bands, which swap with the current ones, follow the same rule).
+        // SQP computes the curvature at every evaluation, so it keeps no cache (the speculative
+        // bands, which swap with the current ones, follow the same rule): its endgame is
+        // quadratic only with an exact Lagrangian Hessian (with the filter, the batch of 48
+        // swing-ups took 6% fewer instructions refreshed every evaluation than every other one:
+        // median 17 against 20 iterations).
         let bands = || {
             if sqp_eligible {
                 Bands::without_curvature_cache(&layout)
@@ -232,17 +233,9 @@ impl Instance {
         }
         if second_order {
             // Refresh cached curvature every few Newton evaluations (it changes slowly once the
-            // iterates are near a solution, which is when Newton steps are taken).
-            // SQP steps refresh the curvature at every evaluation: their endgame is quadratic
-            // only with an exact Lagrangian Hessian (with the filter, the batch of 48 swing-ups
-            // takes 6% fewer instructions refreshed every evaluation than every other one:
-            // median 17 against 20 iterations).
-            let every = if self.use_sqp {
-                SQP_CURVATURE_REFRESH
-            } else {
-                CURVATURE_REFRESH
-            };
-            self.bands.refresh_curvature |= self.newton_evaluations % every == 0;
+            // iterates are near a solution, which is when Newton steps are taken). SQP
+            // instances keep no cache: they compute it at every evaluation.
+            self.bands.refresh_curvature |= self.newton_evaluations % CURVATURE_REFRESH == 0;
             self.newton_evaluations += 1;
         }
         Request {
@@ -260,18 +253,12 @@ impl Instance {
     /// step would adopt. Not with a cached curvature that is refreshed only now and then (the
     /// augmented Lagrangian's Newton steps), whose schedule belongs to the current point.
     fn trial_request(&mut self, second_order: bool) -> Request<'_> {
-        self.trial_has_bands = self.trial_bands.is_some() && (!second_order || self.use_sqp);
-        if self.trial_has_bands && self.use_sqp {
-            self.trial_mult.clone_from(&self.mult);
-            self.adopt_sqp_multipliers_into_trial();
+        let has_bands = self.trial_bands.is_some() && (!second_order || self.use_sqp);
+        self.trial_has_bands = has_bands;
+        if has_bands && self.use_sqp {
+            self.prepare_trial_multipliers();
         }
-        let bands = match self.trial_bands.as_mut() {
-            Some(b) if self.trial_has_bands => {
-                b.refresh_curvature = true;
-                Some(b)
-            }
-            _ => None,
-        };
+        let bands = self.trial_bands.as_mut().filter(|_| has_bands);
         Request {
             problem: &self.problem,
             layout: &self.layout,

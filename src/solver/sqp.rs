@@ -82,9 +82,8 @@ pub(super) struct SqpState {
     jstep: Vec<f64>,
     /// ρ·diag(CᵀC) per variable, to damp H_L alone.
     penalty_diagonal: Vec<f64>,
-    /// ℓ1 penalty ν and the merit φ at the current point.
+    /// ℓ1 penalty ν (the merit φ = f + ν θ).
     nu: f64,
-    phi: f64,
     /// Objective f and violation θ = ‖c‖₁ at the current point, and the linear model's
     /// objective decrease −2 g_fᵀδ for the current step.
     f: f64,
@@ -236,7 +235,6 @@ impl Instance {
             0.0
         };
         sqp.nu = (PENALTY_MARGIN * 2.0 * largest).max(needed);
-        sqp.phi = objective + sqp.nu * norm;
         sqp.f = objective;
         sqp.theta = norm;
         sqp.decrease_f = -2.0 * (g_step - multiplier_part);
@@ -246,12 +244,13 @@ impl Instance {
             sqp.theta_min = 1e-4 * norm.max(1.0);
         }
         self.predicted = lagrangian_decrease + sqp.nu * reduction;
-        let relative = self.predicted / (1.0 + sqp.phi.abs());
+        let phi = objective + sqp.nu * norm;
+        let relative = self.predicted / (1.0 + phi.abs());
         if super::trace_enabled() {
             eprintln!(
                 "sqp {:3} phi {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} nu {:.1e} {}",
                 self.iterations,
-                sqp.phi,
+                phi,
                 self.eval.cost,
                 self.eval.violation,
                 relative,
@@ -349,7 +348,8 @@ impl Instance {
                 || f_trial <= sqp.f - FILTER_MARGIN * sqp.theta - f_noise
         };
         // Or a sufficient decrease of the ℓ1 merit (a descent step the filter's history blocks).
-        let gain = (sqp.phi - (f_trial + sqp.nu * theta_trial)) / self.predicted;
+        let phi = sqp.f + sqp.nu * sqp.theta;
+        let gain = (phi - (f_trial + sqp.nu * theta_trial)) / self.predicted;
         let merit_decrease = self.predicted > 0.0 && gain > 1e-4;
         let accept = (acceptable_to_filter && improves) || merit_decrease;
         if super::trace_enabled() {
@@ -382,21 +382,18 @@ impl Instance {
                 .retain(|&(theta, f)| theta < entry.0 || f < entry.1);
             sqp.filter.push(entry);
         }
-        self.adopt_sqp_multipliers();
-        // No gain ratio under a filter: an accepted step shrinks the damping threefold (the
-        // most Nielsen's rule allows).
-        self.mu = (self.mu / 3.0).max(settings.initial_damping * 1e-6);
-        self.nu = 2.0;
+        // λ ← λ⁺ on the equality rows.
+        copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
+        // No gain ratio under a filter: an accepted step counts as a full gain (μ shrinks
+        // threefold, the most Nielsen's rule allows).
+        self.accepted(1.0, settings);
         self.adopt_trial();
     }
 
-    /// λ ← λ⁺ on the equality rows.
-    fn adopt_sqp_multipliers(&mut self) {
-        copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
-    }
-
-    /// The same into the multipliers a speculative trial evaluation uses.
-    pub(super) fn adopt_sqp_multipliers_into_trial(&mut self) {
+    /// The multipliers a speculative trial evaluation uses: the current ones with λ⁺ on the
+    /// equality rows, those the step adopts if accepted.
+    pub(super) fn prepare_trial_multipliers(&mut self) {
+        self.trial_mult.clone_from(&self.mult);
         copy_equality_rows(
             &self.sqp.lambda_next,
             &self.layout,
