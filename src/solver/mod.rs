@@ -253,7 +253,9 @@ impl Instance {
     /// step would adopt. Not with a cached curvature that is refreshed only now and then (the
     /// augmented Lagrangian's Newton steps), whose schedule belongs to the current point.
     fn trial_request(&mut self, second_order: bool) -> Request<'_> {
-        let has_bands = self.trial_bands.is_some() && (!second_order || self.use_sqp);
+        let has_bands = self.trial_bands.is_some()
+            && (!second_order || self.use_sqp)
+            && !(self.use_sqp && self.sqp.final_step);
         self.trial_has_bands = has_bands;
         if has_bands && self.use_sqp {
             self.prepare_trial_multipliers();

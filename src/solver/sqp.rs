@@ -54,6 +54,14 @@ pub(super) const SWITCH: f64 = 1e-2;
 /// rejected until the damping gives up, which ends the solve at the rounding floor.
 const ROUNDING: f64 = 1e-13;
 
+/// A full Newton step that predicts at most this many times the optimality tolerance (relative)
+/// is the last one: accepted and feasible, its end point is the solution, without another
+/// evaluation. Newton's endgame is quadratic (relative predictions 7e-4, 2.5e-6, 2e-11 on the
+/// swing-up), so the point after such a step predicts about (1e-9)² — far below the tolerance.
+/// Saves the evaluation that only confirmed convergence (with its curvature), a sixteenth of
+/// a swing-up.
+const FINAL_STEP: f64 = 1e3;
+
 /// Margin of the ℓ1 penalty over ‖2λ‖∞.
 const PENALTY_MARGIN: f64 = 2.0;
 
@@ -96,6 +104,9 @@ pub(super) struct SqpState {
     /// Whether the trial is a second-order correction, and the correction.
     correcting: bool,
     correction: Vec<f64>,
+    /// Whether the trial is expected to be the solution (see [`FINAL_STEP`]): evaluated without
+    /// speculative bands, and accepted and feasible it ends the solve.
+    pub(super) final_step: bool,
 }
 
 /// ‖c‖₁.
@@ -273,6 +284,12 @@ impl Instance {
             self.phase = Phase::Evaluate;
             return;
         }
+        // Nearly undamped (μ ≤ 1e-6: a Newton step, not a damped one) and in its quadratic
+        // endgame.
+        self.sqp.final_step = self.newton
+            && self.mu <= 1e-6
+            && relative >= -1e-9
+            && relative <= FINAL_STEP * settings.optimality_tolerance;
         for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
             *t = q + s;
         }
@@ -387,7 +404,14 @@ impl Instance {
         // No gain ratio under a filter: an accepted step counts as a full gain (μ shrinks
         // threefold, the most Nielsen's rule allows).
         self.accepted(1.0, settings);
+        let finished = std::mem::take(&mut self.sqp.final_step)
+            && self.trial_eval.violation <= settings.constraint_tolerance;
         self.adopt_trial();
+        if finished {
+            // The trial's evaluation (merit, cost, violation) is the current one now.
+            std::mem::swap(&mut self.eval, &mut self.trial_eval);
+            self.finish(Status::Converged);
+        }
     }
 
     /// The multipliers a speculative trial evaluation uses: the current ones with λ⁺ on the
