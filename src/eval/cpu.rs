@@ -49,6 +49,9 @@ pub struct Scratch {
     /// Their weighted sum Σ W_j ∇²tau_j (3n × 3n) and its product with the window map P.
     hqva: Vec<f64>,
     hqva_p: Vec<f64>,
+    /// When recording ([`Scratch::recording_forces`]): tau_t of every knot of the last
+    /// evaluation, (T−1) × nv row-major.
+    forces: Option<Vec<f64>>,
 }
 
 impl Scratch {
@@ -73,7 +76,23 @@ impl Scratch {
             tensors: vec![0.0; 9 * nv * nv * nv],
             hqva: vec![0.0; 9 * nv * nv],
             hqva_p: vec![0.0; 9 * nv * nv],
+            forces: None,
         }
+    }
+
+    /// Scratch whose evaluations also keep the generalized forces tau_t of every knot (read
+    /// them with [`Scratch::forces`]): a report needs them with the cost, and this saves a
+    /// second pass of inverse dynamics.
+    pub fn recording_forces(problem: &Problem) -> Self {
+        Scratch {
+            forces: Some(vec![0.0; (problem.horizon - 1) * problem.model.nv()]),
+            ..Scratch::new(problem)
+        }
+    }
+
+    /// tau_t at knots 1..T−1 of the last evaluation, (T−1) × nv row-major, if recording.
+    pub fn forces(&self) -> Option<&[f64]> {
+        self.forces.as_deref()
     }
 }
 
@@ -303,6 +322,9 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             collocation_jacobian_sized(n, &s.d, h, width, &mut s.dtau);
         } else {
             inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
+        }
+        if let Some(forces) = s.forces.as_mut() {
+            forces[(t - 1) * n..t * n].copy_from_slice(&s.tau[..n]);
         }
         let mut rows = 0;
         s.weights[..n].fill(0.0);

@@ -1,6 +1,6 @@
 //! What a solve returns: trajectory, controls, forces, cost, violation, status.
 
-use crate::eval::cpu::{evaluate_instance, knot_forces, Scratch};
+use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Evaluation, Layout, Multipliers};
 use crate::problem::Problem;
 
@@ -63,7 +63,7 @@ impl Solution {
     ) -> Self {
         let layout = Layout::new(problem);
         let mut eval = Evaluation::default();
-        let mut scratch = Scratch::new(problem);
+        let mut scratch = Scratch::recording_forces(problem);
         evaluate_instance(
             problem,
             &layout,
@@ -74,7 +74,10 @@ impl Solution {
             &mut eval,
             &mut scratch,
         );
-        let tau = knot_forces(problem, &q);
+        let tau = scratch
+            .forces()
+            .expect("the scratch records forces")
+            .to_vec();
         let nv = problem.model.nv();
         let u = tau
             .chunks(nv)
