@@ -129,7 +129,6 @@ fn derivatives_with(
         if ws.translation_only[j] {
             ws.nu_q[j] = Motion::ZERO;
             ws.alpha_q[j] = Motion::ZERO;
-            ws.bilinear[j] = Bilinear::ZERO;
             continue;
         }
         let s = ws.axis[j];
@@ -142,12 +141,7 @@ fn derivatives_with(
         ws.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
         ws.bilinear[j] = ws.inertia[j].velocity_derivative(ws.vel[j]);
     }
-    for j in (0..nv).rev() {
-        if let Some(p) = ws.dof_parent[j] {
-            let b = ws.bilinear[j];
-            ws.bilinear[p] += b;
-        }
-    }
+    accumulate_bilinear(nv, ws);
 
     out.dtau_dq[..nv * nv].fill(0.0);
     out.dtau_dv[..nv * nv].fill(0.0);
@@ -204,6 +198,22 @@ fn derivatives_with(
     }
 }
 
+/// Composite bilinear terms Bc_j = Σ B_i over j's subtree, into dofs that rotate: a
+/// translation-only dof's term is never read (nor set), and its ancestors are translation-only
+/// too.
+#[inline(always)]
+fn accumulate_bilinear(nv: usize, ws: &mut Workspace) {
+    for j in (0..nv).rev() {
+        match ws.dof_parent[j] {
+            Some(p) if !ws.translation_only[p] => {
+                let b = ws.bilinear[j];
+                ws.bilinear[p] += b;
+            }
+            _ => {}
+        }
+    }
+}
+
 /// `∂(∂τ/∂v)/∂v_k` (nv × nv row-major, `out[j * nv + l]` = ∂²τ_j/∂v_l∂v_k) at the configuration
 /// of the last [`inverse_dynamics_derivatives`] (its kinematics and composite inertias are
 /// reused). τ is quadratic in v, so ∂τ/∂v is affine in v and this is its formula evaluated at the
@@ -218,6 +228,9 @@ pub fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
         ws.vel[j] = if j == k { parent + s } else { parent };
     }
     for j in 0..nv {
+        if ws.translation_only[j] {
+            continue;
+        }
         // Outside k's subtree the velocity is zero, and so is the bilinear term.
         ws.bilinear[j] = if ws.vel[j] == Motion::ZERO {
             Bilinear::ZERO
@@ -225,12 +238,7 @@ pub fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
             ws.inertia[j].velocity_derivative(ws.vel[j])
         };
     }
-    for j in (0..nv).rev() {
-        if let Some(p) = ws.dof_parent[j] {
-            let b = ws.bilinear[j];
-            ws.bilinear[p] += b;
-        }
-    }
+    accumulate_bilinear(nv, ws);
     out.fill(0.0);
     for j in 0..nv {
         if ws.translation_only[j] {
