@@ -39,7 +39,9 @@ pub struct Settings {
     pub max_iterations: usize,
     /// Largest hard-constraint violation accepted at convergence.
     pub constraint_tolerance: f64,
-    /// Converged when a full step predicts less than this relative decrease of Φ.
+    /// Converged when a full step predicts less than this relative decrease of Φ (with SQP, a
+    /// nearly undamped Newton step predicting under 1e3× this is the last one: its quadratic
+    /// endgame leaves the next point far below it).
     pub optimality_tolerance: f64,
     /// First inner (Gauss-Newton) tolerance on the predicted relative decrease.
     pub inner_tolerance: f64,

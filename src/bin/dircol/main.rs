@@ -79,7 +79,7 @@ pub fn write_output(out: Option<&PathBuf>, text: &str) -> Result<(), CliError> {
 /// On a headless machine (no Wayland session), Mesa's Vulkan device-select layer tries to reach
 /// a Wayland compositor while `--backend auto` probes for a GPU and prints "error:
 /// XDG_RUNTIME_DIR is invalid or not set" twice, though nothing failed. The layer only reorders
-/// devices for a display, so it is switched off there (unless the user set it either way).
+/// devices for a display, so it is switched off there (unless the variable is already set).
 /// Runs first, while the process has one thread.
 fn quiet_headless_vulkan() {
     let headless = std::env::var_os("WAYLAND_DISPLAY").is_none()
