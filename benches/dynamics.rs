@@ -1,10 +1,14 @@
 //! Per-knot cost of the model layer: tau + ∂tau/∂q + ∂tau/∂v + M in one pass, against RNEA alone,
-//! for every shipped model, on one core.
+//! for every shipped model, on one core; and the same pass for four knots at once
+//! (`derivatives_x4`: forward kinematics per knot, then `dynamics::lanes`), per four knots.
 //!
 //! `cargo bench --bench dynamics`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use dircol::dynamics::{inverse_dynamics, inverse_dynamics_derivatives, Derivatives, Workspace};
+use dircol::dynamics::lanes::{derivatives_lanes, LaneWorkspace, F4, LANES};
+use dircol::dynamics::{
+    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, Derivatives, Workspace,
+};
 use std::hint::black_box;
 
 fn state(n: usize, seed: u64) -> Vec<f64> {
@@ -32,6 +36,19 @@ fn bench(c: &mut Criterion) {
         let mut d = Derivatives::new(nv);
         group.bench_with_input(BenchmarkId::new("derivatives", name), &(), |b, _| {
             b.iter(|| inverse_dynamics_derivatives(&model, &mut ws, black_box(&q), &v, &a, &mut d))
+        });
+        let mut lw = LaneWorkspace::new(nv);
+        let lanes = |x: &[f64]| x.iter().map(|&x| F4::splat(x)).collect::<Vec<_>>();
+        let (q4, v4, a4) = (lanes(&q), lanes(&v), lanes(&a));
+        let mut d4 = vec![Derivatives::new(nv); LANES];
+        group.bench_with_input(BenchmarkId::new("derivatives_x4", name), &(), |b, _| {
+            b.iter(|| {
+                for lane in 0..LANES {
+                    forward_kinematics(&model, &mut ws, black_box(&q));
+                    lw.load(lane, &ws);
+                }
+                derivatives_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut d4)
+            })
         });
         let mut tau = vec![0.0; nv];
         group.bench_with_input(BenchmarkId::new("rnea", name), &(), |b, _| {

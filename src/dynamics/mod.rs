@@ -20,6 +20,7 @@
 
 pub mod derivatives;
 pub mod kinematics;
+pub mod lanes;
 pub mod rnea;
 pub mod simulate;
 pub mod spatial;

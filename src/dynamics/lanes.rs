@@ -1,0 +1,912 @@
+//! The derivative pass of [`super::derivatives`] for four knots at once: every scalar of the
+//! spatial algebra becomes a 4-lane vector ([`F4`]), one lane per knot, so the loops over the
+//! tree, the index arithmetic and the bounds checks are paid once for four knots and the
+//! arithmetic compiles to packed SIMD.
+//!
+//! Forward kinematics stays per knot (it branches on the tree and calls `sincos`): each lane's
+//! joint axes and lumped inertias are loaded from a [`Workspace`] after
+//! [`super::forward_kinematics`] ([`LaneWorkspace::load`]). The formulas are those of
+//! `derivatives.rs` and `rnea.rs` term by term (the tests check the lanes against the scalar pass
+//! to rounding on random trees); see there for the derivation.
+
+// Index loops over dofs read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
+use super::derivatives::Derivatives;
+use super::kinematics::Workspace;
+use super::spatial::{Inertia, Motion};
+use crate::model::Model;
+use std::ops::{Add, AddAssign, Mul, Neg, Sub};
+
+/// Knots per lane vector.
+pub const LANES: usize = 4;
+
+/// Four f64 lanes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct F4(pub [f64; LANES]);
+
+macro_rules! lanewise {
+    ($trait:ident, $method:ident, $op:tt) => {
+        impl $trait for F4 {
+            type Output = F4;
+            #[inline(always)]
+            fn $method(self, o: F4) -> F4 {
+                let (a, b) = (self.0, o.0);
+                F4([a[0] $op b[0], a[1] $op b[1], a[2] $op b[2], a[3] $op b[3]])
+            }
+        }
+    };
+}
+lanewise!(Add, add, +);
+lanewise!(Sub, sub, -);
+lanewise!(Mul, mul, *);
+
+impl F4 {
+    pub const ZERO: F4 = F4([0.0; LANES]);
+
+    #[inline(always)]
+    pub fn splat(x: f64) -> F4 {
+        F4([x; LANES])
+    }
+}
+
+impl Mul<f64> for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn mul(self, s: f64) -> F4 {
+        self * F4::splat(s)
+    }
+}
+
+impl Neg for F4 {
+    type Output = F4;
+    #[inline(always)]
+    fn neg(self) -> F4 {
+        F4::ZERO - self
+    }
+}
+
+impl AddAssign for F4 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: F4) {
+        *self = *self + o;
+    }
+}
+
+/// A 3-vector of lanes.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct V3 {
+    pub x: F4,
+    pub y: F4,
+    pub z: F4,
+}
+
+impl V3 {
+    pub const ZERO: V3 = V3 {
+        x: F4::ZERO,
+        y: F4::ZERO,
+        z: F4::ZERO,
+    };
+
+    #[inline(always)]
+    fn cross(self, o: V3) -> V3 {
+        V3 {
+            x: self.y * o.z - o.y * self.z,
+            y: self.z * o.x - o.z * self.x,
+            z: self.x * o.y - o.x * self.y,
+        }
+    }
+
+    #[inline(always)]
+    fn dot(self, o: V3) -> F4 {
+        self.x * o.x + self.y * o.y + self.z * o.z
+    }
+
+    #[inline(always)]
+    fn scale(self, s: F4) -> V3 {
+        V3 {
+            x: self.x * s,
+            y: self.y * s,
+            z: self.z * s,
+        }
+    }
+
+    #[inline(always)]
+    fn set_lane(&mut self, lane: usize, v: glam::DVec3) {
+        self.x.0[lane] = v.x;
+        self.y.0[lane] = v.y;
+        self.z.0[lane] = v.z;
+    }
+}
+
+impl Add for V3 {
+    type Output = V3;
+    #[inline(always)]
+    fn add(self, o: V3) -> V3 {
+        V3 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
+        }
+    }
+}
+
+impl Sub for V3 {
+    type Output = V3;
+    #[inline(always)]
+    fn sub(self, o: V3) -> V3 {
+        V3 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
+
+impl Neg for V3 {
+    type Output = V3;
+    #[inline(always)]
+    fn neg(self) -> V3 {
+        V3 {
+            x: -self.x,
+            y: -self.y,
+            z: -self.z,
+        }
+    }
+}
+
+/// A 3×3 matrix of lanes, by columns (glam's `DMat3` layout).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct M3 {
+    pub c: [V3; 3],
+}
+
+impl M3 {
+    pub const ZERO: M3 = M3 { c: [V3::ZERO; 3] };
+
+    /// `M v`.
+    #[inline(always)]
+    fn apply(&self, v: V3) -> V3 {
+        self.c[0].scale(v.x) + self.c[1].scale(v.y) + self.c[2].scale(v.z)
+    }
+
+    /// `Mᵀ v`.
+    #[inline(always)]
+    fn apply_transpose(&self, v: V3) -> V3 {
+        V3 {
+            x: self.c[0].dot(v),
+            y: self.c[1].dot(v),
+            z: self.c[2].dot(v),
+        }
+    }
+
+    #[inline(always)]
+    fn transpose(&self) -> M3 {
+        let c = &self.c;
+        M3 {
+            c: [
+                V3 {
+                    x: c[0].x,
+                    y: c[1].x,
+                    z: c[2].x,
+                },
+                V3 {
+                    x: c[0].y,
+                    y: c[1].y,
+                    z: c[2].y,
+                },
+                V3 {
+                    x: c[0].z,
+                    y: c[1].z,
+                    z: c[2].z,
+                },
+            ],
+        }
+    }
+
+    /// The skew matrix `[a]` with `[a] b = a × b`.
+    #[inline(always)]
+    fn skew(a: V3) -> M3 {
+        let z = F4::ZERO;
+        M3 {
+            c: [
+                V3 {
+                    x: z,
+                    y: a.z,
+                    z: -a.y,
+                },
+                V3 {
+                    x: -a.z,
+                    y: z,
+                    z: a.x,
+                },
+                V3 { x: a.y, y: -a.x, z },
+            ],
+        }
+    }
+
+    /// `a bᵀ`.
+    #[inline(always)]
+    fn outer(a: V3, b: V3) -> M3 {
+        M3 {
+            c: [a.scale(b.x), a.scale(b.y), a.scale(b.z)],
+        }
+    }
+
+    #[inline(always)]
+    fn diagonal(d: F4) -> M3 {
+        let z = F4::ZERO;
+        M3 {
+            c: [
+                V3 { x: d, y: z, z },
+                V3 { x: z, y: d, z },
+                V3 { x: z, y: z, z: d },
+            ],
+        }
+    }
+}
+
+impl Add for M3 {
+    type Output = M3;
+    #[inline(always)]
+    fn add(self, o: M3) -> M3 {
+        M3 {
+            c: [self.c[0] + o.c[0], self.c[1] + o.c[1], self.c[2] + o.c[2]],
+        }
+    }
+}
+
+impl Sub for M3 {
+    type Output = M3;
+    #[inline(always)]
+    fn sub(self, o: M3) -> M3 {
+        M3 {
+            c: [self.c[0] - o.c[0], self.c[1] - o.c[1], self.c[2] - o.c[2]],
+        }
+    }
+}
+
+impl Neg for M3 {
+    type Output = M3;
+    #[inline(always)]
+    fn neg(self) -> M3 {
+        M3 {
+            c: [-self.c[0], -self.c[1], -self.c[2]],
+        }
+    }
+}
+
+/// A spatial motion `(w, v)` per lane ([`Motion`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Motion4 {
+    pub w: V3,
+    pub v: V3,
+}
+
+/// A spatial force `(n, f)` per lane ([`super::spatial::Force`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Force4 {
+    pub n: V3,
+    pub f: V3,
+}
+
+impl Motion4 {
+    pub const ZERO: Motion4 = Motion4 {
+        w: V3::ZERO,
+        v: V3::ZERO,
+    };
+
+    #[inline(always)]
+    fn splat(m: Motion) -> Motion4 {
+        let mut out = Motion4::ZERO;
+        for lane in 0..LANES {
+            out.set_lane(lane, m);
+        }
+        out
+    }
+
+    #[inline(always)]
+    fn set_lane(&mut self, lane: usize, m: Motion) {
+        self.w.set_lane(lane, m.w);
+        self.v.set_lane(lane, m.v);
+    }
+
+    #[inline(always)]
+    fn cross(self, m: Motion4) -> Motion4 {
+        Motion4 {
+            w: self.w.cross(m.w),
+            v: self.w.cross(m.v) + self.v.cross(m.w),
+        }
+    }
+
+    #[inline(always)]
+    fn cross_force(self, f: Force4) -> Force4 {
+        Force4 {
+            n: self.w.cross(f.n) + self.v.cross(f.f),
+            f: self.w.cross(f.f),
+        }
+    }
+
+    #[inline(always)]
+    fn dot(self, f: Force4) -> F4 {
+        self.w.dot(f.n) + self.v.dot(f.f)
+    }
+
+    #[inline(always)]
+    fn scale(self, s: F4) -> Motion4 {
+        Motion4 {
+            w: self.w.scale(s),
+            v: self.v.scale(s),
+        }
+    }
+}
+
+impl Add for Motion4 {
+    type Output = Motion4;
+    #[inline(always)]
+    fn add(self, o: Motion4) -> Motion4 {
+        Motion4 {
+            w: self.w + o.w,
+            v: self.v + o.v,
+        }
+    }
+}
+
+impl Sub for Motion4 {
+    type Output = Motion4;
+    #[inline(always)]
+    fn sub(self, o: Motion4) -> Motion4 {
+        Motion4 {
+            w: self.w - o.w,
+            v: self.v - o.v,
+        }
+    }
+}
+
+impl Add for Force4 {
+    type Output = Force4;
+    #[inline(always)]
+    fn add(self, o: Force4) -> Force4 {
+        Force4 {
+            n: self.n + o.n,
+            f: self.f + o.f,
+        }
+    }
+}
+
+impl AddAssign for Force4 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Force4) {
+        *self = *self + o;
+    }
+}
+
+impl Force4 {
+    pub const ZERO: Force4 = Force4 {
+        n: V3::ZERO,
+        f: V3::ZERO,
+    };
+
+    #[inline(always)]
+    fn scale(self, s: F4) -> Force4 {
+        Force4 {
+            n: self.n.scale(s),
+            f: self.f.scale(s),
+        }
+    }
+}
+
+/// A spatial inertia per lane ([`Inertia`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Inertia4 {
+    pub mass: F4,
+    pub h: V3,
+    pub rot: M3,
+}
+
+impl Inertia4 {
+    #[inline(always)]
+    fn set_lane(&mut self, lane: usize, i: &Inertia) {
+        self.mass.0[lane] = i.mass;
+        self.h.set_lane(lane, i.h);
+        self.rot.c[0].set_lane(lane, i.rot.x_axis);
+        self.rot.c[1].set_lane(lane, i.rot.y_axis);
+        self.rot.c[2].set_lane(lane, i.rot.z_axis);
+    }
+
+    #[inline(always)]
+    fn apply(&self, m: Motion4) -> Force4 {
+        Force4 {
+            n: self.rot.apply(m.w) + self.h.cross(m.v),
+            f: m.v.scale(self.mass) - self.h.cross(m.w),
+        }
+    }
+
+    /// [`Inertia::velocity_derivative`].
+    #[inline(always)]
+    fn velocity_derivative(&self, v: Motion4) -> Bilinear4 {
+        let p = M3 {
+            c: [
+                v.w.cross(self.rot.c[0]),
+                v.w.cross(self.rot.c[1]),
+                v.w.cross(self.rot.c[2]),
+            ],
+        };
+        let vh = M3::outer(self.h, v.v) + M3::outer(v.v, self.h);
+        let momentum = self.apply(v);
+        let two_vh = M3::diagonal(v.v.dot(self.h) * 2.0);
+        let wh = M3::skew(v.w.cross(self.h));
+        let mv = M3::skew(v.v.scale(self.mass));
+        let ff = M3::skew(momentum.f);
+        Bilinear4 {
+            b11: p + p.transpose() - vh + two_vh - M3::skew(momentum.n),
+            b12: wh + mv - ff,
+            b21: -wh - mv - ff,
+        }
+    }
+}
+
+impl Add for Inertia4 {
+    type Output = Inertia4;
+    #[inline(always)]
+    fn add(self, o: Inertia4) -> Inertia4 {
+        Inertia4 {
+            mass: self.mass + o.mass,
+            h: self.h + o.h,
+            rot: self.rot + o.rot,
+        }
+    }
+}
+
+/// The bilinear map per lane ([`super::spatial::Bilinear`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Bilinear4 {
+    pub b11: M3,
+    pub b12: M3,
+    pub b21: M3,
+}
+
+impl Bilinear4 {
+    pub const ZERO: Bilinear4 = Bilinear4 {
+        b11: M3::ZERO,
+        b12: M3::ZERO,
+        b21: M3::ZERO,
+    };
+
+    #[inline(always)]
+    fn apply(&self, m: Motion4) -> Force4 {
+        Force4 {
+            n: self.b11.apply(m.w) + self.b12.apply(m.v),
+            f: self.b21.apply(m.w),
+        }
+    }
+
+    #[inline(always)]
+    fn apply_transpose(&self, m: Motion4) -> Force4 {
+        Force4 {
+            n: self.b11.apply_transpose(m.w) + self.b21.apply_transpose(m.v),
+            f: self.b12.apply_transpose(m.w),
+        }
+    }
+}
+
+impl AddAssign for Bilinear4 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: Bilinear4) {
+        self.b11 = self.b11 + o.b11;
+        self.b12 = self.b12 + o.b12;
+        self.b21 = self.b21 + o.b21;
+    }
+}
+
+/// Per-dof lane buffers of the derivative pass; make one per thread with
+/// [`LaneWorkspace::new`] (nothing allocates afterwards).
+#[derive(Clone, Debug)]
+pub struct LaneWorkspace {
+    axis: Vec<Motion4>,
+    inertia: Vec<Inertia4>,
+    vel: Vec<Motion4>,
+    acc: Vec<Motion4>,
+    force: Vec<Force4>,
+    composite: Vec<Inertia4>,
+    bilinear: Vec<Bilinear4>,
+    nu_q: Vec<Motion4>,
+    alpha_q: Vec<Motion4>,
+    /// Outputs before they are spread over the lanes' [`Derivatives`].
+    tau: Vec<F4>,
+    dq: Vec<F4>,
+    dv: Vec<F4>,
+    mass: Vec<F4>,
+}
+
+impl LaneWorkspace {
+    pub fn new(nv: usize) -> Self {
+        LaneWorkspace {
+            axis: vec![Motion4::ZERO; nv],
+            inertia: vec![Inertia4::default(); nv],
+            vel: vec![Motion4::ZERO; nv],
+            acc: vec![Motion4::ZERO; nv],
+            force: vec![Force4::ZERO; nv],
+            composite: vec![Inertia4::default(); nv],
+            bilinear: vec![Bilinear4::ZERO; nv],
+            nu_q: vec![Motion4::ZERO; nv],
+            alpha_q: vec![Motion4::ZERO; nv],
+            tau: vec![F4::ZERO; nv],
+            dq: vec![F4::ZERO; nv * nv],
+            dv: vec![F4::ZERO; nv * nv],
+            mass: vec![F4::ZERO; nv * nv],
+        }
+    }
+
+    /// Number of degrees of freedom this workspace was made for.
+    pub fn nv(&self) -> usize {
+        self.axis.len()
+    }
+
+    /// Takes lane `lane`'s joint axes and lumped inertias from `ws` after
+    /// [`super::forward_kinematics`].
+    #[inline(always)]
+    pub fn load(&mut self, lane: usize, ws: &Workspace) {
+        for j in 0..self.nv() {
+            self.axis[j].set_lane(lane, ws.axis[j]);
+            self.inertia[j].set_lane(lane, &ws.inertia[j]);
+        }
+    }
+}
+
+/// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
+/// with q, v, a given per dof as lanes; lane l's results go to `out[l]` (`out` may be shorter
+/// than [`LANES`]: the remaining lanes are computed and dropped). `ws` gives the tree only.
+///
+/// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
+/// vector is then one register, and the pass costs about half the time per knot of the scalar
+/// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
+pub fn derivatives_lanes(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [Derivatives],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::derivatives(model, ws, lw, q, v, a, out) };
+    }
+    derivatives_by_size(model, ws, lw, q, v, a, out)
+}
+
+/// [`velocity_hessian_column_lanes`] and [`derivatives_lanes`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn derivatives(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+        v: &[F4],
+        a: &[F4],
+        out: &mut [Derivatives],
+    ) {
+        derivatives_by_size(model, ws, lw, q, v, a, out)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn velocity_column(
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        k: usize,
+        out: &mut [f64],
+    ) {
+        velocity_column_by_size(ws, lw, k, out)
+    }
+}
+
+/// Small trees get a copy compiled for their size (unrolled dof loops).
+#[inline(always)]
+fn derivatives_by_size(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [Derivatives],
+) {
+    match lw.nv() {
+        1 => derivatives_lanes_with(1, model, ws, lw, q, v, a, out),
+        2 => derivatives_lanes_with(2, model, ws, lw, q, v, a, out),
+        3 => derivatives_lanes_with(3, model, ws, lw, q, v, a, out),
+        4 => derivatives_lanes_with(4, model, ws, lw, q, v, a, out),
+        nv => derivatives_lanes_with(nv, model, ws, lw, q, v, a, out),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn derivatives_lanes_with(
+    nv: usize,
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [Derivatives],
+) {
+    // RNEA forward and backward passes (`rnea::rnea_passes_sized`).
+    let root = Motion4::splat(super::rnea::root_acceleration(model));
+    for j in 0..nv {
+        let s = lw.axis[j];
+        let (v_parent, a_parent) = match ws.dof_parent[j] {
+            Some(p) => (lw.vel[p], lw.acc[p]),
+            None => (Motion4::ZERO, root),
+        };
+        let vj = v_parent + s.scale(v[j]);
+        let aj = a_parent + s.scale(a[j]) + v_parent.cross(s).scale(v[j]);
+        let inertia = &lw.inertia[j];
+        lw.vel[j] = vj;
+        lw.acc[j] = aj;
+        lw.force[j] = inertia.apply(aj) + vj.cross_force(inertia.apply(vj));
+    }
+    for j in (0..nv).rev() {
+        if let Some(p) = ws.dof_parent[j] {
+            let f = lw.force[j];
+            lw.force[p] += f;
+        }
+    }
+    for j in 0..nv {
+        lw.composite[j] = lw.inertia[j];
+    }
+    for j in (0..nv).rev() {
+        if let Some(p) = ws.dof_parent[j] {
+            let c = lw.composite[j];
+            lw.composite[p] = lw.composite[p] + c;
+        }
+    }
+
+    // ν, α and the bilinear terms (see `derivatives.rs`: translation-only dofs skip them).
+    let root_acc = root;
+    for j in 0..nv {
+        if ws.translation_only[j] {
+            lw.nu_q[j] = Motion4::ZERO;
+            lw.alpha_q[j] = Motion4::ZERO;
+            continue;
+        }
+        let s = lw.axis[j];
+        let (v_parent, a_parent) = match ws.dof_parent[j] {
+            Some(p) => (lw.vel[p], lw.acc[p]),
+            None => (Motion4::ZERO, root_acc),
+        };
+        let nu = v_parent.cross(s);
+        lw.nu_q[j] = nu;
+        lw.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
+        lw.bilinear[j] = lw.inertia[j].velocity_derivative(lw.vel[j]);
+    }
+    accumulate_bilinear(nv, ws, lw);
+
+    for x in [&mut lw.dq, &mut lw.dv, &mut lw.mass] {
+        x[..nv * nv].fill(F4::ZERO);
+    }
+    for j in 0..nv {
+        let joint = &model.joints[j];
+        let s = lw.axis[j];
+        let ic = lw.composite[j];
+        lw.tau[j] = s.dot(lw.force[j])
+            + a[j] * joint.armature
+            + v[j] * joint.damping
+            + (q[j] - F4::splat(joint.springref)) * joint.stiffness;
+        let u = ic.apply(s);
+        if ws.translation_only[j] {
+            for &k in ws.self_and_ancestors(j) {
+                let m = lw.axis[k].dot(u);
+                lw.mass[j * nv + k] = m;
+                lw.mass[k * nv + j] = m;
+            }
+            lw.mass[j * nv + j] += F4::splat(joint.armature);
+            lw.dq[j * nv + j] += F4::splat(joint.stiffness);
+            lw.dv[j * nv + j] += F4::splat(joint.damping);
+            continue;
+        }
+        let bc = lw.bilinear[j];
+        let w = bc.apply_transpose(s);
+        for &k in ws.self_and_ancestors(j) {
+            let (sk, nu, alpha) = (lw.axis[k], lw.nu_q[k], lw.alpha_q[k]);
+            lw.dq[j * nv + k] = alpha.dot(u) + nu.dot(w);
+            lw.dv[j * nv + k] = sk.dot(w) + nu.dot(u) * 2.0;
+            let m = sk.dot(u);
+            lw.mass[j * nv + k] = m;
+            lw.mass[k * nv + j] = m;
+        }
+        lw.mass[j * nv + j] += F4::splat(joint.armature);
+        let g = s.cross_force(lw.force[j]) + ic.apply(lw.alpha_q[j]) + bc.apply(lw.nu_q[j]);
+        let e = bc.apply(s) + ic.apply(lw.nu_q[j]).scale(F4::splat(2.0));
+        for &k in ws.ancestors(j) {
+            let sk = lw.axis[k];
+            lw.dq[k * nv + j] = sk.dot(g);
+            lw.dv[k * nv + j] = sk.dot(e);
+        }
+        lw.dq[j * nv + j] += F4::splat(joint.stiffness);
+        lw.dv[j * nv + j] += F4::splat(joint.damping);
+    }
+    for (lane, d) in out.iter_mut().enumerate() {
+        for j in 0..nv {
+            d.tau[j] = lw.tau[j].0[lane];
+        }
+        for i in 0..nv * nv {
+            d.dtau_dq[i] = lw.dq[i].0[lane];
+            d.dtau_dv[i] = lw.dv[i].0[lane];
+            d.mass_matrix[i] = lw.mass[i].0[lane];
+        }
+    }
+}
+
+/// Composite bilinear terms into rotating dofs (`derivatives::accumulate_bilinear`).
+#[inline(always)]
+fn accumulate_bilinear(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
+    for j in (0..nv).rev() {
+        match ws.dof_parent[j] {
+            Some(p) if !ws.translation_only[p] => {
+                let b = lw.bilinear[j];
+                lw.bilinear[p] += b;
+            }
+            _ => {}
+        }
+    }
+}
+
+/// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
+/// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
+/// than [`LANES`] columns).
+pub fn velocity_hessian_column_lanes(
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    k: usize,
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::velocity_column(ws, lw, k, out) };
+    }
+    velocity_column_by_size(ws, lw, k, out)
+}
+
+#[inline(always)]
+fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
+    match lw.nv() {
+        1 => velocity_column_with(1, ws, lw, k, out),
+        2 => velocity_column_with(2, ws, lw, k, out),
+        3 => velocity_column_with(3, ws, lw, k, out),
+        4 => velocity_column_with(4, ws, lw, k, out),
+        nv => velocity_column_with(nv, ws, lw, k, out),
+    }
+}
+
+#[inline(always)]
+fn velocity_column_with(
+    nv: usize,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    k: usize,
+    out: &mut [f64],
+) {
+    for j in 0..nv {
+        let parent = ws.dof_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
+        let s = lw.axis[j];
+        lw.nu_q[j] = parent.cross(s);
+        lw.vel[j] = if j == k { parent + s } else { parent };
+    }
+    // Outside k's subtree the unit velocity is zero, and so is the bilinear term.
+    for j in 0..nv {
+        if ws.translation_only[j] {
+            continue;
+        }
+        let in_subtree = ws.self_and_ancestors(j).contains(&k);
+        lw.bilinear[j] = if in_subtree {
+            lw.inertia[j].velocity_derivative(lw.vel[j])
+        } else {
+            Bilinear4::ZERO
+        };
+    }
+    accumulate_bilinear(nv, ws, lw);
+    lw.dv[..nv * nv].fill(F4::ZERO);
+    for j in 0..nv {
+        if ws.translation_only[j] {
+            continue;
+        }
+        let s = lw.axis[j];
+        let ic = lw.composite[j];
+        let bc = lw.bilinear[j];
+        let u = ic.apply(s);
+        let w = bc.apply_transpose(s);
+        for &l in ws.self_and_ancestors(j) {
+            lw.dv[j * nv + l] = lw.axis[l].dot(w) + lw.nu_q[l].dot(u) * 2.0;
+        }
+        let e = bc.apply(s) + ic.apply(lw.nu_q[j]).scale(F4::splat(2.0));
+        for &l in ws.ancestors(j) {
+            lw.dv[l * nv + j] = lw.axis[l].dot(e);
+        }
+    }
+    for (lane, column) in out.chunks_exact_mut(nv * nv).enumerate() {
+        for (x, y) in column.iter_mut().zip(&lw.dv[..nv * nv]) {
+            *x = y.0[lane];
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dynamics::{
+        forward_kinematics, inverse_dynamics_derivatives, velocity_hessian_column,
+    };
+    use crate::model::random::random_tree;
+
+    fn close(a: &[f64], b: &[f64]) -> bool {
+        a.iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-12 * (1.0 + x.abs().max(y.abs())))
+    }
+
+    /// Every lane agrees with the scalar pass (to rounding) on random trees with hinges and
+    /// slides, four different states at once, fewer outputs than lanes included.
+    #[test]
+    fn lanes_match_the_scalar_pass() {
+        for seed in 0..40u64 {
+            let model = random_tree(1 + seed as usize % 6, seed);
+            let nv = model.nv();
+            let mut ws = Workspace::new(&model);
+            let mut lw = LaneWorkspace::new(nv);
+            let state = |lane: usize, i: usize, kind: f64| {
+                ((seed as f64 + 1.0) * 0.37 * kind + lane as f64 * 0.91 + i as f64 * 0.53).sin()
+            };
+            let (mut q4, mut v4, mut a4) =
+                (vec![F4::ZERO; nv], vec![F4::ZERO; nv], vec![F4::ZERO; nv]);
+            let mut expected = Vec::new();
+            let mut expected_vv = Vec::new();
+            for lane in 0..LANES {
+                let q: Vec<f64> = (0..nv).map(|i| state(lane, i, 1.0)).collect();
+                let v: Vec<f64> = (0..nv).map(|i| 2.0 * state(lane, i, 2.0)).collect();
+                let a: Vec<f64> = (0..nv).map(|i| 3.0 * state(lane, i, 3.0)).collect();
+                for i in 0..nv {
+                    (q4[i].0[lane], v4[i].0[lane], a4[i].0[lane]) = (q[i], v[i], a[i]);
+                }
+                let mut d = Derivatives::new(nv);
+                inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
+                let columns: Vec<Vec<f64>> = (0..nv)
+                    .map(|k| {
+                        let mut vv = vec![0.0; nv * nv];
+                        velocity_hessian_column(&mut ws, k, &mut vv);
+                        vv
+                    })
+                    .collect();
+                expected.push(d);
+                expected_vv.push(columns);
+                forward_kinematics(&model, &mut ws, &q);
+                lw.load(lane, &ws);
+            }
+            let used = 1 + (seed as usize % LANES);
+            let mut out = vec![Derivatives::new(nv); used];
+            derivatives_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut out);
+            for (got, want) in out.iter().zip(&expected) {
+                assert!(close(&got.tau, &want.tau), "seed {seed}: tau");
+                assert!(close(&got.dtau_dq, &want.dtau_dq), "seed {seed}: dtau_dq");
+                assert!(close(&got.dtau_dv, &want.dtau_dv), "seed {seed}: dtau_dv");
+                assert!(close(&got.mass_matrix, &want.mass_matrix), "seed {seed}: M");
+            }
+            for k in 0..nv {
+                let mut columns = vec![0.0; used * nv * nv];
+                velocity_hessian_column_lanes(&ws, &mut lw, k, &mut columns);
+                for (got, want) in columns.chunks_exact(nv * nv).zip(&expected_vv) {
+                    assert!(close(got, &want[k]), "seed {seed}: (v, v) column {k}");
+                }
+            }
+        }
+    }
+}
