@@ -453,3 +453,51 @@ fn sqp_and_augmented_lagrangian_reach_the_same_optimum() {
         al[0].iterations
     );
 }
+
+/// The CPU evaluator keeps each worker thread's scratch between calls; two models of the same
+/// sizes but different trees (the cart-pole: slide then hinge; the acrobot: two hinges; both
+/// nv = 2, nu = 1) must still get their own workspace. Evaluated alternately on one thread,
+/// each must match an evaluation with a fresh scratch exactly.
+#[test]
+fn the_cpu_evaluator_keeps_trees_of_the_same_size_apart() {
+    use dircol::eval::{CpuEvaluator, Evaluator, Request};
+    let acrobot = Problem::new(load("acrobot"), 60)
+        .with_pin(0, vec![0.0, 0.0])
+        .with_pin(1, vec![0.0, 0.0])
+        .with_pin(59, vec![PI, 0.0])
+        .with_pin(60, vec![PI, 0.0]);
+    let problems = [cartpole_swingup(), acrobot];
+    assert_eq!(problems[0].model.nv(), problems[1].model.nv());
+    assert_eq!(problems[0].model.nu(), problems[1].model.nu());
+    let one = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    for round in 0..2 {
+        for (i, p) in problems.iter().enumerate() {
+            let layout = Layout::new(p);
+            let mult = Multipliers::new(&layout, 100.0);
+            let mut q = p.initial_trajectory();
+            wiggle(&mut q, 7 + round, 0.2);
+            let (merit, gradient, hessian) = evaluate(p, &q, &mult, true);
+            let mut bands = Bands::new(&layout);
+            let mut out = Evaluation::default();
+            let mut requests = [Request {
+                problem: p,
+                layout: &layout,
+                q: &q,
+                multipliers: &mult,
+                bands: Some(&mut bands),
+                second_order: true,
+                out: &mut out,
+            }];
+            one.install(|| CpuEvaluator.evaluate(&mut requests));
+            assert_eq!(out.merit, merit, "problem {i}, round {round}");
+            assert_eq!(bands.gradient, gradient, "problem {i}, round {round}");
+            let dense = bands.hessian.to_dense();
+            let n = layout.variables();
+            let h: Vec<f64> = (0..n * n).map(|k| dense[(k / n, k % n)]).collect();
+            assert_eq!(h, hessian, "problem {i}, round {round}");
+        }
+    }
+}

@@ -107,6 +107,37 @@ impl Workspace {
         }
     }
 
+    /// Whether this workspace was made for `model`'s topology (the same tree of bodies and
+    /// joints, the same joint kinds), so that it may serve it: masses, frames and axes may
+    /// differ.
+    pub fn fits(&self, model: &Model) -> bool {
+        let nv = model.nv();
+        if self.nv() != nv || self.body_dof.len() != model.bodies.len() {
+            return false;
+        }
+        let mut body_dof: Vec<Option<usize>> = Vec::with_capacity(model.bodies.len());
+        for (b, body) in model.bodies.iter().enumerate() {
+            let mut last = body.parent.and_then(|p| body_dof.get(p).copied().flatten());
+            for &j in &body.joints {
+                if j >= nv || self.dof_parent[j] != last {
+                    return false;
+                }
+                last = Some(j);
+            }
+            if self.body_dof[b] != last {
+                return false;
+            }
+            body_dof.push(last);
+        }
+        (0..nv).all(|j| {
+            let slides = self
+                .self_and_ancestors(j)
+                .iter()
+                .all(|&k| model.joints[k].kind == JointKind::Slide);
+            slides == self.translation_only[j]
+        })
+    }
+
     /// Number of degrees of freedom this workspace was made for.
     pub fn nv(&self) -> usize {
         self.dof_parent.len()

@@ -15,9 +15,11 @@
 mod curvature;
 
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
+use crate::dynamics::lanes::{
+    derivatives_lanes, velocity_hessian_column_lanes, LaneWorkspace, F4, LANES,
+};
 use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
-    site_position, Derivatives, Workspace,
+    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Derivatives, Workspace,
 };
 use crate::problem::{Enforcement, Problem};
 use curvature::{knot_window, tau_hessians};
@@ -37,13 +39,24 @@ pub struct Scratch {
     /// The 3nv × 3nv window of JᵀJ and its 3nv gradient.
     hw: Vec<f64>,
     gw: Vec<f64>,
-    /// Second-order terms: W_j = Σ r ∂r/∂tau_j, derivatives at perturbed points, and the
-    /// (q, v, a) and knot-window Hessians of Wᵀtau.
-    weights: Vec<f64>,
-    d2: Derivatives,
+    /// The derivative pass of every knot, four knots at a time ([`derivative_pass`]): at the
+    /// knots (T − 1), and for the curvature at q_t + ε_k e_k for each dof k (`d2` and `eps`,
+    /// k-major: entry `k (T − 1) + t − 1`) with the exact (v, v) columns (`vv`, n² each, same
+    /// order); lane buffers (made at the first bands evaluation) and the lanes' q, v, a.
+    lanes: Option<LaneWorkspace>,
+    knot_d: Vec<Derivatives>,
+    knot_d2: Vec<Derivatives>,
+    knot_eps: Vec<f64>,
+    knot_vv: Vec<f64>,
+    lane_q: Vec<F4>,
+    lane_v: Vec<F4>,
+    lane_a: Vec<F4>,
+    pass_v: Vec<f64>,
+    pass_a: Vec<f64>,
     perturbed: Vec<f64>,
-    /// One column of the exact (v, v) Hessian, n × n.
-    vv: Vec<f64>,
+    /// Second-order terms: W_j = Σ r ∂r/∂tau_j and the (q, v, a) and knot-window Hessians of
+    /// Wᵀtau.
+    weights: Vec<f64>,
     /// (q, v, a) Hessians of tau's rows when the bands keep no cache, n × (3n)².
     tensors: Vec<f64>,
     /// Their weighted sum Σ W_j ∇²tau_j (3n × 3n) and its product with the window map P.
@@ -69,10 +82,18 @@ impl Scratch {
             site_jac: vec![0.0; 3 * nv],
             hw: vec![0.0; 9 * nv * nv],
             gw: vec![0.0; 3 * nv],
-            weights: vec![0.0; nv],
-            d2: Derivatives::new(nv),
+            lanes: None,
+            knot_d: Vec::new(),
+            knot_d2: Vec::new(),
+            knot_eps: Vec::new(),
+            knot_vv: Vec::new(),
+            lane_q: vec![F4::ZERO; nv],
+            lane_v: vec![F4::ZERO; nv],
+            lane_a: vec![F4::ZERO; nv],
+            pass_v: vec![0.0; nv],
+            pass_a: vec![0.0; nv],
             perturbed: vec![0.0; nv],
-            vv: vec![0.0; nv * nv],
+            weights: vec![0.0; nv],
             tensors: vec![0.0; 9 * nv * nv * nv],
             hqva: vec![0.0; 9 * nv * nv],
             hqva_p: vec![0.0; 9 * nv * nv],
@@ -132,6 +153,97 @@ fn collocation_jacobian_sized(n: usize, d: &Derivatives, h: f64, stride: usize, 
             row[k] = -dv * ih + m * ih2;
             row[n + k] = dq + dv * ih - 2.0 * m * ih2;
             row[2 * n + k] = m * ih2;
+        }
+    }
+}
+
+/// The derivative pass (tau, Dq, Dv, M) at every knot 1..T−1 into `s.knot_d`, four knots at
+/// a time through [`crate::dynamics::lanes`] (forward kinematics per knot); with `curvature`,
+/// also the pass at q_t + ε e_k for every rotating dof k (forward differences in q for the
+/// Newton curvature, ε = 1e-7 max(1, |q_tk|)) and the exact (v, v) Hessian columns. The last
+/// group repeats its last knot in the unused lanes.
+#[inline(always)]
+fn derivative_pass(
+    n: usize,
+    model: &crate::model::Model,
+    q: &[f64],
+    h: f64,
+    t_max: usize,
+    curvature: bool,
+    s: &mut Scratch,
+) {
+    let knots = t_max - 1;
+    let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(n));
+    if s.knot_d.len() != knots {
+        s.knot_d.resize(knots, Derivatives::new(n));
+    }
+    if curvature && s.knot_d2.len() != n * knots {
+        s.knot_d2.resize(n * knots, Derivatives::new(n));
+        s.knot_eps.resize(n * knots, 0.0);
+        s.knot_vv.resize(n * knots * n * n, 0.0);
+    }
+    for first in (1..t_max).step_by(LANES) {
+        let count = LANES.min(t_max - first);
+        for lane in 0..LANES {
+            let t = first + lane.min(count - 1);
+            knot_state(q, n, t, h, &mut s.pass_v, &mut s.pass_a);
+            let q_t = &q[t * n..(t + 1) * n];
+            for i in 0..n {
+                s.lane_q[i].0[lane] = q_t[i];
+                s.lane_v[i].0[lane] = s.pass_v[i];
+                s.lane_a[i].0[lane] = s.pass_a[i];
+            }
+            forward_kinematics(model, &mut s.ws, q_t);
+            lanes.load(lane, &s.ws);
+        }
+        let slots = first - 1..first - 1 + count;
+        derivatives_lanes(
+            model,
+            &s.ws,
+            lanes,
+            &s.lane_q,
+            &s.lane_v,
+            &s.lane_a,
+            &mut s.knot_d[slots.clone()],
+        );
+        if !curvature {
+            continue;
+        }
+        // (v, v) columns first: they reuse the pass's velocities and composite inertias.
+        for k in 0..n {
+            if s.ws.translation_only[k] {
+                continue;
+            }
+            let vv = &mut s.knot_vv[(k * knots + first - 1) * n * n..][..count * n * n];
+            velocity_hessian_column_lanes(&s.ws, lanes, k, vv);
+        }
+        for k in 0..n {
+            if s.ws.translation_only[k] {
+                continue;
+            }
+            let saved = s.lane_q[k];
+            for lane in 0..LANES {
+                let t = first + lane.min(count - 1);
+                let q_t = &q[t * n..(t + 1) * n];
+                s.perturbed.copy_from_slice(q_t);
+                s.perturbed[k] = q_t[k] + 1e-7 * q_t[k].abs().max(1.0);
+                if lane < count {
+                    s.knot_eps[k * knots + t - 1] = s.perturbed[k] - q_t[k];
+                }
+                s.lane_q[k].0[lane] = s.perturbed[k];
+                forward_kinematics(model, &mut s.ws, &s.perturbed);
+                lanes.load(lane, &s.ws);
+            }
+            derivatives_lanes(
+                model,
+                &s.ws,
+                lanes,
+                &s.lane_q,
+                &s.lane_v,
+                &s.lane_a,
+                &mut s.knot_d2[k * knots + first - 1..k * knots + first - 1 + count],
+            );
+            s.lane_q[k] = saved;
         }
     }
 }
@@ -313,11 +425,21 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     }
     let (mut v, mut a) = (vec![0.0; n], vec![0.0; n]);
     let bounds = problem.control_bounds.as_ref();
+    // Curvature is computed at this evaluation unless a cache serves it.
+    let fresh_curvature = second_order
+        && bands
+            .as_deref()
+            .is_some_and(|b| b.curvature.is_empty() || b.refresh_curvature || !b.curvature_valid);
+    if bands.is_some() {
+        derivative_pass(n, model, q, h, t_max, fresh_curvature, s);
+    }
     for t in 1..t_max {
         knot_state(q, n, t, h, &mut v, &mut a);
         let q_t = &q[t * n..(t + 1) * n];
         if bands.is_some() {
-            inverse_dynamics_derivatives(model, &mut s.ws, q_t, &v, &a, &mut s.d);
+            // This knot's derivatives (the pass's slot gets the old ones: it is refilled at
+            // every evaluation).
+            std::mem::swap(&mut s.d, &mut s.knot_d[t - 1]);
             s.tau.copy_from_slice(&s.d.tau);
             collocation_jacobian_sized(n, &s.d, h, width, &mut s.dtau);
         } else {
@@ -439,8 +561,8 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                 } else {
                     &mut fresh[..]
                 };
-                if !cached || b.refresh_curvature || !b.curvature_valid {
-                    tau_hessians(n, model, s, q_t, &v, &a, slot);
+                if fresh_curvature {
+                    tau_hessians(n, s, t, slot);
                 }
                 s.hqva[..9 * n * n].fill(0.0);
                 for (j, &w) in s.weights.iter().enumerate() {
@@ -612,12 +734,15 @@ impl Evaluator for CpuEvaluator {
     }
 
     fn evaluate(&self, requests: &mut [Request<'_>]) {
-        requests.par_iter_mut().for_each_init(
-            || None::<Scratch>,
-            |slot, req| {
+        requests.par_iter_mut().for_each(|req| {
+            SCRATCH.with(|cell| {
+                let mut slot = cell.borrow_mut();
+                // The scratch serves every problem of the same shape and tree.
+                let model = &req.problem.model;
                 let fits = slot.as_ref().is_some_and(|s| {
-                    s.tau.len() == req.problem.model.nv()
-                        && s.r.len() == req.problem.model.nu() * 3 + req.problem.model.nv() + 3
+                    s.tau.len() == model.nv()
+                        && s.r.len() == model.nu() * 3 + model.nv() + 3
+                        && s.ws.fits(model)
                 });
                 if !fits {
                     *slot = Some(Scratch::new(req.problem));
@@ -633,7 +758,14 @@ impl Evaluator for CpuEvaluator {
                     req.out,
                     scratch,
                 );
-            },
-        );
+            })
+        });
     }
+}
+
+thread_local! {
+    /// Each worker thread's scratch, kept between calls: rayon's `for_each_init` makes one per
+    /// split job (hundreds per solve of a batch), and with the lane buffers and per-knot
+    /// derivative storage that cost 2% of a swing-up batch.
+    static SCRATCH: std::cell::RefCell<Option<Scratch>> = const { std::cell::RefCell::new(None) };
 }

@@ -5,7 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::Scratch;
-use crate::dynamics::{inverse_dynamics_derivatives, velocity_hessian_column, Derivatives};
+use crate::dynamics::Derivatives;
 
 /// Adds `Pᵀ hqva P` (lower triangle) to `out`, where P maps the knot window
 /// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
@@ -40,39 +40,21 @@ pub(super) fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &m
 }
 
 /// The (q, v, a) Hessians of every row of tau at knot t, `out[j]` = ∇²tau_j (3n × 3n,
-/// symmetric), after the derivatives at this knot are in `s.d` and `s.ws`: the second-order term
+/// symmetric), from the derivative pass of this evaluation (`s.d` holds knot t's, the pass's
+/// perturbed derivatives and (v, v) columns are in the scratch): the second-order term
 /// Σ_j W_j ∇²tau_j that Gauss-Newton drops (residual curvature and, for constraint rows, the
 /// multiplier term λ̃ᵀ∇²c) is their W-weighted sum, carried to the knot window by
 /// [`knot_window`]. The q columns come from forward differences of the analytic blocks Dq, Dv,
-/// M in q; the (v, v) block exactly from [`velocity_hessian_column`] (tau is quadratic in v);
-/// the (q, v) block from the q columns by symmetry; a enters tau linearly, so the a column
-/// follows by symmetry too and ∂²/∂a² = 0. Unweighted, so a cache can serve later weights.
+/// M in q; the (v, v) block exactly from [`crate::dynamics::velocity_hessian_column`] (tau is
+/// quadratic in v); the (q, v) block from the q columns by symmetry; a enters tau linearly, so
+/// the a column follows by symmetry too and ∂²/∂a² = 0. Unweighted, so a cache can serve later
+/// weights.
 #[inline(always)]
-pub(super) fn tau_hessians(
-    n: usize,
-    model: &crate::model::Model,
-    s: &mut Scratch,
-    q_t: &[f64],
-    v: &[f64],
-    a: &[f64],
-    out: &mut [f64],
-) {
+pub(super) fn tau_hessians(n: usize, s: &Scratch, t: usize, out: &mut [f64]) {
     let w3 = 3 * n;
     let block = w3 * w3;
+    let knots = s.knot_d.len();
     out[..n * block].fill(0.0);
-    // (v, v) first: it reuses the kinematics at q_t, which the q differences overwrite.
-    for k in 0..n {
-        if s.ws.translation_only[k] {
-            // tau is affine in this dof's q and v: its Hessian columns are zero.
-            continue;
-        }
-        velocity_hessian_column(&mut s.ws, k, &mut s.vv);
-        for j in 0..n {
-            for l in 0..n {
-                out[j * block + (n + l) * w3 + n + k] = s.vv[j * n + l];
-            }
-        }
-    }
     let entry = |d: &Derivatives, j: usize, r: usize| match r / n {
         0 => d.dtau_dq[j * n + r],
         1 => d.dtau_dv[j * n + r - n],
@@ -80,15 +62,20 @@ pub(super) fn tau_hessians(
     };
     for k in 0..n {
         if s.ws.translation_only[k] {
+            // tau is affine in this dof's q and v: its Hessian columns are zero.
             continue;
         }
-        s.perturbed.copy_from_slice(q_t);
-        s.perturbed[k] = q_t[k] + 1e-7 * q_t[k].abs().max(1.0);
-        let eps = s.perturbed[k] - q_t[k];
-        inverse_dynamics_derivatives(model, &mut s.ws, &s.perturbed, v, a, &mut s.d2);
+        let slot = k * knots + t - 1;
+        let vv = &s.knot_vv[slot * n * n..(slot + 1) * n * n];
+        for j in 0..n {
+            for l in 0..n {
+                out[j * block + (n + l) * w3 + n + k] = vv[j * n + l];
+            }
+        }
+        let (d2, eps) = (&s.knot_d2[slot], s.knot_eps[slot]);
         for j in 0..n {
             for r in 0..w3 {
-                out[j * block + r * w3 + k] = (entry(&s.d2, j, r) - entry(&s.d, j, r)) / eps;
+                out[j * block + r * w3 + k] = (entry(d2, j, r) - entry(&s.d, j, r)) / eps;
             }
         }
     }
