@@ -37,7 +37,7 @@ fn bench(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("derivatives", name), &(), |b, _| {
             b.iter(|| inverse_dynamics_derivatives(&model, &mut ws, black_box(&q), &v, &a, &mut d))
         });
-        let mut lw = LaneWorkspace::new(nv);
+        let mut lw = LaneWorkspace::new(&model);
         let lanes = |x: &[f64]| x.iter().map(|&x| F4::splat(x)).collect::<Vec<_>>();
         let (q4, v4, a4) = (lanes(&q), lanes(&v), lanes(&a));
         let mut d4 = vec![Derivatives::new(nv); LANES];

@@ -3,11 +3,12 @@
 //! tree, the index arithmetic and the bounds checks are paid once for four knots and the
 //! arithmetic compiles to packed SIMD.
 //!
-//! Forward kinematics stays per knot (it branches on the tree and calls `sincos`): each lane's
-//! joint axes and lumped inertias are loaded from a [`Workspace`] after
-//! [`super::forward_kinematics`] ([`LaneWorkspace::load`]). The formulas are those of
-//! `derivatives.rs` and `rnea.rs` term by term (the tests check the lanes against the scalar pass
-//! to rounding on random trees); see there for the derivation.
+//! Forward kinematics runs in lanes too ([`forward_kinematics_lanes`]; its branches depend on
+//! the tree only, and `sincos` is taken per lane), or a lane's joint axes and lumped inertias
+//! are loaded from a [`Workspace`] after [`super::forward_kinematics`] ([`LaneWorkspace::load`]).
+//! The formulas are those of `kinematics.rs`, `derivatives.rs` and `rnea.rs` term by term (the
+//! tests check the lanes against the scalar code to rounding on random trees); see there for
+//! the derivation.
 
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -15,7 +16,8 @@
 use super::derivatives::Derivatives;
 use super::kinematics::Workspace;
 use super::spatial::{Inertia, Motion};
-use crate::model::Model;
+use crate::model::{JointKind, Model};
+use glam::{DMat3, DQuat, DVec3};
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// Knots per lane vector.
@@ -108,6 +110,15 @@ impl V3 {
             x: self.x * s,
             y: self.y * s,
             z: self.z * s,
+        }
+    }
+
+    #[inline(always)]
+    fn splat(v: DVec3) -> V3 {
+        V3 {
+            x: F4::splat(v.x),
+            y: F4::splat(v.y),
+            z: F4::splat(v.z),
         }
     }
 
@@ -230,6 +241,57 @@ impl M3 {
     fn outer(a: V3, b: V3) -> M3 {
         M3 {
             c: [a.scale(b.x), a.scale(b.y), a.scale(b.z)],
+        }
+    }
+
+    #[inline(always)]
+    fn splat(m: DMat3) -> M3 {
+        M3 {
+            c: [
+                V3::splat(m.x_axis),
+                V3::splat(m.y_axis),
+                V3::splat(m.z_axis),
+            ],
+        }
+    }
+
+    /// `self · o` (glam's column-by-column product).
+    #[inline(always)]
+    fn mul(&self, o: &M3) -> M3 {
+        M3 {
+            c: [self.apply(o.c[0]), self.apply(o.c[1]), self.apply(o.c[2])],
+        }
+    }
+
+    /// The rotation by `angle` (per lane) about the unit `axis` ([`DMat3::from_axis_angle`]).
+    #[inline(always)]
+    fn from_axis_angle(axis: DVec3, angle: F4) -> M3 {
+        let (mut sin, mut cos) = (F4::ZERO, F4::ZERO);
+        for lane in 0..LANES {
+            (sin.0[lane], cos.0[lane]) = angle.0[lane].sin_cos();
+        }
+        let (xsin, ysin, zsin) = (sin * axis.x, sin * axis.y, sin * axis.z);
+        let (x, y, z) = (axis.x, axis.y, axis.z);
+        let omc = F4::splat(1.0) - cos;
+        let (xyomc, xzomc, yzomc) = (omc * (x * y), omc * (x * z), omc * (y * z));
+        M3 {
+            c: [
+                V3 {
+                    x: omc * (x * x) + cos,
+                    y: xyomc + zsin,
+                    z: xzomc - ysin,
+                },
+                V3 {
+                    x: xyomc - zsin,
+                    y: omc * (y * y) + cos,
+                    z: yzomc + xsin,
+                },
+                V3 {
+                    x: xzomc + ysin,
+                    y: yzomc - xsin,
+                    z: omc * (z * z) + cos,
+                },
+            ],
         }
     }
 
@@ -422,6 +484,25 @@ impl Inertia4 {
         }
     }
 
+    /// [`Inertia::from_com`] with the mass the same in every lane.
+    #[inline(always)]
+    fn from_com(mass: f64, c: V3, inertia_com: M3) -> Inertia4 {
+        let shift = M3::diagonal(c.dot(c)) - M3::outer(c, c);
+        let m = F4::splat(mass);
+        Inertia4 {
+            mass: m,
+            h: c.scale(m),
+            rot: inertia_com
+                + M3 {
+                    c: [
+                        shift.c[0].scale(m),
+                        shift.c[1].scale(m),
+                        shift.c[2].scale(m),
+                    ],
+                },
+        }
+    }
+
     /// [`Inertia::velocity_derivative`].
     #[inline(always)]
     fn velocity_derivative(&self, v: Motion4) -> Bilinear4 {
@@ -503,6 +584,13 @@ impl AddAssign for Bilinear4 {
 /// [`LaneWorkspace::new`] (nothing allocates afterwards).
 #[derive(Clone, Debug)]
 pub struct LaneWorkspace {
+    /// Body frames (forward kinematics), whether a body's rotation is exactly the identity
+    /// (which the tree decides, not q), and body offset rotations cached with their quaternion.
+    body_rot: Vec<M3>,
+    body_pos: Vec<V3>,
+    body_identity: Vec<bool>,
+    offset_quat: Vec<DQuat>,
+    offset_rot: Vec<DMat3>,
     axis: Vec<Motion4>,
     inertia: Vec<Inertia4>,
     vel: Vec<Motion4>,
@@ -520,8 +608,18 @@ pub struct LaneWorkspace {
 }
 
 impl LaneWorkspace {
-    pub fn new(nv: usize) -> Self {
+    pub fn new(model: &Model) -> Self {
+        let nv = model.nv();
         LaneWorkspace {
+            body_rot: vec![M3::ZERO; model.bodies.len()],
+            body_pos: vec![V3::ZERO; model.bodies.len()],
+            body_identity: vec![true; model.bodies.len()],
+            offset_quat: model.bodies.iter().map(|b| b.quat).collect(),
+            offset_rot: model
+                .bodies
+                .iter()
+                .map(|b| DMat3::from_quat(b.quat))
+                .collect(),
             axis: vec![Motion4::ZERO; nv],
             inertia: vec![Inertia4::default(); nv],
             vel: vec![Motion4::ZERO; nv],
@@ -554,6 +652,95 @@ impl LaneWorkspace {
     }
 }
 
+/// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
+/// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
+/// (which depends on the tree, not on q) skip their products as there. `ws` gives the tree only.
+pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::forward_kinematics(model, ws, lw, q) };
+    }
+    kinematics_with(model, ws, lw, q)
+}
+
+#[inline(always)]
+fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
+    for inertia in lw.inertia.iter_mut() {
+        *inertia = Inertia4::default();
+    }
+    for (b, body) in model.bodies.iter().enumerate() {
+        let (parent_rot, parent_pos, parent_identity) = match body.parent {
+            Some(p) => (lw.body_rot[p], lw.body_pos[p], lw.body_identity[p]),
+            None => (M3::ZERO, V3::ZERO, true),
+        };
+        let offset_identity = body.quat == DQuat::IDENTITY;
+        if !offset_identity && lw.offset_quat[b] != body.quat {
+            lw.offset_quat[b] = body.quat;
+            lw.offset_rot[b] = DMat3::from_quat(body.quat);
+        }
+        let mut identity = parent_identity && offset_identity;
+        let mut rot = match (parent_identity, offset_identity) {
+            (true, true) => M3::splat(DMat3::IDENTITY),
+            (false, true) => parent_rot,
+            (true, false) => M3::splat(lw.offset_rot[b]),
+            (false, false) => parent_rot.mul(&M3::splat(lw.offset_rot[b])),
+        };
+        let mut pos = if parent_identity {
+            parent_pos + V3::splat(body.pos)
+        } else {
+            parent_pos + parent_rot.apply(V3::splat(body.pos))
+        };
+        for &j in &body.joints {
+            let joint = &model.joints[j];
+            let axis = if identity {
+                V3::splat(joint.axis)
+            } else {
+                rot.apply(V3::splat(joint.axis))
+            };
+            let angle = q[j] - F4::splat(joint.reference);
+            match joint.kind {
+                JointKind::Hinge => {
+                    let anchor = if identity {
+                        pos + V3::splat(joint.pos)
+                    } else {
+                        pos + rot.apply(V3::splat(joint.pos))
+                    };
+                    lw.axis[j] = Motion4 {
+                        w: axis,
+                        v: anchor.cross(axis),
+                    };
+                    let turn = M3::from_axis_angle(joint.axis, angle);
+                    rot = if identity { turn } else { rot.mul(&turn) };
+                    identity = false;
+                    pos = anchor - rot.apply(V3::splat(joint.pos));
+                }
+                JointKind::Slide => {
+                    lw.axis[j] = Motion4 {
+                        w: V3::ZERO,
+                        v: axis,
+                    };
+                    pos = pos + axis.scale(angle);
+                }
+            }
+        }
+        lw.body_rot[b] = rot;
+        lw.body_pos[b] = pos;
+        lw.body_identity[b] = identity;
+        if let Some(d) = ws.body_dof[b] {
+            let (com, inertia_com) = if identity {
+                (pos + V3::splat(body.com), M3::splat(body.inertia))
+            } else {
+                (
+                    pos + rot.apply(V3::splat(body.com)),
+                    rot.mul(&M3::splat(body.inertia)).mul(&rot.transpose()),
+                )
+            };
+            lw.inertia[d] = lw.inertia[d] + Inertia4::from_com(body.mass, com, inertia_com);
+        }
+    }
+}
+
 /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
 /// with q, v, a given per dof as lanes; lane l's results go to `out[l]` (`out` may be shorter
 /// than [`LANES`]: the remaining lanes are computed and dropped). `ws` gives the tree only.
@@ -578,7 +765,8 @@ pub fn derivatives_lanes(
     derivatives_by_size(model, ws, lw, q, v, a, out)
 }
 
-/// [`velocity_hessian_column_lanes`] and [`derivatives_lanes`] compiled for AVX2.
+/// [`forward_kinematics_lanes`], [`derivatives_lanes`] and [`velocity_hessian_column_lanes`]
+/// compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
@@ -594,6 +782,16 @@ mod avx2 {
         out: &mut [Derivatives],
     ) {
         derivatives_by_size(model, ws, lw, q, v, a, out)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn forward_kinematics(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+    ) {
+        kinematics_with(model, ws, lw, q)
     }
 
     #[target_feature(enable = "avx2")]
@@ -862,7 +1060,8 @@ mod tests {
             let model = random_tree(1 + seed as usize % 6, seed);
             let nv = model.nv();
             let mut ws = Workspace::new(&model);
-            let mut lw = LaneWorkspace::new(nv);
+            let mut lw = LaneWorkspace::new(&model);
+            let mut lw_fk = LaneWorkspace::new(&model);
             let state = |lane: usize, i: usize, kind: f64| {
                 ((seed as f64 + 1.0) * 0.37 * kind + lane as f64 * 0.91 + i as f64 * 0.53).sin()
             };
@@ -890,6 +1089,23 @@ mod tests {
                 expected_vv.push(columns);
                 forward_kinematics(&model, &mut ws, &q);
                 lw.load(lane, &ws);
+            }
+            // Forward kinematics in lanes gives what the scalar one gives, lane by lane.
+            forward_kinematics_lanes(&model, &ws, &mut lw_fk, &q4);
+            for j in 0..nv {
+                for (x, y) in [
+                    (lw_fk.axis[j].w, lw.axis[j].w),
+                    (lw_fk.axis[j].v, lw.axis[j].v),
+                    (lw_fk.inertia[j].h, lw.inertia[j].h),
+                    (lw_fk.inertia[j].rot.c[0], lw.inertia[j].rot.c[0]),
+                    (lw_fk.inertia[j].rot.c[1], lw.inertia[j].rot.c[1]),
+                    (lw_fk.inertia[j].rot.c[2], lw.inertia[j].rot.c[2]),
+                ] {
+                    for (a, b) in [(x.x, y.x), (x.y, y.y), (x.z, y.z)] {
+                        assert!(close(&a.0, &b.0), "seed {seed}: kinematics of dof {j}");
+                    }
+                }
+                assert!(close(&lw_fk.inertia[j].mass.0, &lw.inertia[j].mass.0));
             }
             let used = 1 + (seed as usize % LANES);
             let mut out = vec![Derivatives::new(nv); used];

@@ -16,7 +16,8 @@ mod curvature;
 
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{
-    derivatives_lanes, velocity_hessian_column_lanes, LaneWorkspace, F4, LANES,
+    derivatives_lanes, forward_kinematics_lanes, velocity_hessian_column_lanes, LaneWorkspace, F4,
+    LANES,
 };
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, site_jacobian, site_position, Derivatives, Workspace,
@@ -53,7 +54,6 @@ pub struct Scratch {
     lane_a: Vec<F4>,
     pass_v: Vec<f64>,
     pass_a: Vec<f64>,
-    perturbed: Vec<f64>,
     /// Second-order terms: W_j = Σ r ∂r/∂tau_j and the (q, v, a) and knot-window Hessians of
     /// Wᵀtau.
     weights: Vec<f64>,
@@ -92,7 +92,6 @@ impl Scratch {
             lane_a: vec![F4::ZERO; nv],
             pass_v: vec![0.0; nv],
             pass_a: vec![0.0; nv],
-            perturbed: vec![0.0; nv],
             weights: vec![0.0; nv],
             tensors: vec![0.0; 9 * nv * nv * nv],
             hqva: vec![0.0; 9 * nv * nv],
@@ -158,7 +157,7 @@ fn collocation_jacobian_sized(n: usize, d: &Derivatives, h: f64, stride: usize, 
 }
 
 /// The derivative pass (tau, Dq, Dv, M) at every knot 1..T−1 into `s.knot_d`, four knots at
-/// a time through [`crate::dynamics::lanes`] (forward kinematics per knot); with `curvature`,
+/// a time through [`crate::dynamics::lanes`] (forward kinematics included); with `curvature`,
 /// also the pass at q_t + ε e_k for every rotating dof k (forward differences in q for the
 /// Newton curvature, ε = 1e-7 max(1, |q_tk|)) and the exact (v, v) Hessian columns. The last
 /// group repeats its last knot in the unused lanes.
@@ -173,7 +172,7 @@ fn derivative_pass(
     s: &mut Scratch,
 ) {
     let knots = t_max - 1;
-    let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(n));
+    let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
     if s.knot_d.len() != knots {
         s.knot_d.resize(knots, Derivatives::new(n));
     }
@@ -193,9 +192,8 @@ fn derivative_pass(
                 s.lane_v[i].0[lane] = s.pass_v[i];
                 s.lane_a[i].0[lane] = s.pass_a[i];
             }
-            forward_kinematics(model, &mut s.ws, q_t);
-            lanes.load(lane, &s.ws);
         }
+        forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
         let slots = first - 1..first - 1 + count;
         derivatives_lanes(
             model,
@@ -224,16 +222,14 @@ fn derivative_pass(
             let saved = s.lane_q[k];
             for lane in 0..LANES {
                 let t = first + lane.min(count - 1);
-                let q_t = &q[t * n..(t + 1) * n];
-                s.perturbed.copy_from_slice(q_t);
-                s.perturbed[k] = q_t[k] + 1e-7 * q_t[k].abs().max(1.0);
+                let x = q[t * n + k];
+                let perturbed = x + 1e-7 * x.abs().max(1.0);
                 if lane < count {
-                    s.knot_eps[k * knots + t - 1] = s.perturbed[k] - q_t[k];
+                    s.knot_eps[k * knots + t - 1] = perturbed - x;
                 }
-                s.lane_q[k].0[lane] = s.perturbed[k];
-                forward_kinematics(model, &mut s.ws, &s.perturbed);
-                lanes.load(lane, &s.ws);
+                s.lane_q[k].0[lane] = perturbed;
             }
+            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
             derivatives_lanes(
                 model,
                 &s.ws,
