@@ -328,16 +328,29 @@ fn scatter_any(n: usize, bands: &mut Bands, first: usize, knots: usize, hw: &[f6
 /// `hw = JᵀJ`, `gw = Jᵀr` for the first `rows` rows of a `width`-column Jacobian.
 #[inline(always)]
 fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
-    s.hw[..width * width].fill(0.0);
-    s.gw[..width].fill(0.0);
-    for row in 0..rows {
+    if rows == 0 {
+        s.hw[..width * width].fill(0.0);
+        s.gw[..width].fill(0.0);
+        return;
+    }
+    // The first row sets the window (no fill to clear it first); the strict upper triangle is
+    // zeroed for the curvature, which adds to whole rows.
+    let (j0, r0) = (&s.jac[..width], s.r[0]);
+    for i in 0..width {
+        s.gw[i] = j0[i] * r0;
+        let hrow = &mut s.hw[i * width..(i + 1) * width];
+        for j in 0..=i {
+            hrow[j] = j0[i] * j0[j];
+        }
+        hrow[i + 1..].fill(0.0);
+    }
+    for row in 1..rows {
         let jr = &s.jac[row * width..(row + 1) * width];
         let r = s.r[row];
         for i in 0..width {
+            // No test for zero entries: the rows are rows of dense Jacobian windows, and the
+            // branch cost 2% of a swing-up.
             let ji = jr[i];
-            if ji == 0.0 {
-                continue;
-            }
             s.gw[i] += ji * r;
             for j in 0..=i {
                 s.hw[i * width + j] += ji * jr[j];
@@ -560,14 +573,22 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                 if fresh_curvature {
                     tau_hessians(n, s, t, slot);
                 }
-                s.hqva[..9 * n * n].fill(0.0);
+                // Σ_j W_j ∇²tau_j, the first term setting the sum (no fill first).
+                let mut empty = true;
                 for (j, &w) in s.weights.iter().enumerate() {
                     if w != 0.0 {
                         let tensor = &slot[j * block..(j + 1) * block];
-                        for (hw, c) in s.hqva.iter_mut().zip(tensor) {
-                            *hw += w * c;
+                        let sum = s.hqva[..block].iter_mut().zip(tensor);
+                        if empty {
+                            sum.for_each(|(hw, c)| *hw = w * c);
+                        } else {
+                            sum.for_each(|(hw, c)| *hw += w * c);
                         }
+                        empty = false;
                     }
+                }
+                if empty {
+                    s.hqva[..block].fill(0.0);
                 }
                 knot_window(&s.hqva, n, h, &mut s.hqva_p, &mut s.hw);
                 s.tensors = fresh;
