@@ -765,8 +765,7 @@ pub fn derivatives_lanes(
     derivatives_by_size(model, ws, lw, q, v, a, out)
 }
 
-/// [`forward_kinematics_lanes`], [`derivatives_lanes`] and [`velocity_hessian_column_lanes`]
-/// compiled for AVX2.
+/// The lane functions compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
@@ -792,6 +791,20 @@ mod avx2 {
         q: &[F4],
     ) {
         kinematics_with(model, ws, lw, q)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn inverse_dynamics(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+        v: &[F4],
+        a: &[F4],
+        out: &mut [f64],
+    ) {
+        inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
     }
 
     #[target_feature(enable = "avx2")]
@@ -825,19 +838,10 @@ fn derivatives_by_size(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
+/// accelerations and subtree forces per dof.
 #[inline(always)]
-fn derivatives_lanes_with(
-    nv: usize,
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [Derivatives],
-) {
-    // RNEA forward and backward passes (`rnea::rnea_passes_sized`).
+fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v: &[F4], a: &[F4]) {
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         let s = lw.axis[j];
@@ -858,6 +862,94 @@ fn derivatives_lanes_with(
             lw.force[p] += f;
         }
     }
+}
+
+/// tau_j = S_j · F_j plus the joint's armature, damper and spring (`rnea::inverse_dynamics`).
+#[inline(always)]
+fn joint_force(model: &Model, lw: &LaneWorkspace, j: usize, q: &[F4], v: &[F4], a: &[F4]) -> F4 {
+    let joint = &model.joints[j];
+    lw.axis[j].dot(lw.force[j])
+        + a[j] * joint.armature
+        + v[j] * joint.damping
+        + (q[j] - F4::splat(joint.springref)) * joint.stiffness
+}
+
+/// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
+/// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
+/// fewer than [`LANES`]).
+pub fn inverse_dynamics_lanes(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::inverse_dynamics(model, ws, lw, q, v, a, out) };
+    }
+    inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
+}
+
+#[inline(always)]
+fn inverse_dynamics_by_size(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [f64],
+) {
+    match lw.nv() {
+        1 => inverse_dynamics_with(1, model, ws, lw, q, v, a, out),
+        2 => inverse_dynamics_with(2, model, ws, lw, q, v, a, out),
+        3 => inverse_dynamics_with(3, model, ws, lw, q, v, a, out),
+        4 => inverse_dynamics_with(4, model, ws, lw, q, v, a, out),
+        nv => inverse_dynamics_with(nv, model, ws, lw, q, v, a, out),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn inverse_dynamics_with(
+    nv: usize,
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [f64],
+) {
+    rnea_with(nv, model, ws, lw, v, a);
+    for j in 0..nv {
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
+    }
+    for (lane, tau) in out.chunks_exact_mut(nv).enumerate() {
+        for j in 0..nv {
+            tau[j] = lw.tau[j].0[lane];
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn derivatives_lanes_with(
+    nv: usize,
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [Derivatives],
+) {
+    rnea_with(nv, model, ws, lw, v, a);
+    let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         lw.composite[j] = lw.inertia[j];
     }
@@ -895,10 +987,7 @@ fn derivatives_lanes_with(
         let joint = &model.joints[j];
         let s = lw.axis[j];
         let ic = lw.composite[j];
-        lw.tau[j] = s.dot(lw.force[j])
-            + a[j] * joint.armature
-            + v[j] * joint.damping
-            + (q[j] - F4::splat(joint.springref)) * joint.stiffness;
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
         let u = ic.apply(s);
         if ws.translation_only[j] {
             for &k in ws.self_and_ancestors(j) {
@@ -1108,6 +1197,11 @@ mod tests {
                 assert!(close(&lw_fk.inertia[j].mass.0, &lw.inertia[j].mass.0));
             }
             let used = 1 + (seed as usize % LANES);
+            let mut taus = vec![0.0; used * nv];
+            inverse_dynamics_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut taus);
+            for (got, want) in taus.chunks_exact(nv).zip(&expected) {
+                assert!(close(got, &want.tau), "seed {seed}: inverse dynamics");
+            }
             let mut out = vec![Derivatives::new(nv); used];
             derivatives_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut out);
             for (got, want) in out.iter().zip(&expected) {

@@ -16,8 +16,8 @@ mod curvature;
 
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{
-    derivatives_lanes, forward_kinematics_lanes, velocity_hessian_column_lanes, LaneWorkspace, F4,
-    LANES,
+    derivatives_lanes, forward_kinematics_lanes, inverse_dynamics_lanes,
+    velocity_hessian_column_lanes, LaneWorkspace, F4, LANES,
 };
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, site_jacobian, site_position, Derivatives, Workspace,
@@ -46,6 +46,8 @@ pub struct Scratch {
     /// order); lane buffers (made at the first bands evaluation) and the lanes' q, v, a.
     lanes: Option<LaneWorkspace>,
     knot_d: Vec<Derivatives>,
+    /// tau_t of every knot for a merit-only evaluation ([`force_pass`]).
+    knot_tau: Vec<f64>,
     knot_d2: Vec<Derivatives>,
     knot_eps: Vec<f64>,
     knot_vv: Vec<f64>,
@@ -84,6 +86,7 @@ impl Scratch {
             gw: vec![0.0; 3 * nv],
             lanes: None,
             knot_d: Vec::new(),
+            knot_tau: Vec::new(),
             knot_d2: Vec::new(),
             knot_eps: Vec::new(),
             knot_vv: Vec::new(),
@@ -172,7 +175,7 @@ fn derivative_pass(
     s: &mut Scratch,
 ) {
     let knots = t_max - 1;
-    let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+    s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
     if s.knot_d.len() != knots {
         s.knot_d.resize(knots, Derivatives::new(n));
     }
@@ -183,16 +186,8 @@ fn derivative_pass(
     }
     for first in (1..t_max).step_by(LANES) {
         let count = LANES.min(t_max - first);
-        for lane in 0..LANES {
-            let t = first + lane.min(count - 1);
-            knot_state(q, n, t, h, &mut s.pass_v, &mut s.pass_a);
-            let q_t = &q[t * n..(t + 1) * n];
-            for i in 0..n {
-                s.lane_q[i].0[lane] = q_t[i];
-                s.lane_v[i].0[lane] = s.pass_v[i];
-                s.lane_a[i].0[lane] = s.pass_a[i];
-            }
-        }
+        load_lane_states(n, q, h, first, count, s);
+        let lanes = s.lanes.as_mut().expect("made above");
         forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
         let slots = first - 1..first - 1 + count;
         derivatives_lanes(
@@ -241,6 +236,52 @@ fn derivative_pass(
             );
             s.lane_q[k] = saved;
         }
+    }
+}
+
+/// Knots `first..first + count` (q, v, a by finite differences) into the lanes' states, the
+/// last one repeated in unused lanes.
+#[inline(always)]
+fn load_lane_states(n: usize, q: &[f64], h: f64, first: usize, count: usize, s: &mut Scratch) {
+    for lane in 0..LANES {
+        let t = first + lane.min(count - 1);
+        knot_state(q, n, t, h, &mut s.pass_v, &mut s.pass_a);
+        let q_t = &q[t * n..(t + 1) * n];
+        for i in 0..n {
+            s.lane_q[i].0[lane] = q_t[i];
+            s.lane_v[i].0[lane] = s.pass_v[i];
+            s.lane_a[i].0[lane] = s.pass_a[i];
+        }
+    }
+}
+
+/// tau_t at every knot 1..T−1 into `s.knot_tau` ((T − 1) × n), four knots at a time (the
+/// merit-only evaluation's [`derivative_pass`]).
+#[inline(always)]
+fn force_pass(
+    n: usize,
+    model: &crate::model::Model,
+    q: &[f64],
+    h: f64,
+    t_max: usize,
+    s: &mut Scratch,
+) {
+    s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+    s.knot_tau.resize((t_max - 1) * n, 0.0);
+    for first in (1..t_max).step_by(LANES) {
+        let count = LANES.min(t_max - first);
+        load_lane_states(n, q, h, first, count, s);
+        let lanes = s.lanes.as_mut().expect("made above");
+        forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+        inverse_dynamics_lanes(
+            model,
+            &s.ws,
+            lanes,
+            &s.lane_q,
+            &s.lane_v,
+            &s.lane_a,
+            &mut s.knot_tau[(first - 1) * n..(first - 1 + count) * n],
+        );
     }
 }
 
@@ -432,7 +473,6 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
         b.hessian.set_zero();
         b.gradient.fill(0.0);
     }
-    let (mut v, mut a) = (vec![0.0; n], vec![0.0; n]);
     let bounds = problem.control_bounds.as_ref();
     // Curvature is computed at this evaluation unless a cache serves it.
     let fresh_curvature = second_order
@@ -441,10 +481,10 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             .is_some_and(|b| b.curvature.is_empty() || b.refresh_curvature || !b.curvature_valid);
     if bands.is_some() {
         derivative_pass(n, model, q, h, t_max, fresh_curvature, s);
+    } else {
+        force_pass(n, model, q, h, t_max, s);
     }
     for t in 1..t_max {
-        knot_state(q, n, t, h, &mut v, &mut a);
-        let q_t = &q[t * n..(t + 1) * n];
         if bands.is_some() {
             // This knot's derivatives (the pass's slot gets the old ones: it is refilled at
             // every evaluation).
@@ -452,7 +492,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             s.tau.copy_from_slice(&s.d.tau);
             collocation_jacobian_sized(n, &s.d, h, width, &mut s.dtau);
         } else {
-            inverse_dynamics(model, &mut s.ws, q_t, &v, &a, &mut s.tau);
+            s.tau[..n].copy_from_slice(&s.knot_tau[(t - 1) * n..t * n]);
         }
         if let Some(forces) = s.forces.as_mut() {
             forces[(t - 1) * n..t * n].copy_from_slice(&s.tau[..n]);
