@@ -571,12 +571,38 @@ impl Bilinear4 {
     }
 }
 
-impl AddAssign for Bilinear4 {
+impl AddAssign<&Bilinear4> for Bilinear4 {
     #[inline(always)]
-    fn add_assign(&mut self, o: Bilinear4) {
-        self.b11 = self.b11 + o.b11;
-        self.b12 = self.b12 + o.b12;
-        self.b21 = self.b21 + o.b21;
+    fn add_assign(&mut self, o: &Bilinear4) {
+        for (x, y) in [
+            (&mut self.b11, &o.b11),
+            (&mut self.b12, &o.b12),
+            (&mut self.b21, &o.b21),
+        ] {
+            *x += y;
+        }
+    }
+}
+
+impl AddAssign<&M3> for M3 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: &M3) {
+        for (x, y) in self.c.iter_mut().zip(&o.c) {
+            x.x += y.x;
+            x.y += y.y;
+            x.z += y.z;
+        }
+    }
+}
+
+impl AddAssign<&Inertia4> for Inertia4 {
+    #[inline(always)]
+    fn add_assign(&mut self, o: &Inertia4) {
+        self.mass += o.mass;
+        self.h.x += o.h.x;
+        self.h.y += o.h.y;
+        self.h.z += o.h.z;
+        self.rot += &o.rot;
     }
 }
 
@@ -955,8 +981,8 @@ fn derivatives_lanes_with(
     }
     for j in (0..nv).rev() {
         if let Some(p) = ws.dof_parent[j] {
-            let c = lw.composite[j];
-            lw.composite[p] = lw.composite[p] + c;
+            let (head, tail) = lw.composite.split_at_mut(j);
+            head[p] += &tail[0];
         }
     }
 
@@ -986,7 +1012,7 @@ fn derivatives_lanes_with(
     for j in 0..nv {
         let joint = &model.joints[j];
         let s = lw.axis[j];
-        let ic = lw.composite[j];
+        let ic = &lw.composite[j];
         lw.tau[j] = joint_force(model, lw, j, q, v, a);
         let u = ic.apply(s);
         if ws.translation_only[j] {
@@ -1000,7 +1026,7 @@ fn derivatives_lanes_with(
             lw.dv[j * nv + j] += F4::splat(joint.damping);
             continue;
         }
-        let bc = lw.bilinear[j];
+        let bc = &lw.bilinear[j];
         let w = bc.apply_transpose(s);
         for &k in ws.self_and_ancestors(j) {
             let (sk, nu, alpha) = (lw.axis[k], lw.nu_q[k], lw.alpha_q[k]);
@@ -1039,8 +1065,9 @@ fn accumulate_bilinear(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
     for j in (0..nv).rev() {
         match ws.dof_parent[j] {
             Some(p) if !ws.translation_only[p] => {
-                let b = lw.bilinear[j];
-                lw.bilinear[p] += b;
+                // p < j: the parent comes first (no copy of the 27 lane vectors).
+                let (head, tail) = lw.bilinear.split_at_mut(j);
+                head[p] += &tail[0];
             }
             _ => {}
         }
@@ -1108,8 +1135,8 @@ fn velocity_column_with(
             continue;
         }
         let s = lw.axis[j];
-        let ic = lw.composite[j];
-        let bc = lw.bilinear[j];
+        let ic = &lw.composite[j];
+        let bc = &lw.bilinear[j];
         let u = ic.apply(s);
         let w = bc.apply_transpose(s);
         for &l in ws.self_and_ancestors(j) {
