@@ -1,14 +1,14 @@
 //! Per-knot cost of the model layer: tau + ∂tau/∂q + ∂tau/∂v + M in one pass, against RNEA alone,
 //! for every shipped model, on one core; and the same pass for four knots at once
-//! (`derivatives_x4`: forward kinematics per knot, then `dynamics::lanes`), per four knots.
+//! (`derivatives_x4`: `dynamics::lanes`, forward kinematics included), per four knots.
 //!
 //! `cargo bench --bench dynamics`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
-use dircol::dynamics::lanes::{derivatives_lanes, LaneWorkspace, F4, LANES};
-use dircol::dynamics::{
-    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, Derivatives, Workspace,
+use dircol::dynamics::lanes::{
+    derivatives_lanes, forward_kinematics_lanes, LaneWorkspace, F4, LANES,
 };
+use dircol::dynamics::{inverse_dynamics, inverse_dynamics_derivatives, Derivatives, Workspace};
 use std::hint::black_box;
 
 fn state(n: usize, seed: u64) -> Vec<f64> {
@@ -43,10 +43,7 @@ fn bench(c: &mut Criterion) {
         let mut d4 = vec![Derivatives::new(nv); LANES];
         group.bench_with_input(BenchmarkId::new("derivatives_x4", name), &(), |b, _| {
             b.iter(|| {
-                for lane in 0..LANES {
-                    forward_kinematics(&model, &mut ws, black_box(&q));
-                    lw.load(lane, &ws);
-                }
+                forward_kinematics_lanes(&model, &ws, &mut lw, black_box(&q4));
                 derivatives_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut d4)
             })
         });
