@@ -330,7 +330,7 @@ pub struct Motion4 {
     pub v: V3,
 }
 
-/// A spatial force `(n, f)` per lane ([`super::spatial::Force`]).
+/// A spatial force `(n, f)` per lane ([`crate::dynamics::spatial::Force`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Force4 {
     pub n: V3,
@@ -524,7 +524,7 @@ impl Add for Inertia4 {
     }
 }
 
-/// The bilinear map per lane ([`super::spatial::Bilinear`]).
+/// The bilinear map per lane ([`crate::dynamics::spatial::Bilinear`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Bilinear4 {
     pub b11: M3,
