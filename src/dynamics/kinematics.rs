@@ -115,9 +115,13 @@ impl Workspace {
         if self.nv() != nv || self.body_dof.len() != model.bodies.len() {
             return false;
         }
-        let mut body_dof: Vec<Option<usize>> = Vec::with_capacity(model.bodies.len());
+        // Walks the tree as `new` does; the bodies before b already matched, so their stored
+        // dofs stand for the model's.
         for (b, body) in model.bodies.iter().enumerate() {
-            let mut last = body.parent.and_then(|p| body_dof.get(p).copied().flatten());
+            if body.parent.is_some_and(|p| p >= b) {
+                return false;
+            }
+            let mut last = body.parent.and_then(|p| self.body_dof[p]);
             for &j in &body.joints {
                 if j >= nv || self.dof_parent[j] != last {
                     return false;
@@ -127,7 +131,6 @@ impl Workspace {
             if self.body_dof[b] != last {
                 return false;
             }
-            body_dof.push(last);
         }
         (0..nv).all(|j| {
             let slides = self

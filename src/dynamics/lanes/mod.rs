@@ -21,6 +21,20 @@ use crate::model::{JointKind, Model};
 pub use algebra::{Bilinear4, Force4, Inertia4, Motion4, F4, LANES, M3, V3};
 use glam::{DMat3, DQuat};
 
+/// `$f(nv, args…)` with `nv` a literal for trees of up to four dofs, so each of those sizes gets
+/// a copy of the inlined pass with its dof loops unrolled.
+macro_rules! by_size {
+    ($nv:expr, $f:ident($($arg:expr),*)) => {
+        match $nv {
+            1 => $f(1, $($arg),*),
+            2 => $f(2, $($arg),*),
+            3 => $f(3, $($arg),*),
+            4 => $f(4, $($arg),*),
+            nv => $f(nv, $($arg),*),
+        }
+    };
+}
+
 /// Per-dof lane buffers of the derivative pass; make one per thread with
 /// [`LaneWorkspace::new`] (nothing allocates afterwards).
 #[derive(Clone, Debug)]
@@ -270,13 +284,7 @@ fn derivatives_by_size(
     a: &[F4],
     out: &mut [Derivatives],
 ) {
-    match lw.nv() {
-        1 => derivatives_lanes_with(1, model, ws, lw, q, v, a, out),
-        2 => derivatives_lanes_with(2, model, ws, lw, q, v, a, out),
-        3 => derivatives_lanes_with(3, model, ws, lw, q, v, a, out),
-        4 => derivatives_lanes_with(4, model, ws, lw, q, v, a, out),
-        nv => derivatives_lanes_with(nv, model, ws, lw, q, v, a, out),
-    }
+    by_size!(lw.nv(), derivatives_lanes_with(model, ws, lw, q, v, a, out))
 }
 
 /// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
@@ -345,13 +353,7 @@ fn inverse_dynamics_by_size(
     a: &[F4],
     out: &mut [f64],
 ) {
-    match lw.nv() {
-        1 => inverse_dynamics_with(1, model, ws, lw, q, v, a, out),
-        2 => inverse_dynamics_with(2, model, ws, lw, q, v, a, out),
-        3 => inverse_dynamics_with(3, model, ws, lw, q, v, a, out),
-        4 => inverse_dynamics_with(4, model, ws, lw, q, v, a, out),
-        nv => inverse_dynamics_with(nv, model, ws, lw, q, v, a, out),
-    }
+    by_size!(lw.nv(), inverse_dynamics_with(model, ws, lw, q, v, a, out))
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -508,13 +510,7 @@ pub fn velocity_hessian_column_lanes(
 
 #[inline(always)]
 fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-    match lw.nv() {
-        1 => velocity_column_with(1, ws, lw, k, out),
-        2 => velocity_column_with(2, ws, lw, k, out),
-        3 => velocity_column_with(3, ws, lw, k, out),
-        4 => velocity_column_with(4, ws, lw, k, out),
-        nv => velocity_column_with(nv, ws, lw, k, out),
-    }
+    by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
 }
 
 #[inline(always)]
