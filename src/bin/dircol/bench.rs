@@ -90,29 +90,27 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         Backend::Auto => match GpuEvaluator::new(options) {
             Ok(g) => Some(g),
             Err(e) => {
-                eprintln!("note: {e}; CPU figures only");
+                note!("note: {e}; CPU figures only");
                 None
             }
         },
     };
     match &gpu {
-        Some(g) => println!("gpu: {}", g.adapter()),
-        None => println!("gpu: none"),
+        Some(g) => say!("gpu: {}", g.adapter()),
+        None => say!("gpu: none"),
     }
-    println!(
+    say!(
         "cpu: {} rayon threads; T = {}; {} timed iterations per row",
         rayon::current_num_threads(),
         args.horizon,
         args.reps
     );
-    println!(
-        "times in ms per iteration; rates in knot evaluations per second; ratio = gpu/s / cpu/s"
-    );
-    println!("{}", BenchReport::header());
+    say!("times in ms per iteration; rates in knot evaluations per second; ratio = gpu/s / cpu/s");
+    say!("{}", BenchReport::header());
     for model in &models {
         for &batch in &args.batches {
             let report = benchmark(gpu.as_ref(), model.clone(), batch, args.horizon, args.reps);
-            println!("{}", report.row());
+            say!("{}", report.row());
         }
     }
     Ok(())

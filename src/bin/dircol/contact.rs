@@ -28,16 +28,16 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
         .zip(&solutions)
         .map(|(p, s)| Figures::of(p, s, Thresholds::default()))
         .collect();
-    print!("{}", summary(&name, &problems, &solutions, &figures, wall));
     if let Some(out) = &args.out {
         let text = result_json(wall, &problems, &solutions, &figures).to_string();
-        std::fs::write(out, text)
-            .map_err(|e| CliError(format!("cannot write {}: {e}", out.display())))?;
-        println!("  wrote {}", out.display());
+        crate::output::write_atomic(out, text.as_bytes())?;
     }
     if let Some(fig) = &args.plot {
         filmstrip::draw(fig, &name, &problems[0], &solutions[0])?;
-        println!("  wrote {}", fig.display());
+    }
+    crate::output::print_stdout(&summary(&name, &problems, &solutions, &figures, wall));
+    for path in [&args.out, &args.plot].into_iter().flatten() {
+        say!("  wrote {}", path.display());
     }
     if args.check {
         let mut misses = Vec::new();
@@ -53,7 +53,7 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
                 misses.join("\n  ")
             )));
         }
-        println!("  check        all figures met");
+        say!("  check        all figures met");
     }
     Ok(())
 }

@@ -49,7 +49,9 @@ fn draw_inner(
     let h = cp.problem.timestep;
     let width = FRAME_WIDTH * FRAMES as u32 + 20;
     let height = STRIP_HEIGHT + ROW_HEIGHT * kk as u32 + 70;
-    let root = SVGBackend::new(path, (width, height)).into_drawing_area();
+    let file = crate::output::TempPath::new(path);
+    let temp = file.path().to_path_buf();
+    let root = SVGBackend::new(&temp, (width, height)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let (strip, chart_area) = root.split_vertically(STRIP_HEIGHT);
     let strip = strip
@@ -189,5 +191,5 @@ fn draw_inner(
             .map_err(|e| e.to_string())?;
     }
     root.present().map_err(|e| e.to_string())?;
-    Ok(())
+    file.commit().map_err(|e| e.0)
 }

@@ -70,6 +70,7 @@ fn evaluate(
 }
 
 pub fn run(model_path: &Path, input: &Path, out: Option<&PathBuf>) -> Result<(), CliError> {
+    crate::output::preflight([("--out", out.map(PathBuf::as_path))])?;
     let model =
         model::load(model_path).map_err(|e| CliError(format!("{}: {e}", model_path.display())))?;
     let text = std::fs::read_to_string(input)

@@ -2,6 +2,8 @@
 //! trajectory optimization), and friends. Every command exits non-zero with a message naming the
 //! offending file and field on bad input; nothing panics on user input.
 
+#[macro_use]
+mod output;
 mod bench;
 mod contact;
 mod filmstrip;
@@ -64,13 +66,12 @@ impl<E: std::fmt::Display> From<E> for CliError {
     }
 }
 
-/// Writes `text` to `out`, or to standard output when `out` is `None`.
+/// Writes `text` to `out` (atomically), or to standard output when `out` is `None`.
 pub fn write_output(out: Option<&PathBuf>, text: &str) -> Result<(), CliError> {
     match out {
-        Some(path) => std::fs::write(path, text)
-            .map_err(|e| CliError(format!("cannot write {}: {e}", path.display()))),
+        Some(path) => output::write_atomic(path, text.as_bytes()),
         None => {
-            println!("{text}");
+            say!("{text}");
             Ok(())
         }
     }
@@ -99,10 +100,10 @@ fn main() -> ExitCode {
         Command::Policy(command) => policy::run(&command),
         Command::Bench(args) => bench::run(&args),
     };
-    match result {
+    match output::finish(result) {
         Ok(()) => ExitCode::SUCCESS,
         Err(CliError(message)) => {
-            eprintln!("error: {message}");
+            note!("error: {message}");
             ExitCode::from(2)
         }
     }

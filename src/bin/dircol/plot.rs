@@ -146,7 +146,9 @@ pub fn draw(
     let columns = if nu > 0 { 2 } else { 1 };
     let size = (PANEL_WIDTH * columns, PANEL_HEIGHT * rows as u32 + 40);
     let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
-    let root = SVGBackend::new(path, size).into_drawing_area();
+    let file = crate::output::TempPath::new(path);
+    let temp = file.path().to_path_buf();
+    let root = SVGBackend::new(&temp, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
     let shown = if solutions.len() > 1 {
         format!(
@@ -194,5 +196,5 @@ pub fn draw(
         panel(&panels[k * 2 + 1], &title, &curves, U_COLOURS, t_end).map_err(fail)?;
     }
     root.present().map_err(|e| fail(e.to_string()))?;
-    Ok(())
+    file.commit()
 }

@@ -101,6 +101,11 @@ fn load(path: &Path) -> Result<PolicyFile, CliError> {
 }
 
 fn run_train(args: &TrainArgs) -> Result<(), CliError> {
+    crate::output::preflight([
+        ("--out", Some(args.out.as_path())),
+        ("--plot", args.plot.as_deref()),
+        ("--curve", args.curve.as_deref()),
+    ])?;
     let mut file = load(&args.problem)?;
     let spec = &mut file.policy;
     if let Some(n) = args.trajectories {
@@ -138,7 +143,7 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
         Method::Joint => (spec.iterations, spec.epochs),
         Method::Plain => (1, spec.iterations * spec.epochs),
     };
-    eprintln!(
+    note!(
         "training a {:?} policy ({}) on {} trajectories of {}: {} alternation(s) × {} epochs, \
          {} noisy cop{} per sample",
         method,
@@ -192,7 +197,7 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
             let line = curve_line(&r);
             bar.println(&line);
             if bar.is_hidden() {
-                eprintln!("{line}");
+                note!("{line}");
             }
             lines
                 .lock()
@@ -200,7 +205,7 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
                 .push(line);
         }
     };
-    eprintln!("{}", curve_header());
+    note!("{}", curve_header());
     let report = train(
         &base,
         &file.problem.settings,
@@ -215,7 +220,7 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
     .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
     bar.finish_and_clear();
     store::save(&report.policy, &args.out).map_err(|e| CliError(e.to_string()))?;
-    println!(
+    say!(
         "trained in {:.1} s ({} alternations, final validation success {:.0}%), wrote {}",
         report.seconds,
         report.iterations.len(),
@@ -227,7 +232,7 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
         args.out.display()
     );
     if noise_copies > 0 {
-        println!(
+        say!(
             "feedback gains: multiplier-fit stationarity residual ≤ {:.1e} (relative)",
             report.gain_stationarity
         );
@@ -290,7 +295,9 @@ fn draw_curve(
     epochs: usize,
 ) -> Result<(), CliError> {
     let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
-    let root = SVGBackend::new(path, (900, 360)).into_drawing_area();
+    let file = crate::output::TempPath::new(path);
+    let temp = file.path().to_path_buf();
+    let root = SVGBackend::new(&temp, (900, 360)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
     let panels = root.split_evenly((1, 2));
     let finite: Vec<f64> = losses
@@ -353,10 +360,14 @@ fn draw_curve(
         .draw_series(points.iter().map(|&p| Circle::new(p, 4, RED.filled())))
         .map_err(|e| fail(e.to_string()))?;
     root.present().map_err(|e| fail(e.to_string()))?;
-    Ok(())
+    file.commit()
 }
 
 fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
+    crate::output::preflight([
+        ("--out", args.out.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
     let file = load(&args.problem)?;
     let policy = store::load(&args.policy).map_err(|e| CliError(e.to_string()))?;
     let spec = &file.policy;
@@ -393,7 +404,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     } else {
         costs[costs.len() / 2]
     };
-    println!(
+    say!(
         "{}: {} of {count} initial states succeed ({:.1}%), cost median {:.3} (min {:.3}, max {:.3}), {} diverged, {:.2} s",
         file.problem.name,
         successes.iter().filter(|&&s| s).count(),

@@ -148,6 +148,10 @@ fn models_of(nominal: &Model, samples: &[ModelSample]) -> Vec<Arc<Model>> {
 }
 
 pub fn run(args: &RobustArgs) -> Result<(), CliError> {
+    crate::output::preflight([
+        ("--out", args.out.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
     let mut rf = file::load(&args.problem)?;
     let spec: &mut RobustSpec = &mut rf.robust;
     if let Some(s) = args.train_samples {
@@ -194,21 +198,6 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
         spec.seed,
     );
 
-    print!(
-        "{}",
-        summary(
-            &name,
-            &spec,
-            measure,
-            &nominal,
-            nominal_seconds,
-            &robust,
-            robust_seconds,
-            &nominal_run,
-            &robust_run,
-            &ratio
-        )
-    );
     if let Some(out) = &args.out {
         let text = result_json(
             &problem,
@@ -223,9 +212,7 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
             &robust_run,
             &ratio,
         );
-        std::fs::write(out, text.to_string())
-            .map_err(|e| CliError(format!("cannot write {}: {e}", out.display())))?;
-        println!("  wrote {}", out.display());
+        crate::output::write_atomic(out, text.to_string().as_bytes())?;
     }
     if let Some(fig) = &args.plot {
         draw(
@@ -239,7 +226,22 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
             &ratio,
         )
         .map_err(|e| CliError(format!("cannot draw {}: {e}", fig.display())))?;
-        println!("  wrote {}", fig.display());
+    }
+    let text = summary(
+        &name,
+        &spec,
+        measure,
+        &nominal,
+        nominal_seconds,
+        &robust,
+        robust_seconds,
+        &nominal_run,
+        &robust_run,
+        &ratio,
+    );
+    crate::output::print_stdout(&text);
+    for path in [&args.out, &args.plot].into_iter().flatten() {
+        say!("  wrote {}", path.display());
     }
     Ok(())
 }
@@ -525,7 +527,9 @@ fn draw(
 ) -> Result<(), String> {
     let panels = fans(problem, models, measure, [nominal, robust]);
     let columns = 1 + panels.len().max(1);
-    let root = SVGBackend::new(path, (440 * columns as u32, 480)).into_drawing_area();
+    let file = crate::output::TempPath::new(path);
+    let temp = file.path().to_path_buf();
+    let root = SVGBackend::new(&temp, (440 * columns as u32, 480)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
     let title = format!(
         "{name}: open loop on {} held-out models — median ratio robust/nominal {:.2} [{:.2}, {:.2}]",
@@ -593,7 +597,8 @@ fn draw(
             .draw()
             .map_err(|e| e.to_string())?;
     }
-    root.present().map_err(|e| e.to_string())
+    root.present().map_err(|e| e.to_string())?;
+    file.commit().map_err(|e| e.0)
 }
 
 /// Box plots (quartiles, median, whiskers to the extremes) with the individual errors as a

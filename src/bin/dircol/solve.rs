@@ -62,7 +62,7 @@ pub fn choose_evaluator(
                 Ok(gpu) if !gpu.adapter().software => Ok(Box::new(gpu)),
                 Ok(_) => Ok(Box::new(CpuEvaluator)),
                 Err(e) => {
-                    eprintln!("note: {e}; solving on the CPU");
+                    note!("note: {e}; solving on the CPU");
                     Ok(Box::new(CpuEvaluator))
                 }
             }
@@ -93,6 +93,10 @@ pub struct SolveArgs {
 }
 
 pub fn run(args: &SolveArgs) -> Result<(), CliError> {
+    crate::output::preflight([
+        ("--out", args.out.as_deref()),
+        ("--plot", args.plot.as_deref()),
+    ])?;
     if let Some(n) = args.threads {
         if n == 0 {
             return Err(CliError("--threads must be at least 1".into()));
@@ -140,19 +144,16 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
     let wall = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
     let backend = evaluator.describe();
-    print!(
-        "{}",
-        summary(&problem_file.name, &backend, &solutions, wall)
-    );
     if let Some(out) = &args.out {
         let text = result_json(&backend, wall, &problem_file.problems, &solutions).to_string();
-        std::fs::write(out, text)
-            .map_err(|e| CliError(format!("cannot write {}: {e}", out.display())))?;
-        println!("  wrote {}", out.display());
+        crate::output::write_atomic(out, text.as_bytes())?;
     }
     if let Some(fig) = &args.plot {
         plot::draw(fig, &problem_file.name, &problem_file.problems, &solutions)?;
-        println!("  wrote {}", fig.display());
+    }
+    crate::output::print_stdout(&summary(&problem_file.name, &backend, &solutions, wall));
+    for path in [&args.out, &args.plot].into_iter().flatten() {
+        say!("  wrote {}", path.display());
     }
     Ok(())
 }
