@@ -392,11 +392,14 @@ fn other_bad_values() {
     let e = error(&BASE.replace("bounds = false", "effort = [1.0, 2.0]"));
     assert_mentions(&e, &["effort", "has 2 numbers, expected 1", "push"]);
     let e = error(&format!("{BASE}[solver]\npenalty_growth = 0.5\n"));
-    assert_mentions(&e, &["13:18: solver.penalty_growth: must exceed 1"]);
+    assert_mentions(
+        &e,
+        &["13:18: solver.penalty_growth: must be a number in [1.01e0, 1e6], got 0.5"],
+    );
     let e = error(&format!("{BASE}[solver]\nmax_iter = 5\n"));
     assert_mentions(&e, &["solver.max_iter", "unknown field"]);
     let e = error("horizon = 10\n");
-    assert_mentions(&e, &["missing field `model`"]);
+    assert_mentions(&e, &["1:1: model: is required but missing"]);
     let e = error(&BASE.replace("q = [0.0, 0.0]", "q = [0.0, \"up\"]"));
     assert_mentions(&e, &["pins.start.q[1]", "invalid type"]);
 }

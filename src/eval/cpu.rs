@@ -282,6 +282,16 @@ pub(crate) fn control_reference(problem: &Problem, t: usize, k: usize) -> f64 {
         .map_or(0.0, |r| r[(t - 1) * nu + k])
 }
 
+/// The larger of two violations, NaN when either is: `f64::max` would drop a NaN and report a
+/// non-finite trajectory as feasible.
+pub(crate) fn worst(a: f64, b: f64) -> f64 {
+    if a.is_nan() || b.is_nan() {
+        f64::NAN
+    } else {
+        a.max(b)
+    }
+}
+
 /// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands.
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_instance(
@@ -395,7 +405,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                     let lambda = l_knot[c_row];
                     c_knot[c_row] = c;
                     c_row += 1;
-                    violation = violation.max(c.abs());
+                    violation = worst(violation, c.abs());
                     let shifted = c + lambda / rho;
                     merit += rho * shifted * shifted - lambda * lambda / rho;
                     penalty += rho * c * c + 2.0 * lambda * c;
@@ -440,8 +450,11 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                             let idx = c_row + 2 * k + side;
                             let lambda = l_knot[idx];
                             c_knot[idx] = if g.is_finite() { g } else { -1e300 };
-                            if g.is_finite() {
-                                violation = violation.max(g);
+                            if g.is_nan() {
+                                // u is NaN: the violation is unknown, not zero.
+                                violation = f64::NAN;
+                            } else if g.is_finite() {
+                                violation = worst(violation, g);
                                 let shifted = (g + lambda / rho).max(0.0);
                                 merit += rho * shifted * shifted - lambda * lambda / rho;
                                 if shifted > 0.0 && bands.is_some() {

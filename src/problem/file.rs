@@ -101,7 +101,7 @@ mod batch;
 mod spec;
 
 use crate::model::ModelError;
-use crate::problem::Problem;
+use crate::problem::{Problem, ProblemError};
 use crate::solver::Settings;
 use batch::{FieldPath, Segment};
 use spec::{BuildError, Models, Spec};
@@ -305,6 +305,49 @@ fn path_at(table: &DeTable<'_>, offset: usize) -> FieldPath {
     path
 }
 
+/// The key of serde's "missing field `key`" message.
+pub fn missing_key(message: &str) -> Option<&str> {
+    message
+        .strip_prefix("missing field `")?
+        .split_once('`')
+        .map(|(key, _)| key)
+}
+
+/// The path of the deepest table under `root` whose span is `span`.
+fn table_with_span(root: &DeTable<'_>, span: &std::ops::Range<usize>) -> Option<FieldPath> {
+    fn visit(
+        table: &DeTable<'_>,
+        span: &std::ops::Range<usize>,
+        path: &mut FieldPath,
+    ) -> Option<FieldPath> {
+        for (k, v) in table.iter() {
+            path.0.push(Segment::Key(k.get_ref().to_string()));
+            let found = match v.get_ref() {
+                DeValue::Table(t) => {
+                    visit(t, span, path).or_else(|| (v.span() == *span).then(|| path.clone()))
+                }
+                DeValue::Array(a) => a.iter().enumerate().find_map(|(i, item)| {
+                    let DeValue::Table(t) = item.get_ref() else {
+                        return None;
+                    };
+                    path.0.push(Segment::Index(i));
+                    let found = visit(t, span, path)
+                        .or_else(|| (item.span() == *span).then(|| path.clone()));
+                    path.0.pop();
+                    found
+                }),
+                _ => None,
+            };
+            path.0.pop();
+            if found.is_some() {
+                return found;
+            }
+        }
+        None
+    }
+    visit(root, span, &mut FieldPath::default())
+}
+
 impl<'a> Document<'a> {
     fn new(text: &'a str, file: &'a str) -> Result<Self, FileError> {
         let root = DeTable::parse(text).map_err(|e| FileError::Syntax {
@@ -385,25 +428,49 @@ impl<'a> Document<'a> {
                     error: Box::new(error),
                 }
             }
-            BuildError::Problem(e) => FileError::Invalid {
-                file: self.file.to_string(),
-                field: String::new(),
-                location: None,
-                instance,
-                message: e.to_string(),
-            },
+            // A field the file states (`model`, `effort`, `pins.goal.q[1]`) is located there;
+            // others (`actuator 'slider'`) belong to the model.
+            BuildError::Problem(ProblemError::Invalid { field, message }) => {
+                match FieldPath::parse(&field) {
+                    Ok(path) => self.invalid(path, message, instance, in_entry),
+                    Err(_) => FileError::Invalid {
+                        file: self.file.to_string(),
+                        field,
+                        location: self.locate(&FieldPath::default().key("model")).map(|l| l.0),
+                        instance,
+                        message,
+                    },
+                }
+            }
         }
     }
 
-    /// A deserialization error of the file's own text, located by its span.
+    /// A deserialization error of the file's own text, located by its span. A missing key is
+    /// named with the path of its table (`pins.start.q`, or `horizon` at the top level) and
+    /// located at that table, since serde's span for it is the whole table.
     fn serde_error(&self, e: &toml::de::Error) -> FileError {
         let offset = e.span().map_or(0, |s| s.start);
+        let (field, message) = match missing_key(e.message()) {
+            Some(key) => {
+                let table = match e.span() {
+                    Some(span) if span == self.root.span() => Some(FieldPath::default()),
+                    Some(span) => table_with_span(self.root.get_ref(), &span),
+                    None => None,
+                }
+                .unwrap_or_else(|| path_at(self.root.get_ref(), offset));
+                (table.key(key), "is required but missing".to_string())
+            }
+            None => (
+                path_at(self.root.get_ref(), offset),
+                e.message().to_string(),
+            ),
+        };
         FileError::Invalid {
             file: self.file.to_string(),
-            field: path_at(self.root.get_ref(), offset).to_string(),
+            field: field.to_string(),
             location: e.span().map(|_| line_column(self.text, offset)),
             instance: None,
-            message: e.message().to_string(),
+            message,
         }
     }
 
@@ -438,77 +505,254 @@ fn read(
     file: &str,
     default_name: &str,
 ) -> Result<ProblemFile, FileError> {
-    let doc = Document::new(text, file)?;
-    let spec: Spec = toml::from_str(text).map_err(|e| doc.serde_error(&e))?;
-    let settings = match &spec.solver {
-        Some(s) => s
-            .settings()
-            .map_err(|(field, message)| doc.invalid(field, message, None, false))?,
-        None => Settings::default(),
-    };
-    let name = spec
-        .name
-        .clone()
-        .unwrap_or_else(|| default_name.to_string());
-    let mut models = Models::new(base_dir);
-    let mut base: toml::Table = toml::from_str(text).map_err(|e| doc.serde_error(&e))?;
-    base.remove("batch");
-    base.remove("instances");
-    let mut instance = |table: toml::Table, i: usize, in_entry: bool| {
-        let spec: Spec = table
+    let source = Source::new(text.to_string(), base_dir, file, default_name)?;
+    let problems = source.instances().collect::<Result<Vec<_>, _>>()?;
+    Ok(ProblemFile {
+        name: source.name,
+        problems,
+        settings: source.settings,
+    })
+}
+
+/// A problem file opened for streaming: everything about the file itself is checked when it is
+/// opened ([`open`]), and its instances are built one at a time by [`Source::instances`], so a
+/// batch of a million instances never needs a million problems in memory.
+///
+/// Errors of the file itself (syntax, unknown keys, a bad `[batch]`, an `[[instances]]` entry
+/// that does not build, a family whose written values do not build) come from [`open`]. A
+/// sampled instance that is invalid only because of its draws (a negative mass from a wide
+/// normal) comes as an `Err` of that instance from the iterator; the others are unaffected.
+///
+/// ```
+/// let text = r#"
+///     model = "models/cartpole.xml"
+///     horizon = 20
+///     [bodies.pole]
+///     mass = 0.3
+///     [batch]
+///     count = 64
+///     [batch.normal]
+///     "bodies.pole.mass" = [0.3, 0.3]
+/// "#;
+/// let source = dircol::problem::file::Source::new(
+///     text.to_string(), env!("CARGO_MANIFEST_DIR").as_ref(), "family.toml", "family",
+/// ).unwrap();
+/// assert_eq!(source.count(), 64);
+/// let (valid, invalid): (Vec<_>, Vec<_>) = source.instances().partition(|p| p.is_ok());
+/// assert!(!valid.is_empty() && !invalid.is_empty()); // some draws are negative masses
+/// let e = invalid[0].as_ref().unwrap_err().to_string();
+/// assert!(e.contains("bodies.pole.mass") && e.contains("instance"), "{e}");
+/// ```
+pub struct Source {
+    text: String,
+    file: String,
+    /// The models loaded while checking the file, shared by every iteration.
+    models: Models,
+    /// The file's `name`, or the default (the file's stem).
+    pub name: String,
+    /// The `[solver]` settings, for every instance.
+    pub settings: Settings,
+    kind: Kind,
+}
+
+enum Kind {
+    /// No batch: the one problem.
+    Single(Box<Problem>),
+    /// `[batch]`: instances drawn in order.
+    Family(Box<batch::Sampler>),
+    /// `[[instances]]`: each entry merged over the rest of the file (checked at open).
+    Entries(Vec<toml::Table>),
+}
+
+/// Opens the problem file at `path` for streaming (see [`Source`]).
+pub fn open(path: impl AsRef<Path>) -> Result<Source, FileError> {
+    let path = path.as_ref();
+    let text = std::fs::read_to_string(path).map_err(|error| FileError::Io {
+        path: path.to_path_buf(),
+        error,
+    })?;
+    open_as(text, path)
+}
+
+/// [`open`] for a file's text already read: models resolve against `path`'s folder, errors
+/// name it, and the default name is its stem.
+pub fn open_as(text: String, path: impl AsRef<Path>) -> Result<Source, FileError> {
+    let path = path.as_ref();
+    let base_dir = path.parent().unwrap_or(Path::new(""));
+    let stem = path
+        .file_stem()
+        .map_or("problem".into(), |s| s.to_string_lossy());
+    Source::new(text, base_dir, &path.display().to_string(), &stem)
+}
+
+impl Source {
+    /// Opens the text of a problem file: relative model paths resolve against `base_dir`,
+    /// errors name `file`, and `default_name` is the name when the file gives none.
+    pub fn new(
+        text: String,
+        base_dir: &Path,
+        file: &str,
+        default_name: &str,
+    ) -> Result<Self, FileError> {
+        let doc = Document::new(&text, file)?;
+        let spec: Spec = toml::from_str(&text).map_err(|e| doc.serde_error(&e))?;
+        let settings = match &spec.solver {
+            Some(s) => s
+                .settings()
+                .map_err(|(field, message)| doc.invalid(field, message, None, false))?,
+            None => Settings::default(),
+        };
+        let name = spec
+            .name
             .clone()
-            .try_into()
-            .map_err(|e| doc.instance_error(&table, &e, i, in_entry))?;
-        spec.build(&mut models)
-            .map_err(|e| doc.build_error(e, Some(i), in_entry))
-    };
-    let problems = match (&spec.batch, &spec.instances) {
-        (None, None) => vec![spec
-            .build(&mut models)
-            .map_err(|e| doc.build_error(e, None, false))?],
-        (Some(_), Some(_)) => {
-            return Err(doc.invalid(
-                FieldPath::default().key("instances"),
-                "a file gives either [batch] or [[instances]], not both".into(),
-                None,
-                false,
-            ))
-        }
-        (Some(family), None) => batch::sample_tables(&base, family)
-            .map_err(|e| doc.invalid(e.field, e.message, None, false))?
-            .into_iter()
-            .enumerate()
-            .map(|(i, t)| instance(t, i, false))
-            .collect::<Result<_, _>>()?,
-        (None, Some(entries)) => {
-            if entries.is_empty() {
+            .unwrap_or_else(|| default_name.to_string());
+        let mut models = Models::new(base_dir);
+        let mut base: toml::Table = toml::from_str(&text).map_err(|e| doc.serde_error(&e))?;
+        base.remove("batch");
+        base.remove("instances");
+        let kind = match (&spec.batch, &spec.instances) {
+            (None, None) => Kind::Single(Box::new(
+                spec.build(&mut models)
+                    .map_err(|e| doc.build_error(e, None, false))?,
+            )),
+            (Some(_), Some(_)) => {
                 return Err(doc.invalid(
                     FieldPath::default().key("instances"),
-                    "lists no instances".into(),
+                    "a file gives either [batch] or [[instances]], not both".into(),
                     None,
                     false,
-                ));
+                ))
             }
-            let mut problems = Vec::with_capacity(entries.len());
-            for (i, entry) in entries.iter().enumerate() {
-                if let Some(k) = entry.keys().find(|k| FILE_WIDE.contains(&k.as_str())) {
+            (Some(family), None) => {
+                let sampler = batch::Sampler::new(&base, family)
+                    .map_err(|e| doc.invalid(e.field, e.message, None, false))?;
+                // The values the file writes must make a problem themselves: what fails there
+                // fails every instance, and is the file's error, not the draws'.
+                spec.build(&mut models)
+                    .map_err(|e| doc.build_error(e, None, false))?;
+                Kind::Family(Box::new(sampler))
+            }
+            (None, Some(entries)) => {
+                if entries.is_empty() {
                     return Err(doc.invalid(
-                        FieldPath::default().key("instances").index(i).key(k),
-                        format!("`{k}` applies to the whole file; set it outside [[instances]]"),
-                        Some(i),
+                        FieldPath::default().key("instances"),
+                        "lists no instances".into(),
+                        None,
                         false,
                     ));
                 }
-                let mut table = base.clone();
-                batch::deep_merge(&mut table, entry);
-                problems.push(instance(table, i, true)?);
+                let mut tables = Vec::with_capacity(entries.len());
+                for (i, entry) in entries.iter().enumerate() {
+                    if let Some(k) = entry.keys().find(|k| FILE_WIDE.contains(&k.as_str())) {
+                        return Err(doc.invalid(
+                            FieldPath::default().key("instances").index(i).key(k),
+                            format!(
+                                "`{k}` applies to the whole file; set it outside [[instances]]"
+                            ),
+                            Some(i),
+                            false,
+                        ));
+                    }
+                    let mut table = base.clone();
+                    batch::deep_merge(&mut table, entry);
+                    // Written by the user, so checked now: an entry that does not build is an
+                    // error of the file.
+                    build_table(&doc, &table, i, true, &mut models)?;
+                    tables.push(table);
+                }
+                Kind::Entries(tables)
             }
-            problems
+        };
+        drop(doc);
+        Ok(Source {
+            text,
+            file: file.to_string(),
+            models,
+            name,
+            settings,
+            kind,
+        })
+    }
+
+    /// How many instances the file describes.
+    pub fn count(&self) -> usize {
+        match &self.kind {
+            Kind::Single(_) => 1,
+            Kind::Family(s) => s.count,
+            Kind::Entries(t) => t.len(),
         }
-    };
-    Ok(ProblemFile {
-        name,
-        problems,
-        settings,
-    })
+    }
+
+    /// The instances in order, each built when it is reached. Only a sampled instance can be
+    /// an `Err` (see [`Source`]).
+    pub fn instances(&self) -> Instances<'_> {
+        Instances {
+            source: self,
+            models: self.models.clone(),
+            sampler: match &self.kind {
+                Kind::Family(s) => Some((**s).clone()),
+                _ => None,
+            },
+            next: 0,
+        }
+    }
+}
+
+/// The iterator of [`Source::instances`].
+pub struct Instances<'s> {
+    source: &'s Source,
+    models: Models,
+    sampler: Option<batch::Sampler>,
+    next: usize,
+}
+
+impl Iterator for Instances<'_> {
+    type Item = Result<Problem, FileError>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        let i = self.next;
+        if i >= self.source.count() {
+            return None;
+        }
+        self.next += 1;
+        let source = self.source;
+        let from_table =
+            |table: &toml::Table, in_entry: bool, models: &mut Models| match Document::new(
+                &source.text,
+                &source.file,
+            ) {
+                Ok(doc) => build_table(&doc, table, i, in_entry, models),
+                Err(e) => Err(e),
+            };
+        Some(match &source.kind {
+            Kind::Single(p) => Ok((**p).clone()),
+            Kind::Entries(tables) => from_table(&tables[i], true, &mut self.models),
+            Kind::Family(_) => {
+                let sampler = self.sampler.as_mut().expect("a family has a sampler");
+                from_table(&sampler.next_table(), false, &mut self.models)
+            }
+        })
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        let left = self.source.count() - self.next;
+        (left, Some(left))
+    }
+}
+
+/// Builds instance `i` from its table; errors are located in `doc` (inside the `[[instances]]`
+/// entry when `in_entry`).
+fn build_table(
+    doc: &Document<'_>,
+    table: &toml::Table,
+    i: usize,
+    in_entry: bool,
+    models: &mut Models,
+) -> Result<Problem, FileError> {
+    let spec: Spec = table
+        .clone()
+        .try_into()
+        .map_err(|e| doc.instance_error(table, &e, i, in_entry))?;
+    spec.build(models)
+        .map_err(|e| doc.build_error(e, Some(i), in_entry))
 }

@@ -275,6 +275,16 @@ impl Problem {
             }
             Ok(())
         };
+        if self.model.nv() == 0 {
+            return Err(invalid(
+                "model",
+                format!(
+                    "'{}' has no joints, so there is nothing to optimize (a trajectory needs \
+                     at least one hinge or slide joint)",
+                    self.model.name
+                ),
+            ));
+        }
         if t < 2 {
             return Err(invalid("horizon", format!("must be at least 2, got {t}")));
         }

@@ -79,32 +79,59 @@ impl Default for Settings {
 }
 
 impl Settings {
-    /// Checks that every setting is in range; names the field otherwise.
+    /// Checks that every setting is in its range ([`Settings::RANGES`]); names the field
+    /// otherwise. The ranges keep `converged` meaningful: a constraint tolerance of 1e10 would
+    /// call an infeasible trajectory converged.
     pub fn validate(&self) -> Result<(), String> {
-        let positive = [
-            ("constraint_tolerance", self.constraint_tolerance),
-            ("optimality_tolerance", self.optimality_tolerance),
-            ("inner_tolerance", self.inner_tolerance),
-            ("initial_penalty", self.initial_penalty),
-            ("max_penalty", self.max_penalty),
-            ("initial_damping", self.initial_damping),
+        let values = [
+            self.constraint_tolerance,
+            self.optimality_tolerance,
+            self.inner_tolerance,
+            self.initial_penalty,
+            self.penalty_growth,
+            self.max_penalty,
+            self.initial_damping,
         ];
-        for (name, x) in positive {
-            if !(x.is_finite() && x > 0.0) {
-                return Err(format!("solver.{name} must be a positive number, got {x}"));
+        for ((name, lo, hi), x) in Self::RANGES.iter().zip(values) {
+            if !(x.is_finite() && x >= *lo && x <= *hi) {
+                return Err(format!(
+                    "solver.{name} must be a number in [{lo:e}, {hi:e}], got {x}"
+                ));
             }
         }
-        if !(self.penalty_growth.is_finite() && self.penalty_growth > 1.0) {
+        if self.max_penalty < self.initial_penalty {
             return Err(format!(
-                "solver.penalty_growth must exceed 1, got {}",
-                self.penalty_growth
+                "solver.max_penalty must be at least initial_penalty ({}), got {}",
+                self.initial_penalty, self.max_penalty
             ));
         }
-        if self.max_iterations == 0 {
-            return Err("solver.max_iterations must be at least 1".into());
+        if self.max_iterations == 0 || self.max_iterations > Self::MAX_ITERATIONS {
+            return Err(format!(
+                "solver.max_iterations must be from 1 to {}, got {}",
+                Self::MAX_ITERATIONS,
+                self.max_iterations
+            ));
         }
         Ok(())
     }
+
+    /// The accepted range of each real setting, `(name, lowest, highest)`. The tolerances stop
+    /// short of values that would make `converged` meaningless (a violation of 1e-3 in the
+    /// dynamics rows is a visible force; a relative decrease of 1e-3 is far from a minimum) and
+    /// of values below rounding.
+    pub const RANGES: [(&'static str, f64, f64); 7] = [
+        ("constraint_tolerance", 1e-14, 1e-3),
+        ("optimality_tolerance", 1e-16, 1e-3),
+        ("inner_tolerance", 1e-14, 0.5),
+        ("initial_penalty", 1e-8, 1e12),
+        ("penalty_growth", 1.01, 1e6),
+        ("max_penalty", 1e-8, 1e16),
+        ("initial_damping", 1e-16, 1e8),
+    ];
+
+    /// The most iterations an instance may be given (a guard against typos: a million
+    /// iterations of a small problem already take minutes).
+    pub const MAX_ITERATIONS: usize = 1_000_000;
 }
 
 /// Whether `DIRCOL_TRACE` is set (read once, not per iteration).
@@ -643,4 +670,97 @@ pub fn solve_batch(
             None => solved.next().expect("one solution per valid problem"),
         })
         .collect()
+}
+
+/// About how many bytes the solver holds for `problem` while it is solved: the bands, their
+/// factor, the Jacobian blocks and the curvature, per knot roughly 2.5·nv³ + 14·nv² + 30
+/// numbers (fitted to peak memory measured on the cart-pole, 85 KB at nv = 2, T = 100, and
+/// the 7-link arm, 750 KB at nv = 7; this formula over-estimates the arm by 1.7×).
+pub fn approximate_bytes(problem: &Problem) -> usize {
+    let nv = problem.model.nv() as f64;
+    let per_knot = 2.5 * nv * nv * nv + 14.0 * nv * nv + 30.0;
+    (8.0 * per_knot * (problem.horizon + 1) as f64) as usize
+}
+
+/// The most instances [`solve_chunked`] solves at once, however small: enough to keep every
+/// thread (or a GPU) busy to the end of a chunk.
+pub const MAX_CHUNK: usize = 4096;
+
+/// The default memory budget of a chunk in [`solve_chunked`]: 256 MiB.
+pub const CHUNK_BYTES: usize = 256 << 20;
+
+/// Solves a stream of problems a chunk at a time with [`solve_batch`], handing each result to
+/// `each` in order, so the memory of a batch is bounded by the chunk and not by its count. A
+/// chunk takes instances until their [`approximate_bytes`] reach `budget` (at least one, at
+/// most [`MAX_CHUNK`]).
+///
+/// `problems` may carry instances that could not be built (`Err(e)`, e.g. a sampled instance
+/// whose draws are invalid): they reach `each` as `Err(e)` in their place and do not disturb
+/// the others. `progress` receives (instances finished, `total`).
+///
+/// ```
+/// use dircol::solver::{solve_chunked, Settings};
+/// let model = std::sync::Arc::new(dircol::model::load("models/cartpole.xml").unwrap());
+/// let problems = (0..5).map(|i| {
+///     let p = dircol::problem::Problem::new(model.clone(), 20)
+///         .with_pin(0, vec![0.0, 0.0])
+///         .with_pin(20, vec![0.1 * i as f64, 0.0]);
+///     if i == 2 { Err("instance 2 is broken") } else { Ok(p) }
+/// });
+/// let mut seen = Vec::new();
+/// // A budget this small solves one instance at a time.
+/// solve_chunked(problems, &Settings::default(), &dircol::eval::CpuEvaluator, 1, 5, None,
+///     |i, result| seen.push((i, result.map(|(_, s)| s.converged))));
+/// assert_eq!(seen.len(), 5);
+/// assert_eq!(seen[2], (2, Err("instance 2 is broken")));
+/// assert!(seen.iter().filter(|(i, _)| *i != 2).all(|(_, r)| *r == Ok(true)));
+/// ```
+pub fn solve_chunked<E>(
+    problems: impl IntoIterator<Item = Result<Problem, E>>,
+    settings: &Settings,
+    evaluator: &dyn Evaluator,
+    budget: usize,
+    total: usize,
+    progress: Option<Progress<'_>>,
+    mut each: impl FnMut(usize, Result<(&Problem, Solution), E>),
+) {
+    let mut problems = problems.into_iter();
+    let mut index = 0;
+    loop {
+        let mut valid = Vec::new();
+        let mut slots: Vec<Option<E>> = Vec::new();
+        let mut bytes = 0;
+        while slots.len() < MAX_CHUNK && (slots.is_empty() || bytes < budget) {
+            match problems.next() {
+                Some(Ok(p)) => {
+                    bytes += approximate_bytes(&p);
+                    valid.push(p);
+                    slots.push(None);
+                }
+                Some(Err(e)) => slots.push(Some(e)),
+                None => break,
+            }
+        }
+        if slots.is_empty() {
+            break;
+        }
+        let before = index + slots.iter().filter(|s| s.is_some()).count();
+        let report = |done: usize, _chunk_total: usize| {
+            if let Some(report) = progress {
+                report(before + done, total);
+            }
+        };
+        let solutions = solve_batch(&valid, settings, evaluator, Some(&report));
+        let mut solved = valid.iter().zip(solutions);
+        for slot in slots {
+            match slot {
+                Some(e) => each(index, Err(e)),
+                None => {
+                    let (p, s) = solved.next().expect("one solution per valid problem");
+                    each(index, Ok((p, s)));
+                }
+            }
+            index += 1;
+        }
+    }
 }

@@ -4,8 +4,10 @@ use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Evaluation, Layout, Multipliers};
 use crate::problem::Problem;
 
-/// How an instance ended.
+/// How an instance ended. [`Status::as_str`] is the word written to RESULT.json; `Display`
+/// says what it means and what to change.
 #[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
 pub enum Status {
     /// Constraint violation and predicted decrease both below tolerance.
     Converged,
@@ -20,7 +22,19 @@ pub enum Status {
 }
 
 impl Status {
-    /// The string written to RESULT.json.
+    /// The word written to RESULT.json's `status` (`"converged"`, `"invalid"`, ...); the
+    /// message of an invalid instance goes beside it.
+    pub fn code(&self) -> &'static str {
+        match self {
+            Status::Converged => "converged",
+            Status::MaxIterations => "max_iterations",
+            Status::Stalled => "stalled",
+            Status::NonFinite => "non_finite",
+            Status::Invalid(_) => "invalid",
+        }
+    }
+
+    /// The word, with the message of an invalid instance (`invalid: …`).
     pub fn as_str(&self) -> String {
         match self {
             Status::Converged => "converged".into(),
@@ -28,6 +42,34 @@ impl Status {
             Status::Stalled => "stalled".into(),
             Status::NonFinite => "non_finite".into(),
             Status::Invalid(m) => format!("invalid: {m}"),
+        }
+    }
+}
+
+impl std::fmt::Display for Status {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Status::Converged => write!(
+                f,
+                "converged: the constraint violation is within constraint_tolerance and the \
+                 predicted decrease within optimality_tolerance"
+            ),
+            Status::MaxIterations => write!(
+                f,
+                "the iteration budget ran out before convergence (raise solver.max_iterations, \
+                 or give a better initial_guess)"
+            ),
+            Status::Stalled => write!(
+                f,
+                "no step made progress before the tolerances were met (the problem may be \
+                 infeasible: pins that contradict the bounds or the dynamics)"
+            ),
+            Status::NonFinite => write!(
+                f,
+                "a residual or Jacobian became NaN or infinite (check the timestep, the pins \
+                 and the model's parameters for extreme values)"
+            ),
+            Status::Invalid(m) => write!(f, "invalid: {m}"),
         }
     }
 }
@@ -90,15 +132,23 @@ impl Solution {
             })
             .collect();
         let status = match status {
-            Status::Converged if !eval.cost.is_finite() => Status::NonFinite,
+            Status::Converged if !(eval.cost.is_finite() && eval.violation.is_finite()) => {
+                Status::NonFinite
+            }
             s => s,
+        };
+        // A non-finite end point has no meaningful violation: NaN (null in RESULT.json), never
+        // a stale 0.
+        let violation = match status {
+            Status::NonFinite if eval.violation.is_finite() && !eval.cost.is_finite() => f64::NAN,
+            _ => eval.violation,
         };
         Solution {
             q,
             u,
             tau,
             cost: eval.cost,
-            constraint_violation: eval.violation,
+            constraint_violation: violation,
             iterations,
             outer_iterations,
             converged: status == Status::Converged,

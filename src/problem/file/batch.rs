@@ -168,64 +168,90 @@ fn batch_error(field: FieldPath, message: impl Into<String>) -> BatchError {
     }
 }
 
-/// The `count` tables of a family: `base` with each path replaced by a draw. Draws go instance
-/// by instance, and within one instance through the `uniform` paths, then the `normal` ones,
-/// each in sorted order.
+/// A family's draws, one instance at a time: `base` with each path replaced by a draw. Draws go
+/// instance by instance, and within one instance through the `uniform` paths, then the
+/// `normal` ones, each in sorted order, so instance i is the same whether the family is drawn
+/// whole or streamed.
+#[derive(Clone)]
+pub(crate) struct Sampler {
+    base: Table,
+    draws: Vec<(FieldPath, Distribution)>,
+    rng: ChaCha8Rng,
+    pub count: usize,
+}
+
+impl Sampler {
+    /// Checks the family (count, pairs, and every path against `base`) before any draw.
+    pub fn new(base: &Table, spec: &BatchSpec) -> Result<Self, BatchError> {
+        let root = FieldPath::default().key("batch");
+        if spec.count == 0 || spec.count > MAX_COUNT {
+            return Err(batch_error(
+                root.key("count"),
+                format!("must be between 1 and {MAX_COUNT}, got {}", spec.count),
+            ));
+        }
+        let mut draws = Vec::new();
+        for (kind, entries) in [("uniform", &spec.uniform), ("normal", &spec.normal)] {
+            for (text, pair) in entries {
+                let field = root.clone().key(kind).key(text);
+                let path = FieldPath::parse(text).map_err(|m| batch_error(field.clone(), m))?;
+                let (a, b) = match pair[..] {
+                    [a, b] if a.is_finite() && b.is_finite() && (b - a).is_finite() => (a, b),
+                    _ => {
+                        let what = if kind == "uniform" {
+                            "[lo, hi]"
+                        } else {
+                            "[mean, std]"
+                        };
+                        return Err(batch_error(
+                            field,
+                            format!("must be two finite numbers {what}"),
+                        ));
+                    }
+                };
+                let distribution = if kind == "uniform" {
+                    if a > b {
+                        return Err(batch_error(field, format!("needs lo ≤ hi, got [{a}, {b}]")));
+                    }
+                    Distribution::Uniform { lo: a, hi: b }
+                } else {
+                    if b < 0.0 {
+                        return Err(batch_error(field, format!("std must be ≥ 0, got {b}")));
+                    }
+                    Distribution::Normal { mean: a, std: b }
+                };
+                // Check the path once on the base, so a typo fails before any sampling.
+                number_at(&mut base.clone(), &path).map_err(|m| batch_error(field.clone(), m))?;
+                draws.push((path, distribution));
+            }
+        }
+        Ok(Sampler {
+            base: base.clone(),
+            draws,
+            rng: ChaCha8Rng::seed_from_u64(spec.seed),
+            count: spec.count,
+        })
+    }
+
+    /// The next instance's table.
+    pub fn next_table(&mut self) -> Table {
+        let mut table = self.base.clone();
+        for (path, distribution) in &self.draws {
+            let x = distribution.draw(&mut self.rng);
+            // Every path was found in the base by `new`, and the base's shape never changes.
+            if let Ok(slot) = number_at(&mut table, path) {
+                *slot = Value::Float(x);
+            }
+        }
+        table
+    }
+}
+
+/// The `count` tables of a family at once (see [`Sampler`]).
+#[cfg(test)]
 pub(crate) fn sample_tables(base: &Table, spec: &BatchSpec) -> Result<Vec<Table>, BatchError> {
-    let root = FieldPath::default().key("batch");
-    if spec.count == 0 || spec.count > MAX_COUNT {
-        return Err(batch_error(
-            root.key("count"),
-            format!("must be between 1 and {MAX_COUNT}, got {}", spec.count),
-        ));
-    }
-    let mut draws = Vec::new();
-    for (kind, entries) in [("uniform", &spec.uniform), ("normal", &spec.normal)] {
-        for (text, pair) in entries {
-            let field = root.clone().key(kind).key(text);
-            let path = FieldPath::parse(text).map_err(|m| batch_error(field.clone(), m))?;
-            let (a, b) = match pair[..] {
-                [a, b] if a.is_finite() && b.is_finite() && (b - a).is_finite() => (a, b),
-                _ => {
-                    let what = if kind == "uniform" {
-                        "[lo, hi]"
-                    } else {
-                        "[mean, std]"
-                    };
-                    return Err(batch_error(
-                        field,
-                        format!("must be two finite numbers {what}"),
-                    ));
-                }
-            };
-            let distribution = if kind == "uniform" {
-                if a > b {
-                    return Err(batch_error(field, format!("needs lo ≤ hi, got [{a}, {b}]")));
-                }
-                Distribution::Uniform { lo: a, hi: b }
-            } else {
-                if b < 0.0 {
-                    return Err(batch_error(field, format!("std must be ≥ 0, got {b}")));
-                }
-                Distribution::Normal { mean: a, std: b }
-            };
-            // Check the path once on the base, so a typo fails before any sampling.
-            number_at(&mut base.clone(), &path).map_err(|m| batch_error(field.clone(), m))?;
-            draws.push((path, distribution));
-        }
-    }
-    let mut rng = ChaCha8Rng::seed_from_u64(spec.seed);
-    let mut tables = Vec::with_capacity(spec.count);
-    for _ in 0..spec.count {
-        let mut table = base.clone();
-        for (path, distribution) in &draws {
-            let x = distribution.draw(&mut rng);
-            let slot = number_at(&mut table, path).map_err(|m| batch_error(root.clone(), m))?;
-            *slot = Value::Float(x);
-        }
-        tables.push(table);
-    }
-    Ok(tables)
+    let mut sampler = Sampler::new(base, spec)?;
+    Ok((0..spec.count).map(|_| sampler.next_table()).collect())
 }
 
 #[cfg(test)]

@@ -155,6 +155,7 @@ impl SolverSpec {
 }
 
 /// Loads each model file once; instances share it unless they override body parameters.
+#[derive(Clone)]
 pub(super) struct Models {
     base_dir: PathBuf,
     cache: HashMap<PathBuf, Arc<Model>>,
