@@ -39,6 +39,15 @@ pub struct BenchArgs {
     pub backend: Backend,
 }
 
+/// The largest batch measured: the bench holds every instance's bands at once.
+const MAX_BATCH: usize = 65536;
+/// The longest horizon measured.
+const MAX_HORIZON: usize = 10_000;
+/// The most timed iterations per row.
+const MAX_REPS: usize = 1000;
+/// The most rows (models × batches) in one run.
+const MAX_ROWS: usize = 64;
+
 /// `models/NAME.xml` under `$DIRCOL_ROOT`, else the current folder, else the source tree the
 /// binary was built from.
 fn model_path(name: &str) -> PathBuf {
@@ -58,17 +67,29 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             "--models and --batches need at least one entry".into(),
         ));
     }
-    if args.batches.contains(&0) {
-        return Err(CliError(
-            "--batches: every batch needs at least 1 instance".into(),
-        ));
+    if let Some(b) = args.batches.iter().find(|&&b| b == 0 || b > MAX_BATCH) {
+        return Err(CliError(format!(
+            "--batches: every batch must have from 1 to {MAX_BATCH} instances, got {b}"
+        )));
     }
     // The benchmark pins knots 0, 1, T - 1 and T; fewer than 4 knots leave nothing to solve.
-    if args.horizon < 4 {
-        return Err(CliError("--horizon must be at least 4".into()));
+    if !(4..=MAX_HORIZON).contains(&args.horizon) {
+        return Err(CliError(format!(
+            "--horizon must be from 4 to {MAX_HORIZON}, got {}",
+            args.horizon
+        )));
     }
-    if args.reps == 0 {
-        return Err(CliError("--reps must be at least 1".into()));
+    if !(1..=MAX_REPS).contains(&args.reps) {
+        return Err(CliError(format!(
+            "--reps must be from 1 to {MAX_REPS}, got {}",
+            args.reps
+        )));
+    }
+    if args.batches.len() * args.models.len() > MAX_ROWS {
+        return Err(CliError(format!(
+            "--models × --batches asks for {} rows; at most {MAX_ROWS}",
+            args.batches.len() * args.models.len()
+        )));
     }
     // Load every model before the (slow) measurements, so a bad name fails at once.
     let mut models = Vec::with_capacity(args.models.len());

@@ -53,6 +53,11 @@ pub fn print_stdout(text: &str) {
     }
 }
 
+/// Whether standard output has failed or been closed (nothing more is printed).
+pub fn stdout_closed() -> bool {
+    STDOUT_CLOSED.load(Ordering::Relaxed)
+}
+
 /// Writes `text` to standard error, ignoring failures.
 pub fn print_stderr(text: &str) {
     let _ = io::stderr().lock().write_all(text.as_bytes());

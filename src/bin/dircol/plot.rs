@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use std::path::Path;
 
 /// At most this many instances are drawn in a fan (the first ones), to keep the SVG small.
-const MAX_FAN: usize = 256;
+pub const MAX_FAN: usize = 256;
 
 const PANEL_WIDTH: u32 = 520;
 const PANEL_HEIGHT: u32 = 190;
@@ -115,6 +115,7 @@ pub fn draw(
     name: &str,
     problems: &[Problem],
     solutions: &[Solution],
+    total: usize,
 ) -> Result<(), CliError> {
     let drawn: Vec<(&Problem, &Solution)> = problems
         .iter()
@@ -150,11 +151,11 @@ pub fn draw(
     let temp = file.path().to_path_buf();
     let root = SVGBackend::new(&temp, size).into_drawing_area();
     root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
-    let shown = if solutions.len() > 1 {
+    let shown = if total > 1 {
         format!(
             " — {} of {} instances, the first in bold",
             drawn.len(),
-            solutions.len()
+            total
         )
     } else {
         String::new()

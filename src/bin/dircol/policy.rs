@@ -452,7 +452,13 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
             file.problem.name,
             100.0 * rate
         );
-        plot::draw(path, &title, &problems[..shown], &solutions)?;
+        plot::draw(
+            path,
+            &title,
+            &problems[..shown],
+            &solutions,
+            solutions.len(),
+        )?;
     }
     Ok(())
 }

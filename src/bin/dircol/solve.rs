@@ -1,14 +1,17 @@
 //! `dircol solve`: read a problem file, solve its instances as one batch, print a summary, and
 //! optionally write RESULT.json and an SVG figure.
 
+use crate::output::AtomicFile;
 use crate::{plot, CliError};
 use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
 use dircol::eval::{CpuEvaluator, Evaluator};
 use dircol::problem::file;
-use dircol::solver::{solve_batch, Solution};
+use dircol::problem::Problem;
+use dircol::solver::{solve_chunked, Solution};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{json, Value};
-use std::path::PathBuf;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Which evaluator runs the residuals and Gauss-Newton bands.
@@ -92,20 +95,71 @@ pub struct SolveArgs {
     pub check: bool,
 }
 
+/// The most worker threads `--threads` accepts, as a multiple of the cores: more only adds
+/// switching (and 100000 threads never start).
+pub const MAX_THREADS_PER_CORE: usize = 4;
+
+/// Starts rayon's global pool with `threads` workers, refusing 0 and more than
+/// [`MAX_THREADS_PER_CORE`] per core.
+pub fn start_threads(threads: Option<usize>) -> Result<(), CliError> {
+    let Some(n) = threads else { return Ok(()) };
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    let limit = MAX_THREADS_PER_CORE * cores;
+    if n == 0 || n > limit {
+        return Err(CliError(format!(
+            "--threads must be from 1 to {limit} ({MAX_THREADS_PER_CORE} per core on this \
+             machine's {cores}), got {n}"
+        )));
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global()
+        .map_err(|e| CliError(format!("cannot start {n} threads: {e}")))
+}
+
+/// What the summary needs of an instance (the trajectories themselves go to RESULT.json as
+/// they are solved, and are not kept).
+pub struct Record {
+    pub cost: f64,
+    pub violation: f64,
+    pub iterations: usize,
+    pub converged: bool,
+    /// [`Status::code`], or `invalid` for an instance that could not be built.
+    pub status: &'static str,
+    /// Why it did not converge (absent when it did).
+    pub message: Option<String>,
+}
+
+impl Record {
+    fn of(s: &Solution) -> Self {
+        Record {
+            cost: s.cost,
+            violation: s.constraint_violation,
+            iterations: s.iterations,
+            converged: s.converged,
+            status: s.status.code(),
+            message: (!s.converged).then(|| s.status.to_string()),
+        }
+    }
+
+    fn invalid(message: String) -> Self {
+        Record {
+            cost: f64::NAN,
+            violation: f64::NAN,
+            iterations: 0,
+            converged: false,
+            status: "invalid",
+            message: Some(message),
+        }
+    }
+}
+
 pub fn run(args: &SolveArgs) -> Result<(), CliError> {
     crate::output::preflight([
         ("--out", args.out.as_deref()),
         ("--plot", args.plot.as_deref()),
     ])?;
-    if let Some(n) = args.threads {
-        if n == 0 {
-            return Err(CliError("--threads must be at least 1".into()));
-        }
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(n)
-            .build_global()
-            .map_err(|e| CliError(format!("cannot start {n} threads: {e}")))?;
-    }
+    start_threads(args.threads)?;
     // A problem with a [contact] table is a contact-invariant problem (dircol::contact).
     let text = std::fs::read_to_string(&args.problem).map_err(|e| {
         CliError(format!(
@@ -121,9 +175,14 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
             "--check applies to problems with a [contact] table".into(),
         ));
     }
-    let problem_file = file::parse_as(&text, &args.problem)?;
-    let total = problem_file.problems.len();
+    let source = file::open_as(text, &args.problem)?;
+    let total = source.count();
     let evaluator = choose_evaluator(args.backend, total)?;
+    let backend = evaluator.describe();
+    let mut result = match &args.out {
+        Some(path) => Some(ResultWriter::create(path, &backend)?),
+        None => None,
+    };
     let bar = if total > 1 {
         ProgressBar::with_draw_target(Some(total as u64), ProgressDrawTarget::stderr())
     } else {
@@ -134,24 +193,53 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
     let report = |done: usize, _total: usize| bar.set_position(done as u64);
+    let mut records = Vec::with_capacity(total);
+    // The first instances with a trajectory, for the fan plot.
+    let mut drawn: Vec<(Problem, Solution)> = Vec::new();
+    let mut write_error = None;
     let start = Instant::now();
-    let solutions = solve_batch(
-        &problem_file.problems,
-        &problem_file.settings,
+    solve_chunked(
+        source.instances(),
+        &source.settings,
         evaluator.as_ref(),
+        dircol::solver::CHUNK_BYTES,
+        total,
         Some(&report),
+        |_, solved| {
+            let (record, value) = match solved {
+                Ok((p, s)) => {
+                    let value = result.as_ref().map(|_| instance_json(p, &s));
+                    let record = Record::of(&s);
+                    if args.plot.is_some() && drawn.len() < plot::MAX_FAN && !s.q.is_empty() {
+                        drawn.push((p.clone(), s));
+                    }
+                    (record, value)
+                }
+                Err(e) => {
+                    let record = Record::invalid(e.to_string());
+                    let value = result.as_ref().map(|_| invalid_json(&record));
+                    (record, value)
+                }
+            };
+            if let (Some(w), Some(v), None) = (result.as_mut(), value, &write_error) {
+                write_error = w.instance(&v).err();
+            }
+            records.push(record);
+        },
     );
     let wall = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let backend = evaluator.describe();
-    if let Some(out) = &args.out {
-        let text = result_json(&backend, wall, &problem_file.problems, &solutions).to_string();
-        crate::output::write_atomic(out, text.as_bytes())?;
+    if let Some(e) = write_error {
+        return Err(e);
+    }
+    if let Some(w) = result {
+        w.finish(wall)?;
     }
     if let Some(fig) = &args.plot {
-        plot::draw(fig, &problem_file.name, &problem_file.problems, &solutions)?;
+        let (problems, solutions): (Vec<Problem>, Vec<Solution>) = drawn.into_iter().unzip();
+        plot::draw(fig, &source.name, &problems, &solutions, total)?;
     }
-    crate::output::print_stdout(&summary(&problem_file.name, &backend, &solutions, wall));
+    crate::output::print_stdout(&summary(&source.name, &backend, &records, wall));
     for path in [&args.out, &args.plot].into_iter().flatten() {
         say!("  wrote {}", path.display());
     }
@@ -177,12 +265,12 @@ fn duration(seconds: f64) -> String {
 }
 
 /// The terminal summary: counts, cost, violation and iteration statistics, timing, failures.
-pub fn summary(name: &str, backend: &str, solutions: &[Solution], wall: f64) -> String {
-    let n = solutions.len();
-    let converged = solutions.iter().filter(|s| s.converged).count();
-    let costs: Vec<f64> = solutions.iter().map(|s| s.cost).collect();
-    let violations: Vec<f64> = solutions.iter().map(|s| s.constraint_violation).collect();
-    let iterations: Vec<f64> = solutions.iter().map(|s| s.iterations as f64).collect();
+pub fn summary(name: &str, backend: &str, records: &[Record], wall: f64) -> String {
+    let n = records.len();
+    let converged = records.iter().filter(|s| s.converged).count();
+    let costs: Vec<f64> = records.iter().map(|s| s.cost).collect();
+    let violations: Vec<f64> = records.iter().map(|s| s.violation).collect();
+    let iterations: Vec<f64> = records.iter().map(|s| s.iterations as f64).collect();
     let mut out = format!(
         "{name}: {n} instance{} on {backend}\n",
         if n == 1 { "" } else { "s" }
@@ -191,7 +279,7 @@ pub fn summary(name: &str, backend: &str, solutions: &[Solution], wall: f64) -> 
     if n == 1 {
         out += &format!("  cost         {:.6}\n", costs[0]);
         out += &format!("  violation    {:.2e}\n", violations[0]);
-        out += &format!("  iterations   {}\n", solutions[0].iterations);
+        out += &format!("  iterations   {}\n", records[0].iterations);
     } else {
         out += &format!(
             "  cost         min {:.6}  median {:.6}  max {:.6}\n",
@@ -215,21 +303,27 @@ pub fn summary(name: &str, backend: &str, solutions: &[Solution], wall: f64) -> 
         duration(wall),
         n as f64 / wall.max(1e-9)
     );
-    let failed: Vec<(usize, &Solution)> = solutions
+    let failed: Vec<(usize, &Record)> = records
         .iter()
         .enumerate()
         .filter(|(_, s)| !s.converged)
         .collect();
     if !failed.is_empty() {
-        out += &format!("  not converged ({}):\n", failed.len());
+        let invalid = failed.iter().filter(|(_, r)| r.status == "invalid").count();
+        out += &format!("  not converged ({}", failed.len());
+        if invalid > 0 {
+            out += &format!(", {invalid} of them invalid");
+        }
+        out += "):\n";
         for (i, s) in failed.iter().take(5) {
-            out += &format!(
-                "    instance {i}: {} (cost {:.6}, violation {:.2e}, {} iterations)\n",
-                s.status.as_str(),
-                s.cost,
-                s.constraint_violation,
-                s.iterations
-            );
+            if s.status == "invalid" {
+                out += &format!("    instance {i}: {}\n", s.message.as_deref().unwrap_or(""));
+            } else {
+                out += &format!(
+                    "    instance {i}: {} (cost {:.6}, violation {:.2e}, {} iterations)\n",
+                    s.status, s.cost, s.violation, s.iterations
+                );
+            }
         }
         if failed.len() > 5 {
             out += &format!("    ... and {} more\n", failed.len() - 5);
@@ -242,30 +336,77 @@ fn rows(values: &[f64], columns: usize) -> Value {
     Value::Array(values.chunks(columns.max(1)).map(|r| json!(r)).collect())
 }
 
-/// RESULT.json. serde_json writes non-finite numbers (the NaN cost of an invalid instance) as
-/// null.
-pub fn result_json(
-    backend: &str,
-    wall: f64,
-    problems: &[dircol::problem::Problem],
-    solutions: &[Solution],
-) -> Value {
-    let instances: Vec<Value> = problems
-        .iter()
-        .zip(solutions)
-        .map(|(p, s)| {
-            json!({
-                "timestep": p.timestep,
-                "q": rows(&s.q, p.model.nq()),
-                "u": rows(&s.u, p.model.nu()),
-                "tau": rows(&s.tau, p.model.nv()),
-                "cost": s.cost,
-                "constraint_violation": s.constraint_violation,
-                "iterations": s.iterations,
-                "converged": s.converged,
-                "status": s.status.as_str(),
-            })
+/// One instance of RESULT.json. serde_json writes non-finite numbers (the NaN cost of a
+/// non-finite instance) as null.
+pub fn instance_json(p: &Problem, s: &Solution) -> Value {
+    let mut value = json!({
+        "timestep": p.timestep,
+        "q": rows(&s.q, p.model.nq()),
+        "u": rows(&s.u, p.model.nu()),
+        "tau": rows(&s.tau, p.model.nv()),
+        "cost": s.cost,
+        "constraint_violation": s.constraint_violation,
+        "iterations": s.iterations,
+        "converged": s.converged,
+        "status": s.status.code(),
+    });
+    if !s.converged {
+        value["message"] = json!(s.status.to_string());
+    }
+    value
+}
+
+/// An instance that could not be built (its draws are invalid): no trajectory, its message.
+fn invalid_json(record: &Record) -> Value {
+    json!({
+        "q": [],
+        "u": [],
+        "tau": [],
+        "cost": null,
+        "constraint_violation": null,
+        "iterations": 0,
+        "converged": false,
+        "status": record.status,
+        "message": record.message,
+    })
+}
+
+/// RESULT.json written as the instances finish: `{"backend": …, "instances": [ … ],
+/// "wall_seconds": …}`, one instance per line, through a temporary file that replaces the
+/// target only when the batch is complete.
+pub struct ResultWriter {
+    file: AtomicFile,
+    path: PathBuf,
+    first: bool,
+}
+
+impl ResultWriter {
+    pub fn create(path: &Path, backend: &str) -> Result<Self, CliError> {
+        let mut file = AtomicFile::create(path)?;
+        let head = format!("{{\"backend\":{},\"instances\":[", json!(backend));
+        file.write_all(head.as_bytes())
+            .map_err(|e| CliError(format!("cannot write {}: {e}", path.display())))?;
+        Ok(ResultWriter {
+            file,
+            path: path.to_path_buf(),
+            first: true,
         })
-        .collect();
-    json!({"backend": backend, "wall_seconds": wall, "instances": instances})
+    }
+
+    pub fn instance(&mut self, value: &Value) -> Result<(), CliError> {
+        let sep: &[u8] = if self.first { b"\n" } else { b",\n" };
+        self.first = false;
+        self.file
+            .write_all(sep)
+            .and_then(|()| serde_json::to_writer(&mut self.file, value).map_err(Into::into))
+            .map_err(|e| CliError(format!("cannot write {}: {e}", self.path.display())))
+    }
+
+    pub fn finish(mut self, wall: f64) -> Result<(), CliError> {
+        let tail = format!("\n],\"wall_seconds\":{}}}\n", json!(wall));
+        self.file
+            .write_all(tail.as_bytes())
+            .map_err(|e| CliError(format!("cannot write {}: {e}", self.path.display())))?;
+        self.file.commit()
+    }
 }
