@@ -14,8 +14,8 @@ use std::time::Instant;
 /// Which evaluator runs the residuals and Gauss-Newton bands.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Backend {
-    /// A hardware GPU when there is one and the batch has at least
-    /// [`AUTO_GPU_MIN_INSTANCES`] instances, else the native CPU path.
+    /// A hardware GPU when there is one and the batch has at least 256 instances
+    /// (`AUTO_GPU_MIN_INSTANCES`), else the native CPU path.
     Auto,
     /// The native CPU evaluator (f64).
     Cpu,
