@@ -1219,11 +1219,19 @@ fn output_reference_matches_the_written_files() {
         ),
     ];
     for (name, value) in objects.iter().chain(alike.iter()) {
-        assert_same(
-            &format!("{OUTPUTS}: fields of {name}"),
-            &documented(outputs, "fields", name),
-            &keys(value, name),
-        );
+        let actual = keys(value, name);
+        // A field whose type cell says "optional" is written only in some cases (a failed
+        // instance's message, say), so these small runs may lack it; no other may be missing.
+        let optional: BTreeSet<String> = table_after(outputs, "fields", name)
+            .iter()
+            .filter(|row| row[1].contains("optional"))
+            .filter_map(|row| code_span(&row[0]).map(str::to_string))
+            .collect();
+        let expected: BTreeSet<String> = documented(outputs, "fields", name)
+            .into_iter()
+            .filter(|f| !optional.contains(f) || actual.contains(f))
+            .collect();
+        assert_same(&format!("{OUTPUTS}: fields of {name}"), &expected, &actual);
     }
     let checked: BTreeSet<String> = objects.iter().map(|o| o.0.to_string()).collect();
     let marked: BTreeSet<String> = marked(outputs, "fields").into_iter().collect();
