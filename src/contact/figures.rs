@@ -125,50 +125,52 @@ impl Figures {
     }
 
     /// Lines of the issue's targets that these figures miss (empty: all met), "end at rest"
-    /// included. `advance` is the required advance in metres.
+    /// included. `advance` is the required advance in metres. Every test is written so that a
+    /// NaN figure misses (`!(figure <= limit)`), never passes.
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
     pub fn misses(&self, advance: f64) -> Vec<String> {
         let mut out = Vec::new();
-        if self.advance < advance {
+        if !(self.advance >= advance) {
             out.push(format!("advance {:.4} m < {advance} m", self.advance));
         }
-        if self.max_unexplained > 0.01 * self.body_weight {
+        if !(self.max_unexplained <= 0.01 * self.body_weight) {
             out.push(format!(
                 "unexplained force {:.3} N > 1% of body weight ({:.3} N)",
                 self.max_unexplained,
                 0.01 * self.body_weight
             ));
         }
-        if self.max_inactive_force > 1.0 {
+        if !(self.max_inactive_force <= 1.0) {
             out.push(format!(
                 "force {:.3} N where c < 0.1 (> 1 N)",
                 self.max_inactive_force
             ));
         }
-        if self.max_loaded_distance > 0.01 {
+        if !(self.max_loaded_distance <= 0.01) {
             out.push(format!(
                 "a loaded site {:.4} m from the ground (> 1 cm)",
                 self.max_loaded_distance
             ));
         }
-        if self.max_loaded_slip >= 0.05 {
+        if !(self.max_loaded_slip < 0.05) {
             out.push(format!(
                 "a loaded site slips {:.4} m/s (≥ 5 cm/s)",
                 self.max_loaded_slip
             ));
         }
-        if self.max_cone_violation > 1e-9 {
+        if !(self.max_cone_violation <= 1e-9) {
             out.push(format!(
                 "a force leaves the friction cone by {:.3e} N",
                 self.max_cone_violation
             ));
         }
-        if self.final_root_speed > REST_LINEAR_SPEED {
+        if !(self.final_root_speed <= REST_LINEAR_SPEED) {
             out.push(format!(
                 "not at rest: torso moves {:.4} m/s at the last knot (> {REST_LINEAR_SPEED} m/s)",
                 self.final_root_speed
             ));
         }
-        if self.final_max_angular_speed > REST_ANGULAR_SPEED {
+        if !(self.final_max_angular_speed <= REST_ANGULAR_SPEED) {
             out.push(format!(
                 "not at rest: a hinge turns {:.4} rad/s at the last knot \
                  (> {REST_ANGULAR_SPEED} rad/s)",

@@ -69,12 +69,19 @@ pub(crate) fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(l)
 }
 
-/// Why the inner solve failed: only non-finite or degenerate input (a zero effort weight, zero
-/// friction) can make the normal matrix singular.
+/// Why the inner solve failed: a NaN or infinity in its matrix or right-hand side (from the
+/// knot's accelerations, Jacobians or weights), or a normal matrix that is singular, which only
+/// degenerate input (a zero effort weight, zero friction) or round-off at extreme scales makes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
 pub enum InnerError {
-    #[error("the inner least-squares problem is singular or not finite")]
+    #[error("the inner least-squares problem is singular")]
     Singular,
+    #[error(
+        "the inner least-squares problem is not finite (a NaN or infinite joint force, \
+         acceleration or weight)"
+    )]
+    NonFinite,
 }
 
 /// The solution of `min |b − A z|², z_i ≥ 0 for i ≥ n_free` (A row-major, `m × n`).
@@ -118,7 +125,7 @@ pub fn bounded_least_squares(
         }
     }
     if h.iter().chain(&g).any(|x| !x.is_finite()) {
-        return Err(InnerError::Singular);
+        return Err(InnerError::NonFinite);
     }
     let scale = (0..n)
         .map(|i| h[i * n + i])

@@ -41,18 +41,56 @@ pub use solve::{solve_contact, ContactSolution};
 
 use crate::problem::{Enforcement, Problem};
 
-/// Why a contact problem is not well formed; names the field.
+/// Why a contact problem is not well formed; names the field by its path in a problem file
+/// (`contact.friction`, `contact.sites[2]`, `effort[0]`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum ContactError {
-    #[error("contact.{field}: {message}")]
+    #[error("{field}: {message}")]
     Invalid { field: String, message: String },
 }
+
+impl ContactError {
+    /// The field path the error names.
+    pub fn field(&self) -> &str {
+        match self {
+            ContactError::Invalid { field, .. } => field,
+        }
+    }
+
+    /// What is wrong with the field, in words.
+    pub fn message(&self) -> &str {
+        match self {
+            ContactError::Invalid { message, .. } => message,
+        }
+    }
+}
+
+/// Why the plain problem's `dynamics` setting does not apply to a contact problem.
+pub const DYNAMICS_WITH_CONTACTS: &str =
+    "does not apply with contacts: the contact solver never enforces the dynamics rows as \
+     constraints, hard or soft; at every knot an inner least-squares solve explains the inverse \
+     dynamics by controls and contact forces, and what it leaves unexplained is a cost weighted \
+     by each stage's `physics` ([[contact.stages]]); leave `dynamics` out";
 
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> ContactError {
     ContactError::Invalid {
         field: field.into(),
         message: message.into(),
     }
+}
+
+/// Whether a site moves with the model: some joint moves its body or one of its ancestors
+/// (a site on the world, or on a body welded to it, keeps its place whatever q is).
+fn site_moves(model: &crate::model::Model, site: usize) -> bool {
+    let mut body = model.sites[site].body;
+    while let Some(b) = body {
+        if !model.bodies[b].joints.is_empty() {
+            return true;
+        }
+        body = model.bodies[b].parent;
+    }
+    false
 }
 
 /// Soft limits `lower ≤ q_joint ≤ upper` at every knot.
@@ -152,7 +190,8 @@ pub struct ContactProblem {
 }
 
 impl ContactProblem {
-    /// Checks the plain problem and the contact table; every message names the field.
+    /// Checks the plain problem and the contact table; every message names the field by its
+    /// path in a problem file.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN weights
     pub fn validate(&self) -> Result<(), ContactError> {
         self.problem
@@ -160,24 +199,50 @@ impl ContactProblem {
             .map_err(|e| invalid("problem", e.to_string()))?;
         let p = &self.problem;
         let c = &self.contact;
+        let model = &p.model;
         if c.sites.is_empty() {
-            return Err(invalid("sites", "lists no contact sites"));
+            return Err(invalid("contact.sites", "lists no contact sites"));
         }
-        if let Some(&s) = c.sites.iter().find(|&&s| s >= p.model.sites.len()) {
-            return Err(invalid("sites", format!("no site with index {s}")));
+        for (i, &s) in c.sites.iter().enumerate() {
+            let field = format!("contact.sites[{i}]");
+            if s >= model.sites.len() {
+                return Err(invalid(field, format!("no site with index {s}")));
+            }
+            let name = &model.sites[s].name;
+            if let Some(j) = c.sites[..i].iter().position(|&t| t == s) {
+                return Err(invalid(
+                    field,
+                    format!("site '{name}' is listed twice (also contact.sites[{j}])"),
+                ));
+            }
+            if !site_moves(model, s) {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "site '{name}' does not move with the model (it is fixed to the world): \
+                         it cannot make or break contact"
+                    ),
+                ));
+            }
         }
         let positive = |field: &str, v: f64| {
             if v.is_finite() && v > 0.0 {
                 Ok(())
             } else {
-                Err(invalid(field, format!("must be positive, got {v}")))
+                Err(invalid(
+                    format!("contact.{field}"),
+                    format!("must be positive, got {v}"),
+                ))
             }
         };
         let non_negative = |field: &str, v: f64| {
             if v.is_finite() && v >= 0.0 {
                 Ok(())
             } else {
-                Err(invalid(field, format!("must be non-negative, got {v}")))
+                Err(invalid(
+                    format!("contact.{field}"),
+                    format!("must be non-negative, got {v}"),
+                ))
             }
         };
         positive("friction", c.friction)?;
@@ -191,30 +256,45 @@ impl ContactProblem {
         non_negative("tolerance", c.tolerance)?;
         if !(c.initial_activity > 0.0 && c.initial_activity < 1.0) {
             return Err(invalid(
-                "initial_activity",
+                "contact.initial_activity",
                 format!(
                     "must lie strictly between 0 and 1, got {}",
                     c.initial_activity
                 ),
             ));
         }
-        if c.phase_knots < 2 {
+        // At least 2 so that a residual over three knots touches at most two neighbouring
+        // blocks (eval's block-tridiagonal layout); at most T, since a longer phase only pads
+        // the one dense block (P nq + K variables) with fixed knots.
+        if !(2..=p.horizon).contains(&c.phase_knots) {
             return Err(invalid(
-                "phase_knots",
-                format!("must be at least 2, got {}", c.phase_knots),
+                "contact.phase_knots",
+                format!(
+                    "must be between 2 and the horizon ({}), got {}",
+                    p.horizon, c.phase_knots
+                ),
             ));
         }
-        for (i, l) in c.limits.iter().enumerate() {
-            if l.joint >= p.model.nq() || l.lower.is_nan() || l.upper.is_nan() || l.lower > l.upper
-            {
+        for l in &c.limits {
+            let joint = model.joints.get(l.joint).map(|j| j.name.as_str());
+            let field = format!("contact.limits.{}", joint.unwrap_or("?"));
+            if joint.is_none() {
+                return Err(invalid(field, format!("no joint with index {}", l.joint)));
+            }
+            // −∞ and +∞ are fine as one-sided limits; NaN, lower > upper, or a bound that no
+            // finite q can meet (lower = +∞, upper = −∞) are not.
+            if !(l.lower <= l.upper) || l.lower == f64::INFINITY || l.upper == f64::NEG_INFINITY {
                 return Err(invalid(
-                    format!("limits[{i}]"),
-                    "need a joint and lower ≤ upper",
+                    field,
+                    format!(
+                        "need lower ≤ upper with a finite q between them, got [{}, {}]",
+                        l.lower, l.upper
+                    ),
                 ));
             }
         }
         if c.stages.is_empty() {
-            return Err(invalid("stages", "lists no stages"));
+            return Err(invalid("contact.stages", "lists no stages"));
         }
         for (i, s) in c.stages.iter().enumerate() {
             positive(&format!("stages[{i}].physics"), s.physics)?;
@@ -224,7 +304,7 @@ impl ContactProblem {
         if let Some(i) = p.effort.iter().position(|&r| !(r > 0.0)) {
             return Err(invalid(
                 format!("effort[{i}]"),
-                "must be positive for the inner solve to be well posed",
+                "must be positive with contacts, for the inner solve to be well posed",
             ));
         }
         if p.control_bounds.is_some() {
@@ -234,10 +314,7 @@ impl ContactProblem {
             ));
         }
         if p.dynamics != Enforcement::Hard {
-            return Err(invalid(
-                "dynamics",
-                "is set by the stages' physics weights with contacts; leave it out",
-            ));
+            return Err(invalid("dynamics", DYNAMICS_WITH_CONTACTS));
         }
         if p.velocity_targets.iter().any(|v| v.knot == 0) {
             return Err(invalid("velocity_targets", "knot 0 has no velocity"));

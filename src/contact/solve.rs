@@ -17,26 +17,55 @@ use super::eval::{
     activity, evaluate, fixed_mask, logit, EvalError, KnotReport, Normal, Scratch, StageWeights,
     VariableLayout,
 };
+use super::inner::InnerError;
 use super::{ContactError, ContactProblem};
 use crate::linalg::BlockTridiagonal;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use std::io::Write;
 use std::time::Instant;
 
 /// Sine modes of a stage perturbation.
 const PERTURBATION_MODES: usize = 3;
 
-/// Why a contact solve stopped early.
+/// Why a contact solve stopped without a solution.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
 pub enum SolveError {
+    /// The problem was rejected before solving.
     #[error(transparent)]
     Invalid(#[from] ContactError),
+    /// The cost could not be evaluated at the current point (an inner solve failed or a value
+    /// was not finite), so no step can be taken from it.
     #[error("stage {stage}, iteration {iteration}: {source}")]
     Evaluation {
         stage: usize,
         iteration: usize,
         source: EvalError,
     },
+    /// The final trajectory, controls or forces hold a NaN or an infinity.
+    #[error("the solution's {what} is not finite")]
+    NonFinite { what: &'static str },
+}
+
+impl SolveError {
+    /// One word for RESULT.json's `status`: `invalid` (rejected before solving), `non_finite`
+    /// (the plain solver's word: a value became NaN or infinite) or `failed` (an inner solve
+    /// was singular).
+    pub fn status(&self) -> &'static str {
+        match self {
+            SolveError::Invalid(_) => "invalid",
+            SolveError::Evaluation {
+                source:
+                    EvalError::Inner {
+                        source: InnerError::Singular,
+                        ..
+                    },
+                ..
+            } => "failed",
+            SolveError::Evaluation { .. } | SolveError::NonFinite { .. } => "non_finite",
+        }
+    }
 }
 
 /// Per stage: iterations used, final cost, and whether it met its tolerance.
@@ -222,7 +251,11 @@ pub fn solve_contact(cp: &ContactProblem) -> Result<ContactSolution, SolveError>
                 nu *= 2.0;
             }
             if trace {
-                eprintln!("stage {si} iteration {it}: cost {cost:.6e} lambda {lambda:.2e}");
+                // A developer's trace; a closed or full stderr is no reason to stop.
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "stage {si} iteration {it}: cost {cost:.6e} lambda {lambda:.2e}"
+                );
             }
             if converged || !accepted {
                 break;
@@ -254,7 +287,7 @@ pub fn solve_contact(cp: &ContactProblem) -> Result<ContactSolution, SolveError>
         iteration: 0,
         source: e,
     })?;
-    Ok(finish(
+    let solution = finish(
         cp,
         &layout,
         &x,
@@ -263,7 +296,26 @@ pub fn solve_contact(cp: &ContactProblem) -> Result<ContactSolution, SolveError>
         total,
         stages,
         start.elapsed().as_secs_f64(),
-    ))
+    );
+    // Every evaluation checks its cost, so this should not trigger; it guards the figures
+    // (a NaN compares false, and would pass every threshold) against what the cost misses.
+    let all_finite = |xs: &[f64]| xs.iter().all(|v| v.is_finite());
+    for (what, values) in [
+        ("q", &solution.q),
+        ("u", &solution.u),
+        ("contact force", &solution.force),
+        ("unexplained force", &solution.unexplained),
+        ("site distance", &solution.distance),
+        ("site slip", &solution.slip),
+    ] {
+        if !all_finite(values) {
+            return Err(SolveError::NonFinite { what });
+        }
+    }
+    if !solution.cost.is_finite() {
+        return Err(SolveError::NonFinite { what: "cost" });
+    }
+    Ok(solution)
 }
 
 #[allow(clippy::too_many_arguments)]
