@@ -8,7 +8,54 @@ use dircol::contact::file::{self, ContactFile};
 use dircol::contact::{solve_contact, ContactProblem, ContactSolution};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
+use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::time::Instant;
+
+/// How one instance ended: solved (converged or not), with its figures, or failed without a
+/// solution. A failed instance never stops the others.
+enum Outcome {
+    Solved(Box<(ContactSolution, Figures)>),
+    Failed {
+        /// RESULT.json's `status`: `failed`, `non_finite`, `invalid` or `panicked`.
+        status: &'static str,
+        message: String,
+    },
+}
+
+impl Outcome {
+    fn solved(&self) -> Option<(&ContactSolution, &Figures)> {
+        match self {
+            Outcome::Solved(b) => Some((&b.0, &b.1)),
+            Outcome::Failed { .. } => None,
+        }
+    }
+}
+
+/// Solves one instance. A panic is a bug, but it is caught here so that it costs only its own
+/// instance (the panic hook has already printed where it happened).
+fn solve_one(cp: &ContactProblem) -> Outcome {
+    match catch_unwind(AssertUnwindSafe(|| solve_contact(cp))) {
+        Ok(Ok(s)) => {
+            let f = Figures::of(cp, &s, Thresholds::default());
+            Outcome::Solved(Box::new((s, f)))
+        }
+        Ok(Err(e)) => Outcome::Failed {
+            status: e.status(),
+            message: e.to_string(),
+        },
+        Err(payload) => Outcome::Failed {
+            status: "panicked",
+            message: format!(
+                "internal error (please report): {}",
+                payload
+                    .downcast_ref::<&str>()
+                    .map(|s| s.to_string())
+                    .or_else(|| payload.downcast_ref::<String>().cloned())
+                    .unwrap_or_else(|| "a panic".into())
+            ),
+        },
+    }
+}
 
 pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
     let ContactFile {
@@ -17,33 +64,63 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
         min_advance,
     } = file::parse_as(text, &args.problem)?;
     let start = Instant::now();
-    let results: Vec<_> = problems.par_iter().map(solve_contact).collect();
+    let outcomes: Vec<Outcome> = problems.par_iter().map(solve_one).collect();
     let wall = start.elapsed().as_secs_f64();
-    let mut solutions = Vec::with_capacity(results.len());
-    for (i, r) in results.into_iter().enumerate() {
-        solutions.push(r.map_err(|e| CliError(format!("instance {i}: {e}")))?);
-    }
-    let figures: Vec<Figures> = problems
-        .iter()
-        .zip(&solutions)
-        .map(|(p, s)| Figures::of(p, s, Thresholds::default()))
-        .collect();
     if let Some(out) = &args.out {
-        let text = result_json(wall, &problems, &solutions, &figures).to_string();
+        let text = result_json(wall, &problems, &outcomes).to_string();
         crate::output::write_atomic(out, text.as_bytes())?;
     }
+    // The figure shows the first instance with a solution.
+    let drawn = outcomes
+        .iter()
+        .enumerate()
+        .find_map(|(i, o)| Some((i, o.solved()?)));
+    let mut plot_error = None;
     if let Some(fig) = &args.plot {
-        filmstrip::draw(fig, &name, &problems[0], &solutions[0])?;
+        match drawn {
+            Some((i, (s, _))) => {
+                let title = if i == 0 {
+                    name.clone()
+                } else {
+                    format!("{name} (instance {i})")
+                };
+                filmstrip::draw(fig, &title, &problems[i], s)?;
+            }
+            None => {
+                plot_error = Some(CliError(format!(
+                    "--plot {}: no instance has a solution to draw; nothing written",
+                    fig.display()
+                )))
+            }
+        }
     }
-    crate::output::print_stdout(&summary(&name, &problems, &solutions, &figures, wall));
-    for path in [&args.out, &args.plot].into_iter().flatten() {
-        say!("  wrote {}", path.display());
+    crate::output::print_stdout(&summary(&name, &problems, &outcomes, wall));
+    if let Some(out) = &args.out {
+        say!("  wrote {}", out.display());
+    }
+    if let (Some(fig), Some((i, _))) = (&args.plot, drawn) {
+        let which = if i == 0 {
+            String::new()
+        } else {
+            format!(" (instance {i}, the first with a solution)")
+        };
+        say!("  wrote {}{which}", fig.display());
+    }
+    if let Some(e) = plot_error {
+        return Err(e);
     }
     if args.check {
         let mut misses = Vec::new();
-        for (i, (f, adv)) in figures.iter().zip(&min_advance).enumerate() {
-            for m in f.misses(adv.unwrap_or(f64::NEG_INFINITY)) {
-                misses.push(format!("instance {i}: {m}"));
+        for (i, (o, adv)) in outcomes.iter().zip(&min_advance).enumerate() {
+            match o {
+                Outcome::Solved(b) => {
+                    for m in b.1.misses(adv.unwrap_or(f64::NEG_INFINITY)) {
+                        misses.push(format!("instance {i}: {m}"));
+                    }
+                }
+                Outcome::Failed { status, message } => misses.push(format!(
+                    "instance {i}: {status} ({message}): no solution to check"
+                )),
             }
         }
         if !misses.is_empty() {
@@ -58,30 +135,31 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
     Ok(())
 }
 
-fn summary(
-    name: &str,
-    problems: &[ContactProblem],
-    solutions: &[ContactSolution],
-    figures: &[Figures],
-    wall: f64,
-) -> String {
-    let n = solutions.len();
+fn summary(name: &str, problems: &[ContactProblem], outcomes: &[Outcome], wall: f64) -> String {
+    let n = outcomes.len();
     let mut out = format!(
         "{name}: {n} contact-invariant instance{} on the CPU\n",
         if n == 1 { "" } else { "s" }
     );
-    for (i, ((p, s), f)) in problems.iter().zip(solutions).zip(figures).enumerate() {
+    for (i, (p, o)) in problems.iter().zip(outcomes).enumerate() {
         if n > 1 {
             out += &format!("  instance {i}\n");
         }
+        let (s, f) = match o {
+            Outcome::Solved(b) => (&b.0, &b.1),
+            Outcome::Failed { status, message } => {
+                out += &format!("  status       {status}: {message}\n");
+                continue;
+            }
+        };
         let stages: Vec<String> = s
             .stages
             .iter()
             .map(|st| format!("{}{}", st.iterations, if st.converged { "" } else { "*" }))
             .collect();
         out += &format!(
-            "  cost         {:.6}\n  iterations   {} (per stage {}; * = budget reached)\n",
-            s.cost,
+            "  cost         {}\n  iterations   {} (per stage {}; * = budget reached)\n",
+            cost(s.cost),
             s.iterations,
             stages.join(" + ")
         );
@@ -124,7 +202,32 @@ fn summary(
         }
     }
     out += &format!("  wall time    {:.2} s\n", wall);
+    let failed: Vec<String> = outcomes
+        .iter()
+        .enumerate()
+        .filter_map(|(i, o)| match o {
+            Outcome::Failed { status, .. } => Some(format!("instance {i} ({status})")),
+            Outcome::Solved(_) => None,
+        })
+        .collect();
+    if !failed.is_empty() {
+        out += &format!(
+            "  failed       {} of {n}, without a solution: {}\n",
+            failed.len(),
+            failed.join(", ")
+        );
+    }
     out
+}
+
+/// A cost for the terminal: fixed point in the usual range, else scientific (a hostile weight
+/// of 1e300 would otherwise print 300 digits).
+fn cost(c: f64) -> String {
+    if c == 0.0 || (1e-3..1e7).contains(&c.abs()) {
+        format!("{c:.6}")
+    } else {
+        format!("{c:.6e}")
+    }
 }
 
 fn rows(values: &[f64], columns: usize) -> Value {
@@ -135,67 +238,83 @@ fn column(values: &[f64], stride: usize, k: usize) -> Value {
     json!(values.iter().skip(k).step_by(stride).collect::<Vec<_>>())
 }
 
-fn result_json(
-    wall: f64,
-    problems: &[ContactProblem],
-    solutions: &[ContactSolution],
-    figures: &[Figures],
-) -> Value {
+/// RESULT.json. A failed instance keeps its place in `instances`, with `status`, `message`,
+/// `converged: false` and nulls where a solution would be.
+fn result_json(wall: f64, problems: &[ContactProblem], outcomes: &[Outcome]) -> Value {
     let instances: Vec<Value> = problems
         .iter()
-        .zip(solutions)
-        .zip(figures)
-        .map(|((p, s), f)| {
-            let kk = p.contact.sites.len();
-            let mut contacts = Map::new();
-            for (k, &site) in p.contact.sites.iter().enumerate() {
-                let force: Vec<Value> = s
-                    .force
-                    .chunks(3)
-                    .skip(k)
-                    .step_by(kk)
-                    .map(|f| json!(f))
-                    .collect();
-                contacts.insert(
-                    p.problem.model.sites[site].name.clone(),
-                    json!({
-                        "activity": column(&s.activity, kk, k),
-                        "force": force,
-                        "distance": column(&s.distance, kk, k),
-                        "slip": column(&s.slip, kk, k),
-                    }),
-                );
-            }
-            json!({
+        .zip(outcomes)
+        .map(|(p, o)| match o {
+            Outcome::Solved(b) => solved_json(p, &b.0, &b.1),
+            Outcome::Failed { status, message } => json!({
                 "timestep": p.problem.timestep,
-                "q": rows(&s.q, p.problem.nq()),
-                "u": rows(&s.u, p.problem.model.nu()),
-                "contacts": contacts,
-                "unexplained_force": s.unexplained,
-                "cost": s.cost,
-                "iterations": s.iterations,
-                "converged": s.converged(),
-                "status": if s.converged() { "converged" } else { "iteration budget reached" },
-                "solve_seconds": s.seconds,
-                "stages": s.stages.iter().map(|st| json!({
-                    "iterations": st.iterations, "cost": st.cost, "converged": st.converged,
-                })).collect::<Vec<_>>(),
-                "figures": {
-                    "advance": f.advance,
-                    "body_weight": f.body_weight,
-                    "max_unexplained_force": f.max_unexplained,
-                    "max_inactive_force": f.max_inactive_force,
-                    "max_loaded_distance": f.max_loaded_distance,
-                    "max_loaded_slip": f.max_loaded_slip,
-                    "max_cone_violation": f.max_cone_violation,
-                    "min_root_height": f.min_root_height,
-                    "max_penetration": f.max_penetration,
-                    "final_root_speed": f.final_root_speed,
-                    "final_max_angular_speed": f.final_max_angular_speed,
-                    "schedule": f.schedule,
-                },
-            })
+                "q": null,
+                "u": null,
+                "contacts": null,
+                "unexplained_force": null,
+                "cost": null,
+                "iterations": null,
+                "converged": false,
+                "status": status,
+                "message": message,
+                "solve_seconds": null,
+                "stages": [],
+                "figures": null,
+            }),
         })
         .collect();
     json!({"backend": "cpu (contact-invariant)", "wall_seconds": wall, "instances": instances})
+}
+
+fn solved_json(p: &ContactProblem, s: &ContactSolution, f: &Figures) -> Value {
+    let kk = p.contact.sites.len();
+    let mut contacts = Map::new();
+    for (k, &site) in p.contact.sites.iter().enumerate() {
+        let force: Vec<Value> = s
+            .force
+            .chunks(3)
+            .skip(k)
+            .step_by(kk)
+            .map(|f| json!(f))
+            .collect();
+        contacts.insert(
+            p.problem.model.sites[site].name.clone(),
+            json!({
+                "activity": column(&s.activity, kk, k),
+                "force": force,
+                "distance": column(&s.distance, kk, k),
+                "slip": column(&s.slip, kk, k),
+            }),
+        );
+    }
+    json!({
+        "timestep": p.problem.timestep,
+        "q": rows(&s.q, p.problem.nq()),
+        "u": rows(&s.u, p.problem.model.nu()),
+        "contacts": contacts,
+        "unexplained_force": s.unexplained,
+        "cost": s.cost,
+        "iterations": s.iterations,
+        "converged": s.converged(),
+        "status": if s.converged() { "converged" } else { "iteration budget reached" },
+        "message": null,
+        "solve_seconds": s.seconds,
+        "stages": s.stages.iter().map(|st| json!({
+            "iterations": st.iterations, "cost": st.cost, "converged": st.converged,
+        })).collect::<Vec<_>>(),
+        "figures": {
+            "advance": f.advance,
+            "body_weight": f.body_weight,
+            "max_unexplained_force": f.max_unexplained,
+            "max_inactive_force": f.max_inactive_force,
+            "max_loaded_distance": f.max_loaded_distance,
+            "max_loaded_slip": f.max_loaded_slip,
+            "max_cone_violation": f.max_cone_violation,
+            "min_root_height": f.min_root_height,
+            "max_penetration": f.max_penetration,
+            "final_root_speed": f.final_root_speed,
+            "final_max_angular_speed": f.final_max_angular_speed,
+            "schedule": f.schedule,
+        },
+    })
 }
