@@ -152,7 +152,8 @@ fn an_absurd_pin_ends_its_instance_with_a_status_and_no_plot_is_invented() {
     let json: Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(json["instances"][0]["status"], "non_finite");
     assert!(json["instances"][0]["cost"].is_null());
-    // Nothing to draw: RESULT.json is still written, the figure is not, and the exit says so.
+    // Nothing to draw: RESULT.json is still written, the figure is not, and the exit says so,
+    // along with what --check found.
     let run = solve(
         &dir,
         &problem,
@@ -161,10 +162,17 @@ fn an_absurd_pin_ends_its_instance_with_a_status_and_no_plot_is_invented() {
             out.to_str().unwrap(),
             "--plot",
             fig.to_str().unwrap(),
+            "--check",
         ],
     );
     assert_eq!(run.status.code(), Some(2));
-    assert!(text(&run.stderr).contains("no instance has a solution to draw"));
+    let stderr = text(&run.stderr);
+    assert!(
+        stderr.contains("no instance has a solution to draw")
+            && stderr.contains("instance 0: non_finite (")
+            && stderr.contains("no solution to check"),
+        "{stderr}"
+    );
     assert!(out.exists() && !fig.exists());
 }
 

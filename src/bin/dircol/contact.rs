@@ -75,7 +75,8 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
         .iter()
         .enumerate()
         .find_map(|(i, o)| Some((i, o.solved()?)));
-    let mut plot_error = None;
+    // What the exit status must report, after the files and the summary.
+    let mut errors = Vec::new();
     if let Some(fig) = &args.plot {
         match drawn {
             Some((i, (s, _))) => {
@@ -86,12 +87,10 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
                 };
                 filmstrip::draw(fig, &title, &problems[i], s)?;
             }
-            None => {
-                plot_error = Some(CliError(format!(
-                    "--plot {}: no instance has a solution to draw; nothing written",
-                    fig.display()
-                )))
-            }
+            None => errors.push(format!(
+                "--plot {}: no instance has a solution to draw; nothing written",
+                fig.display()
+            )),
         }
     }
     crate::output::print_stdout(&summary(&name, &problems, &outcomes, wall));
@@ -105,9 +104,6 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
             format!(" (instance {i}, the first with a solution)")
         };
         say!("  wrote {}{which}", fig.display());
-    }
-    if let Some(e) = plot_error {
-        return Err(e);
     }
     if args.check {
         let mut misses = Vec::new();
@@ -123,16 +119,21 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
                 )),
             }
         }
-        if !misses.is_empty() {
-            return Err(CliError(format!(
+        if misses.is_empty() {
+            say!("  check        all figures met");
+        } else {
+            errors.push(format!(
                 "--check: {} figure(s) missed:\n  {}",
                 misses.len(),
                 misses.join("\n  ")
-            )));
+            ));
         }
-        say!("  check        all figures met");
     }
-    Ok(())
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(CliError(errors.join("\n")))
+    }
 }
 
 fn summary(name: &str, problems: &[ContactProblem], outcomes: &[Outcome], wall: f64) -> String {
