@@ -5,15 +5,15 @@
 //! mass_spread = 0.2        # per-body mass factor in [0.8, 1.2] (inertia scales with it)
 //! com_spread = 0.01        # COM offset per coordinate, ± metres
 //! site_spread = 0.0        # site offset per coordinate, ± metres
-//! bodies = ["pole"]        # optional: which bodies vary (default: all with mass)
-//! sites = ["hand"]         # optional: which sites move (default: all)
-//! train_samples = 32       # S, the models the robust plan is optimized over
-//! eval_samples = 200       # E, held-out models both plans are executed on
+//! bodies = ["pole"]        # optional: which bodies vary (default: all with mass); not empty
+//! sites = ["hand"]         # optional: which sites move (default: all); not empty
+//! train_samples = 32       # S, the models the robust plan is optimized over (1 to 4096)
+//! eval_samples = 200       # E, held-out models both plans are executed on (1 to 10000)
 //! seed = 0                 # training samples; held-out ones use eval_seed (default seed + 1)
 //! eval_seed = 1
 //! error = "site"           # optional: "site" or "state" (default: site if a site is targeted
-//!                          # at the last knot)
-//! bootstrap = 2000         # resamples for the interval of the ratio of medians
+//!                          # at the last knot); the problem must target that at the last knot
+//! bootstrap = 2000         # resamples for the interval of the ratio of medians (1000 to 100000)
 //! method = "feasible"      # hard dynamics: "feasible" (re-simulate every trial point, the
 //!                          # default) or "lagrangian" (augmented Lagrangian, as the solver)
 //! max_iterations = 200     # optional overrides of [solver] for the robust solve alone
@@ -21,18 +21,51 @@
 //! ```
 //!
 //! The rest of the file is read by [`crate::problem::file::parse`] with the `[robust]` table
-//! blanked out line by line, so its errors keep their lines and columns.
+//! blanked out line by line, so its errors keep their lines and columns. The table is checked
+//! against that problem when the file is read ([`RobustSpec::validate_for`]): something must
+//! vary, the error measure must measure something, and the problem must pin only the start;
+//! every refusal reads `file:line:column: field: message`.
 
 use super::experiment::ErrorMeasure;
+use super::locate::Source;
 use super::sampling::Perturbation;
 use super::solve::Method;
-use crate::problem::file::{self, ProblemFile};
+use super::{EnsembleError, RobustProblem};
+use crate::problem::file::{self, FileError, Location, ProblemFile};
+use crate::problem::Problem;
 use crate::solver::Settings;
 use serde::Deserialize;
 use std::path::Path;
 
-/// Largest sample count a file may ask for (a guard against typos that would exhaust memory).
-pub const MAX_SAMPLES: usize = 1 << 20;
+/// Most models the robust plan may be optimized over. Every sample is a whole trajectory in the
+/// coupled solve (memory and time per iteration grow with it); the examples use 64 and 256, and
+/// 4096 is a solve of minutes to hours. A typo (`1000000`) is refused instead of exhausting
+/// memory.
+pub const MAX_TRAIN_SAMPLES: usize = 4096;
+
+/// Most held-out models. Each is one open-loop simulation per plan, but both plans' executed
+/// trajectories are kept (E · (T+1) · nq numbers each) and every model's parameters go into
+/// RESULT.json; 10 000 models pin a median to about 1 %, which is as far as anyone needs.
+pub const MAX_EVAL_SAMPLES: usize = 10_000;
+
+/// Fewest bootstrap resamples: the 95 % percentile interval reads the 2.5 % and 97.5 %
+/// quantiles of the resampled ratios, so B resamples leave 0.025 B of them in each tail; Efron &
+/// Tibshirani (1993, ch. 13 and 19) ask for B ≥ 1000 for percentile intervals. With fewer the
+/// "interval" is noise (a B of 1 gives a point that may exclude the estimate).
+pub const MIN_BOOTSTRAP: usize = 1000;
+
+/// Most bootstrap resamples (each sorts two lists of E errors; beyond this the interval does
+/// not move and the time does).
+pub const MAX_BOOTSTRAP: usize = 100_000;
+
+/// `value` as a count in `1..=max`; the message says the limit.
+pub fn check_count(value: usize, max: usize) -> Result<(), String> {
+    if (1..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(format!("must be between 1 and {max}, got {value}"))
+    }
+}
 
 /// The `[robust]` table.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -111,55 +144,136 @@ impl RobustSpec {
     }
 
     /// The error measure named by `error`, if any.
-    pub fn measure(&self) -> Result<Option<ErrorMeasure>, String> {
+    pub fn measure(&self) -> Result<Option<ErrorMeasure>, EnsembleError> {
         match self.error.as_deref() {
             None => Ok(None),
             Some("site") => Ok(Some(ErrorMeasure::Site)),
             Some("state") => Ok(Some(ErrorMeasure::State)),
-            Some(other) => Err(format!(
-                "robust.error: must be \"site\" or \"state\", got \"{other}\""
+            Some(other) => Err(EnsembleError::invalid(
+                "robust.error",
+                format!("must be \"site\" or \"state\", got \"{other}\""),
+            )),
+        }
+    }
+
+    /// The error measure for `problem` (`error`, or the default for the problem), checked to
+    /// measure something: a site error needs a site target at the last knot, a state error a
+    /// weighted configuration or velocity target there (else every error is 0 and the ratio
+    /// of medians 0/0).
+    pub fn error_measure(&self, problem: &Problem) -> Result<ErrorMeasure, EnsembleError> {
+        let t = problem.horizon;
+        let sites = problem.site_targets.iter().any(|s| s.knot == t);
+        let states = problem
+            .configuration_targets
+            .iter()
+            .chain(&problem.velocity_targets)
+            .any(|s| s.knot == t && s.weights.iter().any(|&w| w > 0.0));
+        match self.measure()? {
+            Some(ErrorMeasure::Site) if !sites => Err(EnsembleError::invalid(
+                "robust.error",
+                "\"site\" measures the distance of the sites targeted at the last knot, and \
+                 the problem targets none there (add a [site_targets.X] with knots = [-1], or \
+                 use \"state\")",
+            )),
+            Some(ErrorMeasure::State) if !states => Err(EnsembleError::invalid(
+                "robust.error",
+                "\"state\" measures the final-state error against the configuration and \
+                 velocity targets at the last knot, and the problem has none there with a \
+                 positive weight (add one with knots = [-1], or use \"site\")",
+            )),
+            Some(m) => Ok(m),
+            None if sites || states => Ok(ErrorMeasure::for_problem(problem)),
+            None => Err(EnsembleError::invalid(
+                "robust",
+                "the task error is measured at the last knot, and the problem targets nothing \
+                 there (a site, configuration or velocity target with knots = [-1])",
             )),
         }
     }
 
     /// The solve method named by `method` (default: the feasible path).
-    pub fn method(&self) -> Result<Method, String> {
+    pub fn method(&self) -> Result<Method, EnsembleError> {
         match self.method.as_deref() {
             None | Some("feasible") => Ok(Method::FeasiblePath),
             Some("lagrangian") => Ok(Method::AugmentedLagrangian),
-            Some(other) => Err(format!(
-                "robust.method: must be \"feasible\" or \"lagrangian\", got \"{other}\""
+            Some(other) => Err(EnsembleError::invalid(
+                "robust.method",
+                format!("must be \"feasible\" or \"lagrangian\", got \"{other}\""),
             )),
         }
     }
 
     /// The file's solver settings with this table's overrides, for the robust solve.
-    pub fn settings(&self, solver: &Settings) -> Result<Settings, String> {
+    pub fn settings(&self, solver: &Settings) -> Result<Settings, EnsembleError> {
         let mut s = solver.clone();
         if let Some(n) = self.max_iterations {
+            if n == 0 {
+                return Err(EnsembleError::invalid(
+                    "robust.max_iterations",
+                    "must be at least 1",
+                ));
+            }
             s.max_iterations = n;
         }
         if let Some(t) = self.optimality_tolerance {
+            if !(t.is_finite() && t > 0.0) {
+                return Err(EnsembleError::invalid(
+                    "robust.optimality_tolerance",
+                    format!("must be a positive number, got {t}"),
+                ));
+            }
             s.optimality_tolerance = t;
         }
-        s.validate().map_err(|e| format!("robust: {e}"))?;
+        s.validate()
+            .map_err(|e| EnsembleError::invalid("robust", e))?;
         Ok(s)
     }
 
-    /// Checks counts and the names.
-    pub fn validate(&self) -> Result<(), String> {
-        for (name, n) in [
-            ("train_samples", self.train_samples),
-            ("eval_samples", self.eval_samples),
+    /// Checks the counts, the bootstrap and the names of `error` and `method`.
+    pub fn validate(&self) -> Result<(), EnsembleError> {
+        for (name, n, max) in [
+            ("train_samples", self.train_samples, MAX_TRAIN_SAMPLES),
+            ("eval_samples", self.eval_samples, MAX_EVAL_SAMPLES),
         ] {
-            if !(1..=MAX_SAMPLES).contains(&n) {
-                return Err(format!(
-                    "robust.{name}: must be between 1 and {MAX_SAMPLES}, got {n}"
-                ));
-            }
+            check_count(n, max).map_err(|m| EnsembleError::invalid(format!("robust.{name}"), m))?;
+        }
+        if !(MIN_BOOTSTRAP..=MAX_BOOTSTRAP).contains(&self.bootstrap) {
+            return Err(EnsembleError::invalid(
+                "robust.bootstrap",
+                format!(
+                    "must be between {MIN_BOOTSTRAP} and {MAX_BOOTSTRAP} resamples, got {} \
+                     (fewer leave too few resamples in the tails of a 95 % percentile interval)",
+                    self.bootstrap
+                ),
+            ));
         }
         self.method()?;
         self.measure().map(|_| ())
+    }
+
+    /// Checks the table against the file's problem: everything [`RobustSpec::validate`] checks,
+    /// the solver overrides, the perturbation against the model (names, and that something
+    /// varies), the error measure against the targets, and that the problem is a robust
+    /// problem (start pinned, nothing else). Returns the error measure.
+    pub fn validate_for(
+        &self,
+        problem: &Problem,
+        solver: &Settings,
+    ) -> Result<ErrorMeasure, EnsembleError> {
+        self.validate()?;
+        self.settings(solver)?;
+        let perturbation = self.perturbation();
+        perturbation.validate(&problem.model)?;
+        if !perturbation.varies(&problem.model) {
+            return Err(EnsembleError::invalid(
+                "robust",
+                "perturbs nothing: every sample would be the nominal model (give mass_spread or \
+                 com_spread for bodies with mass, or site_spread for sites the model has)",
+            ));
+        }
+        let measure = self.error_measure(problem)?;
+        RobustProblem::new(problem.clone(), vec![problem.model.clone()])?;
+        Ok(measure)
     }
 }
 
@@ -170,19 +284,93 @@ pub struct RobustFile {
     pub robust: RobustSpec,
 }
 
-/// Why a robust problem file could not be read; displays as `file:line:column: message`.
+/// Why a robust problem file could not be read; displays as `file:line:column: field: message`.
 #[derive(Debug, thiserror::Error)]
 pub enum RobustFileError {
     #[error("cannot read problem file {path}: {error}")]
     Io { path: String, error: std::io::Error },
-    #[error("{0}")]
-    Problem(String),
-    #[error("{file}{}: {message}", .location.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
+    /// The problem part of the file (everything but `[robust]`).
+    #[error(transparent)]
+    Problem(FileError),
+    /// The `[robust]` table, or the problem as a robust problem.
+    #[error("{file}{}: {}{message}", .location.map(|l| format!(":{l}")).unwrap_or_default(), field_prefix(.field))]
     Robust {
         file: String,
-        location: Option<(usize, usize)>,
+        location: Option<Location>,
+        /// The field at fault (`robust.bootstrap`, `pins.goal.knots`), empty for the file.
+        field: String,
         message: String,
     },
+}
+
+fn field_prefix(field: &str) -> String {
+    if field.is_empty() {
+        String::new()
+    } else {
+        format!("{field}: ")
+    }
+}
+
+/// `e` naming `name` instead of `<problem>`.
+fn named(e: FileError, name: &str) -> FileError {
+    match e {
+        FileError::Syntax {
+            location, message, ..
+        } => FileError::Syntax {
+            file: name.to_string(),
+            location,
+            message,
+        },
+        FileError::Invalid {
+            field,
+            location,
+            instance,
+            message,
+            ..
+        } => FileError::Invalid {
+            file: name.to_string(),
+            field,
+            location,
+            instance,
+            message,
+        },
+        FileError::Model {
+            path,
+            location,
+            instance,
+            error,
+            ..
+        } => FileError::Model {
+            file: name.to_string(),
+            path,
+            location,
+            instance,
+            error,
+        },
+        e => e,
+    }
+}
+
+/// The `pins.X.knots` field of the first pin table that pins a knot other than 0 and 1 (where
+/// a robust problem's "pins only the start" error points).
+fn later_pin(text: &str, horizon: usize) -> Option<String> {
+    let table: toml::Table = toml::from_str(text).ok()?;
+    let pins = table.get("pins")?.as_table()?;
+    let late = |k: &toml::Value| match k {
+        toml::Value::Integer(k) => {
+            let k = if *k < 0 { horizon as i64 + 1 + k } else { *k };
+            k > 1
+        }
+        toml::Value::String(_) => true,
+        _ => false,
+    };
+    pins.iter()
+        .find(|(_, pin)| match pin.get("knots") {
+            Some(toml::Value::Array(ks)) => ks.iter().any(late),
+            Some(k) => late(k),
+            None => false,
+        })
+        .map(|(name, _)| format!("pins.{name}.knots"))
 }
 
 /// Reads a robust problem file from text (`name` is used in messages; relative model paths
@@ -196,35 +384,63 @@ pub fn parse(
     struct Outer {
         robust: Option<RobustSpec>,
     }
-    let outer: Outer = toml::from_str(text).map_err(|e| RobustFileError::Robust {
+    let source = Source::new(text);
+    if !source.is_toml() {
+        // The problem reader words the syntax error.
+        if let Err(e) = file::parse(text, base_dir.as_ref()) {
+            return Err(RobustFileError::Problem(named(e, name)));
+        }
+    }
+    let at = |field: String, message: String| RobustFileError::Robust {
         file: name.to_string(),
-        location: e.span().map(|s| file::line_column(text, s.start).into()),
-        message: e.message().to_string(),
-    })?;
-    let robust = outer.robust.ok_or_else(|| RobustFileError::Robust {
-        file: name.to_string(),
-        location: None,
-        message: "no [robust] table (mass_spread, com_spread, train_samples, ...)".into(),
-    })?;
-    robust
-        .validate()
-        .map_err(|message| RobustFileError::Robust {
+        location: source.locate(&field),
+        field,
+        message,
+    };
+    let outer: Outer = toml::from_str(text).map_err(|e| {
+        let offset = e.span().map(|s| s.start);
+        RobustFileError::Robust {
             file: name.to_string(),
-            location: None,
-            message,
-        })?;
+            location: offset.map(|o| source.at(o)),
+            field: offset.map(|o| source.field_at(o)).unwrap_or_default(),
+            message: e.message().to_string(),
+        }
+    })?;
+    let robust = outer.robust.ok_or_else(|| {
+        at(
+            String::new(),
+            "no [robust] table (mass_spread, com_spread, train_samples, ...)".into(),
+        )
+    })?;
+    let located = |e: EnsembleError| match e {
+        EnsembleError::Invalid { field, message } => at(field, message),
+        e => at("robust".into(), e.to_string()),
+    };
+    robust.validate().map_err(located)?;
     let problem = file::parse(&file::without_table(text, "robust"), base_dir)
-        .map_err(|e| RobustFileError::Problem(e.to_string().replacen("<problem>", name, 1)))?;
+        .map_err(|e| RobustFileError::Problem(named(e, name)))?;
     if problem.problems.len() != 1 {
-        return Err(RobustFileError::Robust {
-            file: name.to_string(),
-            location: None,
-            message: format!(
+        let field = ["batch", "instances"]
+            .into_iter()
+            .find(|k| source.locate(k).is_some())
+            .unwrap_or_default();
+        return Err(at(
+            field.into(),
+            format!(
                 "a robust problem file states one problem, not a batch of {}",
                 problem.problems.len()
             ),
-        });
+        ));
     }
+    let nominal = &problem.problems[0];
+    robust
+        .validate_for(nominal, &problem.settings)
+        .map_err(|e| match e {
+            EnsembleError::Invalid { field, message } if field.starts_with("pins") => {
+                at(later_pin(text, nominal.horizon).unwrap_or(field), message)
+            }
+            e => located(e),
+        })?;
     Ok(RobustFile { problem, robust })
 }
 

@@ -46,6 +46,7 @@ pub mod coupled;
 pub mod elimination;
 pub mod experiment;
 pub mod file;
+pub(crate) mod locate;
 pub mod sampling;
 pub mod solve;
 mod state;
@@ -108,9 +109,13 @@ impl RobustProblem {
         for p in &problem.pins {
             if p.knot > 1 {
                 return Err(EnsembleError::invalid(
-                    format!("pins (knot {})", p.knot),
-                    "the robust problem pins only the start (knots 0 and 1): every sample's \
-                     states follow from the shared controls; state end conditions as targets",
+                    "pins",
+                    format!(
+                        "pins knot {}, but the robust problem pins only the start (knots 0 and \
+                         1): every sample's states follow from the shared controls; state end \
+                         conditions as targets",
+                        p.knot
+                    ),
                 ));
             }
             pinned[p.knot] = true;

@@ -101,8 +101,46 @@ impl ModelSample {
     }
 }
 
+/// `names` (of `kind`s, the field `field`) name distinct members of `all`, and at least one
+/// (`default` says what leaving the key out perturbs).
+fn check_names<'a>(
+    field: &str,
+    names: &[String],
+    (kind, default): (&str, &str),
+    all: impl Iterator<Item = &'a str> + Clone,
+) -> Result<(), EnsembleError> {
+    if names.is_empty() {
+        return Err(EnsembleError::invalid(
+            field,
+            format!(
+                "is empty, so nothing would be perturbed; leave the key out to perturb {default}"
+            ),
+        ));
+    }
+    for (i, name) in names.iter().enumerate() {
+        if !all.clone().any(|n| n == name) {
+            let all: Vec<&str> = all.collect();
+            return Err(EnsembleError::invalid(
+                format!("{field}[{i}]"),
+                format!(
+                    "the model has no {kind} '{name}' (it has: {})",
+                    all.join(", ")
+                ),
+            ));
+        }
+        if names[..i].contains(name) {
+            return Err(EnsembleError::invalid(
+                format!("{field}[{i}]"),
+                format!("lists '{name}' twice (it would be perturbed twice)"),
+            ));
+        }
+    }
+    Ok(())
+}
+
 impl Perturbation {
-    /// Checks the spreads and that the named bodies and sites exist.
+    /// Checks the spreads, and that the named bodies and sites exist, are distinct and are not
+    /// an empty list.
     pub fn validate(&self, model: &Model) -> Result<(), EnsembleError> {
         let check = |field: &str, x: f64, upper: f64| {
             if !(x.is_finite() && x >= 0.0 && x < upper) {
@@ -116,31 +154,46 @@ impl Perturbation {
         check("mass_spread", self.mass_spread, 1.0)?;
         check("com_spread", self.com_spread, f64::INFINITY)?;
         check("site_spread", self.site_spread, f64::INFINITY)?;
-        for name in self.bodies.iter().flatten() {
-            if model.body_index(name).is_none() {
-                let all: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
-                return Err(EnsembleError::invalid(
-                    "robust.bodies",
-                    format!(
-                        "the model has no body '{name}'; its bodies are: {}",
-                        all.join(", ")
-                    ),
-                ));
-            }
+        if let Some(names) = &self.bodies {
+            check_names(
+                "robust.bodies",
+                names,
+                ("body", "every body with mass"),
+                model.bodies.iter().map(|b| b.name.as_str()),
+            )?;
         }
-        for name in self.sites.iter().flatten() {
-            if model.site_index(name).is_none() {
-                let all: Vec<&str> = model.sites.iter().map(|s| s.name.as_str()).collect();
-                return Err(EnsembleError::invalid(
-                    "robust.sites",
-                    format!(
-                        "the model has no site '{name}'; its sites are: {}",
-                        all.join(", ")
-                    ),
-                ));
-            }
+        if let Some(names) = &self.sites {
+            check_names(
+                "robust.sites",
+                names,
+                ("site", "every site"),
+                model.sites.iter().map(|s| s.name.as_str()),
+            )?;
         }
         Ok(())
+    }
+
+    /// The bodies and the sites that vary (indices), as [`Perturbation::sample`] draws them.
+    fn perturbed(&self, model: &Model) -> (Vec<usize>, Vec<usize>) {
+        let bodies = match &self.bodies {
+            Some(names) => names.iter().filter_map(|n| model.body_index(n)).collect(),
+            None => (0..model.bodies.len())
+                .filter(|&b| model.bodies[b].mass > 0.0)
+                .collect(),
+        };
+        let sites = match &self.sites {
+            Some(names) => names.iter().filter_map(|n| model.site_index(n)).collect(),
+            None => (0..model.sites.len()).collect(),
+        };
+        (bodies, sites)
+    }
+
+    /// Whether a sample can differ from `model`: a positive mass or COM spread on some body,
+    /// or a positive site spread on some site.
+    pub fn varies(&self, model: &Model) -> bool {
+        let (bodies, sites) = self.perturbed(model);
+        (!bodies.is_empty() && (self.mass_spread > 0.0 || self.com_spread > 0.0))
+            || (!sites.is_empty() && self.site_spread > 0.0)
     }
 
     /// `count` samples of `nominal`, reproducible from `seed`.
@@ -165,16 +218,7 @@ impl Perturbation {
         seed: u64,
     ) -> Result<Vec<ModelSample>, EnsembleError> {
         self.validate(nominal)?;
-        let bodies: Vec<usize> = match &self.bodies {
-            Some(names) => names.iter().filter_map(|n| nominal.body_index(n)).collect(),
-            None => (0..nominal.bodies.len())
-                .filter(|&b| nominal.bodies[b].mass > 0.0)
-                .collect(),
-        };
-        let sites: Vec<usize> = match &self.sites {
-            Some(names) => names.iter().filter_map(|n| nominal.site_index(n)).collect(),
-            None => (0..nominal.sites.len()).collect(),
-        };
+        let (bodies, sites) = self.perturbed(nominal);
         // random_range(−s..s) needs s > 0; a zero spread draws nothing.
         let uniform = |rng: &mut ChaCha8Rng, s: f64| {
             if s > 0.0 {

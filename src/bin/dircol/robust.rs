@@ -154,37 +154,49 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
     ])?;
     let mut rf = file::load(&args.problem)?;
     let spec: &mut RobustSpec = &mut rf.robust;
-    if let Some(s) = args.train_samples {
-        spec.train_samples = s;
-    }
-    if let Some(e) = args.eval_samples {
-        spec.eval_samples = e;
+    for (option, value, max, slot) in [
+        (
+            "--train-samples",
+            args.train_samples,
+            file::MAX_TRAIN_SAMPLES,
+            &mut spec.train_samples,
+        ),
+        (
+            "--eval-samples",
+            args.eval_samples,
+            file::MAX_EVAL_SAMPLES,
+            &mut spec.eval_samples,
+        ),
+    ] {
+        if let Some(n) = value {
+            file::check_count(n, max).map_err(|e| CliError(format!("{option}: {e}")))?;
+            *slot = n;
+        }
     }
     if let Some(k) = args.seed {
         spec.seed = k;
     }
-    spec.validate().map_err(CliError)?;
     let spec = rf.robust.clone();
     let name = rf.problem.name.clone();
     let problem = rf.problem.problems.remove(0);
     let settings = rf.problem.settings.clone();
-    let measure = spec
-        .measure()
-        .map_err(CliError)?
-        .unwrap_or_else(|| ErrorMeasure::for_problem(&problem));
+    // The file's table was checked against its problem when it was read.
+    let measure = spec.error_measure(&problem)?;
     let nominal_model: Model = (*problem.model).clone();
     let perturbation = spec.perturbation();
     let train = perturbation.sample(&nominal_model, spec.train_samples, spec.seed)?;
     let held_out = perturbation.sample(&nominal_model, spec.eval_samples, spec.held_out_seed())?;
 
     let start = Instant::now();
-    let nominal = nominal_plan(&problem, &settings)?;
+    let in_file = |e: CliError| CliError(format!("{}: {}", args.problem.display(), e.0));
+    let nominal = nominal_plan(&problem, &settings).map_err(in_file)?;
     let nominal_seconds = start.elapsed().as_secs_f64();
     let start = Instant::now();
     let rp = RobustProblem::new(problem.clone(), models_of(&nominal_model, &train))?;
-    let robust_settings = spec.settings(&settings).map_err(CliError)?;
-    let method = spec.method().map_err(CliError)?;
-    let robust = solve_robust_with(&rp, &nominal.u, &robust_settings, method)?;
+    let robust_settings = spec.settings(&settings)?;
+    let method = spec.method()?;
+    let robust = solve_robust_with(&rp, &nominal.u, &robust_settings, method)
+        .map_err(|e| in_file(e.into()))?;
     let robust_seconds = start.elapsed().as_secs_f64();
 
     let eval_models = models_of(&nominal_model, &held_out);
