@@ -136,7 +136,8 @@ fn mlp_gradient_matches_central_differences() {
 }
 
 fn trained_like_policy() -> Policy {
-    let mut p = Policy::new(2, 1, &[8, 8], 11).unwrap();
+    let model = dircol::model::load(root().join("models/cartpole.xml")).unwrap();
+    let mut p = Policy::for_model(&model, &[8, 8], 11).unwrap();
     p.net.input_mean = vec![0.1, 1.5, 0.0, 0.2];
     p.net.input_std = vec![0.4, 1.1, 0.9, 2.5];
     p.net.output_mean = vec![-0.3];
@@ -329,7 +330,7 @@ fn balance_spec() -> (Problem, PolicySpec) {
 #[test]
 fn a_small_joint_training_improves_the_policy() {
     let (base, spec) = balance_spec();
-    let criterion = spec.criterion(2).unwrap();
+    let criterion = spec.criterion(&base).unwrap();
     let report = train(
         &base,
         &Settings::default(),

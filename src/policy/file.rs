@@ -28,10 +28,15 @@
 //! ```
 //!
 //! The rest of the file is read by [`crate::problem::file::parse_as`] with the `[policy]` table
-//! blanked out line by line, so its errors keep their lines and columns.
+//! blanked out line by line, so its errors keep their lines and columns. The table is checked
+//! against that problem ([`PolicySpec::validate`]): counts within the `MAX_*` limits below, a
+//! learning rate in (0, 1], and a success window that is not empty (`from` at most the last
+//! knot's time, (T − 1) h); every refusal reads `file:line:column: field: message`.
 
+use super::mlp::param_count;
 use super::rollout::SuccessCriterion;
 use super::PolicyError;
+use crate::ensemble::locate::Source;
 use crate::problem::file::{self, ProblemFile};
 use crate::problem::{Pin, Problem};
 use rand::{RngExt, SeedableRng};
@@ -39,8 +44,53 @@ use rand_chacha::ChaCha8Rng;
 use serde::Deserialize;
 use std::path::Path;
 
-/// Largest trajectory or state count a file may ask for (a guard against typos).
-pub const MAX_COUNT: usize = 1 << 20;
+// Limits: far above real use (the shipped example asks for 100 trajectories, 6 alternations
+// of 20 epochs, 2 noise copies, 200 evaluation states), low enough that a typo (`1000000`)
+// is refused at once instead of running for days or exhausting memory.
+
+/// Most trajectories optimized with the policy: each is a trajectory solve per alternation and
+/// its feedback gains ((T − 1) · nu · 2nq numbers) are kept; 100 take minutes, 10 000 hours.
+pub const MAX_TRAJECTORIES: usize = 10_000;
+/// Most alternations (trajectory solve, regression).
+pub const MAX_ITERATIONS: usize = 1_000;
+/// Most regression epochs per alternation (each a pass over every sample).
+pub const MAX_EPOCHS: usize = 10_000;
+/// Largest minibatch.
+pub const MAX_BATCH: usize = 1 << 16;
+/// Most validation or evaluation states: each is a closed-loop rollout, all of which are kept
+/// (the evaluation writes them to EVAL.json and draws them).
+pub const MAX_STATES: usize = 10_000;
+/// Most noisy copies per sample and epoch: each copy is one more pass over the data per epoch
+/// (time grows linearly; memory does not, the noise is streamed).
+pub const MAX_NOISE_COPIES: usize = 64;
+/// Largest Adam learning rate: Adam moves every weight by about the rate at every step, and
+/// the weights are of order one, so a rate above 1 cannot learn (1e-4 to 1e-2 is usual).
+/// Rates below it can still diverge; training checks every epoch and stops with an error.
+pub const MAX_LEARNING_RATE: f64 = 1.0;
+/// Widest hidden layer.
+pub const MAX_WIDTH: usize = 4096;
+/// Most hidden layers.
+pub const MAX_HIDDEN_LAYERS: usize = 16;
+/// Most network parameters (Adam keeps three copies, and every gradient slice one more).
+pub const MAX_PARAMETERS: usize = 1 << 22;
+
+/// `value` as a count in `1..=max`; the message says the limit.
+pub fn check_count(value: usize, max: usize) -> Result<(), String> {
+    if (1..=max).contains(&value) {
+        Ok(())
+    } else {
+        Err(format!("must be between 1 and {max}, got {value}"))
+    }
+}
+
+/// `value` as a noise-copy count, at most [`MAX_NOISE_COPIES`].
+pub fn check_noise_copies(value: usize) -> Result<(), String> {
+    if value <= MAX_NOISE_COPIES {
+        Ok(())
+    } else {
+        Err(format!("must be at most {MAX_NOISE_COPIES}, got {value}"))
+    }
+}
 
 /// Uniform ranges of the initial state.
 #[derive(Clone, Debug, PartialEq, Deserialize)]
@@ -128,39 +178,55 @@ pub enum Stream {
 }
 
 impl PolicySpec {
-    /// Checks counts, rates and sizes against the model's nq; every message names the field.
-    pub fn validate(&self, nq: usize) -> Result<(), PolicyError> {
-        for (name, n) in [
-            ("trajectories", self.trajectories),
-            ("iterations", self.iterations),
-            ("epochs", self.epochs),
-            ("batch_size", self.batch_size),
-            ("validation_states", self.validation_states),
-            ("eval_states", self.eval_states),
+    /// Checks counts, rates and sizes against the problem (the task from one initial state);
+    /// every message names the field.
+    pub fn validate(&self, problem: &Problem) -> Result<(), PolicyError> {
+        let nq = problem.nq();
+        for (name, n, max) in [
+            ("trajectories", self.trajectories, MAX_TRAJECTORIES),
+            ("iterations", self.iterations, MAX_ITERATIONS),
+            ("epochs", self.epochs, MAX_EPOCHS),
+            ("batch_size", self.batch_size, MAX_BATCH),
+            ("validation_states", self.validation_states, MAX_STATES),
+            ("eval_states", self.eval_states, MAX_STATES),
         ] {
-            if !(1..=MAX_COUNT).contains(&n) {
-                return Err(PolicyError::invalid(
-                    format!("policy.{name}"),
-                    format!("must be between 1 and {MAX_COUNT}, got {n}"),
-                ));
-            }
+            check_count(n, max).map_err(|m| PolicyError::invalid(format!("policy.{name}"), m))?;
         }
-        if self.noise_copies > 1024 {
-            return Err(PolicyError::invalid(
-                "policy.noise_copies",
-                "must be at most 1024",
-            ));
-        }
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
+        check_noise_copies(self.noise_copies)
+            .map_err(|m| PolicyError::invalid("policy.noise_copies", m))?;
+        let rate = self.learning_rate;
+        if !(rate.is_finite() && rate > 0.0 && rate <= MAX_LEARNING_RATE) {
             return Err(PolicyError::invalid(
                 "policy.learning_rate",
-                "must be a positive number",
+                format!(
+                    "must be a number in (0, {MAX_LEARNING_RATE}], got {rate:e} (Adam moves every \
+                     weight by about the rate per step; 1e-4 to 1e-2 is usual)"
+                ),
             ));
         }
-        if self.hidden.is_empty() || self.hidden.iter().any(|&w| w == 0 || w > 4096) {
+        if self.hidden.is_empty() || self.hidden.len() > MAX_HIDDEN_LAYERS {
             return Err(PolicyError::invalid(
                 "policy.hidden",
-                "needs at least one width, each between 1 and 4096",
+                format!(
+                    "needs between 1 and {MAX_HIDDEN_LAYERS} hidden widths, got {}",
+                    self.hidden.len()
+                ),
+            ));
+        }
+        if let Some(i) = self.hidden.iter().position(|&w| w == 0 || w > MAX_WIDTH) {
+            return Err(PolicyError::invalid(
+                format!("policy.hidden[{i}]"),
+                format!("must be between 1 and {MAX_WIDTH}, got {}", self.hidden[i]),
+            ));
+        }
+        let mut sizes = vec![2 * nq];
+        sizes.extend_from_slice(&self.hidden);
+        sizes.push(problem.model.nu());
+        let parameters = param_count(&sizes);
+        if parameters > MAX_PARAMETERS {
+            return Err(PolicyError::invalid(
+                "policy.hidden",
+                format!("gives {parameters} parameters, more than the limit of {MAX_PARAMETERS}"),
             ));
         }
         if let Some(c) = self.consistency {
@@ -173,17 +239,17 @@ impl PolicySpec {
         }
         if !self.noise.is_empty() {
             check_len("policy.noise", &self.noise, 2 * nq)?;
-            if self.noise.iter().any(|&s| !(s.is_finite() && s >= 0.0)) {
+            if let Some(i) = self.noise.iter().position(|&s| s < 0.0) {
                 return Err(PolicyError::invalid(
-                    "policy.noise",
-                    "standard deviations must be finite and non-negative",
+                    format!("policy.noise[{i}]"),
+                    "standard deviations must be non-negative",
                 ));
             }
         } else if self.noise_copies > 0 {
             return Err(PolicyError::invalid(
-                "policy.noise",
+                "policy.noise_copies",
                 format!(
-                    "noise_copies > 0 needs noise: {} standard deviations",
+                    "noise_copies > 0 needs noise: {} standard deviations (q, v)",
                     2 * nq
                 ),
             ));
@@ -199,33 +265,21 @@ impl PolicySpec {
                 ));
             }
         }
-        self.criterion(nq).map(|_| ())
+        self.criterion(problem).map(|_| ())
     }
 
-    /// The success criterion of `[policy.success]`.
-    pub fn criterion(&self, nq: usize) -> Result<SuccessCriterion, PolicyError> {
+    /// The success criterion of `[policy.success]`, checked against the problem (see
+    /// [`SuccessCriterion::validate`]).
+    pub fn criterion(&self, problem: &Problem) -> Result<SuccessCriterion, PolicyError> {
         let s = &self.success;
-        check_len("policy.success.target", &s.target, nq)?;
-        check_len("policy.success.tolerance", &s.tolerance, nq)?;
-        if s.tolerance.iter().any(|&x| x < 0.0) {
-            return Err(PolicyError::invalid(
-                "policy.success.tolerance",
-                "must be non-negative",
-            ));
-        }
+        let nq = problem.nq();
         if !s.wrap.is_empty() && s.wrap.len() != nq {
             return Err(PolicyError::invalid(
                 "policy.success.wrap",
                 format!("has {} values, expected {nq}", s.wrap.len()),
             ));
         }
-        if !(s.from.is_finite() && s.from >= 0.0) {
-            return Err(PolicyError::invalid(
-                "policy.success.from",
-                "must be a non-negative time in seconds",
-            ));
-        }
-        Ok(SuccessCriterion {
+        let criterion = SuccessCriterion {
             target: s.target.clone(),
             tolerance: s.tolerance.clone(),
             wrap: if s.wrap.is_empty() {
@@ -234,7 +288,9 @@ impl PolicySpec {
                 s.wrap.clone()
             },
             from: s.from,
-        })
+        };
+        criterion.validate(problem)?;
+        Ok(criterion)
     }
 
     /// `count` initial states (q, v) of `stream` of `seed`: the same arguments give the same
@@ -320,43 +376,54 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
     struct Outer {
         policy: Option<PolicySpec>,
     }
-    let located = |e: toml::de::Error| {
-        let at = e
-            .span()
-            .map(|s| file::line_column(text, s.start).into())
-            .map(|(l, c)| format!(":{l}:{c}"))
-            .unwrap_or_default();
-        PolicyError::File {
-            path: format!("{name}{at}"),
-            message: format!("policy: {}", e.message()),
-        }
+    let problem_error = |e: file::FileError| PolicyError::Problem(e.to_string());
+    let source = Source::new(text);
+    if !source.is_toml() {
+        // The problem reader words the syntax error.
+        return Err(file::parse_as(text, path).map_or_else(problem_error, |_| {
+            PolicyError::Problem(format!("{name}: not a TOML file"))
+        }));
+    }
+    let at = |field: String, message: String| PolicyError::Located {
+        file: name.clone(),
+        location: source.locate(&field),
+        field,
+        message,
     };
-    let outer: Outer = toml::from_str(text).map_err(located)?;
-    let policy = outer.policy.ok_or_else(|| PolicyError::File {
-        path: name.clone(),
-        message: "no [policy] table (trajectories, initial_state, success, ...)".into(),
-    })?;
-    let problem = file::parse_as(&file::without_table(text, "policy"), path).map_err(|e| {
-        PolicyError::File {
-            path: name.clone(),
-            message: e.to_string(),
+    let outer: Outer = toml::from_str(text).map_err(|e| {
+        let offset = e.span().map(|s| s.start);
+        PolicyError::Located {
+            file: name.clone(),
+            location: offset.map(|o| source.at(o)),
+            field: offset.map(|o| source.field_at(o)).unwrap_or_default(),
+            message: e.message().to_string(),
         }
     })?;
+    let policy = outer.policy.ok_or_else(|| {
+        at(
+            String::new(),
+            "no [policy] table (trajectories, initial_state, success, ...)".into(),
+        )
+    })?;
+    let problem =
+        file::parse_as(&file::without_table(text, "policy"), path).map_err(problem_error)?;
     if problem.problems.len() != 1 {
-        return Err(PolicyError::File {
-            path: name.clone(),
-            message: format!(
+        let field = ["batch", "instances"]
+            .into_iter()
+            .find(|k| source.locate(k).is_some())
+            .unwrap_or_default();
+        return Err(at(
+            field.into(),
+            format!(
                 "a policy problem file states one problem, not a batch of {}",
                 problem.problems.len()
             ),
-        });
+        ));
     }
-    policy
-        .validate(problem.problems[0].nq())
-        .map_err(|e| PolicyError::File {
-            path: name.clone(),
-            message: e.to_string(),
-        })?;
+    policy.validate(&problem.problems[0]).map_err(|e| match e {
+        PolicyError::Invalid { field, message } => at(field, message),
+        e => at("policy".into(), e.to_string()),
+    })?;
     Ok(PolicyFile { problem, policy })
 }
 

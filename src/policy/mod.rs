@@ -30,11 +30,26 @@ pub use mlp::Mlp;
 pub use rollout::{rollout, Rollout, SuccessCriterion};
 pub use train::{train, Method, TrainOptions, TrainReport};
 
+use crate::model::{JointKind, Model};
+use crate::problem::file::Location;
+use std::fmt;
+
 /// Why a policy operation failed; each variant names the field, tensor or file.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PolicyError {
     #[error("{field}: {message}")]
     Invalid { field: String, message: String },
+    /// A field of a policy problem file: `file:line:column: field: message`.
+    #[error("{file}{}: {}{message}", .location.map(|l| format!(":{l}")).unwrap_or_default(), if .field.is_empty() { String::new() } else { format!("{field}: ") })]
+    Located {
+        file: String,
+        location: Option<Location>,
+        field: String,
+        message: String,
+    },
+    /// The problem part of a policy problem file (the message names file, line and field).
+    #[error("{0}")]
+    Problem(String),
     #[error("not a safetensors file: {0}")]
     Format(String),
     #[error("{path}: {message}")]
@@ -54,16 +69,92 @@ impl PolicyError {
     }
 }
 
+/// Which model a policy is for: its name, sizes and a hash of its topology (what the policy's
+/// inputs and outputs mean). Masses, inertias and lengths are not part of it: a policy trained
+/// on the nominal model may be run on a perturbed one.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ModelIdentity {
+    /// The model's name (MJCF `<mujoco model="…">`, URDF `<robot name="…">`).
+    pub name: String,
+    pub nq: usize,
+    pub nu: usize,
+    /// 16 hex digits: FNV-1a (64 bit) of [`ModelIdentity::topology_text`].
+    pub topology: String,
+}
+
+impl ModelIdentity {
+    pub fn of(model: &Model) -> Self {
+        // FNV-1a, 64 bit (Fowler, Noll, Vo): stable across builds and platforms, unlike std's
+        // hasher, which is only stable within one build.
+        let hash = Self::topology_text(model)
+            .bytes()
+            .fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+                (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+            });
+        ModelIdentity {
+            name: model.name.clone(),
+            nq: model.nq(),
+            nu: model.nu(),
+            topology: format!("{hash:016x}"),
+        }
+    }
+
+    /// The topology in words: each body's parent and joints (kind, axis), each actuator's
+    /// joint and gear. Axes and gears are written to 9 significant digits, so that the same
+    /// model file always gives the same text.
+    pub fn topology_text(model: &Model) -> String {
+        let number = |x: f64| format!("{:.8e}", x + 0.0); // + 0.0: −0 reads as 0
+        let mut text = String::new();
+        for body in &model.bodies {
+            let parent = body.parent.map_or("world".to_string(), |p| p.to_string());
+            text += &format!("body<{parent}:");
+            for &j in &body.joints {
+                let joint = &model.joints[j];
+                let kind = match joint.kind {
+                    JointKind::Hinge => "hinge",
+                    JointKind::Slide => "slide",
+                };
+                let axis = joint.axis.to_array().map(number).join(",");
+                text += &format!(" {j}={kind}({axis})");
+            }
+            text += ";";
+        }
+        for a in &model.actuators {
+            text += &format!("motor({},{});", a.joint, number(a.gear));
+        }
+        text
+    }
+
+    /// Same nq, nu and topology (the name is for messages).
+    pub fn matches(&self, other: &ModelIdentity) -> bool {
+        self.nq == other.nq && self.nu == other.nu && self.topology == other.topology
+    }
+}
+
+impl fmt::Display for ModelIdentity {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "'{}' (nq = {}, nu = {}, topology {})",
+            self.name, self.nq, self.nu, self.topology
+        )
+    }
+}
+
 /// A feedback policy u = π(q, v) for a model with nq coordinates and nu controls.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Policy {
     pub net: Mlp,
     pub nq: usize,
     pub nu: usize,
+    /// The model the policy is for; `None` for one built by hand ([`Policy::new`]) or read
+    /// from a file that predates model identity (format version 1).
+    pub model: Option<ModelIdentity>,
 }
 
 impl Policy {
-    /// A fresh policy with the given hidden widths (tanh), seeded.
+    /// A fresh policy with the given hidden widths (tanh), seeded, for no particular model
+    /// (see [`Policy::for_model`]).
     pub fn new(nq: usize, nu: usize, hidden: &[usize], seed: u64) -> Result<Self, PolicyError> {
         let mut sizes = vec![2 * nq];
         sizes.extend_from_slice(hidden);
@@ -72,7 +163,38 @@ impl Policy {
             net: Mlp::new(&sizes, seed)?,
             nq,
             nu,
+            model: None,
         })
+    }
+
+    /// A fresh policy for `model` (its nq and nu, and its identity, which the policy file
+    /// records and [`store::load_for`] checks).
+    pub fn for_model(model: &Model, hidden: &[usize], seed: u64) -> Result<Self, PolicyError> {
+        Ok(Policy {
+            model: Some(ModelIdentity::of(model)),
+            ..Policy::new(model.nq(), model.nu(), hidden, seed)?
+        })
+    }
+
+    /// Whether the policy is for `model`: same nq, nu and topology. A policy that records no
+    /// model is refused (nothing says what its inputs and outputs mean).
+    pub fn check_model(&self, model: &Model) -> Result<(), PolicyError> {
+        let theirs = ModelIdentity::of(model);
+        match &self.model {
+            None => Err(PolicyError::invalid(
+                "metadata.model",
+                format!(
+                    "the policy does not record its model (the file predates model identity, \
+                     format version 1), so it cannot be checked against model {theirs}; retrain \
+                     it with this version of dircol"
+                ),
+            )),
+            Some(ours) if !ours.matches(&theirs) => Err(PolicyError::invalid(
+                "metadata.model",
+                format!("the policy was trained on model {ours}, the problem's model is {theirs}"),
+            )),
+            Some(_) => Ok(()),
+        }
     }
 
     /// u = π(q, v) into `u` (nu long); `x` is scratch of 2·nq.

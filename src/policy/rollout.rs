@@ -3,12 +3,20 @@
 //! problem's pinned knots 0 and 1 for T knots. Knot t is at time (t − 1) h (knot 1 holds the
 //! initial state).
 
-use super::{Policy, PolicyError};
+use super::{ModelIdentity, Policy, PolicyError};
 use crate::dynamics::simulate::Simulator;
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Evaluation, Layout, Multipliers};
 use crate::problem::Problem;
 use std::f64::consts::PI;
+
+/// Knots within this many seconds before `from` count as in the window (rounding of t·h).
+const WINDOW_SLACK: f64 = 1e-9;
+
+/// The time of the last knot, (T − 1) h (knot 1 holds the initial state at time 0).
+fn last_time(problem: &Problem) -> f64 {
+    problem.horizon.saturating_sub(1) as f64 * problem.timestep
+}
 
 /// Success: `|q_i − target_i| ≤ tolerance_i` (modulo 2π where `wrap_i`) at every knot whose time
 /// is at least `from` seconds, to the end of the horizon.
@@ -21,12 +29,67 @@ pub struct SuccessCriterion {
 }
 
 impl SuccessCriterion {
+    /// Checks the criterion against `problem`: one finite target, non-negative tolerance and
+    /// wrap flag per coordinate, and a window that is not empty (`from` at or before the time
+    /// of the last knot, (T − 1) h: an empty window would make every run a success).
+    pub fn validate(&self, problem: &Problem) -> Result<(), PolicyError> {
+        let n = problem.nq();
+        for (field, len) in [
+            ("target", self.target.len()),
+            ("tolerance", self.tolerance.len()),
+            ("wrap", self.wrap.len()),
+        ] {
+            if len != n {
+                return Err(PolicyError::invalid(
+                    format!("policy.success.{field}"),
+                    format!("has {len} values, expected {n}"),
+                ));
+            }
+        }
+        if let Some(i) = self.target.iter().position(|x| !x.is_finite()) {
+            return Err(PolicyError::invalid(
+                format!("policy.success.target[{i}]"),
+                "must be finite",
+            ));
+        }
+        if let Some(i) = self
+            .tolerance
+            .iter()
+            .position(|x| !(x.is_finite() && *x >= 0.0))
+        {
+            return Err(PolicyError::invalid(
+                format!("policy.success.tolerance[{i}]"),
+                "must be a finite non-negative number",
+            ));
+        }
+        // Rounded to the nanosecond, so that 19 · 0.02 reads 0.38.
+        let last = (last_time(problem) * 1e9).round() / 1e9;
+        if !(self.from.is_finite() && self.from >= 0.0) {
+            return Err(PolicyError::invalid(
+                "policy.success.from",
+                "must be a non-negative time in seconds",
+            ));
+        }
+        if self.from > last_time(problem) + WINDOW_SLACK {
+            return Err(PolicyError::invalid(
+                "policy.success.from",
+                format!(
+                    "{} s is after the last knot (knot T = {} is at (T − 1)·h = {last} s), so \
+                     the success window would be empty and every run a success; give at most \
+                     {last}",
+                    self.from, problem.horizon
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// Whether the trajectory q ((T+1) × nq, step h) meets the criterion.
     pub fn holds(&self, q: &[f64], h: f64) -> bool {
         let n = self.target.len();
         let t_max = q.len() / n - 1;
         (1..=t_max)
-            .filter(|&t| (t - 1) as f64 * h >= self.from - 1e-9)
+            .filter(|&t| (t - 1) as f64 * h >= self.from - WINDOW_SLACK)
             .all(|t| {
                 (0..n).all(|i| {
                     let mut e = q[t * n + i] - self.target[i];
@@ -89,15 +152,19 @@ pub fn rollout(
             ),
         ));
     }
-    if criterion.target.len() != n || criterion.tolerance.len() != n || criterion.wrap.len() != n {
-        return Err(PolicyError::invalid(
-            "success",
-            format!("target, tolerance and wrap need {n} values"),
-        ));
+    if let Some(id) = &policy.model {
+        let theirs = ModelIdentity::of(model);
+        if !id.matches(&theirs) {
+            return Err(PolicyError::invalid(
+                "policy",
+                format!("was trained on model {id}, the problem's model is {theirs}"),
+            ));
+        }
     }
     problem
         .validate()
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
+    criterion.validate(problem)?;
     let mut q = problem.initial_trajectory();
     let mut u = vec![0.0; (t_max - 1) * nu];
     let mut sim = Simulator::new(model);

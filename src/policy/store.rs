@@ -4,25 +4,53 @@
 //!
 //! Tensors (all F64): `layers.{l}.weight` (out × in), `layers.{l}.bias` (out), `input_mean`,
 //! `input_std` (2·nq), `output_mean`, `output_std` (nu). Metadata: `format = "dircol-policy"`,
-//! `version = "1"`, `activation = "tanh"`, `nq`, `nu`, `inputs = "q,v"`.
+//! `version = "2"`, `activation = "tanh"`, `nq`, `nu`, `inputs = "q,v"`, and the model the
+//! policy is for ([`super::ModelIdentity`]): `model` (its name) and `model_topology` (16 hex
+//! digits, a hash of the joints' kinds, axes and bodies, the body tree and the actuators).
+//!
+//! Version 1 files (before model identity) still read ([`load`], with `Policy::model` =
+//! `None`), but [`load_for`] refuses them: nothing in them says which model they drive, and
+//! an acrobot policy runs on a cart-pole (both nq = 2, nu = 1) without an error. Retraining is
+//! the only way to know; a warning would let exactly that mistake through.
 
 use super::mlp::Mlp;
-use super::{Policy, PolicyError};
+use super::{ModelIdentity, Policy, PolicyError};
+use crate::model::Model;
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
 use std::collections::HashMap;
-use std::path::Path;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 
 const FORMAT: &str = "dircol-policy";
-const VERSION: &str = "1";
+const VERSION: &str = "2";
+/// The version before model identity.
+const VERSION_WITHOUT_MODEL: &str = "1";
 
 fn bytes(values: &[f64]) -> Vec<u8> {
     values.iter().flat_map(|x| x.to_le_bytes()).collect()
 }
 
-/// The policy as safetensors bytes.
+/// The policy as safetensors bytes. Refuses a policy that records no model (its file could
+/// not be checked against a problem) and one with non-finite numbers.
 pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
     let net = &policy.net;
+    let Some(model) = &policy.model else {
+        return Err(PolicyError::invalid(
+            "model",
+            "the policy records no model; make it with Policy::for_model (or set Policy::model)",
+        ));
+    };
+    if model.nq != policy.nq || model.nu != policy.nu {
+        return Err(PolicyError::invalid(
+            "model",
+            format!(
+                "model {model} does not match the policy's nq = {}, nu = {}",
+                policy.nq, policy.nu
+            ),
+        ));
+    }
+    net.validate()?;
     let mut owned: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
     let mut at = 0;
     for (l, w) in net.sizes.windows(2).enumerate() {
@@ -62,6 +90,8 @@ pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
         ("inputs", "q,v".to_string()),
         ("nq", policy.nq.to_string()),
         ("nu", policy.nu.to_string()),
+        ("model", model.name.clone()),
+        ("model_topology", model.topology.clone()),
     ]
     .into_iter()
     .map(|(k, v)| (k.to_string(), v))
@@ -109,12 +139,13 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
             format!("is \"{}\", expected \"{FORMAT}\"", key("format")?),
         ));
     }
-    if key("version")? != VERSION {
+    let version = key("version")?;
+    if version != VERSION && version != VERSION_WITHOUT_MODEL {
         return Err(PolicyError::invalid(
             "metadata.version",
             format!(
-                "{} is not supported (this build reads {VERSION})",
-                key("version")?
+                "{version} is not supported (this build reads {VERSION_WITHOUT_MODEL} and \
+                 {VERSION})"
             ),
         ));
     }
@@ -132,6 +163,23 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
             .ok_or_else(|| PolicyError::invalid(format!("metadata.{k}"), "not a positive count"))
     };
     let (nq, nu) = (count("nq")?, count("nu")?);
+    let model = if version == VERSION {
+        let topology = key("model_topology")?;
+        if topology.len() != 16 || !topology.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err(PolicyError::invalid(
+                "metadata.model_topology",
+                format!("\"{topology}\" is not 16 hex digits"),
+            ));
+        }
+        Some(ModelIdentity {
+            name: key("model")?.clone(),
+            nq,
+            nu,
+            topology: topology.to_ascii_lowercase(),
+        })
+    } else {
+        None
+    };
     let layers = st
         .names()
         .iter()
@@ -174,19 +222,42 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
         params,
     };
     net.validate()?;
-    Ok(Policy { net, nq, nu })
+    Ok(Policy { net, nq, nu, model })
 }
 
-/// Writes the policy to `path`.
+/// A temporary path beside `target` (same folder, so the rename cannot cross file systems).
+fn temp_path(target: &Path) -> PathBuf {
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let mut name = std::ffi::OsString::from(".");
+    name.push(target.file_name().unwrap_or_default());
+    name.push(format!(".{}-{n}.tmp", std::process::id()));
+    target.with_file_name(name)
+}
+
+/// Writes the policy to `path` atomically: to a temporary file in the same folder, synced,
+/// then renamed over `path`, so a failure at any point leaves an old file at `path` whole.
 pub fn save(policy: &Policy, path: impl AsRef<Path>) -> Result<(), PolicyError> {
     let path = path.as_ref();
-    std::fs::write(path, to_bytes(policy)?).map_err(|e| PolicyError::Io {
+    let bytes = to_bytes(policy)?;
+    let io = |e: std::io::Error| PolicyError::Io {
         path: path.display().to_string(),
         message: e.to_string(),
-    })
+    };
+    let temp = temp_path(path);
+    let written = std::fs::File::create(&temp).and_then(|mut f| {
+        f.write_all(&bytes)?;
+        f.sync_all()
+    });
+    if let Err(e) = written.and_then(|()| std::fs::rename(&temp, path)) {
+        let _ = std::fs::remove_file(&temp);
+        return Err(io(e));
+    }
+    Ok(())
 }
 
-/// Reads a policy from `path`; errors name the file.
+/// Reads a policy from `path`; errors name the file. The policy may record no model (a
+/// version 1 file); [`load_for`] reads one for a given model.
 pub fn load(path: impl AsRef<Path>) -> Result<Policy, PolicyError> {
     let path = path.as_ref();
     let data = std::fs::read(path).map_err(|e| PolicyError::Io {
@@ -197,4 +268,16 @@ pub fn load(path: impl AsRef<Path>) -> Result<Policy, PolicyError> {
         path: path.display().to_string(),
         message: e.to_string(),
     })
+}
+
+/// Reads a policy from `path` to drive `model`: refuses a policy trained on another model
+/// (the message names both) and one that records no model.
+pub fn load_for(path: impl AsRef<Path>, model: &Model) -> Result<Policy, PolicyError> {
+    let path = path.as_ref();
+    let policy = load(path)?;
+    policy.check_model(model).map_err(|e| PolicyError::File {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    Ok(policy)
 }

@@ -16,7 +16,7 @@
 // Index loops over layer rows and sample coordinates read like the formulas.
 #![allow(clippy::needless_range_loop)]
 
-use super::file::{instance, PolicySpec, Stream};
+use super::file::{check_noise_copies, instance, PolicySpec, Stream};
 use super::gain::feedback_gains;
 use super::mlp::{Adam, Mlp};
 use super::rollout::{rollout, SuccessCriterion};
@@ -162,6 +162,41 @@ fn normalize(net: &mut Mlp, data: &Dataset) {
     }
 }
 
+/// The loss of predicting the mean control (y = 0, u = output_mean) on the clean data, in
+/// the same normalized units as the training loss: about nu right after [`normalize`].
+fn mean_prediction_loss(net: &Mlp, data: &Dataset) -> f64 {
+    let mut total = 0.0;
+    for s in 0..data.len() {
+        for k in 0..data.nu {
+            total += ((data.u[s * data.nu + k] - net.output_mean[k]) / net.output_std[k]).powi(2);
+        }
+    }
+    total / data.len().max(1) as f64
+}
+
+/// A training loss this many times that of predicting the mean control (and at least this
+/// many normalized units) means the regression diverged: a network that fits at all is far
+/// below the mean's loss, and one at 10⁴ times it has weights running away.
+const DIVERGED_LOSS_FACTOR: f64 = 1e4;
+
+/// Why the regression has diverged, if it has: a non-finite loss or weight, or a loss far
+/// above that of the mean prediction (`reference`).
+fn divergence(net: &Mlp, loss: f64, reference: f64) -> Option<String> {
+    if !loss.is_finite() {
+        return Some(format!("the training loss is {loss}"));
+    }
+    if let Some(i) = net.params.iter().position(|p| !p.is_finite()) {
+        return Some(format!("weight {i} is {}", net.params[i]));
+    }
+    let limit = DIVERGED_LOSS_FACTOR * reference.max(1.0);
+    (loss > limit).then(|| {
+        format!(
+            "the training loss {loss:.3e} is over {DIVERGED_LOSS_FACTOR:.0e} times the loss of \
+             predicting the mean control, {reference:.3e}"
+        )
+    })
+}
+
 /// A standard normal draw (Box-Muller).
 fn normal(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = 1.0 - rng.random::<f64>();
@@ -303,10 +338,12 @@ pub fn train(
 ) -> Result<TrainReport, PolicyError> {
     let start = Instant::now();
     let (n, nu, h) = (base.nq(), base.model.nu(), base.timestep);
-    spec.validate(n)?;
     base.validate()
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
-    let criterion: SuccessCriterion = spec.criterion(n)?;
+    spec.validate(base)?;
+    let criterion: SuccessCriterion = spec.criterion(base)?;
+    check_noise_copies(options.noise_copies)
+        .map_err(|m| PolicyError::invalid("noise_copies", m))?;
     let noisy = options.noise_copies > 0;
     if noisy && spec.noise.len() != 2 * n {
         return Err(PolicyError::invalid(
@@ -332,7 +369,7 @@ pub fn train(
         .map(|(q, v)| instance(base, q, v))
         .collect();
     let consistency = spec.consistency.map(|c| vec![c; nu]);
-    let mut policy = Policy::new(n, nu, &spec.hidden, spec.seed)?;
+    let mut policy = Policy::for_model(&base.model, &spec.hidden, spec.seed)?;
     let mut adam = Adam::new(policy.net.params.len(), spec.learning_rate);
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_add(0x5eed));
     let mut order = Vec::new();
@@ -411,6 +448,7 @@ pub fn train(
         } else {
             mismatch(&policy, &data)
         };
+        let reference = mean_prediction_loss(&policy.net, &data);
         let mut loss = f64::NAN;
         for e in 0..epochs {
             loss = epoch(
@@ -424,6 +462,24 @@ pub fn train(
                 &mut order,
             );
             epoch_losses.push(loss);
+            if let Some(why) = divergence(&policy.net, loss, reference) {
+                let culprit = if noisy {
+                    format!(
+                        "lower policy.learning_rate (now {:e}; 1e-3 is a safe start) or \
+                         policy.noise (the injected noise's standard deviations)",
+                        spec.learning_rate
+                    )
+                } else {
+                    format!(
+                        "policy.learning_rate = {:e} is too large for this problem (1e-3 is a \
+                         safe start)",
+                        spec.learning_rate
+                    )
+                };
+                return Err(PolicyError::Numerical(format!(
+                    "alternation {it}, epoch {e}: the regression diverged ({why}); {culprit}"
+                )));
+            }
             on_event(Event::Epoch {
                 iteration: it,
                 epoch: e,

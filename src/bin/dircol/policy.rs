@@ -108,32 +108,45 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
     ])?;
     let mut file = load(&args.problem)?;
     let spec = &mut file.policy;
-    if let Some(n) = args.trajectories {
-        spec.trajectories = n;
-    }
-    if let Some(n) = args.iterations {
-        spec.iterations = n;
-    }
-    if let Some(n) = args.epochs {
-        spec.epochs = n;
+    for (option, value, max, slot) in [
+        (
+            "--trajectories",
+            args.trajectories,
+            file::MAX_TRAJECTORIES,
+            &mut spec.trajectories,
+        ),
+        (
+            "--iterations",
+            args.iterations,
+            file::MAX_ITERATIONS,
+            &mut spec.iterations,
+        ),
+        ("--epochs", args.epochs, file::MAX_EPOCHS, &mut spec.epochs),
+    ] {
+        if let Some(n) = value {
+            file::check_count(n, max).map_err(|e| CliError(format!("{option}: {e}")))?;
+            *slot = n;
+        }
     }
     if let Some(k) = args.seed {
         spec.seed = k;
     }
     let base = file.problem.problems[0].clone();
-    spec.validate(base.nq())
-        .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
     let method = match args.method {
         MethodArg::Joint => Method::Joint,
         MethodArg::Plain => Method::Plain,
     };
+    if let Some(n) = args.noise_copies {
+        file::check_noise_copies(n).map_err(|e| CliError(format!("--noise-copies: {e}")))?;
+    }
     let noise_copies = args.noise_copies.unwrap_or(match method {
         Method::Joint => spec.noise_copies,
         Method::Plain => 0,
     });
     if noise_copies > 0 && spec.noise.len() != 2 * base.nq() {
         return Err(CliError(format!(
-            "{}: policy.noise: noise injection needs {} standard deviations",
+            "--noise-copies: noise injection needs policy.noise in {} ({} standard deviations \
+             of (q, v))",
             args.problem.display(),
             2 * base.nq()
         )));
@@ -217,26 +230,22 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
         &CpuEvaluator,
         &on_event,
     )
-    .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
+    .map_err(|e| {
+        bar.finish_and_clear();
+        CliError(format!(
+            "{}: {e} (nothing was written)",
+            args.problem.display()
+        ))
+    })?;
     bar.finish_and_clear();
-    store::save(&report.policy, &args.out).map_err(|e| CliError(e.to_string()))?;
-    say!(
-        "trained in {:.1} s ({} alternations, final validation success {:.0}%), wrote {}",
-        report.seconds,
-        report.iterations.len(),
-        100.0
-            * report
-                .iterations
-                .last()
-                .map_or(0.0, |r| r.validation_success),
-        args.out.display()
-    );
-    if noise_copies > 0 {
-        say!(
-            "feedback gains: multiplier-fit stationarity residual ≤ {:.1e} (relative)",
-            report.gain_stationarity
-        );
-    }
+    // Files first (each through a temporary file renamed over the target), the summary after.
+    let bytes = store::to_bytes(&report.policy).map_err(|e| {
+        CliError(format!(
+            "{}: the trained policy cannot be written: {e}",
+            args.problem.display()
+        ))
+    })?;
+    crate::output::write_atomic(&args.out, &bytes)?;
     if let Some(path) = &args.curve {
         let value = json!({
             "method": format!("{method:?}").to_lowercase(),
@@ -259,6 +268,26 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
     }
     if let Some(path) = &args.plot {
         draw_curve(path, &report.epoch_losses, &report.iterations, epochs)?;
+    }
+    say!(
+        "trained in {:.1} s ({} alternations, final validation success {:.0}%), wrote {}",
+        report.seconds,
+        report.iterations.len(),
+        100.0
+            * report
+                .iterations
+                .last()
+                .map_or(0.0, |r| r.validation_success),
+        args.out.display()
+    );
+    if noise_copies > 0 {
+        say!(
+            "feedback gains: multiplier-fit stationarity residual ≤ {:.1e} (relative)",
+            report.gain_stationarity
+        );
+    }
+    for path in [&args.curve, &args.plot].into_iter().flatten() {
+        say!("  wrote {}", path.display());
     }
     Ok(())
 }
@@ -369,19 +398,17 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
         ("--plot", args.plot.as_deref()),
     ])?;
     let file = load(&args.problem)?;
-    let policy = store::load(&args.policy).map_err(|e| CliError(e.to_string()))?;
     let spec = &file.policy;
     let base = file.base();
-    let count = args.initial_states.unwrap_or(spec.eval_states);
-    if !(1..=file::MAX_COUNT).contains(&count) {
-        return Err(CliError(format!(
-            "--initial-states: must be between 1 and {}, got {count}",
-            file::MAX_COUNT
-        )));
+    if let Some(n) = args.initial_states {
+        file::check_count(n, file::MAX_STATES)
+            .map_err(|e| CliError(format!("--initial-states: {e}")))?;
     }
+    let count = args.initial_states.unwrap_or(spec.eval_states);
+    let policy = store::load_for(&args.policy, &base.model).map_err(|e| CliError(e.to_string()))?;
     let seed = args.seed.unwrap_or(spec.seed.wrapping_add(1));
     let criterion = spec
-        .criterion(base.nq())
+        .criterion(base)
         .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
     let problems: Vec<_> = spec
         .initial_states(count, seed, Stream::Evaluation)
@@ -404,17 +431,6 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     } else {
         costs[costs.len() / 2]
     };
-    say!(
-        "{}: {} of {count} initial states succeed ({:.1}%), cost median {:.3} (min {:.3}, max {:.3}), {} diverged, {:.2} s",
-        file.problem.name,
-        successes.iter().filter(|&&s| s).count(),
-        100.0 * rate,
-        median,
-        costs.first().copied().unwrap_or(f64::NAN),
-        costs.last().copied().unwrap_or(f64::NAN),
-        runs.iter().filter(|r| r.cost.is_none()).count(),
-        wall
-    );
     if let Some(path) = &args.out {
         let value = json!({
             "success_rate": rate,
@@ -453,6 +469,20 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
             100.0 * rate
         );
         plot::draw(path, &title, &problems[..shown], &solutions)?;
+    }
+    say!(
+        "{}: {} of {count} initial states succeed ({:.1}%), cost median {:.3} (min {:.3}, max {:.3}), {} diverged, {:.2} s",
+        file.problem.name,
+        successes.iter().filter(|&&s| s).count(),
+        100.0 * rate,
+        median,
+        costs.first().copied().unwrap_or(f64::NAN),
+        costs.last().copied().unwrap_or(f64::NAN),
+        runs.iter().filter(|r| r.cost.is_none()).count(),
+        wall
+    );
+    for path in [&args.out, &args.plot].into_iter().flatten() {
+        say!("  wrote {}", path.display());
     }
     Ok(())
 }
