@@ -74,14 +74,7 @@ pub const MAX_HIDDEN_LAYERS: usize = 16;
 /// Most network parameters (Adam keeps three copies, and every gradient slice one more).
 pub const MAX_PARAMETERS: usize = 1 << 22;
 
-/// `value` as a count in `1..=max`; the message says the limit.
-pub fn check_count(value: usize, max: usize) -> Result<(), String> {
-    if (1..=max).contains(&value) {
-        Ok(())
-    } else {
-        Err(format!("must be between 1 and {max}, got {value}"))
-    }
-}
+pub use crate::ensemble::file::check_count;
 
 /// `value` as a noise-copy count, at most [`MAX_NOISE_COPIES`].
 pub fn check_noise_copies(value: usize) -> Result<(), String> {
