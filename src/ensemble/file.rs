@@ -27,10 +27,10 @@
 //! every refusal reads `file:line:column: field: message`.
 
 use super::experiment::ErrorMeasure;
-use super::locate::Source;
 use super::sampling::Perturbation;
 use super::solve::Method;
 use super::{EnsembleError, RobustProblem};
+use crate::problem::file::Spans;
 use crate::problem::file::{self, FileError, Location, ProblemFile};
 use crate::problem::Problem;
 use crate::solver::Settings;
@@ -384,7 +384,7 @@ pub fn parse(
     struct Outer {
         robust: Option<RobustSpec>,
     }
-    let source = Source::new(text);
+    let source = Spans::new(text);
     if !source.is_toml() {
         // The problem reader words the syntax error.
         if let Err(e) = file::parse(text, base_dir.as_ref()) {

@@ -46,7 +46,6 @@ pub mod coupled;
 pub mod elimination;
 pub mod experiment;
 pub mod file;
-pub(crate) mod locate;
 pub mod sampling;
 pub mod solve;
 mod state;

@@ -36,7 +36,7 @@
 use super::mlp::param_count;
 use super::rollout::SuccessCriterion;
 use super::PolicyError;
-use crate::ensemble::locate::Source;
+use crate::problem::file::Spans;
 use crate::problem::file::{self, ProblemFile};
 use crate::problem::{Pin, Problem};
 use rand::{RngExt, SeedableRng};
@@ -370,7 +370,7 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
         policy: Option<PolicySpec>,
     }
     let problem_error = |e: file::FileError| PolicyError::Problem(e.to_string());
-    let source = Source::new(text);
+    let source = Spans::new(text);
     if !source.is_toml() {
         // The problem reader words the syntax error.
         return Err(file::parse_as(text, path).map_or_else(problem_error, |_| {

@@ -98,17 +98,17 @@
 //! ```
 
 mod batch;
+mod spans;
 mod spec;
 
 use crate::model::ModelError;
 use crate::problem::{Problem, ProblemError};
 use crate::solver::Settings;
-use batch::{FieldPath, Segment};
+use batch::FieldPath;
+pub use spans::Spans;
 use spec::{BuildError, Models, Spec};
 use std::fmt;
 use std::path::{Path, PathBuf};
-use toml::de::{DeTable, DeValue};
-use toml::Spanned;
 
 /// A problem file read: its name, the instances, and the solver settings for all of them.
 #[derive(Clone, Debug)]
@@ -227,9 +227,8 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<ProblemFile, FileE
 
 /// The parsed document with its spans, for turning field paths into lines and columns.
 struct Document<'a> {
-    text: &'a str,
     file: &'a str,
-    root: Spanned<DeTable<'a>>,
+    spans: Spans<'a>,
 }
 
 /// The text with every line of the table `[name]` (and its sub-tables `[name.…]`) blanked, so
@@ -272,39 +271,6 @@ pub fn line_column(text: &str, offset: usize) -> Location {
     }
 }
 
-/// The path of the innermost key or value whose span contains `offset`.
-fn path_at(table: &DeTable<'_>, offset: usize) -> FieldPath {
-    fn visit_table(table: &DeTable<'_>, offset: usize, path: &mut FieldPath) -> bool {
-        for (k, v) in table.iter() {
-            path.0.push(Segment::Key(k.get_ref().to_string()));
-            if visit(v, offset, path) || k.span().contains(&offset) {
-                return true;
-            }
-            path.0.pop();
-        }
-        false
-    }
-    fn visit(value: &Spanned<DeValue<'_>>, offset: usize, path: &mut FieldPath) -> bool {
-        match value.get_ref() {
-            DeValue::Table(t) if visit_table(t, offset, path) => return true,
-            DeValue::Array(a) => {
-                for (i, v) in a.iter().enumerate() {
-                    path.0.push(Segment::Index(i));
-                    if visit(v, offset, path) {
-                        return true;
-                    }
-                    path.0.pop();
-                }
-            }
-            _ => {}
-        }
-        value.span().contains(&offset)
-    }
-    let mut path = FieldPath::default();
-    visit_table(table, offset, &mut path);
-    path
-}
-
 /// The key of serde's "missing field `key`" message.
 pub fn missing_key(message: &str) -> Option<&str> {
     message
@@ -313,71 +279,18 @@ pub fn missing_key(message: &str) -> Option<&str> {
         .map(|(key, _)| key)
 }
 
-/// The path of the deepest table under `root` whose span is `span`.
-fn table_with_span(root: &DeTable<'_>, span: &std::ops::Range<usize>) -> Option<FieldPath> {
-    fn visit(
-        table: &DeTable<'_>,
-        span: &std::ops::Range<usize>,
-        path: &mut FieldPath,
-    ) -> Option<FieldPath> {
-        for (k, v) in table.iter() {
-            path.0.push(Segment::Key(k.get_ref().to_string()));
-            let found = match v.get_ref() {
-                DeValue::Table(t) => {
-                    visit(t, span, path).or_else(|| (v.span() == *span).then(|| path.clone()))
-                }
-                DeValue::Array(a) => a.iter().enumerate().find_map(|(i, item)| {
-                    let DeValue::Table(t) = item.get_ref() else {
-                        return None;
-                    };
-                    path.0.push(Segment::Index(i));
-                    let found = visit(t, span, path)
-                        .or_else(|| (item.span() == *span).then(|| path.clone()));
-                    path.0.pop();
-                    found
-                }),
-                _ => None,
-            };
-            path.0.pop();
-            if found.is_some() {
-                return found;
-            }
-        }
-        None
-    }
-    visit(root, span, &mut FieldPath::default())
-}
-
 impl<'a> Document<'a> {
     fn new(text: &'a str, file: &'a str) -> Result<Self, FileError> {
-        let root = DeTable::parse(text).map_err(|e| FileError::Syntax {
+        let spans = Spans::parse(text).map_err(|e| FileError::Syntax {
             file: file.to_string(),
             location: line_column(text, e.span().map_or(0, |s| s.start)),
             message: e.message().to_string(),
         })?;
-        Ok(Document { text, file, root })
+        Ok(Document { file, spans })
     }
 
-    /// Where `path`, or its longest prefix present in the file, is written; and whether that is
-    /// the whole path.
     fn locate(&self, path: &FieldPath) -> Option<(Location, bool)> {
-        let mut found = None;
-        let mut table = Some(self.root.get_ref());
-        let mut array: Option<&toml::de::DeArray<'_>> = None;
-        for (depth, segment) in path.0.iter().enumerate() {
-            let value = match (segment, table, array) {
-                (Segment::Key(k), Some(t), _) => {
-                    t.iter().find(|(x, _)| x.get_ref() == k).map(|(_, v)| v)
-                }
-                (Segment::Index(i), _, Some(a)) => a.get(*i),
-                _ => None,
-            };
-            let Some(value) = value else { break };
-            found = Some((value.span().start, depth + 1 == path.0.len()));
-            table = value.get_ref().as_table();
-            array = value.get_ref().as_array();
-        }
-        found.map(|(offset, whole)| (line_column(self.text, offset), whole))
+        self.spans.locate_path(path)
     }
 
     /// A field error located in the file; for `[[instances]]` entry `i`, inside the entry when
@@ -452,23 +365,18 @@ impl<'a> Document<'a> {
         let offset = e.span().map_or(0, |s| s.start);
         let (field, message) = match missing_key(e.message()) {
             Some(key) => {
-                let table = match e.span() {
-                    Some(span) if span == self.root.span() => Some(FieldPath::default()),
-                    Some(span) => table_with_span(self.root.get_ref(), &span),
-                    None => None,
-                }
-                .unwrap_or_else(|| path_at(self.root.get_ref(), offset));
+                let table = e
+                    .span()
+                    .and_then(|span| self.spans.table_with_span(&span))
+                    .unwrap_or_else(|| self.spans.path_at(offset));
                 (table.key(key), "is required but missing".to_string())
             }
-            None => (
-                path_at(self.root.get_ref(), offset),
-                e.message().to_string(),
-            ),
+            None => (self.spans.path_at(offset), e.message().to_string()),
         };
         FileError::Invalid {
             file: self.file.to_string(),
             field: field.to_string(),
-            location: e.span().map(|_| line_column(self.text, offset)),
+            location: e.span().map(|_| self.spans.at(offset)),
             instance: None,
             message,
         }
@@ -485,7 +393,7 @@ impl<'a> Document<'a> {
     ) -> FileError {
         let field = toml::to_string(table).ok().and_then(|text| {
             let span = toml::from_str::<Spec>(&text).err()?.span()?;
-            Some(path_at(DeTable::parse(&text).ok()?.get_ref(), span.start))
+            Some(Spans::parse(&text).ok()?.path_at(span.start))
         });
         self.invalid(
             field.unwrap_or_default(),
