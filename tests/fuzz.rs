@@ -216,7 +216,7 @@ fn exercise(model: dircol::model::Model) {
     inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
     let mut jac = vec![0.0; 3 * nv];
     for s in 0..model.sites.len() {
-        site_jacobian(&model, &mut ws, s, &mut jac);
+        site_jacobian(&model, &ws, s, &mut jac);
     }
     let model = std::sync::Arc::new(model);
     let problem = dircol::problem::Problem::new(model, 4);
