@@ -633,7 +633,7 @@ fn bad_numbers_are_invalid_and_named() {
     for (extra, parts) in cases {
         let e = assert_error(&two(extra), parts);
         assert!(
-            matches!(e, ModelError::Invalid { line: 4, .. }),
+            matches!(e, ModelError::Invalid { line, .. } if line.line == 4 && line.column > 1),
             "{extra}: {e:?}"
         );
     }

@@ -7,7 +7,7 @@ use glam::{DQuat, DVec3};
 use roxmltree::Node;
 
 use super::orientation::{self, AngleConvention, Orientation};
-use super::ModelError;
+use super::{ModelError, Pos};
 
 pub(super) type Result<T> = std::result::Result<T, ModelError>;
 
@@ -15,7 +15,7 @@ pub(super) type Result<T> = std::result::Result<T, ModelError>;
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct AttrValue {
     pub value: String,
-    pub line: u32,
+    pub line: Pos,
 }
 
 /// Attributes by name.
@@ -24,15 +24,15 @@ pub(super) type AttrMap = BTreeMap<String, AttrValue>;
 /// The attributes that give a frame's orientation; an element may use at most one.
 pub(super) const ORIENTATION: [&str; 5] = ["quat", "axisangle", "xyaxes", "zaxis", "euler"];
 
-/// The line (1-based) at which `node` starts.
-pub(super) fn line_of(node: Node) -> u32 {
-    node.document().text_pos_at(node.range().start).row
+/// Where `node` starts.
+pub(super) fn line_of(node: Node) -> Pos {
+    Pos::of(node)
 }
 
 pub(super) fn invalid(
     element: &str,
     attribute: Option<&str>,
-    line: u32,
+    line: Pos,
     message: impl Into<String>,
 ) -> ModelError {
     ModelError::Invalid {
@@ -46,7 +46,7 @@ pub(super) fn invalid(
 pub(super) fn unsupported(
     element: &str,
     attribute: Option<&str>,
-    line: u32,
+    line: Pos,
     reason: impl Into<String>,
 ) -> ModelError {
     ModelError::Unsupported {
@@ -83,7 +83,7 @@ pub(super) enum Count {
 #[derive(Clone, Debug)]
 pub(super) struct Attrs {
     pub element: String,
-    pub line: u32,
+    pub line: Pos,
     pub map: AttrMap,
 }
 
@@ -93,7 +93,7 @@ impl Attrs {
         let element = tag(node)?.to_string();
         let mut map = AttrMap::new();
         for attr in node.attributes() {
-            let line = node.document().text_pos_at(attr.range().start).row;
+            let line = Pos::in_document(node.document(), attr.range().start);
             if attr.namespace().is_some() || !known.contains(&attr.name()) {
                 return Err(invalid(
                     &element,
@@ -138,7 +138,7 @@ impl Attrs {
         self.map.get(name).map(|v| v.value.as_str())
     }
 
-    fn line_for(&self, name: &str) -> u32 {
+    fn line_for(&self, name: &str) -> Pos {
         self.map.get(name).map_or(self.line, |v| v.line)
     }
 

@@ -36,7 +36,7 @@ pub(super) struct Tree<'a> {
     pub joints: Vec<Joint>,
     pub sites: Vec<Site>,
     /// Per body: its line and principal moments, for [`Tree::check_moving_bodies`].
-    body_lines: Vec<u32>,
+    body_lines: Vec<super::Pos>,
     principal: Vec<[f64; 3]>,
     /// Names given so far, per kind: bodies, joints, sites.
     names: [HashSet<String>; 3],
@@ -76,7 +76,7 @@ impl<'a> Tree<'a> {
         };
         for section in sections {
             if let Some(attr) = section.attributes().next() {
-                let line = section.document().text_pos_at(attr.range().start).row;
+                let line = super::Pos::in_document(section.document(), attr.range().start);
                 let message = "the world body cannot have attributes";
                 return Err(invalid("worldbody", Some(attr.name()), line, message));
             }

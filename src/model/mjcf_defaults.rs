@@ -44,7 +44,13 @@ impl Default for Defaults {
 
 impl Defaults {
     /// The class called `name`, or an error naming it (for the element at `line`).
-    pub fn class(&self, name: &str, element: &str, attribute: &str, line: u32) -> Result<&Class> {
+    pub fn class(
+        &self,
+        name: &str,
+        element: &str,
+        attribute: &str,
+        line: super::Pos,
+    ) -> Result<&Class> {
         self.classes.get(name).ok_or_else(|| {
             invalid(
                 element,

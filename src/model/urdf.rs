@@ -364,7 +364,7 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
                 source.find(false, i, &link.name),
                 Some("name"),
                 format!(
-                    "link '{}' is defined twice (first at line {})",
+                    "link '{}' is defined twice (first at {})",
                     link.name,
                     link_line(first)
                 ),
@@ -378,7 +378,7 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
                 joint_node(j),
                 Some("name"),
                 format!(
-                    "joint '{}' is defined twice (first at line {})",
+                    "joint '{}' is defined twice (first at {})",
                     joint.name,
                     line(joint_node(first))
                 ),
@@ -617,8 +617,8 @@ fn unit<const N: usize>(v: [f64; N]) -> [f64; N] {
     scaled.map(|c| c / norm)
 }
 
-fn line(node: Node) -> u32 {
-    node.document().text_pos_at(node.range().start).row
+fn line(node: Node) -> super::Pos {
+    super::Pos::of(node)
 }
 
 fn unsupported(node: Node, attribute: Option<&str>, reason: impl Into<String>) -> ModelError {

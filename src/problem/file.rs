@@ -194,7 +194,7 @@ fn model_message(path: &Path, error: &ModelError) -> String {
         ModelError::Io { source: e, .. } => {
             format!("model: cannot read model file {}: {e}", path.display())
         }
-        e => format!("model {}: {e}", path.display()),
+        e => format!("model: {}", e.in_file(path)),
     }
 }
 

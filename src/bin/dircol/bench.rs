@@ -95,8 +95,8 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
     let mut models = Vec::with_capacity(args.models.len());
     for name in &args.models {
         let path = model_path(name);
-        let model =
-            dircol::model::load(&path).map_err(|e| CliError(format!("--models {name}: {e}")))?;
+        let model = dircol::model::load(&path)
+            .map_err(|e| CliError(format!("--models {name}: {}", e.in_file(&path))))?;
         models.push(Arc::new(model));
     }
     let options = GpuOptions {

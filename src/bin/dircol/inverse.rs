@@ -367,8 +367,7 @@ fn indented(text: &str, indent: &str) -> String {
 
 pub fn run(model_path: &Path, input: &Path, out: Option<&PathBuf>) -> Result<(), CliError> {
     crate::output::preflight([("--out", out.map(PathBuf::as_path))])?;
-    let model =
-        model::load(model_path).map_err(|e| CliError(format!("{}: {e}", model_path.display())))?;
+    let model = model::load(model_path).map_err(|e| CliError(e.in_file(model_path)))?;
     let checked = read_samples(
         input,
         &model,
