@@ -510,3 +510,26 @@ fn inverse_errors_have_lines_and_columns() {
     ]);
     fails_with(&run, &["b.json:2:", "not valid JSON"]);
 }
+
+#[test]
+fn a_missing_key_of_a_command_table_is_named_at_its_table() {
+    let dir = scratch("missing_policy_key");
+    let example = std::fs::read_to_string(root().join("examples/cartpole_policy.toml")).unwrap();
+    let text: String = example
+        .replace("\"../models/cartpole.xml\"", &format!("'{}'", cartpole()))
+        .lines()
+        .filter(|l| !l.starts_with("from ="))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let problem = write(&dir, "p.toml", &text);
+    let run = dircol(&[
+        "policy",
+        "eval",
+        "nothing.safetensors",
+        problem.to_str().unwrap(),
+    ]);
+    fails_with(
+        &run,
+        &["p.toml:53:", "policy.success.from: is required but missing"],
+    );
+}

@@ -398,12 +398,12 @@ pub fn parse(
         message,
     };
     let outer: Outer = toml::from_str(text).map_err(|e| {
-        let offset = e.span().map(|s| s.start);
+        let (location, field, message) = source.locate_error(&e);
         RobustFileError::Robust {
             file: name.to_string(),
-            location: offset.map(|o| source.at(o)),
-            field: offset.map(|o| source.field_at(o)).unwrap_or_default(),
-            message: e.message().to_string(),
+            location,
+            field,
+            message,
         }
     })?;
     let robust = outer.robust.ok_or_else(|| {

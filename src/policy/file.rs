@@ -384,12 +384,12 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
         message,
     };
     let outer: Outer = toml::from_str(text).map_err(|e| {
-        let offset = e.span().map(|s| s.start);
+        let (location, field, message) = source.locate_error(&e);
         PolicyError::Located {
             file: name.clone(),
-            location: offset.map(|o| source.at(o)),
-            field: offset.map(|o| source.field_at(o)).unwrap_or_default(),
-            message: e.message().to_string(),
+            location,
+            field,
+            message,
         }
     })?;
     let policy = outer.policy.ok_or_else(|| {

@@ -272,7 +272,7 @@ pub fn line_column(text: &str, offset: usize) -> Location {
 }
 
 /// The key of serde's "missing field `key`" message.
-pub fn missing_key(message: &str) -> Option<&str> {
+fn missing_key(message: &str) -> Option<&str> {
     message
         .strip_prefix("missing field `")?
         .split_once('`')
@@ -362,21 +362,11 @@ impl<'a> Document<'a> {
     /// named with the path of its table (`pins.start.q`, or `horizon` at the top level) and
     /// located at that table, since serde's span for it is the whole table.
     fn serde_error(&self, e: &toml::de::Error) -> FileError {
-        let offset = e.span().map_or(0, |s| s.start);
-        let (field, message) = match missing_key(e.message()) {
-            Some(key) => {
-                let table = e
-                    .span()
-                    .and_then(|span| self.spans.table_with_span(&span))
-                    .unwrap_or_else(|| self.spans.path_at(offset));
-                (table.key(key), "is required but missing".to_string())
-            }
-            None => (self.spans.path_at(offset), e.message().to_string()),
-        };
+        let (location, field, message) = self.spans.locate_error(e);
         FileError::Invalid {
             file: self.file.to_string(),
-            field: field.to_string(),
-            location: e.span().map(|_| self.spans.at(offset)),
+            field,
+            location,
             instance: None,
             message,
         }

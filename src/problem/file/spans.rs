@@ -72,6 +72,28 @@ impl<'a> Spans<'a> {
         found.map(|(offset, whole)| (line_column(self.text, offset), whole))
     }
 
+    /// A deserialization error of this text: where it is, the field it is about and its
+    /// message. A missing key is named with its table's path (`pins.start.q`, or `horizon` at
+    /// the top level) and located at that table, since serde's span for it is the whole table.
+    pub fn locate_error(&self, e: &toml::de::Error) -> (Option<Location>, String, String) {
+        let offset = e.span().map_or(0, |s| s.start);
+        let (field, message) = match super::missing_key(e.message()) {
+            Some(key) => {
+                let table = e
+                    .span()
+                    .and_then(|span| self.table_with_span(&span))
+                    .unwrap_or_else(|| self.path_at(offset));
+                (table.key(key), "is required but missing".to_string())
+            }
+            None => (self.path_at(offset), e.message().to_string()),
+        };
+        (
+            e.span().map(|_| self.at(offset)),
+            field.to_string(),
+            message,
+        )
+    }
+
     /// The path (`policy.success.from`) of the innermost key or value whose span contains
     /// `offset` (empty when none does).
     pub fn field_at(&self, offset: usize) -> String {
