@@ -234,7 +234,7 @@ fn a_killed_run_leaves_the_old_result_whole() {
     let problem = write(
         &dir,
         "p.toml",
-        &swingup("[batch]\ncount = 20000\n[batch.uniform]\n\"pins.goal.q[0]\" = [-1.0, 1.0]\n"),
+        &swingup("[batch]\ncount = 100000\n[batch.uniform]\n\"pins.goal.q[0]\" = [-1.0, 1.0]\n"),
     );
     let out = write(&dir, "r.json", "{\"old\": true}");
     let mut child = Command::new(DIRCOL)
