@@ -533,3 +533,35 @@ fn a_missing_key_of_a_command_table_is_named_at_its_table() {
         &["p.toml:53:", "policy.success.from: is required but missing"],
     );
 }
+
+#[test]
+fn a_figure_that_cannot_be_drawn_keeps_the_result_and_the_summary() {
+    let dir = scratch("no_figure");
+    // Every draw is a negative mass: nothing to draw, but RESULT.json and the summary stay.
+    let problem = write(
+        &dir,
+        "p.toml",
+        &swingup(
+            "[bodies.pole]\nmass = 0.3\n[batch]\ncount = 3\n\
+             [batch.normal]\n\"bodies.pole.mass\" = [-5.0, 0.01]\n",
+        ),
+    );
+    let out = dir.join("r.json");
+    let fig = dir.join("f.svg");
+    let run = dircol(&[
+        "solve",
+        problem.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--plot",
+        fig.to_str().unwrap(),
+    ]);
+    fails_with(&run, &["cannot draw", "no instance has a trajectory"]);
+    assert!(
+        text(&run.stdout).contains("converged    0 of 3"),
+        "{}",
+        text(&run.stdout)
+    );
+    assert_eq!(json(&out)["instances"].as_array().unwrap().len(), 3);
+    assert!(!fig.exists());
+}

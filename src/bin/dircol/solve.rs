@@ -235,15 +235,24 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
     if let Some(w) = result {
         w.finish(wall)?;
     }
-    if let Some(fig) = &args.plot {
+    // A figure that cannot be drawn (no instance has a trajectory) still leaves RESULT.json
+    // and the summary; its error is the exit status.
+    let drawing = args.plot.as_ref().map(|fig| {
         let (problems, solutions): (Vec<Problem>, Vec<Solution>) = drawn.into_iter().unzip();
-        plot::draw(fig, &source.name, &problems, &solutions, total)?;
-    }
+        plot::draw(fig, &source.name, &problems, &solutions, total)
+    });
     crate::output::print_stdout(&summary(&source.name, &backend, &records, wall));
-    for path in [&args.out, &args.plot].into_iter().flatten() {
-        say!("  wrote {}", path.display());
+    if let Some(out) = &args.out {
+        say!("  wrote {}", out.display());
     }
-    Ok(())
+    match (drawing, &args.plot) {
+        (Some(Err(e)), _) => Err(e),
+        (_, Some(fig)) => {
+            say!("  wrote {}", fig.display());
+            Ok(())
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The value at quantile `p` (nearest rank) of the finite values, or NaN when there are none.
