@@ -59,6 +59,18 @@ fn fails_with(run: &Output, parts: &[&str]) {
     }
 }
 
+/// `dircol solve PROBLEM --out OUT`, which must succeed.
+fn solve_ok(problem: &Path, out: &Path) -> Output {
+    let run = dircol(&[
+        "solve",
+        problem.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    run
+}
+
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
@@ -281,13 +293,7 @@ fn invalid_draws_belong_to_their_instance() {
         ),
     );
     let out = dir.join("r.json");
-    let run = dircol(&[
-        "solve",
-        problem.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    let run = solve_ok(&problem, &out);
     let result = json(&out);
     let instances = result["instances"].as_array().unwrap();
     assert_eq!(instances.len(), 24);
@@ -356,13 +362,7 @@ fn a_non_finite_instance_reports_no_violation_of_zero() {
     let dir = scratch("non_finite");
     let problem = write(&dir, "p.toml", &swingup("").replace("0.05", "1e-300"));
     let out = dir.join("r.json");
-    let run = dircol(&[
-        "solve",
-        problem.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    solve_ok(&problem, &out);
     let instance = &json(&out)["instances"][0];
     assert_eq!(instance["status"], "non_finite");
     assert!(
@@ -433,13 +433,7 @@ fn a_batch_streams_in_chunks_with_every_instance_in_order() {
             .replace("timestep = 0.05", "timestep = 0.1");
     let problem = write(&dir, "p.toml", &short);
     let out = dir.join("r.json");
-    let run = dircol(&[
-        "solve",
-        problem.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(run.status.success(), "{}", text(&run.stderr));
+    solve_ok(&problem, &out);
     let result = json(&out);
     let instances = result["instances"].as_array().unwrap();
     assert_eq!(instances.len(), 4100);
