@@ -484,3 +484,64 @@ fn cartpole_1024_batch_timing() {
     );
     assert!(worst < 1e-6 && violation <= 1e-6 && converged == 1024);
 }
+
+/// A cost residual from outside the crate: the GPU host sums it as the CPU does.
+#[derive(Debug)]
+struct Pull {
+    knot: usize,
+}
+
+impl dircol::residual::Residual for Pull {
+    fn name(&self) -> &str {
+        "pull"
+    }
+    fn window(&self) -> dircol::residual::Window {
+        dircol::residual::Window::velocity(self.knot)
+    }
+    fn rows(&self) -> usize {
+        1
+    }
+    fn evaluate(
+        &self,
+        at: &mut dircol::residual::Knots<'_>,
+        value: &mut [f64],
+        jacobian: Option<&mut [f64]>,
+    ) {
+        let (a, b) = (at.q(0)[0], at.q(1)[0]);
+        value[0] = 2.0 * (a * b - 0.3);
+        if let Some(j) = jacobian {
+            j.fill(0.0);
+            j[0] = 2.0 * b;
+            j[at.model().nq()] = 2.0 * a;
+        }
+    }
+}
+
+#[test]
+fn outside_residual_bands_match_cpu() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let cases: Vec<Case> = ["cartpole", "arm7"]
+        .iter()
+        .enumerate()
+        .map(|(i, name)| {
+            let (p, q, m) = rich_problem(load(name), 12, 40 + i as u64);
+            Case::new(p.with_residual(Pull { knot: 5 }), q, m)
+        })
+        .collect();
+    let got = evaluate_all(gpu, &cases);
+    let want = evaluate_all(&CpuEvaluator, &cases);
+    for i in 0..cases.len() {
+        compare_bands(&format!("case {i}"), &cases[i], &got[i], &want[i]);
+    }
+    // The residual is in both: without it the CPU's gradient differs at its knots.
+    let plain: Vec<Case> = cases
+        .iter()
+        .map(|c| {
+            let mut p = c.problem.clone();
+            p.residuals.clear();
+            Case::new(p, c.q.clone(), c.mult.clone())
+        })
+        .collect();
+    let without = evaluate_all(&CpuEvaluator, &plain);
+    assert_ne!(without[0].0.gradient, want[0].0.gradient);
+}

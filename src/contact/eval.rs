@@ -29,6 +29,8 @@ use crate::dynamics::derivatives::{inverse_dynamics_derivatives, Derivatives};
 use crate::dynamics::kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
 use crate::dynamics::rnea::inverse_dynamics;
 use crate::eval::cpu::collocation_jacobian;
+use crate::eval::terms::{self, TermScratch};
+use crate::residual::Knots;
 
 /// Where each variable lives in x (and in the block-tridiagonal matrix).
 #[derive(Clone, Copy, Debug)]
@@ -204,6 +206,10 @@ pub struct Scratch {
     site_jac: Vec<f64>,
     jac_buf: Vec<f64>,
     hess: Vec<f64>,
+    /// One residual's window: its configurations, their columns in x, and the term buffers.
+    window_q: Vec<f64>,
+    window_cols: Vec<usize>,
+    terms: TermScratch,
 }
 
 impl Scratch {
@@ -217,6 +223,9 @@ impl Scratch {
             site_jac: vec![0.0; (t + 1) * k * 3 * nv],
             jac_buf: vec![0.0; 3 * nv],
             hess: vec![0.0; k * 3 * nv * nv],
+            window_q: Vec::new(),
+            window_cols: Vec::new(),
+            terms: TermScratch::default(),
         }
     }
 }
@@ -525,55 +534,32 @@ pub fn evaluate(
             add(&mut normal, &[layout.q(t) + lim.joint], &[wl], &[r]);
         }
     }
-    // The plain problem's targets.
+    // The plain problem's targets and residuals, through the residual trait: each window's
+    // configurations gathered from x, its Jacobian columns mapped to x's.
     let p = &cp.problem;
-    for tg in &p.configuration_targets {
-        let q = layout.configuration(x, tg.knot);
-        for i in 0..nq {
-            if tg.weights[i] == 0.0 {
-                continue;
-            }
-            let w = tg.weights[i].sqrt();
-            let r = w * (q[i] - tg.target[i]);
-            cost += r * r;
-            add(&mut normal, &[layout.q(tg.knot) + i], &[w], &[r]);
+    let mut failed = false;
+    p.for_each_residual(|residual| {
+        let w = residual.window();
+        scratch.window_q.clear();
+        scratch.window_cols.clear();
+        for t in w.first..w.first + w.knots {
+            scratch
+                .window_q
+                .extend_from_slice(layout.configuration(x, t));
+            scratch.window_cols.extend(layout.q(t)..layout.q(t) + nq);
         }
-    }
-    for tg in &p.velocity_targets {
-        let (qa, qb) = (
-            layout.configuration(x, tg.knot - 1),
-            layout.configuration(x, tg.knot),
-        );
-        for i in 0..nq {
-            if tg.weights[i] == 0.0 {
-                continue;
-            }
-            let w = tg.weights[i].sqrt();
-            let r = w * ((qb[i] - qa[i]) / h - tg.target[i]);
-            cost += r * r;
-            add(
-                &mut normal,
-                &[layout.q(tg.knot - 1) + i, layout.q(tg.knot) + i],
-                &[-w / h, w / h],
-                &[r],
-            );
+        let mut at = Knots::unchecked(model, h, w.first, &scratch.window_q, &mut scratch.ws);
+        if want {
+            cost += terms::normal_equations(residual, &mut at, &mut scratch.terms, false);
+            let (r, jac) = terms::value_and_jacobian(&scratch.terms);
+            add(&mut normal, &scratch.window_cols, jac, r);
+        } else {
+            cost += terms::value(residual, &mut at, &mut scratch.terms);
         }
-    }
-    for tg in &p.site_targets {
-        forward_kinematics(model, &mut scratch.ws, layout.configuration(x, tg.knot));
-        let pos = site_position(model, &scratch.ws, tg.site);
-        site_jacobian(model, &scratch.ws, tg.site, &mut scratch.jac_buf);
-        let w = tg.weight.sqrt();
-        let cols: Vec<usize> = (layout.q(tg.knot)..layout.q(tg.knot) + nq).collect();
-        for (c, (pc, target)) in [pos.x, pos.y, pos.z].into_iter().zip(tg.pos).enumerate() {
-            let r = w * (pc - target);
-            cost += r * r;
-            let jac: Vec<f64> = scratch.jac_buf[c * nv..(c + 1) * nv]
-                .iter()
-                .map(|j| w * j)
-                .collect();
-            add(&mut normal, &cols, &jac, &[r]);
-        }
+        failed |= !cost.is_finite();
+    });
+    if failed {
+        return Err(EvalError::NonFinite);
     }
     // Activity smoothness between phases.
     let wsm = spec.activity_smoothness.sqrt();

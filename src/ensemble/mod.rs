@@ -97,6 +97,13 @@ impl RobustProblem {
                 "need at least one model sample",
             ));
         }
+        if !problem.residuals.is_empty() {
+            return Err(EnsembleError::invalid(
+                "residuals",
+                "the robust problem does not support added residuals yet (its task terms are the \
+                 configuration, velocity and site targets, averaged over the samples)",
+            ));
+        }
         if problem.control_reference.is_some() {
             return Err(EnsembleError::invalid(
                 "control_reference",

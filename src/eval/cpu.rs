@@ -15,11 +15,10 @@
 mod curvature;
 mod passes;
 
+use super::terms::{add_residuals, TermScratch};
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{LaneWorkspace, F4};
-use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Derivatives, Workspace,
-};
+use crate::dynamics::{inverse_dynamics, Derivatives, Workspace};
 use crate::problem::{Enforcement, Problem};
 use curvature::{knot_window, tau_hessians};
 use passes::{derivative_pass, force_pass};
@@ -35,7 +34,6 @@ pub struct Scratch {
     /// One knot's residual rows and their Jacobian (rows × 3nv, row-major).
     r: Vec<f64>,
     jac: Vec<f64>,
-    site_jac: Vec<f64>,
     /// The 3nv × 3nv window of JᵀJ and its 3nv gradient.
     hw: Vec<f64>,
     gw: Vec<f64>,
@@ -66,6 +64,8 @@ pub struct Scratch {
     /// When recording ([`Scratch::recording_forces`]): tau_t of every knot of the last
     /// evaluation, (T−1) × nv row-major.
     forces: Option<Vec<f64>>,
+    /// Buffers of the residual-trait terms.
+    terms: TermScratch,
 }
 
 impl Scratch {
@@ -80,7 +80,6 @@ impl Scratch {
             dtau: vec![0.0; nv * 3 * nv],
             r: vec![0.0; rows],
             jac: vec![0.0; rows * 3 * nv],
-            site_jac: vec![0.0; 3 * nv],
             hw: vec![0.0; 9 * nv * nv],
             gw: vec![0.0; 3 * nv],
             lanes: None,
@@ -99,6 +98,7 @@ impl Scratch {
             hqva: vec![0.0; 9 * nv * nv],
             hqva_p: vec![0.0; 9 * nv * nv],
             forces: None,
+            terms: TermScratch::default(),
         }
     }
 
@@ -523,73 +523,18 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
         }
     }
 
-    // Configuration targets: sqrt(w_i) (q_i − target_i) at one knot.
-    for target in &problem.configuration_targets {
-        let q_t = &q[target.knot * n..(target.knot + 1) * n];
-        for i in 0..n {
-            let w = target.weights[i];
-            let e = q_t[i] - target.target[i];
-            cost += w * e * e;
-            merit += w * e * e;
-            if let Some(b) = bands.as_deref_mut() {
-                b.gradient[target.knot * n + i] += w * e;
-                add_to_diagonal(layout, b, target.knot, i, i, w);
-            }
-        }
-    }
-    // Velocity targets: sqrt(w_i) ((q_t − q_{t−1})/h − v_i), two knots.
-    for target in &problem.velocity_targets {
-        let t = target.knot;
-        s.hw[..4 * n * n].fill(0.0);
-        s.gw[..2 * n].fill(0.0);
-        for i in 0..n {
-            let w = target.weights[i];
-            let e = (q[t * n + i] - q[(t - 1) * n + i]) / h - target.target[i];
-            cost += w * e * e;
-            merit += w * e * e;
-            let (w2, row) = (w / (h * h), 2 * n);
-            s.gw[i] -= w * e / h;
-            s.gw[n + i] += w * e / h;
-            s.hw[i * row + i] += w2;
-            s.hw[(n + i) * row + n + i] += w2;
-            s.hw[(n + i) * row + i] -= w2;
-        }
-        if let Some(b) = bands.as_deref_mut() {
-            scatter(layout, b, t - 1, 2, &s.hw, &s.gw);
-        }
-    }
-    // Site targets: sqrt(w) (p(q_t) − p*).
-    for target in &problem.site_targets {
-        let t = target.knot;
-        forward_kinematics(model, &mut s.ws, &q[t * n..(t + 1) * n]);
-        let p = site_position(model, &s.ws, target.site);
-        let e = [
-            p.x - target.pos[0],
-            p.y - target.pos[1],
-            p.z - target.pos[2],
-        ];
-        let w = target.weight;
-        cost += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-        merit += w * (e[0] * e[0] + e[1] * e[1] + e[2] * e[2]);
-        if let Some(b) = bands.as_deref_mut() {
-            site_jacobian(model, &s.ws, target.site, &mut s.site_jac);
-            s.hw[..n * n].fill(0.0);
-            s.gw[..n].fill(0.0);
-            for i in 0..n {
-                for r in 0..3 {
-                    s.gw[i] += w * s.site_jac[r * n + i] * e[r];
-                }
-                for j in 0..=i {
-                    let mut acc = 0.0;
-                    for r in 0..3 {
-                        acc += s.site_jac[r * n + i] * s.site_jac[r * n + j];
-                    }
-                    s.hw[i * n + j] += w * acc;
-                }
-            }
-            scatter(layout, b, t, 1, &s.hw, &s.gw);
-        }
-    }
+    // Targets and the problem's own residuals, through the residual trait.
+    let terms = add_residuals(
+        problem,
+        layout,
+        q,
+        &mut s.ws,
+        &mut s.terms,
+        bands.as_deref_mut(),
+        second_order,
+    );
+    cost += terms;
+    merit += terms;
 
     if let Some(b) = bands {
         if second_order && !b.curvature.is_empty() {
@@ -602,19 +547,6 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     out.cost = cost;
     out.violation = violation;
     out.penalty = penalty;
-}
-
-fn add_to_diagonal(
-    layout: &Layout,
-    bands: &mut Bands,
-    knot: usize,
-    i: usize,
-    j: usize,
-    value: f64,
-) {
-    let (n, bs) = (layout.nq, 2 * layout.nq);
-    let (p, o) = (knot / 2, (knot % 2) * n);
-    bands.hessian.diagonal_blocks_mut()[p * bs * bs + (o + i) + (o + j) * bs] += value;
 }
 
 /// Pinned knots (and the padding knot) get identity rows and zero gradient, so their step is 0.

@@ -14,6 +14,7 @@
 pub mod cpu;
 pub mod gpu;
 pub mod layout;
+pub(crate) mod terms;
 
 pub use cpu::CpuEvaluator;
 pub use layout::Layout;

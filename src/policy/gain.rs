@@ -448,6 +448,13 @@ pub fn tail_problem(
             format!("tail at knot {t} of a horizon {t_max} needs 1 ≤ t ≤ T−1"),
         ));
     }
+    if !problem.residuals.is_empty() {
+        // A residual names its own knots, so the tail problem could not re-index it.
+        return Err(PolicyError::invalid(
+            "residuals",
+            "feedback gains do not support added residuals yet",
+        ));
+    }
     let shift = t - 1;
     let keep = |targets: &[StateTarget]| {
         targets

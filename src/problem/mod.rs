@@ -17,6 +17,7 @@
 pub mod file;
 
 use crate::model::Model;
+use crate::residual::{self, Residual};
 use std::sync::Arc;
 
 /// Why a problem is not well formed. Each variant names the offending field.
@@ -49,22 +50,7 @@ pub struct Pin {
     pub q: Vec<f64>,
 }
 
-/// Cost `Σ_i w_i (x_i − target_i)²` on q_t (configuration) or v_t (velocity, t ≥ 1).
-#[derive(Clone, Debug, PartialEq)]
-pub struct StateTarget {
-    pub knot: usize,
-    pub target: Vec<f64>,
-    pub weights: Vec<f64>,
-}
-
-/// Cost `w |p_site(q_t) − pos|²`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct SiteTarget {
-    pub knot: usize,
-    pub site: usize,
-    pub pos: [f64; 3],
-    pub weight: f64,
-}
+pub use crate::residual::targets::{SiteTarget, StateTarget};
 
 /// Control bounds `lower ≤ u_t ≤ upper` at every knot 1..T-1.
 #[derive(Clone, Debug, PartialEq)]
@@ -115,6 +101,8 @@ pub struct Problem {
     pub velocity_targets: Vec<StateTarget>,
     pub site_targets: Vec<SiteTarget>,
     pub control_bounds: Option<ControlBounds>,
+    /// Further cost residuals, a user's own among them ([`Problem::with_residual`]).
+    pub residuals: Vec<Arc<dyn Residual>>,
     /// Initial trajectory, (T+1) × nq row-major; `None`: the straight line between the earliest
     /// and latest pinned configurations (or the model's reference pose).
     pub initial_guess: Option<Vec<f64>>,
@@ -156,6 +144,7 @@ impl Problem {
             velocity_targets: Vec::new(),
             site_targets: Vec::new(),
             control_bounds,
+            residuals: Vec::new(),
             initial_guess: None,
         }
     }
@@ -228,6 +217,31 @@ impl Problem {
     pub fn with_control_bounds(mut self, bounds: Option<ControlBounds>) -> Self {
         self.control_bounds = bounds;
         self
+    }
+
+    /// Adds a cost residual `|r|²` (see [`crate::residual`]): a term of this crate's or the
+    /// user's own.
+    pub fn with_residual(mut self, residual: impl Residual + 'static) -> Self {
+        self.residuals.push(Arc::new(residual));
+        self
+    }
+
+    /// Calls `f` with every cost residual that the evaluators sum through the [`Residual`]
+    /// trait: the configuration, velocity and site targets, then [`Problem::residuals`]. (The
+    /// effort, dynamics and bound rows are summed by the evaluators' fused per-knot pass.)
+    pub fn for_each_residual(&self, mut f: impl FnMut(&dyn Residual)) {
+        for t in &self.configuration_targets {
+            f(&residual::targets::Configuration(t));
+        }
+        for t in &self.velocity_targets {
+            f(&residual::targets::Velocity(t));
+        }
+        for t in &self.site_targets {
+            f(t);
+        }
+        for r in &self.residuals {
+            f(r.as_ref());
+        }
     }
 
     pub fn with_initial_guess(mut self, q: Vec<f64>) -> Self {
@@ -365,6 +379,10 @@ impl Problem {
         }
         if let Some(g) = &self.initial_guess {
             length("initial_guess", g, (t + 1) * nq)?;
+        }
+        for (i, r) in self.residuals.iter().enumerate() {
+            residual::check(r.as_ref(), t, &self.model)
+                .map_err(|e| invalid(format!("residuals[{i}]"), e.to_string()))?;
         }
         Ok(())
     }

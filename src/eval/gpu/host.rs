@@ -13,10 +13,9 @@
 //! in f64 matters: the augmented-Lagrangian rows are `√ρ (c + λ/ρ)`, and an f32 c times a
 //! penalty of 1e4..1e8 would swamp the multiplier.
 
-use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
-};
-use crate::eval::cpu::{control_reference, fix_pinned, knot_state, scatter};
+use crate::dynamics::{inverse_dynamics, Workspace};
+use crate::eval::cpu::{control_reference, fix_pinned, knot_state};
+use crate::eval::terms::{add_residuals, TermScratch};
 use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
 
@@ -28,9 +27,7 @@ pub struct HostScratch {
     tau: Vec<f64>,
     w: Vec<f64>,
     s: Vec<f64>,
-    site_jac: Vec<f64>,
-    hw: Vec<f64>,
-    gw: Vec<f64>,
+    terms: TermScratch,
 }
 
 impl HostScratch {
@@ -43,14 +40,12 @@ impl HostScratch {
             tau: vec![0.0; n],
             w: vec![0.0; n],
             s: vec![0.0; n],
-            site_jac: vec![0.0; 3 * n],
-            hw: vec![0.0; 4 * n * n],
-            gw: vec![0.0; 2 * n],
+            terms: TermScratch::default(),
         }
     }
 
     pub fn fits(&self, problem: &Problem) -> bool {
-        self.ws.nv() == problem.model.nv() && self.hw.len() == 4 * self.ws.nv() * self.ws.nv()
+        self.ws.nv() == problem.model.nv() && self.ws.fits(&problem.model)
     }
 }
 
@@ -146,8 +141,7 @@ pub fn finish_bands(
     bands: &mut Bands,
     sc: &mut HostScratch,
 ) {
-    let model = &*problem.model;
-    let (n, h) = (layout.nq, problem.timestep);
+    let n = layout.nq;
     let block = 4 * n * n;
     let (d_len, l_len) = (layout.pairs * block, (layout.pairs - 1) * block);
     let widen = |dst: &mut [f64], src: &[f32]| {
@@ -162,57 +156,14 @@ pub fn finish_bands(
     );
     widen(&mut bands.gradient, &raw[d_len + l_len..]);
 
-    for target in &problem.configuration_targets {
-        let q_t = &q[target.knot * n..(target.knot + 1) * n];
-        let terms = q_t.iter().zip(&target.target).zip(&target.weights);
-        for (i, ((&q_i, &target_i), &w)) in terms.enumerate() {
-            let e = q_i - target_i;
-            bands.gradient[target.knot * n + i] += w * e;
-            let (p, o) = (target.knot / 2, (target.knot % 2) * n);
-            bands.hessian.diagonal_blocks_mut()[p * block + (o + i) + (o + i) * 2 * n] += w;
-        }
-    }
-    for target in &problem.velocity_targets {
-        let t = target.knot;
-        sc.hw[..4 * n * n].fill(0.0);
-        sc.gw[..2 * n].fill(0.0);
-        for i in 0..n {
-            let w = target.weights[i];
-            let e = (q[t * n + i] - q[(t - 1) * n + i]) / h - target.target[i];
-            let (w2, row) = (w / (h * h), 2 * n);
-            sc.gw[i] -= w * e / h;
-            sc.gw[n + i] += w * e / h;
-            sc.hw[i * row + i] += w2;
-            sc.hw[(n + i) * row + n + i] += w2;
-            sc.hw[(n + i) * row + i] -= w2;
-        }
-        scatter(layout, bands, t - 1, 2, &sc.hw, &sc.gw);
-    }
-    for target in &problem.site_targets {
-        let t = target.knot;
-        forward_kinematics(model, &mut sc.ws, &q[t * n..(t + 1) * n]);
-        let p = site_position(model, &sc.ws, target.site);
-        let e = [
-            p.x - target.pos[0],
-            p.y - target.pos[1],
-            p.z - target.pos[2],
-        ];
-        let w = target.weight;
-        site_jacobian(model, &sc.ws, target.site, &mut sc.site_jac);
-        sc.hw[..n * n].fill(0.0);
-        sc.gw[..n].fill(0.0);
-        for i in 0..n {
-            for (r, e_r) in e.iter().enumerate() {
-                sc.gw[i] += w * sc.site_jac[r * n + i] * e_r;
-            }
-            for j in 0..=i {
-                let acc: f64 = (0..3)
-                    .map(|r| sc.site_jac[r * n + i] * sc.site_jac[r * n + j])
-                    .sum();
-                sc.hw[i * n + j] += w * acc;
-            }
-        }
-        scatter(layout, bands, t, 1, &sc.hw, &sc.gw);
-    }
+    add_residuals(
+        problem,
+        layout,
+        q,
+        &mut sc.ws,
+        &mut sc.terms,
+        Some(bands),
+        false,
+    );
     fix_pinned(layout, bands);
 }
