@@ -7,8 +7,8 @@ use dircol::dynamics::Workspace;
 use dircol::eval::{Bands, CpuEvaluator, Evaluation, Evaluator, Layout, Multipliers, Request};
 use dircol::model::{self, Model};
 use dircol::problem::{ControlBounds, Enforcement, Problem, SiteTarget, StateTarget};
-use dircol::residual::dynamics::{motors, BoundExcess, Effort, Unactuated};
-use dircol::residual::targets::{Configuration, Velocity};
+use dircol::residual::dynamics::{motors, KnotDynamics};
+use dircol::residual::targets::{configuration, velocity};
 use dircol::residual::{Knots, Residual, Window};
 use dircol::solver::{solve_batch, Settings, Status};
 use std::sync::Arc;
@@ -77,38 +77,51 @@ fn builtin_residual_jacobians_match_finite_differences() {
         let unactuated: Vec<usize> = (0..model.nv()).filter(|&j| !model.is_actuated(j)).collect();
         // Bounds tight enough that some controls of the random window exceed them.
         let u_scale = 5.0;
-        let boxed: Vec<Box<dyn Residual>> = vec![
-            Box::new(Effort {
-                knot: 1,
-                weights: vec![0.7; nu],
-                reference: noise(nu, 5, 1.0),
-                motors: motors(&model),
-            }),
-            Box::new(Unactuated {
-                knot: 1,
-                joints: unactuated,
-                weight: 3.0,
-            }),
-            Box::new(BoundExcess {
-                knot: 1,
-                lower: vec![-u_scale; nu],
-                upper: vec![0.1; nu],
-                weight: 2.0,
-                motors: motors(&model),
-            }),
-        ];
-        for r in &boxed {
+        // Each kind of row alone, then all together.
+        let effort = KnotDynamics {
+            knot: 1,
+            motors: motors(&model),
+            effort: vec![0.7; nu],
+            reference: noise(nu, 5, 1.0),
+            ..Default::default()
+        };
+        let dynamics = KnotDynamics {
+            knot: 1,
+            unactuated: unactuated.clone(),
+            dynamics_weight: 3.0,
+            ..Default::default()
+        };
+        let bounds = KnotDynamics {
+            knot: 1,
+            motors: motors(&model),
+            lower: vec![-u_scale; nu],
+            upper: vec![0.1; nu],
+            bound_weight: 2.0,
+            ..Default::default()
+        };
+        let all = KnotDynamics {
+            unactuated,
+            dynamics_weight: 3.0,
+            lower: bounds.lower.clone(),
+            upper: bounds.upper.clone(),
+            bound_weight: 2.0,
+            ..effort.clone()
+        };
+        for r in [&effort, &dynamics, &bounds, &all] {
             if r.rows() == 0 {
                 continue;
             }
-            let e = jacobian_error(r.as_ref(), &model, h, &q3);
-            assert!(e < 1e-6, "{name}: {} Jacobian off by {e:.2e}", r.name());
+            let e = jacobian_error(r, &model, h, &q3);
+            assert!(e < 1e-6, "{name}: {r:?} Jacobian off by {e:.2e}");
         }
-        let configuration = Configuration(&state);
-        let e = jacobian_error(&configuration, &model, h, &q3[..nq]);
+        let (value, _) = evaluate(&bounds, &model, h, &q3);
+        assert!(
+            value.iter().any(|&r| r > 0.0),
+            "{name}: some bound is exceeded in the test window"
+        );
+        let e = jacobian_error(&configuration(&state), &model, h, &q3[..nq]);
         assert!(e < 1e-8, "{name}: configuration Jacobian off by {e:.2e}");
-        let velocity = Velocity(&state);
-        let e = jacobian_error(&velocity, &model, h, &q3[..2 * nq]);
+        let e = jacobian_error(&velocity(&state), &model, h, &q3[..2 * nq]);
         assert!(e < 1e-8, "{name}: velocity Jacobian off by {e:.2e}");
         if !model.sites.is_empty() {
             let site = SiteTarget {
@@ -170,49 +183,34 @@ fn fused_evaluation_matches_the_residual_definitions() {
         let q = noise((t_max + 1) * nq, 21, 0.7);
         let (bands, out) = bands_at(&problem, &q, false);
 
-        let mut residuals: Vec<Box<dyn Residual + '_>> = Vec::new();
         let unactuated: Vec<usize> = (0..model.nv()).filter(|&j| !model.is_actuated(j)).collect();
-        for t in 1..t_max {
-            residuals.push(Box::new(Effort {
-                knot: t,
-                weights: problem.effort.clone(),
-                reference: reference[(t - 1) * nu..t * nu].to_vec(),
-                motors: motors(&model),
-            }));
-            if !unactuated.is_empty() {
-                residuals.push(Box::new(Unactuated {
+        let mut residuals: Vec<Box<dyn Residual + '_>> = (1..t_max)
+            .map(|t| {
+                Box::new(KnotDynamics {
                     knot: t,
-                    joints: unactuated.clone(),
-                    weight: 25.0,
-                }));
-            }
-            residuals.push(Box::new(BoundExcess {
-                knot: t,
-                lower: bounds.lower.clone(),
-                upper: bounds.upper.clone(),
-                weight: 40.0,
-                motors: motors(&model),
-            }));
+                    motors: motors(&model),
+                    effort: problem.effort.clone(),
+                    reference: reference[(t - 1) * nu..t * nu].to_vec(),
+                    unactuated: unactuated.clone(),
+                    dynamics_weight: 25.0,
+                    lower: bounds.lower.clone(),
+                    upper: bounds.upper.clone(),
+                    bound_weight: 40.0,
+                }) as Box<dyn Residual>
+            })
+            .collect();
+        for t in &problem.configuration_targets {
+            residuals.push(Box::new(configuration(t)));
         }
-        let targets: Vec<Box<dyn Residual + '_>> = {
-            let mut v: Vec<Box<dyn Residual + '_>> = Vec::new();
-            problem
-                .configuration_targets
-                .iter()
-                .for_each(|t| v.push(Box::new(Configuration(t))));
-            problem
-                .velocity_targets
-                .iter()
-                .for_each(|t| v.push(Box::new(Velocity(t))));
-            problem
-                .site_targets
-                .iter()
-                .for_each(|t| v.push(Box::new(t.clone())));
-            v
-        };
+        for t in &problem.velocity_targets {
+            residuals.push(Box::new(velocity(t)));
+        }
+        for t in &problem.site_targets {
+            residuals.push(Box::new(t.clone()));
+        }
         let n = (t_max + 1) * nq;
         let (mut cost, mut gradient, mut hessian) = (0.0, vec![0.0; n], vec![0.0; n * n]);
-        for r in residuals.iter().chain(&targets) {
+        for r in &residuals {
             let w = r.window();
             let cols = w.first * nq..(w.last() + 1) * nq;
             let (value, jac) = evaluate(r.as_ref(), &model, h, &q[cols.clone()]);

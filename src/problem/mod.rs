@@ -231,10 +231,10 @@ impl Problem {
     /// effort, dynamics and bound rows are summed by the evaluators' fused per-knot pass.)
     pub fn for_each_residual(&self, mut f: impl FnMut(&dyn Residual)) {
         for t in &self.configuration_targets {
-            f(&residual::targets::Configuration(t));
+            f(&residual::targets::configuration(t));
         }
         for t in &self.velocity_targets {
-            f(&residual::targets::Velocity(t));
+            f(&residual::targets::velocity(t));
         }
         for t in &self.site_targets {
             f(t);

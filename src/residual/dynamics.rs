@@ -9,7 +9,7 @@
 //!     bound excess  r   = √w max(0, u_k − hi_k), √w max(0, lo_k − u_k)   two rows per actuator
 //! ```
 //!
-//! These are the definitions. The evaluators compute the same rows in one fused pass per knot
+//! ([`KnotDynamics`], one residual per knot, the rows in that order). These are the definitions. The evaluators compute the same rows in one fused pass per knot
 //! (one inverse-dynamics derivative evaluation serves all three, and hard rows carry their
 //! multipliers), and a test checks the fused pass against these residuals.
 
@@ -54,55 +54,61 @@ pub fn motors(model: &Model) -> Vec<Motor> {
         .collect()
 }
 
-/// Effort `h Σ_k R_k (u_k − ū_k)²` at one knot.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Effort {
+/// The rows of tau_t at one knot, in the evaluators' order: effort (one per actuator, when
+/// `effort` is given), the unactuated joints' soft rows (when `dynamics_weight` > 0), then the
+/// bound excess (upper, lower per actuator, when `lower`/`upper` are given). Hard rows are not
+/// residuals (see the [module docs](super)); their soft forms are.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct KnotDynamics {
     /// The knot t (1..T−1).
     pub knot: usize,
-    /// R_k per actuator.
-    pub weights: Vec<f64>,
-    /// ū_k per actuator (zeros for plain effort).
-    pub reference: Vec<f64>,
-    /// The motors.
+    /// The motors ([`motors`]).
     pub motors: Vec<Motor>,
-}
-
-/// The unactuated rows of tau_t as a penalty `w Σ_j tau_j²` (soft dynamics).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Unactuated {
-    /// The knot t (1..T−1).
-    pub knot: usize,
-    /// The joints without a motor.
-    pub joints: Vec<usize>,
-    /// The weight w.
-    pub weight: f64,
-}
-
-/// Control-bound excess as a penalty `w Σ_k (max(0, u_k − hi_k)² + max(0, lo_k − u_k)²)`.
-#[derive(Clone, Debug, PartialEq)]
-pub struct BoundExcess {
-    /// The knot t (1..T−1).
-    pub knot: usize,
-    /// lo_k and hi_k per actuator (infinite: no bound).
+    /// R_k per actuator; empty: no effort rows.
+    pub effort: Vec<f64>,
+    /// ū_k per actuator; empty: zero.
+    pub reference: Vec<f64>,
+    /// The joints without a motor, and the weight w of their soft rows (0: no rows).
+    pub unactuated: Vec<usize>,
+    /// See `unactuated`.
+    pub dynamics_weight: f64,
+    /// lo_k and hi_k per actuator (infinite: no bound); empty: no bound rows.
     pub lower: Vec<f64>,
     /// See `lower`.
     pub upper: Vec<f64>,
-    /// The weight w.
-    pub weight: f64,
-    /// The motors.
-    pub motors: Vec<Motor>,
+    /// The weight w of the bound rows.
+    pub bound_weight: f64,
 }
 
-/// Row `coef · dtau[j, :]` of a tau-based residual.
-fn tau_row(dtau: &[f64], width: usize, j: usize, coef: f64, out: &mut [f64]) {
-    for (o, d) in out.iter_mut().zip(&dtau[j * width..(j + 1) * width]) {
-        *o = coef * d;
+impl KnotDynamics {
+    fn effort_rows(&self) -> usize {
+        if self.effort.is_empty() {
+            0
+        } else {
+            self.motors.len()
+        }
+    }
+
+    fn unactuated_rows(&self) -> usize {
+        if self.dynamics_weight > 0.0 {
+            self.unactuated.len()
+        } else {
+            0
+        }
+    }
+
+    fn bound_rows(&self) -> usize {
+        if self.lower.is_empty() {
+            0
+        } else {
+            2 * self.motors.len()
+        }
     }
 }
 
-impl Residual for Effort {
+impl Residual for KnotDynamics {
     fn name(&self) -> &str {
-        "effort"
+        "knot dynamics"
     }
 
     fn window(&self) -> Window {
@@ -110,89 +116,51 @@ impl Residual for Effort {
     }
 
     fn rows(&self) -> usize {
-        self.motors.len()
+        self.effort_rows() + self.unactuated_rows() + self.bound_rows()
     }
 
-    fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], jacobian: Option<&mut [f64]>) {
+    fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], mut jacobian: Option<&mut [f64]>) {
         let (tau, dtau) = knot_forces(at);
         let (h, width) = (at.timestep(), 3 * at.model().nv());
-        let mut jacobian = jacobian;
-        for (k, m) in self.motors.iter().enumerate() {
-            let coef = (h * self.weights[k]).sqrt() / m.gear;
-            value[k] = coef * (tau[m.joint] - m.gear * self.reference[k]);
-            if let Some(j) = jacobian.as_deref_mut() {
-                tau_row(
-                    &dtau,
-                    width,
+        // Row `row` = `coef · (tau_j − offset)` with Jacobian `coef · dtau[j, :]`.
+        let mut put = |row: usize, j: usize, coef: f64, offset: f64| {
+            value[row] = coef * (tau[j] - offset);
+            if let Some(jac) = jacobian.as_deref_mut() {
+                let (out, d) = (&mut jac[row * width..(row + 1) * width], &dtau[j * width..]);
+                out.iter_mut().zip(d).for_each(|(o, d)| *o = coef * d);
+            }
+        };
+        let mut row = 0;
+        for k in 0..self.effort_rows() {
+            let m = self.motors[k];
+            let reference = self.reference.get(k).copied().unwrap_or(0.0);
+            put(
+                row,
+                m.joint,
+                (h * self.effort[k]).sqrt() / m.gear,
+                m.gear * reference,
+            );
+            row += 1;
+        }
+        for &j in &self.unactuated[..self.unactuated_rows()] {
+            put(row, j, self.dynamics_weight.sqrt(), 0.0);
+            row += 1;
+        }
+        let w = self.bound_weight.sqrt();
+        for k in 0..self.bound_rows() / 2 {
+            let m = self.motors[k];
+            let u = tau[m.joint] / m.gear;
+            for (sign, limit) in [(1.0, self.upper[k]), (-1.0, self.lower[k])] {
+                // sign (u − limit) = (sign / gear) (tau_j − gear limit) where it is positive.
+                let active = limit.is_finite() && sign * (u - limit) > 0.0;
+                let coef = if active { w * sign / m.gear } else { 0.0 };
+                put(
+                    row,
                     m.joint,
                     coef,
-                    &mut j[k * width..(k + 1) * width],
+                    if active { m.gear * limit } else { 0.0 },
                 );
-            }
-        }
-    }
-}
-
-impl Residual for Unactuated {
-    fn name(&self) -> &str {
-        "unactuated dynamics"
-    }
-
-    fn window(&self) -> Window {
-        Window::collocation(self.knot)
-    }
-
-    fn rows(&self) -> usize {
-        self.joints.len()
-    }
-
-    fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], jacobian: Option<&mut [f64]>) {
-        let (tau, dtau) = knot_forces(at);
-        let (w, width) = (self.weight.sqrt(), 3 * at.model().nv());
-        let mut jacobian = jacobian;
-        for (row, &j) in self.joints.iter().enumerate() {
-            value[row] = w * tau[j];
-            if let Some(jac) = jacobian.as_deref_mut() {
-                tau_row(&dtau, width, j, w, &mut jac[row * width..(row + 1) * width]);
-            }
-        }
-    }
-}
-
-impl Residual for BoundExcess {
-    fn name(&self) -> &str {
-        "control-bound excess"
-    }
-
-    fn window(&self) -> Window {
-        Window::collocation(self.knot)
-    }
-
-    fn rows(&self) -> usize {
-        2 * self.motors.len()
-    }
-
-    fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], jacobian: Option<&mut [f64]>) {
-        let (tau, dtau) = knot_forces(at);
-        let (w, width) = (self.weight.sqrt(), 3 * at.model().nv());
-        let mut jacobian = jacobian;
-        for (k, m) in self.motors.iter().enumerate() {
-            let u = tau[m.joint] / m.gear;
-            for (side, sign, limit) in [(0, 1.0, self.upper[k]), (1, -1.0, self.lower[k])] {
-                let row = 2 * k + side;
-                let excess = sign * (u - limit);
-                let active = limit.is_finite() && excess > 0.0;
-                value[row] = if active { w * excess } else { 0.0 };
-                if let Some(j) = jacobian.as_deref_mut() {
-                    let coef = if active { w * sign / m.gear } else { 0.0 };
-                    tau_row(
-                        &dtau,
-                        width,
-                        m.joint,
-                        coef,
-                        &mut j[row * width..(row + 1) * width],
-                    );
-                }
+                row += 1;
             }
         }
     }

@@ -7,8 +7,8 @@
 //! ```
 //!
 //! The data types are the problem's ([`crate::problem::Problem::configuration_targets`] and
-//! friends); [`Configuration`] and [`Velocity`] view a [`StateTarget`] as one or the other
-//! residual, and a [`SiteTarget`] is a residual itself.
+//! friends); [`State`] views a [`StateTarget`] as one or the other residual ([`configuration`],
+//! [`velocity`]), and a [`SiteTarget`] is a residual itself.
 
 use super::{Knots, Residual, Window};
 use crate::model::Model;
@@ -37,79 +37,94 @@ pub struct SiteTarget {
     pub weight: f64,
 }
 
-/// A [`StateTarget`] on the configuration q_t.
+/// A [`StateTarget`] as a residual on the configuration q_t or the velocity
+/// v_t = (q_t − q_{t−1}) / h.
 #[derive(Clone, Copy, Debug)]
-pub struct Configuration<'a>(pub &'a StateTarget);
+pub struct State<'a> {
+    /// The target.
+    pub target: &'a StateTarget,
+    /// On v_t rather than q_t.
+    pub velocity: bool,
+}
 
-/// A [`StateTarget`] on the velocity v_t = (q_t − q_{t−1}) / h.
-#[derive(Clone, Copy, Debug)]
-pub struct Velocity<'a>(pub &'a StateTarget);
-
-impl Residual for Configuration<'_> {
-    fn name(&self) -> &str {
-        "configuration target"
-    }
-
-    fn window(&self) -> Window {
-        Window::knot(self.0.knot)
-    }
-
-    fn rows(&self) -> usize {
-        self.0.target.len()
-    }
-
-    fn check(&self, model: &Model) -> Result<(), String> {
-        lengths(self.0, model)
-    }
-
-    fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], jacobian: Option<&mut [f64]>) {
-        let n = self.0.target.len();
-        let q = at.q(0);
-        for i in 0..n {
-            value[i] = self.0.weights[i].sqrt() * (q[i] - self.0.target[i]);
-        }
-        if let Some(j) = jacobian {
-            j.fill(0.0);
-            for i in 0..n {
-                j[i * n + i] = self.0.weights[i].sqrt();
-            }
-        }
+/// The configuration target `target`.
+pub fn configuration(target: &StateTarget) -> State<'_> {
+    State {
+        target,
+        velocity: false,
     }
 }
 
-impl Residual for Velocity<'_> {
+/// The velocity target `target`.
+pub fn velocity(target: &StateTarget) -> State<'_> {
+    State {
+        target,
+        velocity: true,
+    }
+}
+
+impl Residual for State<'_> {
     fn name(&self) -> &str {
-        "velocity target"
+        if self.velocity {
+            "velocity target"
+        } else {
+            "configuration target"
+        }
     }
 
     fn window(&self) -> Window {
-        Window::velocity(self.0.knot)
+        if self.velocity {
+            Window::velocity(self.target.knot)
+        } else {
+            Window::knot(self.target.knot)
+        }
     }
 
     fn rows(&self) -> usize {
-        self.0.target.len()
+        self.target.target.len()
     }
 
     fn check(&self, model: &Model) -> Result<(), String> {
-        if self.0.knot == 0 {
+        if self.velocity && self.target.knot == 0 {
             return Err("knot 0 has no velocity".into());
         }
-        lengths(self.0, model)
+        let nq = model.nq();
+        let t = self.target;
+        if t.target.len() != nq || t.weights.len() != nq {
+            return Err(format!(
+                "target and weights need {nq} numbers each, got {} and {}",
+                t.target.len(),
+                t.weights.len()
+            ));
+        }
+        Ok(())
     }
 
     fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], jacobian: Option<&mut [f64]>) {
-        let (n, h) = (self.0.target.len(), at.timestep());
-        let (before, now) = (at.q(0), at.q(1));
-        for i in 0..n {
-            let v = (now[i] - before[i]) / h;
-            value[i] = self.0.weights[i].sqrt() * (v - self.0.target[i]);
+        let t = self.target;
+        let n = t.target.len();
+        // x = q_t, or v_t with ∂v/∂q_{t−1} = −1/h and ∂v/∂q_t = 1/h; the last knot's columns
+        // are the window's last n.
+        let h = at.timestep();
+        let scale = if self.velocity { 1.0 / h } else { 1.0 };
+        let last = at.len() - 1;
+        for (i, v) in value.iter_mut().enumerate().take(n) {
+            let x = if self.velocity {
+                (at.q(1)[i] - at.q(0)[i]) / h
+            } else {
+                at.q(0)[i]
+            };
+            *v = t.weights[i].sqrt() * (x - t.target[i]);
         }
         if let Some(j) = jacobian {
             j.fill(0.0);
+            let width = (last + 1) * n;
             for i in 0..n {
-                let c = self.0.weights[i].sqrt() / h;
-                j[i * 2 * n + i] = -c;
-                j[i * 2 * n + n + i] = c;
+                let c = t.weights[i].sqrt() * scale;
+                j[i * width + last * n + i] = c;
+                if self.velocity {
+                    j[i * width + i] = -c;
+                }
             }
         }
     }
@@ -150,16 +165,4 @@ impl Residual for SiteTarget {
             j.iter_mut().for_each(|x| *x *= w);
         }
     }
-}
-
-fn lengths(target: &StateTarget, model: &Model) -> Result<(), String> {
-    let nq = model.nq();
-    if target.target.len() != nq || target.weights.len() != nq {
-        return Err(format!(
-            "target and weights need {nq} numbers each, got {} and {}",
-            target.target.len(),
-            target.weights.len()
-        ));
-    }
-    Ok(())
 }
