@@ -256,3 +256,97 @@ fn walker_example_walks_with_consistent_contacts() {
         f.schedule
     );
 }
+
+/// r = 5 (q_{t−1,2} q_{t,3} − 0.1): a residual from outside the crate, over two knots.
+#[derive(Debug)]
+struct Coupling {
+    knot: usize,
+}
+
+impl dircol::residual::Residual for Coupling {
+    fn name(&self) -> &str {
+        "coupling"
+    }
+    fn window(&self) -> dircol::residual::Window {
+        dircol::residual::Window::velocity(self.knot)
+    }
+    fn rows(&self) -> usize {
+        1
+    }
+    fn evaluate(
+        &self,
+        at: &mut dircol::residual::Knots<'_>,
+        value: &mut [f64],
+        jacobian: Option<&mut [f64]>,
+    ) {
+        let (a, b) = (at.q(0)[2], at.q(1)[3]);
+        value[0] = 5.0 * (a * b - 0.1);
+        if let Some(j) = jacobian {
+            j.fill(0.0);
+            j[2] = 5.0 * b;
+            j[at.model().nq() + 3] = 5.0 * a;
+        }
+    }
+}
+
+/// The contact evaluator sums a problem's own residuals: the cost grows by exactly |r|², and
+/// the gradient at the residual's variables still matches central differences.
+#[test]
+fn contact_cost_includes_outside_residuals() {
+    let plain = walker();
+    let mut cp = walker();
+    let knot = 40;
+    cp.problem = cp.problem.with_residual(Coupling { knot });
+    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let fixed = fixed_mask(&cp, &layout);
+    let mut scratch = Scratch::new(&cp);
+    let mut normal = Normal::new(&layout);
+    let x = random_point(&cp, &layout, 3);
+    let w = StageWeights {
+        physics: 1.0,
+        consistency: 1.0,
+    };
+    let cost = evaluate(
+        &cp,
+        &layout,
+        &x,
+        w,
+        &fixed,
+        &mut scratch,
+        Some(&mut normal),
+        None,
+    )
+    .unwrap();
+    let mut plain_scratch = Scratch::new(&plain);
+    let base = evaluate(
+        &plain,
+        &layout,
+        &x,
+        w,
+        &fixed,
+        &mut plain_scratch,
+        None,
+        None,
+    )
+    .unwrap();
+    let (a, b) = (x[layout.q(knot - 1) + 2], x[layout.q(knot) + 3]);
+    let r = 5.0 * (a * b - 0.1);
+    assert!(
+        (cost - base - r * r).abs() < 1e-9 * cost,
+        "cost {cost} = {base} + {}",
+        r * r
+    );
+    for i in [layout.q(knot - 1) + 2, layout.q(knot) + 3] {
+        let eps = 1e-6;
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[i] += eps;
+        xm[i] -= eps;
+        let cp_ = evaluate(&cp, &layout, &xp, w, &fixed, &mut scratch, None, None).unwrap();
+        let cm = evaluate(&cp, &layout, &xm, w, &fixed, &mut scratch, None, None).unwrap();
+        let (fd, an) = ((cp_ - cm) / (2.0 * eps), 2.0 * normal.gradient[i]);
+        assert!(
+            (fd - an).abs() < 1e-6 * an.abs() + 1e-8 * cost / eps,
+            "variable {i}: fd {fd} vs 2Jᵀr {an}"
+        );
+    }
+}
