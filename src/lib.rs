@@ -45,4 +45,5 @@ pub mod linalg;
 pub mod model;
 pub mod policy;
 pub mod problem;
+pub mod settings;
 pub mod solver;

@@ -20,9 +20,13 @@ use super::eval::{
 use super::inner::InnerError;
 use super::{ContactError, ContactProblem};
 use crate::linalg::BlockTridiagonal;
+use crate::solver::driver::{
+    self, run, Counting, DampedProblem, DampingRule, Kind, LoopRule, Observer, Point, Quiet,
+    SmallStep, StopTest,
+};
+use crate::solver::Status;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use std::io::Write;
 use std::time::Instant;
 
 /// Sine modes of a stage perturbation.
@@ -109,6 +113,136 @@ impl ContactSolution {
     }
 }
 
+/// The contact stages' loop: the driver's rule with the constants the stages were tuned with
+/// (kept so their optima stay): initial damping 1e-3, least 1e-12, a diagonal floor of 1e-9 of
+/// the largest entry, no blow-up limit but at most [`TRIES`] steps per linearization, and an
+/// iteration per linearization; a step predicting less than `tolerance · Φ` converges the stage
+/// when μ < 1 and counts as rejected otherwise.
+fn stage_rule(cp: &ContactProblem, iterations: usize) -> LoopRule {
+    LoopRule {
+        damping: DampingRule {
+            initial: 1e-3,
+            least: 1e-12,
+            relative_floor: 1e-9,
+            blow_up: f64::INFINITY,
+            failed_blow_up: f64::INFINITY,
+        },
+        stop: StopTest {
+            optimality_tolerance: cp.contact.tolerance,
+            constraint_tolerance: f64::INFINITY,
+        },
+        max_iterations: iterations,
+        counting: Counting::Linearizations,
+        tries: TRIES,
+        merit_offset: 0.0,
+        uphill: f64::INFINITY,
+        failed_tenfold: false,
+        small_step: SmallStep::Reject,
+        inner_tolerance: cp.contact.tolerance,
+        penalty_growth: 1.0,
+        max_penalty: 0.0,
+    }
+}
+
+/// Steps tried at one linearization before a stage ends.
+const TRIES: usize = 30;
+
+/// One stage's problem for the driver: the point `x` with its weights.
+struct Stage<'a> {
+    cp: &'a ContactProblem,
+    layout: &'a VariableLayout,
+    fixed: &'a [bool],
+    weights: StageWeights,
+    stage: usize,
+    x: &'a mut Vec<f64>,
+    trial: Vec<f64>,
+    delta: Vec<f64>,
+    diagonal: Vec<f64>,
+    scratch: &'a mut Scratch,
+    normal: &'a mut Normal,
+    matrix: &'a mut BlockTridiagonal,
+}
+
+impl DampedProblem for Stage<'_> {
+    type Error = EvalError;
+
+    fn linearize(&mut self) -> Result<Point, EvalError> {
+        let cost = evaluate(
+            self.cp,
+            self.layout,
+            self.x,
+            self.weights,
+            self.fixed,
+            self.scratch,
+            Some(self.normal),
+            None,
+        )?;
+        let normal = &self.normal;
+        self.matrix
+            .diagonal_blocks_mut()
+            .copy_from_slice(&normal.diagonal);
+        self.matrix
+            .sub_diagonal_blocks_mut()
+            .copy_from_slice(&normal.sub_diagonal);
+        let n = self.layout.block;
+        self.diagonal.clear();
+        self.diagonal.extend(
+            (0..self.layout.len()).map(|i| normal.diagonal[(i / n) * n * n + (i % n) * (n + 1)]),
+        );
+        Ok(Point {
+            merit: cost,
+            cost,
+            violation: 0.0,
+            kind: Kind::Contact { stage: self.stage },
+        })
+    }
+
+    fn step(&mut self, mu: f64) -> Result<Option<f64>, EvalError> {
+        let largest = self.diagonal.iter().fold(0.0_f64, |m, d| m.max(*d));
+        let floor = 1e-9 * largest;
+        let shift: Vec<f64> = self
+            .diagonal
+            .iter()
+            .map(|&d| driver::marquardt_shift(mu, d, floor))
+            .collect();
+        if self.matrix.factor_shifted_diagonal(&shift).is_err() {
+            return Ok(None);
+        }
+        self.delta.clear();
+        self.delta.extend(self.normal.gradient.iter().map(|g| -g));
+        self.matrix.solve_in_place(&mut self.delta);
+        let a_delta = self.matrix.multiply(&self.delta);
+        let gd: f64 = dot(&self.normal.gradient, &self.delta);
+        let dad: f64 = dot(&self.delta, &a_delta);
+        Ok(Some(-2.0 * gd - dad))
+    }
+
+    fn trial_merit(&mut self) -> Option<f64> {
+        self.trial.clear();
+        self.trial
+            .extend(self.x.iter().zip(&self.delta).map(|(x, d)| x + d));
+        evaluate(
+            self.cp,
+            self.layout,
+            &self.trial,
+            self.weights,
+            self.fixed,
+            self.scratch,
+            None,
+            None,
+        )
+        .ok()
+    }
+
+    fn accept(&mut self) {
+        std::mem::swap(self.x, &mut self.trial);
+    }
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
 /// Runs every stage of `cp` from its initial guess.
 ///
 /// # Example
@@ -118,8 +252,15 @@ impl ContactSolution {
 /// let solution = dircol::contact::solve_contact(&file.problems[0]).unwrap();
 /// println!("advance {:.3} m", solution.q[100 * 9] - solution.q[0]);
 /// ```
-#[allow(clippy::neg_cmp_op_on_partial_ord)] // a NaN prediction ends the stage too
 pub fn solve_contact(cp: &ContactProblem) -> Result<ContactSolution, SolveError> {
+    solve_contact_observed(cp, &Quiet)
+}
+
+/// [`solve_contact`] reporting each linearization of every stage to `observer`.
+pub fn solve_contact_observed(
+    cp: &ContactProblem,
+    observer: &dyn Observer,
+) -> Result<ContactSolution, SolveError> {
     cp.validate()?;
     let start = Instant::now();
     let (nq, kk, big_t) = (cp.problem.nq(), cp.contact.sites.len(), cp.problem.horizon);
@@ -144,7 +285,6 @@ pub fn solve_contact(cp: &ContactProblem) -> Result<ContactSolution, SolveError>
     let mut stages = Vec::new();
     let mut total = 0;
     let mut cost = f64::NAN;
-    let trace = std::env::var_os("DIRCOL_TRACE").is_some();
     for (si, stage) in cp.contact.stages.iter().enumerate() {
         if stage.perturbation > 0.0 {
             // Smooth in time (independent noise per knot would only add acceleration spikes
@@ -169,98 +309,31 @@ pub fn solve_contact(cp: &ContactProblem) -> Result<ContactSolution, SolveError>
             }
         }
         let weights = StageWeights::from(stage);
-        let (mut lambda, mut nu) = (1e-3, 2.0);
-        let mut converged = false;
-        let mut iterations = 0;
         let err = |iteration, source| SolveError::Evaluation {
             stage: si,
             iteration,
             source,
         };
-        for it in 0..stage.iterations {
-            iterations = it + 1;
-            cost = evaluate(
-                cp,
-                &layout,
-                &x,
-                weights,
-                &fixed,
-                &mut scratch,
-                Some(&mut normal),
-                None,
-            )
-            .map_err(|e| err(it, e))?;
-            matrix
-                .diagonal_blocks_mut()
-                .copy_from_slice(&normal.diagonal);
-            matrix
-                .sub_diagonal_blocks_mut()
-                .copy_from_slice(&normal.sub_diagonal);
-            let n = layout.block;
-            let diag: Vec<f64> = (0..layout.len())
-                .map(|i| normal.diagonal[(i / n) * n * n + (i % n) * (n + 1)])
-                .collect();
-            let floor = 1e-9 * diag.iter().fold(0.0_f64, |m, d| m.max(*d));
-            let mut accepted = false;
-            for _ in 0..30 {
-                let shift: Vec<f64> = diag.iter().map(|d| lambda * d.max(floor)).collect();
-                if matrix.factor_shifted_diagonal(&shift).is_err() {
-                    lambda *= nu;
-                    nu *= 2.0;
-                    continue;
-                }
-                let mut delta: Vec<f64> = normal.gradient.iter().map(|g| -g).collect();
-                matrix.solve_in_place(&mut delta);
-                let a_delta = matrix.multiply(&delta);
-                let gd: f64 = normal.gradient.iter().zip(&delta).map(|(g, d)| g * d).sum();
-                let dad: f64 = delta.iter().zip(&a_delta).map(|(d, a)| d * a).sum();
-                let predicted = -2.0 * gd - dad;
-                if !(predicted > cp.contact.tolerance * cost) {
-                    converged = lambda < 1.0;
-                    if converged {
-                        break;
-                    }
-                    lambda *= nu;
-                    nu *= 2.0;
-                    continue;
-                }
-                let trial_x: Vec<f64> = x.iter().zip(&delta).map(|(x, d)| x + d).collect();
-                let trial = evaluate(
-                    cp,
-                    &layout,
-                    &trial_x,
-                    weights,
-                    &fixed,
-                    &mut scratch,
-                    None,
-                    None,
-                );
-                let gain = match trial {
-                    Ok(c) => (cost - c) / predicted,
-                    Err(_) => f64::NEG_INFINITY,
-                };
-                if gain > 1e-4 {
-                    x = trial_x;
-                    lambda *= (1.0 - (2.0 * gain - 1.0).powi(3)).max(1.0 / 3.0);
-                    lambda = lambda.max(1e-12);
-                    nu = 2.0;
-                    accepted = true;
-                    break;
-                }
-                lambda *= nu;
-                nu *= 2.0;
-            }
-            if trace {
-                // A developer's trace; a closed or full stderr is no reason to stop.
-                let _ = writeln!(
-                    std::io::stderr(),
-                    "stage {si} iteration {it}: cost {cost:.6e} lambda {lambda:.2e}"
-                );
-            }
-            if converged || !accepted {
-                break;
-            }
-        }
+        let mut state = Stage {
+            cp,
+            layout: &layout,
+            fixed: &fixed,
+            weights,
+            stage: si,
+            x: &mut x,
+            trial: Vec::new(),
+            delta: Vec::new(),
+            diagonal: Vec::new(),
+            scratch: &mut scratch,
+            normal: &mut normal,
+            matrix: &mut matrix,
+        };
+        let out = run(&mut state, &stage_rule(cp, stage.iterations), observer, 0);
+        let iterations = out.iterations;
+        let converged = match out.status {
+            Ok(status) => status == Status::Converged,
+            Err(e) => return Err(err(iterations - 1, e)),
+        };
         cost = evaluate(cp, &layout, &x, weights, &fixed, &mut scratch, None, None)
             .map_err(|e| err(iterations, e))?;
         total += iterations;

@@ -9,6 +9,7 @@
 
 pub use super::state::{CoupledState, MeritGradient, Totals};
 use super::{EnsembleError, RobustProblem};
+use crate::solver::driver::{run, DampedProblem, Kind, LoopRule, Observer, Point, Quiet};
 use crate::solver::{Settings, Status};
 
 /// What the robust solve returns.
@@ -120,105 +121,91 @@ pub fn solve_robust(
 /// solver's settings (`second_order` is ignored: the steps are Gauss-Newton). The trajectories
 /// start as the open-loop simulations of `u0`, so the start is feasible.
 ///
-/// The loop is [`crate::solver`]'s: Levenberg-Marquardt steps judged by the gain ratio on the
-/// merit, Nielsen's update of μ; when a step predicts less than the inner tolerance the
-/// multipliers move (λ ← λ + ρ c) and ρ grows tenfold unless the violation fell by 4×;
-/// converged when the violation and the predicted relative decrease are below tolerance.
+/// The loop is [`crate::solver::driver::run`]'s, the batch solver's rule: Levenberg-Marquardt
+/// steps judged by the gain ratio on the merit, Nielsen's update of μ; when a step predicts less
+/// than the inner tolerance the multipliers move (λ ← λ + ρ c) and ρ grows tenfold unless the
+/// violation fell by 4×; converged when the violation and the predicted relative decrease are
+/// below tolerance.
 pub fn solve_robust_with(
     rp: &RobustProblem,
     u0: &[f64],
     settings: &Settings,
     method: Method,
 ) -> Result<RobustSolution, EnsembleError> {
+    solve_robust_observed(rp, u0, settings, method, &Quiet)
+}
+
+/// [`solve_robust_with`] reporting each iteration to `observer` (as instance 0).
+pub fn solve_robust_observed(
+    rp: &RobustProblem,
+    u0: &[f64],
+    settings: &Settings,
+    method: Method,
+    observer: &dyn Observer,
+) -> Result<RobustSolution, EnsembleError> {
     settings
         .validate()
         .map_err(|e| EnsembleError::invalid("solver", e))?;
     let mut st = start(rp, u0, settings.initial_penalty)?;
     st.set_feasible_path(method == Method::FeasiblePath);
-    let hard = st.has_constraints();
-    let trace = std::env::var_os("DIRCOL_TRACE").is_some();
-    let (mut mu, mut nu) = (settings.initial_damping, 2.0);
-    let mut inner_tolerance = settings.inner_tolerance;
-    let mut last_violation = f64::INFINITY;
-    let (mut iterations, mut outer) = (0, 0);
-    let finish = |st: CoupledState<'_>, totals, it, outer, status| {
-        Ok(st.into_solution(totals, it, outer, status))
-    };
-    'linearize: loop {
-        let totals = match st.linearize() {
-            Ok(t) => t,
-            Err(_) => {
-                let t = st.evaluate(false, false);
-                return finish(st, t, iterations, outer, Status::NonFinite);
-            }
-        };
-        loop {
-            if iterations >= settings.max_iterations {
-                return finish(st, totals, iterations, outer, Status::MaxIterations);
-            }
-            iterations += 1;
-            let feasible = !hard || totals.violation <= settings.constraint_tolerance;
-            let predicted = match st.step(mu) {
-                Ok(Some(p)) => p,
-                Ok(None) => f64::NAN,
-                Err(_) => return finish(st, totals, iterations, outer, Status::NonFinite),
-            };
-            let relative = predicted / (1.0 + totals.merit.abs());
-            if trace {
-                eprintln!(
-                    "robust it {iterations:3} merit {:.10e} task {:.6e} viol {:.2e} pred {relative:.2e} mu {mu:.1e} rho {:.1e}",
-                    totals.merit, totals.task, totals.violation, st.rho
-                );
-            }
-            // A failed factorization, or a model predicting an increase (rounding in an
-            // ill-conditioned linearization): damp more.
-            if relative.is_nan() || relative < -settings.optimality_tolerance {
-                mu *= 10.0;
-                if mu > 1e16 {
-                    return finish(st, totals, iterations, outer, Status::Stalled);
-                }
-                continue;
-            }
-            let (predicted, relative) = (predicted.max(0.0), relative.max(0.0));
-            let inner_done = relative <= settings.optimality_tolerance && mu <= 1.0
-                || hard && relative <= inner_tolerance && mu <= 1e-2;
-            if inner_done {
-                if feasible && relative <= settings.optimality_tolerance {
-                    return finish(st, totals, iterations, outer, Status::Converged);
-                }
-                if st.rho >= settings.max_penalty && !feasible {
-                    return finish(st, totals, iterations, outer, Status::Stalled);
-                }
-                st.update_multipliers();
-                if totals.violation > 0.25 * last_violation {
-                    st.rho = (st.rho * settings.penalty_growth).min(settings.max_penalty);
-                }
-                last_violation = totals.violation;
-                inner_tolerance = (inner_tolerance * 0.1).max(settings.optimality_tolerance);
-                outer += 1;
-                continue 'linearize;
-            }
-            st.make_trial();
-            let trial = st.evaluate(true, false);
-            let gain = (totals.merit - trial.merit) / predicted;
-            if trial.finite && predicted > 0.0 && gain > 1e-4 {
-                st.accept_trial();
-                let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
-                mu = (mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
-                nu = 2.0;
-                continue 'linearize;
-            }
-            mu *= nu;
-            nu *= 2.0;
-            if mu > 1e16 {
-                // No descent even for tiny steps: as good as it gets in floating point.
-                let status = if feasible && relative <= settings.inner_tolerance {
-                    Status::Converged
-                } else {
-                    Status::Stalled
-                };
-                return finish(st, totals, iterations, outer, status);
-            }
-        }
+    let mut problem = Robust { st, totals: None };
+    let out = run(&mut problem, &LoopRule::robust(settings), observer, 0);
+    let Robust { mut st, totals } = problem;
+    // A linearization or a step that could not be computed ends the solve as non-finite, with
+    // the totals of the last linearization (evaluated afresh where that one failed).
+    let status = out.status.unwrap_or(Status::NonFinite);
+    let totals = totals.unwrap_or_else(|| st.evaluate(false, false));
+    Ok(st.into_solution(totals, out.iterations, out.outer_iterations, status))
+}
+
+/// The coupled state as a [`DampedProblem`], with the totals of its last linearization.
+struct Robust<'a> {
+    st: CoupledState<'a>,
+    totals: Option<Totals>,
+}
+
+impl DampedProblem for Robust<'_> {
+    type Error = EnsembleError;
+
+    fn linearize(&mut self) -> Result<Point, EnsembleError> {
+        self.totals = None;
+        let t = self.st.linearize()?;
+        self.totals = Some(t);
+        Ok(Point {
+            merit: t.merit,
+            cost: t.cost,
+            violation: t.violation,
+            kind: Kind::Robust { task: t.task },
+        })
+    }
+
+    fn step(&mut self, mu: f64) -> Result<Option<f64>, EnsembleError> {
+        self.st.step(mu)
+    }
+
+    fn trial_merit(&mut self) -> Option<f64> {
+        self.st.make_trial();
+        let trial = self.st.evaluate(true, false);
+        trial.finite.then_some(trial.merit)
+    }
+
+    fn accept(&mut self) {
+        self.st.accept_trial();
+    }
+
+    fn constrained(&self) -> bool {
+        self.st.has_constraints()
+    }
+
+    fn update_multipliers(&mut self) {
+        self.st.update_multipliers();
+    }
+
+    fn penalty(&self) -> f64 {
+        self.st.rho
+    }
+
+    fn set_penalty(&mut self, rho: f64) {
+        self.st.rho = rho;
     }
 }

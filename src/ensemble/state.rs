@@ -8,7 +8,7 @@ use super::solve::RobustSolution;
 use super::{EnsembleError, RobustProblem};
 use crate::dynamics::simulate::simulate_batch;
 use crate::problem::{ControlBounds, Enforcement};
-use crate::solver::Status;
+use crate::solver::{driver, Status};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{cholesky_in_place, cholesky_in_place_scratch};
 use faer::linalg::matmul::triangular::{self, BlockStructure};
@@ -300,8 +300,11 @@ impl<'a> CoupledState<'a> {
         self.form_schur(mu)?;
         let ndu = self.shape.ndu();
         let diag: Vec<f64> = (0..ndu).map(|i| self.hessian[(i, i)]).collect();
-        let floor = diag.iter().fold(0.0f64, |a, &b| a.max(b)) * 1e-10;
-        self.shift = diag.iter().map(|d| mu * d.max(floor).max(1e-300)).collect();
+        let floor = diag.iter().fold(0.0f64, |a, &b| a.max(b)) * driver::RELATIVE_FLOOR;
+        self.shift = diag
+            .iter()
+            .map(|&d| driver::marquardt_shift(mu, d, floor))
+            .collect();
         self.factor.copy_from(&self.hessian);
         for (i, s) in self.shift.iter().enumerate() {
             self.factor[(i, i)] += s;

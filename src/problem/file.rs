@@ -103,7 +103,7 @@ mod spec;
 
 use crate::model::ModelError;
 use crate::problem::{Problem, ProblemError};
-use crate::solver::Settings;
+use crate::settings::Settings;
 use batch::FieldPath;
 pub use spans::Spans;
 use spec::{BuildError, Models, Spec};

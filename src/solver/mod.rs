@@ -22,123 +22,22 @@
 //! instance in parallel, then evaluates all trial points in one call. Converged or failed
 //! instances drop out; a non-finite instance is marked and never touches the others.
 
+mod chunked;
+pub mod driver;
+mod observer;
 pub mod report;
 mod sqp;
 
+pub use crate::settings::{Settings, SettingsError};
+pub use chunked::{approximate_bytes, solve_chunked, CHUNK_BYTES, MAX_CHUNK};
+use driver::{Damping, DampingRule, StopTest};
+pub use observer::{Iteration, Kind, Observer, Trial};
 pub use report::{Solution, Status};
 
 use crate::eval::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::linalg::FactorError;
 use crate::problem::Problem;
 use rayon::prelude::*;
-
-/// Solver settings; [`Settings::default`] reaches a violation ≤ 1e-8.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Settings {
-    /// Gauss-Newton iterations (linear solves) per instance.
-    pub max_iterations: usize,
-    /// Largest hard-constraint violation accepted at convergence.
-    pub constraint_tolerance: f64,
-    /// Converged when a full step predicts less than this relative decrease of Φ (with SQP, a
-    /// nearly undamped Newton step predicting under 1e3× this is the last one: its quadratic
-    /// endgame leaves the next point far below it).
-    pub optimality_tolerance: f64,
-    /// First inner (Gauss-Newton) tolerance on the predicted relative decrease.
-    pub inner_tolerance: f64,
-    /// Initial augmented-Lagrangian penalty ρ.
-    pub initial_penalty: f64,
-    /// Factor by which ρ grows when the violation does not fall enough.
-    pub penalty_growth: f64,
-    pub max_penalty: f64,
-    /// Initial Levenberg-Marquardt damping μ (relative to diag H).
-    pub initial_damping: f64,
-    /// Newton steps: add the residual and multiplier curvature Σ r ∇²r to the Gauss-Newton
-    /// Hessian (from differences of the analytic Jacobians; costs 2·nv extra derivative
-    /// evaluations per knot, and converges quadratically instead of linearly).
-    pub second_order: bool,
-    /// Hard equality constraints by sequential quadratic programming (`solver/sqp.rs`); `false`, or
-    /// hard control bounds, or an evaluator without SQP support: the augmented Lagrangian.
-    pub sqp: bool,
-}
-
-impl Default for Settings {
-    fn default() -> Self {
-        Settings {
-            max_iterations: 500,
-            constraint_tolerance: 1e-8,
-            optimality_tolerance: 1e-12,
-            inner_tolerance: 1e-4,
-            initial_penalty: 100.0,
-            penalty_growth: 10.0,
-            max_penalty: 1e12,
-            initial_damping: 1e-4,
-            second_order: true,
-            sqp: true,
-        }
-    }
-}
-
-impl Settings {
-    /// Checks that every setting is in its range ([`Settings::RANGES`]); names the field
-    /// otherwise. The ranges keep `converged` meaningful: a constraint tolerance of 1e10 would
-    /// call an infeasible trajectory converged.
-    pub fn validate(&self) -> Result<(), String> {
-        let values = [
-            self.constraint_tolerance,
-            self.optimality_tolerance,
-            self.inner_tolerance,
-            self.initial_penalty,
-            self.penalty_growth,
-            self.max_penalty,
-            self.initial_damping,
-        ];
-        for ((name, lo, hi), x) in Self::RANGES.iter().zip(values) {
-            if !(x.is_finite() && x >= *lo && x <= *hi) {
-                return Err(format!(
-                    "solver.{name} must be a number in [{lo:e}, {hi:e}], got {x}"
-                ));
-            }
-        }
-        if self.max_penalty < self.initial_penalty {
-            return Err(format!(
-                "solver.max_penalty must be at least initial_penalty ({}), got {}",
-                self.initial_penalty, self.max_penalty
-            ));
-        }
-        if self.max_iterations == 0 || self.max_iterations > Self::MAX_ITERATIONS {
-            return Err(format!(
-                "solver.max_iterations must be from 1 to {}, got {}",
-                Self::MAX_ITERATIONS,
-                self.max_iterations
-            ));
-        }
-        Ok(())
-    }
-
-    /// The accepted range of each real setting, `(name, lowest, highest)`. The tolerances stop
-    /// short of values that would make `converged` meaningless (a violation of 1e-3 in the
-    /// dynamics rows is a visible force; a relative decrease of 1e-3 is far from a minimum) and
-    /// of values below rounding.
-    pub const RANGES: [(&'static str, f64, f64); 7] = [
-        ("constraint_tolerance", 1e-14, 1e-3),
-        ("optimality_tolerance", 1e-16, 1e-3),
-        ("inner_tolerance", 1e-14, 0.5),
-        ("initial_penalty", 1e-8, 1e12),
-        ("penalty_growth", 1.01, 1e6),
-        ("max_penalty", 1e-8, 1e16),
-        ("initial_damping", 1e-16, 1e8),
-    ];
-
-    /// The most iterations an instance may be given (a guard against typos: a million
-    /// iterations of a small problem already take minutes).
-    pub const MAX_ITERATIONS: usize = 1_000_000;
-}
-
-/// Whether `DIRCOL_TRACE` is set (read once, not per iteration).
-fn trace_enabled() -> bool {
-    static TRACE: std::sync::OnceLock<bool> = std::sync::OnceLock::new();
-    *TRACE.get_or_init(|| std::env::var_os("DIRCOL_TRACE").is_some())
-}
 
 /// Newton evaluations between recomputations of a cached curvature.
 const CURVATURE_REFRESH: usize = 10;
@@ -173,9 +72,10 @@ struct Instance {
     trial_mult: Multipliers,
     /// Whether the pending trial evaluation fills `trial_bands`.
     trial_has_bands: bool,
-    /// Levenberg-Marquardt damping and its growth factor.
-    mu: f64,
-    nu: f64,
+    /// The instance's index in its batch (for observers).
+    index: usize,
+    /// Levenberg-Marquardt damping.
+    damping: Damping,
     predicted: f64,
     inner_tolerance: f64,
     last_violation: f64,
@@ -195,7 +95,13 @@ struct Instance {
 }
 
 impl Instance {
-    fn new(problem: Problem, settings: &Settings, evaluator_sqp: bool, speculate: bool) -> Self {
+    fn new(
+        index: usize,
+        problem: Problem,
+        settings: &Settings,
+        evaluator_sqp: bool,
+        speculate: bool,
+    ) -> Self {
         let layout = Layout::new(&problem);
         let q = problem.initial_trajectory();
         let n = layout.paired_variables();
@@ -240,8 +146,8 @@ impl Instance {
             trial_eval: Evaluation::default(),
             trial_bands: speculate.then(bands),
             trial_has_bands: false,
-            mu: settings.initial_damping,
-            nu: 2.0,
+            index,
+            damping: Damping::new(DampingRule::batch(settings.initial_damping)),
             predicted: 0.0,
             inner_tolerance: settings.inner_tolerance,
             last_violation: f64::INFINITY,
@@ -353,11 +259,12 @@ impl Instance {
             self.outer_iterations += 1;
             return;
         }
-        if self.eval.violation > 0.25 * self.last_violation {
+        if self.eval.violation > driver::VIOLATION_DECREASE * self.last_violation {
             self.mult.rho = (rho * settings.penalty_growth).min(settings.max_penalty);
         }
         self.last_violation = self.eval.violation;
-        self.inner_tolerance = (self.inner_tolerance * 0.1).max(settings.optimality_tolerance);
+        self.inner_tolerance = (self.inner_tolerance * driver::INNER_TOLERANCE_DECREASE)
+            .max(settings.optimality_tolerance);
         self.outer_iterations += 1;
         self.newton = true;
         self.phase = Phase::Evaluate;
@@ -375,11 +282,11 @@ impl Instance {
                     return None;
                 }
                 Err(FactorError::NotPositiveDefinite { .. }) => {
-                    self.mu *= 10.0;
+                    let blown = self.damping.failed();
                     for s in self.shift.iter_mut() {
-                        *s = (*s * 10.0).max(floor);
+                        *s = (*s * driver::FAILED_STEP_GROWTH).max(floor);
                     }
-                    if self.mu > 1e20 {
+                    if blown {
                         self.finish(Status::Stalled);
                         return None;
                     }
@@ -413,7 +320,7 @@ impl Instance {
 
     /// After a bands evaluation (or a rejected step): compute the next step, or move the
     /// multipliers, or stop.
-    fn plan_step(&mut self, settings: &Settings) {
+    fn plan_step(&mut self, settings: &Settings, observer: &dyn Observer) {
         if !self.eval.merit.is_finite() || self.bands.gradient.iter().any(|g| !g.is_finite()) {
             self.finish(Status::NonFinite);
             return;
@@ -424,42 +331,42 @@ impl Instance {
         }
         self.iterations += 1;
         if self.use_sqp {
-            self.plan_sqp_step(settings);
+            self.plan_sqp_step(settings, observer);
             return;
         }
         // Marquardt scaling with a floor, so flat directions still get damped.
         let h = &self.bands.hessian;
         let bs = h.block_size();
         let diag = |row: usize| h.diagonal(row / bs)[(row % bs, row % bs)];
-        let floor = (0..self.layout.paired_variables())
-            .map(diag)
-            .fold(0.0f64, f64::max)
-            * 1e-10;
+        let floor = self.damping.floor(
+            (0..self.layout.paired_variables())
+                .map(diag)
+                .fold(0.0f64, f64::max),
+        );
         for row in 0..self.layout.paired_variables() {
-            self.shift[row] = self.mu * diag(row).max(floor).max(1e-300);
+            self.shift[row] = self.damping.shift(diag(row), floor);
         }
         let Some((g_step, s_h_s)) = self.damped_step(floor) else {
             return;
         };
         self.predicted = -2.0 * g_step - s_h_s;
         let relative = self.predicted / (1.0 + self.eval.merit.abs());
-        // DIRCOL_TRACE=1 prints every iteration on stderr (for diagnosing a problem).
-        if trace_enabled() {
-            eprintln!(
-                "it {:3} merit {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} rho {:.1e}",
-                self.iterations,
-                self.eval.merit,
-                self.eval.cost,
-                self.eval.violation,
-                relative,
-                self.mu,
-                self.mult.rho
-            );
-        }
+        self.damping.predicted(relative);
+        observer.iteration(&Iteration {
+            instance: self.index,
+            iteration: self.iterations,
+            merit: self.eval.merit,
+            cost: self.eval.cost,
+            violation: self.eval.violation,
+            damping: self.damping.mu(),
+            penalty: self.mult.rho,
+            predicted: relative,
+            kind: Kind::Batch,
+        });
         let hard = self.layout.constraint_count() > 0;
-        let feasible = !hard
-            || (self.mult.bounds_active && self.eval.violation <= settings.constraint_tolerance);
-        if relative <= settings.optimality_tolerance && self.mu <= 1.0 {
+        let feasible = self.feasible(settings);
+        let mu = self.damping.mu();
+        if StopTest::new(settings).optimal(relative, mu) {
             if feasible {
                 self.finish(Status::Converged);
             } else if self.mult.rho >= settings.max_penalty {
@@ -475,11 +382,11 @@ impl Instance {
             self.phase = Phase::Evaluate;
             return;
         }
-        if self.sqp_eligible && relative <= sqp::SWITCH && self.mu <= 1e-2 {
+        if self.sqp_eligible && relative <= sqp::SWITCH && mu <= driver::NEARLY_UNDAMPED {
             self.start_sqp();
             return;
         }
-        if hard && relative <= self.inner_tolerance && self.mu <= 1e-2 {
+        if hard && relative <= self.inner_tolerance && mu <= driver::NEARLY_UNDAMPED {
             if feasible && relative <= settings.optimality_tolerance {
                 self.finish(Status::Converged);
             } else {
@@ -494,40 +401,35 @@ impl Instance {
     }
 
     /// After the trial merit: accept or reject (gain ratio) and adapt μ.
-    fn judge_trial(&mut self, settings: &Settings) {
+    fn judge_trial(&mut self, settings: &Settings, observer: &dyn Observer) {
         if self.use_sqp {
-            self.judge_sqp_trial(settings);
+            self.judge_sqp_trial(settings, observer);
             return;
         }
         let actual = self.eval.merit - self.trial_eval.merit;
         let gain = actual / self.predicted;
-        if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > 1e-4 {
-            self.accepted(gain, settings);
+        if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > driver::ACCEPT_GAIN {
+            self.damping.accepted(gain);
             self.adopt_trial();
         } else {
             self.rejected(settings);
         }
     }
 
-    /// An accepted step: μ shrinks by Nielsen's rule.
-    fn accepted(&mut self, gain: f64, settings: &Settings) {
-        let factor = 1.0 - (2.0 * gain - 1.0).powi(3);
-        self.mu = (self.mu * factor.max(1.0 / 3.0)).max(settings.initial_damping * 1e-6);
-        self.nu = 2.0;
+    /// The feasibility test at the current point: no hard constraints, or every one of them
+    /// (the bounds included) within the constraint tolerance.
+    fn feasible(&self, settings: &Settings) -> bool {
+        self.layout.constraint_count() == 0
+            || (self.mult.bounds_active && StopTest::new(settings).feasible(self.eval.violation))
     }
 
-    /// A rejected step: μ grows (ν doubling), and the same bands give a shorter step.
+    /// A rejected step: μ grows (ν doubling), and the same bands give a shorter step; when μ
+    /// blows up, no descent even for tiny steps: converged only if the tests passed
+    /// ([`StopTest::blown`]).
     fn rejected(&mut self, settings: &Settings) {
-        self.mu *= self.nu;
-        self.nu *= 2.0;
-        if self.mu > 1e16 {
-            // No descent even for tiny steps: as good as it gets at this tolerance.
-            let feasible = self.eval.violation <= settings.constraint_tolerance;
-            self.finish(if feasible {
-                Status::Converged
-            } else {
-                Status::Stalled
-            });
+        if self.damping.rejected() {
+            let status = StopTest::new(settings).blown(&self.damping, self.feasible(settings));
+            self.finish(status);
             return;
         }
         self.phase = Phase::Step;
@@ -585,6 +487,17 @@ pub fn solve(problem: &Problem) -> Solution {
 /// Progress callback: (finished instances, total instances).
 pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
 
+/// What a batch solve reports while it runs: its progress, and each iteration to an
+/// [`Observer`]. The default reports nothing.
+#[derive(Clone, Copy, Default)]
+pub struct Monitor<'a> {
+    /// Receives (instances finished, total instances) after every round.
+    pub progress: Option<Progress<'a>>,
+    /// Receives every iteration of every instance (instance indices count from the start of
+    /// the batch, or of the stream in [`solve_chunked`]).
+    pub observer: Option<&'a dyn Observer>,
+}
+
 /// Solves a batch of independent instances in lockstep rounds. Invalid instances come back with
 /// [`Status::Invalid`] and are not run; the others never see them.
 pub fn solve_batch(
@@ -593,19 +506,51 @@ pub fn solve_batch(
     evaluator: &dyn Evaluator,
     progress: Option<Progress<'_>>,
 ) -> Vec<Solution> {
+    let monitor = Monitor {
+        progress,
+        observer: None,
+    };
+    solve_batch_with(problems, settings, evaluator, &monitor)
+}
+
+/// [`solve_batch`] reporting to `monitor` (see [`Observer`] for an example).
+pub fn solve_batch_with(
+    problems: &[Problem],
+    settings: &Settings,
+    evaluator: &dyn Evaluator,
+    monitor: &Monitor<'_>,
+) -> Vec<Solution> {
+    solve_batch_from(problems, settings, evaluator, monitor, &[])
+}
+
+/// [`solve_batch_with`] numbering instance i `numbers[i]` for the observer (i where `numbers`
+/// is empty).
+pub(super) fn solve_batch_from(
+    problems: &[Problem],
+    settings: &Settings,
+    evaluator: &dyn Evaluator,
+    monitor: &Monitor<'_>,
+    numbers: &[usize],
+) -> Vec<Solution> {
+    let observer = monitor.observer.unwrap_or(&driver::Quiet);
     let mut invalid: Vec<Option<String>> = problems
         .iter()
         .map(|p| p.validate().err().map(|e| e.to_string()))
         .collect();
     if let Err(e) = settings.validate() {
-        invalid.iter_mut().for_each(|slot| *slot = Some(e.clone()));
+        let message = e.to_string();
+        invalid
+            .iter_mut()
+            .for_each(|slot| *slot = Some(message.clone()));
     }
     let mut instances: Vec<Instance> = problems
         .iter()
+        .enumerate()
         .zip(&invalid)
         .filter(|(_, bad)| bad.is_none())
-        .map(|(p, _)| {
+        .map(|((index, p), _)| {
             Instance::new(
+                numbers.get(index).copied().unwrap_or(index),
                 p.clone(),
                 settings,
                 evaluator.supports_sqp(),
@@ -629,7 +574,7 @@ pub fn solve_batch(
         drop(requests);
         instances.par_iter_mut().for_each(|s| {
             if matches!(s.phase, Phase::Evaluate | Phase::Step) {
-                s.plan_step(settings);
+                s.plan_step(settings, observer);
             }
         });
         let mut requests: Vec<Request<'_>> = instances
@@ -646,16 +591,19 @@ pub fn solve_batch(
         drop(requests);
         instances.par_iter_mut().for_each(|s| {
             if s.phase == Phase::Trial {
-                s.judge_trial(settings);
+                s.judge_trial(settings, observer);
             }
         });
         let done = instances.iter().filter(|s| s.phase == Phase::Done).count();
-        if let Some(report) = progress {
+        if let Some(report) = monitor.progress {
             report(done + invalid.iter().filter(|b| b.is_some()).count(), total);
         }
         if done == instances.len() {
             break;
         }
+    }
+    for s in &instances {
+        observer.finished(s.index, s.iterations, &s.status);
     }
     let mut solved = instances
         .into_par_iter()
@@ -670,97 +618,4 @@ pub fn solve_batch(
             None => solved.next().expect("one solution per valid problem"),
         })
         .collect()
-}
-
-/// About how many bytes the solver holds for `problem` while it is solved: the bands, their
-/// factor, the Jacobian blocks and the curvature, per knot roughly 2.5·nv³ + 14·nv² + 30
-/// numbers (fitted to peak memory measured on the cart-pole, 85 KB at nv = 2, T = 100, and
-/// the 7-link arm, 750 KB at nv = 7; this formula over-estimates the arm by 1.7×).
-pub fn approximate_bytes(problem: &Problem) -> usize {
-    let nv = problem.model.nv() as f64;
-    let per_knot = 2.5 * nv * nv * nv + 14.0 * nv * nv + 30.0;
-    (8.0 * per_knot * (problem.horizon + 1) as f64) as usize
-}
-
-/// The most instances [`solve_chunked`] solves at once, however small: enough to keep every
-/// thread (or a GPU) busy to the end of a chunk.
-pub const MAX_CHUNK: usize = 4096;
-
-/// The default memory budget of a chunk in [`solve_chunked`]: 256 MiB.
-pub const CHUNK_BYTES: usize = 256 << 20;
-
-/// Solves a stream of problems a chunk at a time with [`solve_batch`], handing each result to
-/// `each` in order, so the memory of a batch is bounded by the chunk and not by its count. A
-/// chunk takes instances until their [`approximate_bytes`] reach `budget` (at least one, at
-/// most [`MAX_CHUNK`]).
-///
-/// `problems` may carry instances that could not be built (`Err(e)`, e.g. a sampled instance
-/// whose draws are invalid): they reach `each` as `Err(e)` in their place and do not disturb
-/// the others. `progress` receives (instances finished, `total`).
-///
-/// ```
-/// use dircol::solver::{solve_chunked, Settings};
-/// let model = std::sync::Arc::new(dircol::model::load("models/cartpole.xml").unwrap());
-/// let problems = (0..5).map(|i| {
-///     let p = dircol::problem::Problem::new(model.clone(), 20)
-///         .with_pin(0, vec![0.0, 0.0])
-///         .with_pin(20, vec![0.1 * i as f64, 0.0]);
-///     if i == 2 { Err("instance 2 is broken") } else { Ok(p) }
-/// });
-/// let mut seen = Vec::new();
-/// // A budget this small solves one instance at a time.
-/// solve_chunked(problems, &Settings::default(), &dircol::eval::CpuEvaluator, 1, 5, None,
-///     |i, result| seen.push((i, result.map(|(_, s)| s.converged))));
-/// assert_eq!(seen.len(), 5);
-/// assert_eq!(seen[2], (2, Err("instance 2 is broken")));
-/// assert!(seen.iter().filter(|(i, _)| *i != 2).all(|(_, r)| *r == Ok(true)));
-/// ```
-pub fn solve_chunked<E>(
-    problems: impl IntoIterator<Item = Result<Problem, E>>,
-    settings: &Settings,
-    evaluator: &dyn Evaluator,
-    budget: usize,
-    total: usize,
-    progress: Option<Progress<'_>>,
-    mut each: impl FnMut(usize, Result<(&Problem, Solution), E>),
-) {
-    let mut problems = problems.into_iter();
-    let mut index = 0;
-    loop {
-        let mut valid = Vec::new();
-        let mut slots: Vec<Option<E>> = Vec::new();
-        let mut bytes = 0;
-        while slots.len() < MAX_CHUNK && (slots.is_empty() || bytes < budget) {
-            match problems.next() {
-                Some(Ok(p)) => {
-                    bytes += approximate_bytes(&p);
-                    valid.push(p);
-                    slots.push(None);
-                }
-                Some(Err(e)) => slots.push(Some(e)),
-                None => break,
-            }
-        }
-        if slots.is_empty() {
-            break;
-        }
-        let before = index + slots.iter().filter(|s| s.is_some()).count();
-        let report = |done: usize, _chunk_total: usize| {
-            if let Some(report) = progress {
-                report(before + done, total);
-            }
-        };
-        let solutions = solve_batch(&valid, settings, evaluator, Some(&report));
-        let mut solved = valid.iter().zip(solutions);
-        for slot in slots {
-            match slot {
-                Some(e) => each(index, Err(e)),
-                None => {
-                    let (p, s) = solved.next().expect("one solution per valid problem");
-                    each(index, Ok((p, s)));
-                }
-            }
-            index += 1;
-        }
-    }
 }

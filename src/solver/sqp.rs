@@ -38,6 +38,7 @@
 //! batch the filter takes 17% fewer instructions (median 17 against 22 iterations, max 21
 //! against 40).
 
+use super::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
 use super::{Instance, Phase, Settings};
 use crate::solver::Status;
 
@@ -48,11 +49,18 @@ pub(super) const REGULARIZATION: f64 = 1e6;
 /// than this relative decrease.
 pub(super) const SWITCH: f64 = 1e-2;
 
-/// Changes of φ below this relative size are rounding (φ is a sum over the knots): a trial
-/// must improve f, or θ weighted by ν, by more. Without it the filter accepted noise for 2000
-/// iterations when asked for an optimality tolerance of 1e-15; with it such trials are
+/// Changes of φ below [`driver::ROUNDING`] (relative) are rounding (φ is a sum over the knots):
+/// a trial must improve f, or θ weighted by ν, by more. Without it the filter accepted noise for
+/// 2000 iterations when asked for an optimality tolerance of 1e-15; with it such trials are
 /// rejected until the damping gives up, which ends the solve at the rounding floor.
-const ROUNDING: f64 = 1e-13;
+const ROUNDING: f64 = driver::ROUNDING;
+
+/// A negative relative prediction at least this large is rounding (g_f and Cᵀλ cancel), not a
+/// predicted increase.
+const NEGATIVE_ROUNDING: f64 = -1e-9;
+
+/// A damping this small makes a step a Newton step, not a damped one (for [`FINAL_STEP`]).
+const NEWTON_DAMPING: f64 = 1e-6;
 
 /// A full Newton step that predicts at most this many times the optimality tolerance (relative)
 /// is the last one: accepted and feasible, its end point is the solution, without another
@@ -167,7 +175,7 @@ impl Instance {
 
     /// After a bands evaluation (or a rejected step): the damped SQP step, its predicted ℓ1
     /// decrease, and the convergence test.
-    pub(super) fn plan_sqp_step(&mut self, settings: &Settings) {
+    pub(super) fn plan_sqp_step(&mut self, settings: &Settings, observer: &dyn Observer) {
         let layout = &self.layout;
         let (nq, n) = (layout.nq, layout.variables());
         let width = 3 * nq;
@@ -195,9 +203,11 @@ impl Instance {
                 1.0
             }
         };
-        let floor = (0..n).map(lagrangian_diag).fold(0.0f64, f64::max) * 1e-10;
+        let floor = self
+            .damping
+            .floor((0..n).map(lagrangian_diag).fold(0.0f64, f64::max));
         for row in 0..layout.paired_variables() {
-            self.shift[row] = self.mu * lagrangian_diag(row).max(floor).max(1e-300);
+            self.shift[row] = self.damping.shift(lagrangian_diag(row), floor);
         }
         let Some((g_step, s_h_s)) = self.damped_step(floor) else {
             return;
@@ -257,23 +267,32 @@ impl Instance {
         self.predicted = lagrangian_decrease + sqp.nu * reduction;
         let phi = objective + sqp.nu * norm;
         let relative = self.predicted / (1.0 + phi.abs());
-        if super::trace_enabled() {
-            eprintln!(
-                "sqp {:3} phi {:.10e} cost {:.8} viol {:.2e} pred {:.2e} mu {:.1e} nu {:.1e} {}",
-                self.iterations,
-                phi,
-                self.eval.cost,
-                self.eval.violation,
-                relative,
-                self.mu,
-                sqp.nu,
-                if self.newton { "newton" } else { "gn" }
-            );
-        }
-        let feasible = self.eval.violation <= settings.constraint_tolerance;
-        // A negative prediction this small is rounding (g_f and Cᵀλ cancel): nothing left to gain.
-        let flat = relative <= settings.optimality_tolerance && relative >= -1e-9;
-        if flat && self.mu <= 1.0 && feasible {
+        observer.iteration(&Iteration {
+            instance: self.index,
+            iteration: self.iterations,
+            merit: phi,
+            cost: self.eval.cost,
+            violation: self.eval.violation,
+            damping: self.damping.mu(),
+            penalty: self.mult.rho,
+            predicted: relative,
+            kind: Kind::Sqp {
+                l1_penalty: sqp.nu,
+                newton: self.newton,
+            },
+        });
+        // A negative prediction this small is rounding (g_f and Cᵀλ cancel): nothing left to
+        // gain; a larger one says nothing about stationarity.
+        let rounded = relative.max(0.0);
+        self.damping.predicted(if relative >= NEGATIVE_ROUNDING {
+            rounded
+        } else {
+            f64::INFINITY
+        });
+        let stop = StopTest::new(settings);
+        let feasible = stop.feasible(self.eval.violation);
+        let flat = relative >= NEGATIVE_ROUNDING && stop.optimal(relative, self.damping.mu());
+        if flat && feasible {
             self.finish(Status::Converged);
             return;
         }
@@ -287,8 +306,8 @@ impl Instance {
         // Nearly undamped (μ ≤ 1e-6: a Newton step, not a damped one) and in its quadratic
         // endgame.
         self.sqp.final_step = self.newton
-            && self.mu <= 1e-6
-            && relative >= -1e-9
+            && self.damping.mu() <= NEWTON_DAMPING
+            && relative >= NEGATIVE_ROUNDING
             && relative <= FINAL_STEP * settings.optimality_tolerance;
         for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
             *t = q + s;
@@ -333,7 +352,7 @@ impl Instance {
 
     /// After the trial evaluation: accept (and adopt λ⁺) or reject by the filter, trying a
     /// second-order correction first when a rejected trial did not lower the violation.
-    pub(super) fn judge_sqp_trial(&mut self, settings: &Settings) {
+    pub(super) fn judge_sqp_trial(&mut self, settings: &Settings, observer: &dyn Observer) {
         let (n_eq, per_knot) = (
             self.layout.unactuated.len(),
             self.layout.constraints_per_knot(),
@@ -367,20 +386,16 @@ impl Instance {
         // Or a sufficient decrease of the ℓ1 merit (a descent step the filter's history blocks).
         let phi = sqp.f + sqp.nu * sqp.theta;
         let gain = (phi - (f_trial + sqp.nu * theta_trial)) / self.predicted;
-        let merit_decrease = self.predicted > 0.0 && gain > 1e-4;
+        let merit_decrease = self.predicted > 0.0 && gain > driver::ACCEPT_GAIN;
         let accept = (acceptable_to_filter && improves) || merit_decrease;
-        if super::trace_enabled() {
-            eprintln!(
-                "    trial f {f_trial:.10e} theta {theta_trial:.3e}: {}{}{}",
-                if accept { "accepted" } else { "rejected" },
-                if objective_step {
-                    " (objective step)"
-                } else {
-                    ""
-                },
-                if sqp.correcting { " (corrected)" } else { "" }
-            );
-        }
+        observer.trial(&Trial {
+            instance: self.index,
+            objective: f_trial,
+            theta: theta_trial,
+            accepted: accept,
+            objective_step,
+            corrected: sqp.correcting,
+        });
         let corrected = std::mem::take(&mut sqp.correcting);
         if !accept && !corrected && theta_trial >= sqp.theta && self.predicted > 0.0 {
             self.start_correction();
@@ -403,7 +418,7 @@ impl Instance {
         copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
         // No gain ratio under a filter: an accepted step counts as a full gain (μ shrinks
         // threefold, the most Nielsen's rule allows).
-        self.accepted(1.0, settings);
+        self.damping.accepted(1.0);
         let finished = std::mem::take(&mut self.sqp.final_step)
             && self.trial_eval.violation <= settings.constraint_tolerance;
         self.adopt_trial();

@@ -5,7 +5,8 @@ use crate::solve::SolveArgs;
 use crate::{filmstrip, CliError};
 use dircol::contact::figures::{Figures, Thresholds};
 use dircol::contact::file::{self, ContactFile};
-use dircol::contact::{solve_contact, ContactProblem, ContactSolution};
+use dircol::contact::solve::solve_contact_observed;
+use dircol::contact::{ContactProblem, ContactSolution};
 use rayon::prelude::*;
 use serde_json::{json, Map, Value};
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -34,7 +35,9 @@ impl Outcome {
 /// Solves one instance. A panic is a bug, but it is caught here so that it costs only its own
 /// instance (the panic hook has already printed where it happened).
 fn solve_one(cp: &ContactProblem) -> Outcome {
-    match catch_unwind(AssertUnwindSafe(|| solve_contact(cp))) {
+    match catch_unwind(AssertUnwindSafe(|| {
+        solve_contact_observed(cp, crate::trace::observer())
+    })) {
         Ok(Ok(s)) => {
             let f = Figures::of(cp, &s, Thresholds::default());
             Outcome::Solved(Box::new((s, f)))

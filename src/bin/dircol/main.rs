@@ -12,6 +12,7 @@ mod plot;
 mod policy;
 mod robust;
 mod solve;
+mod trace;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;

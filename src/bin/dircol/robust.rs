@@ -12,12 +12,12 @@ use dircol::ensemble::experiment::{
 };
 use dircol::ensemble::file::{self, RobustSpec};
 use dircol::ensemble::sampling::ModelSample;
-use dircol::ensemble::solve::{hold_controls, solve_robust, solve_robust_with, RobustSolution};
+use dircol::ensemble::solve::{hold_controls, solve_robust_observed, Method, RobustSolution};
 use dircol::ensemble::RobustProblem;
 use dircol::eval::CpuEvaluator;
 use dircol::model::Model;
 use dircol::problem::Problem;
-use dircol::solver::{solve_batch, Settings, Solution};
+use dircol::solver::{solve_batch_with, Monitor, Settings, Solution};
 use plotters::prelude::*;
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -88,9 +88,19 @@ struct NominalPlan {
 }
 
 fn nominal_plan(problem: &Problem, settings: &Settings) -> Result<NominalPlan, CliError> {
-    let plain = solve_batch(std::slice::from_ref(problem), settings, &CpuEvaluator, None)
-        .pop()
-        .expect("one problem, one solution");
+    let trace = crate::trace::observer();
+    let monitor = Monitor {
+        observer: Some(trace),
+        ..Monitor::default()
+    };
+    let plain = solve_batch_with(
+        std::slice::from_ref(problem),
+        settings,
+        &CpuEvaluator,
+        &monitor,
+    )
+    .pop()
+    .expect("one problem, one solution");
     if plain.q.is_empty() {
         return Err(CliError(format!(
             "the nominal problem: {}",
@@ -113,7 +123,9 @@ fn nominal_plan(problem: &Problem, settings: &Settings) -> Result<NominalPlan, C
     let alone = RobustProblem::new(problem.clone(), vec![problem.model.clone()])?;
     let mut candidates: Vec<RobustSolution> = [plain.u.clone(), hold_controls(&alone)]
         .iter()
-        .filter_map(|u0| solve_robust(&alone, u0, settings).ok())
+        .filter_map(|u0| {
+            solve_robust_observed(&alone, u0, settings, Method::FeasiblePath, trace).ok()
+        })
         .filter(|r| r.cost.is_finite())
         .collect();
     candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
@@ -195,8 +207,14 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
     let rp = RobustProblem::new(problem.clone(), models_of(&nominal_model, &train))?;
     let robust_settings = spec.settings(&settings)?;
     let method = spec.method()?;
-    let robust = solve_robust_with(&rp, &nominal.u, &robust_settings, method)
-        .map_err(|e| in_file(e.into()))?;
+    let robust = solve_robust_observed(
+        &rp,
+        &nominal.u,
+        &robust_settings,
+        method,
+        crate::trace::observer(),
+    )
+    .map_err(|e| in_file(e.into()))?;
     let robust_seconds = start.elapsed().as_secs_f64();
 
     let eval_models = models_of(&nominal_model, &held_out);

@@ -204,7 +204,10 @@ pub fn run(args: &SolveArgs) -> Result<(), CliError> {
         evaluator.as_ref(),
         dircol::solver::CHUNK_BYTES,
         total,
-        Some(&report),
+        &dircol::solver::Monitor {
+            progress: Some(&report),
+            observer: Some(crate::trace::observer()),
+        },
         |_, solved| {
             let (record, value) = match solved {
                 Ok((p, s)) => {

@@ -4,7 +4,7 @@
 use super::batch::{BatchSpec, FieldPath};
 use crate::model::{self, Model, ModelError};
 use crate::problem::{ControlBounds, Enforcement, Pin, Problem, ProblemError, StateTarget};
-use crate::solver::Settings;
+use crate::settings::Settings;
 use serde::Deserialize;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -142,14 +142,8 @@ impl SolverSpec {
         if let Some(second_order) = self.second_order {
             s.second_order = second_order;
         }
-        s.validate().map_err(|message| {
-            // Settings::validate starts its message with the field, "solver.<name> ...".
-            let (first, rest) = message.split_once(' ').unwrap_or(("", &message));
-            match FieldPath::parse(first) {
-                Ok(field) => (field, rest.to_string()),
-                Err(_) => (root("solver"), message.clone()),
-            }
-        })?;
+        s.validate()
+            .map_err(|e| (root("solver").key(e.field), e.message))?;
         Ok(s)
     }
 }
