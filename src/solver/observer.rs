@@ -158,7 +158,7 @@ mod tests {
 
     #[test]
     fn the_observer_sees_every_iteration_and_every_end() {
-        let problems: Vec<Problem> = [0.1, 0.5, -0.3].map(swing).into();
+        let problems: Vec<Problem> = [0.1, 0.2, -0.3].map(swing).into();
         let tally = Tally::default();
         let monitor = Monitor {
             observer: Some(&tally),
