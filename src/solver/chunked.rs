@@ -21,10 +21,10 @@ pub const MAX_CHUNK: usize = 4096;
 /// The default memory budget of a chunk in [`solve_chunked`]: 256 MiB.
 pub const CHUNK_BYTES: usize = 256 << 20;
 
-/// Solves a stream of problems a chunk at a time with [`solve_batch`], handing each result to
-/// `each` in order, so the memory of a batch is bounded by the chunk and not by its count. A
-/// chunk takes instances until their [`approximate_bytes`] reach `budget` (at least one, at
-/// most [`MAX_CHUNK`]).
+/// Solves a stream of problems a chunk at a time with [`solve_batch`](super::solve_batch),
+/// handing each result to `each` in order, so the memory of a batch is bounded by the chunk and
+/// not by its count. A chunk takes instances until their [`approximate_bytes`] reach `budget`
+/// (at least one, at most [`MAX_CHUNK`]).
 ///
 /// `problems` may carry instances that could not be built (`Err(e)`, e.g. a sampled instance
 /// whose draws are invalid): they reach `each` as `Err(e)` in their place and do not disturb
