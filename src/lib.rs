@@ -46,4 +46,5 @@ pub mod model;
 pub mod policy;
 pub mod problem;
 pub mod residual;
+pub mod settings;
 pub mod solver;

@@ -191,7 +191,7 @@ pub trait Residual: Send + Sync + fmt::Debug {
     /// The second-order term `Σ_i w_i ∇²r_i` with respect to the window's configurations,
     /// (knots · nq)² row-major, **added** into `hessian`; returns whether it did. The default
     /// adds nothing (Gauss-Newton for this term), which is exact for residuals linear in q.
-    /// Newton steps ([`Settings::second_order`](crate::solver::Settings::second_order)) use it
+    /// Newton steps ([`Settings::second_order`](crate::settings::Settings::second_order)) use it
     /// with `w = r`.
     fn curvature(&self, _at: &mut Knots<'_>, _weights: &[f64], _hessian: &mut [f64]) -> bool {
         false
