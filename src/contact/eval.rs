@@ -28,7 +28,7 @@ use super::{ContactProblem, Stage};
 use crate::dynamics::derivatives::{inverse_dynamics_derivatives, Derivatives};
 use crate::dynamics::kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
 use crate::dynamics::rnea::inverse_dynamics;
-use crate::eval::cpu::collocation_jacobian;
+use crate::problem::transcription::collocation_jacobian;
 
 /// Where each variable lives in x (and in the block-tridiagonal matrix).
 #[derive(Clone, Copy, Debug)]

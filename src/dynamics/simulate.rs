@@ -267,7 +267,12 @@ mod tests {
         use crate::dynamics::inverse_dynamics;
         let (mut v, mut a, mut tau) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
         for k in 1..t {
-            crate::eval::cpu::knot_state(&q, nq, k, h, &mut v, &mut a);
+            // The finite differences of the transcription (dynamics sits below problem).
+            for i in 0..nq {
+                let (prev, cur, next) = (q[(k - 1) * nq + i], q[k * nq + i], q[(k + 1) * nq + i]);
+                v[i] = (cur - prev) / h;
+                a[i] = (next - 2.0 * cur + prev) / (h * h);
+            }
             inverse_dynamics(&model, &mut ws, &q[k * nq..(k + 1) * nq], &v, &a, &mut tau);
             let mut expected = vec![0.0; nq];
             for (i, act) in model.actuators.iter().enumerate() {

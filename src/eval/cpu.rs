@@ -1,13 +1,5 @@
 //! The native evaluator: f64 Rust, one instance per rayon task, analytic Jacobians through the
-//! chain rule of the finite differences:
-//!
-//! ```text
-//!     ∂tau_t/∂q_{t−1} = −Dv/h + M/h²
-//!     ∂tau_t/∂q_t     =  Dq + Dv/h − 2M/h²
-//!     ∂tau_t/∂q_{t+1} =  M/h²
-//! ```
-//!
-//! with Dq = ∂tau/∂q, Dv = ∂tau/∂v at (q_t, v_t, a_t).
+//! chain rule of the finite differences ([`crate::problem::transcription`]).
 
 // Index loops over rows and columns read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -15,11 +7,11 @@
 mod curvature;
 mod passes;
 
+use super::bands::{add_to_diagonal, control_reference, fix_pinned, scatter, scatter_any, worst};
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{LaneWorkspace, F4};
-use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Derivatives, Workspace,
-};
+use crate::dynamics::{forward_kinematics, site_jacobian, site_position, Derivatives, Workspace};
+use crate::problem::transcription::collocation_jacobian_sized;
 use crate::problem::{Enforcement, Problem};
 use curvature::{knot_window, tau_hessians};
 use passes::{derivative_pass, force_pass};
@@ -118,68 +110,6 @@ impl Scratch {
     }
 }
 
-/// Finite-difference velocity and acceleration at knot t (1 ≤ t ≤ T−1).
-#[inline]
-pub fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut [f64]) {
-    let (prev, cur, next) = (
-        &q[(t - 1) * nq..t * nq],
-        &q[t * nq..(t + 1) * nq],
-        &q[(t + 1) * nq..(t + 2) * nq],
-    );
-    for i in 0..nq {
-        v[i] = (cur[i] - prev[i]) / h;
-        a[i] = (next[i] - 2.0 * cur[i] + prev[i]) / (h * h);
-    }
-}
-
-/// ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) by the chain rule of the finite differences (the formula in
-/// the module docs), from Dq, Dv and M at knot t: row j of the nv × 3nv window goes to
-/// `out[j * stride..j * stride + 3 nv]` (a wider `stride` leaves room for more columns).
-#[inline(always)]
-pub fn collocation_jacobian(d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
-    collocation_jacobian_sized(d.nv(), d, h, stride, out)
-}
-
-#[inline(always)]
-fn collocation_jacobian_sized(n: usize, d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
-    let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
-    for j in 0..n {
-        let row = &mut out[j * stride..j * stride + 3 * n];
-        for k in 0..n {
-            let (dq, dv, m) = (
-                d.dtau_dq[j * n + k],
-                d.dtau_dv[j * n + k],
-                d.mass_matrix[j * n + k],
-            );
-            row[k] = -dv * ih + m * ih2;
-            row[n + k] = dq + dv * ih - 2.0 * m * ih2;
-            row[2 * n + k] = m * ih2;
-        }
-    }
-}
-
-/// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major.
-pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
-    let nv = problem.model.nv();
-    let t_max = problem.horizon;
-    let mut ws = Workspace::new(&problem.model);
-    let (mut v, mut a) = (vec![0.0; nv], vec![0.0; nv]);
-    let mut tau = vec![0.0; (t_max - 1) * nv];
-    for t in 1..t_max {
-        knot_state(q, nv, t, problem.timestep, &mut v, &mut a);
-        let q_t = &q[t * nv..(t + 1) * nv];
-        inverse_dynamics(
-            &problem.model,
-            &mut ws,
-            q_t,
-            &v,
-            &a,
-            &mut tau[(t - 1) * nv..t * nv],
-        );
-    }
-    tau
-}
-
 /// Accumulates a residual row `value` with Jacobian `coef * dtau[j, :]` into (r, jac) at `row`.
 #[inline(always)]
 fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64, j: usize) {
@@ -188,54 +118,6 @@ fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64
     let src = &s.dtau[j * width..(j + 1) * width];
     for (dst, &x) in s.jac[row * width..(row + 1) * width].iter_mut().zip(src) {
         *dst = coef * x;
-    }
-}
-
-/// Adds the window `hw` (`knots` knots from `first`, lower triangle used) and `gw` into the
-/// bands.
-pub(crate) fn scatter(
-    layout: &Layout,
-    bands: &mut Bands,
-    first: usize,
-    knots: usize,
-    hw: &[f64],
-    gw: &[f64],
-) {
-    scatter_any(layout.nq, bands, first, knots, hw, gw)
-}
-
-/// [`scatter`] for `n = layout.nq`; inlined into the evaluation's sized copies, where the
-/// per-knot window's loops then unroll (with run-time sizes the scatter took a tenth of a
-/// cart-pole solve).
-#[inline(always)]
-fn scatter_any(n: usize, bands: &mut Bands, first: usize, knots: usize, hw: &[f64], gw: &[f64]) {
-    let w = knots * n;
-    let bs = 2 * n;
-    for a in 0..knots {
-        let ka = first + a;
-        for i in 0..n {
-            bands.gradient[ka * n + i] += gw[a * n + i];
-        }
-        for b in 0..=a {
-            let kb = first + b;
-            let (pa, pb) = (ka / 2, kb / 2);
-            let (oa, ob) = ((ka % 2) * n, (kb % 2) * n);
-            let storage = if pa == pb {
-                &mut bands.hessian.diagonal_blocks_mut()[pa * bs * bs..(pa + 1) * bs * bs]
-            } else {
-                &mut bands.hessian.sub_diagonal_blocks_mut()[pb * bs * bs..(pb + 1) * bs * bs]
-            };
-            for i in 0..n {
-                for j in 0..n {
-                    let value = hw[(a * n + i) * w + b * n + j];
-                    // Column-major block: (row, col) at row + col * bs.
-                    storage[(oa + i) + (ob + j) * bs] += value;
-                    if pa == pb && a != b {
-                        storage[(ob + j) + (oa + i) * bs] += value;
-                    }
-                }
-            }
-        }
     }
 }
 
@@ -270,25 +152,6 @@ fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
                 s.hw[i * width + j] += ji * jr[j];
             }
         }
-    }
-}
-
-/// ū_{t,k} of the effort term (zero without a reference).
-pub(crate) fn control_reference(problem: &Problem, t: usize, k: usize) -> f64 {
-    let nu = problem.effort.len();
-    problem
-        .control_reference
-        .as_ref()
-        .map_or(0.0, |r| r[(t - 1) * nu + k])
-}
-
-/// The larger of two violations, NaN when either is: `f64::max` would drop a NaN and report a
-/// non-finite trajectory as feasible.
-pub(crate) fn worst(a: f64, b: f64) -> f64 {
-    if a.is_nan() || b.is_nan() {
-        f64::NAN
-    } else {
-        a.max(b)
     }
 }
 
@@ -602,59 +465,6 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     out.cost = cost;
     out.violation = violation;
     out.penalty = penalty;
-}
-
-fn add_to_diagonal(
-    layout: &Layout,
-    bands: &mut Bands,
-    knot: usize,
-    i: usize,
-    j: usize,
-    value: f64,
-) {
-    let (n, bs) = (layout.nq, 2 * layout.nq);
-    let (p, o) = (knot / 2, (knot % 2) * n);
-    bands.hessian.diagonal_blocks_mut()[p * bs * bs + (o + i) + (o + j) * bs] += value;
-}
-
-/// Pinned knots (and the padding knot) get identity rows and zero gradient, so their step is 0.
-pub(crate) fn fix_pinned(layout: &Layout, bands: &mut Bands) {
-    let (n, bs) = (layout.nq, 2 * layout.nq);
-    let knots = 2 * layout.pairs;
-    for k in 0..knots {
-        if k <= layout.horizon && !layout.pinned[k] {
-            continue;
-        }
-        let (p, o) = (k / 2, (k % 2) * n);
-        if k <= layout.horizon {
-            bands.gradient[k * n..(k + 1) * n].fill(0.0);
-        }
-        let diag = &mut bands.hessian.diagonal_blocks_mut()[p * bs * bs..(p + 1) * bs * bs];
-        for i in 0..n {
-            for c in 0..bs {
-                diag[(o + i) + c * bs] = 0.0;
-                diag[c + (o + i) * bs] = 0.0;
-            }
-            diag[(o + i) + (o + i) * bs] = 1.0;
-        }
-        // Couplings to the neighbouring pairs: rows of this knot in L_{p−1}, columns in L_p.
-        if p > 0 {
-            let sub = &mut bands.hessian.sub_diagonal_blocks_mut()[(p - 1) * bs * bs..p * bs * bs];
-            for i in 0..n {
-                for c in 0..bs {
-                    sub[(o + i) + c * bs] = 0.0;
-                }
-            }
-        }
-        if p + 1 < layout.pairs {
-            let sub = &mut bands.hessian.sub_diagonal_blocks_mut()[p * bs * bs..(p + 1) * bs * bs];
-            for i in 0..n {
-                for r in 0..bs {
-                    sub[r + (o + i) * bs] = 0.0;
-                }
-            }
-        }
-    }
 }
 
 /// The native evaluator: every request on the rayon pool, one scratch per task.

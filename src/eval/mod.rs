@@ -11,14 +11,15 @@
 //! and an evaluation with bands returns `H = JᵀJ` (block-tridiagonal after pairing knots) and
 //! `g = Jᵀr`, so that the Gauss-Newton model is `Φ(q + δ) ≈ Φ(q) + 2 gᵀδ + δᵀ H δ`.
 
+mod bands;
 pub mod cpu;
 pub mod gpu;
 pub mod layout;
 
+pub use bands::Bands;
 pub use cpu::CpuEvaluator;
 pub use layout::Layout;
 
-use crate::linalg::BlockTridiagonal;
 use crate::problem::Problem;
 
 /// Augmented-Lagrangian multipliers and penalty of one instance.
@@ -69,50 +70,6 @@ pub struct Evaluation {
     /// With [`Multipliers::sqp`] and bands: ∂c/∂(q_{t−1}, q_t, q_{t+1}) of every equality row,
     /// per knot 1..T−1 and row, 3·nq numbers each.
     pub constraint_jacobian: Vec<f64>,
-}
-
-/// Gauss-Newton bands: `H = JᵀJ` as paired-knot blocks and `g = Jᵀr`, (T+1)·nq long (pinned
-/// knots have identity rows and zero gradient).
-pub struct Bands {
-    pub hessian: BlockTridiagonal,
-    pub gradient: Vec<f64>,
-    /// Cached (q, v, a) Hessians ∇²tau_j of every knot (n × (3n)² each), for Newton steps that
-    /// reuse them; empty when they would take more than [`Bands::CURVATURE_CACHE_BYTES`].
-    pub curvature: Vec<f64>,
-    /// Whether `curvature` holds values from an earlier evaluation.
-    pub curvature_valid: bool,
-    /// Set by the solver: recompute the cached curvature at this evaluation.
-    pub refresh_curvature: bool,
-}
-
-impl Bands {
-    /// Largest curvature cache per instance.
-    pub const CURVATURE_CACHE_BYTES: usize = 256 * 1024;
-
-    pub fn new(layout: &Layout) -> Self {
-        let n = layout.nq;
-        let len = (layout.horizon - 1) * n * 9 * n * n;
-        Self::with_cache(layout, len * 8 <= Self::CURVATURE_CACHE_BYTES)
-    }
-
-    /// Bands without a curvature cache, for evaluations that recompute the curvature every
-    /// time (SQP steps, speculative trial points): a cache there would only cost memory and
-    /// cache misses.
-    pub fn without_curvature_cache(layout: &Layout) -> Self {
-        Self::with_cache(layout, false)
-    }
-
-    fn with_cache(layout: &Layout, cache: bool) -> Self {
-        let n = layout.nq;
-        let len = (layout.horizon - 1) * n * 9 * n * n;
-        Bands {
-            hessian: BlockTridiagonal::new(layout.pairs, 2 * layout.nq),
-            gradient: vec![0.0; layout.variables()],
-            curvature: if cache { vec![0.0; len] } else { Vec::new() },
-            curvature_valid: false,
-            refresh_curvature: true,
-        }
-    }
 }
 
 /// One instance to evaluate.

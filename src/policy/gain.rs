@@ -50,8 +50,9 @@
 use super::PolicyError;
 use crate::dynamics::simulate::{cholesky_in_place, cholesky_solve};
 use crate::dynamics::{inverse_dynamics_derivatives, Derivatives, Workspace};
-use crate::eval::cpu::{collocation_jacobian, evaluate_instance, knot_state, Scratch};
+use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
+use crate::problem::transcription::{collocation_jacobian, knot_state};
 use crate::problem::{Enforcement, Pin, Problem, StateTarget};
 
 /// Feedback gains of one trajectory, K_t = ∂u_t/∂(q_t, v_t) for knots t = 1..T−1.

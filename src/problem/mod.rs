@@ -15,6 +15,7 @@
 //! targets at chosen knots, and soft control bounds; pinned knots fix q_t outright.
 
 pub mod file;
+pub mod transcription;
 
 use crate::model::Model;
 use std::sync::Arc;

@@ -1,12 +1,13 @@
 //! The model layer over all knots of an evaluation, four knots at a time
 //! ([`crate::dynamics::lanes`]), before the bands are assembled knot by knot.
 
-use super::{knot_state, Scratch};
+use super::Scratch;
 use crate::dynamics::lanes::{
     derivatives_lanes, forward_kinematics_lanes, inverse_dynamics_lanes,
     velocity_hessian_column_lanes, LaneWorkspace, LANES,
 };
 use crate::dynamics::Derivatives;
+use crate::problem::transcription::knot_state;
 
 /// The derivative pass (tau, Dq, Dv, M) at every knot 1..T−1 into `s.knot_d`, four knots at
 /// a time through [`crate::dynamics::lanes`] (forward kinematics included); with `curvature`,

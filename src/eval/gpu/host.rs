@@ -16,8 +16,9 @@
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
 };
-use crate::eval::cpu::{control_reference, fix_pinned, knot_state, scatter};
+use crate::eval::bands::{control_reference, fix_pinned, scatter};
 use crate::eval::{Bands, Layout, Multipliers};
+use crate::problem::transcription::knot_state;
 use crate::problem::{Enforcement, Problem};
 
 /// Per-thread scratch for the host side.
