@@ -44,30 +44,7 @@
 //! theorem — which `tests/contact.rs` checks along with the Jacobian itself against finite
 //! differences.
 
-use crate::dynamics::simulate::cholesky_solve;
-
-/// Dense Cholesky factor of a small SPD matrix (row-major `n × n`); `None` if not SPD.
-#[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN pivots
-pub(crate) fn cholesky(a: &[f64], n: usize) -> Option<Vec<f64>> {
-    let mut l = vec![0.0; n * n];
-    for i in 0..n {
-        for j in 0..=i {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= l[i * n + k] * l[j * n + k];
-            }
-            if i == j {
-                if !(s > 0.0) || !s.is_finite() {
-                    return None;
-                }
-                l[i * n + i] = s.sqrt();
-            } else {
-                l[i * n + j] = s / l[j * n + j];
-            }
-        }
-    }
-    Some(l)
-}
+use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 
 /// Why the inner solve failed: a NaN or infinity in its matrix or right-hand side (from the
 /// knot's accelerations, Jacobians or weights), or a normal matrix that is singular, which only
@@ -151,8 +128,8 @@ pub fn bounded_least_squares(
                 hf[p * k + q] = h[i * n + j];
             }
         }
-        let l = cholesky(&hf, k).ok_or(InnerError::Singular)?;
-        cholesky_solve(&l, k, &mut rhs);
+        cholesky_in_place(&mut hf, k).map_err(|_| InnerError::Singular)?;
+        cholesky_solve(&hf, k, &mut rhs);
         for (p, &i) in idx.iter().enumerate() {
             s[i] = rhs[p];
         }
@@ -246,7 +223,8 @@ pub fn residual_jacobian(
             }
         }
     }
-    let l = cholesky(&nmat, k).ok_or(InnerError::Singular)?;
+    cholesky_in_place(&mut nmat, k).map_err(|_| InnerError::Singular)?;
+    let l = nmat;
     // Y = A_Fᵀ G + D_F, one column per x; X = N⁻¹ Y; out = G − A_F X.
     let mut col = vec![0.0; k];
     for x in 0..nx {

@@ -10,11 +10,12 @@
 //! the map of [`crate::problem`]: the inverse dynamics of the simulated trajectory at knot t gives
 //! back `B u_t` (and zero on the unactuated rows), so a plan executed open loop on its own model
 //! reproduces its configurations up to rounding. `bias − passive` is the inverse dynamics at zero
-//! acceleration; M (armature included) is factored by a dense Cholesky (nv is small).
+//! acceleration; M (armature included) is factored by the dense Cholesky of [`crate::linalg`] (nv is small).
 
 use super::kinematics::forward_kinematics;
 use super::rnea::{composite_inertias, fill_mass_matrix, rnea_passes};
 use super::Workspace;
+use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 use crate::model::Model;
 use rayon::prelude::*;
 use std::borrow::Borrow;
@@ -207,49 +208,6 @@ pub fn simulate_batch<M: Borrow<Model> + Sync>(
         .collect()
 }
 
-/// In-place Cholesky `A = L Lᵀ` of a symmetric positive-definite n × n row-major matrix; the
-/// lower triangle receives L (the upper one is left as is). Fails with the index of the first
-/// non-positive (or non-finite) pivot.
-pub fn cholesky_in_place(a: &mut [f64], n: usize) -> Result<(), usize> {
-    for j in 0..n {
-        let mut d = a[j * n + j];
-        for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
-        }
-        if !(d > 0.0 && d.is_finite()) {
-            return Err(j);
-        }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s / d;
-        }
-    }
-    Ok(())
-}
-
-/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_in_place`].
-pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
-        }
-        b[i] = s / l[i * n + i];
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -287,19 +245,5 @@ mod tests {
                 );
             }
         }
-    }
-
-    #[test]
-    fn cholesky_solves() {
-        let mut a = vec![4.0, 2.0, 0.4, 2.0, 5.0, 1.0, 0.4, 1.0, 3.0];
-        let full = a.clone();
-        cholesky_in_place(&mut a, 3).unwrap();
-        let mut x = vec![1.0, 2.0, 3.0];
-        cholesky_solve(&a, 3, &mut x);
-        for i in 0..3 {
-            let ax: f64 = (0..3).map(|j| full[i * 3 + j] * x[j]).sum();
-            assert!((ax - [1.0, 2.0, 3.0][i]).abs() < 1e-12);
-        }
-        assert!(cholesky_in_place(&mut [1.0, 2.0, 2.0, 1.0], 2).is_err());
     }
 }

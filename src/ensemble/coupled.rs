@@ -24,11 +24,11 @@
 //! [`super::elimination`].
 
 use super::RobustProblem;
-use crate::dynamics::simulate::cholesky_in_place;
 use crate::dynamics::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
     site_position, Derivatives, Workspace,
 };
+use crate::linalg::dense::cholesky_in_place;
 use crate::problem::transcription::knot_state;
 use crate::problem::Enforcement;
 use rayon::prelude::*;
@@ -179,8 +179,8 @@ pub(crate) struct Sample {
     pub lambda: Vec<f64>,
     /// c^s at q.
     pub c: Vec<f64>,
-    /// Per knot t = 1..T−1: the Cholesky factor of M(q_t) and ∂c_t/∂q_t, ∂c_t/∂q_{t−1}
-    /// (n × n row-major each).
+    /// Per knot t = 1..T−1: the Cholesky factor G of M(q_t) (column-major, lower triangle, as
+    /// [`crate::linalg::dense`] leaves it) and ∂c_t/∂q_t, ∂c_t/∂q_{t−1} (n × n row-major each).
     pub chol_m: Vec<f64>,
     pub a_mid: Vec<f64>,
     pub a_prev: Vec<f64>,

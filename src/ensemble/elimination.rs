@@ -51,7 +51,7 @@
 
 use super::coupled::{Sample, Scratch, Shape};
 use super::EnsembleError;
-use crate::dynamics::simulate::cholesky_solve;
+use crate::linalg::dense::cholesky_solve;
 use faer::Mat;
 
 impl Sample {
@@ -139,15 +139,15 @@ impl Sample {
         for t in 1..shape.horizon {
             let blk = (t - 1) * n * n;
             let o = &mut out[(t - 1) * n..t * n];
-            // M_t x_{t+1} / h² = L (Lᵀ x) / h².
+            // M_t x_{t+1} / h² = G (Gᵀ x) / h², G(i, k) at l[i + k n].
             let l = &self.chol_m[blk..blk + n * n];
             let xn = &x[(t - 1) * n..t * n];
             let lt = &mut tmp[..n];
             for i in 0..n {
-                lt[i] = (i..n).map(|k| l[k * n + i] * xn[k]).sum();
+                lt[i] = (i..n).map(|k| l[k + i * n] * xn[k]).sum();
             }
             for i in 0..n {
-                o[i] = ih2 * (0..=i).map(|k| l[i * n + k] * lt[k]).sum::<f64>();
+                o[i] = ih2 * (0..=i).map(|k| l[i + k * n] * lt[k]).sum::<f64>();
             }
             if t >= 2 {
                 add_mat_vec(
@@ -178,11 +178,11 @@ impl Sample {
             let l = &self.chol_m[blk..blk + n * n];
             let lt = &mut tmp[..n];
             for i in 0..n {
-                lt[i] = (i..n).map(|k| l[k * n + i] * yt[k]).sum();
+                lt[i] = (i..n).map(|k| l[k + i * n] * yt[k]).sum();
             }
             let o = &mut out[(t - 1) * n..t * n];
             for i in 0..n {
-                o[i] += ih2 * (0..=i).map(|k| l[i * n + k] * lt[k]).sum::<f64>();
+                o[i] += ih2 * (0..=i).map(|k| l[i + k * n] * lt[k]).sum::<f64>();
             }
             if t >= 2 {
                 let o = &mut out[(t - 2) * n..(t - 1) * n];

@@ -47,6 +47,7 @@
 //! [`BlockTridiagonal::new`] picks by block size ([`Kernel::for_block_size`]).
 
 mod block_tridiagonal;
+pub(crate) mod dense;
 mod small_blocks;
 
 pub use block_tridiagonal::{BlockTridiagonal, FactorError, Kernel};

@@ -35,6 +35,12 @@ macro_rules! for_block_size {
 }
 pub(super) use for_block_size;
 
+// The diagonal blocks' Cholesky and its triangular solves are the crate's one dense Cholesky.
+use super::dense::dot;
+pub(super) use super::dense::{
+    cholesky_in_place as cholesky_lower, solve_lower, solve_lower_transpose,
+};
+
 /// `A ← A − C Cᵀ`, lower triangle of `A` only (the strict upper triangle is not touched).
 #[inline(always)]
 pub(super) fn subtract_outer_lower(a: &mut [f64], c: &[f64], n: usize) {
@@ -48,35 +54,6 @@ pub(super) fn subtract_outer_lower(a: &mut [f64], c: &[f64], n: usize) {
             }
         }
     }
-}
-
-/// In-place Cholesky `A = G Gᵀ` of the lower triangle (right-looking, column-oriented).
-///
-/// Returns the index of the first pivot that is not strictly positive; a NaN pivot fails too.
-#[inline(always)]
-pub(super) fn cholesky_lower(a: &mut [f64], n: usize) -> Result<(), usize> {
-    for j in 0..n {
-        let (left, right) = a.split_at_mut((j + 1) * n);
-        let col_j = &mut left[j * n..];
-        let pivot = col_j[j];
-        if pivot.is_nan() || pivot <= 0.0 {
-            return Err(j);
-        }
-        let g_jj = pivot.sqrt();
-        col_j[j] = g_jj;
-        let inv = 1.0 / g_jj;
-        for g_ij in &mut col_j[j + 1..] {
-            *g_ij *= inv;
-        }
-        for k in j + 1..n {
-            let g_kj = col_j[k];
-            let col_k = &mut right[(k - j - 1) * n + k..(k - j) * n];
-            for (a_ik, g_ij) in col_k.iter_mut().zip(&col_j[k..]) {
-                *a_ik -= g_ij * g_kj;
-            }
-        }
-    }
-    Ok(())
 }
 
 /// `C ← C G⁻ᵀ` for lower-triangular `G`, i.e. solves `X Gᵀ = C` column by column:
@@ -115,33 +92,6 @@ pub(super) fn subtract_mul_transpose(b: &mut [f64], c: &[f64], x: &[f64], n: usi
     for (b_j, c_col) in b.iter_mut().zip(c.chunks_exact(n)) {
         *b_j -= dot(c_col, x);
     }
-}
-
-/// `b ← G⁻¹ b` for lower-triangular `G` (forward substitution, column-oriented).
-#[inline(always)]
-pub(super) fn solve_lower(g: &[f64], b: &mut [f64], n: usize) {
-    for j in 0..n {
-        let g_col = &g[j * n..(j + 1) * n];
-        let x_j = b[j] / g_col[j];
-        b[j] = x_j;
-        for (b_i, g_ij) in b[j + 1..].iter_mut().zip(&g_col[j + 1..]) {
-            *b_i -= g_ij * x_j;
-        }
-    }
-}
-
-/// `b ← G⁻ᵀ b` for lower-triangular `G` (back substitution; row j of `Gᵀ` is column j of `G`).
-#[inline(always)]
-pub(super) fn solve_lower_transpose(g: &[f64], b: &mut [f64], n: usize) {
-    for j in (0..n).rev() {
-        let g_col = &g[j * n..(j + 1) * n];
-        b[j] = (b[j] - dot(&g_col[j + 1..], &b[j + 1..])) / g_col[j];
-    }
-}
-
-#[inline(always)]
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 #[cfg(test)]

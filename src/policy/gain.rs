@@ -48,10 +48,10 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::PolicyError;
-use crate::dynamics::simulate::{cholesky_in_place, cholesky_solve};
 use crate::dynamics::{inverse_dynamics_derivatives, Derivatives, Workspace};
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
+use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 use crate::problem::transcription::{collocation_jacobian, knot_state};
 use crate::problem::{Enforcement, Pin, Problem, StateTarget};
 

@@ -3,7 +3,7 @@
 //! batch, with the per-iteration breakdown (host, upload, dispatch, readback, CPU solve). The
 //! timing itself is [`dircol::eval::gpu::benchmark`], shared with `benches/gpu.rs`.
 
-use crate::solve::Backend;
+use crate::solve_args::Backend;
 use crate::CliError;
 use dircol::eval::gpu::{benchmark, BenchReport, GpuEvaluator, GpuOptions};
 use std::path::PathBuf;

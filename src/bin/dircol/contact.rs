@@ -1,7 +1,7 @@
 //! `dircol solve` for problem files with a `[contact]` table: contact-invariant optimization
 //! ([`dircol::contact`]), one instance per batch entry, solved in parallel.
 
-use crate::solve::SolveArgs;
+use crate::solve_args::SolveArgs;
 use crate::{filmstrip, CliError};
 use dircol::contact::figures::{Figures, Thresholds};
 use dircol::contact::file::{self, ContactFile};

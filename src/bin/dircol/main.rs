@@ -12,6 +12,7 @@ mod plot;
 mod policy;
 mod robust;
 mod solve;
+mod solve_args;
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -43,7 +44,7 @@ enum Command {
         out: Option<PathBuf>,
     },
     /// Solve the trajectory-optimization problem (or batch) of a TOML problem file.
-    Solve(solve::SolveArgs),
+    Solve(solve_args::SolveArgs),
     /// A robust plan over perturbed models against the nominal plan, both executed open loop on
     /// held-out models.
     Robust(robust::RobustArgs),
@@ -95,7 +96,11 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
-        Command::Solve(args) => solve::run(&args),
+        Command::Solve(args) => match solve_args::read_problem(&args) {
+            Ok(solve_args::ProblemText::Plain(text)) => solve::run(&args, text),
+            Ok(solve_args::ProblemText::Contact(text)) => contact::run(&args, &text),
+            Err(e) => Err(e),
+        },
         Command::Robust(args) => robust::run(&args),
         Command::Policy(command) => policy::run(&command),
         Command::Bench(args) => bench::run(&args),

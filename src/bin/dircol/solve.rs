@@ -2,6 +2,7 @@
 //! optionally write RESULT.json and an SVG figure.
 
 use crate::output::AtomicFile;
+use crate::solve_args::{Backend, SolveArgs};
 use crate::{plot, CliError};
 use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
 use dircol::eval::{CpuEvaluator, Evaluator};
@@ -13,18 +14,6 @@ use serde_json::{json, Value};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-
-/// Which evaluator runs the residuals and Gauss-Newton bands.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Backend {
-    /// A hardware GPU when there is one and the batch has at least 256 instances
-    /// (`AUTO_GPU_MIN_INSTANCES`), else the native CPU path.
-    Auto,
-    /// The native CPU evaluator (f64).
-    Cpu,
-    /// The GPU evaluator: a hardware adapter, else the software fallback (llvmpipe).
-    Gpu,
-}
 
 /// The smallest batch for which `--backend auto` takes a hardware GPU.
 ///
@@ -73,50 +62,6 @@ pub fn choose_evaluator(
     }
 }
 
-#[derive(clap::Args)]
-pub struct SolveArgs {
-    /// Problem file (TOML); see examples/*.toml and the README for the format.
-    pub problem: PathBuf,
-    #[arg(long, value_enum, default_value_t = Backend::Auto)]
-    pub backend: Backend,
-    /// Write every instance's trajectory, controls, forces and status as JSON.
-    #[arg(long, value_name = "RESULT.json")]
-    pub out: Option<PathBuf>,
-    /// Draw q and u over time (a fan for a batch) as SVG.
-    #[arg(long, value_name = "FIG.svg")]
-    pub plot: Option<PathBuf>,
-    /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
-    /// Contact problems: exit non-zero unless every instance meets the contact figures
-    /// (unexplained force, force where inactive, loaded sites on the ground and not slipping,
-    /// friction cone, and the file's `contact.min_advance`).
-    #[arg(long)]
-    pub check: bool,
-}
-
-/// The most worker threads `--threads` accepts, as a multiple of the cores: more only adds
-/// switching (and 100000 threads never start).
-pub const MAX_THREADS_PER_CORE: usize = 4;
-
-/// Starts rayon's global pool with `threads` workers, refusing 0 and more than
-/// [`MAX_THREADS_PER_CORE`] per core.
-pub fn start_threads(threads: Option<usize>) -> Result<(), CliError> {
-    let Some(n) = threads else { return Ok(()) };
-    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
-    let limit = MAX_THREADS_PER_CORE * cores;
-    if n == 0 || n > limit {
-        return Err(CliError(format!(
-            "--threads must be from 1 to {limit} ({MAX_THREADS_PER_CORE} per core on this \
-             machine's {cores}), got {n}"
-        )));
-    }
-    rayon::ThreadPoolBuilder::new()
-        .num_threads(n)
-        .build_global()
-        .map_err(|e| CliError(format!("cannot start {n} threads: {e}")))
-}
-
 /// What the summary needs of an instance (the trajectories themselves go to RESULT.json as
 /// they are solved, and are not kept).
 pub struct Record {
@@ -154,22 +99,9 @@ impl Record {
     }
 }
 
-pub fn run(args: &SolveArgs) -> Result<(), CliError> {
-    crate::output::preflight([
-        ("--out", args.out.as_deref()),
-        ("--plot", args.plot.as_deref()),
-    ])?;
-    start_threads(args.threads)?;
-    // A problem with a [contact] table is a contact-invariant problem (dircol::contact).
-    let text = std::fs::read_to_string(&args.problem).map_err(|e| {
-        CliError(format!(
-            "cannot read problem file {}: {e}",
-            args.problem.display()
-        ))
-    })?;
-    if dircol::contact::file::has_contact_table(&text) {
-        return crate::contact::run(args, &text);
-    }
+/// Solves a plain problem file (no `[contact]` table), already read by
+/// [`solve_args::read_problem`].
+pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
     if args.check {
         return Err(CliError(
             "--check applies to problems with a [contact] table".into(),
