@@ -117,7 +117,11 @@ pub struct ContactFile {
 #[non_exhaustive]
 pub enum ContactFileError {
     #[error("cannot read problem file {path}: {error}")]
-    Io { path: String, error: std::io::Error },
+    Io {
+        path: String,
+        #[source]
+        error: std::io::Error,
+    },
     /// The plain part of the file (everything but `[contact]`).
     #[error(transparent)]
     Problem(#[from] file::FileError),

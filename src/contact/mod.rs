@@ -36,10 +36,12 @@ pub mod file;
 pub mod inner;
 pub mod kinematics;
 pub mod solve;
+mod status;
 
 pub use solve::{solve_contact, ContactSolution};
+pub use status::ContactStatus;
 
-use crate::problem::{Enforcement, Problem};
+use crate::problem::{Enforcement, Problem, ProblemError};
 
 /// Why a contact problem is not well formed; names the field by its path in a problem file
 /// (`contact.friction`, `contact.sites[2]`, `effort[0]`).
@@ -47,7 +49,13 @@ use crate::problem::{Enforcement, Problem};
 #[non_exhaustive]
 pub enum ContactError {
     #[error("{field}: {message}")]
-    Invalid { field: String, message: String },
+    Invalid {
+        field: String,
+        message: String,
+        /// The error `message` tells, when it comes from another layer (the plain problem's).
+        #[source]
+        source: Option<ProblemError>,
+    },
 }
 
 impl ContactError {
@@ -77,6 +85,7 @@ fn invalid(field: impl Into<String>, message: impl Into<String>) -> ContactError
     ContactError::Invalid {
         field: field.into(),
         message: message.into(),
+        source: None,
     }
 }
 
@@ -194,9 +203,11 @@ impl ContactProblem {
     /// path in a problem file.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN weights
     pub fn validate(&self) -> Result<(), ContactError> {
-        self.problem
-            .validate()
-            .map_err(|e| invalid("problem", e.to_string()))?;
+        self.problem.validate().map_err(|e| ContactError::Invalid {
+            field: "problem".into(),
+            message: e.to_string(),
+            source: Some(e),
+        })?;
         let p = &self.problem;
         let c = &self.contact;
         let model = &p.model;

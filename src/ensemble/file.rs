@@ -288,7 +288,11 @@ pub struct RobustFile {
 #[derive(Debug, thiserror::Error)]
 pub enum RobustFileError {
     #[error("cannot read problem file {path}: {error}")]
-    Io { path: String, error: std::io::Error },
+    Io {
+        path: String,
+        #[source]
+        error: std::io::Error,
+    },
     /// The problem part of the file (everything but `[robust]`).
     #[error(transparent)]
     Problem(FileError),
@@ -315,11 +319,15 @@ fn field_prefix(field: &str) -> String {
 fn named(e: FileError, name: &str) -> FileError {
     match e {
         FileError::Syntax {
-            location, message, ..
+            location,
+            message,
+            source,
+            ..
         } => FileError::Syntax {
             file: name.to_string(),
             location,
             message,
+            source,
         },
         FileError::Invalid {
             field,
@@ -413,7 +421,7 @@ pub fn parse(
         )
     })?;
     let located = |e: EnsembleError| match e {
-        EnsembleError::Invalid { field, message } => at(field, message),
+        EnsembleError::Invalid { field, message, .. } => at(field, message),
         e => at("robust".into(), e.to_string()),
     };
     robust.validate().map_err(located)?;
@@ -436,7 +444,7 @@ pub fn parse(
     robust
         .validate_for(nominal, &problem.settings)
         .map_err(|e| match e {
-            EnsembleError::Invalid { field, message } if field.starts_with("pins") => {
+            EnsembleError::Invalid { field, message, .. } if field.starts_with("pins") => {
                 at(later_pin(text, nominal.horizon).unwrap_or(field), message)
             }
             e => located(e),

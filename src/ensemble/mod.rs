@@ -51,14 +51,20 @@ pub mod solve;
 mod state;
 
 use crate::model::Model;
-use crate::problem::Problem;
+use crate::problem::{Problem, ProblemError};
 use std::sync::Arc;
 
 /// Why a robust problem could not be built or solved. Each variant names what is at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnsembleError {
     #[error("{field}: {message}")]
-    Invalid { field: String, message: String },
+    Invalid {
+        field: String,
+        message: String,
+        /// The error `message` tells, when it comes from another layer (the problem's).
+        #[source]
+        source: Option<ProblemError>,
+    },
     #[error("sample {sample}: {message}")]
     Sample { sample: usize, message: String },
     #[error("non-finite values in {0}")]
@@ -70,6 +76,7 @@ impl EnsembleError {
         EnsembleError::Invalid {
             field: field.into(),
             message: message.into(),
+            source: None,
         }
     }
 }
@@ -88,9 +95,11 @@ impl RobustProblem {
     /// (each sample's states follow from the shared controls; a later pin would over-determine
     /// them), and that every model has the nominal topology.
     pub fn new(problem: Problem, models: Vec<Arc<Model>>) -> Result<Self, EnsembleError> {
-        problem
-            .validate()
-            .map_err(|e| EnsembleError::invalid("problem", e.to_string()))?;
+        problem.validate().map_err(|e| EnsembleError::Invalid {
+            field: "problem".into(),
+            message: e.to_string(),
+            source: Some(e),
+        })?;
         if models.is_empty() {
             return Err(EnsembleError::invalid(
                 "samples",
@@ -166,5 +175,27 @@ impl RobustProblem {
                 .expect("validated: knots 0 and 1 are pinned")
         };
         (pin(0), pin(1))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::random::random_tree;
+
+    #[test]
+    fn an_invalid_problem_is_the_source_of_the_ensemble_error() {
+        let model = Arc::new(random_tree(2, 4));
+        let problem = Problem::new(model.clone(), 1);
+        let e = RobustProblem::new(problem, vec![model]).unwrap_err();
+        let source = std::error::Error::source(&e).expect("a source");
+        let problem_error = source
+            .downcast_ref::<ProblemError>()
+            .expect("a ProblemError");
+        assert!(
+            problem_error.to_string().starts_with("horizon"),
+            "{problem_error}"
+        );
+        assert_eq!(e.to_string(), format!("problem: {problem_error}"));
     }
 }

@@ -2,6 +2,9 @@
 //! scatter of a knot window into the paired-knot blocks, the identity rows of pinned knots, and
 //! the small per-term helpers both assemble the same way.
 
+// The small per-row helpers are `#[inline]`: they sat beside the evaluation loop that calls
+// them per knot and row, and a call per row across codegen units would cost it.
+
 // Index loops over rows and columns read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
@@ -109,6 +112,7 @@ pub(crate) fn scatter_any(
 }
 
 /// ū_{t,k} of the effort term (zero without a reference).
+#[inline]
 pub(crate) fn control_reference(problem: &Problem, t: usize, k: usize) -> f64 {
     let nu = problem.effort.len();
     problem
@@ -119,6 +123,7 @@ pub(crate) fn control_reference(problem: &Problem, t: usize, k: usize) -> f64 {
 
 /// The larger of two violations, NaN when either is: `f64::max` would drop a NaN and report a
 /// non-finite trajectory as feasible.
+#[inline]
 pub(crate) fn worst(a: f64, b: f64) -> f64 {
     if a.is_nan() || b.is_nan() {
         f64::NAN
@@ -128,6 +133,7 @@ pub(crate) fn worst(a: f64, b: f64) -> f64 {
 }
 
 /// Adds `value` to entry (i, j) of knot `knot`'s diagonal block.
+#[inline]
 pub(crate) fn add_to_diagonal(
     layout: &Layout,
     bands: &mut Bands,

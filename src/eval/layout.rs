@@ -31,8 +31,11 @@ impl Layout {
         let (actuated_joint, by_joint) = problem.actuation();
         let unactuated = (0..model.nv()).filter(|&j| by_joint[j].is_none()).collect();
         let mut pinned = vec![false; problem.horizon + 1];
+        // A pin past the horizon is `Problem::validate`'s error; the layout just leaves it out.
         for p in &problem.pins {
-            pinned[p.knot] = true;
+            if let Some(slot) = pinned.get_mut(p.knot) {
+                *slot = true;
+            }
         }
         Layout {
             nq: model.nq(),

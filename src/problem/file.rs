@@ -137,12 +137,16 @@ impl fmt::Display for Location {
     }
 }
 
-/// Why a problem file could not be read. Displays as `file:line:column: field: message`.
+/// Why a problem file could not be read. Displays as `file:line:column: field: message`;
+/// [`std::error::Error::source`] gives the error underneath where there is one: the
+/// `std::io::Error` of [`FileError::Io`], the (boxed) `toml::de::Error` of
+/// [`FileError::Syntax`] and `ModelError` of [`FileError::Model`].
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
     #[error("cannot read problem file {}: {error}", .path.display())]
     Io {
         path: PathBuf,
+        #[source]
         error: std::io::Error,
     },
     /// Malformed TOML.
@@ -151,6 +155,9 @@ pub enum FileError {
         file: String,
         location: Location,
         message: String,
+        /// toml's own error, whose message `message` is (boxed: it would double the size of
+        /// every `Result` that carries a `FileError`).
+        source: Box<toml::de::Error>,
     },
     /// A missing, unknown, mistyped or out-of-range value; `field` is its path (`pins.goal.q`).
     #[error("{}{}{message}", prefix(.file, .location, .instance), field_prefix(.field))]
@@ -169,6 +176,7 @@ pub enum FileError {
         path: PathBuf,
         location: Option<Location>,
         instance: Option<usize>,
+        #[source]
         error: Box<ModelError>,
     },
 }
@@ -285,6 +293,7 @@ impl<'a> Document<'a> {
             file: file.to_string(),
             location: line_column(text, e.span().map_or(0, |s| s.start)),
             message: e.message().to_string(),
+            source: Box::new(e),
         })?;
         Ok(Document { file, spans })
     }

@@ -371,14 +371,27 @@ impl Problem {
     }
 
     /// The initial trajectory, (T+1) × nq, with pinned knots set to their pins.
+    ///
+    /// It never panics, also before [`Problem::validate`]: what validate would reject (a pin
+    /// past the horizon or of the wrong length, an initial guess of the wrong length) is left
+    /// out, so the result always has (T+1)·nq numbers.
     pub fn initial_trajectory(&self) -> Vec<f64> {
         let (nq, t) = (self.nq(), self.horizon);
-        let mut q = match &self.initial_guess {
+        let pins: Vec<&Pin> = self
+            .pins
+            .iter()
+            .filter(|p| p.knot <= t && p.q.len() == nq)
+            .collect();
+        let guess = self
+            .initial_guess
+            .as_ref()
+            .filter(|g| g.len() == (t + 1) * nq);
+        let mut q = match guess {
             Some(g) => g.clone(),
             None => {
                 let reference: Vec<f64> = self.model.joints.iter().map(|j| j.reference).collect();
-                let first = self.pins.iter().min_by_key(|p| p.knot);
-                let last = self.pins.iter().max_by_key(|p| p.knot);
+                let first = pins.iter().min_by_key(|p| p.knot);
+                let last = pins.iter().max_by_key(|p| p.knot);
                 let (k0, q0) = first.map_or((0, &reference), |p| (p.knot, &p.q));
                 let (k1, q1) = last.map_or((t, &reference), |p| (p.knot, &p.q));
                 let mut q = vec![0.0; (t + 1) * nq];
@@ -395,9 +408,60 @@ impl Problem {
                 q
             }
         };
-        for p in &self.pins {
+        for p in pins {
             q[p.knot * nq..(p.knot + 1) * nq].copy_from_slice(&p.q);
         }
         q
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::eval::Layout;
+    use crate::model::random::random_tree;
+
+    #[test]
+    fn an_invalid_problem_is_an_err_and_its_trajectory_does_not_panic() {
+        let model = Arc::new(random_tree(3, 1));
+        let (nq, t) = (model.nq(), 10);
+        let past = Problem::new(model.clone(), t).with_pin(t + 5, vec![0.1; nq]);
+        let e = past.validate().unwrap_err();
+        assert!(e.to_string().starts_with("pins[0].knot"), "{e}");
+        assert_eq!(past.initial_trajectory().len(), (t + 1) * nq);
+        assert!(!Layout::new(&past).pinned.iter().any(|&p| p));
+
+        let short = Problem::new(model.clone(), t)
+            .with_pin(0, vec![0.1; nq - 1])
+            .with_initial_guess(vec![0.0; 3]);
+        assert!(short.validate().is_err());
+        assert_eq!(short.initial_trajectory().len(), (t + 1) * nq);
+
+        // A valid pin still lands where it is pinned.
+        let pinned = Problem::new(model, t).with_pin(t, vec![0.7; nq]);
+        assert_eq!(&pinned.initial_trajectory()[t * nq..], &vec![0.7; nq][..]);
+    }
+
+    /// A problem file naming a missing model: FileError → ModelError → io::Error, through
+    /// `std::error::Error::source`.
+    #[test]
+    fn a_missing_model_chains_to_the_io_error() {
+        let text = "model = \"no/such/model.xml\"\nhorizon = 10\n";
+        let e = file::parse(text, std::env::temp_dir()).unwrap_err();
+        let mut chain = vec![e.to_string()];
+        let mut source = std::error::Error::source(&e);
+        let (mut io, mut model) = (None, None);
+        while let Some(s) = source {
+            chain.push(s.to_string());
+            // The model error is boxed in the file error, and the box is the link.
+            if let Some(m) = s.downcast_ref::<Box<crate::model::ModelError>>() {
+                model = Some(matches!(**m, crate::model::ModelError::Io { .. }));
+            }
+            io = io.or(s.downcast_ref::<std::io::Error>().map(|e| e.kind()));
+            source = s.source();
+        }
+        assert_eq!(chain.len(), 3, "{chain:?}");
+        assert_eq!(io, Some(std::io::ErrorKind::NotFound), "{chain:?}");
+        assert_eq!(model, Some(true), "the model's Io error: {chain:?}");
     }
 }

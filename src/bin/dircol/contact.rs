@@ -297,7 +297,7 @@ fn solved_json(p: &ContactProblem, s: &ContactSolution, f: &Figures) -> Value {
         "cost": s.cost,
         "iterations": s.iterations,
         "converged": s.converged(),
-        "status": if s.converged() { "converged" } else { "iteration budget reached" },
+        "status": s.status().code(),
         "message": null,
         "solve_seconds": s.seconds,
         "stages": s.stages.iter().map(|st| json!({
