@@ -19,7 +19,7 @@
 //! c = 0, and the merit is the task and effort alone.
 //!
 //! The velocities and accelerations are the collocation differences of [`crate::problem`]
-//! ([`crate::problem::transcription::knot_state`]), so the same trajectories that [`crate::dynamics::simulate`]
+//! ([`crate::problem::transcription`]), so the same trajectories that [`crate::dynamics::simulate`]
 //! produces satisfy c = 0 exactly. The elimination that gives the exact Gauss-Newton step is in
 //! [`super::elimination`].
 

@@ -80,3 +80,23 @@ impl Layout {
         2 * self.pairs * self.nq
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::random::random_tree;
+    use std::sync::Arc;
+
+    #[test]
+    fn a_pin_past_the_horizon_is_left_out_not_a_panic() {
+        let model = Arc::new(random_tree(3, 1));
+        let nq = model.nq();
+        let problem = Problem::new(model, 10)
+            .with_pin(2, vec![0.0; nq])
+            .with_pin(15, vec![0.0; nq]);
+        assert!(problem.validate().is_err());
+        let layout = Layout::new(&problem);
+        let pinned: Vec<usize> = (0..=10).filter(|&k| layout.pinned[k]).collect();
+        assert_eq!(pinned, [2]);
+    }
+}

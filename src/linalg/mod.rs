@@ -43,7 +43,9 @@
 //!
 //! [`Kernel::Faer`] calls faer's `cholesky_in_place`, `triangular_solve` and `matmul`;
 //! [`Kernel::SmallBlocks`] calls plain loops with the same data layout, which are faster for the
-//! tiny blocks of a robot arm (n = 7–14), where faer's per-call dispatch dominates.
+//! tiny blocks of a robot arm (n = 7–14), where faer's per-call dispatch dominates; their
+//! diagonal-block Cholesky is the crate's one dense Cholesky (`linalg/dense.rs`), which the
+//! simulator, the contacts' inner solves, the ensemble elimination and the policy gains call too.
 //! [`BlockTridiagonal::new`] picks by block size ([`Kernel::for_block_size`]).
 
 mod block_tridiagonal;

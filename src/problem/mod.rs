@@ -418,7 +418,6 @@ impl Problem {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::eval::Layout;
     use crate::model::random::random_tree;
 
     #[test]
@@ -429,7 +428,6 @@ mod tests {
         let e = past.validate().unwrap_err();
         assert!(e.to_string().starts_with("pins[0].knot"), "{e}");
         assert_eq!(past.initial_trajectory().len(), (t + 1) * nq);
-        assert!(!Layout::new(&past).pinned.iter().any(|&p| p));
 
         let short = Problem::new(model.clone(), t)
             .with_pin(0, vec![0.1; nq - 1])

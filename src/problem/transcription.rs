@@ -19,12 +19,15 @@
 //! with Dq = ∂tau/∂q, Dv = ∂tau/∂v and M = ∂tau/∂a at (q_t, v_t, a_t). Every evaluator (CPU,
 //! GPU host, contacts, ensembles, policy gains) builds its dynamics rows on these two functions.
 
-use super::Problem;
+use super::{invalid, Problem, ProblemError};
 use crate::dynamics::{inverse_dynamics, Derivatives, Workspace};
 
 /// Finite-difference velocity and acceleration at knot t (1 ≤ t ≤ T−1).
+///
+/// A kernel of the evaluators' hot loops: the caller has checked the sizes (q holds knots
+/// t−1..=t+1, v and a nq numbers), so it is `pub(crate)`; [`knot_forces`] is the checked entry.
 #[inline]
-pub fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut [f64]) {
+pub(crate) fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut [f64]) {
     let (prev, cur, next) = (
         &q[(t - 1) * nq..t * nq],
         &q[t * nq..(t + 1) * nq],
@@ -40,7 +43,7 @@ pub fn knot_state(q: &[f64], nq: usize, t: usize, h: f64, v: &mut [f64], a: &mut
 /// the module docs), from Dq, Dv and M at knot t: row j of the nv × 3nv window goes to
 /// `out[j * stride..j * stride + 3 nv]` (a wider `stride` leaves room for more columns).
 #[inline(always)]
-pub fn collocation_jacobian(d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
+pub(crate) fn collocation_jacobian(d: &Derivatives, h: f64, stride: usize, out: &mut [f64]) {
     collocation_jacobian_sized(d.nv(), d, h, stride, out)
 }
 
@@ -70,10 +73,22 @@ pub(crate) fn collocation_jacobian_sized(
     }
 }
 
-/// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major.
-pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
+/// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major, of the trajectory `q`
+/// ((T+1) × nq row-major). An invalid problem or a `q` of another length is an `Err`.
+pub fn knot_forces(problem: &Problem, q: &[f64]) -> Result<Vec<f64>, ProblemError> {
+    problem.validate()?;
     let nv = problem.model.nv();
     let t_max = problem.horizon;
+    if q.len() != (t_max + 1) * nv {
+        return Err(invalid(
+            "q",
+            format!(
+                "has {} numbers, expected (T+1)·nq = {}",
+                q.len(),
+                (t_max + 1) * nv
+            ),
+        ));
+    }
     let mut ws = Workspace::new(&problem.model);
     let (mut v, mut a) = (vec![0.0; nv], vec![0.0; nv]);
     let mut tau = vec![0.0; (t_max - 1) * nv];
@@ -89,5 +104,36 @@ pub fn knot_forces(problem: &Problem, q: &[f64]) -> Vec<f64> {
             &mut tau[(t - 1) * nv..t * nv],
         );
     }
-    tau
+    Ok(tau)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::random::random_tree;
+    use std::sync::Arc;
+
+    #[test]
+    fn knot_forces_check_their_input_and_invert_the_simulation() {
+        let model = Arc::new(random_tree(3, 2));
+        let (nq, nu, t, h) = (model.nq(), model.nu(), 8, 0.01);
+        let u: Vec<f64> = (0..(t - 1) * nu).map(|i| (i as f64).cos()).collect();
+        let q =
+            crate::dynamics::simulate::simulate(&model, &vec![0.2; nq], &vec![0.2; nq], &u, h, t)
+                .unwrap();
+        let problem = Problem::new(model.clone(), t).with_timestep(h);
+        let tau = knot_forces(&problem, &q).unwrap();
+        for k in 1..t {
+            for (i, act) in model.actuators.iter().enumerate() {
+                let want = act.gear * u[(k - 1) * nu + i];
+                assert!(
+                    (tau[(k - 1) * nq + act.joint] - want).abs() < 1e-6,
+                    "knot {k}"
+                );
+            }
+        }
+        let e = knot_forces(&problem, &q[..q.len() - 1]).unwrap_err();
+        assert!(e.to_string().starts_with("q: has"), "{e}");
+        assert!(knot_forces(&Problem::new(model, 1), &q).is_err());
+    }
 }
