@@ -31,8 +31,11 @@ impl Layout {
         let (actuated_joint, by_joint) = problem.actuation();
         let unactuated = (0..model.nv()).filter(|&j| by_joint[j].is_none()).collect();
         let mut pinned = vec![false; problem.horizon + 1];
+        // A pin past the horizon is `Problem::validate`'s error; the layout just leaves it out.
         for p in &problem.pins {
-            pinned[p.knot] = true;
+            if let Some(slot) = pinned.get_mut(p.knot) {
+                *slot = true;
+            }
         }
         Layout {
             nq: model.nq(),
@@ -75,5 +78,25 @@ impl Layout {
     /// Unknowns after pairing (a padding knot when T+1 is odd).
     pub fn paired_variables(&self) -> usize {
         2 * self.pairs * self.nq
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::random::random_tree;
+    use std::sync::Arc;
+
+    #[test]
+    fn a_pin_past_the_horizon_is_left_out_not_a_panic() {
+        let model = Arc::new(random_tree(3, 1));
+        let nq = model.nq();
+        let problem = Problem::new(model, 10)
+            .with_pin(2, vec![0.0; nq])
+            .with_pin(15, vec![0.0; nq]);
+        assert!(problem.validate().is_err());
+        let layout = Layout::new(&problem);
+        let pinned: Vec<usize> = (0..=10).filter(|&k| layout.pinned[k]).collect();
+        assert_eq!(pinned, [2]);
     }
 }

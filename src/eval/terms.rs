@@ -5,7 +5,7 @@
 //! gradient and `JᵀJ` (plus its curvature `Σ r_i ∇²r_i` for Newton steps, where it has one) to
 //! the window's blocks of H.
 
-use super::cpu::scatter;
+use super::bands::scatter;
 use super::{Bands, Layout};
 use crate::dynamics::Workspace;
 use crate::problem::Problem;

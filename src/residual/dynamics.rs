@@ -13,9 +13,9 @@
 //! (one inverse-dynamics derivative evaluation serves all three, and hard rows carry their
 //! multipliers), and a test checks the fused pass against these residuals.
 
+use super::transcription::{collocation_jacobian, knot_state};
 use super::{Knots, Residual, Window};
 use crate::dynamics::{inverse_dynamics_derivatives, Derivatives};
-use crate::eval::cpu::{collocation_jacobian, knot_state};
 use crate::model::Model;
 
 /// tau_t and ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) (nv × 3nv, row-major) of a collocation window.

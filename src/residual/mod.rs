@@ -74,6 +74,7 @@
 
 pub mod dynamics;
 pub mod targets;
+pub(crate) mod transcription;
 
 use crate::dynamics::{forward_kinematics, site_jacobian, site_position, Workspace};
 use crate::model::Model;

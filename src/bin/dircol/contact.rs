@@ -1,7 +1,7 @@
 //! `dircol solve` for problem files with a `[contact]` table: contact-invariant optimization
 //! ([`dircol::contact`]), one instance per batch entry, solved in parallel.
 
-use crate::solve::SolveArgs;
+use crate::solve_args::SolveArgs;
 use crate::{filmstrip, CliError};
 use dircol::contact::figures::{Figures, Thresholds};
 use dircol::contact::file::{self, ContactFile};
@@ -300,7 +300,7 @@ fn solved_json(p: &ContactProblem, s: &ContactSolution, f: &Figures) -> Value {
         "cost": s.cost,
         "iterations": s.iterations,
         "converged": s.converged(),
-        "status": if s.converged() { "converged" } else { "iteration budget reached" },
+        "status": s.status().code(),
         "message": null,
         "solve_seconds": s.seconds,
         "stages": s.stages.iter().map(|st| json!({

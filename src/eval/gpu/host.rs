@@ -14,9 +14,10 @@
 //! penalty of 1e4..1e8 would swamp the multiplier.
 
 use crate::dynamics::{inverse_dynamics, Workspace};
-use crate::eval::cpu::{control_reference, fix_pinned, knot_state};
+use crate::eval::bands::{control_reference, fix_pinned};
 use crate::eval::terms::{add_residuals, TermScratch};
 use crate::eval::{Bands, Layout, Multipliers};
+use crate::problem::transcription::knot_state;
 use crate::problem::{Enforcement, Problem};
 
 /// Per-thread scratch for the host side.
