@@ -7,7 +7,7 @@ use dircol::contact::eval::{
 use dircol::contact::figures::{Figures, Thresholds};
 use dircol::contact::kinematics::site_hessian;
 use dircol::contact::{file, solve_contact, ContactProblem};
-use dircol::dynamics::kinematics::{forward_kinematics, site_jacobian, Workspace};
+use dircol::dynamics::{forward_kinematics, site_jacobian, Workspace};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -43,7 +43,7 @@ fn site_hessian_matches_finite_differences_of_the_site_jacobian() {
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let q: Vec<f64> = (0..nv).map(|_| rng.random_range(-0.8..0.8)).collect();
     for &s in &cp.contact.sites {
-        forward_kinematics(model, &mut ws, &q);
+        forward_kinematics(model, &mut ws, &q).unwrap();
         let mut hess = vec![0.0; 3 * nv * nv];
         site_hessian(model, &ws, s, &mut hess);
         let eps = 1e-6;
@@ -51,11 +51,11 @@ fn site_hessian_matches_finite_differences_of_the_site_jacobian() {
             let (mut jp, mut jm) = (vec![0.0; 3 * nv], vec![0.0; 3 * nv]);
             let mut qq = q.clone();
             qq[i] += eps;
-            forward_kinematics(model, &mut ws, &qq);
-            site_jacobian(model, &ws, s, &mut jp);
+            forward_kinematics(model, &mut ws, &qq).unwrap();
+            site_jacobian(model, &ws, s, &mut jp).unwrap();
             qq[i] -= 2.0 * eps;
-            forward_kinematics(model, &mut ws, &qq);
-            site_jacobian(model, &ws, s, &mut jm);
+            forward_kinematics(model, &mut ws, &qq).unwrap();
+            site_jacobian(model, &ws, s, &mut jm).unwrap();
             for c in 0..3 {
                 for j in 0..nv {
                     let fd = (jp[c * nv + j] - jm[c * nv + j]) / (2.0 * eps);

@@ -27,7 +27,7 @@ fn random_vec(n: usize, seed: u64, scale: f64) -> Vec<f64> {
 
 fn tau(model: &Model, ws: &mut Workspace, q: &[f64], v: &[f64], a: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; model.nv()];
-    inverse_dynamics(model, ws, q, v, a, &mut out);
+    inverse_dynamics(model, ws, q, v, a, &mut out).unwrap();
     out
 }
 
@@ -73,7 +73,7 @@ fn check_model(model: &Model, seed: u64) {
     let a = random_vec(nv, seed + 2, 3.0);
     let mut ws = Workspace::new(model);
     let mut d = Derivatives::new(nv);
-    inverse_dynamics_derivatives(model, &mut ws, &q, &v, &a, &mut d);
+    inverse_dynamics_derivatives(model, &mut ws, &q, &v, &a, &mut d).unwrap();
 
     assert_close("tau", &d.tau, &tau(model, &mut ws, &q, &v, &a), 1e-13, 0.0);
     assert_close(
@@ -100,10 +100,10 @@ fn check_model(model: &Model, seed: u64) {
 
     // The standalone mass matrix and bias agree with the one-pass results.
     let mut m = vec![0.0; nv * nv];
-    mass_matrix(model, &mut ws, &q, &mut m);
+    mass_matrix(model, &mut ws, &q, &mut m).unwrap();
     assert_close("mass_matrix", &m, &d.mass_matrix, 1e-13, 0.0);
     let mut bias = vec![0.0; nv];
-    bias_force(model, &mut ws, &q, &v, &mut bias);
+    bias_force(model, &mut ws, &q, &v, &mut bias).unwrap();
     let passive: Vec<f64> = model
         .joints
         .iter()
@@ -129,18 +129,18 @@ fn check_model(model: &Model, seed: u64) {
     // Site Jacobians are the derivatives of the site positions.
     let mut jac = vec![0.0; 3 * nv];
     for s in 0..model.sites.len() {
-        forward_kinematics(model, &mut ws, &q);
-        site_jacobian(model, &ws, s, &mut jac);
+        forward_kinematics(model, &mut ws, &q).unwrap();
+        site_jacobian(model, &ws, s, &mut jac).unwrap();
         let mut fd = vec![0.0; 3 * nv];
         for k in 0..nv {
             let h = 1e-6;
             let mut qp = q.clone();
             qp[k] += h;
-            forward_kinematics(model, &mut ws, &qp);
-            let p = site_position(model, &ws, s);
+            forward_kinematics(model, &mut ws, &qp).unwrap();
+            let p = site_position(model, &ws, s).unwrap();
             qp[k] -= 2.0 * h;
-            forward_kinematics(model, &mut ws, &qp);
-            let dp = (p - site_position(model, &ws, s)) / (2.0 * h);
+            forward_kinematics(model, &mut ws, &qp).unwrap();
+            let dp = (p - site_position(model, &ws, s).unwrap()) / (2.0 * h);
             for r in 0..3 {
                 fd[r * nv + k] = dp[r];
             }
@@ -168,7 +168,7 @@ fn kinetic_energy_matches_sum_over_bodies() {
         let v = random_vec(nv, seed + 7, 1.0);
         let mut ws = Workspace::new(&model);
         let mut m = vec![0.0; nv * nv];
-        mass_matrix(&model, &mut ws, &q, &mut m);
+        mass_matrix(&model, &mut ws, &q, &mut m).unwrap();
         let armature: f64 = (0..nv)
             .map(|j| model.joints[j].armature * v[j] * v[j])
             .sum();
@@ -181,9 +181,9 @@ fn kinetic_energy_matches_sum_over_bodies() {
         let qm: Vec<f64> = q.iter().zip(&v).map(|(q, v)| q - h * v).collect();
         let mut ws_p = Workspace::new(&model);
         let mut ws_m = Workspace::new(&model);
-        forward_kinematics(&model, &mut ws, &q);
-        forward_kinematics(&model, &mut ws_p, &qp);
-        forward_kinematics(&model, &mut ws_m, &qm);
+        forward_kinematics(&model, &mut ws, &q).unwrap();
+        forward_kinematics(&model, &mut ws_p, &qp).unwrap();
+        forward_kinematics(&model, &mut ws_m, &qm).unwrap();
         let mut energy2 = 0.0;
         for (b, body) in model.bodies.iter().enumerate() {
             let com = |w: &Workspace| w.body_position(b) + w.body_rotation(b) * body.com;
@@ -227,7 +227,7 @@ fn velocity_hessian_columns_match_differences_of_the_velocity_jacobian() {
         for k in 0..nv {
             let step = 1e-3;
             let mut dv = |v: &[f64]| {
-                inverse_dynamics_derivatives(&model, &mut ws, &q, v, &a, &mut d);
+                inverse_dynamics_derivatives(&model, &mut ws, &q, v, &a, &mut d).unwrap();
                 d.dtau_dv.clone()
             };
             let (mut plus, mut minus) = (v.clone(), v.clone());
@@ -240,8 +240,8 @@ fn velocity_hessian_columns_match_differences_of_the_velocity_jacobian() {
                 .map(|(p, m)| (p - m) / (2.0 * step))
                 .collect();
             // The column reuses the kinematics of the last derivative pass (any v at this q).
-            inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
-            velocity_hessian_column(&mut ws, k, &mut column);
+            inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
+            velocity_hessian_column(&mut ws, k, &mut column).unwrap();
             assert_close(
                 &format!("seed {seed} column {k}"),
                 &column,

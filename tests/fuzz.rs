@@ -213,10 +213,10 @@ fn exercise(model: dircol::model::Model) {
     let (q, v, a) = (state(), state(), state());
     let mut ws = Workspace::new(&model);
     let mut d = Derivatives::new(nv);
-    inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
+    inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
     let mut jac = vec![0.0; 3 * nv];
     for s in 0..model.sites.len() {
-        site_jacobian(&model, &ws, s, &mut jac);
+        site_jacobian(&model, &ws, s, &mut jac).unwrap();
     }
     let model = std::sync::Arc::new(model);
     let problem = dircol::problem::Problem::new(model, 4);

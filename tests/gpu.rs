@@ -135,7 +135,8 @@ fn check_knot_kernel(gpu: &GpuEvaluator, model: &Model, seed: u64) -> f64 {
             &v[r.clone()],
             &a[r],
             &mut want,
-        );
+        )
+        .unwrap();
         for (name, g, w) in [
             ("tau", &g.tau, &want.tau),
             ("dtau_dq", &g.dtau_dq, &want.dtau_dq),

@@ -42,7 +42,7 @@ fn check_model(name: &str) -> usize {
             numbers(&sample["v"]),
             numbers(&sample["a"]),
         );
-        inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
+        inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
         check(
             &format!("{name} sample {i} tau"),
             &d.tau,
@@ -53,7 +53,7 @@ fn check_model(name: &str) -> usize {
             &d.mass_matrix,
             &numbers(&sample["mass_matrix"]),
         );
-        bias_force(&model, &mut ws, &q, &v, &mut bias);
+        bias_force(&model, &mut ws, &q, &v, &mut bias).unwrap();
         check(
             &format!("{name} sample {i} bias"),
             &bias,
@@ -63,13 +63,13 @@ fn check_model(name: &str) -> usize {
         assert_eq!(sites.len(), model.sites.len());
         for (site_name, site) in sites {
             let s = model.site_index(site_name).expect("site in model");
-            let p = site_position(&model, &ws, s);
+            let p = site_position(&model, &ws, s).unwrap();
             check(
                 &format!("{name} sample {i} site {site_name} pos"),
                 &[p.x, p.y, p.z],
                 &numbers(&site["pos"]),
             );
-            site_jacobian(&model, &ws, s, &mut jac);
+            site_jacobian(&model, &ws, s, &mut jac).unwrap();
             check(
                 &format!("{name} sample {i} site {site_name} jacp"),
                 &jac,

@@ -701,8 +701,8 @@ fn equivalent_urdf_and_mjcf_have_the_same_inverse_dynamics() {
     ];
     for (q, v, a) in states {
         let (mut tau_urdf, mut tau_mjcf) = ([0.0; 2], [0.0; 2]);
-        inverse_dynamics(&from_urdf, &mut ws_urdf, &q, &v, &a, &mut tau_urdf);
-        inverse_dynamics(&from_mjcf, &mut ws_mjcf, &q, &v, &a, &mut tau_mjcf);
+        inverse_dynamics(&from_urdf, &mut ws_urdf, &q, &v, &a, &mut tau_urdf).unwrap();
+        inverse_dynamics(&from_mjcf, &mut ws_mjcf, &q, &v, &a, &mut tau_mjcf).unwrap();
         for k in 0..2 {
             assert!(
                 (tau_urdf[k] - tau_mjcf[k]).abs() < 1e-12,

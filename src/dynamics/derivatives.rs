@@ -63,7 +63,7 @@ impl Derivatives {
 }
 
 /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M(q) in one pass (conventions of [`super::inverse_dynamics`]).
-pub fn inverse_dynamics_derivatives(
+pub(crate) fn inverse_dynamics_derivatives(
     model: &Model,
     ws: &mut Workspace,
     q: &[f64],
@@ -78,7 +78,7 @@ pub fn inverse_dynamics_derivatives(
 /// [`inverse_dynamics_derivatives`] reusing the forward kinematics of the last call, which must
 /// have been at this same `q` (saves a third of the work when only v or a change, e.g. for
 /// finite differences in v).
-pub fn inverse_dynamics_derivatives_at_same_q(
+pub(crate) fn inverse_dynamics_derivatives_at_same_q(
     model: &Model,
     ws: &mut Workspace,
     q: &[f64],
@@ -219,7 +219,7 @@ fn accumulate_bilinear(nv: usize, ws: &mut Workspace) {
 /// reused). τ is quadratic in v, so ∂τ/∂v is affine in v and this is its formula evaluated at the
 /// unit velocity `e_k` without the damping constant: exact, and about a third of a derivative
 /// pass (no accelerations, forces, ∂τ/∂q or mass matrix).
-pub fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
+pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
     let nv = ws.nv();
     for j in 0..nv {
         let parent = ws.dof_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);

@@ -45,6 +45,12 @@ pub struct Workspace {
     /// Galilean invariance under uniform gravity, tau and its derivatives do not depend on their
     /// q or v except through the linear spring and damper terms.
     pub(crate) translation_only: Vec<bool>,
+    /// Whether `composite` holds the composite inertias of the current kinematics (set by
+    /// [`super::rnea::composite_inertias`], cleared by [`forward_kinematics`]): what
+    /// [`super::velocity_hessian_column`] reads.
+    pub(crate) composites_ready: bool,
+    /// Whether [`forward_kinematics`] ran since [`Workspace::new`].
+    pub(crate) kinematics_ready: bool,
 }
 
 impl Workspace {
@@ -104,6 +110,8 @@ impl Workspace {
             bilinear: vec![Default::default(); nv],
             nu_q: vec![Motion::ZERO; nv],
             alpha_q: vec![Motion::ZERO; nv],
+            composites_ready: false,
+            kinematics_ready: false,
         }
     }
 
@@ -170,8 +178,10 @@ impl Workspace {
 }
 
 /// Computes body poses, joint axes and lumped inertias at configuration `q` (length nq).
-pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
+pub(crate) fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
     debug_assert_eq!(q.len(), model.nq());
+    ws.composites_ready = false;
+    ws.kinematics_ready = true;
     for inertia in ws.inertia.iter_mut() {
         *inertia = Inertia::ZERO;
     }
@@ -240,7 +250,7 @@ pub fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
 }
 
 /// World position of site `s` after [`forward_kinematics`].
-pub fn site_position(model: &Model, ws: &Workspace, s: usize) -> DVec3 {
+pub(crate) fn site_position(model: &Model, ws: &Workspace, s: usize) -> DVec3 {
     let site = &model.sites[s];
     match site.body {
         Some(b) => ws.body_pos[b] + ws.body_rot[b] * site.pos,
@@ -250,7 +260,7 @@ pub fn site_position(model: &Model, ws: &Workspace, s: usize) -> DVec3 {
 
 /// Translational Jacobian of site `s` after [`forward_kinematics`]: `out` is 3 × nv, row-major,
 /// with `d p / d t = J v`.
-pub fn site_jacobian(model: &Model, ws: &Workspace, s: usize, out: &mut [f64]) {
+pub(crate) fn site_jacobian(model: &Model, ws: &Workspace, s: usize, out: &mut [f64]) {
     let nv = ws.nv();
     debug_assert_eq!(out.len(), 3 * nv);
     out.fill(0.0);

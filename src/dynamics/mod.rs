@@ -18,6 +18,7 @@
 //!
 //! with the joint armature added to the diagonal of M.
 
+mod checked;
 pub mod derivatives;
 pub mod kinematics;
 pub mod lanes;
@@ -25,9 +26,19 @@ pub mod rnea;
 pub mod simulate;
 pub mod spatial;
 
-pub use derivatives::{
-    inverse_dynamics_derivatives, inverse_dynamics_derivatives_at_same_q, velocity_hessian_column,
-    Derivatives,
+pub use checked::{
+    bias_force, forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives,
+    inverse_dynamics_derivatives_at_same_q, mass_matrix, site_jacobian, site_position,
+    velocity_hessian_column, DynamicsError,
 };
-pub use kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
-pub use rnea::{bias_force, inverse_dynamics, mass_matrix};
+pub use derivatives::Derivatives;
+pub use kinematics::Workspace;
+
+/// The same entry points without their argument checks, for the crate's hot loops, which size
+/// their buffers once per model: a wrong length there is a bug (`debug_assert`s catch it in
+/// tests), not an input error.
+pub(crate) mod unchecked {
+    pub(crate) use super::derivatives::inverse_dynamics_derivatives;
+    pub(crate) use super::kinematics::{forward_kinematics, site_jacobian, site_position};
+    pub(crate) use super::rnea::inverse_dynamics;
+}

@@ -62,7 +62,7 @@ pub(crate) fn rnea_passes_sized(
 
 /// Inverse dynamics `tau = M(q) a + bias(q, v) − passive(q, v)` (MuJoCo's `mj_inverse` without
 /// constraints). All slices have length nv.
-pub fn inverse_dynamics(
+pub(crate) fn inverse_dynamics(
     model: &Model,
     ws: &mut Workspace,
     q: &[f64],
@@ -81,7 +81,13 @@ pub fn inverse_dynamics(
 }
 
 /// The bias force: Coriolis, centrifugal and gravity terms (MuJoCo's `qfrc_bias`).
-pub fn bias_force(model: &Model, ws: &mut Workspace, q: &[f64], v: &[f64], bias: &mut [f64]) {
+pub(crate) fn bias_force(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    bias: &mut [f64],
+) {
     forward_kinematics(model, ws, q);
     rnea_passes(model, ws, v, None);
     for (j, b) in bias.iter_mut().enumerate() {
@@ -99,6 +105,7 @@ pub(crate) fn composite_inertias(ws: &mut Workspace) {
             ws.composite[p] += c;
         }
     }
+    ws.composites_ready = true;
 }
 
 /// Fills `out` (nv × nv, row-major) with `M_jk = S_j · Ic_j S_k` for k ≼ j and its mirror image,
@@ -118,7 +125,7 @@ pub(crate) fn fill_mass_matrix(model: &Model, ws: &Workspace, out: &mut [f64]) {
 }
 
 /// The joint-space mass matrix M(q), nv × nv row-major (MuJoCo's `mj_fullM`).
-pub fn mass_matrix(model: &Model, ws: &mut Workspace, q: &[f64], out: &mut [f64]) {
+pub(crate) fn mass_matrix(model: &Model, ws: &mut Workspace, q: &[f64], out: &mut [f64]) {
     forward_kinematics(model, ws, q);
     composite_inertias(ws);
     fill_mass_matrix(model, ws, out);

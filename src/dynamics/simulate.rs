@@ -264,7 +264,7 @@ mod tests {
         let u: Vec<f64> = (0..(t - 1) * nu).map(|i| (i as f64 * 0.37).sin()).collect();
         let q = simulate(&model, &q0, &q1, &u, h, t).unwrap();
         let mut ws = Workspace::new(&model);
-        use crate::dynamics::inverse_dynamics;
+        use crate::dynamics::unchecked::inverse_dynamics;
         let (mut v, mut a, mut tau) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);
         for k in 1..t {
             crate::eval::cpu::knot_state(&q, nq, k, h, &mut v, &mut a);

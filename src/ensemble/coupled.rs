@@ -25,10 +25,11 @@
 
 use super::RobustProblem;
 use crate::dynamics::simulate::cholesky_in_place;
-use crate::dynamics::{
+use crate::dynamics::unchecked::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
-    site_position, Derivatives, Workspace,
+    site_position,
 };
+use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::cpu::knot_state;
 use crate::problem::Enforcement;
 use rayon::prelude::*;

@@ -4,7 +4,8 @@
 //! the Bootstrap*, 1993, ch. 13: percentile interval).
 
 use crate::dynamics::simulate::simulate_batch;
-use crate::dynamics::{forward_kinematics, site_position, Workspace};
+use crate::dynamics::unchecked::{forward_kinematics, site_position};
+use crate::dynamics::Workspace;
 use crate::model::Model;
 use crate::problem::Problem;
 use rand::{RngExt, SeedableRng};

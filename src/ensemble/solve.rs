@@ -50,7 +50,14 @@ pub fn hold_controls(rp: &RobustProblem) -> Vec<f64> {
         .collect();
     let mut tau = vec![0.0; model.nv()];
     let mut ws = crate::dynamics::Workspace::new(model);
-    crate::dynamics::inverse_dynamics(model, &mut ws, &q1, &v, &vec![0.0; model.nv()], &mut tau);
+    crate::dynamics::unchecked::inverse_dynamics(
+        model,
+        &mut ws,
+        &q1,
+        &v,
+        &vec![0.0; model.nv()],
+        &mut tau,
+    );
     let u: Vec<f64> = model
         .actuators
         .iter()

@@ -17,9 +17,10 @@ mod passes;
 
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{LaneWorkspace, F4};
-use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Derivatives, Workspace,
+use crate::dynamics::unchecked::{
+    forward_kinematics, inverse_dynamics, site_jacobian, site_position,
 };
+use crate::dynamics::{Derivatives, Workspace};
 use crate::problem::{Enforcement, Problem};
 use curvature::{knot_window, tau_hessians};
 use passes::{derivative_pass, force_pass};

@@ -49,7 +49,8 @@
 
 use super::PolicyError;
 use crate::dynamics::simulate::{cholesky_in_place, cholesky_solve};
-use crate::dynamics::{inverse_dynamics_derivatives, Derivatives, Workspace};
+use crate::dynamics::unchecked::inverse_dynamics_derivatives;
+use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::cpu::{collocation_jacobian, evaluate_instance, knot_state, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
 use crate::problem::{Enforcement, Pin, Problem, StateTarget};

@@ -5,7 +5,7 @@
 
 use crate::CliError;
 use dircol::contact::{ContactProblem, ContactSolution};
-use dircol::dynamics::kinematics::{forward_kinematics, site_position, Workspace};
+use dircol::dynamics::{forward_kinematics, site_position, Workspace};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -66,7 +66,7 @@ fn draw_inner(
     for (i, area) in frames.iter().enumerate() {
         let t = (i * big_t) / (FRAMES - 1);
         let q = &sol.q[t * nq..(t + 1) * nq];
-        forward_kinematics(model, &mut ws, q);
+        forward_kinematics(model, &mut ws, q).map_err(|e| e.to_string())?;
         let cx = ws.body_position(0).x;
         let mut chart = ChartBuilder::on(area)
             .caption(format!("t = {:.2} s", t as f64 * h), ("sans-serif", 13))
@@ -106,7 +106,10 @@ fn draw_inner(
         }
         for (s, site) in model.sites.iter().enumerate() {
             if let Some(b) = site.body {
-                let (p, ps) = (ws.body_position(b), site_position(model, &ws, s));
+                let (p, ps) = (
+                    ws.body_position(b),
+                    site_position(model, &ws, s).map_err(|e| e.to_string())?,
+                );
                 chart
                     .draw_series(LineSeries::new(
                         [(p.x, p.z), (ps.x, ps.z)],
@@ -122,7 +125,7 @@ fn draw_inner(
                 if (fx * fx + fz * fz).sqrt() <= 5.0 {
                     continue;
                 }
-                let p = site_position(model, &ws, s);
+                let p = site_position(model, &ws, s).map_err(|e| e.to_string())?;
                 let scale = ARROW_PER_WEIGHT / weight;
                 chart
                     .draw_series(LineSeries::new(

@@ -7,7 +7,8 @@
 use crate::output::AtomicFile;
 use crate::CliError;
 use dircol::dynamics::{
-    bias_force, inverse_dynamics_derivatives, site_jacobian, site_position, Derivatives, Workspace,
+    bias_force, inverse_dynamics_derivatives, site_jacobian, site_position, Derivatives,
+    DynamicsError, Workspace,
 };
 use dircol::model::{self, Model};
 use serde::de::{self, DeserializeSeed, IgnoredAny, MapAccess, SeqAccess, Visitor};
@@ -283,11 +284,11 @@ fn evaluate(
     q: &[f64],
     v: &[f64],
     a: &[f64],
-) -> (Map<String, Value>, Vec<String>) {
+) -> Result<(Map<String, Value>, Vec<String>), DynamicsError> {
     let nv = model.nv();
-    inverse_dynamics_derivatives(model, ws, q, v, a, d);
+    inverse_dynamics_derivatives(model, ws, q, v, a, d)?;
     let mut bias = vec![0.0; nv];
-    bias_force(model, ws, q, v, &mut bias);
+    bias_force(model, ws, q, v, &mut bias)?;
     let finite = |x: &[f64]| x.iter().all(|x| x.is_finite());
     let mut non_finite = Vec::new();
     for (name, x) in [
@@ -302,8 +303,8 @@ fn evaluate(
     let mut sites = Map::new();
     let mut jac = vec![0.0; 3 * nv];
     for (s, site) in model.sites.iter().enumerate() {
-        site_jacobian(model, ws, s, &mut jac);
-        let p = site_position(model, ws, s);
+        site_jacobian(model, ws, s, &mut jac)?;
+        let p = site_position(model, ws, s)?;
         if !(finite(&jac) && p.is_finite()) {
             non_finite.push(format!("sites.{}", site.name));
         }
@@ -323,7 +324,7 @@ fn evaluate(
     if !non_finite.is_empty() {
         out.insert("non_finite".into(), json!(non_finite));
     }
-    (out, non_finite)
+    Ok((out, non_finite))
 }
 
 /// Where the result goes: a file (replaced atomically when complete) or standard output.
@@ -414,7 +415,8 @@ pub fn run(model_path: &Path, input: &Path, out: Option<&PathBuf>) -> Result<(),
     let mut non_finite: Vec<String> = Vec::new();
     let mut non_finite_count = 0usize;
     let mut each = |q: &[f64], v: &[f64], a: &[f64]| -> Result<(), CliError> {
-        let (sample, bad) = evaluate(&model, &mut ws, &mut d, q, v, a);
+        let (sample, bad) = evaluate(&model, &mut ws, &mut d, q, v, a)
+            .map_err(|e| CliError(format!("samples[{index}]: {e}")))?;
         if !bad.is_empty() {
             non_finite_count += 1;
             if non_finite.len() < 5 {

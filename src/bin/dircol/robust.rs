@@ -438,13 +438,16 @@ fn fans(
                             let mut ws = dircol::dynamics::Workspace::new(m);
                             (0..=t_max)
                                 .map(|k| {
+                                    // A call that does not fit gives no point (filtered below).
                                     dircol::dynamics::forward_kinematics(
                                         m,
                                         &mut ws,
                                         &q[k * n..(k + 1) * n],
-                                    );
-                                    let p = dircol::dynamics::site_position(m, &ws, target.site);
-                                    (p.x, p.z)
+                                    )
+                                    .and_then(|()| {
+                                        dircol::dynamics::site_position(m, &ws, target.site)
+                                    })
+                                    .map_or((f64::NAN, f64::NAN), |p| (p.x, p.z))
                                 })
                                 .filter(|(x, z)| x.is_finite() && z.is_finite())
                                 .collect()

@@ -604,17 +604,17 @@ mod tests {
                     (q4[i].0[lane], v4[i].0[lane], a4[i].0[lane]) = (q[i], v[i], a[i]);
                 }
                 let mut d = Derivatives::new(nv);
-                inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
+                inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
                 let columns: Vec<Vec<f64>> = (0..nv)
                     .map(|k| {
                         let mut vv = vec![0.0; nv * nv];
-                        velocity_hessian_column(&mut ws, k, &mut vv);
+                        velocity_hessian_column(&mut ws, k, &mut vv).unwrap();
                         vv
                     })
                     .collect();
                 expected.push(d);
                 expected_vv.push(columns);
-                forward_kinematics(&model, &mut ws, &q);
+                forward_kinematics(&model, &mut ws, &q).unwrap();
                 lw.load(lane, &ws);
             }
             // Forward kinematics in lanes gives what the scalar one gives, lane by lane.

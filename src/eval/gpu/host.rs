@@ -13,9 +13,10 @@
 //! in f64 matters: the augmented-Lagrangian rows are `√ρ (c + λ/ρ)`, and an f32 c times a
 //! penalty of 1e4..1e8 would swamp the multiplier.
 
-use crate::dynamics::{
-    forward_kinematics, inverse_dynamics, site_jacobian, site_position, Workspace,
+use crate::dynamics::unchecked::{
+    forward_kinematics, inverse_dynamics, site_jacobian, site_position,
 };
+use crate::dynamics::Workspace;
 use crate::eval::cpu::{control_reference, fix_pinned, knot_state, scatter};
 use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
