@@ -44,6 +44,27 @@ use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
+/// `$m!(…)` over the plain scalar keys of the `[contact]` table: one list for the macros that
+/// find their spans and copy their values.
+macro_rules! with_scalar_keys {
+    ($m:ident) => {
+        $m!(
+            friction,
+            initial_activity,
+            phase_knots,
+            force_weight,
+            force_steepness,
+            distance_weight,
+            slip_weight,
+            penetration_weight,
+            limit_weight,
+            activity_smoothness,
+            seed,
+            tolerance
+        )
+    };
+}
+
 // Every value keeps its span (`toml::Spanned`), so that a value found wrong after reading (an
 // unknown site, a phase longer than the horizon) is reported at its line and column.
 
@@ -204,20 +225,7 @@ impl ContactTable {
                 }
             };
         }
-        scalar!(
-            friction,
-            initial_activity,
-            phase_knots,
-            force_weight,
-            force_steepness,
-            distance_weight,
-            slip_weight,
-            penetration_weight,
-            limit_weight,
-            activity_smoothness,
-            seed,
-            tolerance
-        )
+        with_scalar_keys!(scalar)
     }
 }
 
@@ -435,20 +443,7 @@ fn spec_for(
     macro_rules! set {
         ($($f:ident),*) => {$(if let Some(v) = &table.$f { spec.$f = *v.get_ref(); })*};
     }
-    set!(
-        friction,
-        initial_activity,
-        phase_knots,
-        force_weight,
-        force_steepness,
-        distance_weight,
-        slip_weight,
-        penetration_weight,
-        limit_weight,
-        activity_smoothness,
-        seed,
-        tolerance
-    );
+    with_scalar_keys!(set);
     if let Some(limits) = &table.limits {
         spec.limits = limits
             .get_ref()

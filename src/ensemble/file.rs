@@ -373,6 +373,36 @@ fn later_pin(text: &str, horizon: usize) -> Option<String> {
         .map(|(name, _)| format!("pins.{name}.knots"))
 }
 
+/// The extra table of a problem file (`[robust]`, `[policy]`): `pick` takes it from the file
+/// read as `O`; otherwise where and what is wrong (`missing` where there is no such table).
+pub(crate) fn table<O: serde::de::DeserializeOwned, T>(
+    source: &Spans,
+    text: &str,
+    pick: impl FnOnce(O) -> Option<T>,
+    missing: &str,
+) -> Result<T, (Option<Location>, String, String)> {
+    let outer: O = toml::from_str(text).map_err(|e| source.locate_error(&e))?;
+    pick(outer).ok_or_else(|| (source.locate(""), String::new(), missing.to_string()))
+}
+
+/// Unless `problem` is one problem (not a batch): the field that makes the batch and the message
+/// for a `kind` (robust, policy) problem file.
+pub(crate) fn one_problem(
+    source: &Spans,
+    kind: &str,
+    problem: &file::ProblemFile,
+) -> Option<(String, String)> {
+    let n = problem.problems.len();
+    (n != 1).then(|| {
+        let field = ["batch", "instances"]
+            .into_iter()
+            .find(|k| source.locate(k).is_some())
+            .unwrap_or_default();
+        let message = format!("a {kind} problem file states one problem, not a batch of {n}");
+        (field.to_string(), message)
+    })
+}
+
 /// Reads a robust problem file from text (`name` is used in messages; relative model paths
 /// resolve against `base_dir`).
 pub fn parse(
@@ -391,27 +421,15 @@ pub fn parse(
             return Err(RobustFileError::Problem(named(e, name)));
         }
     }
-    let at = |field: String, message: String| RobustFileError::Robust {
+    let located = |(location, field, message)| RobustFileError::Robust {
         file: name.to_string(),
-        location: source.locate(&field),
+        location,
         field,
         message,
     };
-    let outer: Outer = toml::from_str(text).map_err(|e| {
-        let (location, field, message) = source.locate_error(&e);
-        RobustFileError::Robust {
-            file: name.to_string(),
-            location,
-            field,
-            message,
-        }
-    })?;
-    let robust = outer.robust.ok_or_else(|| {
-        at(
-            String::new(),
-            "no [robust] table (mass_spread, com_spread, train_samples, ...)".into(),
-        )
-    })?;
+    let at = |field: String, message: String| located((source.locate(&field), field, message));
+    let missing = "no [robust] table (mass_spread, com_spread, train_samples, ...)";
+    let robust = table(&source, text, |o: Outer| o.robust, missing).map_err(&located)?;
     let located = |e: EnsembleError| match e {
         EnsembleError::Invalid { field, message } => at(field, message),
         e => at("robust".into(), e.to_string()),
@@ -419,18 +437,8 @@ pub fn parse(
     robust.validate().map_err(located)?;
     let problem = file::parse(&file::without_table(text, "robust"), base_dir)
         .map_err(|e| RobustFileError::Problem(named(e, name)))?;
-    if problem.problems.len() != 1 {
-        let field = ["batch", "instances"]
-            .into_iter()
-            .find(|k| source.locate(k).is_some())
-            .unwrap_or_default();
-        return Err(at(
-            field.into(),
-            format!(
-                "a robust problem file states one problem, not a batch of {}",
-                problem.problems.len()
-            ),
-        ));
+    if let Some((field, message)) = one_problem(&source, "robust", &problem) {
+        return Err(at(field, message));
     }
     let nominal = &problem.problems[0];
     robust

@@ -154,21 +154,20 @@ impl Perturbation {
         check("mass_spread", self.mass_spread, 1.0)?;
         check("com_spread", self.com_spread, f64::INFINITY)?;
         check("site_spread", self.site_spread, f64::INFINITY)?;
-        if let Some(names) = &self.bodies {
-            check_names(
+        let bodies: Vec<&str> = model.bodies.iter().map(|b| b.name.as_str()).collect();
+        let sites: Vec<&str> = model.sites.iter().map(|s| s.name.as_str()).collect();
+        for (field, names, kind, all) in [
+            (
                 "robust.bodies",
-                names,
+                &self.bodies,
                 ("body", "every body with mass"),
-                model.bodies.iter().map(|b| b.name.as_str()),
-            )?;
-        }
-        if let Some(names) = &self.sites {
-            check_names(
-                "robust.sites",
-                names,
-                ("site", "every site"),
-                model.sites.iter().map(|s| s.name.as_str()),
-            )?;
+                bodies,
+            ),
+            ("robust.sites", &self.sites, ("site", "every site"), sites),
+        ] {
+            if let Some(names) = names {
+                check_names(field, names, kind, all.into_iter())?;
+            }
         }
         Ok(())
     }

@@ -14,6 +14,19 @@ use super::mjcf_schema::{self as schema, with_name_and_class};
 use super::orientation::{unit, z_to_quat};
 use super::{Body, Joint, JointKind, ModelError, Site};
 
+/// The `type`s of MJCF geoms and sites (a site takes the geom types).
+const GEOM_TYPES: [&str; 9] = [
+    "sphere",
+    "capsule",
+    "ellipsoid",
+    "cylinder",
+    "box",
+    "plane",
+    "hfield",
+    "mesh",
+    "sdf",
+];
+
 /// MuJoCo's `mjMINVAL`: the least mass and inertia of a moving body.
 const MINVAL: f64 = 1e-15;
 
@@ -320,18 +333,7 @@ impl<'a> Tree<'a> {
         let attrs = own
             .clone()
             .with_defaults(&self.class_for(&own, inherited)?.geom);
-        let types = [
-            "sphere",
-            "capsule",
-            "ellipsoid",
-            "cylinder",
-            "box",
-            "plane",
-            "hfield",
-            "mesh",
-            "sdf",
-        ];
-        let kind = attrs.keyword("type", &types)?.unwrap_or("sphere");
+        let kind = attrs.keyword("type", &GEOM_TYPES)?.unwrap_or("sphere");
         attrs.refuse_true("shellinertia", "shell inertia is not supported")?;
         let group = attrs.int("group")?.unwrap_or(0);
         let [low, high] = self.compiler.inertia_group_range;
@@ -367,18 +369,7 @@ impl<'a> Tree<'a> {
         let attrs = own
             .clone()
             .with_defaults(&self.class_for(&own, inherited)?.site);
-        let types = [
-            "sphere",
-            "capsule",
-            "ellipsoid",
-            "cylinder",
-            "box",
-            "plane",
-            "hfield",
-            "mesh",
-            "sdf",
-        ];
-        let kind = attrs.keyword("type", &types)?.unwrap_or("sphere");
+        let kind = attrs.keyword("type", &GEOM_TYPES)?.unwrap_or("sphere");
         if matches!(kind, "plane" | "hfield" | "mesh" | "sdf") {
             let message = "meshes, height fields and planes are not allowed in sites";
             return Err(attrs.invalid(Some("type"), message));

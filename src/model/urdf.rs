@@ -622,21 +622,11 @@ fn line(node: Node) -> super::Pos {
 }
 
 fn unsupported(node: Node, attribute: Option<&str>, reason: impl Into<String>) -> ModelError {
-    ModelError::Unsupported {
-        element: node.tag_name().name().to_string(),
-        attribute: attribute.map(str::to_string),
-        line: line(node),
-        reason: reason.into(),
-    }
+    super::mjcf_attrs::unsupported(node.tag_name().name(), attribute, line(node), reason)
 }
 
 fn invalid(node: Node, attribute: Option<&str>, message: impl Into<String>) -> ModelError {
-    ModelError::Invalid {
-        element: node.tag_name().name().to_string(),
-        attribute: attribute.map(str::to_string),
-        line: line(node),
-        message: message.into(),
-    }
+    super::mjcf_attrs::invalid(node.tag_name().name(), attribute, line(node), message)
 }
 
 fn child<'a, 'input>(node: Node<'a, 'input>, name: &str) -> Option<Node<'a, 'input>> {

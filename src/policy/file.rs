@@ -36,6 +36,7 @@
 use super::mlp::param_count;
 use super::rollout::SuccessCriterion;
 use super::PolicyError;
+use crate::ensemble::file::{one_problem, table};
 use crate::problem::file::Spans;
 use crate::problem::file::{self, ProblemFile};
 use crate::problem::{Pin, Problem};
@@ -377,41 +378,19 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
             PolicyError::Problem(format!("{name}: not a TOML file"))
         }));
     }
-    let at = |field: String, message: String| PolicyError::Located {
+    let located = |(location, field, message)| PolicyError::Located {
         file: name.clone(),
-        location: source.locate(&field),
+        location,
         field,
         message,
     };
-    let outer: Outer = toml::from_str(text).map_err(|e| {
-        let (location, field, message) = source.locate_error(&e);
-        PolicyError::Located {
-            file: name.clone(),
-            location,
-            field,
-            message,
-        }
-    })?;
-    let policy = outer.policy.ok_or_else(|| {
-        at(
-            String::new(),
-            "no [policy] table (trajectories, initial_state, success, ...)".into(),
-        )
-    })?;
+    let at = |field: String, message: String| located((source.locate(&field), field, message));
+    let missing = "no [policy] table (trajectories, initial_state, success, ...)";
+    let policy = table(&source, text, |o: Outer| o.policy, missing).map_err(&located)?;
     let problem =
         file::parse_as(&file::without_table(text, "policy"), path).map_err(problem_error)?;
-    if problem.problems.len() != 1 {
-        let field = ["batch", "instances"]
-            .into_iter()
-            .find(|k| source.locate(k).is_some())
-            .unwrap_or_default();
-        return Err(at(
-            field.into(),
-            format!(
-                "a policy problem file states one problem, not a batch of {}",
-                problem.problems.len()
-            ),
-        ));
+    if let Some((field, message)) = one_problem(&source, "policy", &problem) {
+        return Err(at(field, message));
     }
     policy.validate(&problem.problems[0]).map_err(|e| match e {
         PolicyError::Invalid { field, message } => at(field, message),

@@ -378,23 +378,15 @@ impl Spec {
             );
         }
         let (nq, nu) = (model.nq(), model.nu());
-        let coordinates = format!(
-            "one per coordinate: {}",
-            model
-                .joints
-                .iter()
-                .map(|j| j.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
+        let one_per =
+            |what: &str, names: Vec<&str>| format!("one per {what}: {}", names.join(", "));
+        let coordinates = one_per(
+            "coordinate",
+            model.joints.iter().map(|j| &*j.name).collect(),
         );
-        let actuators = format!(
-            "one per actuator: {}",
-            model
-                .actuators
-                .iter()
-                .map(|a| a.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
+        let actuators = one_per(
+            "actuator",
+            model.actuators.iter().map(|a| &*a.name).collect(),
         );
         let mut p = Problem::new(model.clone(), t);
         if let Some(h) = self.timestep {
