@@ -32,8 +32,8 @@
 //! tests check every block against central finite differences.
 
 use super::kinematics::{forward_kinematics, Workspace};
-use super::rnea::{composite_inertias_sized, joint_force, rnea_passes_sized, root_acceleration};
-use super::spatial::{Bilinear, Motion, Real, Vector3};
+use super::rnea::{composite_inertias, rnea_passes_sized};
+use super::spatial::{Bilinear, Motion};
 use crate::model::Model;
 
 /// Inverse dynamics with its derivative blocks, all nv × nv row-major (`d[j * nv + k]` is
@@ -86,43 +86,45 @@ pub(crate) fn inverse_dynamics_derivatives_at_same_q(
     a: &[f64],
     out: &mut Derivatives,
 ) {
-    let blocks = Blocks {
-        tau: &mut out.tau,
-        dq: &mut out.dtau_dq,
-        dv: &mut out.dtau_dv,
-        mass: &mut out.mass_matrix,
-    };
-    by_size!(ws.nv(), derivative_pass(model, ws, q, v, a, blocks))
+    // Small trees get a copy compiled for their size (unrolled dof loops).
+    match ws.nv() {
+        1 => derivatives_sized::<1>(model, ws, q, v, a, out),
+        2 => derivatives_sized::<2>(model, ws, q, v, a, out),
+        3 => derivatives_sized::<3>(model, ws, q, v, a, out),
+        4 => derivatives_sized::<4>(model, ws, q, v, a, out),
+        nv => derivatives_with(nv, model, ws, q, v, a, out),
+    }
 }
 
-/// Where [`derivative_pass`] writes: τ (nv) and ∂τ/∂q, ∂τ/∂v, M (nv × nv row-major).
-pub(crate) struct Blocks<'a, R> {
-    pub(crate) tau: &'a mut [R],
-    pub(crate) dq: &'a mut [R],
-    pub(crate) dv: &'a mut [R],
-    pub(crate) mass: &'a mut [R],
+fn derivatives_sized<const NV: usize>(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    derivatives_with(NV, model, ws, q, v, a, out)
 }
 
-/// The derivative pass after forward kinematics, for any vector type (one knot per lane of
-/// `V`), `nv` passed in (a constant where the caller is compiled per size).
 #[inline(always)]
-pub(crate) fn derivative_pass<V: Vector3>(
+fn derivatives_with(
     nv: usize,
     model: &Model,
-    ws: &mut Workspace<V>,
-    q: &[V::Real],
-    v: &[V::Real],
-    a: &[V::Real],
-    out: Blocks<V::Real>,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
 ) {
     rnea_passes_sized(nv, model, ws, v, Some(a));
-    composite_inertias_sized(nv, ws);
+    composite_inertias(ws);
 
     // A translation-only dof (a slide with only slides above it) moves its subtree without
     // changing any force (Galilean invariance under uniform gravity): its ν and α vanish, its
     // Dq and Dv columns are zero but for the spring and damper, and its bilinear term is never
     // read (no dof that rotates lies above it). Those parts are skipped.
-    let root = root_acceleration(model);
+    let root = super::rnea::root_acceleration(model);
     for j in 0..nv {
         if ws.translation_only[j] {
             ws.nu_q[j] = Motion::ZERO;
@@ -141,57 +143,58 @@ pub(crate) fn derivative_pass<V: Vector3>(
     }
     accumulate_bilinear(nv, ws);
 
-    let Blocks { tau, dq, dv, mass } = out;
-    for x in [&mut *dq, &mut *dv, &mut *mass] {
-        x[..nv * nv].fill(V::Real::ZERO);
-    }
+    out.dtau_dq[..nv * nv].fill(0.0);
+    out.dtau_dv[..nv * nv].fill(0.0);
+    out.mass_matrix[..nv * nv].fill(0.0);
     for j in 0..nv {
         let joint = &model.joints[j];
         let s = ws.axis[j];
         let ic = &ws.composite[j];
-        tau[j] = joint_force(model, ws, j, q, v, a);
+        let bc: &Bilinear = &ws.bilinear[j];
+        out.tau[j] = s.dot(ws.force[j])
+            + joint.armature * a[j]
+            + joint.damping * v[j]
+            + joint.stiffness * (q[j] - joint.springref);
         // Row j, columns k ≼ j: u = Ic_j S_j, w = Bc_jᵀ S_j, so that
         // S_j · (Ic_j x) = x · u and S_j · (Bc_j x) = x · w.
         let u = ic.apply(s);
-        let (armature, stiffness, damping) = (
-            V::Real::splat(joint.armature),
-            V::Real::splat(joint.stiffness),
-            V::Real::splat(joint.damping),
-        );
         if ws.translation_only[j] {
             // Every k ≼ j is translation-only too: only the mass matrix row is not zero.
             for &k in ws.self_and_ancestors(j) {
                 let m = ws.axis[k].dot(u);
-                mass[j * nv + k] = m;
-                mass[k * nv + j] = m;
+                out.mass_matrix[j * nv + k] = m;
+                out.mass_matrix[k * nv + j] = m;
             }
-            mass[j * nv + j] += armature;
-            dq[j * nv + j] += stiffness;
-            dv[j * nv + j] += damping;
+            out.mass_matrix[j * nv + j] += joint.armature;
+            out.dtau_dq[j * nv + j] += joint.stiffness;
+            out.dtau_dv[j * nv + j] += joint.damping;
             continue;
         }
-        let bc: &Bilinear<V> = &ws.bilinear[j];
         let w = bc.apply_transpose(s);
+        let (row_q, row_v) = (
+            &mut out.dtau_dq[j * nv..(j + 1) * nv],
+            &mut out.dtau_dv[j * nv..(j + 1) * nv],
+        );
         for &k in ws.self_and_ancestors(j) {
             let (sk, nu, alpha) = (ws.axis[k], ws.nu_q[k], ws.alpha_q[k]);
-            dq[j * nv + k] = alpha.dot(u) + nu.dot(w);
-            dv[j * nv + k] = sk.dot(w) + nu.dot(u) * 2.0;
+            row_q[k] = alpha.dot(u) + nu.dot(w);
+            row_v[k] = sk.dot(w) + 2.0 * nu.dot(u);
             // M_jk = S_k · Ic_j S_j (the composite-rigid-body formula of `fill_mass_matrix`).
             let m = sk.dot(u);
-            mass[j * nv + k] = m;
-            mass[k * nv + j] = m;
+            out.mass_matrix[j * nv + k] = m;
+            out.mass_matrix[k * nv + j] = m;
         }
-        mass[j * nv + j] += armature;
+        out.mass_matrix[j * nv + j] += joint.armature;
         // Column j, rows k strictly above j.
         let g = s.cross_force(ws.force[j]) + ic.apply(ws.alpha_q[j]) + bc.apply(ws.nu_q[j]);
         let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
         for &k in ws.ancestors(j) {
             let sk = ws.axis[k];
-            dq[k * nv + j] = sk.dot(g);
-            dv[k * nv + j] = sk.dot(e);
+            out.dtau_dq[k * nv + j] = sk.dot(g);
+            out.dtau_dv[k * nv + j] = sk.dot(e);
         }
-        dq[j * nv + j] += stiffness;
-        dv[j * nv + j] += damping;
+        out.dtau_dq[j * nv + j] += joint.stiffness;
+        out.dtau_dv[j * nv + j] += joint.damping;
     }
 }
 
@@ -199,13 +202,12 @@ pub(crate) fn derivative_pass<V: Vector3>(
 /// translation-only dof's term is never read (nor set), and its ancestors are translation-only
 /// too.
 #[inline(always)]
-fn accumulate_bilinear<V: Vector3>(nv: usize, ws: &mut Workspace<V>) {
+fn accumulate_bilinear(nv: usize, ws: &mut Workspace) {
     for j in (0..nv).rev() {
         match ws.dof_parent[j] {
             Some(p) if !ws.translation_only[p] => {
-                // p < j: the parent comes first (no copy of a lane bilinear term).
-                let (head, tail) = ws.bilinear.split_at_mut(j);
-                head[p] += &tail[0];
+                let b = ws.bilinear[j];
+                ws.bilinear[p] += b;
             }
             _ => {}
         }
@@ -218,36 +220,26 @@ fn accumulate_bilinear<V: Vector3>(nv: usize, ws: &mut Workspace<V>) {
 /// unit velocity `e_k` without the damping constant: exact, and about a third of a derivative
 /// pass (no accelerations, forces, ∂τ/∂q or mass matrix).
 pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f64]) {
-    velocity_column_sized(ws.nv(), ws, k, out)
-}
-
-/// [`velocity_hessian_column`] for any vector type, `nv` passed in.
-#[inline(always)]
-pub(crate) fn velocity_column_sized<V: Vector3>(
-    nv: usize,
-    ws: &mut Workspace<V>,
-    k: usize,
-    out: &mut [V::Real],
-) {
+    let nv = ws.nv();
     for j in 0..nv {
         let parent = ws.dof_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);
         let s = ws.axis[j];
         ws.nu_q[j] = parent.cross(s);
         ws.vel[j] = if j == k { parent + s } else { parent };
     }
-    // Outside k's subtree the unit velocity is zero, and so is the bilinear term.
     for j in 0..nv {
         if ws.translation_only[j] {
             continue;
         }
-        ws.bilinear[j] = if ws.self_and_ancestors(j).contains(&k) {
-            ws.inertia[j].velocity_derivative(ws.vel[j])
-        } else {
+        // Outside k's subtree the velocity is zero, and so is the bilinear term.
+        ws.bilinear[j] = if ws.vel[j] == Motion::ZERO {
             Bilinear::ZERO
+        } else {
+            ws.inertia[j].velocity_derivative(ws.vel[j])
         };
     }
     accumulate_bilinear(nv, ws);
-    out[..nv * nv].fill(V::Real::ZERO);
+    out.fill(0.0);
     for j in 0..nv {
         if ws.translation_only[j] {
             // Its row and column vanish (see `inverse_dynamics_derivatives_at_same_q`).
@@ -259,7 +251,7 @@ pub(crate) fn velocity_column_sized<V: Vector3>(
         let u = ic.apply(s);
         let w = bc.apply_transpose(s);
         for &l in ws.self_and_ancestors(j) {
-            out[j * nv + l] = ws.axis[l].dot(w) + ws.nu_q[l].dot(u) * 2.0;
+            out[j * nv + l] = ws.axis[l].dot(w) + 2.0 * ws.nu_q[l].dot(u);
         }
         let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
         for &l in ws.ancestors(j) {

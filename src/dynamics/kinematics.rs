@@ -6,17 +6,14 @@
 //! by the previous one. A hinge with axis `a` through `p` rotates by `q − ref` about that line; a
 //! slide translates by `(q − ref) a`.
 
-use super::spatial::{Bilinear, Force, Inertia, Matrix3, Motion, Real, Vector3};
+use super::spatial::{Force, Inertia, Motion};
 use crate::model::{JointKind, Model};
 use glam::{DMat3, DQuat, DVec3};
 
 /// Scratch space for one model topology. Make one per thread with [`Workspace::new`] and reuse it
 /// for every call; it may be used with any model of the same topology (e.g. perturbed masses).
-///
-/// `V` is the 3-vector type of the per-dof state: `DVec3` (one knot), or the lanes' `V3` (four
-/// knots at once, [`super::lanes::LaneWorkspace`]).
 #[derive(Clone, Debug)]
-pub struct Workspace<V: Vector3 = DVec3> {
+pub struct Workspace {
     /// Parent degree of freedom of each dof (`None`: attached to the world).
     pub(crate) dof_parent: Vec<Option<usize>>,
     /// Dof j and then its strict ancestors, nearest first: `chain[chain_start[j]..chain_start[j + 1]]`.
@@ -28,22 +25,22 @@ pub struct Workspace<V: Vector3 = DVec3> {
     pub(crate) offset_quat: Vec<DQuat>,
     pub(crate) offset_rot: Vec<DMat3>,
     /// World rotation and position of each body frame.
-    pub(crate) body_rot: Vec<V::Matrix>,
-    pub(crate) body_pos: Vec<V>,
+    pub(crate) body_rot: Vec<DMat3>,
+    pub(crate) body_pos: Vec<DVec3>,
     /// Whether a body's world rotation is exactly the identity.
     pub(crate) body_identity: Vec<bool>,
     /// World-frame motion axis of each dof.
-    pub(crate) axis: Vec<Motion<V>>,
+    pub(crate) axis: Vec<Motion>,
     /// World-frame spatial inertia of all bodies moving with each dof.
-    pub(crate) inertia: Vec<Inertia<V>>,
+    pub(crate) inertia: Vec<Inertia>,
     // Per-dof recursion buffers.
-    pub(crate) vel: Vec<Motion<V>>,
-    pub(crate) acc: Vec<Motion<V>>,
-    pub(crate) force: Vec<Force<V>>,
-    pub(crate) composite: Vec<Inertia<V>>,
-    pub(crate) bilinear: Vec<Bilinear<V>>,
-    pub(crate) nu_q: Vec<Motion<V>>,
-    pub(crate) alpha_q: Vec<Motion<V>>,
+    pub(crate) vel: Vec<Motion>,
+    pub(crate) acc: Vec<Motion>,
+    pub(crate) force: Vec<Force>,
+    pub(crate) composite: Vec<Inertia>,
+    pub(crate) bilinear: Vec<super::spatial::Bilinear>,
+    pub(crate) nu_q: Vec<Motion>,
+    pub(crate) alpha_q: Vec<Motion>,
     /// Dofs that only translate everything below them (a slide whose ancestors all slide): by
     /// Galilean invariance under uniform gravity, tau and its derivatives do not depend on their
     /// q or v except through the linear spring and damper terms.
@@ -60,57 +57,6 @@ impl Workspace {
     /// Builds the dof tree of `model`. Bodies must be stored parents first and joints in body
     /// order, which the loaders guarantee.
     pub fn new(model: &Model) -> Self {
-        Workspace::for_model(model)
-    }
-
-    /// Whether this workspace was made for `model`'s topology (the same tree of bodies and
-    /// joints, the same joint kinds), so that it may serve it: masses, frames and axes may
-    /// differ.
-    pub fn fits(&self, model: &Model) -> bool {
-        let nv = model.nv();
-        if self.nv() != nv || self.body_dof.len() != model.bodies.len() {
-            return false;
-        }
-        // Walks the tree as `new` does; the bodies before b already matched, so their stored
-        // dofs stand for the model's.
-        for (b, body) in model.bodies.iter().enumerate() {
-            if body.parent.is_some_and(|p| p >= b) {
-                return false;
-            }
-            let mut last = body.parent.and_then(|p| self.body_dof[p]);
-            for &j in &body.joints {
-                if j >= nv || self.dof_parent[j] != last {
-                    return false;
-                }
-                last = Some(j);
-            }
-            if self.body_dof[b] != last {
-                return false;
-            }
-        }
-        (0..nv).all(|j| {
-            let slides = self
-                .self_and_ancestors(j)
-                .iter()
-                .all(|&k| model.joints[k].kind == JointKind::Slide);
-            slides == self.translation_only[j]
-        })
-    }
-
-    /// World position of body `b`'s frame after the last [`forward_kinematics`].
-    pub fn body_position(&self, b: usize) -> DVec3 {
-        self.body_pos[b]
-    }
-
-    /// World orientation of body `b`'s frame after the last [`forward_kinematics`].
-    pub fn body_rotation(&self, b: usize) -> DMat3 {
-        self.body_rot[b]
-    }
-}
-
-impl<V: Vector3> Workspace<V> {
-    /// [`Workspace::new`] for any vector type.
-    pub(crate) fn for_model(model: &Model) -> Self {
         let nv = model.nv();
         let nb = model.bodies.len();
         let mut dof_parent = vec![None; nv];
@@ -152,8 +98,8 @@ impl<V: Vector3> Workspace<V> {
                 .collect(),
             dof_parent,
             body_dof,
-            body_rot: vec![V::Matrix::splat(DMat3::IDENTITY); nb],
-            body_pos: vec![V::ZERO; nb],
+            body_rot: vec![DMat3::IDENTITY; nb],
+            body_pos: vec![DVec3::ZERO; nb],
             body_identity: vec![true; nb],
             axis: vec![Motion::ZERO; nv],
             inertia: vec![Inertia::ZERO; nv],
@@ -161,7 +107,7 @@ impl<V: Vector3> Workspace<V> {
             acc: vec![Motion::ZERO; nv],
             force: vec![Force::ZERO; nv],
             composite: vec![Inertia::ZERO; nv],
-            bilinear: vec![Bilinear::ZERO; nv],
+            bilinear: vec![Default::default(); nv],
             nu_q: vec![Motion::ZERO; nv],
             alpha_q: vec![Motion::ZERO; nv],
             composites_ready: false,
@@ -169,9 +115,53 @@ impl<V: Vector3> Workspace<V> {
         }
     }
 
+    /// Whether this workspace was made for `model`'s topology (the same tree of bodies and
+    /// joints, the same joint kinds), so that it may serve it: masses, frames and axes may
+    /// differ.
+    pub fn fits(&self, model: &Model) -> bool {
+        let nv = model.nv();
+        if self.nv() != nv || self.body_dof.len() != model.bodies.len() {
+            return false;
+        }
+        // Walks the tree as `new` does; the bodies before b already matched, so their stored
+        // dofs stand for the model's.
+        for (b, body) in model.bodies.iter().enumerate() {
+            if body.parent.is_some_and(|p| p >= b) {
+                return false;
+            }
+            let mut last = body.parent.and_then(|p| self.body_dof[p]);
+            for &j in &body.joints {
+                if j >= nv || self.dof_parent[j] != last {
+                    return false;
+                }
+                last = Some(j);
+            }
+            if self.body_dof[b] != last {
+                return false;
+            }
+        }
+        (0..nv).all(|j| {
+            let slides = self
+                .self_and_ancestors(j)
+                .iter()
+                .all(|&k| model.joints[k].kind == JointKind::Slide);
+            slides == self.translation_only[j]
+        })
+    }
+
     /// Number of degrees of freedom this workspace was made for.
     pub fn nv(&self) -> usize {
         self.dof_parent.len()
+    }
+
+    /// World position of body `b`'s frame after the last [`forward_kinematics`].
+    pub fn body_position(&self, b: usize) -> DVec3 {
+        self.body_pos[b]
+    }
+
+    /// World orientation of body `b`'s frame after the last [`forward_kinematics`].
+    pub fn body_rotation(&self, b: usize) -> DMat3 {
+        self.body_rot[b]
     }
 
     /// Strict ancestors of dof `j`, nearest first.
@@ -189,12 +179,6 @@ impl<V: Vector3> Workspace<V> {
 
 /// Computes body poses, joint axes and lumped inertias at configuration `q` (length nq).
 pub(crate) fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
-    kinematics_with(model, ws, q)
-}
-
-/// [`forward_kinematics`] for any vector type (one knot per lane of `V`).
-#[inline(always)]
-pub(crate) fn kinematics_with<V: Vector3>(model: &Model, ws: &mut Workspace<V>, q: &[V::Real]) {
     debug_assert_eq!(q.len(), model.nq());
     ws.composites_ready = false;
     ws.kinematics_ready = true;
@@ -206,7 +190,7 @@ pub(crate) fn kinematics_with<V: Vector3>(model: &Model, ws: &mut Workspace<V>, 
         // without an offset rotation) skip their matrix products.
         let (parent_rot, parent_pos, parent_identity) = match body.parent {
             Some(p) => (ws.body_rot[p], ws.body_pos[p], ws.body_identity[p]),
-            None => (V::Matrix::splat(DMat3::IDENTITY), V::ZERO, true),
+            None => (DMat3::IDENTITY, DVec3::ZERO, true),
         };
         let offset_identity = body.quat == DQuat::IDENTITY;
         if !offset_identity && ws.offset_quat[b] != body.quat {
@@ -216,38 +200,38 @@ pub(crate) fn kinematics_with<V: Vector3>(model: &Model, ws: &mut Workspace<V>, 
         let mut identity = parent_identity && offset_identity;
         let mut rot = match (parent_identity, offset_identity) {
             (_, true) => parent_rot,
-            (true, false) => V::Matrix::splat(ws.offset_rot[b]),
-            (false, false) => parent_rot.mul(&V::Matrix::splat(ws.offset_rot[b])),
+            (true, false) => ws.offset_rot[b],
+            (false, false) => parent_rot * ws.offset_rot[b],
         };
         let mut pos = if parent_identity {
-            parent_pos + V::splat(body.pos)
+            parent_pos + body.pos
         } else {
-            parent_pos + parent_rot.apply(V::splat(body.pos))
+            parent_pos + parent_rot * body.pos
         };
         for &j in &body.joints {
             let joint = &model.joints[j];
             let axis = if identity {
-                V::splat(joint.axis)
+                joint.axis
             } else {
-                rot.apply(V::splat(joint.axis))
+                rot * joint.axis
             };
-            let angle = q[j] - V::Real::splat(joint.reference);
+            let angle = q[j] - joint.reference;
             match joint.kind {
                 JointKind::Hinge => {
                     let anchor = if identity {
-                        pos + V::splat(joint.pos)
+                        pos + joint.pos
                     } else {
-                        pos + rot.apply(V::splat(joint.pos))
+                        pos + rot * joint.pos
                     };
                     ws.axis[j] = Motion::new(axis, anchor.cross(axis));
-                    let turn = V::Matrix::from_axis_angle(joint.axis, angle);
-                    rot = if identity { turn } else { rot.mul(&turn) };
+                    let turn = DMat3::from_axis_angle(joint.axis, angle);
+                    rot = if identity { turn } else { rot * turn };
                     identity = false;
-                    pos = anchor - rot.apply(V::splat(joint.pos));
+                    pos = anchor - rot * joint.pos;
                 }
                 JointKind::Slide => {
-                    ws.axis[j] = Motion::new(V::ZERO, axis);
-                    pos = pos + axis.scale(angle);
+                    ws.axis[j] = Motion::new(DVec3::ZERO, axis);
+                    pos += axis * angle;
                 }
             }
         }
@@ -256,13 +240,9 @@ pub(crate) fn kinematics_with<V: Vector3>(model: &Model, ws: &mut Workspace<V>, 
         ws.body_identity[b] = identity;
         if let Some(d) = ws.body_dof[b] {
             let (com, inertia_com) = if identity {
-                (pos + V::splat(body.com), V::Matrix::splat(body.inertia))
+                (pos + body.com, body.inertia)
             } else {
-                let inertia = rot.mul(&V::Matrix::splat(body.inertia));
-                (
-                    pos + rot.apply(V::splat(body.com)),
-                    inertia.mul(&rot.transpose()),
-                )
+                (pos + rot * body.com, rot * body.inertia * rot.transpose())
             };
             ws.inertia[d] += Inertia::from_com(body.mass, com, inertia_com);
         }

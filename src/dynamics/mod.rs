@@ -18,20 +18,6 @@
 //!
 //! with the joint armature added to the diagonal of M.
 
-/// `$f(nv, args…)` with `nv` a literal for trees of up to four dofs, so each of those sizes gets
-/// a copy of the inlined pass (`#[inline(always)]`) with its dof loops unrolled.
-macro_rules! by_size {
-    ($nv:expr, $f:ident($($arg:expr),*)) => {
-        match $nv {
-            1 => $f(1, $($arg),*),
-            2 => $f(2, $($arg),*),
-            3 => $f(3, $($arg),*),
-            4 => $f(4, $($arg),*),
-            nv => $f(nv, $($arg),*),
-        }
-    };
-}
-
 mod checked;
 pub mod derivatives;
 pub mod kinematics;

@@ -13,13 +13,13 @@
 //! composite inertia of j's subtree (RBDA §6.2).
 
 use super::kinematics::{forward_kinematics, Workspace};
-use super::spatial::{Force, Motion, Real, Vector3};
+use super::spatial::{Force, Motion};
 use crate::model::Model;
 
 /// The root "acceleration" that makes gravity act on every body: `(0, −g)`.
-#[inline(always)]
-pub(crate) fn root_acceleration<V: Vector3>(model: &Model) -> Motion<V> {
-    Motion::new(V::ZERO, -V::splat(model.gravity))
+#[inline]
+pub(crate) fn root_acceleration(model: &Model) -> Motion {
+    Motion::new(glam::DVec3::ZERO, -model.gravity)
 }
 
 /// Forward and backward RNEA passes after [`forward_kinematics`]; leaves v, a and the subtree
@@ -28,15 +28,14 @@ pub(crate) fn rnea_passes(model: &Model, ws: &mut Workspace, v: &[f64], a: Optio
     rnea_passes_sized(ws.nv(), model, ws, v, a)
 }
 
-/// [`rnea_passes`] with `nv` passed in (a constant where the caller is compiled per size), for
-/// any vector type (one knot per lane of `V`).
+/// [`rnea_passes`] with `nv` passed in (a constant where the caller is compiled per size).
 #[inline(always)]
-pub(crate) fn rnea_passes_sized<V: Vector3>(
+pub(crate) fn rnea_passes_sized(
     nv: usize,
     model: &Model,
-    ws: &mut Workspace<V>,
-    v: &[V::Real],
-    a: Option<&[V::Real]>,
+    ws: &mut Workspace,
+    v: &[f64],
+    a: Option<&[f64]>,
 ) {
     let root = root_acceleration(model);
     for j in 0..nv {
@@ -45,9 +44,9 @@ pub(crate) fn rnea_passes_sized<V: Vector3>(
             Some(p) => (ws.vel[p], ws.acc[p]),
             None => (Motion::ZERO, root),
         };
-        let vj = v_parent + s.scale(v[j]);
-        let qdd = a.map_or(V::Real::ZERO, |a| a[j]);
-        let aj = a_parent + s.scale(qdd) + v_parent.cross(s).scale(v[j]);
+        let vj = v_parent + s * v[j];
+        let qdd = a.map_or(0.0, |a| a[j]);
+        let aj = a_parent + s * qdd + v_parent.cross(s) * v[j];
         let inertia = &ws.inertia[j];
         ws.vel[j] = vj;
         ws.acc[j] = aj;
@@ -73,26 +72,12 @@ pub(crate) fn inverse_dynamics(
 ) {
     forward_kinematics(model, ws, q);
     rnea_passes(model, ws, v, Some(a));
-    for (j, tau) in tau.iter_mut().enumerate() {
-        *tau = joint_force(model, ws, j, q, v, a);
+    for (j, joint) in model.joints.iter().enumerate() {
+        tau[j] = ws.axis[j].dot(ws.force[j])
+            + joint.armature * a[j]
+            + joint.damping * v[j]
+            + joint.stiffness * (q[j] - joint.springref);
     }
-}
-
-/// tau_j = S_j · F_j plus the joint's armature, damper and spring, after the RNEA passes.
-#[inline(always)]
-pub(crate) fn joint_force<V: Vector3>(
-    model: &Model,
-    ws: &Workspace<V>,
-    j: usize,
-    q: &[V::Real],
-    v: &[V::Real],
-    a: &[V::Real],
-) -> V::Real {
-    let joint = &model.joints[j];
-    ws.axis[j].dot(ws.force[j])
-        + a[j] * joint.armature
-        + v[j] * joint.damping
-        + (q[j] - V::Real::splat(joint.springref)) * joint.stiffness
 }
 
 /// The bias force: Coriolis, centrifugal and gravity terms (MuJoCo's `qfrc_bias`).
@@ -113,18 +98,11 @@ pub(crate) fn bias_force(
 /// Composite inertias Ic_j (sum over j's subtree) after [`forward_kinematics`].
 #[inline(always)]
 pub(crate) fn composite_inertias(ws: &mut Workspace) {
-    composite_inertias_sized(ws.nv(), ws)
-}
-
-/// [`composite_inertias`] for any vector type, `nv` passed in.
-#[inline(always)]
-pub(crate) fn composite_inertias_sized<V: Vector3>(nv: usize, ws: &mut Workspace<V>) {
-    ws.composite[..nv].copy_from_slice(&ws.inertia[..nv]);
-    for j in (0..nv).rev() {
+    ws.composite.copy_from_slice(&ws.inertia);
+    for j in (0..ws.nv()).rev() {
         if let Some(p) = ws.dof_parent[j] {
-            // p < j: the parent comes first (no copy of a lane inertia).
-            let (head, tail) = ws.composite.split_at_mut(j);
-            head[p] += &tail[0];
+            let c = ws.composite[j];
+            ws.composite[p] += c;
         }
     }
     ws.composites_ready = true;

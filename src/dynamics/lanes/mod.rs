@@ -3,36 +3,75 @@
 //! tree, the index arithmetic and the bounds checks are paid once for four knots and the
 //! arithmetic compiles to packed SIMD.
 //!
-//! There is one implementation of each algorithm: forward kinematics, RNEA, the derivative pass
-//! and the velocity Hessian column are written over any [`super::spatial::Vector3`] (glam's
-//! `DVec3` for one knot, [`V3`] here for four; simba's `SimdRealField` is the model), and this
-//! module instantiates them with lanes. What is left here is what only lanes have: loading and
-//! spreading lanes, the copies compiled per size and for AVX2. Going generic cost no speed (the
-//! per-knot `cargo bench --bench dynamics` medians before and after are in the change that made
-//! it; the code the compiler sees is the same).
-//!
 //! Forward kinematics runs in lanes too ([`forward_kinematics_lanes`]; its branches depend on
 //! the tree only, and `sincos` is taken per lane), or a lane's joint axes and lumped inertias
 //! are loaded from a [`Workspace`] after [`super::forward_kinematics`] ([`LaneWorkspace::load`]).
-//! The tests check the lanes against the scalar code to rounding on random trees.
+//! The formulas are those of `kinematics.rs`, `derivatives.rs` and `rnea.rs` term by term (the
+//! tests check the lanes against the scalar code to rounding on random trees); see there for
+//! the derivation.
+//!
+//! # Why a twin, not one implementation generic over the scalar
+//!
+//! One implementation of kinematics, RNEA, the derivative pass and the velocity Hessian column,
+//! generic over the 3-vector type (glam's `DVec3` or [`V3`], with small `Real` / `Vector3` /
+//! `Matrix3` traits after simba's `SimdRealField`), was written and passes every test (commit
+//! ffae61f on branch redesign-d). It was not kept because it was slower: interleaved runs of
+//! the old and the generic `cargo bench --bench dynamics` binaries (fastest sample of three
+//! runs each, 2026-12-17, a shared 2-core machine at load 9–12) gave `derivatives_x4` 751 →
+//! 890 ns on the acrobot (+18%, in every run), 641 → 641 ns on the cart-pole and 3665 → 3445 ns
+//! on arm7, with the scalar `derivatives` within that machine's noise (±10%). The issue allows
+//! the generic form only at no cost in speed, and the four-knot lanes are the CPU evaluator's
+//! hot path. In ffae61f the 3×3 lane matrix maps its columns with closures, which cost the
+//! cart-pole 10% more (an `#[inline(always)]` chain that reaches a closure the inliner leaves
+//! out is compiled without AVX2 there); writing the columns out removed that, not the
+//! acrobot's loss. Worth re-measuring on a quiet machine before another attempt: the small,
+//! unrolled trees (nv ≤ 4) are where it lost.
 
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
 mod algebra;
 
-use super::derivatives::{derivative_pass, velocity_column_sized, Blocks, Derivatives};
-use super::kinematics::{kinematics_with, Workspace};
-use super::rnea::{joint_force, rnea_passes_sized};
-use crate::model::Model;
+use super::derivatives::Derivatives;
+use super::kinematics::Workspace;
+use crate::model::{JointKind, Model};
 pub use algebra::{Bilinear4, Force4, Inertia4, Motion4, F4, LANES, M3, V3};
+use glam::{DMat3, DQuat};
+
+/// `$f(nv, args…)` with `nv` a literal for trees of up to four dofs, so each of those sizes gets
+/// a copy of the inlined pass with its dof loops unrolled.
+macro_rules! by_size {
+    ($nv:expr, $f:ident($($arg:expr),*)) => {
+        match $nv {
+            1 => $f(1, $($arg),*),
+            2 => $f(2, $($arg),*),
+            3 => $f(3, $($arg),*),
+            4 => $f(4, $($arg),*),
+            nv => $f(nv, $($arg),*),
+        }
+    };
+}
 
 /// Per-dof lane buffers of the derivative pass; make one per thread with
 /// [`LaneWorkspace::new`] (nothing allocates afterwards).
 #[derive(Clone, Debug)]
 pub struct LaneWorkspace {
-    /// The tree (a copy of the scalar workspace's), body frames and per-dof state in lanes.
-    ws: Workspace<V3>,
+    /// Body frames (forward kinematics), whether a body's rotation is exactly the identity
+    /// (which the tree decides, not q), and body offset rotations cached with their quaternion.
+    body_rot: Vec<M3>,
+    body_pos: Vec<V3>,
+    body_identity: Vec<bool>,
+    offset_quat: Vec<DQuat>,
+    offset_rot: Vec<DMat3>,
+    axis: Vec<Motion4>,
+    inertia: Vec<Inertia4>,
+    vel: Vec<Motion4>,
+    acc: Vec<Motion4>,
+    force: Vec<Force4>,
+    composite: Vec<Inertia4>,
+    bilinear: Vec<Bilinear4>,
+    nu_q: Vec<Motion4>,
+    alpha_q: Vec<Motion4>,
     /// Outputs before they are spread over the lanes' [`Derivatives`].
     tau: Vec<F4>,
     dq: Vec<F4>,
@@ -44,7 +83,24 @@ impl LaneWorkspace {
     pub fn new(model: &Model) -> Self {
         let nv = model.nv();
         LaneWorkspace {
-            ws: Workspace::for_model(model),
+            body_rot: vec![M3::ZERO; model.bodies.len()],
+            body_pos: vec![V3::ZERO; model.bodies.len()],
+            body_identity: vec![true; model.bodies.len()],
+            offset_quat: model.bodies.iter().map(|b| b.quat).collect(),
+            offset_rot: model
+                .bodies
+                .iter()
+                .map(|b| DMat3::from_quat(b.quat))
+                .collect(),
+            axis: vec![Motion4::ZERO; nv],
+            inertia: vec![Inertia4::default(); nv],
+            vel: vec![Motion4::ZERO; nv],
+            acc: vec![Motion4::ZERO; nv],
+            force: vec![Force4::ZERO; nv],
+            composite: vec![Inertia4::default(); nv],
+            bilinear: vec![Bilinear4::ZERO; nv],
+            nu_q: vec![Motion4::ZERO; nv],
+            alpha_q: vec![Motion4::ZERO; nv],
             tau: vec![F4::ZERO; nv],
             dq: vec![F4::ZERO; nv * nv],
             dv: vec![F4::ZERO; nv * nv],
@@ -54,7 +110,7 @@ impl LaneWorkspace {
 
     /// Number of degrees of freedom this workspace was made for.
     pub fn nv(&self) -> usize {
-        self.ws.nv()
+        self.axis.len()
     }
 
     /// Takes lane `lane`'s joint axes and lumped inertias from `ws` after
@@ -62,30 +118,104 @@ impl LaneWorkspace {
     #[inline(always)]
     pub fn load(&mut self, lane: usize, ws: &Workspace) {
         for j in 0..self.nv() {
-            self.ws.axis[j].set_lane(lane, ws.axis[j]);
-            self.ws.inertia[j].set_lane(lane, &ws.inertia[j]);
+            self.axis[j].set_lane(lane, ws.axis[j]);
+            self.inertia[j].set_lane(lane, &ws.inertia[j]);
         }
     }
 }
 
 /// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
 /// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
-/// (which depends on the tree, not on q) skip their products as there. `ws` is the scalar
-/// workspace of the same model (the lanes keep a copy of its tree).
+/// (which depends on the tree, not on q) skip their products as there. `ws` gives the tree only.
 pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
-    debug_assert_eq!(ws.nv(), lw.nv());
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::forward_kinematics(model, lw, q) };
+        return unsafe { avx2::forward_kinematics(model, ws, lw, q) };
     }
-    kinematics_with(model, &mut lw.ws, q)
+    kinematics_with(model, ws, lw, q)
+}
+
+#[inline(always)]
+fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
+    for inertia in lw.inertia.iter_mut() {
+        *inertia = Inertia4::default();
+    }
+    for (b, body) in model.bodies.iter().enumerate() {
+        let (parent_rot, parent_pos, parent_identity) = match body.parent {
+            Some(p) => (lw.body_rot[p], lw.body_pos[p], lw.body_identity[p]),
+            None => (M3::ZERO, V3::ZERO, true),
+        };
+        let offset_identity = body.quat == DQuat::IDENTITY;
+        if !offset_identity && lw.offset_quat[b] != body.quat {
+            lw.offset_quat[b] = body.quat;
+            lw.offset_rot[b] = DMat3::from_quat(body.quat);
+        }
+        let mut identity = parent_identity && offset_identity;
+        let mut rot = match (parent_identity, offset_identity) {
+            (true, true) => M3::splat(DMat3::IDENTITY),
+            (false, true) => parent_rot,
+            (true, false) => M3::splat(lw.offset_rot[b]),
+            (false, false) => parent_rot.mul(&M3::splat(lw.offset_rot[b])),
+        };
+        let mut pos = if parent_identity {
+            parent_pos + V3::splat(body.pos)
+        } else {
+            parent_pos + parent_rot.apply(V3::splat(body.pos))
+        };
+        for &j in &body.joints {
+            let joint = &model.joints[j];
+            let axis = if identity {
+                V3::splat(joint.axis)
+            } else {
+                rot.apply(V3::splat(joint.axis))
+            };
+            let angle = q[j] - F4::splat(joint.reference);
+            match joint.kind {
+                JointKind::Hinge => {
+                    let anchor = if identity {
+                        pos + V3::splat(joint.pos)
+                    } else {
+                        pos + rot.apply(V3::splat(joint.pos))
+                    };
+                    lw.axis[j] = Motion4 {
+                        w: axis,
+                        v: anchor.cross(axis),
+                    };
+                    let turn = M3::from_axis_angle(joint.axis, angle);
+                    rot = if identity { turn } else { rot.mul(&turn) };
+                    identity = false;
+                    pos = anchor - rot.apply(V3::splat(joint.pos));
+                }
+                JointKind::Slide => {
+                    lw.axis[j] = Motion4 {
+                        w: V3::ZERO,
+                        v: axis,
+                    };
+                    pos = pos + axis.scale(angle);
+                }
+            }
+        }
+        lw.body_rot[b] = rot;
+        lw.body_pos[b] = pos;
+        lw.body_identity[b] = identity;
+        if let Some(d) = ws.body_dof[b] {
+            let (com, inertia_com) = if identity {
+                (pos + V3::splat(body.com), M3::splat(body.inertia))
+            } else {
+                (
+                    pos + rot.apply(V3::splat(body.com)),
+                    rot.mul(&M3::splat(body.inertia)).mul(&rot.transpose()),
+                )
+            };
+            lw.inertia[d] = lw.inertia[d] + Inertia4::from_com(body.mass, com, inertia_com);
+        }
+    }
 }
 
 /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
 /// with q, v, a given per dof as lanes; lane l's results go to `out[l]` (`out` may be shorter
-/// than [`LANES`]: the remaining lanes are computed and dropped). `ws` as for
-/// [`forward_kinematics_lanes`].
+/// than [`LANES`]: the remaining lanes are computed and dropped). `ws` gives the tree only.
 ///
 /// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
 /// vector is then one register, and the pass costs about half the time per knot of the scalar
@@ -99,13 +229,12 @@ pub fn derivatives_lanes(
     a: &[F4],
     out: &mut [Derivatives],
 ) {
-    debug_assert_eq!(ws.nv(), lw.nv());
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::derivatives(model, lw, q, v, a, out) };
+        return unsafe { avx2::derivatives(model, ws, lw, q, v, a, out) };
     }
-    derivatives_by_size(model, lw, q, v, a, out)
+    derivatives_by_size(model, ws, lw, q, v, a, out)
 }
 
 /// The lane functions compiled for AVX2.
@@ -116,35 +245,48 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn derivatives(
         model: &Model,
+        ws: &Workspace,
         lw: &mut LaneWorkspace,
         q: &[F4],
         v: &[F4],
         a: &[F4],
         out: &mut [Derivatives],
     ) {
-        derivatives_by_size(model, lw, q, v, a, out)
+        derivatives_by_size(model, ws, lw, q, v, a, out)
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn forward_kinematics(model: &Model, lw: &mut LaneWorkspace, q: &[F4]) {
-        kinematics_with(model, &mut lw.ws, q)
+    pub(super) unsafe fn forward_kinematics(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+    ) {
+        kinematics_with(model, ws, lw, q)
     }
 
+    #[allow(clippy::too_many_arguments)]
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn inverse_dynamics(
         model: &Model,
+        ws: &Workspace,
         lw: &mut LaneWorkspace,
         q: &[F4],
         v: &[F4],
         a: &[F4],
         out: &mut [f64],
     ) {
-        inverse_dynamics_by_size(model, lw, q, v, a, out)
+        inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
     }
 
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn velocity_column(lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-        velocity_column_by_size(lw, k, out)
+    pub(super) unsafe fn velocity_column(
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        k: usize,
+        out: &mut [f64],
+    ) {
+        velocity_column_by_size(ws, lw, k, out)
     }
 }
 
@@ -152,18 +294,55 @@ mod avx2 {
 #[inline(always)]
 fn derivatives_by_size(
     model: &Model,
+    ws: &Workspace,
     lw: &mut LaneWorkspace,
     q: &[F4],
     v: &[F4],
     a: &[F4],
     out: &mut [Derivatives],
 ) {
-    by_size!(lw.nv(), derivatives_lanes_with(model, lw, q, v, a, out))
+    by_size!(lw.nv(), derivatives_lanes_with(model, ws, lw, q, v, a, out))
+}
+
+/// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
+/// accelerations and subtree forces per dof.
+#[inline(always)]
+fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v: &[F4], a: &[F4]) {
+    let root = Motion4::splat(super::rnea::root_acceleration(model));
+    for j in 0..nv {
+        let s = lw.axis[j];
+        let (v_parent, a_parent) = match ws.dof_parent[j] {
+            Some(p) => (lw.vel[p], lw.acc[p]),
+            None => (Motion4::ZERO, root),
+        };
+        let vj = v_parent + s.scale(v[j]);
+        let aj = a_parent + s.scale(a[j]) + v_parent.cross(s).scale(v[j]);
+        let inertia = &lw.inertia[j];
+        lw.vel[j] = vj;
+        lw.acc[j] = aj;
+        lw.force[j] = inertia.apply(aj) + vj.cross_force(inertia.apply(vj));
+    }
+    for j in (0..nv).rev() {
+        if let Some(p) = ws.dof_parent[j] {
+            let f = lw.force[j];
+            lw.force[p] += f;
+        }
+    }
+}
+
+/// tau_j = S_j · F_j plus the joint's armature, damper and spring (`rnea::inverse_dynamics`).
+#[inline(always)]
+fn joint_force(model: &Model, lw: &LaneWorkspace, j: usize, q: &[F4], v: &[F4], a: &[F4]) -> F4 {
+    let joint = &model.joints[j];
+    lw.axis[j].dot(lw.force[j])
+        + a[j] * joint.armature
+        + v[j] * joint.damping
+        + (q[j] - F4::splat(joint.springref)) * joint.stiffness
 }
 
 /// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
 /// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
-/// fewer than [`LANES`]). `ws` as for [`forward_kinematics_lanes`].
+/// fewer than [`LANES`]).
 pub fn inverse_dynamics_lanes(
     model: &Model,
     ws: &Workspace,
@@ -173,108 +352,233 @@ pub fn inverse_dynamics_lanes(
     a: &[F4],
     out: &mut [f64],
 ) {
-    debug_assert_eq!(ws.nv(), lw.nv());
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::inverse_dynamics(model, lw, q, v, a, out) };
+        return unsafe { avx2::inverse_dynamics(model, ws, lw, q, v, a, out) };
     }
-    inverse_dynamics_by_size(model, lw, q, v, a, out)
+    inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
 }
 
 #[inline(always)]
 fn inverse_dynamics_by_size(
     model: &Model,
+    ws: &Workspace,
     lw: &mut LaneWorkspace,
     q: &[F4],
     v: &[F4],
     a: &[F4],
     out: &mut [f64],
 ) {
-    by_size!(lw.nv(), inverse_dynamics_with(model, lw, q, v, a, out))
+    by_size!(lw.nv(), inverse_dynamics_with(model, ws, lw, q, v, a, out))
 }
 
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn inverse_dynamics_with(
     nv: usize,
     model: &Model,
+    ws: &Workspace,
     lw: &mut LaneWorkspace,
     q: &[F4],
     v: &[F4],
     a: &[F4],
     out: &mut [f64],
 ) {
-    rnea_passes_sized(nv, model, &mut lw.ws, v, Some(a));
+    rnea_with(nv, model, ws, lw, v, a);
     for j in 0..nv {
-        lw.tau[j] = joint_force(model, &lw.ws, j, q, v, a);
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
     }
     for (lane, tau) in out.chunks_exact_mut(nv).enumerate() {
-        spread(lane, &lw.tau[..nv], tau);
+        for j in 0..nv {
+            tau[j] = lw.tau[j].0[lane];
+        }
     }
 }
 
-/// Lane `lane` of `from` into `to`.
-#[inline(always)]
-fn spread(lane: usize, from: &[F4], to: &mut [f64]) {
-    for (x, y) in to.iter_mut().zip(from) {
-        *x = y.0[lane];
-    }
-}
-
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
 fn derivatives_lanes_with(
     nv: usize,
     model: &Model,
+    ws: &Workspace,
     lw: &mut LaneWorkspace,
     q: &[F4],
     v: &[F4],
     a: &[F4],
     out: &mut [Derivatives],
 ) {
-    let blocks = Blocks {
-        tau: &mut lw.tau,
-        dq: &mut lw.dq,
-        dv: &mut lw.dv,
-        mass: &mut lw.mass,
-    };
-    derivative_pass(nv, model, &mut lw.ws, q, v, a, blocks);
-    let n2 = nv * nv;
+    rnea_with(nv, model, ws, lw, v, a);
+    let root = Motion4::splat(super::rnea::root_acceleration(model));
+    for j in 0..nv {
+        lw.composite[j] = lw.inertia[j];
+    }
+    for j in (0..nv).rev() {
+        if let Some(p) = ws.dof_parent[j] {
+            let (head, tail) = lw.composite.split_at_mut(j);
+            head[p] += &tail[0];
+        }
+    }
+
+    // ν, α and the bilinear terms (see `derivatives.rs`: translation-only dofs skip them).
+    let root_acc = root;
+    for j in 0..nv {
+        if ws.translation_only[j] {
+            lw.nu_q[j] = Motion4::ZERO;
+            lw.alpha_q[j] = Motion4::ZERO;
+            continue;
+        }
+        let s = lw.axis[j];
+        let (v_parent, a_parent) = match ws.dof_parent[j] {
+            Some(p) => (lw.vel[p], lw.acc[p]),
+            None => (Motion4::ZERO, root_acc),
+        };
+        let nu = v_parent.cross(s);
+        lw.nu_q[j] = nu;
+        lw.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
+        lw.bilinear[j] = lw.inertia[j].velocity_derivative(lw.vel[j]);
+    }
+    accumulate_bilinear(nv, ws, lw);
+
+    for x in [&mut lw.dq, &mut lw.dv, &mut lw.mass] {
+        x[..nv * nv].fill(F4::ZERO);
+    }
+    for j in 0..nv {
+        let joint = &model.joints[j];
+        let s = lw.axis[j];
+        let ic = &lw.composite[j];
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
+        let u = ic.apply(s);
+        if ws.translation_only[j] {
+            for &k in ws.self_and_ancestors(j) {
+                let m = lw.axis[k].dot(u);
+                lw.mass[j * nv + k] = m;
+                lw.mass[k * nv + j] = m;
+            }
+            lw.mass[j * nv + j] += F4::splat(joint.armature);
+            lw.dq[j * nv + j] += F4::splat(joint.stiffness);
+            lw.dv[j * nv + j] += F4::splat(joint.damping);
+            continue;
+        }
+        let bc = &lw.bilinear[j];
+        let w = bc.apply_transpose(s);
+        for &k in ws.self_and_ancestors(j) {
+            let (sk, nu, alpha) = (lw.axis[k], lw.nu_q[k], lw.alpha_q[k]);
+            lw.dq[j * nv + k] = alpha.dot(u) + nu.dot(w);
+            lw.dv[j * nv + k] = sk.dot(w) + nu.dot(u) * 2.0;
+            let m = sk.dot(u);
+            lw.mass[j * nv + k] = m;
+            lw.mass[k * nv + j] = m;
+        }
+        lw.mass[j * nv + j] += F4::splat(joint.armature);
+        let g = s.cross_force(lw.force[j]) + ic.apply(lw.alpha_q[j]) + bc.apply(lw.nu_q[j]);
+        let e = bc.apply(s) + ic.apply(lw.nu_q[j]).scale(F4::splat(2.0));
+        for &k in ws.ancestors(j) {
+            let sk = lw.axis[k];
+            lw.dq[k * nv + j] = sk.dot(g);
+            lw.dv[k * nv + j] = sk.dot(e);
+        }
+        lw.dq[j * nv + j] += F4::splat(joint.stiffness);
+        lw.dv[j * nv + j] += F4::splat(joint.damping);
+    }
     for (lane, d) in out.iter_mut().enumerate() {
-        spread(lane, &lw.tau[..nv], &mut d.tau);
-        spread(lane, &lw.dq[..n2], &mut d.dtau_dq);
-        spread(lane, &lw.dv[..n2], &mut d.dtau_dv);
-        spread(lane, &lw.mass[..n2], &mut d.mass_matrix);
+        for j in 0..nv {
+            d.tau[j] = lw.tau[j].0[lane];
+        }
+        for i in 0..nv * nv {
+            d.dtau_dq[i] = lw.dq[i].0[lane];
+            d.dtau_dv[i] = lw.dv[i].0[lane];
+            d.mass_matrix[i] = lw.mass[i].0[lane];
+        }
+    }
+}
+
+/// Composite bilinear terms into rotating dofs (`derivatives::accumulate_bilinear`).
+#[inline(always)]
+fn accumulate_bilinear(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
+    for j in (0..nv).rev() {
+        match ws.dof_parent[j] {
+            Some(p) if !ws.translation_only[p] => {
+                // p < j: the parent comes first (no copy of the 27 lane vectors).
+                let (head, tail) = lw.bilinear.split_at_mut(j);
+                head[p] += &tail[0];
+            }
+            _ => {}
+        }
     }
 }
 
 /// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
 /// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
-/// than [`LANES`] columns). `ws` as for [`forward_kinematics_lanes`].
+/// than [`LANES`] columns).
 pub fn velocity_hessian_column_lanes(
     ws: &Workspace,
     lw: &mut LaneWorkspace,
     k: usize,
     out: &mut [f64],
 ) {
-    debug_assert_eq!(ws.nv(), lw.nv());
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {
         // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::velocity_column(lw, k, out) };
+        return unsafe { avx2::velocity_column(ws, lw, k, out) };
     }
-    velocity_column_by_size(lw, k, out)
+    velocity_column_by_size(ws, lw, k, out)
 }
 
 #[inline(always)]
-fn velocity_column_by_size(lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-    by_size!(lw.nv(), velocity_column_with(lw, k, out))
+fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
+    by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
 }
 
 #[inline(always)]
-fn velocity_column_with(nv: usize, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-    velocity_column_sized(nv, &mut lw.ws, k, &mut lw.dv);
+fn velocity_column_with(
+    nv: usize,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    k: usize,
+    out: &mut [f64],
+) {
+    for j in 0..nv {
+        let parent = ws.dof_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
+        let s = lw.axis[j];
+        lw.nu_q[j] = parent.cross(s);
+        lw.vel[j] = if j == k { parent + s } else { parent };
+    }
+    // Outside k's subtree the unit velocity is zero, and so is the bilinear term.
+    for j in 0..nv {
+        if ws.translation_only[j] {
+            continue;
+        }
+        let in_subtree = ws.self_and_ancestors(j).contains(&k);
+        lw.bilinear[j] = if in_subtree {
+            lw.inertia[j].velocity_derivative(lw.vel[j])
+        } else {
+            Bilinear4::ZERO
+        };
+    }
+    accumulate_bilinear(nv, ws, lw);
+    lw.dv[..nv * nv].fill(F4::ZERO);
+    for j in 0..nv {
+        if ws.translation_only[j] {
+            continue;
+        }
+        let s = lw.axis[j];
+        let ic = &lw.composite[j];
+        let bc = &lw.bilinear[j];
+        let u = ic.apply(s);
+        let w = bc.apply_transpose(s);
+        for &l in ws.self_and_ancestors(j) {
+            lw.dv[j * nv + l] = lw.axis[l].dot(w) + lw.nu_q[l].dot(u) * 2.0;
+        }
+        let e = bc.apply(s) + ic.apply(lw.nu_q[j]).scale(F4::splat(2.0));
+        for &l in ws.ancestors(j) {
+            lw.dv[l * nv + j] = lw.axis[l].dot(e);
+        }
+    }
     for (lane, column) in out.chunks_exact_mut(nv * nv).enumerate() {
-        spread(lane, &lw.dv[..nv * nv], column);
+        for (x, y) in column.iter_mut().zip(&lw.dv[..nv * nv]) {
+            *x = y.0[lane];
+        }
     }
 }
 
@@ -334,18 +638,18 @@ mod tests {
             forward_kinematics_lanes(&model, &ws, &mut lw_fk, &q4);
             for j in 0..nv {
                 for (x, y) in [
-                    (lw_fk.ws.axis[j].w, lw.ws.axis[j].w),
-                    (lw_fk.ws.axis[j].v, lw.ws.axis[j].v),
-                    (lw_fk.ws.inertia[j].h, lw.ws.inertia[j].h),
-                    (lw_fk.ws.inertia[j].rot.c[0], lw.ws.inertia[j].rot.c[0]),
-                    (lw_fk.ws.inertia[j].rot.c[1], lw.ws.inertia[j].rot.c[1]),
-                    (lw_fk.ws.inertia[j].rot.c[2], lw.ws.inertia[j].rot.c[2]),
+                    (lw_fk.axis[j].w, lw.axis[j].w),
+                    (lw_fk.axis[j].v, lw.axis[j].v),
+                    (lw_fk.inertia[j].h, lw.inertia[j].h),
+                    (lw_fk.inertia[j].rot.c[0], lw.inertia[j].rot.c[0]),
+                    (lw_fk.inertia[j].rot.c[1], lw.inertia[j].rot.c[1]),
+                    (lw_fk.inertia[j].rot.c[2], lw.inertia[j].rot.c[2]),
                 ] {
                     for (a, b) in [(x.x, y.x), (x.y, y.y), (x.z, y.z)] {
                         assert!(close(&a.0, &b.0), "seed {seed}: kinematics of dof {j}");
                     }
                 }
-                assert!(close(&lw_fk.ws.inertia[j].mass.0, &lw.ws.inertia[j].mass.0));
+                assert!(close(&lw_fk.inertia[j].mass.0, &lw.inertia[j].mass.0));
             }
             let used = 1 + (seed as usize % LANES);
             let mut taus = vec![0.0; used * nv];
