@@ -24,10 +24,11 @@
 //! [`super::elimination`].
 
 use super::RobustProblem;
-use crate::dynamics::{
+use crate::dynamics::unchecked::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
-    site_position, Derivatives, Workspace,
+    site_position,
 };
+use crate::dynamics::{Derivatives, Workspace};
 use crate::linalg::dense::cholesky_in_place;
 use crate::problem::transcription::knot_state;
 use crate::problem::Enforcement;

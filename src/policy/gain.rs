@@ -48,7 +48,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::PolicyError;
-use crate::dynamics::{inverse_dynamics_derivatives, Derivatives, Workspace};
+use crate::dynamics::unchecked::inverse_dynamics_derivatives;
+use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
 use crate::linalg::dense::{cholesky_in_place, cholesky_solve};

@@ -24,7 +24,8 @@ pub(crate) use crate::residual::transcription::{
 };
 
 use super::{invalid, Problem, ProblemError};
-use crate::dynamics::{inverse_dynamics, Workspace};
+use crate::dynamics::unchecked::inverse_dynamics;
+use crate::dynamics::Workspace;
 
 /// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major, of the trajectory `q`
 /// ((T+1) × nq row-major). An invalid problem or a `q` of another length is an `Err`.

@@ -15,7 +15,8 @@
 
 use super::transcription::{collocation_jacobian, knot_state};
 use super::{Knots, Residual, Window};
-use crate::dynamics::{inverse_dynamics_derivatives, Derivatives};
+use crate::dynamics::unchecked::inverse_dynamics_derivatives;
+use crate::dynamics::Derivatives;
 use crate::model::Model;
 
 /// tau_t and ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) (nv × 3nv, row-major) of a collocation window.

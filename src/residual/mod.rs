@@ -76,7 +76,8 @@ pub mod dynamics;
 pub mod targets;
 pub(crate) mod transcription;
 
-use crate::dynamics::{forward_kinematics, site_jacobian, site_position, Workspace};
+use crate::dynamics::unchecked::{forward_kinematics, site_jacobian, site_position};
+use crate::dynamics::Workspace;
 use crate::model::Model;
 use std::fmt;
 

@@ -9,6 +9,23 @@
 //! The formulas are those of `kinematics.rs`, `derivatives.rs` and `rnea.rs` term by term (the
 //! tests check the lanes against the scalar code to rounding on random trees); see there for
 //! the derivation.
+//!
+//! # Why a twin, not one implementation generic over the scalar
+//!
+//! One implementation of kinematics, RNEA, the derivative pass and the velocity Hessian column,
+//! generic over the 3-vector type (glam's `DVec3` or [`V3`], with small `Real` / `Vector3` /
+//! `Matrix3` traits after simba's `SimdRealField`), was written and passes every test (commit
+//! ffae61f on branch redesign-d). It was not kept because it was slower: interleaved runs of
+//! the old and the generic `cargo bench --bench dynamics` binaries (fastest sample of three
+//! runs each, 2026-12-17, a shared 2-core machine at load 9–12) gave `derivatives_x4` 751 →
+//! 890 ns on the acrobot (+18%, in every run), 641 → 641 ns on the cart-pole and 3665 → 3445 ns
+//! on arm7, with the scalar `derivatives` within that machine's noise (±10%). The issue allows
+//! the generic form only at no cost in speed, and the four-knot lanes are the CPU evaluator's
+//! hot path. In ffae61f the 3×3 lane matrix maps its columns with closures, which cost the
+//! cart-pole 10% more (an `#[inline(always)]` chain that reaches a closure the inliner leaves
+//! out is compiled without AVX2 there); writing the columns out removed that, not the
+//! acrobot's loss. Worth re-measuring on a quiet machine before another attempt: the small,
+//! unrolled trees (nv ≤ 4) are where it lost.
 
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -604,17 +621,17 @@ mod tests {
                     (q4[i].0[lane], v4[i].0[lane], a4[i].0[lane]) = (q[i], v[i], a[i]);
                 }
                 let mut d = Derivatives::new(nv);
-                inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d);
+                inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
                 let columns: Vec<Vec<f64>> = (0..nv)
                     .map(|k| {
                         let mut vv = vec![0.0; nv * nv];
-                        velocity_hessian_column(&mut ws, k, &mut vv);
+                        velocity_hessian_column(&mut ws, k, &mut vv).unwrap();
                         vv
                     })
                     .collect();
                 expected.push(d);
                 expected_vv.push(columns);
-                forward_kinematics(&model, &mut ws, &q);
+                forward_kinematics(&model, &mut ws, &q).unwrap();
                 lw.load(lane, &ws);
             }
             // Forward kinematics in lanes gives what the scalar one gives, lane by lane.

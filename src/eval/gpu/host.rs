@@ -13,7 +13,8 @@
 //! in f64 matters: the augmented-Lagrangian rows are `√ρ (c + λ/ρ)`, and an f32 c times a
 //! penalty of 1e4..1e8 would swamp the multiplier.
 
-use crate::dynamics::{inverse_dynamics, Workspace};
+use crate::dynamics::unchecked::inverse_dynamics;
+use crate::dynamics::Workspace;
 use crate::eval::bands::{control_reference, fix_pinned};
 use crate::eval::terms::{add_residuals, TermScratch};
 use crate::eval::{Bands, Layout, Multipliers};
