@@ -12,6 +12,59 @@
 //! The user guide, the problem-file reference and the design notes are in `docs/` of the
 //! repository (start at `docs/README.md`).
 //!
+//! # Layers
+//!
+//! Data flows one way; a module imports from its own layer or the ones below it, never above:
+//!
+//! ```text
+//!   bin/dircol (the command line)                    feature `cli`
+//!     ▲
+//!   policy                 feedback policies learned with many trajectories
+//!     ▲
+//!   ensemble, contact      robust plans over model samples; contact-invariant optimization
+//!     ▲
+//!   solver                 damped Gauss-Newton with augmented-Lagrangian constraints, batches
+//!     ▲
+//!   eval (cpu | gpu)       residuals, Jacobian blocks and Gauss-Newton bands per knot
+//!     ▲                    (`eval::gpu`: feature `gpu`)
+//!   residual               the cost and constraint terms, one knot window each
+//!     ▲
+//!   problem                problems, their transcription (knot states) and problem files
+//!     ▲
+//!   dynamics               RNEA, mass matrix, sites, derivatives, forward simulation
+//!     ▲
+//!   model                  the kinematic tree and its MJCF / URDF loaders
+//!
+//!   settings, linalg       leaves: solver settings; the block-tridiagonal and dense factors
+//! ```
+//!
+//! # Modules
+//!
+//! - [`model`]: load a [`model::Model`] from MJCF or URDF ([`model::load`]).
+//! - [`dynamics`]: inverse dynamics and its derivatives, the mass matrix, site positions and
+//!   Jacobians, forward simulation of a control sequence.
+//! - [`problem`]: a trajectory-optimization [`problem::Problem`] built in code, or read from a
+//!   TOML problem file ([`problem::file`]).
+//! - [`eval`]: the [`eval::Evaluator`] trait and its CPU implementation ([`eval::CpuEvaluator`]);
+//!   the GPU one is `eval::gpu` (feature `gpu`).
+//! - [`linalg`]: the block-tridiagonal Cholesky factor the Gauss-Newton step solves with.
+//! - [`solver`]: [`solver::solve`] one problem or [`solver::solve_batch`] many, and their
+//!   [`solver::Solution`]s.
+//! - [`ensemble`]: robust plans, one trajectory for many sampled models (`dircol robust`).
+//! - [`contact`]: contact-invariant optimization (a walker that finds its own footfalls).
+//! - [`policy`]: feedback policies trained jointly with trajectory optimization, their
+//!   closed-loop rollouts and files.
+//!
+//! # Features
+//!
+//! Both are on by default; `cargo build --lib --no-default-features` builds the library with
+//! neither (no wgpu, clap, indicatif or plotters).
+//!
+//! - `gpu`: the GPU evaluator `eval::gpu` (wgpu, WGSL compute shaders; a hardware adapter, else
+//!   Mesa's software one) and the `dircol bench` command.
+//! - `cli`: the `dircol` binary (clap, indicatif progress bars, plotters SVG figures). Without
+//!   `gpu` it builds too, and `--backend gpu` says it was built without the gpu feature.
+//!
 //! # Example
 //!
 //! The cart-pole swing-up, from hanging at rest to upright at rest in 2 s with the least
@@ -36,6 +89,8 @@
 //! println!("cost {:.4} in {} iterations", solution.cost, solution.iterations);
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
+
+#![warn(missing_docs)]
 
 pub mod contact;
 pub mod dynamics;

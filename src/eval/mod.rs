@@ -12,6 +12,7 @@
 //! `g = Jᵀr`, so that the Gauss-Newton model is `Φ(q + δ) ≈ Φ(q) + 2 gᵀδ + δᵀ H δ`.
 
 pub mod cpu;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod layout;
 

@@ -22,11 +22,21 @@ pub enum FactorError {
     /// NaN) pivot in its row `pivot`: the matrix is not positive definite, or is only barely so
     /// at this shift.
     #[error("block {block} is not positive definite (pivot {pivot} of the eliminated block)")]
-    NotPositiveDefinite { block: usize, pivot: usize },
+    NotPositiveDefinite {
+        /// The diagonal block (0-based).
+        block: usize,
+        /// The row within the block.
+        pivot: usize,
+    },
     /// An entry of the assembled block at block position (`block_row`, `block_col`) or of the
     /// shift is NaN or infinite, or the factor overflowed there. A larger shift will not help.
     #[error("non-finite value in block ({block_row}, {block_col})")]
-    NonFinite { block_row: usize, block_col: usize },
+    NonFinite {
+        /// The block row.
+        block_row: usize,
+        /// The block column.
+        block_col: usize,
+    },
 }
 
 /// Which dense kernels the factor and solve call on each `n × n` block.

@@ -10,7 +10,7 @@ use std::f64::consts::PI;
 
 /// A primitive solid, sized the way MJCF's `size` attribute sizes it.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Shape {
+pub(crate) enum Shape {
     Sphere {
         radius: f64,
     },
@@ -36,7 +36,7 @@ impl Shape {
     ///
     /// sphere 4/3 π r³; capsule π r² h + 4/3 π r³ with h = 2 half_length; cylinder π r² h;
     /// ellipsoid 4/3 π a b c; box 8 a b c (a, b, c the radii or half-sizes).
-    pub fn volume(&self) -> f64 {
+    pub(crate) fn volume(&self) -> f64 {
         match *self {
             Shape::Sphere { radius: r } => 4.0 * PI * r * r * r / 3.0,
             Shape::Capsule {
@@ -63,7 +63,7 @@ impl Shape {
     ///   to the cylinder's end: ms ((h/2)² + 2 (h/2)(3r/8)) = ms h (3r + 2h)/8.
     /// - ellipsoid (radii a, b, c): Ixx = m (b² + c²)/5, Iyy = m (a² + c²)/5, Izz = m (a² + b²)/5.
     /// - box (half-sizes a, b, c): Ixx = m (b² + c²)/3, Iyy = m (a² + c²)/3, Izz = m (a² + b²)/3.
-    pub fn principal_inertia(&self, mass: f64) -> DVec3 {
+    pub(crate) fn principal_inertia(&self, mass: f64) -> DVec3 {
         match *self {
             Shape::Sphere { radius: r } => DVec3::splat(2.0 * mass * r * r / 5.0),
             Shape::Capsule {
@@ -102,15 +102,15 @@ impl Shape {
 
 /// Mass, centre of mass and rotational inertia about the centre of mass, all in one frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct MassProperties {
-    pub mass: f64,
-    pub com: DVec3,
-    pub inertia: DMat3,
+pub(crate) struct MassProperties {
+    pub(crate) mass: f64,
+    pub(crate) com: DVec3,
+    pub(crate) inertia: DMat3,
 }
 
 /// The inertia matrix R diag(principal) Rᵀ of principal moments `principal` along the axes of
 /// the frame rotated by `quat`.
-pub fn rotate_principal(quat: DQuat, principal: DVec3) -> DMat3 {
+pub(crate) fn rotate_principal(quat: DQuat, principal: DVec3) -> DMat3 {
     let r = DMat3::from_quat(quat);
     r * DMat3::from_diagonal(principal) * r.transpose()
 }
@@ -120,7 +120,7 @@ pub fn rotate_principal(quat: DQuat, principal: DVec3) -> DMat3 {
 /// m = Σ mᵢ, c = Σ mᵢ cᵢ / m, and by the parallel-axis theorem
 /// I = Σ Iᵢ + mᵢ (|dᵢ|² E − dᵢ dᵢᵀ) with dᵢ = cᵢ − c. Returns `None` when the total mass is
 /// not positive (the centre of mass is undefined).
-pub fn combine(parts: &[MassProperties]) -> Option<MassProperties> {
+pub(crate) fn combine(parts: &[MassProperties]) -> Option<MassProperties> {
     let mass: f64 = parts.iter().map(|p| p.mass).sum();
     if mass <= 0.0 || !mass.is_finite() {
         return None;
@@ -140,7 +140,7 @@ pub fn combine(parts: &[MassProperties]) -> Option<MassProperties> {
 ///
 /// With q = tr(A)/3, p = sqrt(tr((A − qE)²)/6), B = (A − qE)/p and φ = acos(det(B)/2)/3, the
 /// eigenvalues are q + 2p cos(φ + 2πk/3), k = 0, 1, 2.
-pub fn symmetric_eigenvalues(a: &DMat3) -> [f64; 3] {
+pub(crate) fn symmetric_eigenvalues(a: &DMat3) -> [f64; 3] {
     let off = a.y_axis.x * a.y_axis.x + a.z_axis.x * a.z_axis.x + a.z_axis.y * a.z_axis.y;
     let diagonal = [a.x_axis.x, a.y_axis.y, a.z_axis.z];
     if off == 0.0 {
@@ -160,7 +160,7 @@ pub fn symmetric_eigenvalues(a: &DMat3) -> [f64; 3] {
 
 /// Whether principal moments can belong to a real body: each is at most the sum of the other
 /// two (A + B ≥ C), up to `tolerance` relative to their sum.
-pub fn satisfies_triangle_inequality(principal: [f64; 3], tolerance: f64) -> bool {
+pub(crate) fn satisfies_triangle_inequality(principal: [f64; 3], tolerance: f64) -> bool {
     let [a, b, c] = principal;
     let slack = tolerance * (a + b + c).abs();
     a + b + slack >= c && a + c + slack >= b && b + c + slack >= a

@@ -14,8 +14,8 @@ pub(super) type Result<T> = std::result::Result<T, ModelError>;
 /// One attribute's text and the line it was written on (in the element or in a default class).
 #[derive(Clone, Debug, PartialEq)]
 pub(super) struct AttrValue {
-    pub value: String,
-    pub line: Pos,
+    pub(crate) value: String,
+    pub(crate) line: Pos,
 }
 
 /// Attributes by name.
@@ -82,14 +82,14 @@ pub(super) enum Count {
 /// The attributes of one element, after merging in its default class.
 #[derive(Clone, Debug)]
 pub(super) struct Attrs {
-    pub element: String,
-    pub line: Pos,
-    pub map: AttrMap,
+    pub(crate) element: String,
+    pub(crate) line: Pos,
+    pub(crate) map: AttrMap,
 }
 
 impl Attrs {
     /// The element's own attributes; any not in `known` is refused as unknown.
-    pub fn new(node: Node, known: &[&str]) -> Result<Self> {
+    pub(crate) fn new(node: Node, known: &[&str]) -> Result<Self> {
         let element = tag(node)?.to_string();
         let mut map = AttrMap::new();
         for attr in node.attributes() {
@@ -117,7 +117,7 @@ impl Attrs {
 
     /// Fill in what the element leaves out from its class. An orientation of the element's own
     /// replaces the class's, whichever form each uses (as in MuJoCo's `ReadAlternative`).
-    pub fn with_defaults(mut self, class: &AttrMap) -> Self {
+    pub(crate) fn with_defaults(mut self, class: &AttrMap) -> Self {
         let own_orientation = ORIENTATION.iter().any(|k| self.map.contains_key(*k));
         for (name, value) in class {
             if own_orientation && ORIENTATION.contains(&name.as_str()) {
@@ -130,11 +130,11 @@ impl Attrs {
         self
     }
 
-    pub fn has(&self, name: &str) -> bool {
+    pub(crate) fn has(&self, name: &str) -> bool {
         self.map.contains_key(name)
     }
 
-    pub fn str(&self, name: &str) -> Option<&str> {
+    pub(crate) fn str(&self, name: &str) -> Option<&str> {
         self.map.get(name).map(|v| v.value.as_str())
     }
 
@@ -143,19 +143,19 @@ impl Attrs {
     }
 
     /// A bad value of attribute `name` (or of the element, for `None`).
-    pub fn invalid(&self, name: Option<&str>, message: impl Into<String>) -> ModelError {
+    pub(crate) fn invalid(&self, name: Option<&str>, message: impl Into<String>) -> ModelError {
         let line = name.map_or(self.line, |n| self.line_for(n));
         invalid(&self.element, name, line, message)
     }
 
     /// A construct outside the supported subset.
-    pub fn unsupported(&self, name: Option<&str>, reason: impl Into<String>) -> ModelError {
+    pub(crate) fn unsupported(&self, name: Option<&str>, reason: impl Into<String>) -> ModelError {
         let line = name.map_or(self.line, |n| self.line_for(n));
         unsupported(&self.element, name, line, reason)
     }
 
     /// The numbers of attribute `name`, all finite, as many as `count` allows.
-    pub fn floats(&self, name: &str, count: Count) -> Result<Option<Vec<f64>>> {
+    pub(crate) fn floats(&self, name: &str, count: Count) -> Result<Option<Vec<f64>>> {
         let Some(text) = self.str(name) else {
             return Ok(None);
         };
@@ -184,22 +184,22 @@ impl Attrs {
         Ok(Some(values))
     }
 
-    pub fn array<const N: usize>(&self, name: &str) -> Result<Option<[f64; N]>> {
+    pub(crate) fn array<const N: usize>(&self, name: &str) -> Result<Option<[f64; N]>> {
         Ok(self
             .floats(name, Count::Exactly(N))?
             .map(|v| std::array::from_fn(|i| v[i])))
     }
 
-    pub fn f64(&self, name: &str) -> Result<Option<f64>> {
+    pub(crate) fn f64(&self, name: &str) -> Result<Option<f64>> {
         Ok(self.array::<1>(name)?.map(|[x]| x))
     }
 
-    pub fn f64_or(&self, name: &str, default: f64) -> Result<f64> {
+    pub(crate) fn f64_or(&self, name: &str, default: f64) -> Result<f64> {
         Ok(self.f64(name)?.unwrap_or(default))
     }
 
     /// A number that must not be negative (damping, armature, mass, ...).
-    pub fn non_negative_or(&self, name: &str, default: f64) -> Result<f64> {
+    pub(crate) fn non_negative_or(&self, name: &str, default: f64) -> Result<f64> {
         let value = self.f64_or(name, default)?;
         if value < 0.0 {
             return Err(self.invalid(Some(name), "must not be negative"));
@@ -207,11 +207,11 @@ impl Attrs {
         Ok(value)
     }
 
-    pub fn vec3_or(&self, name: &str, default: DVec3) -> Result<DVec3> {
+    pub(crate) fn vec3_or(&self, name: &str, default: DVec3) -> Result<DVec3> {
         Ok(self.array::<3>(name)?.map_or(default, DVec3::from_array))
     }
 
-    pub fn int(&self, name: &str) -> Result<Option<i64>> {
+    pub(crate) fn int(&self, name: &str) -> Result<Option<i64>> {
         let Some(text) = self.str(name) else {
             return Ok(None);
         };
@@ -222,7 +222,11 @@ impl Attrs {
     }
 
     /// One of the keywords in `allowed`.
-    pub fn keyword(&self, name: &str, allowed: &[&'static str]) -> Result<Option<&'static str>> {
+    pub(crate) fn keyword(
+        &self,
+        name: &str,
+        allowed: &[&'static str],
+    ) -> Result<Option<&'static str>> {
         let Some(text) = self.str(name) else {
             return Ok(None);
         };
@@ -235,12 +239,12 @@ impl Attrs {
         }
     }
 
-    pub fn bool(&self, name: &str) -> Result<Option<bool>> {
+    pub(crate) fn bool(&self, name: &str) -> Result<Option<bool>> {
         Ok(self.keyword(name, &["false", "true"])?.map(|k| k == "true"))
     }
 
     /// Refuse attribute `name` unless it is absent or all its numbers are zero.
-    pub fn refuse_nonzero(&self, name: &str, reason: &str) -> Result<()> {
+    pub(crate) fn refuse_nonzero(&self, name: &str, reason: &str) -> Result<()> {
         match self.floats(name, Count::UpTo(64))? {
             Some(values) if values.iter().any(|v| *v != 0.0) => {
                 Err(self.unsupported(Some(name), reason))
@@ -250,7 +254,7 @@ impl Attrs {
     }
 
     /// Refuse a boolean attribute `name` when it is true.
-    pub fn refuse_true(&self, name: &str, reason: &str) -> Result<()> {
+    pub(crate) fn refuse_true(&self, name: &str, reason: &str) -> Result<()> {
         match self.bool(name)? {
             Some(true) => Err(self.unsupported(Some(name), reason)),
             _ => Ok(()),
@@ -258,7 +262,7 @@ impl Attrs {
     }
 
     /// The frame orientation, if the element gives one (at most one of [`ORIENTATION`]).
-    pub fn orientation(&self, convention: AngleConvention) -> Result<Option<DQuat>> {
+    pub(crate) fn orientation(&self, convention: AngleConvention) -> Result<Option<DQuat>> {
         let given: Vec<&str> = ORIENTATION.into_iter().filter(|k| self.has(k)).collect();
         let name = match given.as_slice() {
             [] => return Ok(None),
@@ -294,7 +298,12 @@ impl Attrs {
     /// is on and a range is given; "auto" with a range but without `autolimits` is an error.
     /// A limited range must be increasing. (MuJoCo quietly leaves an "auto" joint with a
     /// decreasing range unlimited; that is refused here as almost certainly a mistake.)
-    pub fn limits(&self, limited: &str, range: &str, autolimits: bool) -> Result<Option<[f64; 2]>> {
+    pub(crate) fn limits(
+        &self,
+        limited: &str,
+        range: &str,
+        autolimits: bool,
+    ) -> Result<Option<[f64; 2]>> {
         let given = self.array::<2>(range)?;
         let keyword = self.keyword(limited, &["false", "true", "auto"])?;
         let on = match keyword.unwrap_or("auto") {

@@ -32,9 +32,9 @@ pub(super) struct Tree<'a> {
     compiler: &'a Compiler,
     flags: &'a Flags,
     defaults: &'a Defaults,
-    pub bodies: Vec<Body>,
-    pub joints: Vec<Joint>,
-    pub sites: Vec<Site>,
+    pub(crate) bodies: Vec<Body>,
+    pub(crate) joints: Vec<Joint>,
+    pub(crate) sites: Vec<Site>,
     /// Per body: its line and principal moments, for [`Tree::check_moving_bodies`].
     body_lines: Vec<super::Pos>,
     principal: Vec<[f64; 3]>,
@@ -46,7 +46,7 @@ pub(super) struct Tree<'a> {
 }
 
 impl<'a> Tree<'a> {
-    pub fn new(compiler: &'a Compiler, flags: &'a Flags, defaults: &'a Defaults) -> Self {
+    pub(crate) fn new(compiler: &'a Compiler, flags: &'a Flags, defaults: &'a Defaults) -> Self {
         Tree {
             compiler,
             flags,
@@ -69,7 +69,7 @@ impl<'a> Tree<'a> {
 
     /// Read the `<worldbody>` sections, which MuJoCo merges into one world body: its sites
     /// (and geoms) first, then the bodies.
-    pub fn world(&mut self, sections: &[Node]) -> Result<()> {
+    pub(crate) fn world(&mut self, sections: &[Node]) -> Result<()> {
         let world = GeomRole {
             from_geoms: false,
             moving: false,
@@ -106,7 +106,7 @@ impl<'a> Tree<'a> {
     /// Refuse a body whose joints move nothing: MuJoCo needs mass and inertia above
     /// `mjMINVAL` in every moving body, or in a body welded to it (a descendant reached
     /// through bodies without joints).
-    pub fn check_moving_bodies(&self) -> Result<()> {
+    pub(crate) fn check_moving_bodies(&self) -> Result<()> {
         let carries = |i: usize| {
             self.bodies[i].mass >= MINVAL && self.principal[i].iter().all(|p| *p >= MINVAL)
         };

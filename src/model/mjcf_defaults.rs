@@ -21,12 +21,12 @@ pub(super) const MAX_DEPTH: usize = 200;
 /// The attribute defaults one class gives each kind of element.
 #[derive(Clone, Debug, Default)]
 pub(super) struct Class {
-    pub joint: AttrMap,
-    pub geom: AttrMap,
-    pub site: AttrMap,
+    pub(crate) joint: AttrMap,
+    pub(crate) geom: AttrMap,
+    pub(crate) site: AttrMap,
     /// Shared by all actuator kinds, as in MuJoCo; only the [`schema::MOTOR_INHERITED`]
     /// attributes are kept.
-    pub actuator: AttrMap,
+    pub(crate) actuator: AttrMap,
 }
 
 /// All default classes by name; "main" always exists.
@@ -44,7 +44,7 @@ impl Default for Defaults {
 
 impl Defaults {
     /// The class called `name`, or an error naming it (for the element at `line`).
-    pub fn class(
+    pub(crate) fn class(
         &self,
         name: &str,
         element: &str,
@@ -62,7 +62,7 @@ impl Defaults {
     }
 
     /// Read a top-level `<default>` into class "main" and its nested classes.
-    pub fn read_top_level(&mut self, node: Node) -> Result<()> {
+    pub(crate) fn read_top_level(&mut self, node: Node) -> Result<()> {
         let attrs = Attrs::new(node, &["class"])?;
         if let Some(name) = attrs.str("class") {
             if name != "main" {

@@ -18,10 +18,10 @@ const TRIANGLE_TOLERANCE: f64 = 1e-12;
 /// Mass, centre of mass and inertia of a body in its frame, with the principal moments.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Inertial {
-    pub mass: f64,
-    pub com: DVec3,
-    pub inertia: DMat3,
-    pub principal: [f64; 3],
+    pub(crate) mass: f64,
+    pub(crate) com: DVec3,
+    pub(crate) inertia: DMat3,
+    pub(crate) principal: [f64; 3],
 }
 
 const NO_MASS: Inertial = Inertial {

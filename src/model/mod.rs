@@ -1,6 +1,6 @@
 //! Models: the kinematic tree ([`Model`]) and its loaders (MJCF, URDF).
 
-pub mod inertia;
+mod inertia;
 pub mod mjcf;
 mod mjcf_attrs;
 mod mjcf_body;
@@ -20,45 +20,67 @@ use std::path::Path;
 /// Why a model could not be loaded. Every variant says where (file, element, attribute, line).
 #[derive(Debug, thiserror::Error)]
 pub enum ModelError {
+    /// The file could not be read.
     #[error("cannot read model file {path}: {source}")]
     Io {
+        /// The file.
         path: String,
+        /// Why not.
         #[source]
         source: std::io::Error,
     },
+    /// The text is not well-formed XML.
     #[error("malformed XML at line {line}, column {column}: {message}")]
     Xml {
+        /// 1-based line of the error.
         line: u32,
+        /// 1-based column (in characters).
         column: u32,
+        /// The XML parser's message.
         message: String,
     },
     /// A construct outside the supported subset, which would change the dynamics if ignored.
     #[error("{line}: <{element}>{}: not supported: {reason}", attribute.as_ref().map(|a| format!(" attribute '{a}'")).unwrap_or_default())]
     Unsupported {
+        /// The element's tag.
         element: String,
+        /// The attribute, when the construct is one.
         attribute: Option<String>,
+        /// Where the element or attribute is written.
         line: Pos,
+        /// Why it is refused.
         reason: String,
     },
     /// A supported construct with a bad value (wrong count, not a number, negative mass, ...).
     #[error("{line}: <{element}>{}: {message}", attribute.as_ref().map(|a| format!(" attribute '{a}'")).unwrap_or_default())]
     Invalid {
+        /// The element's tag.
         element: String,
+        /// The attribute, when the value is one.
         attribute: Option<String>,
+        /// Where the element or attribute is written.
         line: Pos,
+        /// What is wrong with the value.
         message: String,
     },
+    /// The URDF reader refused the robot (urdf-rs's message, or one naming the link or joint).
     #[error("URDF: {0}")]
     Urdf(String),
+    /// [`load`] was given a file whose extension is neither `.xml`/`.mjcf` nor `.urdf`.
     #[error("unknown model format for {path}: expected a .xml (MJCF) or .urdf file")]
-    UnknownFormat { path: String },
+    UnknownFormat {
+        /// The file.
+        path: String,
+    },
 }
 
 /// Where in a model file an element or attribute is written (1-based line and column, in
 /// characters). Displays as `line L, column C`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Pos {
+    /// 1-based line.
     pub line: u32,
+    /// 1-based column, in characters.
     pub column: u32,
 }
 

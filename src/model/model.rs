@@ -19,7 +19,9 @@ pub enum JointKind {
 /// One degree of freedom. Joint `i` owns generalized coordinate `q[i]` and velocity `v[i]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
+    /// The joint's name.
     pub name: String,
+    /// Hinge or slide.
     pub kind: JointKind,
     /// Index into [`Model::bodies`] of the body this joint moves.
     pub body: usize,
@@ -35,6 +37,7 @@ pub struct Joint {
     pub damping: f64,
     /// Joint spring: passive force `-stiffness * (q - springref)`.
     pub stiffness: f64,
+    /// The spring's rest value of q.
     pub springref: f64,
     /// Joint limits, when the joint is limited.
     pub range: Option<[f64; 2]>,
@@ -43,12 +46,15 @@ pub struct Joint {
 /// A rigid body. Bodies are stored parents first (a body's parent has a smaller index).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {
+    /// The body's name.
     pub name: String,
     /// Parent body, `None` for children of the world.
     pub parent: Option<usize>,
     /// Frame of this body relative to its parent (at q = reference).
     pub pos: DVec3,
+    /// Orientation of this body's frame in its parent's (at q = reference).
     pub quat: DQuat,
+    /// Mass in kg.
     pub mass: f64,
     /// Centre of mass in the body frame.
     pub com: DVec3,
@@ -61,18 +67,24 @@ pub struct Body {
 /// A named point fixed to a body (end effectors, contact points).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Site {
+    /// The site's name.
     pub name: String,
     /// Body the site is fixed to, `None` for the world.
     pub body: Option<usize>,
+    /// Position in the body frame.
     pub pos: DVec3,
+    /// Orientation in the body frame.
     pub quat: DQuat,
 }
 
 /// A motor on one joint: generalized force `gear * u` on that joint.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Actuator {
+    /// The actuator's name.
     pub name: String,
+    /// Index into [`Model::joints`] of the joint it drives.
     pub joint: usize,
+    /// Generalized force per unit of control.
     pub gear: f64,
     /// Control bounds, when the control is limited.
     pub ctrlrange: Option<[f64; 2]>,
@@ -81,12 +93,19 @@ pub struct Actuator {
 /// A kinematic tree of bodies with hinge and slide joints (so nq = nv).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
+    /// The model's name (MJCF `<mujoco model="…">`, URDF `<robot name="…">`).
     pub name: String,
+    /// The file's simulation time step in seconds (MJCF `<option timestep>`, else 0.002).
     pub timestep: f64,
+    /// Gravitational acceleration in the world frame (m/s²).
     pub gravity: DVec3,
+    /// The bodies, parents first.
     pub bodies: Vec<Body>,
+    /// The joints; joint `i` is coordinate `q[i]`.
     pub joints: Vec<Joint>,
+    /// The named sites.
     pub sites: Vec<Site>,
+    /// The motors; actuator `k` is control `u[k]`.
     pub actuators: Vec<Actuator>,
 }
 
@@ -106,14 +125,17 @@ impl Model {
         self.actuators.len()
     }
 
+    /// The index of the body named `name`.
     pub fn body_index(&self, name: &str) -> Option<usize> {
         self.bodies.iter().position(|b| b.name == name)
     }
 
+    /// The index of the joint named `name`.
     pub fn joint_index(&self, name: &str) -> Option<usize> {
         self.joints.iter().position(|j| j.name == name)
     }
 
+    /// The index of the site named `name`.
     pub fn site_index(&self, name: &str) -> Option<usize> {
         self.sites.iter().position(|s| s.name == name)
     }

@@ -29,10 +29,10 @@ pub(crate) enum Orientation {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct AngleConvention {
     /// Angles in degrees (MuJoCo's default) rather than radians.
-    pub degree: bool,
+    pub(crate) degree: bool,
     /// Euler axis sequence, e.g. `b"xyz"`: lower case rotates about the moving (intrinsic) axes
     /// (post-multiply), upper case about the fixed (extrinsic) axes (pre-multiply).
-    pub eulerseq: [u8; 3],
+    pub(crate) eulerseq: [u8; 3],
 }
 
 impl Default for AngleConvention {
@@ -46,7 +46,7 @@ impl Default for AngleConvention {
 
 impl AngleConvention {
     /// An angle of the file in radians.
-    pub fn radians(&self, angle: f64) -> f64 {
+    pub(crate) fn radians(&self, angle: f64) -> f64 {
         if self.degree {
             angle.to_radians()
         } else {

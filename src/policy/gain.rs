@@ -57,6 +57,7 @@ use crate::problem::{Enforcement, Pin, Problem, StateTarget};
 /// Feedback gains of one trajectory, K_t = ∂u_t/∂(q_t, v_t) for knots t = 1..T−1.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeedbackGains {
+    /// Controls per knot (the rows of each K_t).
     pub nu: usize,
     /// 2·nq: the columns are (q, v).
     pub nx: usize,

@@ -37,25 +37,49 @@ use std::fmt;
 /// Why a policy operation failed; each variant names the field, tensor or file.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PolicyError {
+    /// A bad value: an option, a tensor's shape, a policy for another model.
     #[error("{field}: {message}")]
-    Invalid { field: String, message: String },
+    Invalid {
+        /// The field or tensor.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
     /// A field of a policy problem file: `file:line:column: field: message`.
     #[error("{file}{}: {}{message}", .location.map(|l| format!(":{l}")).unwrap_or_default(), if .field.is_empty() { String::new() } else { format!("{field}: ") })]
     Located {
+        /// The file.
         file: String,
+        /// Where the field is written, when known.
         location: Option<Location>,
+        /// The field's dotted path (empty for the file as a whole).
         field: String,
+        /// What is wrong with it.
         message: String,
     },
     /// The problem part of a policy problem file (the message names file, line and field).
     #[error("{0}")]
     Problem(String),
+    /// The bytes are not a safetensors file.
     #[error("not a safetensors file: {0}")]
     Format(String),
+    /// A policy file read, but not usable (wrong tensors, another model).
     #[error("{path}: {message}")]
-    File { path: String, message: String },
+    File {
+        /// The file.
+        path: String,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A file could not be read or written.
     #[error("cannot access {path}: {message}")]
-    Io { path: String, message: String },
+    Io {
+        /// The file.
+        path: String,
+        /// The operating system's message.
+        message: String,
+    },
+    /// A computation failed: a singular system, a diverging regression.
     #[error("{0}")]
     Numerical(String),
 }
@@ -76,13 +100,17 @@ impl PolicyError {
 pub struct ModelIdentity {
     /// The model's name (MJCF `<mujoco model="…">`, URDF `<robot name="…">`).
     pub name: String,
+    /// Generalized coordinates.
     pub nq: usize,
+    /// Controls.
     pub nu: usize,
-    /// 16 hex digits: FNV-1a (64 bit) of [`ModelIdentity::topology_text`].
+    /// 16 hex digits: FNV-1a (64 bit) of the topology in words (each body's parent and joints
+    /// with kind and axis, each actuator's joint and gear).
     pub topology: String,
 }
 
 impl ModelIdentity {
+    /// The identity of `model`.
     pub fn of(model: &Model) -> Self {
         // FNV-1a, 64 bit (Fowler, Noll, Vo): stable across builds and platforms, unlike std's
         // hasher, which is only stable within one build.
@@ -102,7 +130,7 @@ impl ModelIdentity {
     /// The topology in words: each body's parent and joints (kind, axis), each actuator's
     /// joint and gear. Axes and gears are written to 9 significant digits, so that the same
     /// model file always gives the same text.
-    pub fn topology_text(model: &Model) -> String {
+    pub(crate) fn topology_text(model: &Model) -> String {
         let number = |x: f64| format!("{:.8e}", x + 0.0); // + 0.0: −0 reads as 0
         let mut text = String::new();
         for body in &model.bodies {
@@ -144,8 +172,11 @@ impl fmt::Display for ModelIdentity {
 /// A feedback policy u = π(q, v) for a model with nq coordinates and nu controls.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Policy {
+    /// The network: input (q, v), output u.
     pub net: Mlp,
+    /// Generalized coordinates (the input is 2·nq wide).
     pub nq: usize,
+    /// Controls (the output's width).
     pub nu: usize,
     /// The model the policy is for; `None` for one built by hand ([`Policy::new`]) or read
     /// from a file that predates model identity (format version 1).
@@ -213,7 +244,7 @@ impl Policy {
 
     /// The policy's controls along a trajectory q ((T+1) × nq), knots 1..T−1, with
     /// v_t = (q_t − q_{t−1}) / h: the control reference of the next trajectory solve.
-    pub fn controls_along(&self, q: &[f64], h: f64) -> Vec<f64> {
+    pub(crate) fn controls_along(&self, q: &[f64], h: f64) -> Vec<f64> {
         let n = self.nq;
         let t_max = q.len() / n - 1;
         let mut ws = self.net.workspace();

@@ -41,6 +41,7 @@ pub enum Method {
 /// Options beyond the `[policy]` table.
 #[derive(Clone, Debug)]
 pub struct TrainOptions {
+    /// Joint training or plain regression.
     pub method: Method,
     /// Noise copies per sample and epoch (0: no noise injection).
     pub noise_copies: usize,
@@ -51,22 +52,30 @@ pub struct TrainOptions {
 pub enum Event {
     /// A trajectory batch solve progressed.
     Solving {
+        /// The alternation (0-based).
         iteration: usize,
+        /// Trajectories finished so far.
         done: usize,
+        /// Trajectories in the batch.
         total: usize,
     },
     /// An epoch ended with this mean training loss.
     Epoch {
+        /// The alternation (0-based).
         iteration: usize,
+        /// The epoch within it (0-based).
         epoch: usize,
+        /// Mean training loss of the epoch.
         loss: f64,
     },
+    /// An alternation ended.
     Iteration(IterationRecord),
 }
 
 /// One alternation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IterationRecord {
+    /// The alternation (0-based).
     pub iteration: usize,
     /// Trajectories that converged (only those are regressed on).
     pub converged: usize,
@@ -89,12 +98,15 @@ pub struct IterationRecord {
 /// The trained policy and its learning curve.
 #[derive(Clone, Debug)]
 pub struct TrainReport {
+    /// The trained policy.
     pub policy: Policy,
+    /// One record per alternation.
     pub iterations: Vec<IterationRecord>,
     /// Mean training loss per epoch, all iterations in order.
     pub epoch_losses: Vec<f64>,
     /// Largest relative stationarity residual of the multiplier fits (gains).
     pub gain_stationarity: f64,
+    /// Wall time of the whole training.
     pub seconds: f64,
 }
 

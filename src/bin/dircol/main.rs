@@ -4,6 +4,7 @@
 
 #[macro_use]
 mod output;
+#[cfg(feature = "gpu")]
 mod bench;
 mod contact;
 mod filmstrip;
@@ -53,6 +54,7 @@ enum Command {
     Policy(policy::PolicyCommand),
     /// Knot evaluations per second, GPU vs native CPU, per model and batch, with the
     /// per-iteration breakdown (upload, dispatch, readback, CPU solve).
+    #[cfg(feature = "gpu")]
     Bench(bench::BenchArgs),
 }
 
@@ -98,6 +100,7 @@ fn main() -> ExitCode {
         Command::Solve(args) => solve::run(&args),
         Command::Robust(args) => robust::run(&args),
         Command::Policy(command) => policy::run(&command),
+        #[cfg(feature = "gpu")]
         Command::Bench(args) => bench::run(&args),
     };
     match output::finish(result) {
@@ -106,5 +109,28 @@ fn main() -> ExitCode {
             note!("error: {message}");
             ExitCode::from(2)
         }
+    }
+}
+
+/// A build without the `gpu` feature (`.ci/run` runs these with `--no-default-features
+/// --features cli`).
+#[cfg(all(test, not(feature = "gpu")))]
+mod tests {
+    use crate::solve::{choose_evaluator, Backend};
+
+    #[test]
+    fn backend_gpu_says_it_was_built_without_the_gpu_feature() {
+        let error = choose_evaluator(Backend::Gpu, 1).err().expect("an error");
+        assert!(
+            error.0.contains("built without the gpu feature"),
+            "{}",
+            error.0
+        );
+        // `auto` still solves, on the CPU.
+        let cpu = choose_evaluator(Backend::Auto, 100_000).expect("the CPU");
+        assert_eq!(
+            cpu.describe(),
+            choose_evaluator(Backend::Cpu, 1).unwrap().describe()
+        );
     }
 }

@@ -3,6 +3,7 @@
 
 use crate::output::AtomicFile;
 use crate::{plot, CliError};
+#[cfg(feature = "gpu")]
 use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
 use dircol::eval::{CpuEvaluator, Evaluator};
 use dircol::problem::file;
@@ -32,10 +33,12 @@ pub enum Backend {
 /// llvmpipe, which `auto` never picks), so here `auto` always runs on the CPU. The crossover
 /// must be measured on a GPU machine with `dircol bench` (the batch where the `ratio` column
 /// passes 1 for the model at hand, with the CPU solve added to both sides) and set here.
+#[cfg(feature = "gpu")]
 pub const AUTO_GPU_MIN_INSTANCES: usize = 256;
 
 /// The evaluator `backend` asks for, for a batch of `instances`. `gpu` without any adapter is an
 /// error; `auto` then notes it on stderr and takes the CPU.
+#[cfg(feature = "gpu")]
 pub fn choose_evaluator(
     backend: Backend,
     instances: usize,
@@ -70,6 +73,23 @@ pub fn choose_evaluator(
                 }
             }
         }
+    }
+}
+
+/// The evaluator `backend` asks for, in a build without the `gpu` feature: `gpu` is an error,
+/// `auto` is the CPU.
+#[cfg(not(feature = "gpu"))]
+pub fn choose_evaluator(
+    backend: Backend,
+    _instances: usize,
+) -> Result<Box<dyn Evaluator>, CliError> {
+    match backend {
+        Backend::Cpu | Backend::Auto => Ok(Box::new(CpuEvaluator)),
+        Backend::Gpu => Err(CliError(
+            "--backend gpu: this dircol was built without the gpu feature (rebuild with the \
+             default features, or use --backend cpu)"
+                .into(),
+        )),
     }
 }
 

@@ -20,8 +20,11 @@ use std::time::{Duration, Instant};
 pub struct PhaseTimes {
     /// Host f64 work of the GPU path (merits, knot inputs, widening, targets, pins).
     pub host: Duration,
+    /// Writing the inputs to the device (see [`Timings::upload`]).
     pub upload: Duration,
+    /// The kernels (see [`Timings::dispatch`]).
     pub dispatch: Duration,
+    /// Copying the bands back (see [`Timings::readback`]).
     pub readback: Duration,
     /// Wall time of the whole `evaluate` call.
     pub total: Duration,
@@ -30,9 +33,13 @@ pub struct PhaseTimes {
 /// Benchmark figures for one model and batch size.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BenchReport {
+    /// The model's name.
     pub model: String,
+    /// Instances in the batch.
     pub batch: usize,
+    /// Knots per instance (T).
     pub horizon: usize,
+    /// Timed iterations (after one warm-up).
     pub reps: usize,
     /// Knot evaluations per iteration: batch × (T − 1).
     pub knots: u64,
@@ -62,6 +69,7 @@ impl BenchReport {
         self.gpu.map(|g| self.rate(g.total))
     }
 
+    /// Knot evaluations per second of the native CPU evaluator.
     pub fn cpu_rate(&self) -> f64 {
         self.rate(self.cpu_evaluate)
     }
@@ -105,7 +113,12 @@ impl BenchReport {
 }
 
 /// The benchmark batch: swing-ups from the reference pose at rest to random goals at rest.
-pub fn bench_problems(model: &Arc<Model>, batch: usize, horizon: usize, seed: u64) -> Vec<Problem> {
+pub(crate) fn bench_problems(
+    model: &Arc<Model>,
+    batch: usize,
+    horizon: usize,
+    seed: u64,
+) -> Vec<Problem> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let nq = model.nq();
     (0..batch)

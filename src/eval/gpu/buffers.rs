@@ -6,7 +6,7 @@ use std::sync::mpsc;
 
 /// A storage (or uniform) buffer that is reused while big enough and replaced by a larger one
 /// (1.5× growth) when not.
-pub struct GrowBuffer {
+pub(crate) struct GrowBuffer {
     label: &'static str,
     usage: wgpu::BufferUsages,
     buffer: Option<wgpu::Buffer>,
@@ -14,7 +14,7 @@ pub struct GrowBuffer {
 }
 
 impl GrowBuffer {
-    pub fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
+    pub(crate) fn new(label: &'static str, usage: wgpu::BufferUsages) -> Self {
         GrowBuffer {
             label,
             usage,
@@ -25,7 +25,7 @@ impl GrowBuffer {
 
     /// Makes room for `bytes` (at least 16, rounded up to 4); returns whether the buffer was
     /// replaced (bind groups over it must be rebuilt).
-    pub fn ensure(&mut self, ctx: &GpuContext, bytes: u64) -> bool {
+    pub(crate) fn ensure(&mut self, ctx: &GpuContext, bytes: u64) -> bool {
         let bytes = bytes.max(16).next_multiple_of(16);
         if self.buffer.is_some() && self.capacity >= bytes {
             return false;
@@ -47,12 +47,12 @@ impl GrowBuffer {
         true
     }
 
-    pub fn buffer(&self) -> &wgpu::Buffer {
+    pub(crate) fn buffer(&self) -> &wgpu::Buffer {
         self.buffer.as_ref().expect("ensure() before use")
     }
 
     /// Uploads `data` at offset 0 (growing first).
-    pub fn write<T: bytemuck::Pod>(&mut self, ctx: &GpuContext, data: &[T]) -> bool {
+    pub(crate) fn write<T: bytemuck::Pod>(&mut self, ctx: &GpuContext, data: &[T]) -> bool {
         let bytes: &[u8] = bytemuck::cast_slice(data);
         let grew = self.ensure(ctx, bytes.len() as u64);
         if !bytes.is_empty() {
@@ -61,27 +61,23 @@ impl GrowBuffer {
         }
         grew
     }
-
-    pub fn capacity(&self) -> u64 {
-        self.capacity
-    }
 }
 
 /// The buffers of common.wgsl, in binding order, plus the readback staging buffer.
-pub struct Buffers {
-    pub params: GrowBuffer,
-    pub topo: GrowBuffer,
-    pub models: GrowBuffer,
-    pub instances: GrowBuffer,
-    pub owners: GrowBuffer,
-    pub knots: GrowBuffer,
-    pub blocks: GrowBuffer,
-    pub bands: GrowBuffer,
-    pub staging: GrowBuffer,
+pub(crate) struct Buffers {
+    pub(crate) params: GrowBuffer,
+    pub(crate) topo: GrowBuffer,
+    pub(crate) models: GrowBuffer,
+    pub(crate) instances: GrowBuffer,
+    pub(crate) owners: GrowBuffer,
+    pub(crate) knots: GrowBuffer,
+    pub(crate) blocks: GrowBuffer,
+    pub(crate) bands: GrowBuffer,
+    pub(crate) staging: GrowBuffer,
 }
 
 impl Buffers {
-    pub fn new() -> Self {
+    pub(crate) fn new() -> Self {
         use wgpu::BufferUsages as U;
         let storage = U::STORAGE | U::COPY_DST;
         Buffers {
@@ -99,7 +95,7 @@ impl Buffers {
 
     /// A bind group of every binding `layout` (a pipeline's auto layout) uses. Entries a
     /// pipeline does not use must be left out, so the caller names them.
-    pub fn bind_group(
+    pub(crate) fn bind_group(
         &self,
         ctx: &GpuContext,
         layout: &wgpu::BindGroupLayout,
@@ -137,7 +133,7 @@ impl Default for Buffers {
 }
 
 /// Blocks until the device has finished all submitted work.
-pub fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
+pub(crate) fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
     ctx.device
         .poll(wgpu::PollType::wait_indefinitely())
         .map(|_| ())
@@ -146,7 +142,7 @@ pub fn wait(ctx: &GpuContext) -> Result<(), GpuError> {
 
 /// Maps the first `bytes` of `staging` (already filled by a submitted copy), hands the f32
 /// contents to `read`, and unmaps.
-pub fn read_mapped<R>(
+pub(crate) fn read_mapped<R>(
     ctx: &GpuContext,
     staging: &wgpu::Buffer,
     bytes: u64,

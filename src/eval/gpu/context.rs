@@ -9,14 +9,23 @@ pub enum GpuError {
     /// No adapter at all (no Vulkan driver, not even the software one).
     #[error("no GPU adapter found (hardware or software fallback): {0}")]
     NoAdapter(String),
+    /// The adapter was found but would not open a device.
     #[error("the adapter '{adapter}' refused a device: {message}")]
-    Device { adapter: String, message: String },
+    Device {
+        /// The adapter's name.
+        adapter: String,
+        /// What wgpu said.
+        message: String,
+    },
     /// The device reported a validation or out-of-memory error, or was lost.
     #[error("GPU error: {0}")]
     Runtime(String),
     /// The model cannot run on the kernels (too many dofs or bodies).
     #[error("model not supported by the GPU kernels: {0}")]
     Unsupported(String),
+    /// An argument has the wrong length for the model.
+    #[error("wrong input size: {0}")]
+    Size(String),
 }
 
 /// How to choose the adapter.
@@ -32,10 +41,13 @@ pub struct GpuOptions {
 /// What adapter the context got.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct AdapterSummary {
+    /// The adapter's name, as the driver reports it.
     pub name: String,
+    /// The graphics API (Vulkan).
     pub backend: String,
     /// "discrete GPU", "integrated GPU", "software (CPU)", ...
     pub device_type: String,
+    /// The driver's name and version, when it gives them.
     pub driver: String,
     /// Whether this is a software adapter (llvmpipe, WARP, SwiftShader).
     pub software: bool,
@@ -52,17 +64,17 @@ impl fmt::Display for AdapterSummary {
 }
 
 /// An open device with its queue and limits.
-pub struct GpuContext {
-    pub device: wgpu::Device,
-    pub queue: wgpu::Queue,
-    pub adapter: AdapterSummary,
-    pub limits: wgpu::Limits,
+pub(crate) struct GpuContext {
+    pub(crate) device: wgpu::Device,
+    pub(crate) queue: wgpu::Queue,
+    pub(crate) adapter: AdapterSummary,
+    pub(crate) limits: wgpu::Limits,
 }
 
 impl GpuContext {
     /// Opens a device: a hardware adapter unless `force_fallback`, else (or when there is none)
     /// the software fallback adapter.
-    pub fn new(options: &GpuOptions) -> Result<GpuContext, GpuError> {
+    pub(crate) fn new(options: &GpuOptions) -> Result<GpuContext, GpuError> {
         let instance = wgpu::Instance::new(wgpu::InstanceDescriptor {
             backends: wgpu::Backends::VULKAN,
             ..wgpu::InstanceDescriptor::new_without_display_handle()
@@ -125,7 +137,7 @@ impl GpuContext {
 
     /// The largest buffer the kernels may bind, in bytes (capped at 1 GiB to bound host memory
     /// per chunk).
-    pub fn max_binding(&self) -> u64 {
+    pub(crate) fn max_binding(&self) -> u64 {
         (self.limits.max_storage_buffer_binding_size)
             .min(self.limits.max_buffer_size)
             .min(1 << 30)

@@ -21,8 +21,8 @@ use crate::eval::{Bands, Layout, Multipliers};
 use crate::problem::{Enforcement, Problem};
 
 /// Per-thread scratch for the host side.
-pub struct HostScratch {
-    pub ws: Workspace,
+pub(crate) struct HostScratch {
+    pub(crate) ws: Workspace,
     v: Vec<f64>,
     a: Vec<f64>,
     tau: Vec<f64>,
@@ -34,7 +34,7 @@ pub struct HostScratch {
 }
 
 impl HostScratch {
-    pub fn new(problem: &Problem) -> Self {
+    pub(crate) fn new(problem: &Problem) -> Self {
         let n = problem.model.nv();
         HostScratch {
             ws: Workspace::new(&problem.model),
@@ -49,14 +49,14 @@ impl HostScratch {
         }
     }
 
-    pub fn fits(&self, problem: &Problem) -> bool {
+    pub(crate) fn fits(&self, problem: &Problem) -> bool {
         self.ws.nv() == problem.model.nv() && self.hw.len() == 4 * self.ws.nv() * self.ws.nv()
     }
 }
 
 /// Writes the knot records (q_t, v_t, a_t, w, s as f32, knots 1..T−1) of one instance into
 /// `out` ((T−1)·5nv floats).
-pub fn knot_inputs(
+pub(crate) fn knot_inputs(
     problem: &Problem,
     layout: &Layout,
     q: &[f64],
@@ -138,7 +138,7 @@ pub fn knot_inputs(
 /// Copies one instance's bands from the kernels' f32 output (`raw`, layout of
 /// [`super::kernels::band_len`]) and adds the terms the kernels leave out: configuration,
 /// velocity and site targets, then the identity rows of pinned knots.
-pub fn finish_bands(
+pub(crate) fn finish_bands(
     problem: &Problem,
     layout: &Layout,
     q: &[f64],

@@ -4,7 +4,7 @@
 use crate::model::{JointKind, Model};
 
 /// Shader sources, in the order they are concatenated (WGSL has no `#include`).
-pub const SHADER_FILES: [(&str, &str); 3] = [
+pub(crate) const SHADER_FILES: [(&str, &str); 3] = [
     ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("rnea.wgsl", include_str!("../../../shaders/rnea.wgsl")),
     (
@@ -14,12 +14,12 @@ pub const SHADER_FILES: [(&str, &str); 3] = [
 ];
 
 /// Largest number of degrees of freedom a GPU kernel handles; bigger models run on the CPU.
-pub const MAX_DOFS: usize = 16;
+pub(crate) const MAX_DOFS: usize = 16;
 /// Largest number of bodies a GPU kernel handles; bigger models run on the CPU.
-pub const MAX_BODIES: usize = 64;
+pub(crate) const MAX_BODIES: usize = 64;
 
 /// Workgroup size of both kernels (`WORKGROUP` in common.wgsl).
-pub const WORKGROUP: u32 = 64;
+pub(crate) const WORKGROUP: u32 = 64;
 
 /// Floats per body in a model record: rotation (9), pos (3), mass, com (3), inertia (6).
 const BODY_STRIDE: usize = 22;
@@ -30,8 +30,8 @@ const JOINT_STRIDE: usize = 11;
 /// models do not pay for 16-dof private arrays.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub struct SizeClass {
-    pub nv_max: u32,
-    pub nb_max: u32,
+    pub(crate) nv_max: u32,
+    pub(crate) nb_max: u32,
 }
 
 impl SizeClass {
@@ -82,11 +82,11 @@ pub fn shader_line(line: usize) -> (&'static str, usize) {
 /// The kinematic tree as the kernels read it (`topo` in common.wgsl). Models with equal
 /// topologies may share a dispatch even when their masses, frames or axes differ.
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub struct Topology {
-    pub nv: usize,
-    pub nb: usize,
+pub(crate) struct Topology {
+    pub(crate) nv: usize,
+    pub(crate) nb: usize,
     /// dof_parent, dof_kind, body_parent, body_joint_first, body_joint_count, body_dof.
-    pub words: Vec<u32>,
+    pub(crate) words: Vec<u32>,
 }
 
 const NONE: u32 = u32::MAX;
@@ -94,7 +94,7 @@ const NONE: u32 = u32::MAX;
 impl Topology {
     /// The topology of `model`, or `None` when the kernels cannot run it: too many dofs or
     /// bodies, or a body whose joints are not consecutive.
-    pub fn of(model: &Model) -> Option<Topology> {
+    pub(crate) fn of(model: &Model) -> Option<Topology> {
         let (nv, nb) = (model.nv(), model.bodies.len());
         SizeClass::for_model(nv, nb)?;
         let mut dof_parent = vec![NONE; nv];
@@ -136,18 +136,18 @@ impl Topology {
         Some(Topology { nv, nb, words })
     }
 
-    pub fn class(&self) -> SizeClass {
+    pub(crate) fn class(&self) -> SizeClass {
         SizeClass::for_model(self.nv, self.nb).expect("a topology is only built for a class")
     }
 
     /// Floats of one model record.
-    pub fn model_stride(&self) -> usize {
+    pub(crate) fn model_stride(&self) -> usize {
         3 + BODY_STRIDE * self.nb + JOINT_STRIDE * self.nv
     }
 }
 
 /// Appends the f32 model record of `model` (layout in common.wgsl) to `out`.
-pub fn push_model_record(model: &Model, out: &mut Vec<f32>) {
+pub(crate) fn push_model_record(model: &Model, out: &mut Vec<f32>) {
     let g = model.gravity;
     out.extend([g.x, g.y, g.z].map(|x| x as f32));
     for body in &model.bodies {
@@ -183,50 +183,50 @@ pub fn push_model_record(model: &Model, out: &mut Vec<f32>) {
 /// Per-instance record (`Instance` in common.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct InstanceRecord {
-    pub model: u32,
-    pub knot_base: u32,
-    pub horizon: u32,
-    pub pairs: u32,
-    pub row_base: u32,
-    pub out_base: u32,
-    pub ih: f32,
-    pub ih2: f32,
+pub(crate) struct InstanceRecord {
+    pub(crate) model: u32,
+    pub(crate) knot_base: u32,
+    pub(crate) horizon: u32,
+    pub(crate) pairs: u32,
+    pub(crate) row_base: u32,
+    pub(crate) out_base: u32,
+    pub(crate) ih: f32,
+    pub(crate) ih2: f32,
 }
 
 /// Dispatch-wide parameters (`Params` in common.wgsl).
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Default, bytemuck::Pod, bytemuck::Zeroable)]
-pub struct Params {
-    pub knot_count: u32,
-    pub row_count: u32,
-    pub nv: u32,
-    pub nb: u32,
-    pub knot_stride: u32,
-    pub block_stride: u32,
-    pub pad: [u32; 2],
+pub(crate) struct Params {
+    pub(crate) knot_count: u32,
+    pub(crate) row_count: u32,
+    pub(crate) nv: u32,
+    pub(crate) nb: u32,
+    pub(crate) knot_stride: u32,
+    pub(crate) block_stride: u32,
+    pub(crate) pad: [u32; 2],
 }
 
 /// Floats per knot record in the `knots` buffer: q, v, a, w, s.
-pub fn knot_stride(nv: usize) -> usize {
+pub(crate) fn knot_stride(nv: usize) -> usize {
     5 * nv
 }
 
 /// Floats per knot in the `blocks` buffer: tau, dtau/dq, dtau/dv, M.
-pub fn block_stride(nv: usize) -> usize {
+pub(crate) fn block_stride(nv: usize) -> usize {
     nv + 3 * nv * nv
 }
 
 /// Floats of one instance's bands: pairs diagonal and pairs − 1 sub-diagonal blocks of
 /// (2nv)², then the (T+1)·nv gradient.
-pub fn band_len(nv: usize, horizon: usize) -> usize {
+pub(crate) fn band_len(nv: usize, horizon: usize) -> usize {
     let pairs = (horizon + 2) / 2;
     let bs = 2 * nv;
     (2 * pairs - 1) * bs * bs + (horizon + 1) * nv
 }
 
 /// Workgroup counts covering `items` (2-D past the 65 535 per-dimension limit).
-pub fn workgroups(items: usize, max_per_dimension: u32) -> (u32, u32) {
+pub(crate) fn workgroups(items: usize, max_per_dimension: u32) -> (u32, u32) {
     let groups = items.div_ceil(WORKGROUP as usize).max(1) as u64;
     let x = groups.min(max_per_dimension as u64);
     (x as u32, groups.div_ceil(x) as u32)

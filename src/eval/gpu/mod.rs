@@ -6,13 +6,13 @@
 //! # Data flow of one [`Evaluator::evaluate`] call
 //!
 //! 1. Requests are split: those with bands, without `second_order`, whose model fits the kernels
-//!    ([`kernels::MAX_DOFS`] = 16 dofs, [`kernels::MAX_BODIES`] = 64 bodies, a body's joints
-//!    consecutive) go to the GPU, grouped by [`kernels::Topology`] (models of one topology may
+//!    (16 dofs, 64 bodies, a body's joints consecutive: [`GpuEvaluator::supports`]) go to the
+//!    GPU, grouped by kernel topology (models of one topology may
 //!    differ in every parameter: masses, inertias, frames, axes, armature, damping, springs,
 //!    gravity, and in horizon and time step). Everything else runs on the CPU evaluator's code.
 //! 2. Host, f64, in parallel: the merit, cost, violation and constraint values (exactly the CPU
 //!    evaluator's, from [`cpu::evaluate_instance`] without bands), and per knot the differences
-//!    v_t, a_t and the residual weights w, s of [`host`] (RNEA only: cheap).
+//!    v_t, a_t and the residual weights w, s (`host.rs`; RNEA only: cheap).
 //! 3. GPU, f32: kernel `knot_blocks` (one invocation per instance × knot: forward kinematics,
 //!    RNEA, ∂τ/∂q, ∂τ/∂v, M), then kernel `assemble_bands` (one invocation per instance × knot
 //!    pair × row: gathers the three overlapping knot windows of JᵀJ and Jᵀr into the paired
@@ -54,15 +54,18 @@
 //! kernel, the f32 blocks agree with the f64 dynamics to ≤ 1e-5 of each block's largest entry
 //! and the bands to ≤ 1.1e-6 of max |H| on every shipped model.
 
-pub mod bench;
-pub mod buffers;
+mod bench;
+mod buffers;
 mod chunks;
-pub mod context;
-pub mod host;
+mod context;
+mod host;
+#[doc(hidden)] // public for tests/gpu.rs only (the shader sources and their line map)
 pub mod kernels;
 
 pub use bench::{benchmark, BenchReport, PhaseTimes};
-pub use context::{AdapterSummary, GpuContext, GpuError, GpuOptions};
+pub use context::{AdapterSummary, GpuError, GpuOptions};
+
+use context::GpuContext;
 
 use super::cpu::{self, Scratch};
 use super::{Evaluator, Request};
@@ -84,15 +87,19 @@ use std::time::{Duration, Instant};
 pub struct Timings {
     /// Host f64 work: merits, knot inputs, widening the bands, targets and pins.
     pub host: Duration,
+    /// Writing the knot inputs (and, when they changed, the model records) to the device.
     pub upload: Duration,
+    /// The two kernels, from submit to completion.
     pub dispatch: Duration,
+    /// Mapping the bands and copying them back.
     pub readback: Duration,
     /// Knots (instance × t) evaluated on the GPU.
     pub knots: u64,
     /// Time spent on requests the GPU does not take (trial points, Newton steps).
     pub cpu: Duration,
-    /// Requests evaluated on the GPU and on the CPU.
+    /// Requests evaluated on the GPU.
     pub gpu_requests: u64,
+    /// Requests evaluated on the CPU.
     pub cpu_requests: u64,
 }
 
@@ -169,12 +176,9 @@ impl GpuEvaluator {
         })
     }
 
+    /// The adapter the evaluator runs on.
     pub fn adapter(&self) -> &AdapterSummary {
         &self.ctx.adapter
-    }
-
-    pub fn context(&self) -> &GpuContext {
-        &self.ctx
     }
 
     /// Whether the kernels can evaluate `model` (else its requests run on the CPU).
@@ -187,6 +191,7 @@ impl GpuEvaluator {
         self.profile.store(on, Ordering::Relaxed);
     }
 
+    /// Whether [`GpuOptions::profile`] is on.
     pub fn profiling(&self) -> bool {
         self.profile.load(Ordering::Relaxed)
     }
@@ -208,6 +213,7 @@ impl GpuEvaluator {
 
     /// Kernel `knot_blocks` alone, for testing it against the CPU: τ, ∂τ/∂q, ∂τ/∂v and M at each
     /// of the states (q, v, a given as count × nv, row-major), computed in f32.
+    #[doc(hidden)] // a test hook (tests/gpu.rs)
     pub fn knot_derivatives(
         &self,
         model: &Model,
@@ -223,6 +229,14 @@ impl GpuEvaluator {
             ))
         })?;
         let nv = topo.nv;
+        if q.len() % nv != 0 || v.len() != q.len() || a.len() != q.len() {
+            return Err(GpuError::Size(format!(
+                "q, v and a must each hold count × {nv} values, got {}, {} and {}",
+                q.len(),
+                v.len(),
+                a.len()
+            )));
+        }
         let count = q.len() / nv;
         let mut records = Vec::new();
         kernels::push_model_record(model, &mut records);
@@ -440,5 +454,42 @@ impl Evaluator for GpuEvaluator {
                 evaluate_on_cpu(&mut group);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Without an adapter this skips (unless `DIRCOL_REQUIRE_GPU=1`, as in tests/gpu.rs).
+    #[test]
+    fn knot_derivatives_refuses_mismatched_lengths() {
+        let gpu = match GpuEvaluator::new(GpuOptions::default()) {
+            Ok(gpu) => gpu,
+            Err(e) if std::env::var("DIRCOL_REQUIRE_GPU").is_ok_and(|v| v == "1") => {
+                panic!("DIRCOL_REQUIRE_GPU=1 but {e}")
+            }
+            Err(_) => return,
+        };
+        let model = crate::model::random::random_tree(3, 1);
+        let nv = model.nv();
+        let good = vec![0.0; 2 * nv];
+        let short = vec![0.0; 2 * nv - 1];
+        for (q, v, a) in [
+            (&short, &short, &short),
+            (&good, &short, &good),
+            (&good, &good, &short),
+        ] {
+            match gpu.knot_derivatives(&model, q, v, a) {
+                Err(GpuError::Size(message)) => assert!(message.contains("count ×"), "{message}"),
+                other => panic!("expected a size error, got {:?}", other.map(|d| d.len())),
+            }
+        }
+        assert_eq!(
+            gpu.knot_derivatives(&model, &good, &good, &good)
+                .unwrap()
+                .len(),
+            2
+        );
     }
 }
