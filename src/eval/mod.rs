@@ -13,6 +13,7 @@
 
 mod bands;
 pub mod cpu;
+#[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod layout;
 pub(crate) mod terms;
