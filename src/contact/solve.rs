@@ -43,13 +43,19 @@ pub enum SolveError {
     /// was not finite), so no step can be taken from it.
     #[error("stage {stage}, iteration {iteration}: {source}")]
     Evaluation {
+        /// The continuation stage (0-based).
         stage: usize,
+        /// The iteration within the stage (0-based).
         iteration: usize,
+        /// What failed.
         source: EvalError,
     },
     /// The final trajectory, controls or forces hold a NaN or an infinity.
     #[error("the solution's {what} is not finite")]
-    NonFinite { what: &'static str },
+    NonFinite {
+        /// The part of the solution: `q`, `u`, `contact force`, ...
+        what: &'static str,
+    },
 }
 
 impl SolveError {
@@ -75,8 +81,11 @@ impl SolveError {
 /// Per stage: iterations used, final cost, and whether it met its tolerance.
 #[derive(Clone, Debug, PartialEq)]
 pub struct StageReport {
+    /// Levenberg-Marquardt iterations of the stage.
     pub iterations: usize,
+    /// The stage's cost at its end, with its own weights.
     pub cost: f64,
+    /// Whether a step predicted less than `contact.tolerance` relative decrease.
     pub converged: bool,
 }
 
@@ -101,8 +110,11 @@ pub struct ContactSolution {
     pub unexplained: Vec<f64>,
     /// The final stage's cost.
     pub cost: f64,
+    /// Iterations over all stages.
     pub iterations: usize,
+    /// Each stage's report, in order.
     pub stages: Vec<StageReport>,
+    /// Wall-clock time of the solve (s).
     pub seconds: f64,
 }
 

@@ -21,12 +21,16 @@ use rayon::prelude::*;
 /// ∇Φ per sample (knots 2..T) and over the controls, and the scale of its parts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeritGradient {
+    /// Per sample, ∂Φ/∂q over the free knots 2..T, (T−1) × nq.
     pub x: Vec<Vec<f64>>,
+    /// ∂Φ/∂u over the shared controls, (T−1) × nu.
     pub u: Vec<f64>,
+    /// The largest magnitude among the gradient's terms (for relative tolerances).
     pub scale: f64,
 }
 
 impl MeritGradient {
+    /// The Euclidean norm of the whole gradient (samples and controls).
     pub fn norm(&self) -> f64 {
         self.x
             .iter()
@@ -41,11 +45,17 @@ impl MeritGradient {
 /// Totals over all rows.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Totals {
+    /// Φ, the merit the steps minimize.
     pub merit: f64,
+    /// The soft terms: task, effort, soft dynamics and soft bounds.
     pub cost: f64,
+    /// The averaged task terms alone.
     pub task: f64,
+    /// The effort alone.
     pub effort: f64,
+    /// The largest hard-constraint violation over all samples.
     pub violation: f64,
+    /// Whether every value was finite.
     pub finite: bool,
 }
 
@@ -148,10 +158,12 @@ impl<'a> CoupledState<'a> {
         })
     }
 
+    /// The shared controls, (T−1) × nu.
     pub fn u(&self) -> &[f64] {
         &self.u
     }
 
+    /// The shared controls, to change (call [`CoupledState::linearize`] after).
     pub fn u_mut(&mut self) -> &mut [f64] {
         &mut self.u
     }
@@ -161,6 +173,7 @@ impl<'a> CoupledState<'a> {
         &self.samples[s].q
     }
 
+    /// Sample s's configurations, to change (knots 0 and 1 are pinned: leave them).
     pub fn q_mut(&mut self, s: usize) -> &mut [f64] {
         &mut self.samples[s].q
     }
@@ -171,6 +184,7 @@ impl<'a> CoupledState<'a> {
         self.samples[s].lambda.copy_from_slice(lambda);
     }
 
+    /// Sets the bound multipliers (2 per control: upper, lower).
     pub fn set_bound_multipliers(&mut self, lambda: &[f64]) {
         self.bound_lambda.copy_from_slice(lambda);
     }
