@@ -33,7 +33,7 @@ fn main() {
     .pop()
     .expect("one solution");
     assert!(
-        nominal.converged,
+        nominal.converged(),
         "the nominal arm7 plan: {:?}",
         nominal.status
     );

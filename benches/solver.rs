@@ -82,7 +82,7 @@ fn main() {
             let s = one.install(|| {
                 solve_batch(std::slice::from_ref(&problem), &settings, &evaluator, None)
             });
-            assert!(s[0].converged);
+            assert!(s[0].converged());
             start.elapsed().as_secs_f64()
         })
         .collect();
@@ -103,7 +103,7 @@ fn main() {
         .map(|_| {
             let start = Instant::now();
             let s = solve_batch(&batch, &settings, &evaluator, None);
-            let converged = s.iter().filter(|s| s.converged).count();
+            let converged = s.iter().filter(|s| s.converged()).count();
             assert_eq!(converged, batch.len());
             batch.len() as f64 / start.elapsed().as_secs_f64()
         })

@@ -185,7 +185,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             solution.cost,
             closest * 1e3
         );
-        report.push((solution.converged, solution.cost, norm2.sqrt(), closest));
+        report.push((solution.converged(), solution.cost, norm2.sqrt(), closest));
     }
     let (_, cost, norm, closest) = report[0];
     println!(

@@ -31,7 +31,7 @@
 //!     .with_pin(t - 1, vec![0.0, PI]) // upright, at rest
 //!     .with_pin(t, vec![0.0, PI]);
 //! let solution = dircol::solver::solve(&problem);
-//! assert!(solution.converged);
+//! assert!(solution.converged());
 //! assert!((solution.cost - 68.2252).abs() < 1e-3); // CasADi + IPOPT's optimum
 //! println!("cost {:.4} in {} iterations", solution.cost, solution.iterations);
 //! # Ok::<(), Box<dyn std::error::Error>>(())

@@ -69,7 +69,7 @@ fn resimulating_a_nominal_plan_reproduces_it() {
         ("arm7 reach", arm7_reach(100)),
     ] {
         let plan = dircol::solver::solve(&problem);
-        assert!(plan.converged, "{name}: {:?}", plan.status);
+        assert!(plan.converged(), "{name}: {:?}", plan.status);
         let n = problem.model.nq();
         let q = simulate(
             &problem.model,
@@ -327,7 +327,7 @@ fn the_schur_step_equals_the_dense_coupled_solve() {
 fn small_robust_cartpole() -> (Problem, Vec<f64>, RobustProblem, Perturbation) {
     let problem = cartpole_move(60, 0.03, 1.0);
     let nominal = dircol::solver::solve(&problem);
-    assert!(nominal.converged);
+    assert!(nominal.converged());
     let pole = Perturbation {
         mass_spread: 0.5,
         bodies: Some(vec!["pole".into()]),
@@ -378,7 +378,7 @@ fn the_feasible_path_gradient_is_the_open_loop_gradient() {
 fn the_robust_answer_is_stationary_and_beats_the_nominal_plan() {
     let (problem, nominal_u, rp, pole) = small_robust_cartpole();
     let solution = solve_robust(&rp, &nominal_u, &Default::default()).unwrap();
-    assert!(solution.converged, "{:?}", solution.status);
+    assert!(solution.converged(), "{:?}", solution.status);
     assert!(
         solution.constraint_violation <= 1e-10,
         "{}",
@@ -424,7 +424,7 @@ fn the_augmented_lagrangian_answer_is_stationary_and_agrees() {
     let settings = dircol::solver::Settings::default();
     let feasible = solve_robust(&rp, &nominal_u, &settings).unwrap();
     let al = solve_robust_with(&rp, &nominal_u, &settings, Method::AugmentedLagrangian).unwrap();
-    assert!(al.converged, "{:?}", al.status);
+    assert!(al.converged(), "{:?}", al.status);
     assert!(al.constraint_violation <= 1e-8);
     // The merit gradient with the last multipliers (= the Lagrangian gradient with the updated
     // ones) is small against the parts it sums.

@@ -475,7 +475,7 @@ fn cartpole_1024_batch_timing() {
         .iter()
         .map(|g| g.constraint_violation)
         .fold(0.0, f64::max);
-    let converged = on_gpu.iter().filter(|g| g.converged).count();
+    let converged = on_gpu.iter().filter(|g| g.converged()).count();
     eprintln!(
         "1024 swing-ups: gpu {gpu_wall:?} (converged {converged}, worst cost difference {worst:.2e}, \
          max violation {violation:.2e}; {} GPU band evaluations: host {:?}, upload {:?}, dispatch {:?}; \

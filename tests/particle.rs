@@ -107,7 +107,7 @@ fn particle_matches_the_analytic_least_squares_optimum() {
     let problem_file = file::load(EXAMPLE).unwrap();
     let problem = &problem_file.problems[0];
     let solution = dircol::solver::solve(problem);
-    assert!(solution.converged, "{:?}", solution.status);
+    assert!(solution.converged(), "{:?}", solution.status);
 
     // The data of the example file and model, read back.
     let (t, h) = (problem.horizon, problem.timestep);

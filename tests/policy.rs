@@ -28,12 +28,37 @@ fn short_cartpole(horizon: usize) -> Problem {
     p
 }
 
+/// The gains' multiplier fit and the solver's own dynamics multipliers are the same λ at a
+/// converged answer (same layout, same sign).
+#[test]
+fn fitted_multipliers_match_the_solvers() {
+    let problem = instance(&short_cartpole(60), &[0.1, 0.3], &[0.1, -0.2]);
+    let solution = solve(&problem);
+    assert!(solution.converged(), "{:?}", solution.status);
+    let gains = feedback_gains(&problem, &solution.q).unwrap();
+    let solver = solution
+        .dynamics_multipliers
+        .expect("the hinge row is hard");
+    assert_eq!(gains.multipliers.len(), solver.len());
+    let largest = solver.iter().fold(0.0f64, |m, l| m.max(l.abs()));
+    let gap = gains
+        .multipliers
+        .iter()
+        .zip(&solver)
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    // Measured: 1.5e-8 relative.
+    assert!(
+        largest > 0.0 && gap <= 1e-6 * largest,
+        "differ by {gap:e} of {largest:e}"
+    );
+}
+
 #[test]
 fn feedback_gains_match_re_solved_tails() {
     let base = short_cartpole(60);
     let problem = instance(&base, &[0.1, 0.3], &[0.1, -0.2]);
     let solution = solve(&problem);
-    assert!(solution.converged, "{:?}", solution.status);
+    assert!(solution.converged(), "{:?}", solution.status);
     let gains = feedback_gains(&problem, &solution.q).unwrap();
     assert!(
         gains.stationarity < 1e-6,
@@ -72,7 +97,7 @@ fn feedback_gains_match_re_solved_tails() {
                 let s = solve_batch(std::slice::from_ref(&tail), &tight, &CpuEvaluator, None)
                     .pop()
                     .unwrap();
-                assert!(s.converged, "tail at {t}: {:?}", s.status);
+                assert!(s.converged(), "tail at {t}: {:?}", s.status);
                 u[side] = s.u[0];
             }
             let fd = (u[0] - u[1]) / (2.0 * delta);

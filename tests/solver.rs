@@ -203,7 +203,7 @@ fn a_control_reference_shifts_the_effort() {
     // zero effort cost.
     let plain = solve(&cartpole_swingup());
     let referenced = solve(&cartpole_swingup().with_control_reference(plain.u.clone()));
-    assert!(referenced.converged, "{:?}", referenced.status);
+    assert!(referenced.converged(), "{:?}", referenced.status);
     assert!(referenced.cost < 1e-8, "cost {}", referenced.cost);
     let gap = plain
         .q
@@ -261,7 +261,7 @@ fn a_failing_instance_does_not_disturb_the_batch() {
         "a batch neighbour changed an instance's answer"
     );
     assert!(matches!(&solutions[1].status, Status::Invalid(m) if m.contains("pins[2].q[0]")));
-    assert!(solutions[2].converged);
+    assert!(solutions[2].converged());
     assert!((solutions[2].q[100 * 2] - 0.5).abs() < 1e-15);
     assert!(matches!(&solutions[3].status, Status::Invalid(m) if m.contains("horizon")));
 }
@@ -272,7 +272,7 @@ fn soft_dynamics_approach_hard_as_the_weight_grows() {
     let mut last_hinge = f64::INFINITY;
     for weight in [10.0, 1e3] {
         let soft = solve(&cartpole_swingup().with_dynamics(Enforcement::Soft(weight)));
-        assert!(soft.converged, "{:?}", soft.status);
+        assert!(soft.converged(), "{:?}", soft.status);
         // The soft cost includes the penalty and relaxes the constraint: never above the hard optimum.
         assert!(
             soft.cost <= hard.cost,
@@ -303,7 +303,7 @@ fn control_bounds_are_met() {
         enforcement: Enforcement::Hard,
     }));
     let solution = solve(&bounded);
-    assert!(solution.converged, "{:?}", solution.status);
+    assert!(solution.converged(), "{:?}", solution.status);
     let worst = solution.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
     assert!(worst <= 12.0 + 1e-7, "|u| reaches {worst}");
     let free = solve(&cartpole_swingup());
@@ -430,7 +430,12 @@ fn sqp_and_augmented_lagrangian_reach_the_same_optimum() {
         None,
     );
     for (s, a) in sqp.iter().zip(&al) {
-        assert!(s.converged && a.converged, "{:?} {:?}", s.status, a.status);
+        assert!(
+            s.converged() && a.converged(),
+            "{:?} {:?}",
+            s.status,
+            a.status
+        );
         assert!(s.constraint_violation <= 1e-8);
         assert!(
             (s.cost - a.cost).abs() <= 1e-7 * a.cost,
@@ -500,4 +505,96 @@ fn the_cpu_evaluator_keeps_trees_of_the_same_size_apart() {
             assert_eq!(h, hessian, "problem {i}, round {round}");
         }
     }
+}
+
+/// |∇ℒ|∞ / |∇(½ cost)|∞ over the free knots, with ℒ(q) = ½ cost(q) + Σ λᵀc(q) the Lagrangian
+/// of [`dircol::solver::Solution::dynamics_multipliers`], by central differences of the cost
+/// and of the dynamics rows (no gradient of the evaluator's).
+fn lagrangian_stationarity(problem: &Problem, q: &[f64], lambda: &[f64]) -> f64 {
+    let layout = Layout::new(problem);
+    let (nq, n_eq, per_knot) = (
+        layout.nq,
+        layout.unactuated.len(),
+        layout.constraints_per_knot(),
+    );
+    assert_eq!(lambda.len(), (problem.horizon - 1) * n_eq);
+    let mult = Multipliers::new(&layout, 1.0);
+    let mut scratch = Scratch::new(problem);
+    let mut parts = |q: &[f64]| {
+        let mut out = Evaluation::default();
+        evaluate_instance(
+            problem,
+            &layout,
+            q,
+            &mult,
+            None,
+            false,
+            &mut out,
+            &mut scratch,
+        );
+        let dynamics: f64 = out
+            .constraints
+            .chunks_exact(per_knot)
+            .zip(lambda.chunks_exact(n_eq))
+            .map(|(c, l)| c[..n_eq].iter().zip(l).map(|(c, l)| c * l).sum::<f64>())
+            .sum();
+        (0.5 * out.cost, dynamics)
+    };
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
+    let delta = 1e-6;
+    let mut x = q.to_vec();
+    for i in 0..q.len() {
+        if layout.pinned[i / nq] {
+            continue;
+        }
+        x[i] = q[i] + delta;
+        let (f_plus, c_plus) = parts(&x);
+        x[i] = q[i] - delta;
+        let (f_minus, c_minus) = parts(&x);
+        x[i] = q[i];
+        let cost_gradient = (f_plus - f_minus) / (2.0 * delta);
+        let constraint_part = (c_plus - c_minus) / (2.0 * delta);
+        worst = worst.max((cost_gradient + constraint_part).abs());
+        scale = scale.max(cost_gradient.abs());
+    }
+    worst / scale
+}
+
+/// The dynamics multipliers of a solution make the swing-up's answer a stationary point of the
+/// Lagrangian (both the SQP and the augmented-Lagrangian paths); they are absent without hard
+/// dynamics rows.
+#[test]
+fn dynamics_multipliers_make_the_lagrangian_stationary() {
+    let problem = cartpole_swingup();
+    let evaluator = dircol::eval::CpuEvaluator;
+    let mut found = Vec::new();
+    for sqp in [true, false] {
+        let settings = Settings {
+            sqp,
+            ..Settings::default()
+        };
+        let solution = solve_batch(std::slice::from_ref(&problem), &settings, &evaluator, None)
+            .pop()
+            .unwrap();
+        assert!(solution.converged(), "{:?}", solution.status);
+        let lambda = solution
+            .dynamics_multipliers
+            .expect("the hinge row is hard");
+        // Without them the ratio is 1 (the cost gradient alone).
+        let residual = lagrangian_stationarity(&problem, &solution.q, &lambda);
+        // SQP reaches ~3e-10, the augmented Lagrangian ~3e-7 (its inner tolerance).
+        assert!(residual < 1e-5, "sqp {sqp}: |∇ℒ| / |∇f| = {residual:e}");
+        found.push(lambda);
+    }
+    let largest = found[1].iter().fold(0.0f64, |m, l| m.max(l.abs()));
+    let gap = found[0]
+        .iter()
+        .zip(&found[1])
+        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+    assert!(
+        gap <= 1e-5 * largest,
+        "SQP and AL multipliers differ by {gap:e} of {largest:e}"
+    );
+    let soft = solve(&problem.with_dynamics(Enforcement::Soft(10.0)));
+    assert_eq!(soft.dynamics_multipliers, None);
 }

@@ -37,7 +37,7 @@
 //!     .collect();
 //! let robust = RobustProblem::new(problem, models).unwrap();
 //! let solution = solve_robust(&robust, &nominal.u, &Default::default()).unwrap();
-//! assert!(solution.converged, "{:?}", solution.status);
+//! assert!(solution.converged(), "{:?}", solution.status);
 //! assert_eq!(solution.u.len(), t - 1);
 //! ```
 

@@ -28,13 +28,21 @@ pub struct RobustSolution {
     pub constraint_violation: f64,
     pub iterations: usize,
     pub outer_iterations: usize,
-    pub converged: bool,
+    /// How the solve ended; [`RobustSolution::converged`] asks whether it converged.
     pub status: Status,
     /// The penalty ρ and multipliers of the last inner problem (per sample (T−1) × nv; bounds 2
     /// per control, upper then lower): at the answer, the merit with these is stationary.
     pub penalty: f64,
     pub multipliers: Vec<Vec<f64>>,
     pub bound_multipliers: Vec<f64>,
+}
+
+impl RobustSolution {
+    /// Whether the solve converged ([`Status::Converged`]: the violation and the predicted
+    /// relative decrease passed their tolerances).
+    pub fn converged(&self) -> bool {
+        self.status == Status::Converged
+    }
 }
 
 /// Controls that hold the start: at every knot, the actuated forces of the inverse dynamics at

@@ -555,7 +555,6 @@ impl<'a> CoupledState<'a> {
             constraint_violation: totals.violation,
             iterations,
             outer_iterations: outer,
-            converged: status == Status::Converged,
             status,
         }
     }

@@ -14,10 +14,11 @@
 //!
 //! with H the Hessian of the Lagrangian `½ Σ r_soft² + λᵀc` (Gauss-Newton JᵀJ plus the residual
 //! and multiplier curvature Σ r ∇²r + Σ λ ∇²c, the evaluator's Newton bands) and C the Jacobian
-//! of the hard dynamics rows. The multipliers are not part of a [`crate::solver::Solution`], so
-//! they are recovered from stationarity, `λ = argmin |g_F + C_Fᵀ λ|` over the free knots F
-//! (g = Jᵀr of the soft terms); the residual of that fit is reported and is ~1e-9 of |g| at a
-//! converged solution.
+//! of the hard dynamics rows. The gains take a bare trajectory (a re-solved tail, a stored plan),
+//! so the multipliers are recovered from stationarity, `λ = argmin |g_F + C_Fᵀ λ|` over the free
+//! knots F (g = Jᵀr of the soft terms); the residual of that fit is reported and is ~1e-9 of |g|
+//! at a converged solution, and the fit agrees with the solver's
+//! [`crate::solver::Solution::dynamics_multipliers`] (`tests/policy.rs`).
 //!
 //! The KKT matrix is ordered by stages y_j = (q_j, λ_{j−1}) (λ_{j−1} belongs to the dynamics
 //! rows of knot j − 1, which span q_{j−2}, q_{j−1}, q_j), which makes it block-pentadiagonal
@@ -64,6 +65,9 @@ pub struct FeedbackGains {
     pub values: Vec<f64>,
     /// |g_F + C_Fᵀλ|_∞ / |g_F|_∞ of the multiplier fit (small at a converged solution).
     pub stationarity: f64,
+    /// The fitted multipliers λ of the hard dynamics rows, laid out and signed as
+    /// [`crate::solver::Solution::dynamics_multipliers`]; empty without such rows.
+    pub multipliers: Vec<f64>,
 }
 
 impl FeedbackGains {
@@ -235,6 +239,7 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
     // Multipliers from stationarity: (C_F C_Fᵀ) λ = −C_F g_F.
     let rows = m * (t_max - 1);
     let mut stationarity = 0.0;
+    let mut multipliers = Vec::new();
     if rows > 0 {
         let mut normal = vec![0.0; rows * rows];
         let mut rhs = vec![0.0; rows];
@@ -299,6 +304,7 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
             let per = layout.constraints_per_knot();
             mult.lambda[(t - 1) * per..(t - 1) * per + m].copy_from_slice(&rhs[(t - 1) * m..t * m]);
         }
+        multipliers = rhs;
     }
 
     // The Lagrangian Hessian (Newton bands at the fitted multipliers).
@@ -426,6 +432,7 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         nx,
         values,
         stationarity,
+        multipliers,
     })
 }
 

@@ -311,7 +311,7 @@ fn seed_trajectory(
     let solution = solve_batch(std::slice::from_ref(&centre), &settings, evaluator, None)
         .pop()
         .expect("one problem gives one solution");
-    if !solution.converged {
+    if !solution.converged() {
         return Err(PolicyError::Numerical(format!(
             "the task from the centre of the initial-state box did not converge ({}) in {} \
              iterations; give the problem file an initial_guess",
@@ -390,7 +390,7 @@ pub fn train(
                 .zip(&solutions)
                 .map(|(p, s)| {
                     let mut p = p.clone();
-                    if s.converged {
+                    if s.converged() {
                         p.control_reference = Some(policy.controls_along(&s.q, h));
                         p.initial_guess = Some(s.q.clone());
                     } else {
@@ -413,7 +413,7 @@ pub fn train(
         };
         solutions = solve_batch(&current, solver, evaluator, Some(&report));
         let converged: Vec<usize> = (0..solutions.len())
-            .filter(|&i| solutions[i].converged)
+            .filter(|&i| solutions[i].converged())
             .collect();
         if converged.is_empty() {
             return Err(PolicyError::Numerical(format!(

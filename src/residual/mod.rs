@@ -65,7 +65,7 @@
 //!     problem = problem.with_residual(CartLimit { t: knot });
 //! }
 //! let solution = dircol::solver::solve(&problem);
-//! assert!(solution.converged);
+//! assert!(solution.converged());
 //! let widest = solution.q.chunks(2).map(|q| q[0].abs()).fold(0.0, f64::max);
 //! println!("cost {:.3}, the cart within {widest:.3} m", solution.cost);
 //! # assert!(widest < 0.31, "{widest}");

@@ -44,7 +44,7 @@ pub const CHUNK_BYTES: usize = 256 << 20;
 /// // A budget this small solves one instance at a time.
 /// let quiet = dircol::solver::Monitor::default();
 /// solve_chunked(problems, &Settings::default(), &dircol::eval::CpuEvaluator, 1, 5, &quiet,
-///     |i, result| seen.push((i, result.map(|(_, s)| s.converged))));
+///     |i, result| seen.push((i, result.map(|(_, s)| s.converged()))));
 /// assert_eq!(seen.len(), 5);
 /// assert_eq!(seen[2], (2, Err("instance 2 is broken")));
 /// assert!(seen.iter().filter(|(i, _)| *i != 2).all(|(_, r)| *r == Ok(true)));

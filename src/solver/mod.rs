@@ -435,13 +435,43 @@ impl Instance {
         self.phase = Phase::Step;
     }
 
+    /// The multipliers of the hard dynamics rows at the current point ([`Solution`]'s
+    /// `dynamics_multipliers`): the augmented Lagrangian's first-order estimate `λ + ρc` (its
+    /// next update, which makes `g = g_f + Cᵀ(λ + ρc)` the Lagrangian gradient), or under SQP
+    /// the adopted `λ⁺`, whose stationarity residual is `−H_L δ` (see `solver/sqp.rs`).
+    fn dynamics_multipliers(&self) -> Option<Vec<f64>> {
+        let n_eq = self.layout.unactuated.len();
+        if !self.layout.hard_dynamics || n_eq == 0 {
+            return None;
+        }
+        let per_knot = self.layout.constraints_per_knot();
+        let shift = if self.use_sqp { 0.0 } else { self.mult.rho };
+        let c = &self.eval.constraints;
+        let evaluated = c.len() == self.mult.lambda.len();
+        Some(
+            self.mult
+                .lambda
+                .chunks_exact(per_knot)
+                .enumerate()
+                .flat_map(|(k, l)| {
+                    (0..n_eq).map(move |r| {
+                        let ck = if evaluated { c[k * per_knot + r] } else { 0.0 };
+                        l[r] + shift * ck
+                    })
+                })
+                .collect(),
+        )
+    }
+
     fn into_solution(self) -> Solution {
+        let multipliers = self.dynamics_multipliers();
         Solution::from_trajectory(
             &self.problem,
             self.q,
             self.status,
             self.iterations,
             self.outer_iterations,
+            multipliers,
         )
     }
 }
@@ -467,7 +497,7 @@ impl Instance {
 ///     .with_pin(49, vec![0.0, 1.0])
 ///     .with_pin(50, vec![0.0, 1.0]);
 /// let solution = dircol::solver::solve(&problem);
-/// assert!(solution.converged);
+/// assert!(solution.converged());
 /// // From rest to rest, the vertical impulse balances the weight: mean u_z = m g = 9.81 N.
 /// let mean_uz = solution.u.chunks(2).map(|u| u[1]).sum::<f64>() / 49.0;
 /// assert!((mean_uz - 9.81).abs() < 1e-9);

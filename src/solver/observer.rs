@@ -174,7 +174,7 @@ mod tests {
         let finished = tally.finished.into_inner().unwrap();
         assert_eq!(iterations.len(), 3);
         for (i, s) in solutions.iter().enumerate() {
-            assert!(s.converged, "{:?}", s.status);
+            assert!(s.converged(), "{:?}", s.status);
             assert_eq!(iterations[&i], s.iterations);
             assert_eq!(finished[&i], (s.iterations, s.status.clone()));
         }

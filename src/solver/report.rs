@@ -91,17 +91,33 @@ pub struct Solution {
     pub iterations: usize,
     /// Multiplier updates.
     pub outer_iterations: usize,
-    pub converged: bool,
+    /// How the solve ended; [`Solution::converged`] asks whether it converged.
     pub status: Status,
+    /// The multipliers of the hard dynamics rows at the answer, (T−1) × n_eq row-major: per
+    /// knot 1..T−1, one per unactuated joint (in the model's joint order), the row
+    /// `c = tau_j(q_{t−1}, q_t, q_{t+1}) = 0`. Sign convention: the answer is a stationary point
+    /// of the Lagrangian `½ cost + λᵀc`, i.e. `J_fᵀ r_f + Cᵀ λ = 0` at every free knot
+    /// (r_f: the soft residuals, `cost = Σ r_f²`; C = ∂c/∂q), the multipliers the feedback gains
+    /// of [`crate::policy::gain`] recover. `None` when the problem has no hard dynamics rows
+    /// (no unactuated joint, or soft dynamics), and for an invalid problem. For a solve that
+    /// did not converge they are the solver's last estimate.
+    pub dynamics_multipliers: Option<Vec<f64>>,
 }
 
 impl Solution {
+    /// Whether the solve converged ([`Status::Converged`]: the constraint violation and the
+    /// predicted decrease passed their tolerances).
+    pub fn converged(&self) -> bool {
+        self.status == Status::Converged
+    }
+
     pub(crate) fn from_trajectory(
         problem: &Problem,
         q: Vec<f64>,
         status: Status,
         iterations: usize,
         outer_iterations: usize,
+        dynamics_multipliers: Option<Vec<f64>>,
     ) -> Self {
         let layout = Layout::new(problem);
         let mut eval = Evaluation::default();
@@ -151,8 +167,8 @@ impl Solution {
             constraint_violation: violation,
             iterations,
             outer_iterations,
-            converged: status == Status::Converged,
             status,
+            dynamics_multipliers,
         }
     }
 
@@ -165,8 +181,8 @@ impl Solution {
             constraint_violation: f64::NAN,
             iterations: 0,
             outer_iterations: 0,
-            converged: false,
             status: Status::Invalid(format!("{} (horizon {})", message, problem.horizon)),
+            dynamics_multipliers: None,
         }
     }
 }

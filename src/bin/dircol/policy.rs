@@ -459,8 +459,8 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
                 constraint_violation: 0.0,
                 iterations: 0,
                 outer_iterations: 0,
-                converged: r.success,
                 status: Status::Converged,
+                dynamics_multipliers: None,
             })
             .collect();
         let title = format!(

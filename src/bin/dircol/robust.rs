@@ -107,7 +107,7 @@ fn nominal_plan(problem: &Problem, settings: &Settings) -> Result<NominalPlan, C
             plain.status.as_str()
         )));
     }
-    if plain.converged {
+    if plain.converged() {
         return Ok(NominalPlan {
             q: plain.q,
             u: plain.u,

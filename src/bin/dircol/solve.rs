@@ -136,9 +136,9 @@ impl Record {
             cost: s.cost,
             violation: s.constraint_violation,
             iterations: s.iterations,
-            converged: s.converged,
+            converged: s.converged(),
             status: s.status.code(),
-            message: (!s.converged).then(|| s.status.to_string()),
+            message: (!s.converged()).then(|| s.status.to_string()),
         }
     }
 
@@ -359,10 +359,10 @@ pub fn instance_json(p: &Problem, s: &Solution) -> Value {
         "cost": s.cost,
         "constraint_violation": s.constraint_violation,
         "iterations": s.iterations,
-        "converged": s.converged,
+        "converged": s.converged(),
         "status": s.status.code(),
     });
-    if !s.converged {
+    if !s.converged() {
         value["message"] = json!(s.status.to_string());
     }
     value
