@@ -98,7 +98,7 @@ pub struct Solution {
     /// `c = tau_j(q_{t−1}, q_t, q_{t+1}) = 0`. Sign convention: the answer is a stationary point
     /// of the Lagrangian `½ cost + λᵀc`, i.e. `J_fᵀ r_f + Cᵀ λ = 0` at every free knot
     /// (r_f: the soft residuals, `cost = Σ r_f²`; C = ∂c/∂q), the multipliers the feedback gains
-    /// of [`crate::policy::gain`] recover. `None` when the problem has no hard dynamics rows
+    /// (`policy::gain`) recover. `None` when the problem has no hard dynamics rows
     /// (no unactuated joint, or soft dynamics), and for an invalid problem. For a solve that
     /// did not converge they are the solver's last estimate.
     pub dynamics_multipliers: Option<Vec<f64>>,
