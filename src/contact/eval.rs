@@ -35,16 +35,22 @@ use crate::residual::Knots;
 /// Where each variable lives in x (and in the block-tridiagonal matrix).
 #[derive(Clone, Copy, Debug)]
 pub struct VariableLayout {
+    /// Configuration dimension.
     pub nq: usize,
+    /// K: contact sites, one logit each per phase.
     pub sites: usize,
+    /// P: knots per contact phase (and per block).
     pub phase_knots: usize,
+    /// T: knots are 0..=T.
     pub horizon: usize,
     /// Variables per block, `P nq + K`.
     pub block: usize,
+    /// Blocks (= phases), `⌈(T + 1) / P⌉`.
     pub blocks: usize,
 }
 
 impl VariableLayout {
+    /// The layout for `sites` sites over knots 0..=`horizon`, `phase_knots` knots a phase.
     pub fn new(nq: usize, sites: usize, phase_knots: usize, horizon: usize) -> Self {
         let blocks = (horizon + 1).div_ceil(phase_knots);
         VariableLayout {
@@ -57,10 +63,12 @@ impl VariableLayout {
         }
     }
 
+    /// Length of x, padding included.
     pub fn len(&self) -> usize {
         self.blocks * self.block
     }
 
+    /// No blocks.
     pub fn is_empty(&self) -> bool {
         self.blocks == 0
     }
@@ -75,10 +83,12 @@ impl VariableLayout {
         phase * self.block + self.phase_knots * self.nq + k
     }
 
+    /// The phase of knot t.
     pub fn phase(&self, t: usize) -> usize {
         t / self.phase_knots
     }
 
+    /// q_t, the nq entries of x from [`VariableLayout::q`].
     pub fn configuration<'a>(&self, x: &'a [f64], t: usize) -> &'a [f64] {
         &x[self.q(t)..self.q(t) + self.nq]
     }
@@ -97,7 +107,9 @@ pub fn logit(c: f64) -> f64 {
 /// Weights of one continuation stage, resolved.
 #[derive(Clone, Copy, Debug)]
 pub struct StageWeights {
+    /// w_phys ([`Stage::physics`]).
     pub physics: f64,
+    /// Scale on the contact-consistency weights ([`Stage::consistency`]).
     pub consistency: f64,
 }
 
@@ -125,13 +137,18 @@ pub fn force_weight(c: f64, w_on: f64, steepness: f64) -> (f64, f64) {
 /// The Gauss-Newton normal equations `JᵀJ`, `Jᵀr` in block-tridiagonal layout (column-major
 /// blocks, as [`crate::linalg::BlockTridiagonal`] stores them).
 pub struct Normal {
+    /// Block size n ([`VariableLayout::block`]).
     pub n: usize,
+    /// The diagonal blocks of `JᵀJ`, n × n each.
     pub diagonal: Vec<f64>,
+    /// The blocks below the diagonal, n × n each, block b + 1's rows against block b's columns.
     pub sub_diagonal: Vec<f64>,
+    /// `Jᵀr`, blocks × n.
     pub gradient: Vec<f64>,
 }
 
 impl Normal {
+    /// Zeros for `layout`.
     pub fn new(layout: &VariableLayout) -> Self {
         let (n, nb) = (layout.block, layout.blocks);
         Normal {
@@ -194,7 +211,9 @@ impl Normal {
 pub struct KnotReport {
     /// Per knot 1..T−1: controls (nu), site forces (K × 2: x, z), unexplained force norm.
     pub u: Vec<f64>,
+    /// Site forces, K × 2 (x, z) per knot, N.
     pub force: Vec<f64>,
+    /// Norm of the force the contacts leave unexplained, one per knot.
     pub unexplained: Vec<f64>,
 }
 
@@ -213,6 +232,7 @@ pub struct Scratch {
 }
 
 impl Scratch {
+    /// Buffers sized for `cp`.
     pub fn new(cp: &ContactProblem) -> Self {
         let model = &cp.problem.model;
         let (nv, k, t) = (model.nv(), cp.contact.sites.len(), cp.problem.horizon);
@@ -233,8 +253,15 @@ impl Scratch {
 /// Why an evaluation failed.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EvalError {
+    /// The inner force solve failed at a knot.
     #[error("knot {knot}: {source}")]
-    Inner { knot: usize, source: InnerError },
+    Inner {
+        /// The knot t.
+        knot: usize,
+        /// Why the inner solve failed.
+        source: InnerError,
+    },
+    /// The cost came out NaN or infinite.
     #[error("the cost is not finite")]
     NonFinite,
 }

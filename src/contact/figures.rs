@@ -8,7 +8,9 @@ use crate::model::JointKind;
 /// Thresholds: a site "carries" load above `loaded_force`; "inactive" below `inactive_activity`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Thresholds {
+    /// |f| above which a site carries load (N).
     pub loaded_force: f64,
+    /// c below which a site is inactive.
     pub inactive_activity: f64,
 }
 
@@ -34,6 +36,7 @@ pub struct Figures {
     pub max_inactive_force: f64,
     /// max |d| and |ṗ_x| over (knot, site) with |f| > 5 N (m, m/s).
     pub max_loaded_distance: f64,
+    /// The max |ṗ_x| of `max_loaded_distance`'s line (m/s).
     pub max_loaded_slip: f64,
     /// max over sites and knots of max(|f_x| − μ f_z, −f_z) (N): ≤ 0 inside the cone.
     pub max_cone_violation: f64,
@@ -56,9 +59,11 @@ pub struct Figures {
 /// The "end at rest" thresholds `misses` applies: root linear speed (m/s) and hinge speed
 /// (rad/s) at the last knot.
 pub const REST_LINEAR_SPEED: f64 = 0.05;
+/// See [`REST_LINEAR_SPEED`].
 pub const REST_ANGULAR_SPEED: f64 = 0.1;
 
 impl Figures {
+    /// The figures of `sol`, a solution of `cp`, judged by `th`.
     pub fn of(cp: &ContactProblem, sol: &ContactSolution, th: Thresholds) -> Figures {
         let model = &cp.problem.model;
         let (kk, big_t) = (cp.contact.sites.len(), cp.problem.horizon);

@@ -125,7 +125,9 @@ struct Outer {
 /// A problem file with its `[contact]` table: one contact problem per instance.
 #[derive(Clone, Debug)]
 pub struct ContactFile {
+    /// The file's `name`, or the default (the file's stem).
     pub name: String,
+    /// The instances, in order.
     pub problems: Vec<ContactProblem>,
     /// Per instance, the advance `dircol solve --check` requires (`contact.min_advance`; none:
     /// no advance check).
@@ -137,9 +139,12 @@ pub struct ContactFile {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ContactFileError {
+    /// The file could not be read.
     #[error("cannot read problem file {path}: {error}")]
     Io {
+        /// The file's path.
         path: String,
+        /// Why reading it failed.
         #[source]
         error: std::io::Error,
     },
@@ -153,6 +158,7 @@ pub enum ContactFileError {
         .instance.map(|i| format!("instance {i}: ")).unwrap_or_default()
     )]
     Invalid {
+        /// The problem file, as named in messages.
         file: String,
         /// Where the field is written (its line and column), when it is written at all.
         location: Option<Location>,
@@ -160,6 +166,7 @@ pub enum ContactFileError {
         instance: Option<usize>,
         /// The field's path (`contact.sites[1]`, `contact.stages.physics`, `effort[0]`).
         field: String,
+        /// What is wrong with the value.
         message: String,
     },
 }

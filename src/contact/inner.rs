@@ -52,8 +52,10 @@ use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 #[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
 #[non_exhaustive]
 pub enum InnerError {
+    /// The normal matrix of the inner problem is singular.
     #[error("the inner least-squares problem is singular")]
     Singular,
+    /// A NaN or infinite input or intermediate.
     #[error(
         "the inner least-squares problem is not finite (a NaN or infinite joint force, \
          acceleration or weight)"
@@ -64,6 +66,7 @@ pub enum InnerError {
 /// The solution of `min |b − A z|², z_i ≥ 0 for i ≥ n_free` (A row-major, `m × n`).
 #[derive(Clone, Debug)]
 pub struct BoundedSolution {
+    /// The minimizer, length n.
     pub z: Vec<f64>,
     /// Whether each variable is free (not held at its bound) in the final active set.
     pub free: Vec<bool>,

@@ -48,9 +48,12 @@ use crate::problem::{Enforcement, Problem, ProblemError};
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ContactError {
+    /// `field` breaks the rule in `message`.
     #[error("{field}: {message}")]
     Invalid {
+        /// The offending field's path.
         field: String,
+        /// What is wrong with it.
         message: String,
         /// The error `message` tells, when it comes from another layer (the plain problem's).
         #[source]
@@ -105,8 +108,11 @@ fn site_moves(model: &crate::model::Model, site: usize) -> bool {
 /// Soft limits `lower ≤ q_joint ≤ upper` at every knot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointLimit {
+    /// The joint's index in the model's joints.
     pub joint: usize,
+    /// Lower limit (rad for a hinge, m for a slide).
     pub lower: f64,
+    /// Upper limit, same unit.
     pub upper: f64,
 }
 
@@ -141,13 +147,17 @@ pub struct ContactSpec {
     pub force_steepness: f64,
     /// w_d, w_s: contact-consistency weights on d² (m²) and |ṗ_x|² (m²/s²).
     pub distance_weight: f64,
+    /// w_s (see `distance_weight`).
     pub slip_weight: f64,
     /// Weight on min(p_z, 0)² for every site at every knot.
     pub penetration_weight: f64,
+    /// Soft joint limits.
     pub limits: Vec<JointLimit>,
+    /// w_lim: weight on the squared limit violation.
     pub limit_weight: f64,
     /// Weight on (c_b − c_{b−1})² between neighbouring phases.
     pub activity_smoothness: f64,
+    /// The continuation stages, run in order.
     pub stages: Vec<Stage>,
     /// Seed of the stage perturbations (ChaCha8).
     pub seed: u64,
@@ -194,7 +204,9 @@ impl Default for ContactSpec {
 /// targets) and its contacts.
 #[derive(Clone, Debug)]
 pub struct ContactProblem {
+    /// The plain problem, without control bounds.
     pub problem: Problem,
+    /// The contacts.
     pub contact: ContactSpec,
 }
 

@@ -113,15 +113,20 @@ use std::path::{Path, PathBuf};
 /// A problem file read: its name, the instances, and the solver settings for all of them.
 #[derive(Clone, Debug)]
 pub struct ProblemFile {
+    /// The file's `name`, or the default (the file's stem).
     pub name: String,
+    /// The instances: one, or every instance of the batch, in order.
     pub problems: Vec<Problem>,
+    /// The `[solver]` settings, for every instance.
     pub settings: Settings,
 }
 
 /// A 1-based line and column in the problem file.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Location {
+    /// 1-based line.
     pub line: usize,
+    /// 1-based column, in characters.
     pub column: usize,
 }
 
@@ -143,17 +148,23 @@ impl fmt::Display for Location {
 /// [`FileError::Syntax`] and `ModelError` of [`FileError::Model`].
 #[derive(Debug, thiserror::Error)]
 pub enum FileError {
+    /// The file could not be read.
     #[error("cannot read problem file {}: {error}", .path.display())]
     Io {
+        /// The file's path.
         path: PathBuf,
+        /// Why reading it failed.
         #[source]
         error: std::io::Error,
     },
     /// Malformed TOML.
     #[error("{file}:{location}: invalid TOML: {message}")]
     Syntax {
+        /// The problem file, as named in messages.
         file: String,
+        /// Where the TOML breaks.
         location: Location,
+        /// toml's message.
         message: String,
         /// toml's own error, whose message `message` is (boxed: it would double the size of
         /// every `Result` that carries a `FileError`).
@@ -162,20 +173,29 @@ pub enum FileError {
     /// A missing, unknown, mistyped or out-of-range value; `field` is its path (`pins.goal.q`).
     #[error("{}{}{message}", prefix(.file, .location, .instance), field_prefix(.field))]
     Invalid {
+        /// The problem file, as named in messages.
         file: String,
+        /// The value's path in the file.
         field: String,
+        /// Where the value is written, when it is in the text.
         location: Option<Location>,
         /// The batch instance, when the problem is only in one instance.
         instance: Option<usize>,
+        /// What is wrong with the value.
         message: String,
     },
     /// The model file (at `path`, resolved against the problem file's folder) failed to load.
     #[error("{}{}", prefix(.file, .location, .instance), model_message(.path, .error))]
     Model {
+        /// The problem file, as named in messages.
         file: String,
+        /// The model file's resolved path.
         path: PathBuf,
+        /// Where the `model` value is written.
         location: Option<Location>,
+        /// The batch instance, when the model is only in one instance.
         instance: Option<usize>,
+        /// Why the model failed to load.
         #[source]
         error: Box<ModelError>,
     },

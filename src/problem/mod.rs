@@ -24,8 +24,14 @@ use std::sync::Arc;
 /// Why a problem is not well formed. Each variant names the offending field.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ProblemError {
+    /// `field` (its path in the problem, e.g. `pins[2].q`) breaks the rule in `message`.
     #[error("{field}: {message}")]
-    Invalid { field: String, message: String },
+    Invalid {
+        /// The offending field's path.
+        field: String,
+        /// What is wrong with it.
+        message: String,
+    },
 }
 
 pub(crate) fn invalid(field: impl Into<String>, message: impl Into<String>) -> ProblemError {
@@ -47,7 +53,9 @@ pub enum Enforcement {
 /// `q_t = q` exactly at the given knot.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Pin {
+    /// t, in 0..=T.
     pub knot: usize,
+    /// The configuration, length nq.
     pub q: Vec<f64>,
 }
 
@@ -56,8 +64,11 @@ pub use crate::residual::targets::{SiteTarget, StateTarget};
 /// Control bounds `lower ≤ u_t ≤ upper` at every knot 1..T-1.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControlBounds {
+    /// Per actuator, length nu; `-inf` for none.
     pub lower: Vec<f64>,
+    /// Per actuator, length nu; `inf` for none.
     pub upper: Vec<f64>,
+    /// Hard inequality or soft penalty on the violation.
     pub enforcement: Enforcement,
 }
 
@@ -84,6 +95,7 @@ pub struct ControlBounds {
 /// ```
 #[derive(Clone, Debug)]
 pub struct Problem {
+    /// The robot.
     pub model: Arc<Model>,
     /// T: knots are 0..=T.
     pub horizon: usize,
@@ -97,10 +109,15 @@ pub struct Problem {
     /// `None`: zero (plain effort). A policy's controls make this the "stay close to the
     /// policy" term of joint policy optimization.
     pub control_reference: Option<Vec<f64>>,
+    /// Knots whose configuration is fixed.
     pub pins: Vec<Pin>,
+    /// Targets on knot configurations q_t.
     pub configuration_targets: Vec<StateTarget>,
+    /// Targets on knot velocities v_t.
     pub velocity_targets: Vec<StateTarget>,
+    /// Targets on site positions at knots.
     pub site_targets: Vec<SiteTarget>,
+    /// Bounds on the controls; `None`: unbounded.
     pub control_bounds: Option<ControlBounds>,
     /// Further cost residuals, a user's own among them ([`Problem::with_residual`]).
     pub residuals: Vec<Arc<dyn Residual>>,
@@ -150,16 +167,19 @@ impl Problem {
         }
     }
 
+    /// Pins knot `knot` to configuration `q`.
     pub fn with_pin(mut self, knot: usize, q: Vec<f64>) -> Self {
         self.pins.push(Pin { knot, q });
         self
     }
 
+    /// Sets h.
     pub fn with_timestep(mut self, h: f64) -> Self {
         self.timestep = h;
         self
     }
 
+    /// Sets R, one weight per actuator.
     pub fn with_effort(mut self, weights: Vec<f64>) -> Self {
         self.effort = weights;
         self
@@ -171,11 +191,13 @@ impl Problem {
         self
     }
 
+    /// Sets how the dynamics residual is enforced.
     pub fn with_dynamics(mut self, dynamics: Enforcement) -> Self {
         self.dynamics = dynamics;
         self
     }
 
+    /// Adds a configuration target `q` at `knot` with per-coordinate `weights`.
     pub fn with_configuration_target(
         mut self,
         knot: usize,
@@ -190,6 +212,7 @@ impl Problem {
         self
     }
 
+    /// Adds a velocity target `v` at `knot` with per-coordinate `weights`.
     pub fn with_velocity_target(mut self, knot: usize, v: Vec<f64>, weights: Vec<f64>) -> Self {
         self.velocity_targets.push(StateTarget {
             knot,
@@ -199,6 +222,7 @@ impl Problem {
         self
     }
 
+    /// Adds a target world position `pos` for site index `site` at `knot`.
     pub fn with_site_target(
         mut self,
         knot: usize,
@@ -215,6 +239,7 @@ impl Problem {
         self
     }
 
+    /// Replaces the control bounds (`None`: unbounded).
     pub fn with_control_bounds(mut self, bounds: Option<ControlBounds>) -> Self {
         self.control_bounds = bounds;
         self
@@ -245,11 +270,13 @@ impl Problem {
         }
     }
 
+    /// Sets the initial trajectory, (T+1) × nq row-major.
     pub fn with_initial_guess(mut self, q: Vec<f64>) -> Self {
         self.initial_guess = Some(q);
         self
     }
 
+    /// Configuration dimension of the model.
     pub fn nq(&self) -> usize {
         self.model.nq()
     }
