@@ -36,7 +36,7 @@ pub struct Figures {
     pub max_inactive_force: f64,
     /// max |d| and |ṗ_x| over (knot, site) with |f| > 5 N (m, m/s).
     pub max_loaded_distance: f64,
-    /// The max |ṗ_x| of `max_loaded_distance`'s line (m/s).
+    /// max |ṗ_x| over the same loaded (knot, site) pairs (m/s).
     pub max_loaded_slip: f64,
     /// max over sites and knots of max(|f_x| − μ f_z, −f_z) (N): ≤ 0 inside the cone.
     pub max_cone_violation: f64,

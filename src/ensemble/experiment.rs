@@ -104,10 +104,15 @@ pub fn execute(problem: &Problem, models: &[Arc<Model>], u: &[f64]) -> Vec<Vec<f
 /// Median, quartiles, worst and mean of a list of errors.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Summary {
+    /// The 0.5-[`quantile`].
     pub median: f64,
+    /// The 0.25-quantile.
     pub lower_quartile: f64,
+    /// The 0.75-quantile.
     pub upper_quartile: f64,
+    /// The largest error.
     pub worst: f64,
+    /// The arithmetic mean.
     pub mean: f64,
 }
 
@@ -127,6 +132,7 @@ pub fn quantile(sorted: &[f64], p: f64) -> f64 {
 }
 
 impl Summary {
+    /// The summary of `values` (in any order).
     pub fn of(values: &[f64]) -> Self {
         let mut v = values.to_vec();
         v.sort_by(f64::total_cmp);
@@ -143,12 +149,17 @@ impl Summary {
 /// `median(robust) / median(nominal)` with a percentile bootstrap interval.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct RatioInterval {
+    /// The ratio of the medians of the full lists.
     pub ratio: f64,
+    /// Lower end of the percentile interval.
     pub lower: f64,
+    /// Upper end of the percentile interval.
     pub upper: f64,
     /// Confidence level of [lower, upper], e.g. 0.95.
     pub level: f64,
+    /// B: bootstrap resamples drawn.
     pub resamples: usize,
+    /// Seed of the resampling.
     pub seed: u64,
 }
 

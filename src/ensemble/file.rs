@@ -71,26 +71,42 @@ pub fn check_count(value: usize, max: usize) -> Result<(), String> {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobustSpec {
+    /// [`Perturbation::mass_spread`].
     #[serde(default)]
     pub mass_spread: f64,
+    /// [`Perturbation::com_spread`] (m).
     #[serde(default)]
     pub com_spread: f64,
+    /// [`Perturbation::site_spread`] (m).
     #[serde(default)]
     pub site_spread: f64,
+    /// Bodies that vary, by name; `None`: every body with mass.
     pub bodies: Option<Vec<String>>,
+    /// Sites that move, by name; `None`: every site.
     pub sites: Option<Vec<String>>,
+    /// S: the models the robust plan is optimized over (1 to [`MAX_TRAIN_SAMPLES`]).
     #[serde(default = "default_train")]
     pub train_samples: usize,
+    /// E: held-out models both plans are executed on (1 to [`MAX_EVAL_SAMPLES`]).
     #[serde(default = "default_eval")]
     pub eval_samples: usize,
+    /// Seed of the training samples.
     #[serde(default)]
     pub seed: u64,
+    /// Seed of the held-out samples; `None`: `seed + 1`.
     pub eval_seed: Option<u64>,
+    /// The error measure, `"site"` or `"state"`; `None`: site if a site is targeted at the
+    /// last knot.
     pub error: Option<String>,
+    /// Bootstrap resamples for the interval of the ratio of medians ([`MIN_BOOTSTRAP`] to
+    /// [`MAX_BOOTSTRAP`]).
     #[serde(default = "default_bootstrap")]
     pub bootstrap: usize,
+    /// `"feasible"` or `"lagrangian"` (hard dynamics); `None`: feasible.
     pub method: Option<String>,
+    /// Overrides `[solver] max_iterations` for the robust solve.
     pub max_iterations: Option<usize>,
+    /// Overrides `[solver] optimality_tolerance` for the robust solve.
     pub optimality_tolerance: Option<f64>,
 }
 
@@ -128,6 +144,7 @@ impl Default for RobustSpec {
 }
 
 impl RobustSpec {
+    /// The perturbation the spreads, bodies and sites describe.
     pub fn perturbation(&self) -> Perturbation {
         Perturbation {
             mass_spread: self.mass_spread,
@@ -280,16 +297,21 @@ impl RobustSpec {
 /// A problem file with its `[robust]` table.
 #[derive(Clone, Debug)]
 pub struct RobustFile {
+    /// The problem part of the file.
     pub problem: ProblemFile,
+    /// The `[robust]` table.
     pub robust: RobustSpec,
 }
 
 /// Why a robust problem file could not be read; displays as `file:line:column: field: message`.
 #[derive(Debug, thiserror::Error)]
 pub enum RobustFileError {
+    /// The file could not be read.
     #[error("cannot read problem file {path}: {error}")]
     Io {
+        /// The file's path.
         path: String,
+        /// Why reading it failed.
         #[source]
         error: std::io::Error,
     },
@@ -299,10 +321,13 @@ pub enum RobustFileError {
     /// The `[robust]` table, or the problem as a robust problem.
     #[error("{file}{}: {}{message}", .location.map(|l| format!(":{l}")).unwrap_or_default(), field_prefix(.field))]
     Robust {
+        /// The problem file, as named in messages.
         file: String,
+        /// Where the field is written, when it is in the text.
         location: Option<Location>,
         /// The field at fault (`robust.bootstrap`, `pins.goal.knots`), empty for the file.
         field: String,
+        /// What is wrong.
         message: String,
     },
 }

@@ -57,16 +57,26 @@ use std::sync::Arc;
 /// Why a robust problem could not be built or solved. Each variant names what is at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnsembleError {
+    /// `field` breaks the rule in `message`.
     #[error("{field}: {message}")]
     Invalid {
+        /// The offending field's path.
         field: String,
+        /// What is wrong with it.
         message: String,
         /// The error `message` tells, when it comes from another layer (the problem's).
         #[source]
         source: Option<ProblemError>,
     },
+    /// One sampled model is unusable.
     #[error("sample {sample}: {message}")]
-    Sample { sample: usize, message: String },
+    Sample {
+        /// The sample's index.
+        sample: usize,
+        /// What is wrong with it.
+        message: String,
+    },
+    /// A NaN or infinity turned up in what the string names.
     #[error("non-finite values in {0}")]
     NonFinite(String),
 }

@@ -53,6 +53,7 @@ impl Default for Perturbation {
 pub struct BodySample {
     /// Index into the model's bodies, and its name.
     pub body: usize,
+    /// The body's name.
     pub name: String,
     /// Mass factor (the inertia scales with it).
     pub mass_scale: f64,
@@ -67,16 +68,22 @@ pub struct BodySample {
 pub struct SiteSample {
     /// Index into the model's sites, and its name.
     pub site: usize,
+    /// The site's name.
     pub name: String,
+    /// Added to the site's position.
     pub offset: [f64; 3],
 }
 
 /// The sampled parameters of one model (what RESULT.json records).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ModelSample {
+    /// The seed of the draw.
     pub seed: u64,
+    /// i: the sample's ChaCha8 stream.
     pub index: usize,
+    /// Per perturbed body, in body order.
     pub bodies: Vec<BodySample>,
+    /// Per perturbed site.
     pub sites: Vec<SiteSample>,
 }
 

@@ -15,7 +15,9 @@ use crate::problem::Problem;
 /// Gauss-Newton bands: `H = JᵀJ` as paired-knot blocks and `g = Jᵀr`, (T+1)·nq long (pinned
 /// knots have identity rows and zero gradient).
 pub struct Bands {
+    /// H, one 2nq × 2nq block per knot pair ([`Layout::pairs`]).
     pub hessian: BlockTridiagonal,
+    /// g, (T+1) × nq.
     pub gradient: Vec<f64>,
     /// Cached (q, v, a) Hessians ∇²tau_j of every knot (n × (3n)² each), for Newton steps that
     /// reuse them; empty when they would take more than [`Bands::CURVATURE_CACHE_BYTES`].
@@ -30,6 +32,8 @@ impl Bands {
     /// Largest curvature cache per instance.
     pub const CURVATURE_CACHE_BYTES: usize = 256 * 1024;
 
+    /// Zero bands for `layout`, with a curvature cache when it fits
+    /// [`Bands::CURVATURE_CACHE_BYTES`].
     pub fn new(layout: &Layout) -> Self {
         let n = layout.nq;
         let len = (layout.horizon - 1) * n * 9 * n * n;

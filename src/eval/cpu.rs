@@ -63,6 +63,7 @@ pub struct Scratch {
 }
 
 impl Scratch {
+    /// Buffers sized for `problem`, not recording forces.
     pub fn new(problem: &Problem) -> Self {
         let nv = problem.model.nv();
         let nu = problem.model.nu();

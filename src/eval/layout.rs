@@ -6,12 +6,15 @@ use crate::problem::{Enforcement, Problem};
 /// Derived sizes and index maps of one problem.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
+    /// Configuration dimension.
     pub nq: usize,
+    /// Actuator count.
     pub nu: usize,
     /// T.
     pub horizon: usize,
     /// Joint of each actuator and its gear.
     pub actuated_joint: Vec<usize>,
+    /// Gear of each actuator.
     pub gear: Vec<f64>,
     /// Joints without a motor: their rows of tau are the dynamics residual.
     pub unactuated: Vec<usize>,
@@ -26,6 +29,7 @@ pub struct Layout {
 }
 
 impl Layout {
+    /// The layout of `problem`.
     pub fn new(problem: &Problem) -> Self {
         let model = &problem.model;
         let (actuated_joint, by_joint) = problem.actuation();

@@ -46,6 +46,7 @@ pub struct Multipliers {
 }
 
 impl Multipliers {
+    /// Zero multipliers for every constraint row of `layout`, penalty `rho`, bounds active.
     pub fn new(layout: &Layout, rho: f64) -> Self {
         Multipliers {
             lambda: vec![0.0; layout.constraint_count()],
@@ -76,14 +77,19 @@ pub struct Evaluation {
 
 /// One instance to evaluate.
 pub struct Request<'a> {
+    /// The instance.
     pub problem: &'a Problem,
+    /// Its layout ([`Layout::new`] of `problem`).
     pub layout: &'a Layout,
+    /// The trajectory, (T+1) × nq row-major.
     pub q: &'a [f64],
+    /// The augmented-Lagrangian state to evaluate at.
     pub multipliers: &'a Multipliers,
     /// Bands to fill, or `None` for the merit only (trial points).
     pub bands: Option<&'a mut Bands>,
     /// Add the second-order terms Σ r ∇²r to H (a Newton rather than Gauss-Newton Hessian).
     pub second_order: bool,
+    /// Where the merit, cost and constraint values go.
     pub out: &'a mut Evaluation,
 }
 
