@@ -17,23 +17,33 @@ pub enum DynamicsError {
     /// A slice has the wrong length.
     #[error("{argument} has length {actual}, expected {expected}")]
     Length {
+        /// The parameter's name.
         argument: &'static str,
+        /// The length the model needs.
         expected: usize,
+        /// The slice's length.
         actual: usize,
     },
     /// An index names no site (or body, dof) of the model.
     #[error("{argument} is {index}, but the model has {count}")]
     Index {
+        /// The parameter's name.
         argument: &'static str,
+        /// The index passed.
         index: usize,
+        /// How many sites (or bodies, dofs) the model has.
         count: usize,
     },
     /// The workspace was made for a model of another topology ([`Workspace::fits`]).
     #[error("the workspace was made for another model ({actual} dofs, {bodies} bodies; the model has {expected} dofs, {model_bodies} bodies)")]
     Workspace {
+        /// The model's dofs.
         expected: usize,
+        /// The workspace's dofs.
         actual: usize,
+        /// The workspace's bodies.
         bodies: usize,
+        /// The model's bodies.
         model_bodies: usize,
     },
     /// [`velocity_hessian_column`] reads the composite inertias of an earlier

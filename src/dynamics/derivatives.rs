@@ -40,14 +40,18 @@ use crate::model::Model;
 /// ∂τ_j/∂x_k).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Derivatives {
+    /// τ, nv.
     pub tau: Vec<f64>,
+    /// ∂τ/∂q.
     pub dtau_dq: Vec<f64>,
+    /// ∂τ/∂v.
     pub dtau_dv: Vec<f64>,
     /// ∂τ/∂a, the mass matrix (armature included).
     pub mass_matrix: Vec<f64>,
 }
 
 impl Derivatives {
+    /// Zeroed blocks for a model of `nv` dofs.
     pub fn new(nv: usize) -> Self {
         Derivatives {
             tau: vec![0.0; nv],
@@ -57,6 +61,7 @@ impl Derivatives {
         }
     }
 
+    /// The dofs the blocks were made for.
     pub fn nv(&self) -> usize {
         self.tau.len()
     }

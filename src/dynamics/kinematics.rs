@@ -154,12 +154,14 @@ impl Workspace {
         self.dof_parent.len()
     }
 
-    /// World position of body `b`'s frame after the last [`forward_kinematics`].
+    /// World position of body `b`'s frame after the last
+    /// [`forward_kinematics`](super::forward_kinematics).
     pub fn body_position(&self, b: usize) -> DVec3 {
         self.body_pos[b]
     }
 
-    /// World orientation of body `b`'s frame after the last [`forward_kinematics`].
+    /// World orientation of body `b`'s frame after the last
+    /// [`forward_kinematics`](super::forward_kinematics).
     pub fn body_rotation(&self, b: usize) -> DMat3 {
         self.body_rot[b]
     }

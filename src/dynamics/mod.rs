@@ -24,7 +24,7 @@ pub mod kinematics;
 pub mod lanes;
 pub mod rnea;
 pub mod simulate;
-pub mod spatial;
+pub(crate) mod spatial;
 
 pub use checked::{
     bias_force, forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives,

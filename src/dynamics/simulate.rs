@@ -23,18 +23,33 @@ use std::borrow::Borrow;
 /// Why a simulation stopped.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum SimulateError {
+    /// The initial configurations, the controls or the output `q` ((T + 1) · nq) have the wrong
+    /// length.
     #[error("q0, q1 and u have lengths {q0}, {q1} and {u}; expected nq = {nq}, nq and (T−1)·nu = {expected_u}")]
     Size {
+        /// Length of `q0`.
         q0: usize,
+        /// Length of `q1`.
         q1: usize,
+        /// Length of `u`.
         u: usize,
+        /// The model's nq (expected for `q0` and `q1`).
         nq: usize,
+        /// (T − 1) · nu, expected for `u`.
         expected_u: usize,
     },
+    /// The Cholesky factorization of M(q_t) failed.
     #[error("the mass matrix is not positive definite at knot {knot}")]
-    NotPositiveDefinite { knot: usize },
+    NotPositiveDefinite {
+        /// t, the knot whose mass matrix failed.
+        knot: usize,
+    },
+    /// The step from knot t gave a NaN or infinite q_{t+1}.
     #[error("the state became non-finite at knot {knot}")]
-    NonFinite { knot: usize },
+    NonFinite {
+        /// t, the knot whose step failed.
+        knot: usize,
+    },
 }
 
 /// Reusable scratch for simulating models of one topology (no allocation per step).

@@ -90,9 +90,13 @@ pub fn check_noise_copies(value: usize) -> Result<(), String> {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialStates {
+    /// Lower bounds of q, nq.
     pub q_low: Vec<f64>,
+    /// Upper bounds of q, nq.
     pub q_high: Vec<f64>,
+    /// Lower bounds of v, nq.
     pub v_low: Vec<f64>,
+    /// Upper bounds of v, nq.
     pub v_high: Vec<f64>,
 }
 
@@ -100,10 +104,14 @@ pub struct InitialStates {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SuccessSpec {
+    /// Target configuration, nq.
     pub target: Vec<f64>,
+    /// Allowed |q_i − target_i|, nq.
     pub tolerance: Vec<f64>,
+    /// Which coordinates compare modulo 2π (default: none).
     #[serde(default)]
     pub wrap: Vec<bool>,
+    /// Start of the success window, in seconds.
     pub from: f64,
 }
 
@@ -111,30 +119,44 @@ pub struct SuccessSpec {
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PolicySpec {
+    /// Trajectories optimized jointly with the policy (default 64).
     #[serde(default = "default_trajectories")]
     pub trajectories: usize,
+    /// Alternations of trajectory solve and regression (default 5).
     #[serde(default = "default_iterations")]
     pub iterations: usize,
+    /// Regression epochs per alternation (default 20).
     #[serde(default = "default_epochs")]
     pub epochs: usize,
+    /// Minibatch size of the regression (default 256).
     #[serde(default = "default_batch")]
     pub batch_size: usize,
+    /// Adam's step size (default 1e-3).
     #[serde(default = "default_rate")]
     pub learning_rate: f64,
+    /// Widths of the tanh hidden layers (default [64, 64]).
     #[serde(default = "default_hidden")]
     pub hidden: Vec<usize>,
+    /// Standard deviations of the noise ε on (q, v), 2·nq (default: none).
     #[serde(default)]
     pub noise: Vec<f64>,
+    /// Noisy visits of every sample per epoch, targets u + K ε (default 0).
     #[serde(default)]
     pub noise_copies: usize,
+    /// R of the "stay close to the policy" term (`None`: the problem's effort).
     pub consistency: Option<f64>,
+    /// Seed of the training states, initial weights, shuffling and noise (default 0).
     #[serde(default)]
     pub seed: u64,
+    /// States whose closed-loop success is measured after every alternation (default 50).
     #[serde(default = "default_validation")]
     pub validation_states: usize,
+    /// States of `dircol policy eval` by default (default 200).
     #[serde(default = "default_eval")]
     pub eval_states: usize,
+    /// The `[policy.initial_state]` table.
     pub initial_state: InitialStates,
+    /// The `[policy.success]` table.
     pub success: SuccessSpec,
 }
 
@@ -166,8 +188,11 @@ fn default_eval() -> usize {
 /// Which sample stream of a seed: training states, validation states, evaluation states.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stream {
+    /// Initial states of the trajectories optimized with the policy.
     Training = 0,
+    /// States of the learning curve, after every alternation.
     Validation = 1,
+    /// States of `dircol policy eval`.
     Evaluation = 2,
 }
 
@@ -350,7 +375,9 @@ pub fn instance(base: &Problem, q: &[f64], v: &[f64]) -> Problem {
 /// A problem file with its `[policy]` table.
 #[derive(Clone, Debug)]
 pub struct PolicyFile {
+    /// The file without its `[policy]` table.
     pub problem: ProblemFile,
+    /// The `[policy]` table.
     pub policy: PolicySpec,
 }
 

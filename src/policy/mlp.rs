@@ -25,10 +25,15 @@ use rand_chacha::ChaCha8Rng;
 pub struct Mlp {
     /// Layer widths: input, hidden..., output.
     pub sizes: Vec<usize>,
+    /// Every layer's weights then biases, back to back (layout above).
     pub params: Vec<f64>,
+    /// Subtracted from the input before the first layer, one per input.
     pub input_mean: Vec<f64>,
+    /// Divides the centred input, one per input.
     pub input_std: Vec<f64>,
+    /// Added to the scaled last layer: u = output_mean + output_std · z_L.
     pub output_mean: Vec<f64>,
+    /// Scales the last layer, one per output.
     pub output_std: Vec<f64>,
 }
 
@@ -81,14 +86,17 @@ impl Mlp {
         })
     }
 
+    /// Input width, `sizes[0]`.
     pub fn inputs(&self) -> usize {
         self.sizes[0]
     }
 
+    /// Output width, the last of `sizes`.
     pub fn outputs(&self) -> usize {
         self.sizes[self.sizes.len() - 1]
     }
 
+    /// Scratch sized for this network's layers.
     pub fn workspace(&self) -> Workspace {
         let total: usize = self.sizes.iter().sum();
         Workspace {
@@ -248,6 +256,7 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// Adam state (Kingma & Ba 2015) with the usual β₁ = 0.9, β₂ = 0.999, ε = 1e-8.
 #[derive(Clone, Debug)]
 pub struct Adam {
+    /// Step size α.
     pub learning_rate: f64,
     m: Vec<f64>,
     v: Vec<f64>,
@@ -255,6 +264,7 @@ pub struct Adam {
 }
 
 impl Adam {
+    /// Zero moments for `parameters` parameters.
     pub fn new(parameters: usize, learning_rate: f64) -> Self {
         Adam {
             learning_rate,

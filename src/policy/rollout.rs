@@ -22,9 +22,13 @@ fn last_time(problem: &Problem) -> f64 {
 /// is at least `from` seconds, to the end of the horizon.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SuccessCriterion {
+    /// Target configuration, nq.
     pub target: Vec<f64>,
+    /// Allowed distance from the target, per coordinate, nq.
     pub tolerance: Vec<f64>,
+    /// Whether each coordinate compares modulo 2π, nq.
     pub wrap: Vec<bool>,
+    /// Start of the success window, in seconds.
     pub from: f64,
 }
 
@@ -112,6 +116,7 @@ pub struct Rollout {
     /// The problem's cost of the closed-loop trajectory (effort and targets; the dynamics hold
     /// by construction), `None` when the simulation diverged.
     pub cost: Option<f64>,
+    /// Whether the run meets the problem's [`SuccessCriterion`].
     pub success: bool,
 }
 

@@ -29,8 +29,10 @@ lanewise!(Sub, sub, -);
 lanewise!(Mul, mul, *);
 
 impl F4 {
+    /// Zero in every lane.
     pub const ZERO: F4 = F4([0.0; LANES]);
 
+    /// `x` in every lane.
     #[inline(always)]
     pub fn splat(x: f64) -> F4 {
         F4([x; LANES])
@@ -62,7 +64,7 @@ impl AddAssign for F4 {
 
 /// A 3-vector of lanes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct V3 {
+pub(crate) struct V3 {
     pub x: F4,
     pub y: F4,
     pub z: F4,
@@ -153,7 +155,7 @@ impl Neg for V3 {
 
 /// A 3×3 matrix of lanes, by columns (glam's `DMat3` layout).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct M3 {
+pub(crate) struct M3 {
     pub c: [V3; 3],
 }
 
@@ -325,14 +327,14 @@ impl Neg for M3 {
 
 /// A spatial motion `(w, v)` per lane ([`Motion`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Motion4 {
+pub(crate) struct Motion4 {
     pub w: V3,
     pub v: V3,
 }
 
 /// A spatial force `(n, f)` per lane ([`crate::dynamics::spatial::Force`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Force4 {
+pub(crate) struct Force4 {
     pub n: V3,
     pub f: V3,
 }
@@ -445,7 +447,7 @@ impl Force4 {
 
 /// A spatial inertia per lane ([`Inertia`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Inertia4 {
+pub(crate) struct Inertia4 {
     pub mass: F4,
     pub h: V3,
     pub rot: M3,
@@ -526,7 +528,7 @@ impl Add for Inertia4 {
 
 /// The bilinear map per lane ([`crate::dynamics::spatial::Bilinear`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Bilinear4 {
+pub(crate) struct Bilinear4 {
     pub b11: M3,
     pub b12: M3,
     pub b21: M3,

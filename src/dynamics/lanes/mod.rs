@@ -13,7 +13,7 @@
 //! # Why a twin, not one implementation generic over the scalar
 //!
 //! One implementation of kinematics, RNEA, the derivative pass and the velocity Hessian column,
-//! generic over the 3-vector type (glam's `DVec3` or [`V3`], with small `Real` / `Vector3` /
+//! generic over the 3-vector type (glam's `DVec3` or `V3`, with small `Real` / `Vector3` /
 //! `Matrix3` traits after simba's `SimdRealField`), was written and passes every test (commit
 //! ffae61f on branch redesign-d). It was not kept because it was slower: interleaved runs of
 //! the old and the generic `cargo bench --bench dynamics` binaries (fastest sample of three
@@ -35,7 +35,8 @@ mod algebra;
 use super::derivatives::Derivatives;
 use super::kinematics::Workspace;
 use crate::model::{JointKind, Model};
-pub use algebra::{Bilinear4, Force4, Inertia4, Motion4, F4, LANES, M3, V3};
+use algebra::{Bilinear4, Force4, Inertia4, Motion4, M3, V3};
+pub use algebra::{F4, LANES};
 use glam::{DMat3, DQuat};
 
 /// `$f(nv, args…)` with `nv` a literal for trees of up to four dofs, so each of those sizes gets
@@ -80,6 +81,7 @@ pub struct LaneWorkspace {
 }
 
 impl LaneWorkspace {
+    /// Lane buffers for models of `model`'s topology.
     pub fn new(model: &Model) -> Self {
         let nv = model.nv();
         LaneWorkspace {
