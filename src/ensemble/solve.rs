@@ -21,19 +21,24 @@ pub struct RobustSolution {
     pub q: Vec<Vec<f64>>,
     /// Σ of the soft terms: averaged task terms, effort, soft dynamics and soft bounds.
     pub cost: f64,
-    /// The averaged task terms alone, and the effort alone.
+    /// The averaged task terms alone.
     pub task_cost: f64,
+    /// The effort alone.
     pub effort_cost: f64,
     /// Largest |c| (dynamics rows) or bound excess over all samples.
     pub constraint_violation: f64,
+    /// Gauss-Newton iterations (linear solves).
     pub iterations: usize,
+    /// Multiplier updates.
     pub outer_iterations: usize,
     /// How the solve ended; [`RobustSolution::converged`] asks whether it converged.
     pub status: Status,
     /// The penalty ρ and multipliers of the last inner problem (per sample (T−1) × nv; bounds 2
     /// per control, upper then lower): at the answer, the merit with these is stationary.
     pub penalty: f64,
+    /// Per sample, the dynamics multipliers, (T−1) × nv.
     pub multipliers: Vec<Vec<f64>>,
+    /// The bound multipliers, 2 per control (upper, lower).
     pub bound_multipliers: Vec<f64>,
 }
 

@@ -306,7 +306,8 @@ impl<'a> Knots<'a> {
     }
 
     /// The dynamics workspace, for residuals that run [`crate::dynamics`] themselves. Its
-    /// kinematics may be those of any window knot: call [`forward_kinematics`] first.
+    /// kinematics may be those of any window knot: call
+    /// [`crate::dynamics::forward_kinematics`] first.
     pub fn workspace(&mut self) -> &mut Workspace {
         self.kinematics = None;
         self.ws
