@@ -122,7 +122,8 @@ fn main() -> ExitCode {
 /// --features cli`).
 #[cfg(all(test, not(feature = "gpu")))]
 mod tests {
-    use crate::solve::{choose_evaluator, Backend};
+    use crate::solve::choose_evaluator;
+    use crate::solve_args::Backend;
 
     #[test]
     fn backend_gpu_says_it_was_built_without_the_gpu_feature() {
