@@ -577,8 +577,9 @@ pub fn evaluate(
         }
         let mut at = Knots::unchecked(model, h, w.first, &scratch.window_q, &mut scratch.ws);
         if want {
-            cost += terms::normal_equations(residual, &mut at, &mut scratch.terms, false);
-            let (r, jac) = terms::value_and_jacobian(&scratch.terms);
+            // The contacts' own assembly forms JᵀJ: the value and Jacobian are all it needs.
+            let (c, r, jac) = terms::value_and_jacobian(residual, &mut at, &mut scratch.terms);
+            cost += c;
             add(&mut normal, &scratch.window_cols, jac, r);
         } else {
             cost += terms::value(residual, &mut at, &mut scratch.terms);

@@ -57,6 +57,22 @@ pub(crate) fn value(residual: &dyn Residual, at: &mut Knots<'_>, sc: &mut TermSc
     sc.value.iter().map(|r| r * r).sum()
 }
 
+/// One residual's value and Jacobian (rows × width, row-major) into the scratch, for
+/// evaluators with their own assembly (the contacts'): `(|r|², r, J)`.
+pub(crate) fn value_and_jacobian<'s>(
+    residual: &dyn Residual,
+    at: &mut Knots<'_>,
+    sc: &'s mut TermScratch,
+) -> (f64, &'s [f64], &'s [f64]) {
+    let rows = residual.rows();
+    let width = at.len() * at.model().nq();
+    sc.value.resize(rows, 0.0);
+    sc.jacobian.resize(rows * width, 0.0);
+    residual.evaluate(at, &mut sc.value, Some(&mut sc.jacobian[..rows * width]));
+    let cost = sc.value.iter().map(|r| r * r).sum();
+    (cost, &sc.value, &sc.jacobian[..rows * width])
+}
+
 /// One residual's value, Jacobian and window terms: `sc.hw` (full, width², row-major) holds
 /// `JᵀJ` (+ the curvature with `second_order`), `sc.gw` holds `Jᵀr`; returns `|r|²`. Zero
 /// Jacobian entries are skipped (a velocity target's row has two nonzeros in 2·nq).
@@ -66,18 +82,13 @@ pub(crate) fn normal_equations(
     sc: &mut TermScratch,
     second_order: bool,
 ) -> f64 {
-    let rows = residual.rows();
     let width = at.len() * at.model().nq();
-    sc.value.resize(rows, 0.0);
-    sc.jacobian.resize(rows * width, 0.0);
-    residual.evaluate(at, &mut sc.value, Some(&mut sc.jacobian[..rows * width]));
+    let (cost, _, _) = value_and_jacobian(residual, at, sc);
     sc.hw.clear();
     sc.hw.resize(width * width, 0.0);
     sc.gw.clear();
     sc.gw.resize(width, 0.0);
-    let mut cost = 0.0;
     for (row, &r) in sc.value.iter().enumerate() {
-        cost += r * r;
         let jr = &sc.jacobian[row * width..(row + 1) * width];
         sc.nonzero.clear();
         sc.nonzero.extend((0..width).filter(|&i| jr[i] != 0.0));
@@ -92,10 +103,4 @@ pub(crate) fn normal_equations(
         residual.curvature(at, &sc.value, &mut sc.hw);
     }
     cost
-}
-
-/// The value and Jacobian of the last [`normal_equations`], for evaluators with their own
-/// assembly (the contacts').
-pub(crate) fn value_and_jacobian(sc: &TermScratch) -> (&[f64], &[f64]) {
-    (&sc.value, &sc.jacobian[..sc.value.len() * sc.gw.len()])
 }
