@@ -139,7 +139,7 @@ fn cartpole_is_a_slide_then_a_hinge_with_one_motor() {
     assert_eq!(m.actuators.len(), 1);
     let push = &m.actuators[0];
     assert_eq!(
-        (push.name.as_str(), push.joint, push.gear, push.ctrlrange),
+        (push.name.as_str(), push.joint().unwrap(), push.gear, push.ctrlrange),
         ("push", 0, 1.0, None)
     );
     assert_eq!(
@@ -169,7 +169,7 @@ fn acrobot_drives_only_the_elbow() {
             ("elbow", JointKind::Hinge, DVec3::Y)
         ]
     );
-    assert_eq!((m.nu(), m.actuators[0].joint), (1, 1));
+    assert_eq!((m.nu(), m.actuators[0].joint().unwrap()), (1, 1));
     assert!(!m.is_actuated(0) && m.is_actuated(1));
     assert_eq!(
         (m.sites[0].name.as_str(), m.sites[0].body),
@@ -201,7 +201,7 @@ fn arm7_normalizes_quaternions_and_rotates_inertias() {
     );
     for (k, a) in m.actuators.iter().enumerate() {
         assert_eq!(
-            (a.name.clone(), a.joint, a.gear),
+            (a.name.clone(), a.joint().unwrap(), a.gear),
             (format!("actuator{k}"), k, 1.0)
         );
     }
@@ -232,7 +232,7 @@ fn chain5_particle_and_walker_match_their_files() {
         .actuators
         .iter()
         .enumerate()
-        .all(|(k, a)| a.joint == k && a.name == format!("m{k}")));
+        .all(|(k, a)| a.joint() == Some(k) && a.name == format!("m{k}")));
     assert_eq!(chain.sites[0].body, Some(4));
 
     let particle = model("particle.xml");
@@ -258,7 +258,7 @@ fn chain5_particle_and_walker_match_their_files() {
         [None, Some(0), Some(1), Some(2), Some(0), Some(4), Some(5)]
     );
     assert_eq!(walker.bodies[0].joints, [0, 1, 2]);
-    let driven: Vec<usize> = walker.actuators.iter().map(|a| a.joint).collect();
+    let driven: Vec<usize> = walker.actuators.iter().map(|a| a.joint().unwrap()).collect();
     assert_eq!(driven, [3, 4, 5, 6, 7, 8]);
     assert_eq!(walker.joint_index("ankle_l"), Some(8));
     assert_eq!(walker.sites.len(), 4);
@@ -549,7 +549,7 @@ fn random_models_match_mujoco() {
         assert_eq!(m.actuators.len(), actuators.len(), "{file}");
         for (i, (got, a)) in m.actuators.iter().zip(actuators).enumerate() {
             assert_eq!(
-                Some(got.joint),
+                got.joint(),
                 index(&a["joint"]),
                 "{}",
                 what("actuator", i)
@@ -866,7 +866,7 @@ fn check_invariants(m: &Model) {
     assert!(m
         .actuators
         .iter()
-        .all(|a| a.joint < m.joints.len() && a.gear.is_finite()));
+        .all(|a| a.joint().unwrap() < m.joints.len() && a.gear.is_finite()));
 }
 
 #[derive(Clone, Debug)]

@@ -190,7 +190,7 @@ fn double_pendulum_matches_hand_derived_model() {
     let motors: Vec<_> = m
         .actuators
         .iter()
-        .map(|a| (a.name.as_str(), a.joint, a.gear, a.ctrlrange))
+        .map(|a| (a.name.as_str(), a.joint().unwrap(), a.gear, a.ctrlrange))
         .collect();
     assert_eq!(
         motors,
@@ -436,7 +436,7 @@ fn fixed_joints_weld_and_bodies_come_parents_first() {
     let motors: Vec<_> = m
         .actuators
         .iter()
-        .map(|a| (a.name.as_str(), a.joint, a.ctrlrange))
+        .map(|a| (a.name.as_str(), a.joint().unwrap(), a.ctrlrange))
         .collect();
     assert_eq!(
         motors,

@@ -345,8 +345,10 @@ pub fn dynamics_knot(
             amat[(nv + 2 * k + 1) * ncol + col] = -w.sqrt() * edge[1];
         }
     }
-    for (ai, act) in model.actuators.iter().enumerate() {
-        amat[act.joint * ncol + ai] = act.gear;
+    // Validated problems have motors on single dofs (`Problem::validate`).
+    let dofs = model.motor_dofs().unwrap_or_default();
+    for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
+        amat[dof * ncol + ai] = act.gear;
         amat[(nv + 2 * kk + ai) * ncol + ai] = -cp.problem.effort[ai].sqrt();
     }
     let sol = bounded_least_squares(&amat, &b, m, ncol, nu)?;

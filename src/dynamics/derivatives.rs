@@ -30,6 +30,15 @@
 //! since ∂v_i/∂qd_k = S_k and ∂a_i/∂qd_k = 2 ν_k − v_i × S_k. The same structure as Carpentier &
 //! Mansard (RSS 2018); cost O(n·depth) 6-vector dot products after O(n) 6×6 work. The
 //! tests check every block against central finite differences.
+//!
+//! **Rotation groups** (a ball joint, a free joint's rotations; see [`super::kinematics`]). The
+//! q-derivative of a group dof k is with respect to a body-frame increment of the quaternion,
+//! which turns the whole body about S_k: *all three* of the group's axes move rigidly, and the
+//! group's parent λ(G) does not. Repeating the derivation with λ(G) for λ(k) gives the same
+//! formulas, ν_k = v_λ(G) × S_k and α_k = a_λ(G) × S_k − ν_k × v_λ(G), with two changes: the
+//! row formula `S_j · (Ic_j α_k + Bc_j ν_k)` also holds for k later than j in j's group (the
+//! rigid turn of S_j cancels that of F_j), and the velocity product of a group dof uses v_λ(G),
+//! so that `∂a_i/∂qd_k = 2 ν_k + ω_G × S_k − v_i × S_k` below the group (ω_G its own velocity).
 
 use super::kinematics::{forward_kinematics, Workspace};
 use super::rnea::{composite_inertias, rnea_passes_sized};
@@ -137,7 +146,7 @@ fn derivatives_with(
             continue;
         }
         let s = ws.axis[j];
-        let (v_parent, a_parent) = match ws.dof_parent[j] {
+        let (v_parent, a_parent) = match ws.rate_parent[j] {
             Some(p) => (ws.vel[p], ws.acc[p]),
             None => (Motion::ZERO, root),
         };
@@ -146,20 +155,26 @@ fn derivatives_with(
         ws.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
         ws.bilinear[j] = ws.inertia[j].velocity_derivative(ws.vel[j]);
     }
+    velocity_terms(nv, ws);
     accumulate_bilinear(nv, ws);
 
     out.dtau_dq[..nv * nv].fill(0.0);
     out.dtau_dv[..nv * nv].fill(0.0);
     out.mass_matrix[..nv * nv].fill(0.0);
     for j in 0..nv {
-        let joint = &model.joints[j];
+        let joint = &model.joints[ws.dof_joint[j]];
         let s = ws.axis[j];
         let ic = &ws.composite[j];
         let bc: &Bilinear = &ws.bilinear[j];
+        let stiffness = if joint.kind.is_scalar() {
+            joint.stiffness
+        } else {
+            0.0
+        };
         out.tau[j] = s.dot(ws.force[j])
             + joint.armature * a[j]
             + joint.damping * v[j]
-            + joint.stiffness * (q[j] - joint.springref);
+            + super::rnea::spring(joint, q, ws.dof_qpos[j]);
         // Row j, columns k ≼ j: u = Ic_j S_j, w = Bc_jᵀ S_j, so that
         // S_j · (Ic_j x) = x · u and S_j · (Bc_j x) = x · w.
         let u = ic.apply(s);
@@ -171,7 +186,7 @@ fn derivatives_with(
                 out.mass_matrix[k * nv + j] = m;
             }
             out.mass_matrix[j * nv + j] += joint.armature;
-            out.dtau_dq[j * nv + j] += joint.stiffness;
+            out.dtau_dq[j * nv + j] += stiffness;
             out.dtau_dv[j * nv + j] += joint.damping;
             continue;
         }
@@ -183,23 +198,59 @@ fn derivatives_with(
         for &k in ws.self_and_ancestors(j) {
             let (sk, nu, alpha) = (ws.axis[k], ws.nu_q[k], ws.alpha_q[k]);
             row_q[k] = alpha.dot(u) + nu.dot(w);
-            row_v[k] = sk.dot(w) + 2.0 * nu.dot(u);
+            row_v[k] = sk.dot(w) + ws.nu_v[k].dot(u);
             // M_jk = S_k · Ic_j S_j (the composite-rigid-body formula of `fill_mass_matrix`).
             let m = sk.dot(u);
             out.mass_matrix[j * nv + k] = m;
             out.mass_matrix[k * nv + j] = m;
         }
+        // The later dofs of j's rotation group turn S_j too: the row formula holds for them.
+        let group = ws.rot_group[j];
+        if let Some(g) = group {
+            for k in j + 1..g + 3 {
+                row_q[k] = ws.alpha_q[k].dot(u) + ws.nu_q[k].dot(w);
+            }
+        }
         out.mass_matrix[j * nv + j] += joint.armature;
-        // Column j, rows k strictly above j.
+        // Column j, rows k strictly above j (outside j's group, done by its rows).
         let g = s.cross_force(ws.force[j]) + ic.apply(ws.alpha_q[j]) + bc.apply(ws.nu_q[j]);
-        let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
+        let e = bc.apply(s) + ic.apply(ws.nu_v[j]);
         for &k in ws.ancestors(j) {
             let sk = ws.axis[k];
-            out.dtau_dq[k * nv + j] = sk.dot(g);
+            if group.is_none_or(|g| k < g) {
+                out.dtau_dq[k * nv + j] = sk.dot(g);
+            }
             out.dtau_dv[k * nv + j] = sk.dot(e);
         }
-        out.dtau_dq[j * nv + j] += joint.stiffness;
+        out.dtau_dq[j * nv + j] += stiffness;
         out.dtau_dv[j * nv + j] += joint.damping;
+    }
+    if !model.tendons.is_empty() {
+        super::rnea::add_tendon_forces(model, ws, q, v, a, &mut out.tau[..nv]);
+        super::rnea::add_tendon_derivatives(
+            model,
+            ws,
+            q,
+            &mut out.dtau_dq[..nv * nv],
+            &mut out.dtau_dv[..nv * nv],
+            &mut out.mass_matrix[..nv * nv],
+        );
+    }
+}
+
+/// `nu_v` from `nu_q` and the velocities: 2ν_k, plus `ω_G × S_k` in a rotation group (see the
+/// module docs).
+#[inline(always)]
+fn velocity_terms(nv: usize, ws: &mut Workspace) {
+    for j in 0..nv {
+        ws.nu_v[j] = match ws.rot_group[j] {
+            None => ws.nu_q[j] * 2.0,
+            Some(g) => {
+                let before = ws.rate_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);
+                let own = ws.vel[g + 2] - before;
+                ws.nu_q[j] * 2.0 + own.cross(ws.axis[j])
+            }
+        };
     }
 }
 
@@ -228,10 +279,12 @@ pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f
     let nv = ws.nv();
     for j in 0..nv {
         let parent = ws.dof_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);
+        let rate = ws.rate_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);
         let s = ws.axis[j];
-        ws.nu_q[j] = parent.cross(s);
+        ws.nu_q[j] = rate.cross(s);
         ws.vel[j] = if j == k { parent + s } else { parent };
     }
+    velocity_terms(nv, ws);
     for j in 0..nv {
         if ws.translation_only[j] {
             continue;
@@ -256,9 +309,9 @@ pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f
         let u = ic.apply(s);
         let w = bc.apply_transpose(s);
         for &l in ws.self_and_ancestors(j) {
-            out[j * nv + l] = ws.axis[l].dot(w) + 2.0 * ws.nu_q[l].dot(u);
+            out[j * nv + l] = ws.axis[l].dot(w) + ws.nu_v[l].dot(u);
         }
-        let e = bc.apply(s) + ic.apply(ws.nu_q[j]) * 2.0;
+        let e = bc.apply(s) + ic.apply(ws.nu_v[j]);
         for &l in ws.ancestors(j) {
             out[l * nv + j] = ws.axis[l].dot(e);
         }

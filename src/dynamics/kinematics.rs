@@ -4,7 +4,17 @@
 //! Joint transforms follow MuJoCo's `mj_kinematics`: a body's frame is its parent's frame times
 //! the body offset `(pos, quat)`, then each of its joints in order, each expressed in the frame left
 //! by the previous one. A hinge with axis `a` through `p` rotates by `q − ref` about that line; a
-//! slide translates by `(q − ref) a`.
+//! slide translates by `(q − ref) a`; a ball joint rotates by its (normalized) quaternion about
+//! `p`; a free joint sets the body's world pose to its position and quaternion.
+//!
+//! Every dof has a world-frame motion axis S (MuJoCo's `cdof`, about the world origin instead of
+//! the subtree's centre of mass). A ball joint's three dofs turn about the body frame's axes
+//! through the anchor; a free joint's first three translate along the world axes, its last three
+//! turn about the body frame's axes through the body origin. The three rotations of a ball or
+//! free joint form a *rotation group*: a change of one of their coordinates (a body-frame
+//! increment of the quaternion) turns all three axes, and their velocity-product terms use the
+//! velocity before the group (MuJoCo's `mj_comVel`: "compute all 3 cdofdots using parent
+//! velocity").
 
 use super::spatial::{Force, Inertia, Motion};
 use crate::model::{JointKind, Model};
@@ -16,6 +26,18 @@ use glam::{DMat3, DQuat, DVec3};
 pub struct Workspace {
     /// Parent degree of freedom of each dof (`None`: attached to the world).
     pub(crate) dof_parent: Vec<Option<usize>>,
+    /// The dof whose velocity enters dof j's velocity-product term `v × S_j q̇_j`: the parent,
+    /// except in a rotation group, where it is the group's parent (see the module docs).
+    pub(crate) rate_parent: Vec<Option<usize>>,
+    /// For the dofs of a rotation group (ball, or a free joint's rotations), the group's first
+    /// dof.
+    pub(crate) rot_group: Vec<Option<usize>>,
+    /// The joint of each dof, and each joint's first coordinate and first dof.
+    pub(crate) dof_joint: Vec<usize>,
+    pub(crate) joint_qpos: Vec<usize>,
+    pub(crate) joint_dof: Vec<usize>,
+    /// The coordinate of each dof of a hinge or slide (for the spring term); unused otherwise.
+    pub(crate) dof_qpos: Vec<usize>,
     /// Dof j and then its strict ancestors, nearest first: `chain[chain_start[j]..chain_start[j + 1]]`.
     pub(crate) chain: Vec<usize>,
     pub(crate) chain_start: Vec<usize>,
@@ -40,6 +62,9 @@ pub struct Workspace {
     pub(crate) composite: Vec<Inertia>,
     pub(crate) bilinear: Vec<super::spatial::Bilinear>,
     pub(crate) nu_q: Vec<Motion>,
+    /// ∂a_i/∂q̇_k's part that is not `−v_i × S_k`: 2ν_k, plus `ω_G × S_k` in a rotation group
+    /// G (ω_G the group's own velocity).
+    pub(crate) nu_v: Vec<Motion>,
     pub(crate) alpha_q: Vec<Motion>,
     /// Dofs that only translate everything below them (a slide whose ancestors all slide): by
     /// Galilean invariance under uniform gravity, tau and its derivatives do not depend on their
@@ -57,18 +82,17 @@ impl Workspace {
     /// Builds the dof tree of `model`. Bodies must be stored parents first and joints in body
     /// order, which the loaders guarantee.
     pub fn new(model: &Model) -> Self {
-        let nv = model.nv();
+        let topology = Topology::of(model);
+        let nv = topology.dof_parent.len();
         let nb = model.bodies.len();
-        let mut dof_parent = vec![None; nv];
-        let mut body_dof: Vec<Option<usize>> = vec![None; nb];
-        for (b, body) in model.bodies.iter().enumerate() {
-            let mut last = body.parent.and_then(|p| body_dof[p]);
-            for &j in &body.joints {
-                dof_parent[j] = last;
-                last = Some(j);
-            }
-            body_dof[b] = last;
-        }
+        let Topology {
+            dof_parent,
+            rate_parent,
+            rot_group,
+            dof_joint,
+            body_dof,
+            translation_only,
+        } = topology;
         let mut chain = Vec::new();
         let mut chain_start = vec![0];
         for j in 0..nv {
@@ -79,13 +103,9 @@ impl Workspace {
             }
             chain_start.push(chain.len());
         }
-        let translation_only = (0..nv)
-            .map(|j| {
-                chain[chain_start[j]..chain_start[j + 1]]
-                    .iter()
-                    .all(|&k| model.joints[k].kind == JointKind::Slide)
-            })
-            .collect();
+        let joint_qpos = model.qpos_addresses();
+        let joint_dof = model.dof_addresses();
+        let dof_qpos = dof_joint.iter().map(|&j| joint_qpos[j]).collect();
         Workspace {
             translation_only,
             chain,
@@ -97,6 +117,12 @@ impl Workspace {
                 .map(|b| DMat3::from_quat(b.quat))
                 .collect(),
             dof_parent,
+            rate_parent,
+            rot_group,
+            dof_joint,
+            joint_qpos,
+            joint_dof,
+            dof_qpos,
             body_dof,
             body_rot: vec![DMat3::IDENTITY; nb],
             body_pos: vec![DVec3::ZERO; nb],
@@ -109,6 +135,7 @@ impl Workspace {
             composite: vec![Inertia::ZERO; nv],
             bilinear: vec![Default::default(); nv],
             nu_q: vec![Motion::ZERO; nv],
+            nu_v: vec![Motion::ZERO; nv],
             alpha_q: vec![Motion::ZERO; nv],
             composites_ready: false,
             kinematics_ready: false,
@@ -119,34 +146,24 @@ impl Workspace {
     /// joints, the same joint kinds), so that it may serve it: masses, frames and axes may
     /// differ.
     pub fn fits(&self, model: &Model) -> bool {
-        let nv = model.nv();
-        if self.nv() != nv || self.body_dof.len() != model.bodies.len() {
+        if self.body_dof.len() != model.bodies.len()
+            || self.dof_joint.len() != model.nv()
+            || self.joint_dof.len() != model.joints.len()
+        {
             return false;
         }
-        // Walks the tree as `new` does; the bodies before b already matched, so their stored
-        // dofs stand for the model's.
-        for (b, body) in model.bodies.iter().enumerate() {
-            if body.parent.is_some_and(|p| p >= b) {
-                return false;
-            }
-            let mut last = body.parent.and_then(|p| self.body_dof[p]);
-            for &j in &body.joints {
-                if j >= nv || self.dof_parent[j] != last {
-                    return false;
-                }
-                last = Some(j);
-            }
-            if self.body_dof[b] != last {
-                return false;
-            }
+        if model.bodies.iter().enumerate().any(|(b, body)| {
+            body.parent.is_some_and(|p| p >= b) || body.joints.iter().any(|&j| j >= self.joint_dof.len())
+        }) {
+            return false;
         }
-        (0..nv).all(|j| {
-            let slides = self
-                .self_and_ancestors(j)
-                .iter()
-                .all(|&k| model.joints[k].kind == JointKind::Slide);
-            slides == self.translation_only[j]
-        })
+        let t = Topology::of(model);
+        t.dof_parent == self.dof_parent
+            && t.rate_parent == self.rate_parent
+            && t.rot_group == self.rot_group
+            && t.dof_joint == self.dof_joint
+            && t.body_dof == self.body_dof
+            && t.translation_only == self.translation_only
     }
 
     /// Number of degrees of freedom this workspace was made for.
@@ -176,6 +193,65 @@ impl Workspace {
     #[inline]
     pub(crate) fn self_and_ancestors(&self, j: usize) -> &[usize] {
         &self.chain[self.chain_start[j]..self.chain_start[j + 1]]
+    }
+}
+
+/// The dof tree of a model: what [`Workspace::new`] builds and [`Workspace::fits`] compares.
+/// The model's bodies must be stored parents first (the loaders guarantee it; `fits` checks).
+struct Topology {
+    dof_parent: Vec<Option<usize>>,
+    rate_parent: Vec<Option<usize>>,
+    rot_group: Vec<Option<usize>>,
+    dof_joint: Vec<usize>,
+    body_dof: Vec<Option<usize>>,
+    translation_only: Vec<bool>,
+}
+
+impl Topology {
+    fn of(model: &Model) -> Self {
+        let nv = model.nv();
+        let mut t = Topology {
+            dof_parent: vec![None; nv],
+            rate_parent: vec![None; nv],
+            rot_group: vec![None; nv],
+            dof_joint: vec![0; nv],
+            body_dof: vec![None; model.bodies.len()],
+            translation_only: vec![false; nv],
+        };
+        let dof_address = model.dof_addresses();
+        for (b, body) in model.bodies.iter().enumerate() {
+            let mut last = body.parent.and_then(|p| t.body_dof.get(p).copied().flatten());
+            for &j in &body.joints {
+                let Some(joint) = model.joints.get(j) else {
+                    continue;
+                };
+                let first = dof_address[j];
+                // A free joint's translations, then the rotation group (ball or free).
+                let translations = if joint.kind == JointKind::Free { 3 } else { 0 };
+                let group_parent = (joint.kind == JointKind::Free).then_some(first + 2);
+                for d in first..first + joint.kind.nv() {
+                    t.dof_joint[d] = j;
+                    t.dof_parent[d] = last;
+                    let in_group = !joint.kind.is_scalar() && d >= first + translations;
+                    if in_group {
+                        t.rot_group[d] = Some(first + translations);
+                        t.rate_parent[d] = match joint.kind {
+                            JointKind::Free => group_parent,
+                            _ => t.dof_parent[first],
+                        };
+                    } else {
+                        t.rate_parent[d] = last;
+                    }
+                    let slides = joint.kind == JointKind::Slide
+                        || (joint.kind == JointKind::Free && d < first + translations);
+                    t.translation_only[d] =
+                        slides && last.is_none_or(|p| t.translation_only[p]);
+                    last = Some(d);
+                }
+            }
+            t.body_dof[b] = last;
+        }
+        t
     }
 }
 
@@ -212,28 +288,53 @@ pub(crate) fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
         };
         for &j in &body.joints {
             let joint = &model.joints[j];
-            let axis = if identity {
-                joint.axis
-            } else {
-                rot * joint.axis
-            };
-            let angle = q[j] - joint.reference;
+            let (d, qa) = (ws.joint_dof[j], ws.joint_qpos[j]);
             match joint.kind {
                 JointKind::Hinge => {
+                    let axis = if identity {
+                        joint.axis
+                    } else {
+                        rot * joint.axis
+                    };
                     let anchor = if identity {
                         pos + joint.pos
                     } else {
                         pos + rot * joint.pos
                     };
-                    ws.axis[j] = Motion::new(axis, anchor.cross(axis));
-                    let turn = DMat3::from_axis_angle(joint.axis, angle);
+                    ws.axis[d] = Motion::new(axis, anchor.cross(axis));
+                    let turn = DMat3::from_axis_angle(joint.axis, q[qa] - joint.reference);
                     rot = if identity { turn } else { rot * turn };
                     identity = false;
                     pos = anchor - rot * joint.pos;
                 }
                 JointKind::Slide => {
-                    ws.axis[j] = Motion::new(DVec3::ZERO, axis);
-                    pos += axis * angle;
+                    let axis = if identity {
+                        joint.axis
+                    } else {
+                        rot * joint.axis
+                    };
+                    ws.axis[d] = Motion::new(DVec3::ZERO, axis);
+                    pos += axis * (q[qa] - joint.reference);
+                }
+                JointKind::Ball => {
+                    let anchor = pos + rot * joint.pos;
+                    rot *= DMat3::from_quat(unit_quaternion(&q[qa..qa + 4]));
+                    identity = false;
+                    pos = anchor - rot * joint.pos;
+                    for k in 0..3 {
+                        let axis = rot.col(k);
+                        ws.axis[d + k] = Motion::new(axis, anchor.cross(axis));
+                    }
+                }
+                JointKind::Free => {
+                    pos = DVec3::new(q[qa], q[qa + 1], q[qa + 2]);
+                    rot = DMat3::from_quat(unit_quaternion(&q[qa + 3..qa + 7]));
+                    identity = false;
+                    for k in 0..3 {
+                        ws.axis[d + k] = Motion::new(DVec3::ZERO, DVec3::AXES[k]);
+                        let axis = rot.col(k);
+                        ws.axis[d + 3 + k] = Motion::new(axis, pos.cross(axis));
+                    }
                 }
             }
         }
@@ -248,6 +349,19 @@ pub(crate) fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
             };
             ws.inertia[d] += Inertia::from_com(body.mass, com, inertia_com);
         }
+    }
+}
+
+/// The rotation of a stored quaternion (w, x, y, z), normalized as MuJoCo does (a zero
+/// quaternion is the identity).
+#[inline]
+pub(crate) fn unit_quaternion(q: &[f64]) -> DQuat {
+    let r = DQuat::from_xyzw(q[1], q[2], q[3], q[0]);
+    let n = r.length();
+    if n > 0.0 && n.is_finite() {
+        r / n
+    } else {
+        DQuat::IDENTITY
     }
 }
 

@@ -19,6 +19,7 @@
 //! with the joint armature added to the diagonal of M.
 
 mod checked;
+pub mod configuration;
 pub mod derivatives;
 pub mod kinematics;
 pub mod lanes;

@@ -44,9 +44,15 @@ pub(crate) fn rnea_passes_sized(
             Some(p) => (ws.vel[p], ws.acc[p]),
             None => (Motion::ZERO, root),
         };
+        // The velocity-product term uses the rate parent (the parent but in a rotation group).
+        let v_rate = match ws.rate_parent[j] {
+            r if r == ws.dof_parent[j] => v_parent,
+            Some(r) => ws.vel[r],
+            None => Motion::ZERO,
+        };
         let vj = v_parent + s * v[j];
         let qdd = a.map_or(0.0, |a| a[j]);
-        let aj = a_parent + s * qdd + v_parent.cross(s) * v[j];
+        let aj = a_parent + s * qdd + v_rate.cross(s) * v[j];
         let inertia = &ws.inertia[j];
         ws.vel[j] = vj;
         ws.acc[j] = aj;
@@ -72,11 +78,114 @@ pub(crate) fn inverse_dynamics(
 ) {
     forward_kinematics(model, ws, q);
     rnea_passes(model, ws, v, Some(a));
-    for (j, joint) in model.joints.iter().enumerate() {
+    for j in 0..ws.nv() {
+        let joint = &model.joints[ws.dof_joint[j]];
         tau[j] = ws.axis[j].dot(ws.force[j])
             + joint.armature * a[j]
             + joint.damping * v[j]
-            + joint.stiffness * (q[j] - joint.springref);
+            + spring(joint, q, ws.dof_qpos[j]);
+    }
+    add_tendon_forces(model, ws, q, v, a, tau);
+}
+
+/// A hinge's or slide's spring force `stiffness (q − springref)` (zero for ball and free
+/// joints, whose springs the loaders refuse).
+#[inline(always)]
+pub(crate) fn spring(joint: &crate::model::Joint, q: &[f64], qa: usize) -> f64 {
+    if joint.stiffness == 0.0 || !joint.kind.is_scalar() {
+        0.0
+    } else {
+        joint.stiffness * (q[qa] - joint.springref)
+    }
+}
+
+/// A fixed tendon's length and rate: `L = Σ c_i q_i`, `L̇ = Σ c_i v_i`.
+fn tendon_state(
+    tendon: &crate::model::Tendon,
+    ws: &Workspace,
+    q: &[f64],
+    v: &[f64],
+) -> (f64, f64) {
+    let mut length = 0.0;
+    let mut rate = 0.0;
+    for &(j, c) in &tendon.joints {
+        length += c * q[ws.joint_qpos[j]];
+        rate += c * v[ws.joint_dof[j]];
+    }
+    (length, rate)
+}
+
+/// The spring's stretch outside the dead band `[low, high]` (MuJoCo's `mj_passive`).
+fn tendon_stretch(tendon: &crate::model::Tendon, length: f64) -> f64 {
+    let [low, high] = tendon.springlength;
+    if length > high {
+        length - high
+    } else if length < low {
+        length - low
+    } else {
+        0.0
+    }
+}
+
+/// Adds the fixed tendons' terms to tau: `c (k·stretch + b·L̇ + armature·cᵀa)` per tendon (the
+/// passive spring and damper enter with the sign of [`inverse_dynamics`]).
+pub(crate) fn add_tendon_forces(
+    model: &Model,
+    ws: &Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    tau: &mut [f64],
+) {
+    for tendon in &model.tendons {
+        let (length, rate) = tendon_state(tendon, ws, q, v);
+        let accel: f64 = tendon
+            .joints
+            .iter()
+            .map(|&(j, c)| c * a[ws.joint_dof[j]])
+            .sum();
+        let force = tendon.stiffness * tendon_stretch(tendon, length)
+            + tendon.damping * rate
+            + tendon.armature * accel;
+        if force != 0.0 {
+            for &(j, c) in &tendon.joints {
+                tau[ws.joint_dof[j]] += c * force;
+            }
+        }
+    }
+}
+
+/// Adds the fixed tendons' terms to the derivative blocks (row-major nv × nv): `k c cᵀ` to
+/// ∂τ/∂q outside the dead band, `b c cᵀ` to ∂τ/∂v, `armature c cᵀ` to M.
+pub(crate) fn add_tendon_derivatives(
+    model: &Model,
+    ws: &Workspace,
+    q: &[f64],
+    dq: &mut [f64],
+    dv: &mut [f64],
+    mass: &mut [f64],
+) {
+    let nv = ws.nv();
+    for tendon in &model.tendons {
+        let length: f64 = tendon
+            .joints
+            .iter()
+            .map(|&(j, c)| c * q[ws.joint_qpos[j]])
+            .sum();
+        let [low, high] = tendon.springlength;
+        let k = if length > high || length < low {
+            tendon.stiffness
+        } else {
+            0.0
+        };
+        for &(i, ci) in &tendon.joints {
+            for &(j, cj) in &tendon.joints {
+                let at = ws.joint_dof[i] * nv + ws.joint_dof[j];
+                dq[at] += k * ci * cj;
+                dv[at] += tendon.damping * ci * cj;
+                mass[at] += tendon.armature * ci * cj;
+            }
+        }
     }
 }
 
@@ -115,7 +224,7 @@ pub(crate) fn fill_mass_matrix(model: &Model, ws: &Workspace, out: &mut [f64]) {
     out.fill(0.0);
     for j in 0..nv {
         let u: Force = ws.composite[j].apply(ws.axis[j]);
-        out[j * nv + j] = ws.axis[j].dot(u) + model.joints[j].armature;
+        out[j * nv + j] = ws.axis[j].dot(u) + model.joints[ws.dof_joint[j]].armature;
         for &k in ws.ancestors(j) {
             let m = ws.axis[k].dot(u);
             out[j * nv + k] = m;
@@ -129,4 +238,17 @@ pub(crate) fn mass_matrix(model: &Model, ws: &mut Workspace, q: &[f64], out: &mu
     forward_kinematics(model, ws, q);
     composite_inertias(ws);
     fill_mass_matrix(model, ws, out);
+    add_tendon_armature(model, ws, out);
+}
+
+/// Adds `armature c cᵀ` of every fixed tendon to a mass matrix (nv × nv row-major).
+pub(crate) fn add_tendon_armature(model: &Model, ws: &Workspace, out: &mut [f64]) {
+    let nv = ws.nv();
+    for tendon in model.tendons.iter().filter(|t| t.armature != 0.0) {
+        for &(i, ci) in &tendon.joints {
+            for &(j, cj) in &tendon.joints {
+                out[ws.joint_dof[i] * nv + ws.joint_dof[j]] += tendon.armature * ci * cj;
+            }
+        }
+    }
 }

@@ -1,10 +1,13 @@
 //! Forward simulation of the collocation discretization: semi-implicit Euler,
 //!
 //! ```text
-//!     v_t     = (q_t − q_{t−1}) / h
+//!     v_t     = (q_t ⊖ q_{t−1}) / h
 //!     a_t     = M(q_t)⁻¹ (B u_t − bias(q_t, v_t) + passive(q_t, v_t))
-//!     v_{t+1} = v_t + h a_t,      q_{t+1} = q_t + h v_{t+1}
+//!     v_{t+1} = v_t + h a_t,      q_{t+1} = q_t ⊕ h v_{t+1}
 //! ```
+//!
+//! (⊕ and ⊖ of [`super::configuration`]: plain sums for hinges and slides, MuJoCo's
+//! `mj_integratePos` and `mj_differentiatePos` for ball and free joints)
 //!
 //! for t = 1..T−1 from the given q_0, q_1 and controls u_1..u_{T−1}. This is exactly the inverse of
 //! the map of [`crate::problem`]: the inverse dynamics of the simulated trajectory at knot t gives
@@ -12,8 +15,12 @@
 //! reproduces its configurations up to rounding. `bias − passive` is the inverse dynamics at zero
 //! acceleration; M (armature included) is factored by the dense Cholesky of [`crate::linalg`] (nv is small).
 
+use super::configuration::{differentiate, integrate};
 use super::kinematics::forward_kinematics;
-use super::rnea::{composite_inertias, fill_mass_matrix, rnea_passes};
+use super::rnea::{
+    add_tendon_armature, add_tendon_forces, composite_inertias, fill_mass_matrix, rnea_passes,
+    spring,
+};
 use super::Workspace;
 use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 use crate::model::Model;
@@ -59,6 +66,8 @@ pub struct Simulator {
     mass: Vec<f64>,
     force: Vec<f64>,
     v: Vec<f64>,
+    zero: Vec<f64>,
+    actuation: Vec<f64>,
 }
 
 impl Simulator {
@@ -70,11 +79,13 @@ impl Simulator {
             mass: vec![0.0; nv * nv],
             force: vec![0.0; nv],
             v: vec![0.0; nv],
+            zero: vec![0.0; nv],
+            actuation: model.actuation_matrix(),
         }
     }
 
     fn fits(&self, model: &Model) -> bool {
-        self.ws.nv() == model.nv()
+        self.ws.fits(model)
     }
 
     /// Simulates `horizon` knots into `q` ((T+1) × nq row-major): q_0 and q_1 are copied, then
@@ -127,6 +138,8 @@ impl Simulator {
         }
         if !self.fits(model) {
             *self = Simulator::new(model);
+        } else {
+            self.actuation = model.actuation_matrix();
         }
         q[..nq].copy_from_slice(q0);
         if horizon >= 1 {
@@ -150,34 +163,37 @@ impl Simulator {
         u_t: &[f64],
         h: f64,
     ) -> Result<(), SimulateError> {
-        let n = model.nv();
-        let (past, future) = q.split_at_mut((t + 1) * n);
-        let (q_prev, q_t) = (&past[(t - 1) * n..t * n], &past[t * n..]);
-        for i in 0..n {
-            self.v[i] = (q_t[i] - q_prev[i]) / h;
-        }
+        let (n, nq) = (model.nv(), model.nq());
+        let (past, future) = q.split_at_mut((t + 1) * nq);
+        let (q_prev, q_t) = (&past[(t - 1) * nq..t * nq], &past[t * nq..]);
+        differentiate(model, q_prev, q_t, h, &mut self.v);
         // bias − passive (the inverse dynamics at a = 0) and M(q_t) from one kinematics pass.
         forward_kinematics(model, &mut self.ws, q_t);
         rnea_passes(model, &mut self.ws, &self.v, None);
-        for (j, joint) in model.joints.iter().enumerate() {
-            let bias = self.ws.axis[j].dot(self.ws.force[j])
+        for j in 0..n {
+            let joint = &model.joints[self.ws.dof_joint[j]];
+            self.force[j] = self.ws.axis[j].dot(self.ws.force[j])
                 + joint.damping * self.v[j]
-                + joint.stiffness * (q_t[j] - joint.springref);
-            self.force[j] = -bias;
+                + spring(joint, q_t, self.ws.dof_qpos[j]);
         }
-        for (act, &u) in model.actuators.iter().zip(u_t) {
-            self.force[act.joint] += act.gear * u;
+        add_tendon_forces(model, &self.ws, q_t, &self.v, &self.zero, &mut self.force);
+        let nu = model.nu();
+        for (j, force) in self.force.iter_mut().enumerate() {
+            let pushed: f64 = (0..nu).map(|k| self.actuation[j * nu + k] * u_t[k]).sum();
+            *force = pushed - *force;
         }
         composite_inertias(&mut self.ws);
         fill_mass_matrix(model, &self.ws, &mut self.mass);
+        add_tendon_armature(model, &self.ws, &mut self.mass);
         cholesky_in_place(&mut self.mass, n)
             .map_err(|_| SimulateError::NotPositiveDefinite { knot: t })?;
         cholesky_solve(&self.mass, n, &mut self.force);
-        let next = &mut future[..n];
         for i in 0..n {
-            let v_next = self.v[i] + h * self.force[i];
-            next[i] = q_t[i] + h * v_next;
+            self.v[i] += h * self.force[i];
         }
+        let next = &mut future[..nq];
+        next.copy_from_slice(q_t);
+        integrate(model, next, &self.v, h);
         if next.iter().any(|x| !x.is_finite()) {
             return Err(SimulateError::NonFinite { knot: t });
         }
@@ -249,7 +265,7 @@ mod tests {
             inverse_dynamics(&model, &mut ws, &q[k * nq..(k + 1) * nq], &v, &a, &mut tau);
             let mut expected = vec![0.0; nq];
             for (i, act) in model.actuators.iter().enumerate() {
-                expected[act.joint] += act.gear * u[(k - 1) * nu + i];
+                expected[act.joint().unwrap()] += act.gear * u[(k - 1) * nu + i];
             }
             for j in 0..nq {
                 assert!(

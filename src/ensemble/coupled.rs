@@ -136,7 +136,8 @@ impl Shape {
             nu: model.nu(),
             horizon: p.horizon,
             h: p.timestep,
-            act_joint: model.actuators.iter().map(|a| a.joint).collect(),
+            // Validated problems have motors on single dofs (`Problem::validate`).
+            act_joint: model.motor_dofs().unwrap_or_default(),
             gear: model.actuators.iter().map(|a| a.gear).collect(),
             rows,
             hard,

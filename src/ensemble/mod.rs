@@ -168,7 +168,7 @@ impl RobustProblem {
                 && m.actuators
                     .iter()
                     .zip(&nominal.actuators)
-                    .all(|(a, b)| a.joint == b.joint && a.gear == b.gear);
+                    .all(|(a, b)| a.transmission == b.transmission && a.gear == b.gear);
             if !same {
                 return Err(EnsembleError::Sample {
                     sample: s,

@@ -72,10 +72,12 @@ pub fn hold_controls(rp: &RobustProblem) -> Vec<f64> {
         &vec![0.0; model.nv()],
         &mut tau,
     );
+    let dofs = model.motor_dofs().unwrap_or_default();
     let u: Vec<f64> = model
         .actuators
         .iter()
-        .map(|a| tau[a.joint] / a.gear)
+        .zip(&dofs)
+        .map(|(a, &d)| tau[d] / a.gear)
         .collect();
     u.iter()
         .copied()

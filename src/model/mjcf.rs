@@ -46,7 +46,7 @@ use super::mjcf_body::{refuse_element, Tree};
 use super::mjcf_defaults::Defaults;
 use super::mjcf_schema as schema;
 use super::orientation::AngleConvention;
-use super::{Actuator, Joint, Model, ModelError};
+use super::{Actuator, Joint, Model, ModelError, Transmission};
 
 /// When a body's inertia comes from its geoms (`<compiler inertiafromgeom>`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -167,6 +167,7 @@ pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
         gravity: if flags.gravity { gravity } else { DVec3::ZERO },
         bodies,
         joints,
+        tendons: Vec::new(),
         sites,
         actuators,
     })
@@ -379,7 +380,7 @@ fn read_motor(
     }
     Ok(Actuator {
         name: attrs.str("name").unwrap_or_default().to_string(),
-        joint,
+        transmission: Transmission::Joint(joint),
         gear,
         ctrlrange,
     })

@@ -227,6 +227,7 @@ impl<'a> Tree<'a> {
                 }
                 "inertial" => inertial = Some(child),
                 "joint" => self.joint(child, index, &childclass)?,
+                "freejoint" => self.free_joint(child, index)?,
                 "geom" => geoms.push(child),
                 "site" => self.site(child, Some(index), &childclass)?,
                 "body" | "camera" | "light" => {}
@@ -268,10 +269,8 @@ impl<'a> Tree<'a> {
         let kind = match attrs.keyword("type", &["hinge", "slide", "ball", "free"])? {
             None | Some("hinge") => JointKind::Hinge,
             Some("slide") => JointKind::Slide,
-            Some(_) => {
-                let reason = "free and ball joints are not supported yet (they may come later)";
-                return Err(attrs.unsupported(Some("type"), reason));
-            }
+            Some("ball") => JointKind::Ball,
+            Some(_) => JointKind::Free,
         };
         let autolimits = self.compiler.autolimits;
         attrs.refuse_nonzero(
@@ -293,34 +292,100 @@ impl<'a> Tree<'a> {
             let reason = "joint actuator force limits are not supported";
             return Err(attrs.unsupported(Some("actuatorfrcrange"), reason));
         }
-        let axis = unit(attrs.vec3_or("axis", DVec3::Z)?)
-            .ok_or_else(|| attrs.invalid(Some("axis"), "axis too small"))?;
         // MuJoCo converts hinge angles (range, ref, springref) from degrees; slides are lengths.
         let angle = |x: f64| match kind {
-            JointKind::Hinge => self.compiler.angles.radians(x),
-            JointKind::Slide => x,
+            JointKind::Hinge | JointKind::Ball => self.compiler.angles.radians(x),
+            JointKind::Slide | JointKind::Free => x,
+        };
+        let (axis, reference, springref) = if kind.is_scalar() {
+            let axis = unit(attrs.vec3_or("axis", DVec3::Z)?)
+                .ok_or_else(|| attrs.invalid(Some("axis"), "axis too small"))?;
+            let reference = angle(attrs.f64_or("ref", 0.0)?);
+            (axis, reference, angle(attrs.f64_or("springref", 0.0)?))
+        } else {
+            // MuJoCo ignores the axis, ref and springref of ball and free joints.
+            (DVec3::Z, 0.0, 0.0)
         };
         let range = attrs
             .limits("limited", "range", autolimits)?
             .map(|[lo, hi]| [angle(lo), angle(hi)])
-            .filter(|_| self.flags.limit);
+            .filter(|_| self.flags.limit && kind.is_scalar());
         let stiffness = attrs.non_negative_or("stiffness", 0.0)?;
+        if stiffness > 0.0 && !kind.is_scalar() && self.flags.spring {
+            let reason = "a spring on a ball or free joint is not supported yet";
+            return Err(attrs.unsupported(Some("stiffness"), reason));
+        }
         let damping = attrs.non_negative_or("damping", 0.0)?;
+        let pos = match kind {
+            JointKind::Free => DVec3::ZERO,
+            _ => attrs.vec3_or("pos", DVec3::ZERO)?,
+        };
         let joint = Joint {
             name: self.claim(1, &attrs)?,
             kind,
             body,
             axis,
-            pos: attrs.vec3_or("pos", DVec3::ZERO)?,
-            reference: angle(attrs.f64_or("ref", 0.0)?),
+            pos,
+            reference,
             armature: attrs.non_negative_or("armature", 0.0)?,
             damping: if self.flags.damper { damping } else { 0.0 },
             stiffness: if self.flags.spring { stiffness } else { 0.0 },
-            springref: angle(attrs.f64_or("springref", 0.0)?),
+            springref,
             range,
         };
-        if self.bodies[body].joints.len() == 6 {
+        self.add_joint(joint, &attrs)
+    }
+
+    /// `<freejoint name align group>`: a free joint.
+    fn free_joint(&mut self, node: Node, body: usize) -> Result<()> {
+        let attrs = Attrs::new(node, &["name", "group", "align"])?;
+        attrs.refuse_true("align", "align=\"true\" (a free body frame moved to its inertial frame) is not supported")?;
+        let joint = Joint {
+            name: self.claim(1, &attrs)?,
+            kind: JointKind::Free,
+            body,
+            axis: DVec3::Z,
+            pos: DVec3::ZERO,
+            reference: 0.0,
+            armature: 0.0,
+            damping: 0.0,
+            stiffness: 0.0,
+            springref: 0.0,
+            range: None,
+        };
+        self.add_joint(joint, &attrs)
+    }
+
+    /// Appends a joint to its body, checking the rules for ball and free joints.
+    fn add_joint(&mut self, joint: Joint, attrs: &Attrs) -> Result<()> {
+        let body = joint.body;
+        let existing = &self.bodies[body].joints;
+        let dofs: usize = existing.iter().map(|&j| self.joints[j].kind.nv()).sum();
+        if dofs + joint.kind.nv() > 6 {
             return Err(attrs.invalid(None, "more than 6 degrees of freedom in one body"));
+        }
+        if joint.kind == JointKind::Free {
+            if self.bodies[body].parent.is_some() {
+                let message = "a free joint must be in a child of the world body";
+                return Err(attrs.invalid(Some("type"), message));
+            }
+            if !existing.is_empty() {
+                let message = "a free joint must be the only joint of its body";
+                return Err(attrs.invalid(Some("type"), message));
+            }
+        }
+        if let Some(&last) = existing.last() {
+            if !self.joints[last].kind.is_scalar() {
+                // MuJoCo takes a ball joint's axes from the body's final frame: with joints after
+                // it, that convention would have to be copied exactly. Refused instead.
+                let message = format!(
+                    "a joint after the {} joint '{}' in the same body: a ball or free joint \
+                     must be its body's last joint",
+                    self.joints[last].kind.as_str(),
+                    self.joints[last].name
+                );
+                return Err(attrs.invalid(None, message));
+            }
         }
         self.bodies[body].joints.push(self.joints.len());
         self.joints.push(joint);

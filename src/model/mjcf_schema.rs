@@ -320,7 +320,6 @@ pub(super) fn refusal(element: &str) -> Option<&'static str> {
         "frame" => "<frame> is not supported yet: put its pose on the bodies and geoms inside",
         "replicate" => "<replicate> is not supported: write the copies out",
         "attach" => "<attach> is not supported: copy the attached model in",
-        "freejoint" => "free and ball joints are not supported yet (they may come later)",
         "general" | "position" | "velocity" | "intvelocity" | "damper" | "cylinder" | "muscle"
         | "adhesion" => "only <motor> actuators are supported",
         _ => return None,

@@ -13,7 +13,7 @@ mod orientation;
 pub mod random;
 pub mod urdf;
 
-pub use model::{Actuator, Body, Joint, JointKind, Model, Site};
+pub use model::{Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
 
 use std::path::Path;
 

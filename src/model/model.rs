@@ -1,5 +1,14 @@
-//! The in-memory model: a kinematic tree of rigid bodies with hinge and slide joints,
-//! named sites and joint motors. Loaders (MJCF, URDF) produce it; the dynamics consume it.
+//! The in-memory model: a kinematic tree of rigid bodies with hinge, slide, ball and free
+//! joints, fixed tendons, named sites and actuators. Loaders (MJCF, URDF) produce it; the
+//! dynamics consume it.
+//!
+//! Coordinates follow MuJoCo's `qpos`/`qvel` layout: joint `j` owns
+//! [`JointKind::nq`] consecutive entries of q starting at [`Model::qpos_addresses`]`[j]` and
+//! [`JointKind::nv`] consecutive entries of v (and of τ) starting at
+//! [`Model::dof_addresses`]`[j]`. A hinge or slide has one of each; a ball joint a unit
+//! quaternion (w, x, y, z) and three body-frame angular velocities; a free joint a world
+//! position and a unit quaternion, then the world-frame linear velocity and the body-frame
+//! angular velocity. So nq ≠ nv as soon as a ball or free joint exists.
 //!
 //! Conventions follow MuJoCo: quaternions are `(w, x, y, z)` and stored as [`DQuat`]
 //! (glam's `x, y, z, w` fields), positions and axes are in the parent body's frame,
@@ -7,16 +16,59 @@
 
 use glam::{DMat3, DQuat, DVec3};
 
-/// What kind of one-degree-of-freedom joint connects a body to its parent.
+/// What kind of joint connects a body to its parent.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JointKind {
     /// Rotation about `axis` through `pos`; q is the angle in radians.
     Hinge,
     /// Translation along `axis`; q is the displacement in metres.
     Slide,
+    /// Rotation about `pos` in any direction: q is a unit quaternion (w, x, y, z) relative to
+    /// the body's reference frame, v the angular velocity in the body frame.
+    Ball,
+    /// Six degrees of freedom of a child of the world: q is the body frame's world position and
+    /// unit quaternion (w, x, y, z) (the body's own `pos`/`quat` are only its reference pose), v
+    /// the world-frame linear velocity then the body-frame angular velocity (MuJoCo's layout).
+    Free,
 }
 
-/// One degree of freedom. Joint `i` owns generalized coordinate `q[i]` and velocity `v[i]`.
+impl JointKind {
+    /// Number of configuration coordinates (1, 1, 4, 7).
+    pub fn nq(self) -> usize {
+        match self {
+            JointKind::Hinge | JointKind::Slide => 1,
+            JointKind::Ball => 4,
+            JointKind::Free => 7,
+        }
+    }
+
+    /// Number of degrees of freedom (1, 1, 3, 6).
+    pub fn nv(self) -> usize {
+        match self {
+            JointKind::Hinge | JointKind::Slide => 1,
+            JointKind::Ball => 3,
+            JointKind::Free => 6,
+        }
+    }
+
+    /// Whether this joint has one coordinate and one degree of freedom (hinge, slide).
+    pub fn is_scalar(self) -> bool {
+        matches!(self, JointKind::Hinge | JointKind::Slide)
+    }
+
+    /// The name MJCF uses for the kind.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            JointKind::Hinge => "hinge",
+            JointKind::Slide => "slide",
+            JointKind::Ball => "ball",
+            JointKind::Free => "free",
+        }
+    }
+}
+
+/// One joint. Joint `j` owns the coordinates and dofs described in the [module docs](self);
+/// for a hinge or slide they are one each.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
     /// The joint's name.
@@ -25,17 +77,19 @@ pub struct Joint {
     pub kind: JointKind,
     /// Index into [`Model::bodies`] of the body this joint moves.
     pub body: usize,
-    /// Unit axis in the body frame.
+    /// Unit axis in the body frame (hinge and slide only).
     pub axis: DVec3,
-    /// Anchor point in the body frame (matters for hinges only).
+    /// Anchor point in the body frame (hinges and ball joints).
     pub pos: DVec3,
-    /// MuJoCo's `ref`: the value of q at which the body sits in its reference pose.
+    /// MuJoCo's `ref`: the value of q at which the body sits in its reference pose (hinge and
+    /// slide only).
     pub reference: f64,
-    /// Rotor inertia added to the mass-matrix diagonal.
+    /// Rotor inertia added to the mass-matrix diagonal (of each of the joint's dofs).
     pub armature: f64,
-    /// Viscous damping: passive force `-damping * v`.
+    /// Viscous damping: passive force `-damping * v` (on each of the joint's dofs).
     pub damping: f64,
-    /// Joint spring: passive force `-stiffness * (q - springref)`.
+    /// Joint spring: passive force `-stiffness * (q - springref)` (hinge and slide; the loaders
+    /// refuse a spring on a ball or free joint).
     pub stiffness: f64,
     /// The spring's rest value of q.
     pub springref: f64,
@@ -77,20 +131,60 @@ pub struct Site {
     pub quat: DQuat,
 }
 
-/// A motor on one joint: generalized force `gear * u` on that joint.
+/// A fixed tendon (MJCF `<tendon><fixed>`): a length `L = Σ coef_i q_i` over hinge and slide
+/// joints, with MuJoCo's passive spring (dead band `springlength`) and damper, and a rotor
+/// inertia `armature` that adds `armature · c cᵀ` to the mass matrix.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tendon {
+    /// The tendon's name.
+    pub name: String,
+    /// (index into [`Model::joints`], coefficient) per joint; hinge and slide joints only.
+    pub joints: Vec<(usize, f64)>,
+    /// Spring stiffness (force per unit length outside the dead band).
+    pub stiffness: f64,
+    /// The spring's dead band [low, high]: no spring force while `low ≤ L ≤ high`.
+    pub springlength: [f64; 2],
+    /// Viscous damping: force `-damping * dL/dt`.
+    pub damping: f64,
+    /// Rotor inertia of the tendon.
+    pub armature: f64,
+}
+
+/// What an actuator pulls on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Transmission {
+    /// A hinge or slide joint (index into [`Model::joints`]): force `gear · u` on its dof.
+    Joint(usize),
+    /// A fixed tendon (index into [`Model::tendons`]): force `gear · u` along the tendon, that is
+    /// `coef_i · gear · u` on each of its joints.
+    Tendon(usize),
+}
+
+/// An actuator whose force is linear in its control: generalized force `gear * u` through its
+/// transmission.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Actuator {
     /// The actuator's name.
     pub name: String,
-    /// Index into [`Model::joints`] of the joint it drives.
-    pub joint: usize,
-    /// Generalized force per unit of control.
+    /// The joint or tendon it drives.
+    pub transmission: Transmission,
+    /// Force per unit of control.
     pub gear: f64,
     /// Control bounds, when the control is limited.
     pub ctrlrange: Option<[f64; 2]>,
 }
 
-/// A kinematic tree of bodies with hinge and slide joints (so nq = nv).
+impl Actuator {
+    /// The joint it drives, when its transmission is a joint.
+    pub fn joint(&self) -> Option<usize> {
+        match self.transmission {
+            Transmission::Joint(j) => Some(j),
+            Transmission::Tendon(_) => None,
+        }
+    }
+}
+
+/// A kinematic tree of bodies and joints with its tendons, sites and actuators.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     /// The model's name (MJCF `<mujoco model="…">`, URDF `<robot name="…">`).
@@ -101,23 +195,97 @@ pub struct Model {
     pub gravity: DVec3,
     /// The bodies, parents first.
     pub bodies: Vec<Body>,
-    /// The joints; joint `i` is coordinate `q[i]`.
+    /// The joints, in body order (coordinates and dofs follow this order).
     pub joints: Vec<Joint>,
+    /// The fixed tendons.
+    pub tendons: Vec<Tendon>,
     /// The named sites.
     pub sites: Vec<Site>,
-    /// The motors; actuator `k` is control `u[k]`.
+    /// The actuators; actuator `k` is control `u[k]`.
     pub actuators: Vec<Actuator>,
 }
 
 impl Model {
     /// Number of generalized coordinates (equal to [`Model::nv`] for hinge and slide joints).
     pub fn nq(&self) -> usize {
-        self.joints.len()
+        self.joints.iter().map(|j| j.kind.nq()).sum()
     }
 
     /// Number of degrees of freedom.
     pub fn nv(&self) -> usize {
-        self.joints.len()
+        self.joints.iter().map(|j| j.kind.nv()).sum()
+    }
+
+    /// Whether every joint is a hinge or a slide, so that nq = nv and coordinate, dof and joint
+    /// indices coincide.
+    pub fn is_scalar(&self) -> bool {
+        self.joints.iter().all(|j| j.kind.is_scalar())
+    }
+
+    /// The first coordinate of each joint (MuJoCo's `jnt_qposadr`).
+    pub fn qpos_addresses(&self) -> Vec<usize> {
+        addresses(self.joints.iter().map(|j| j.kind.nq()))
+    }
+
+    /// The first dof of each joint (MuJoCo's `jnt_dofadr`).
+    pub fn dof_addresses(&self) -> Vec<usize> {
+        addresses(self.joints.iter().map(|j| j.kind.nv()))
+    }
+
+    /// The joint of each dof (MuJoCo's `dof_jntid`).
+    pub fn dof_joints(&self) -> Vec<usize> {
+        self.joints
+            .iter()
+            .enumerate()
+            .flat_map(|(j, joint)| std::iter::repeat_n(j, joint.kind.nv()))
+            .collect()
+    }
+
+    /// A name per dof: the joint's name for hinges and slides, `NAME:x|y|z` for the three
+    /// rotations of a ball, `NAME:tx|ty|tz|rx|ry|rz` for a free joint.
+    pub fn dof_names(&self) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.nv());
+        for joint in &self.joints {
+            match joint.kind {
+                JointKind::Hinge | JointKind::Slide => names.push(joint.name.clone()),
+                JointKind::Ball => {
+                    names.extend(["x", "y", "z"].map(|a| format!("{}:{a}", joint.name)))
+                }
+                JointKind::Free => names.extend(
+                    ["tx", "ty", "tz", "rx", "ry", "rz"].map(|a| format!("{}:{a}", joint.name)),
+                ),
+            }
+        }
+        names
+    }
+
+    /// The reference configuration (MuJoCo's `qpos0`): `ref` for hinges and slides, the
+    /// identity quaternion for ball joints, the body's reference pose for free joints.
+    pub fn reference_configuration(&self) -> Vec<f64> {
+        let mut q = Vec::with_capacity(self.nq());
+        for joint in &self.joints {
+            match joint.kind {
+                JointKind::Hinge | JointKind::Slide => q.push(joint.reference),
+                JointKind::Ball => q.extend([1.0, 0.0, 0.0, 0.0]),
+                JointKind::Free => {
+                    let body = &self.bodies[joint.body];
+                    let (p, r) = (body.pos, body.quat);
+                    q.extend([p.x, p.y, p.z, r.w, r.x, r.y, r.z]);
+                }
+            }
+        }
+        q
+    }
+
+    /// The dof each actuator drives when every actuator drives a hinge or slide joint
+    /// directly; otherwise the index of the first that does not (a tendon actuator).
+    pub fn motor_dofs(&self) -> Result<Vec<usize>, usize> {
+        let dof = self.dof_addresses();
+        self.actuators
+            .iter()
+            .enumerate()
+            .map(|(k, a)| a.joint().map(|j| dof[j]).ok_or(k))
+            .collect()
     }
 
     /// Number of actuators (controls).
@@ -140,23 +308,45 @@ impl Model {
         self.sites.iter().position(|s| s.name == name)
     }
 
-    /// The actuation matrix B (nv × nu, row-major): `tau = B u`.
+    /// The actuation matrix B (nv × nu, row-major): `tau = B u` (MuJoCo's actuator moments
+    /// times gear: a tendon actuator's column holds `coef_i · gear` at its joints' dofs).
     pub fn actuation_matrix(&self) -> Vec<f64> {
         let (nv, nu) = (self.nv(), self.nu());
+        let dof = self.dof_addresses();
         let mut b = vec![0.0; nv * nu];
         for (k, act) in self.actuators.iter().enumerate() {
-            b[act.joint * nu + k] += act.gear;
+            match act.transmission {
+                Transmission::Joint(j) => b[dof[j] * nu + k] += act.gear,
+                Transmission::Tendon(t) => {
+                    for &(j, coef) in &self.tendons[t].joints {
+                        b[dof[j] * nu + k] += coef * act.gear;
+                    }
+                }
+            }
         }
         b
     }
 
-    /// Whether joint `j` is driven by at least one actuator.
-    pub fn is_actuated(&self, j: usize) -> bool {
-        self.actuators.iter().any(|a| a.joint == j && a.gear != 0.0)
+    /// Whether dof `d` is driven by at least one actuator.
+    pub fn is_actuated(&self, d: usize) -> bool {
+        let (nu, b) = (self.nu(), self.actuation_matrix());
+        (0..nu).any(|k| b[d * nu + k] != 0.0)
     }
 
     /// Total mass of all bodies.
     pub fn total_mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
     }
+}
+
+/// Running sums: the start of each block of the given sizes.
+fn addresses(sizes: impl Iterator<Item = usize>) -> Vec<usize> {
+    let mut next = 0;
+    sizes
+        .map(|n| {
+            let at = next;
+            next += n;
+            at
+        })
+        .collect()
 }

@@ -1,7 +1,7 @@
 //! Seeded random models: trees of bodies with hinge and slide joints, arbitrary frames, inertias,
 //! armature, damping and springs. For property tests and benchmarks.
 
-use super::{Actuator, Body, Joint, JointKind, Model, Site};
+use super::{Actuator, Body, Joint, JointKind, Model, Site, Transmission};
 use glam::{DMat3, DQuat, DVec3};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -91,7 +91,7 @@ pub fn random_tree(n_bodies: usize, seed: u64) -> Model {
         .step_by(2)
         .map(|j| Actuator {
             name: format!("m{j}"),
-            joint: j,
+            transmission: Transmission::Joint(j),
             gear: rng.random_range(0.5..2.0),
             ctrlrange: None,
         })
@@ -102,6 +102,7 @@ pub fn random_tree(n_bodies: usize, seed: u64) -> Model {
         gravity: DVec3::new(0.3, -0.2, -9.81),
         bodies,
         joints,
+        tendons: Vec::new(),
         sites,
         actuators,
     }

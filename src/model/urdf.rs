@@ -53,7 +53,7 @@ use std::collections::HashMap;
 use glam::{DMat3, DQuat, DVec3};
 use roxmltree::{Document, Node};
 
-use super::{Actuator, Body, Joint, JointKind, Model, ModelError, Site};
+use super::{Actuator, Body, Joint, JointKind, Model, ModelError, Site, Transmission};
 
 /// Gravity of a URDF model, which cannot specify one (MuJoCo's default).
 pub const GRAVITY: DVec3 = DVec3::new(0.0, 0.0, -9.81);
@@ -470,6 +470,7 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
         gravity: GRAVITY,
         bodies: Vec::with_capacity(robot.links.len()),
         joints: Vec::new(),
+        tendons: Vec::new(),
         sites: Vec::new(),
         actuators: Vec::new(),
     };
@@ -582,7 +583,7 @@ fn convert_joint(
     };
     let motor = Actuator {
         name: joint.name.clone(),
-        joint: index,
+        transmission: Transmission::Joint(index),
         gear: 1.0,
         ctrlrange,
     };

@@ -30,7 +30,7 @@ pub use mlp::Mlp;
 pub use rollout::{rollout, Rollout, SuccessCriterion};
 pub use train::{train, Method, TrainOptions, TrainReport};
 
-use crate::model::{JointKind, Model};
+use crate::model::{Model, Transmission};
 use crate::problem::file::Location;
 use std::fmt;
 
@@ -138,17 +138,17 @@ impl ModelIdentity {
             text += &format!("body<{parent}:");
             for &j in &body.joints {
                 let joint = &model.joints[j];
-                let kind = match joint.kind {
-                    JointKind::Hinge => "hinge",
-                    JointKind::Slide => "slide",
-                };
+                let kind = joint.kind.as_str();
                 let axis = joint.axis.to_array().map(number).join(",");
                 text += &format!(" {j}={kind}({axis})");
             }
             text += ";";
         }
         for a in &model.actuators {
-            text += &format!("motor({},{});", a.joint, number(a.gear));
+            text += &match a.transmission {
+                Transmission::Joint(j) => format!("motor({j},{});", number(a.gear)),
+                Transmission::Tendon(t) => format!("tendon_motor({t},{});", number(a.gear)),
+            };
         }
         text
     }

@@ -281,16 +281,16 @@ impl Problem {
         self.model.nq()
     }
 
-    /// Joint driven by each actuator, and for each joint the actuator driving it (if any).
+    /// Dof driven by each actuator, and for each dof the actuator driving it (if any). For a
+    /// validated problem every actuator drives one dof ([`Problem::validate`]); an actuator
+    /// that does not is left out.
     pub fn actuation(&self) -> (Vec<usize>, Vec<Option<usize>>) {
-        let mut by_joint = vec![None; self.model.nv()];
-        for (k, a) in self.model.actuators.iter().enumerate() {
-            by_joint[a.joint] = Some(k);
+        let dofs = self.model.motor_dofs().unwrap_or_default();
+        let mut by_dof = vec![None; self.model.nv()];
+        for (k, &d) in dofs.iter().enumerate() {
+            by_dof[d] = Some(k);
         }
-        (
-            self.model.actuators.iter().map(|a| a.joint).collect(),
-            by_joint,
-        )
+        (dofs, by_dof)
     }
 
     /// Checks sizes, finiteness and knot ranges; every message names the field.
@@ -336,9 +336,44 @@ impl Problem {
                 format!("must be positive, got {}", self.timestep),
             ));
         }
-        let mut seen = vec![0usize; nq];
-        for a in &self.model.actuators {
-            seen[a.joint] += 1;
+        if let Some(joint) = self.model.joints.iter().find(|j| !j.kind.is_scalar()) {
+            return Err(invalid(
+                "model",
+                format!(
+                    "joint '{}' is a {} joint: trajectory optimization supports hinge and slide \
+                     joints only so far (ball and free joints work in `dircol inverse` and the \
+                     dynamics API)",
+                    joint.name,
+                    joint.kind.as_str()
+                ),
+            ));
+        }
+        if let Some(tendon) = self
+            .model
+            .tendons
+            .iter()
+            .find(|t| t.stiffness != 0.0 || t.damping != 0.0 || t.armature != 0.0)
+        {
+            return Err(invalid(
+                "model",
+                format!(
+                    "tendon '{}' has a spring, damper or armature: trajectory optimization does \
+                     not model tendon forces yet (they work in `dircol inverse` and the \
+                     dynamics API)",
+                    tendon.name
+                ),
+            ));
+        }
+        let dofs = self.model.motor_dofs().map_err(|k| {
+            invalid(
+                format!("actuator '{}'", self.model.actuators[k].name),
+                "drives a tendon: trajectory optimization supports actuators on single joints \
+                 only so far (tendon actuators work in `dircol inverse` and the dynamics API)",
+            )
+        })?;
+        let mut seen = vec![0usize; self.model.nv()];
+        for (a, &d) in self.model.actuators.iter().zip(&dofs) {
+            seen[d] += 1;
             if a.gear == 0.0 {
                 return Err(invalid(
                     format!("actuator '{}'", a.name),

@@ -81,7 +81,7 @@ mod tests {
             for (i, act) in model.actuators.iter().enumerate() {
                 let want = act.gear * u[(k - 1) * nu + i];
                 assert!(
-                    (tau[(k - 1) * nq + act.joint] - want).abs() < 1e-6,
+                    (tau[(k - 1) * nq + act.joint().unwrap()] - want).abs() < 1e-6,
                     "knot {k}"
                 );
             }

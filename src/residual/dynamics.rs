@@ -44,12 +44,17 @@ pub struct Motor {
 }
 
 /// The motors of `model`, in actuator order.
+///
+/// A validated problem's actuators each drive one dof ([`crate::problem::Problem::validate`]);
+/// for other models the list is empty.
 pub fn motors(model: &Model) -> Vec<Motor> {
+    let dofs = model.motor_dofs().unwrap_or_default();
     model
         .actuators
         .iter()
-        .map(|a| Motor {
-            joint: a.joint,
+        .zip(dofs)
+        .map(|(a, joint)| Motor {
+            joint,
             gear: a.gear,
         })
         .collect()

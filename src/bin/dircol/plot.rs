@@ -167,8 +167,8 @@ pub fn draw(
     for i in 0..nq {
         let joint = &model.joints[i];
         let unit = match joint.kind {
-            JointKind::Hinge => "rad",
             JointKind::Slide => "m",
+            _ => "rad",
         };
         let curves: Vec<Curve> = drawn
             .iter()
@@ -190,10 +190,11 @@ pub fn draw(
             .iter()
             .map(|(p, s)| curve(&s.u, nu, k, 1, p.timestep))
             .collect();
-        let title = format!(
-            "u[{k}] {} (on {})",
-            actuator.name, model.joints[actuator.joint].name
-        );
+        let on = match actuator.transmission {
+            dircol::model::Transmission::Joint(j) => model.joints[j].name.as_str(),
+            dircol::model::Transmission::Tendon(t) => model.tendons[t].name.as_str(),
+        };
+        let title = format!("u[{k}] {} (on {on})", actuator.name);
         panel(&panels[k * 2 + 1], &title, &curves, U_COLOURS, t_end).map_err(fail)?;
     }
     root.present().map_err(|e| fail(e.to_string()))?;

@@ -509,8 +509,8 @@ fn fans(
                     .find(|s| s.knot == t_max && s.weights[i] > 0.0);
                 let joint = &problem.model.joints[i];
                 let unit = match joint.kind {
-                    dircol::model::JointKind::Hinge => "rad",
                     dircol::model::JointKind::Slide => "m",
+                    _ => "rad",
                 };
                 panels.push((
                     format!("q[{i}] {} over time", joint.name),

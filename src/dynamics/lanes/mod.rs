@@ -189,7 +189,10 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
                     identity = false;
                     pos = anchor - rot.apply(V3::splat(joint.pos));
                 }
-                JointKind::Slide => {
+                // Only hinge and slide models reach the lanes (the problem layer refuses others;
+                // `LaneWorkspace::new` documents it).
+                JointKind::Slide | JointKind::Ball | JointKind::Free => {
+                    debug_assert_eq!(joint.kind, JointKind::Slide);
                     lw.axis[j] = Motion4 {
                         w: V3::ZERO,
                         v: axis,

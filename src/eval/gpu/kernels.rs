@@ -101,6 +101,10 @@ impl Topology {
         let mut body_dof = vec![NONE; nb];
         let mut first = vec![0u32; nb];
         let mut count = vec![0u32; nb];
+        if !model.is_scalar() || !model.tendons.is_empty() {
+            // The kernels know hinges and slides without tendons only.
+            return None;
+        }
         for (b, body) in model.bodies.iter().enumerate() {
             if body.parent.is_some_and(|p| p >= b) {
                 return None;
@@ -122,7 +126,7 @@ impl Topology {
         let mut words = dof_parent;
         words.extend(model.joints.iter().map(|j| match j.kind {
             JointKind::Hinge => 0u32,
-            JointKind::Slide => 1,
+            _ => 1,
         }));
         words.extend(
             model
