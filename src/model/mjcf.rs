@@ -168,6 +168,7 @@ pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
         bodies,
         joints,
         tendons: Vec::new(),
+        notes: Vec::new(),
         sites,
         actuators,
     })

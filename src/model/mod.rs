@@ -142,8 +142,32 @@ impl ModelError {
     }
 }
 
+/// How a URDF robot's root link is attached to the world.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Root {
+    /// Welded to the world (URDF's meaning, and the default).
+    #[default]
+    Fixed,
+    /// A free joint (a floating base): six degrees of freedom, MuJoCo's `<freejoint>`.
+    Free,
+}
+
+/// Options of [`load_with`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoadOptions {
+    /// How a URDF root link is attached (MJCF files say it themselves; ignored there).
+    pub root: Root,
+}
+
 /// Load a model from an MJCF (`.xml`) or URDF (`.urdf`) file, chosen by extension.
 pub fn load(path: impl AsRef<Path>) -> Result<Model, ModelError> {
+    load_with(path, &LoadOptions::default())
+}
+
+/// [`load`] with options.
+pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Model, ModelError> {
+    // TODO(issue 15): the URDF reader honours `options.root`.
+    let _ = options;
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
         path: path.display().to_string(),

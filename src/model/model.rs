@@ -203,6 +203,11 @@ pub struct Model {
     pub sites: Vec<Site>,
     /// The actuators; actuator `k` is control `u[k]`.
     pub actuators: Vec<Actuator>,
+    /// What the loader accepted but does not model (dry friction, joint limits, contacts in a
+    /// non-contact problem, ...), one line each, naming the element and where it is written
+    /// (`line L, column C: <joint> 'knee': frictionloss ignored ...`). The library prints
+    /// nothing; the command line writes these once on stderr.
+    pub notes: Vec<String>,
 }
 
 impl Model {

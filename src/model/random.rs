@@ -103,6 +103,7 @@ pub fn random_tree(n_bodies: usize, seed: u64) -> Model {
         bodies,
         joints,
         tendons: Vec::new(),
+        notes: Vec::new(),
         sites,
         actuators,
     }

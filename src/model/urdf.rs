@@ -471,6 +471,7 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
         bodies: Vec::with_capacity(robot.links.len()),
         joints: Vec::new(),
         tendons: Vec::new(),
+        notes: Vec::new(),
         sites: Vec::new(),
         actuators: Vec::new(),
     };
