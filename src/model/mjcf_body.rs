@@ -360,19 +360,19 @@ impl<'a> Tree<'a> {
     fn add_joint(&mut self, joint: Joint, attrs: &Attrs) -> Result<()> {
         let body = joint.body;
         let existing = &self.bodies[body].joints;
-        let dofs: usize = existing.iter().map(|&j| self.joints[j].kind.nv()).sum();
-        if dofs + joint.kind.nv() > 6 {
-            return Err(attrs.invalid(None, "more than 6 degrees of freedom in one body"));
-        }
         if joint.kind == JointKind::Free {
             if self.bodies[body].parent.is_some() {
                 let message = "a free joint must be in a child of the world body";
-                return Err(attrs.invalid(Some("type"), message));
+                return Err(attrs.invalid(None, message));
             }
             if !existing.is_empty() {
                 let message = "a free joint must be the only joint of its body";
-                return Err(attrs.invalid(Some("type"), message));
+                return Err(attrs.invalid(None, message));
             }
+        }
+        let dofs: usize = existing.iter().map(|&j| self.joints[j].kind.nv()).sum();
+        if dofs + joint.kind.nv() > 6 {
+            return Err(attrs.invalid(None, "more than 6 degrees of freedom in one body"));
         }
         if let Some(&last) = existing.last() {
             if !self.joints[last].kind.is_scalar() {
