@@ -215,7 +215,9 @@ impl ContactProblem {
     /// path in a problem file.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN weights
     pub fn validate(&self) -> Result<(), ContactError> {
-        self.problem.validate().map_err(|e| ContactError::Invalid {
+        let checked = self.problem.validate();
+        let checked = checked.and_then(|()| self.problem.require_hinges_and_slides("contacts"));
+        checked.map_err(|e| ContactError::Invalid {
             field: "problem".into(),
             message: e.to_string(),
             source: Some(e),

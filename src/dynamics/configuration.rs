@@ -54,6 +54,35 @@ pub fn differentiate(model: &Model, q1: &[f64], q2: &[f64], h: f64, v: &mut [f64
     }
 }
 
+/// A step on a trajectory: `out_k = q_k ⊕ step_k` for every knot k of `q` (nq numbers a knot;
+/// `step` has nv numbers a knot and may be longer, e.g. padded to knot pairs). For hinge and
+/// slide models this is the plain sum.
+pub fn retract_trajectory(model: &Model, q: &[f64], step: &[f64], out: &mut [f64]) {
+    let (nq, nv) = (model.nq(), model.nv());
+    if model.is_scalar() {
+        for (o, (x, s)) in out.iter_mut().zip(q.iter().zip(step)) {
+            *o = x + s;
+        }
+        return;
+    }
+    out.copy_from_slice(q);
+    for (k, knot) in out.chunks_exact_mut(nq).enumerate() {
+        integrate(model, knot, &step[k * nv..(k + 1) * nv], 1.0);
+    }
+}
+
+/// [`retract_trajectory`] in place: `q_k ← q_k ⊕ step_k`.
+pub fn retract_trajectory_in_place(model: &Model, q: &mut [f64], step: &[f64]) {
+    let (nq, nv) = (model.nq(), model.nv());
+    if model.is_scalar() {
+        q.iter_mut().zip(step).for_each(|(x, s)| *x += s);
+        return;
+    }
+    for (k, knot) in q.chunks_exact_mut(nq).enumerate() {
+        integrate(model, knot, &step[k * nv..(k + 1) * nv], 1.0);
+    }
+}
+
 /// Normalizes every quaternion of q in place (MuJoCo's `mj_normalizeQuat`); a zero quaternion
 /// becomes the identity.
 pub fn normalize(model: &Model, q: &mut [f64]) {
@@ -92,6 +121,22 @@ pub fn difference_jacobians(model: &Model, q1: &[f64], q2: &[f64], out: &mut Vec
         }
         qa += joint.kind.nq();
     }
+}
+
+/// The first dof of each rotation group (ball joints, free joints' rotations), in joint order:
+/// the order of [`difference_jacobians`]' blocks.
+pub fn rotation_groups(model: &Model) -> Vec<usize> {
+    let mut groups = Vec::new();
+    let mut da = 0;
+    for joint in &model.joints {
+        match joint.kind {
+            JointKind::Ball => groups.push(da),
+            JointKind::Free => groups.push(da + 3),
+            _ => {}
+        }
+        da += joint.kind.nv();
+    }
+    groups
 }
 
 /// The rotation vector θ with `q1 · exp(θ) = q2` (MuJoCo's `mju_subQuat(·, q2, q1)`).

@@ -5,6 +5,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod curvature;
+mod manifold;
 mod passes;
 
 use super::bands::{control_reference, fix_pinned, scatter_any, worst};
@@ -13,6 +14,7 @@ use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{LaneWorkspace, F4};
 use crate::dynamics::{Derivatives, Workspace};
 use crate::problem::transcription::collocation_jacobian_sized;
+use crate::residual::transcription::collocation_jacobian_on_manifold;
 use crate::problem::{Enforcement, Problem};
 use curvature::{knot_window, tau_hessians};
 use passes::{derivative_pass, force_pass};
@@ -60,6 +62,12 @@ pub struct Scratch {
     forces: Option<Vec<f64>>,
     /// Buffers of the residual-trait terms.
     terms: TermScratch,
+    /// Models with ball or free joints ([`manifold`]): v_{t+1}, the first dof of each rotation
+    /// group, and the difference blocks of every knot pair (s − 1 major) and of one pair.
+    next_v: Vec<f64>,
+    groups: Vec<usize>,
+    diff: Vec<[glam::DMat3; 2]>,
+    diff_knot: Vec<[glam::DMat3; 2]>,
 }
 
 impl Scratch {
@@ -94,6 +102,10 @@ impl Scratch {
             hqva_p: vec![0.0; 9 * nv * nv],
             forces: None,
             terms: TermScratch::default(),
+            next_v: vec![0.0; nv],
+            groups: crate::dynamics::configuration::rotation_groups(&problem.model),
+            diff: Vec::new(),
+            diff_knot: Vec::new(),
         }
     }
 
@@ -202,6 +214,9 @@ fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
 fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     let (problem, layout, q, mult, mut bands, second_order, out, s) = args;
     let model = &*problem.model;
+    // Ball and free joints: knot by knot on the manifold, Gauss-Newton only (see `manifold`).
+    let on_manifold = !s.groups.is_empty();
+    let second_order = second_order && !on_manifold;
     let (h, t_max) = (problem.timestep, layout.horizon);
     let width = 3 * n;
     let rho = mult.rho;
@@ -228,10 +243,11 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
         && bands
             .as_deref()
             .is_some_and(|b| b.curvature.is_empty() || b.refresh_curvature || !b.curvature_valid);
-    if bands.is_some() {
-        derivative_pass(n, model, q, h, t_max, fresh_curvature, s);
-    } else {
-        force_pass(n, model, q, h, t_max, s);
+    match (bands.is_some(), on_manifold) {
+        (true, false) => derivative_pass(n, model, q, h, t_max, fresh_curvature, s),
+        (false, false) => force_pass(n, model, q, h, t_max, s),
+        (true, true) => manifold::derivative_pass(model, q, h, t_max, s),
+        (false, true) => manifold::force_pass(model, q, h, t_max, s),
     }
     for t in 1..t_max {
         if bands.is_some() {
@@ -239,7 +255,20 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             // every evaluation).
             std::mem::swap(&mut s.d, &mut s.knot_d[t - 1]);
             s.tau.copy_from_slice(&s.d.tau);
-            collocation_jacobian_sized(n, &s.d, h, width, &mut s.dtau);
+            if on_manifold {
+                let g = s.groups.len();
+                collocation_jacobian_on_manifold(
+                    &s.d,
+                    h,
+                    &s.groups,
+                    &s.diff[(t - 1) * g..t * g],
+                    &s.diff[t * g..(t + 1) * g],
+                    width,
+                    &mut s.dtau,
+                );
+            } else {
+                collocation_jacobian_sized(n, &s.d, h, width, &mut s.dtau);
+            }
         } else {
             s.tau[..n].copy_from_slice(&s.knot_tau[(t - 1) * n..t * n]);
         }
@@ -442,6 +471,7 @@ impl Evaluator for CpuEvaluator {
                 let model = &req.problem.model;
                 let fits = slot.as_ref().is_some_and(|s| {
                     s.tau.len() == model.nv()
+                        && s.groups.len() == crate::dynamics::configuration::rotation_groups(model).len()
                         && s.r.len() == model.nu() * 3 + model.nv() + 3
                         && s.ws.fits(model)
                 });

@@ -6,7 +6,9 @@ use crate::problem::{Enforcement, Problem};
 /// Derived sizes and index maps of one problem.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
-    /// Configuration dimension.
+    /// Variables per knot: the model's nv (tangent increments; for hinge and slide models this
+    /// is also the configuration's nq, and the two are the same numbers). The trajectory itself
+    /// holds the model's nq numbers a knot.
     pub nq: usize,
     /// Actuator count.
     pub nu: usize,
@@ -42,7 +44,7 @@ impl Layout {
             }
         }
         Layout {
-            nq: model.nq(),
+            nq: model.nv(),
             nu: model.nu(),
             horizon: problem.horizon,
             gear: model.actuators.iter().map(|a| a.gear).collect(),

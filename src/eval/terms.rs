@@ -35,8 +35,9 @@ pub(crate) fn add_residuals(
     let mut cost = 0.0;
     problem.for_each_residual(|residual| {
         let window = residual.window();
-        let width = window.knots * layout.nq;
-        let cols = window.first * layout.nq..window.first * layout.nq + width;
+        // q holds nq numbers a knot, the variables (tangent increments) nv = layout.nq.
+        let nq = problem.model.nq();
+        let cols = window.first * nq..(window.first + window.knots) * nq;
         let mut at = Knots::unchecked(&problem.model, problem.timestep, window.first, &q[cols], ws);
         match bands.as_deref_mut() {
             None => cost += value(residual, &mut at, sc),
@@ -65,7 +66,7 @@ pub(crate) fn value_and_jacobian<'s>(
     sc: &'s mut TermScratch,
 ) -> (f64, &'s [f64], &'s [f64]) {
     let rows = residual.rows();
-    let width = at.len() * at.model().nq();
+    let width = at.len() * at.model().nv();
     sc.value.resize(rows, 0.0);
     sc.jacobian.resize(rows * width, 0.0);
     residual.evaluate(at, &mut sc.value, Some(&mut sc.jacobian[..rows * width]));
@@ -82,7 +83,7 @@ pub(crate) fn normal_equations(
     sc: &mut TermScratch,
     second_order: bool,
 ) -> f64 {
-    let width = at.len() * at.model().nq();
+    let width = at.len() * at.model().nv();
     let (cost, _, _) = value_and_jacobian(residual, at, sc);
     sc.hw.clear();
     sc.hw.resize(width * width, 0.0);

@@ -264,6 +264,24 @@ impl Model {
         names
     }
 
+    /// A name per coordinate: the joint's name for hinges and slides, `NAME:qw|qx|qy|qz` for a
+    /// ball's quaternion, `NAME:x|y|z|qw|qx|qy|qz` for a free joint.
+    pub fn qpos_names(&self) -> Vec<String> {
+        let mut names = Vec::with_capacity(self.nq());
+        for joint in &self.joints {
+            let parts: &[&str] = match joint.kind {
+                JointKind::Hinge | JointKind::Slide => {
+                    names.push(joint.name.clone());
+                    continue;
+                }
+                JointKind::Ball => &["qw", "qx", "qy", "qz"],
+                JointKind::Free => &["x", "y", "z", "qw", "qx", "qy", "qz"],
+            };
+            names.extend(parts.iter().map(|a| format!("{}:{a}", joint.name)));
+        }
+        names
+    }
+
     /// The reference configuration (MuJoCo's `qpos0`): `ref` for hinges and slides, the
     /// identity quaternion for ball joints, the body's reference pose for free joints.
     pub fn reference_configuration(&self) -> Vec<f64> {

@@ -164,6 +164,7 @@ fn invert(a: &[f64], n: usize) -> Option<Vec<f64>> {
 pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, PolicyError> {
     problem
         .validate()
+        .and_then(|()| problem.require_hinges_and_slides("feedback gains"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     if matches!(&problem.control_bounds, Some(b) if b.enforcement == Enforcement::Hard) {
         return Err(PolicyError::invalid(

@@ -168,6 +168,7 @@ pub fn rollout(
     }
     problem
         .validate()
+        .and_then(|()| problem.require_hinges_and_slides("policies"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     criterion.validate(problem)?;
     let mut q = problem.initial_trajectory();

@@ -351,6 +351,7 @@ pub fn train(
     let start = Instant::now();
     let (n, nu, h) = (base.nq(), base.model.nu(), base.timestep);
     base.validate()
+        .and_then(|()| base.require_hinges_and_slides("policies"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     spec.validate(base)?;
     let criterion: SuccessCriterion = spec.criterion(base)?;

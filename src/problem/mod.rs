@@ -17,6 +17,7 @@
 pub mod file;
 pub mod transcription;
 
+use crate::dynamics::configuration;
 use crate::model::Model;
 use crate::residual::{self, Residual};
 use std::sync::Arc;
@@ -197,7 +198,8 @@ impl Problem {
         self
     }
 
-    /// Adds a configuration target `q` at `knot` with per-coordinate `weights`.
+    /// Adds a configuration target `q` (nq numbers) at `knot` with `weights` on the error
+    /// `q_t ⊖ q` (one per dof, nv).
     pub fn with_configuration_target(
         mut self,
         knot: usize,
@@ -212,7 +214,7 @@ impl Problem {
         self
     }
 
-    /// Adds a velocity target `v` at `knot` with per-coordinate `weights`.
+    /// Adds a velocity target `v` at `knot` with per-dof `weights` (nv numbers each).
     pub fn with_velocity_target(mut self, knot: usize, v: Vec<f64>, weights: Vec<f64>) -> Self {
         self.velocity_targets.push(StateTarget {
             knot,
@@ -293,6 +295,24 @@ impl Problem {
         (dofs, by_dof)
     }
 
+    /// Refuses models with ball or free joints for the paths that do not handle them yet
+    /// (`what`: robust optimization, contacts, policies, feedback gains); the plain solve does.
+    pub fn require_hinges_and_slides(&self, what: &str) -> Result<(), ProblemError> {
+        match self.model.joints.iter().find(|j| !j.kind.is_scalar()) {
+            Some(joint) => Err(invalid(
+                "model",
+                format!(
+                    "joint '{}' is a {} joint: {what} support hinge and slide joints only so far \
+                     (ball and free joints work in `dircol solve`, `dircol inverse` and the \
+                     dynamics API)",
+                    joint.name,
+                    joint.kind.as_str()
+                ),
+            )),
+            None => Ok(()),
+        }
+    }
+
     /// Checks sizes, finiteness and knot ranges; every message names the field.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let (nq, nu, t) = (self.nq(), self.model.nu(), self.horizon);
@@ -334,18 +354,6 @@ impl Problem {
             return Err(invalid(
                 "timestep",
                 format!("must be positive, got {}", self.timestep),
-            ));
-        }
-        if let Some(joint) = self.model.joints.iter().find(|j| !j.kind.is_scalar()) {
-            return Err(invalid(
-                "model",
-                format!(
-                    "joint '{}' is a {} joint: trajectory optimization supports hinge and slide \
-                     joints only so far (ball and free joints work in `dircol inverse` and the \
-                     dynamics API)",
-                    joint.name,
-                    joint.kind.as_str()
-                ),
             ));
         }
         if let Some(tendon) = self
@@ -406,14 +414,17 @@ impl Problem {
             knot(&format!("pins[{i}].knot"), p.knot, 0)?;
             length(&format!("pins[{i}].q"), &p.q, nq)?;
         }
-        for (name, targets, lo) in [
-            ("configuration_targets", &self.configuration_targets, 0),
-            ("velocity_targets", &self.velocity_targets, 1),
+        // A configuration target is a configuration (nq numbers); a velocity target, and the
+        // weights of both (on the tangent error), have nv.
+        let nv = self.model.nv();
+        for (name, targets, lo, size) in [
+            ("configuration_targets", &self.configuration_targets, 0, nq),
+            ("velocity_targets", &self.velocity_targets, 1, nv),
         ] {
             for (i, s) in targets.iter().enumerate() {
                 knot(&format!("{name}[{i}].knot"), s.knot, lo)?;
-                length(&format!("{name}[{i}].target"), &s.target, nq)?;
-                length(&format!("{name}[{i}].weights"), &s.weights, nq)?;
+                length(&format!("{name}[{i}].target"), &s.target, size)?;
+                length(&format!("{name}[{i}].weights"), &s.weights, nv)?;
             }
         }
         for (i, s) in self.site_targets.iter().enumerate() {
@@ -469,20 +480,30 @@ impl Problem {
         let mut q = match guess {
             Some(g) => g.clone(),
             None => {
-                let reference: Vec<f64> = self.model.joints.iter().map(|j| j.reference).collect();
+                let reference = self.model.reference_configuration();
                 let first = pins.iter().min_by_key(|p| p.knot);
                 let last = pins.iter().max_by_key(|p| p.knot);
                 let (k0, q0) = first.map_or((0, &reference), |p| (p.knot, &p.q));
                 let (k1, q1) = last.map_or((t, &reference), |p| (p.knot, &p.q));
                 let mut q = vec![0.0; (t + 1) * nq];
+                // On the manifold: q0 ⊕ s (q1 ⊖ q0), the straight line for hinges and slides and
+                // slerp for quaternions.
+                let mut gap = vec![0.0; self.model.nv()];
+                configuration::differentiate(&self.model, q0, q1, 1.0, &mut gap);
                 for k in 0..=t {
                     let s = if k1 > k0 {
                         ((k as f64 - k0 as f64) / (k1 - k0) as f64).clamp(0.0, 1.0)
                     } else {
                         0.0
                     };
-                    for i in 0..nq {
-                        q[k * nq + i] = q0[i] + s * (q1[i] - q0[i]);
+                    let knot = &mut q[k * nq..(k + 1) * nq];
+                    if self.model.is_scalar() {
+                        for i in 0..nq {
+                            knot[i] = q0[i] + s * (q1[i] - q0[i]);
+                        }
+                    } else {
+                        knot.copy_from_slice(q0);
+                        configuration::integrate(&self.model, knot, &gap, s);
                     }
                 }
                 q

@@ -20,7 +20,7 @@
 //! GPU host, contacts, ensembles, policy gains) builds its dynamics rows on these two functions.
 
 pub(crate) use crate::residual::transcription::{
-    collocation_jacobian, collocation_jacobian_sized, knot_state,
+    collocation_jacobian, collocation_jacobian_sized, knot_state, knot_state_on_manifold,
 };
 
 use super::{invalid, Problem, ProblemError};
@@ -31,24 +31,30 @@ use crate::dynamics::Workspace;
 /// ((T+1) × nq row-major). An invalid problem or a `q` of another length is an `Err`.
 pub fn knot_forces(problem: &Problem, q: &[f64]) -> Result<Vec<f64>, ProblemError> {
     problem.validate()?;
-    let nv = problem.model.nv();
+    let (nq, nv) = (problem.model.nq(), problem.model.nv());
     let t_max = problem.horizon;
-    if q.len() != (t_max + 1) * nv {
+    if q.len() != (t_max + 1) * nq {
         return Err(invalid(
             "q",
             format!(
                 "has {} numbers, expected (T+1)·nq = {}",
                 q.len(),
-                (t_max + 1) * nv
+                (t_max + 1) * nq
             ),
         ));
     }
     let mut ws = Workspace::new(&problem.model);
-    let (mut v, mut a) = (vec![0.0; nv], vec![0.0; nv]);
+    let (mut v, mut a, mut next) = (vec![0.0; nv], vec![0.0; nv], vec![0.0; nv]);
     let mut tau = vec![0.0; (t_max - 1) * nv];
+    let scalar = problem.model.is_scalar();
     for t in 1..t_max {
-        knot_state(q, nv, t, problem.timestep, &mut v, &mut a);
-        let q_t = &q[t * nv..(t + 1) * nv];
+        if scalar {
+            knot_state(q, nv, t, problem.timestep, &mut v, &mut a);
+        } else {
+            let h = problem.timestep;
+            knot_state_on_manifold(&problem.model, q, t, h, &mut v, &mut a, &mut next);
+        }
+        let q_t = &q[t * nq..(t + 1) * nq];
         inverse_dynamics(
             &problem.model,
             &mut ws,

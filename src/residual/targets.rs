@@ -11,6 +11,7 @@
 //! [`velocity`]), and a [`SiteTarget`] is a residual itself.
 
 use super::{Knots, Residual, Window};
+use crate::dynamics::configuration;
 use crate::model::Model;
 
 /// Cost `Σ_i w_i (x_i − target_i)²` on q_t (configuration) or v_t (velocity, t ≥ 1).
@@ -81,18 +82,21 @@ impl Residual for State<'_> {
     }
 
     fn rows(&self) -> usize {
-        self.target.target.len()
+        self.target.weights.len()
     }
 
     fn check(&self, model: &Model) -> Result<(), String> {
         if self.velocity && self.target.knot == 0 {
             return Err("knot 0 has no velocity".into());
         }
-        let nq = model.nq();
+        // A configuration target x* is a configuration (nq numbers); its error q_t ⊖ x* and a
+        // velocity and its target are tangent vectors (nv numbers), and so are the weights.
+        let (nq, nv) = (model.nq(), model.nv());
+        let want = if self.velocity { nv } else { nq };
         let t = self.target;
-        if t.target.len() != nq || t.weights.len() != nq {
+        if t.target.len() != want || t.weights.len() != nv {
             return Err(format!(
-                "target and weights need {nq} numbers each, got {} and {}",
+                "target and weights need {want} and {nv} numbers, got {} and {}",
                 t.target.len(),
                 t.weights.len()
             ));
@@ -101,6 +105,9 @@ impl Residual for State<'_> {
     }
 
     fn evaluate(&self, at: &mut Knots<'_>, value: &mut [f64], jacobian: Option<&mut [f64]>) {
+        if !at.model().is_scalar() {
+            return self.evaluate_on_manifold(at, value, jacobian);
+        }
         let t = self.target;
         let n = t.target.len();
         // x = q_t, or v_t with ∂v/∂q_{t−1} = −1/h and ∂v/∂q_t = 1/h; the last knot's columns
@@ -124,6 +131,64 @@ impl Residual for State<'_> {
                 j[i * width + last * n + i] = c;
                 if self.velocity {
                     j[i * width + i] = -c;
+                }
+            }
+        }
+    }
+}
+
+impl State<'_> {
+    /// [`Residual::evaluate`] for models with ball or free joints: the error is
+    /// `q_t ⊖ x*` or `(q_t ⊖ q_{t−1})/h − v*`, its Jacobian the blocks of
+    /// [`configuration::difference_jacobians`] (±1 on hinges and slides).
+    fn evaluate_on_manifold(
+        &self,
+        at: &mut Knots<'_>,
+        value: &mut [f64],
+        jacobian: Option<&mut [f64]>,
+    ) {
+        let t = self.target;
+        let model = at.model();
+        let nv = model.nv();
+        let h = at.timestep();
+        let (from, to, scale) = if self.velocity {
+            (at.q(0).to_vec(), at.q(1).to_vec(), 1.0 / h)
+        } else {
+            (t.target.clone(), at.q(0).to_vec(), 1.0)
+        };
+        let mut x = vec![0.0; nv];
+        configuration::differentiate(model, &from, &to, 1.0 / scale, &mut x);
+        for i in 0..nv {
+            let goal = if self.velocity { t.target[i] } else { 0.0 };
+            value[i] = t.weights[i].sqrt() * (x[i] - goal);
+        }
+        let Some(j) = jacobian else {
+            return;
+        };
+        j.fill(0.0);
+        let last = at.len() - 1;
+        let width = (last + 1) * nv;
+        let mut blocks = Vec::new();
+        configuration::difference_jacobians(model, &from, &to, &mut blocks);
+        let groups = configuration::rotation_groups(model);
+        for i in 0..nv {
+            let c = t.weights[i].sqrt() * scale;
+            match groups.iter().position(|&g| (g..g + 3).contains(&i)) {
+                None => {
+                    j[i * width + last * nv + i] = c;
+                    if self.velocity {
+                        j[i * width + i] = -c;
+                    }
+                }
+                Some(k) => {
+                    let g = groups[k];
+                    for col in 0..3 {
+                        // Row i − g of the block, column col.
+                        j[i * width + last * nv + g + col] = c * blocks[k][1].col(col)[i - g];
+                        if self.velocity {
+                            j[i * width + g + col] = c * blocks[k][0].col(col)[i - g];
+                        }
+                    }
                 }
             }
         }

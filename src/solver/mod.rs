@@ -36,6 +36,7 @@ pub use report::{Solution, Status};
 
 use crate::eval::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::linalg::FactorError;
+use crate::dynamics::configuration::retract_trajectory;
 use crate::problem::Problem;
 use rayon::prelude::*;
 
@@ -394,9 +395,7 @@ impl Instance {
             }
             return;
         }
-        for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
-            *t = q + s;
-        }
+        retract_trajectory(&self.problem.model, &self.q, &self.step, &mut self.trial);
         self.phase = Phase::Trial;
     }
 

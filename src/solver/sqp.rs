@@ -40,6 +40,7 @@
 
 use super::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
 use super::{Instance, Phase, Settings};
+use crate::dynamics::configuration::{retract_trajectory, retract_trajectory_in_place};
 use crate::solver::Status;
 
 /// The regularization ρ of the KKT system's multiplier block.
@@ -309,9 +310,7 @@ impl Instance {
             && self.damping.mu() <= NEWTON_DAMPING
             && relative >= NEGATIVE_ROUNDING
             && relative <= FINAL_STEP * settings.optimality_tolerance;
-        for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
-            *t = q + s;
-        }
+        retract_trajectory(&self.problem.model, &self.q, &self.step, &mut self.trial);
         self.phase = Phase::Trial;
     }
 
@@ -344,9 +343,7 @@ impl Instance {
         }
         self.bands.hessian.solve_in_place(&mut sqp.correction);
         sqp.correcting = true;
-        for (t, d) in self.trial.iter_mut().zip(&sqp.correction) {
-            *t += d;
-        }
+        retract_trajectory_in_place(&self.problem.model, &mut self.trial, &sqp.correction);
         self.phase = Phase::Trial;
     }
 

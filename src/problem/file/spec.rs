@@ -371,13 +371,13 @@ impl Spec {
                 format!("must be between 2 and {MAX_HORIZON}, got {t}"),
             );
         }
-        let (nq, nu) = (model.nq(), model.nu());
+        let (nq, nv, nu) = (model.nq(), model.nv(), model.nu());
         let one_per =
             |what: &str, names: Vec<&str>| format!("one per {what}: {}", names.join(", "));
-        let coordinates = one_per(
-            "coordinate",
-            model.joints.iter().map(|j| &*j.name).collect(),
-        );
+        let coordinate_names = model.qpos_names();
+        let coordinates = one_per("coordinate", coordinate_names.iter().map(|s| &**s).collect());
+        let dof_names = model.dof_names();
+        let dofs = one_per("dof", dof_names.iter().map(|s| &**s).collect());
         let actuators = one_per(
             "actuator",
             model.actuators.iter().map(|a| &*a.name).collect(),
@@ -439,15 +439,22 @@ impl Spec {
         for (table, key, first, entries) in state_targets {
             for (name, knot_list, target, weight) in entries {
                 let field = root(table).key(name);
-                check_list(target, &field.clone().key(key), nq, &coordinates, false)?;
+                // A configuration target is a configuration (nq); a velocity, and the weights of
+                // either (on the tangent error), have one number per dof.
+                let (count, names) = if first == 0 {
+                    (nq, &coordinates)
+                } else {
+                    (nv, &dofs)
+                };
+                check_list(target, &field.clone().key(key), count, names, false)?;
                 let weights = match weight {
                     Some(w) => {
                         let wf = field.clone().key("weight");
-                        let w = scalar_or_list(w, &wf, nq, &coordinates, false)?;
+                        let w = scalar_or_list(w, &wf, nv, &dofs, false)?;
                         non_negative(&w, &wf)?;
                         w
                     }
-                    None => vec![1.0; nq],
+                    None => vec![1.0; nv],
                 };
                 for k in knots(knot_list, &field.clone().key("knots"), t, first)? {
                     let term = StateTarget {

@@ -1,0 +1,119 @@
+//! Trajectory optimization with a floating base (ball and free joints): the evaluator's
+//! gradient with respect to tangent increments against central differences of the merit on
+//! the manifold, and the falling-cat example (examples/free_floating_turn.toml).
+
+use dircol::dynamics::configuration::{integrate, retract_trajectory};
+use dircol::eval::{Bands, CpuEvaluator, Evaluation, Evaluator, Layout, Multipliers, Request};
+use dircol::model::Model;
+use dircol::problem::{Enforcement, Pin, Problem, StateTarget};
+use std::sync::Arc;
+
+fn cat() -> Arc<Model> {
+    Arc::new(dircol::model::load(concat!(env!("CARGO_MANIFEST_DIR"), "/models/cat.xml")).unwrap())
+}
+
+/// Merit and (with bands) the gradient at q.
+fn evaluate(problem: &Problem, q: &[f64], bands: bool) -> (f64, Vec<f64>) {
+    let layout = Layout::new(problem);
+    let mult = Multipliers::new(&layout, 3.0);
+    let mut b = Bands::without_curvature_cache(&layout);
+    let mut out = Evaluation::default();
+    CpuEvaluator.evaluate(&mut [Request {
+        problem,
+        layout: &layout,
+        q,
+        multipliers: &mult,
+        bands: bands.then_some(&mut b),
+        second_order: false,
+        out: &mut out,
+    }]);
+    (out.merit, b.gradient)
+}
+
+/// A wavy trajectory: each knot the reference configuration moved along a smooth tangent curve.
+fn wavy(model: &Model, horizon: usize) -> Vec<f64> {
+    let (nq, nv) = (model.nq(), model.nv());
+    let mut q = Vec::with_capacity((horizon + 1) * nq);
+    for k in 0..=horizon {
+        let mut knot = model.reference_configuration();
+        let s = k as f64 / horizon as f64;
+        let turn: Vec<f64> = (0..nv)
+            .map(|i| (3.0 * s + i as f64).sin() * (0.4 + 0.1 * i as f64))
+            .collect();
+        integrate(model, &mut knot, &turn, 1.0);
+        q.extend(knot);
+    }
+    q
+}
+
+#[test]
+fn gradient_is_the_tangent_derivative_of_the_merit() {
+    let model = cat();
+    let (nq, nv, t) = (model.nq(), model.nv(), 12);
+    let mut turned = model.reference_configuration();
+    integrate(&model, &mut turned, &[0.1, -0.2, 0.3, 0.8, -0.4, 0.6, 0.2, -0.1, 0.3], 1.0);
+    for dynamics in [Enforcement::Hard, Enforcement::Soft(50.0)] {
+        let mut problem = Problem::new(model.clone(), t)
+            .with_timestep(0.25)
+            .with_pin(0, model.reference_configuration());
+        problem.dynamics = dynamics;
+        problem.effort = vec![0.5, 1.0, 2.0];
+        problem.configuration_targets.push(StateTarget {
+            knot: t,
+            target: turned.clone(),
+            weights: (0..nv).map(|i| 1.0 + i as f64).collect(),
+        });
+        problem.velocity_targets.push(StateTarget {
+            knot: t,
+            target: vec![0.3; nv],
+            weights: vec![2.0; nv],
+        });
+        problem.validate().unwrap();
+        let q = wavy(&model, t);
+        assert_eq!(q.len(), (t + 1) * nq);
+        let (_, gradient) = evaluate(&problem, &q, true);
+        // Central differences of a merit Φ carry a rounding error ~1e-16 Φ/ε besides their
+        // O(ε²) truncation: the tolerance allows both.
+        let eps = 1e-5;
+        let merit = evaluate(&problem, &q, false).0;
+        let noise = 1e-15 * merit / eps;
+        let mut worst = 0.0f64;
+        for i in nv..(t + 1) * nv {
+            let mut e = vec![0.0; (t + 1) * nv];
+            e[i] = eps;
+            let mut plus = vec![0.0; q.len()];
+            retract_trajectory(&model, &q, &e, &mut plus);
+            e[i] = -eps;
+            let mut minus = vec![0.0; q.len()];
+            retract_trajectory(&model, &q, &e, &mut minus);
+            let fd = (evaluate(&problem, &plus, false).0 - evaluate(&problem, &minus, false).0)
+                / (2.0 * eps);
+            let scale = fd.abs().max(1.0);
+            worst = worst.max((2.0 * gradient[i] - fd).abs() / (scale * 1e-6 + noise));
+        }
+        assert!(worst < 1.0, "{dynamics:?}: gradient vs differences {worst:e} (of the tolerance)");
+        assert!(noise < 1e-4, "the case is well conditioned: merit {merit}");
+    }
+}
+
+#[test]
+fn pins_keep_their_quaternions() {
+    let model = cat();
+    let mut end = model.reference_configuration();
+    integrate(&model, &mut end, &[0.0, 0.0, 0.0, 1.2, 0.0, 0.0, 0.0, 0.0, 0.0], 1.0);
+    let problem = Problem::new(model.clone(), 10)
+        .with_pin(0, model.reference_configuration())
+        .with_pin(10, end.clone());
+    let q = problem.initial_trajectory();
+    let nq = model.nq();
+    // The guess slerps: every quaternion unit, halfway turned halfway.
+    for k in 0..=10 {
+        let r = &q[k * nq + 3..k * nq + 7];
+        let n: f64 = r.iter().map(|x| x * x).sum();
+        assert!((n - 1.0).abs() < 1e-12, "knot {k}: |quat|² = {n}");
+    }
+    let half = &q[5 * nq + 3..5 * nq + 7];
+    assert!((half[0] - 0.3f64.cos()).abs() < 1e-12, "{half:?}");
+    assert_eq!(&q[10 * nq..], &end[..]);
+    let _ = Pin { knot: 0, q: end };
+}
