@@ -5,8 +5,8 @@
 
 use dircol::dynamics::configuration::{differentiate, integrate, normalize};
 use dircol::dynamics::{
-    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, mass_matrix,
-    site_jacobian, site_position, velocity_hessian_column, Derivatives, Workspace,
+    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, mass_matrix, site_jacobian,
+    site_position, velocity_hessian_column, Derivatives, Workspace,
 };
 use dircol::model::{Model, Tendon};
 
@@ -18,7 +18,10 @@ fn model() -> Model {
 /// The freeball model with a fixed tendon over the elbow and the hip, its length L = 0.7 q_elbow
 /// − 0.4 q_hip (stiffness, damping, dead band, armature).
 fn with_tendon(mut m: Model) -> Model {
-    let (elbow, hip) = (m.joint_index("elbow").unwrap(), m.joint_index("hip").unwrap());
+    let (elbow, hip) = (
+        m.joint_index("elbow").unwrap(),
+        m.joint_index("hip").unwrap(),
+    );
     m.tendons.push(Tendon {
         name: "couple".into(),
         joints: vec![(elbow, 0.7), (hip, -0.4)],
@@ -82,10 +85,17 @@ fn check(m: &Model, seed: f64) {
         integrate(m, &mut qp, &e, h);
         integrate(m, &mut qm, &e, -h);
         let shifted = |x: &[f64], s: f64| -> Vec<f64> {
-            x.iter().enumerate().map(|(i, xi)| xi + if i == k { s } else { 0.0 }).collect()
+            x.iter()
+                .enumerate()
+                .map(|(i, xi)| xi + if i == k { s } else { 0.0 })
+                .collect()
         };
         let cols = [
-            (tau(m, &mut ws, &qp, &v, &a), tau(m, &mut ws, &qm, &v, &a), &mut fq),
+            (
+                tau(m, &mut ws, &qp, &v, &a),
+                tau(m, &mut ws, &qm, &v, &a),
+                &mut fq,
+            ),
             (
                 tau(m, &mut ws, &q, &shifted(&v, h), &a),
                 tau(m, &mut ws, &q, &shifted(&v, -h), &a),
@@ -175,7 +185,10 @@ fn tendon_terms_enter_tau_and_its_derivatives() {
     let (v, a) = (vector(m.nv(), 0.7, 1.5), vector(m.nv(), 1.2, 2.0));
     let dofs = m.dof_addresses();
     let qpos = m.qpos_addresses();
-    let (elbow, hip) = (m.joint_index("elbow").unwrap(), m.joint_index("hip").unwrap());
+    let (elbow, hip) = (
+        m.joint_index("elbow").unwrap(),
+        m.joint_index("hip").unwrap(),
+    );
     let c = [(elbow, 0.7), (hip, -0.4)];
     let length: f64 = c.iter().map(|&(j, k)| k * q[qpos[j]]).sum();
     let rate: f64 = c.iter().map(|&(j, k)| k * v[dofs[j]]).sum();

@@ -207,8 +207,8 @@ fn derivatives_with(
         // The later dofs of j's rotation group turn S_j too: the row formula holds for them.
         let group = ws.rot_group[j];
         if let Some(g) = group {
-            for k in j + 1..g + 3 {
-                row_q[k] = ws.alpha_q[k].dot(u) + ws.nu_q[k].dot(w);
+            for (k, entry) in row_q.iter_mut().enumerate().take(g + 3).skip(j + 1) {
+                *entry = ws.alpha_q[k].dot(u) + ws.nu_q[k].dot(w);
             }
         }
         out.mass_matrix[j * nv + j] += joint.armature;

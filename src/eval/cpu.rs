@@ -14,8 +14,8 @@ use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{LaneWorkspace, F4};
 use crate::dynamics::{Derivatives, Workspace};
 use crate::problem::transcription::collocation_jacobian_sized;
-use crate::residual::transcription::collocation_jacobian_on_manifold;
 use crate::problem::{Enforcement, Problem};
+use crate::residual::transcription::collocation_jacobian_on_manifold;
 use curvature::{knot_window, tau_hessians};
 use passes::{derivative_pass, force_pass};
 use rayon::prelude::*;
@@ -68,6 +68,15 @@ pub struct Scratch {
     groups: Vec<usize>,
     diff: Vec<[glam::DMat3; 2]>,
     diff_knot: Vec<[glam::DMat3; 2]>,
+    /// [`manifold::add_curvature`]'s buffers: the retracted window, the direction, the pass
+    /// there, its difference blocks and Jacobian, Wᵀ dtau at the window, the window Hessian.
+    curv_q: Vec<f64>,
+    curv_e: Vec<f64>,
+    curv_d: Derivatives,
+    curv_blocks: Vec<[glam::DMat3; 2]>,
+    curv_dtau: Vec<f64>,
+    curv_g0: Vec<f64>,
+    curv_h: Vec<f64>,
 }
 
 impl Scratch {
@@ -106,6 +115,13 @@ impl Scratch {
             groups: crate::dynamics::configuration::rotation_groups(&problem.model),
             diff: Vec::new(),
             diff_knot: Vec::new(),
+            curv_q: Vec::new(),
+            curv_e: Vec::new(),
+            curv_d: Derivatives::new(nv),
+            curv_blocks: Vec::new(),
+            curv_dtau: vec![0.0; nv * 3 * nv],
+            curv_g0: Vec::new(),
+            curv_h: Vec::new(),
         }
     }
 
@@ -214,9 +230,8 @@ fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
 fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     let (problem, layout, q, mult, mut bands, second_order, out, s) = args;
     let model = &*problem.model;
-    // Ball and free joints: knot by knot on the manifold, Gauss-Newton only (see `manifold`).
+    // Ball and free joints: knot by knot on the manifold (see `manifold`).
     let on_manifold = !s.groups.is_empty();
-    let second_order = second_order && !on_manifold;
     let (h, t_max) = (problem.timestep, layout.horizon);
     let width = 3 * n;
     let rho = mult.rho;
@@ -240,6 +255,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     let bounds = problem.control_bounds.as_ref();
     // Curvature is computed at this evaluation unless a cache serves it.
     let fresh_curvature = second_order
+        && !on_manifold
         && bands
             .as_deref()
             .is_some_and(|b| b.curvature.is_empty() || b.refresh_curvature || !b.curvature_valid);
@@ -382,7 +398,9 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
         }
         if let Some(b) = bands.as_deref_mut() {
             normal_equations(s, rows, width);
-            if second_order {
+            if second_order && on_manifold {
+                manifold::add_curvature(model, q, t, h, s);
+            } else if second_order {
                 let block = width * width;
                 let cached = !b.curvature.is_empty();
                 let mut fresh = std::mem::take(&mut s.tensors);
@@ -471,7 +489,8 @@ impl Evaluator for CpuEvaluator {
                 let model = &req.problem.model;
                 let fits = slot.as_ref().is_some_and(|s| {
                     s.tau.len() == model.nv()
-                        && s.groups.len() == crate::dynamics::configuration::rotation_groups(model).len()
+                        && s.groups.len()
+                            == crate::dynamics::configuration::rotation_groups(model).len()
                         && s.r.len() == model.nu() * 3 + model.nv() + 3
                         && s.ws.fits(model)
                 });

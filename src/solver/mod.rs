@@ -34,9 +34,9 @@ use driver::{Damping, DampingRule, StopTest};
 pub use observer::{Iteration, Kind, Observer, Trial};
 pub use report::{Solution, Status};
 
+use crate::dynamics::configuration::retract_trajectory;
 use crate::eval::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::linalg::FactorError;
-use crate::dynamics::configuration::retract_trajectory;
 use crate::problem::Problem;
 use rayon::prelude::*;
 

@@ -164,17 +164,25 @@ pub fn draw(
         .titled(&format!("{name}{shown}"), ("sans-serif", 18))
         .map_err(|e| fail(e.to_string()))?;
     let panels = root.split_evenly((rows, columns as usize));
+    // Per coordinate: its name and unit (a quaternion's components have none).
+    let names = model.qpos_names();
+    let units: Vec<&str> = model
+        .joints
+        .iter()
+        .flat_map(|joint| match joint.kind {
+            JointKind::Slide => vec!["m"],
+            JointKind::Hinge => vec!["rad"],
+            JointKind::Ball => vec!["1"; 4],
+            JointKind::Free => vec!["m", "m", "m", "1", "1", "1", "1"],
+        })
+        .collect();
     for i in 0..nq {
-        let joint = &model.joints[i];
-        let unit = match joint.kind {
-            JointKind::Slide => "m",
-            _ => "rad",
-        };
+        let unit = units[i];
         let curves: Vec<Curve> = drawn
             .iter()
             .map(|(p, s)| curve(&s.q, nq, i, 0, p.timestep))
             .collect();
-        let title = format!("q[{i}] {} ({unit})", joint.name);
+        let title = format!("q[{i}] {} ({unit})", names[i]);
         panel(
             &panels[i * columns as usize],
             &title,

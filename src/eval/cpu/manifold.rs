@@ -59,3 +59,95 @@ pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut
         );
     }
 }
+
+/// Adds the second-order term `Σ_j W_j ∇²tau_j` of knot t (W = `s.weights`) to the window
+/// matrix `s.hw` (3nv × 3nv, the lower block triangle as [`super::curvature::knot_window`]
+/// fills it), by forward differences of the W-weighted collocation Jacobian
+/// `Wᵀ ∂tau_t/∂(δ_{t−1}, δ_t, δ_{t+1})` along each tangent direction of the window: 3nv
+/// derivative passes, each at the window retracted by ε = 1e-7 along one direction. The
+/// result is symmetrized. (The scalar path differentiates in q once per knot and carries the
+/// (q, v, a) Hessians through the linear finite differences; on the manifold the differences
+/// are not linear, and this also covers their curvature.)
+pub(super) fn add_curvature(model: &Model, q: &[f64], t: usize, h: f64, s: &mut Scratch) {
+    const EPS: f64 = 1e-7;
+    let (nq, nv) = (model.nq(), model.nv());
+    let w3 = 3 * nv;
+    // g0 = Wᵀ dtau at the window itself.
+    s.curv_g0.clear();
+    s.curv_g0.resize(w3, 0.0);
+    for (j, &w) in s.weights[..nv].iter().enumerate() {
+        for c in 0..w3 {
+            s.curv_g0[c] += w * s.dtau[j * w3 + c];
+        }
+    }
+    s.curv_h.clear();
+    s.curv_h.resize(w3 * w3, 0.0);
+    let window = &q[(t - 1) * nq..(t + 2) * nq];
+    for c in 0..w3 {
+        s.curv_q.clear();
+        s.curv_q.extend_from_slice(window);
+        s.curv_e.clear();
+        s.curv_e.resize(nv, 0.0);
+        s.curv_e[c % nv] = 1.0;
+        let knot = c / nv;
+        crate::dynamics::configuration::integrate(
+            model,
+            &mut s.curv_q[knot * nq..(knot + 1) * nq],
+            &s.curv_e,
+            EPS,
+        );
+        knot_state_on_manifold(
+            model,
+            &s.curv_q,
+            1,
+            h,
+            &mut s.pass_v,
+            &mut s.pass_a,
+            &mut s.next_v,
+        );
+        inverse_dynamics_derivatives(
+            model,
+            &mut s.ws,
+            &s.curv_q[nq..2 * nq],
+            &s.pass_v,
+            &s.pass_a,
+            &mut s.curv_d,
+        );
+        s.curv_blocks.clear();
+        for k in 0..2 {
+            difference_jacobians(
+                model,
+                &s.curv_q[k * nq..(k + 1) * nq],
+                &s.curv_q[(k + 1) * nq..(k + 2) * nq],
+                &mut s.diff_knot,
+            );
+            s.curv_blocks.extend_from_slice(&s.diff_knot);
+        }
+        let g = s.groups.len();
+        crate::residual::transcription::collocation_jacobian_on_manifold(
+            &s.curv_d,
+            h,
+            &s.groups,
+            &s.curv_blocks[..g],
+            &s.curv_blocks[g..],
+            w3,
+            &mut s.curv_dtau,
+        );
+        for r in 0..w3 {
+            let mut x = 0.0;
+            for (j, &w) in s.weights[..nv].iter().enumerate() {
+                x += w * s.curv_dtau[j * w3 + r];
+            }
+            // Column c of the Hessian, row r.
+            s.curv_h[r * w3 + c] = (x - s.curv_g0[r]) / EPS;
+        }
+    }
+    for kr in 0..3 {
+        for i in 0..nv {
+            let r = kr * nv + i;
+            for c in 0..(kr + 1) * nv {
+                s.hw[r * w3 + c] += 0.5 * (s.curv_h[r * w3 + c] + s.curv_h[c * w3 + r]);
+            }
+        }
+    }
+}

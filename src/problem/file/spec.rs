@@ -375,7 +375,10 @@ impl Spec {
         let one_per =
             |what: &str, names: Vec<&str>| format!("one per {what}: {}", names.join(", "));
         let coordinate_names = model.qpos_names();
-        let coordinates = one_per("coordinate", coordinate_names.iter().map(|s| &**s).collect());
+        let coordinates = one_per(
+            "coordinate",
+            coordinate_names.iter().map(|s| &**s).collect(),
+        );
         let dof_names = model.dof_names();
         let dofs = one_per("dof", dof_names.iter().map(|s| &**s).collect());
         let actuators = one_per(
