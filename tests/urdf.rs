@@ -475,23 +475,8 @@ fn unsupported_joints_are_refused_by_name() {
         );
         assert!(matches!(e, ModelError::Unsupported { .. }), "{e:?}");
     }
-    let mimic = "<mimic joint=\"leader\" multiplier=\"2\"/>";
-    let text = robot(&format!(
-        "{}{}",
-        links(&["a", "b"]),
-        joint("follower", "revolute", "a", "b", mimic)
-    ));
-    assert_error(
-        &text,
-        &["joint 'follower'", "mimics joint 'leader'", "<mimic>"],
-    );
-    let friction = "<dynamics damping=\"1\" friction=\"0.5\"/>";
-    let text = robot(&format!(
-        "{}{}",
-        links(&["a", "b"]),
-        joint("sticky", "continuous", "a", "b", friction)
-    ));
-    assert_error(&text, &["joint 'sticky'", "friction"]);
+    // `<mimic>` and `<dynamics friction>` were refused here; issue 15 accepts them with a note
+    // (tests/urdf_lenient.rs).
     let text = robot(&format!(
         "{}{}",
         links(&["a", "b"]),
@@ -657,10 +642,6 @@ fn bad_numbers_are_invalid_and_named() {
         (
             "<mass value=\"1\"/>".to_string(),
             &["link 'a'", "missing <inertia>"],
-        ),
-        (
-            r#"<mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="3"/>"#.into(),
-            &["link 'a'", "triangle inequality"],
         ),
         (
             r#"<mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" izz="1"/>"#.into(),

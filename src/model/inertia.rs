@@ -161,9 +161,79 @@ pub(crate) fn symmetric_eigenvalues(a: &DMat3) -> [f64; 3] {
 /// Whether principal moments can belong to a real body: each is at most the sum of the other
 /// two (A + B ≥ C), up to `tolerance` relative to their sum.
 pub(crate) fn satisfies_triangle_inequality(principal: [f64; 3], tolerance: f64) -> bool {
-    let [a, b, c] = principal;
-    let slack = tolerance * (a + b + c).abs();
-    a + b + slack >= c && a + c + slack >= b && b + c + slack >= a
+    triangle_excess(principal) <= tolerance * principal.iter().sum::<f64>().abs()
+}
+
+/// How far the largest principal moment exceeds the sum of the other two: max(C − A − B) over
+/// the three choices of C; positive exactly when the triangle inequality fails.
+fn triangle_excess([a, b, c]: [f64; 3]) -> f64 {
+    (c - a - b).max(b - a - c).max(a - b - c)
+}
+
+/// Slack of the physical-validity test [`defect`]: a violation counts only when it exceeds
+/// `max(relative · |A + B + C|, absolute)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Tolerance {
+    /// Relative to the trace (rounding in rotated or printed inertias).
+    pub(crate) relative: f64,
+    /// An absolute floor in kg·m², so that rounding noise on a zero inertia (a trace of 0 and
+    /// entries of 4e-18) passes, where a purely relative slack would be 0.
+    pub(crate) absolute: f64,
+}
+
+/// What keeps principal moments (A, B, C) from being those of a real body, and by how much.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Defect {
+    /// The smallest moment is negative (by more than the tolerance).
+    Negative {
+        /// The moment.
+        moment: f64,
+    },
+    /// The largest moment exceeds the sum of the other two by `excess`.
+    Triangle {
+        /// C − A − B.
+        excess: f64,
+    },
+}
+
+impl std::fmt::Display for Defect {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Defect::Negative { moment } => {
+                write!(f, "a principal moment is negative ({moment:.3e})")
+            }
+            Defect::Triangle { excess } => write!(
+                f,
+                "the largest principal moment exceeds the sum of the other two by {excess:.3e} \
+                 (triangle inequality A + B ≥ C)"
+            ),
+        }
+    }
+}
+
+/// Why `principal` (ascending, as [`symmetric_eigenvalues`] gives them) cannot be the
+/// principal moments of a body, or `None` when they can: all non-negative and A + B ≥ C, the
+/// condition for S = tr(I)/2 E − I = ∫ r rᵀ dm to be positive semi-definite (Traversaro et al.,
+/// "Identification of fully physical consistent inertial parameters", IROS 2016), up to
+/// `tolerance`.
+pub(crate) fn defect(principal: [f64; 3], tolerance: Tolerance) -> Option<Defect> {
+    let sum: f64 = principal.iter().sum();
+    let slack = (tolerance.relative * sum.abs()).max(tolerance.absolute);
+    let smallest = principal.iter().copied().fold(f64::INFINITY, f64::min);
+    let excess = triangle_excess(principal);
+    if smallest < -slack {
+        Some(Defect::Negative { moment: smallest })
+    } else if excess > slack {
+        Some(Defect::Triangle { excess })
+    } else {
+        None
+    }
+}
+
+/// MuJoCo's `balanceinertia` (`mjCBody::Compile`): the principal moments replaced by their
+/// mean, so the inertia becomes (A + B + C)/3 · E, which has the same trace and is physical.
+pub(crate) fn balanced(principal: [f64; 3]) -> DMat3 {
+    DMat3::from_diagonal(DVec3::splat(principal.iter().sum::<f64>() / 3.0))
 }
 
 #[cfg(test)]
@@ -219,5 +289,40 @@ mod tests {
     fn triangle_inequality() {
         assert!(satisfies_triangle_inequality([1.0, 1.0, 2.0], 0.0));
         assert!(!satisfies_triangle_inequality([1.0, 1.0, 2.1], 0.0));
+    }
+
+    #[test]
+    fn defects_say_what_and_by_how_much() {
+        let strict = Tolerance {
+            relative: 0.0,
+            absolute: 0.0,
+        };
+        assert_eq!(defect([1.0, 1.0, 2.0], strict), None);
+        let Some(Defect::Triangle { excess }) = defect([1.0, 1.0, 2.5], strict) else {
+            panic!("not a triangle violation");
+        };
+        assert!((excess - 0.5).abs() < 1e-15);
+        assert_eq!(
+            defect([-0.25, 1.0, 1.0], strict),
+            Some(Defect::Negative { moment: -0.25 })
+        );
+        assert!(balanced([1.0, 1.0, 4.0]) == DMat3::from_diagonal(DVec3::splat(2.0)));
+    }
+
+    #[test]
+    fn rounding_noise_on_a_zero_inertia_passes_the_absolute_floor() {
+        // A zero inertia written with noise: the trace is ~0, so a relative slack alone is 0.
+        let noisy = DMat3::from_cols_array(&[0.0, 4e-18, 0.0, 4e-18, 0.0, 0.0, 0.0, 0.0, 0.0]);
+        let principal = symmetric_eigenvalues(&noisy);
+        let relative_only = Tolerance {
+            relative: 1e-9,
+            absolute: 0.0,
+        };
+        assert!(defect(principal, relative_only).is_some(), "{principal:?}");
+        let floored = Tolerance {
+            relative: 1e-9,
+            absolute: 1e-14,
+        };
+        assert_eq!(defect(principal, floored), None);
     }
 }

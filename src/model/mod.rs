@@ -12,6 +12,7 @@ mod model;
 mod orientation;
 pub mod random;
 pub mod urdf;
+mod urdf_source;
 
 pub use model::{Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
 
@@ -157,6 +158,10 @@ pub enum Root {
 pub struct LoadOptions {
     /// How a URDF root link is attached (MJCF files say it themselves; ignored there).
     pub root: Root,
+    /// Repair URDF inertias that violate the triangle inequality on moving links as MuJoCo's
+    /// `<compiler balanceinertia="true">` does (principal moments set to their mean) instead of
+    /// keeping them as given; either way [`Model::notes`] says so. Ignored for MJCF.
+    pub balance_inertia: bool,
 }
 
 /// Load a model from an MJCF (`.xml`) or URDF (`.urdf`) file, chosen by extension.
@@ -166,8 +171,6 @@ pub fn load(path: impl AsRef<Path>) -> Result<Model, ModelError> {
 
 /// [`load`] with options.
 pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Model, ModelError> {
-    // TODO(issue 15): the URDF reader honours `options.root`.
-    let _ = options;
     let path = path.as_ref();
     let text = std::fs::read_to_string(path).map_err(|source| ModelError::Io {
         path: path.display().to_string(),
@@ -180,7 +183,7 @@ pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Model,
         .as_deref()
     {
         Some("xml") | Some("mjcf") => mjcf::parse(&text),
-        Some("urdf") => urdf::parse(&text),
+        Some("urdf") => urdf::parse_with(&text, options),
         _ => Err(ModelError::UnknownFormat {
             path: path.display().to_string(),
         }),

@@ -9,7 +9,10 @@
 //! # Mapping
 //!
 //! As MuJoCo imports a URDF:
-//! - The root link (the one link that is no joint's child) is a body welded to the world.
+//! - The root link (the one link that is no joint's child) is a body welded to the world, or
+//!   with [`Root::Free`] a floating base: a free joint named `root_joint` (Pinocchio's name for
+//!   a floating base; `root_joint_free` if a URDF joint has that name), MuJoCo's `<freejoint>`,
+//!   with the root link's frame at the world origin in the reference configuration.
 //!   Gravity is (0, 0, −9.81) m/s² and the timestep MuJoCo's default 0.002 s ([`GRAVITY`],
 //!   [`TIMESTEP`]); URDF has neither.
 //! - Every other link is a body whose frame, relative to its parent link, is the joint's
@@ -35,25 +38,51 @@
 //! - **Sites**: every leaf link (a link with no child joint) gets a site at its frame origin,
 //!   named after the link, as a handle for end-effector terms.
 //!
+//! # Accepted with a note
+//!
+//! As Pinocchio and MuJoCo users expect, these load and add one line each to [`Model::notes`]
+//! (`line L, column C: <element> joint 'name': ... ignored (why)`):
+//! - `<dynamics friction>` (dry friction): not part of τ (Pinocchio keeps it aside too; MuJoCo
+//!   would make it `frictionloss`, a constraint). The note carries the value.
+//! - `<mimic>`: on a fixed joint it means nothing. On a moving joint the coordinates stay
+//!   independent, each joint with its motor: q_follower = multiplier · q_leader + offset is not
+//!   enforced. Pinocchio's `buildModel(..., mimic=True)` reduces them to one coordinate; dircol
+//!   does not yet.
+//! - Inertias that are not those of a body: principal moments negative or violating the
+//!   triangle inequality A + B ≥ C, by more than max(1e-9 · trace, 1e-14 kg·m²) (the floor lets
+//!   rounding noise such as 4e-18 on a zero inertia pass). On a link welded to a fixed root (the
+//!   root itself, and links below it through fixed joints only) the inertia never matters, so it
+//!   is ignored; on a moving link it is kept as given, or with [`LoadOptions::balance_inertia`]
+//!   repaired as MuJoCo's `balanceinertia` does (every principal moment set to their mean). The
+//!   note says what is wrong and by how much.
+//!
 //! # Refused
 //!
 //! As [`ModelError::Unsupported`], because ignoring them would change the dynamics: `floating`,
-//! `planar` and `spherical` joints, `<mimic>`, non-zero `<dynamics friction>`, one-sided limits
-//! (URDF 1.2), and `quat_xyzw` in a URDF older than 1.1 (urdf-rs would drop it).
+//! `planar` and `spherical` joints, one-sided limits (URDF 1.2), and `quat_xyzw` in a URDF
+//! older than 1.1 (urdf-rs would drop it).
 //!
 //! As [`ModelError::Invalid`]: numbers that are not finite, wrong counts, negative mass, damping
-//! or effort, inertias that violate the triangle inequality, zero axes, `lower > upper`, missing
-//! or repeated elements, duplicate names, unknown links, and anything that is not one tree.
+//! or effort, zero axes, `lower > upper`, missing or repeated elements, duplicate names, unknown
+//! links, and anything that is not one tree.
 //!
-//! Visuals, collisions, materials, calibration and safety controllers are ignored; urdf-rs still
-//! reads them, and a malformed one gives [`ModelError::Urdf`].
+//! # Ignored
+//!
+//! Everything the model is not built from — `<visual>`, `<collision>`, `<material>`,
+//! `<texture>`, `<gazebo>`, `<transmission>`, `<calibration>`, `<safety_controller>`, and any
+//! other element — is blanked out of the text before urdf-rs reads it (line and column kept), so
+//! it never makes the robot fail to load.
 
 use std::collections::HashMap;
 
 use glam::{DMat3, DQuat, DVec3};
 use roxmltree::{Document, Node};
 
-use super::{Actuator, Body, Joint, JointKind, Model, ModelError, Site, Transmission};
+use super::inertia::{self, Defect, Tolerance};
+use super::urdf_source::{child, for_urdf_rs, invalid, line, Source};
+use super::{
+    Actuator, Body, Joint, JointKind, LoadOptions, Model, ModelError, Root, Site, Transmission,
+};
 
 /// Gravity of a URDF model, which cannot specify one (MuJoCo's default).
 pub const GRAVITY: DVec3 = DVec3::new(0.0, 0.0, -9.81);
@@ -61,15 +90,31 @@ pub const GRAVITY: DVec3 = DVec3::new(0.0, 0.0, -9.81);
 /// Timestep of a URDF model, which cannot specify one (MuJoCo's default).
 pub const TIMESTEP: f64 = 0.002;
 
-/// Parse URDF text into a [`Model`]; see the module docs for the mapping.
+/// Slack of the physical-validity test on URDF inertias, which are often printed with few
+/// digits or are placeholders: relative to the trace, with an absolute floor (MuJoCo's `mjEPS`).
+const INERTIA_TOLERANCE: Tolerance = Tolerance {
+    relative: 1e-9,
+    absolute: 1e-14,
+};
+
+/// Name of the free joint of a floating base ([`Root::Free`]), as Pinocchio names it.
+pub const ROOT_JOINT: &str = "root_joint";
+
+/// Parse URDF text into a [`Model`] with the root welded to the world; see the module docs.
 pub fn parse(text: &str) -> Result<Model, ModelError> {
+    parse_with(text, &LoadOptions::default())
+}
+
+/// [`parse`] with options: [`LoadOptions::root`] and [`LoadOptions::balance_inertia`].
+pub fn parse_with(text: &str, options: &LoadOptions) -> Result<Model, ModelError> {
     let doc = Document::parse(text).map_err(|e| ModelError::Xml {
         line: e.pos().row,
         column: e.pos().col,
         message: e.to_string(),
     })?;
     let source = Source::check(&doc)?;
-    let robot = urdf_rs::read_from_string(text).map_err(|e| ModelError::Urdf(e.to_string()))?;
+    let robot = urdf_rs::read_from_string(&for_urdf_rs(&doc, text))
+        .map_err(|e| ModelError::Urdf(e.to_string()))?;
     if robot.links.len() != source.links.len() || robot.joints.len() != source.joints.len() {
         return Err(ModelError::Urdf(format!(
             "urdf-rs read {} links and {} joints where the XML has {} and {}",
@@ -79,281 +124,15 @@ pub fn parse(text: &str) -> Result<Model, ModelError> {
             source.joints.len()
         )));
     }
-    build(&robot, &source)
-}
-
-/// The XML of a URDF, checked: the `<link>` and `<joint>` elements in document order.
-struct Source<'a, 'input> {
-    robot: Node<'a, 'input>,
-    links: Vec<Node<'a, 'input>>,
-    joints: Vec<Node<'a, 'input>>,
-}
-
-impl<'a, 'input> Source<'a, 'input> {
-    /// Check every element the model is built from, so that what urdf-rs reads is what is meant.
-    fn check(doc: &'a Document<'input>) -> Result<Self, ModelError> {
-        let robot = doc.root_element();
-        if robot.tag_name().name() != "robot" {
-            return Err(invalid(
-                robot,
-                None,
-                "the root element of a URDF must be <robot>",
-            ));
-        }
-        let version = robot
-            .attribute("version")
-            .and_then(|v| {
-                let (major, minor) = v.trim().split_once('.')?;
-                Some((major.parse::<u32>().ok()?, minor.parse::<u32>().ok()?))
-            })
-            .unwrap_or((1, 0));
-        let mut source = Source {
-            robot,
-            links: Vec::new(),
-            joints: Vec::new(),
-        };
-        for node in robot.children().filter(Node::is_element) {
-            match node.tag_name().name() {
-                "link" => {
-                    check_link(node, version)?;
-                    source.links.push(node);
-                }
-                "joint" => {
-                    check_joint(node, version)?;
-                    source.joints.push(node);
-                }
-                _ => {}
-            }
-        }
-        Ok(source)
-    }
-
-    /// The `<link>` or `<joint>` element that urdf-rs read as entry `index` named `name`.
-    fn find(&self, joints: bool, index: usize, name: &str) -> Node<'a, 'input> {
-        let nodes = if joints { &self.joints } else { &self.links };
-        nodes
-            .get(index)
-            .filter(|n| n.attribute("name") == Some(name))
-            .or_else(|| nodes.iter().find(|n| n.attribute("name") == Some(name)))
-            .copied()
-            .unwrap_or(self.robot)
-    }
-}
-
-fn check_link(link: Node, version: (u32, u32)) -> Result<(), ModelError> {
-    let what = format!("link '{}'", required_attribute(link, "name", "link")?);
-    at_most_one(link, &["inertial"], &what)?;
-    let Some(inertial) = child(link, "inertial") else {
-        return Ok(());
-    };
-    at_most_one(inertial, &["origin", "mass", "inertia"], &what)?;
-    if let Some(origin) = child(inertial, "origin") {
-        check_origin(origin, version, &what)?;
-    }
-    let mass = required_child(inertial, "mass", &what)?;
-    let [m] = required_numbers::<1>(mass, "value", &what)?;
-    if m < 0.0 {
-        return Err(invalid(
-            mass,
-            Some("value"),
-            format!("{what}: mass {m} is negative"),
-        ));
-    }
-    let inertia = required_child(inertial, "inertia", &what)?;
-    let mut i = [0.0; 6];
-    for (value, attribute) in i.iter_mut().zip(["ixx", "ixy", "ixz", "iyy", "iyz", "izz"]) {
-        [*value] = required_numbers::<1>(inertia, attribute, &what)?;
-    }
-    if !is_physical_inertia(&i) {
-        return Err(invalid(
-            inertia,
-            None,
-            format!(
-                "{what}: inertia {i:?} is not that of a body: its principal moments must be \
-                 non-negative and satisfy the triangle inequality"
-            ),
-        ));
-    }
-    Ok(())
-}
-
-fn check_joint(joint: Node, version: (u32, u32)) -> Result<(), ModelError> {
-    let name = required_attribute(joint, "name", "joint")?;
-    let what = format!("joint '{name}'");
-    let kind = required_attribute(joint, "type", &what)?;
-    match kind {
-        "revolute" | "continuous" | "prismatic" | "fixed" => {}
-        "floating" | "planar" | "spherical" => {
-            let reason = format!(
-                "{what} is {kind}; supported are revolute, continuous, prismatic and fixed"
-            );
-            return Err(unsupported(joint, Some("type"), reason));
-        }
-        _ => {
-            return Err(invalid(
-                joint,
-                Some("type"),
-                format!(
-                    "{what} has unknown type '{kind}' (expected revolute, continuous, \
-                     prismatic, fixed, floating, planar or spherical)"
-                ),
-            ))
-        }
-    }
-    let singles = [
-        "origin",
-        "parent",
-        "child",
-        "axis",
-        "limit",
-        "dynamics",
-        "mimic",
-        "calibration",
-        "safety_controller",
-    ];
-    at_most_one(joint, &singles, &what)?;
-    for end in ["parent", "child"] {
-        required_attribute(required_child(joint, end, &what)?, "link", &what)?;
-    }
-    if let Some(mimic) = child(joint, "mimic") {
-        return Err(unsupported(
-            mimic,
-            None,
-            format!(
-                "{what} mimics joint '{}': coupled joints would change the dynamics",
-                mimic.attribute("joint").unwrap_or("?")
-            ),
-        ));
-    }
-    if let Some(origin) = child(joint, "origin") {
-        check_origin(origin, version, &what)?;
-    }
-    if let Some(axis) = child(joint, "axis") {
-        let xyz = required_numbers::<3>(axis, "xyz", &what)?;
-        if kind != "fixed" && xyz.iter().all(|&c| c == 0.0) {
-            return Err(invalid(
-                axis,
-                Some("xyz"),
-                format!("{what}: the axis is zero"),
-            ));
-        }
-    }
-    if let Some(limit) = child(joint, "limit") {
-        let lower = numbers::<1>(limit, "lower", &what)?;
-        let upper = numbers::<1>(limit, "upper", &what)?;
-        if let (Some([lower]), Some([upper])) = (lower, upper) {
-            if lower > upper {
-                return Err(invalid(
-                    limit,
-                    None,
-                    format!("{what}: lower limit {lower} exceeds upper limit {upper}"),
-                ));
-            }
-        }
-        // Before URDF 1.2 a missing bound is 0 (as urdfdom reads it); from 1.2 it is no bound.
-        let bounded = matches!(kind, "revolute" | "prismatic");
-        if bounded && version >= (1, 2) && lower.is_some() != upper.is_some() {
-            return Err(unsupported(
-                limit,
-                Some(if lower.is_some() { "upper" } else { "lower" }),
-                format!("{what} has a one-sided limit: give both lower and upper, or neither"),
-            ));
-        }
-        for attribute in ["effort", "velocity"] {
-            if let Some([value]) = numbers::<1>(limit, attribute, &what)? {
-                if value < 0.0 {
-                    return Err(invalid(
-                        limit,
-                        Some(attribute),
-                        format!("{what}: {attribute} {value} is negative"),
-                    ));
-                }
-            }
-        }
-        // urdf-rs requires it (as the URDF specification does), with a message naming no joint.
-        required_attribute(limit, "velocity", &what)?;
-    }
-    if let Some(dynamics) = child(joint, "dynamics") {
-        if let Some([damping]) = numbers::<1>(dynamics, "damping", &what)? {
-            if damping < 0.0 {
-                return Err(invalid(
-                    dynamics,
-                    Some("damping"),
-                    format!("{what}: damping {damping} is negative"),
-                ));
-            }
-        }
-        if let Some([friction]) = numbers::<1>(dynamics, "friction", &what)? {
-            if friction != 0.0 {
-                return Err(unsupported(
-                    dynamics,
-                    Some("friction"),
-                    format!(
-                        "{what} has friction {friction}: dry friction would change the dynamics"
-                    ),
-                ));
-            }
-        }
-    }
-    Ok(())
-}
-
-fn check_origin(origin: Node, version: (u32, u32), what: &str) -> Result<(), ModelError> {
-    numbers::<3>(origin, "xyz", what)?;
-    numbers::<3>(origin, "rpy", what)?;
-    if let Some(q) = numbers::<4>(origin, "quat_xyzw", what)? {
-        if version < (1, 1) {
-            return Err(unsupported(
-                origin,
-                Some("quat_xyzw"),
-                format!("{what}: quat_xyzw needs <robot version=\"1.1\"> or later"),
-            ));
-        }
-        if origin.attribute("rpy").is_some() {
-            return Err(invalid(
-                origin,
-                None,
-                format!("{what}: give either rpy or quat_xyzw, not both"),
-            ));
-        }
-        if q.iter().all(|&c| c == 0.0) {
-            return Err(invalid(
-                origin,
-                Some("quat_xyzw"),
-                format!("{what}: the quaternion is zero"),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Whether the symmetric matrix (ixx ixy ixz iyy iyz izz) is the inertia of some mass
-/// distribution: I = tr(S) E − S for a positive semi-definite second moment S = ∫ r rᵀ dm. So
-/// S = tr(I)/2 E − I must be positive semi-definite, which holds exactly when the principal
-/// moments are non-negative and satisfy the triangle inequality (Traversaro et al., "Identification
-/// of fully physical consistent inertial parameters", IROS 2016).
-fn is_physical_inertia(&[ixx, ixy, ixz, iyy, iyz, izz]: &[f64; 6]) -> bool {
-    let half_trace = 0.5 * (ixx + iyy + izz);
-    let (sxx, syy, szz) = (half_trace - ixx, half_trace - iyy, half_trace - izz);
-    let (sxy, sxz, syz) = (-ixy, -ixz, -iyz);
-    // S is PSD iff all its principal minors are non-negative; allow rounding relative to the scale.
-    let scale = half_trace.abs();
-    let tol = 1e-9;
-    let minors1 = [sxx, syy, szz];
-    let minors2 = [
-        sxx * syy - sxy * sxy,
-        sxx * szz - sxz * sxz,
-        syy * szz - syz * syz,
-    ];
-    let det = sxx * (syy * szz - syz * syz) - sxy * (sxy * szz - syz * sxz)
-        + sxz * (sxy * syz - syy * sxz);
-    minors1.iter().all(|&m| m >= -tol * scale)
-        && minors2.iter().all(|&m| m >= -tol * scale * scale)
-        && det >= -tol * scale * scale * scale
+    build(&robot, &source, options)
 }
 
 /// Assemble the checked URDF into bodies, joints, actuators and sites.
-fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
+fn build(
+    robot: &urdf_rs::Robot,
+    source: &Source,
+    options: &LoadOptions,
+) -> Result<Model, ModelError> {
     let link_line = |i: usize| line(source.find(false, i, &robot.links[i].name));
     let joint_node = |j: usize| source.find(true, j, &robot.joints[j].name);
 
@@ -475,6 +254,10 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
         sites: Vec::new(),
         actuators: Vec::new(),
     };
+    let mut notes = source.notes.clone();
+    // Whether each body is welded to the world: the fixed root and links below it through fixed
+    // joints only. Their inertias never enter the dynamics.
+    let mut welded = Vec::with_capacity(robot.links.len());
     let mut reached = vec![false; robot.links.len()];
     let mut stack: Vec<(usize, Option<(usize, usize)>)> = vec![(root, None)];
     while let Some((link_i, parent)) = stack.pop() {
@@ -505,14 +288,30 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
             inertia: rotation * inertia_local * rotation.transpose(),
             joints: Vec::new(),
         };
-        if let Some((_, j)) = parent {
-            if let Some((joint, actuator)) =
-                convert_joint(&robot.joints[j], joint_node(j), body_i, model.joints.len())
-            {
-                body.joints.push(model.joints.len());
-                model.joints.push(joint);
-                model.actuators.push(actuator);
+        match parent {
+            Some((_, j)) => {
+                if let Some((joint, actuator)) =
+                    convert_joint(&robot.joints[j], joint_node(j), body_i, model.joints.len())
+                {
+                    body.joints.push(model.joints.len());
+                    model.joints.push(joint);
+                    model.actuators.push(actuator);
+                }
             }
+            None if options.root == Root::Free => {
+                body.joints.push(model.joints.len());
+                model.joints.push(free_joint(robot, body_i));
+            }
+            None => {}
+        }
+        welded.push(match parent {
+            Some((parent_body, _)) => welded[parent_body] && body.joints.is_empty(),
+            None => body.joints.is_empty(),
+        });
+        if let Some(inertia_node) = child(link_node, "inertial").and_then(|n| child(n, "inertia")) {
+            let what = format!("<inertia> link '{}'", link.name);
+            let note = check_inertia(&mut body, welded[body_i], options, &what);
+            notes.extend(note.map(|n| (line(inertia_node), n)));
         }
         model.bodies.push(body);
         if child_joints[link_i].is_empty() {
@@ -538,7 +337,67 @@ fn build(robot: &urdf_rs::Robot, source: &Source) -> Result<Model, ModelError> {
             ),
         ));
     }
+    notes.sort_by_key(|(pos, _)| (pos.line, pos.column));
+    model.notes = notes
+        .into_iter()
+        .map(|(pos, note)| format!("{pos}: {note}"))
+        .collect();
     Ok(model)
+}
+
+/// The free joint of a floating base on the root body `body`: named [`ROOT_JOINT`], or
+/// `root_joint_free` when a URDF joint already has that name.
+fn free_joint(robot: &urdf_rs::Robot, body: usize) -> Joint {
+    let taken = robot.joints.iter().any(|j| j.name == ROOT_JOINT);
+    Joint {
+        name: if taken {
+            format!("{ROOT_JOINT}_free")
+        } else {
+            ROOT_JOINT.to_string()
+        },
+        kind: JointKind::Free,
+        body,
+        axis: DVec3::Z,
+        pos: DVec3::ZERO,
+        reference: 0.0,
+        armature: 0.0,
+        damping: 0.0,
+        stiffness: 0.0,
+        springref: 0.0,
+        range: None,
+    }
+}
+
+/// The physical-validity test on a link's inertia ([`inertia::defect`]): the note to make when it
+/// fails, `None` when it passes. `what` names the element (`<inertia> link 'base'`). A welded
+/// body's inertia is ignored; a moving one's kept, or balanced on request.
+fn check_inertia(
+    body: &mut Body,
+    welded: bool,
+    options: &LoadOptions,
+    what: &str,
+) -> Option<String> {
+    let principal = inertia::symmetric_eigenvalues(&body.inertia);
+    let defect = inertia::defect(principal, INERTIA_TOLERANCE)?;
+    let moments = format!(
+        "principal moments [{:.3e}, {:.3e}, {:.3e}]",
+        principal[0], principal[1], principal[2]
+    );
+    Some(if welded {
+        format!(
+            "{what}: inertia ignored (the link is welded to the world and never moves); its \
+             {moments} are not a body's: {defect}"
+        )
+    } else if options.balance_inertia && matches!(defect, Defect::Triangle { .. }) {
+        body.inertia = inertia::balanced(principal);
+        format!(
+            "{what}: {moments} are not a body's: {defect}; balanced to {:.3e} each \
+             (balance_inertia, MuJoCo's balanceinertia)",
+            body.inertia.x_axis.x
+        )
+    } else {
+        format!("{what}: {moments} are not a body's: {defect}; kept as given")
+    })
 }
 
 /// The degree of freedom and motor of a checked URDF joint, `None` for a fixed joint.
@@ -596,7 +455,7 @@ fn convert_joint(
 fn pose(origin: &urdf_rs::Pose, node: Option<Node>) -> (DVec3, DQuat) {
     let quat = match node
         .and_then(|n| n.attribute("quat_xyzw"))
-        .and_then(parse_numbers::<4>)
+        .and_then(super::urdf_source::parse_numbers::<4>)
     {
         Some(xyzw) => DQuat::from_vec4(unit(xyzw).into()),
         None => rpy_to_quat(origin.rpy.0),
@@ -617,109 +476,4 @@ fn unit<const N: usize>(v: [f64; N]) -> [f64; N] {
     let scaled = v.map(|c| c / largest);
     let norm = scaled.iter().map(|c| c * c).sum::<f64>().sqrt();
     scaled.map(|c| c / norm)
-}
-
-fn line(node: Node) -> super::Pos {
-    super::Pos::of(node)
-}
-
-fn unsupported(node: Node, attribute: Option<&str>, reason: impl Into<String>) -> ModelError {
-    super::mjcf_attrs::unsupported(node.tag_name().name(), attribute, line(node), reason)
-}
-
-fn invalid(node: Node, attribute: Option<&str>, message: impl Into<String>) -> ModelError {
-    super::mjcf_attrs::invalid(node.tag_name().name(), attribute, line(node), message)
-}
-
-fn child<'a, 'input>(node: Node<'a, 'input>, name: &str) -> Option<Node<'a, 'input>> {
-    node.children()
-        .find(|c| c.is_element() && c.tag_name().name() == name)
-}
-
-fn required_child<'a, 'input>(
-    node: Node<'a, 'input>,
-    name: &str,
-    what: &str,
-) -> Result<Node<'a, 'input>, ModelError> {
-    child(node, name).ok_or_else(|| invalid(node, None, format!("{what}: missing <{name}>")))
-}
-
-fn required_attribute<'a>(
-    node: Node<'a, '_>,
-    attribute: &str,
-    what: &str,
-) -> Result<&'a str, ModelError> {
-    node.attribute(attribute).ok_or_else(|| {
-        invalid(
-            node,
-            Some(attribute),
-            format!("{what}: missing attribute '{attribute}'"),
-        )
-    })
-}
-
-fn at_most_one(node: Node, names: &[&str], what: &str) -> Result<(), ModelError> {
-    for name in names {
-        let mut found = node
-            .children()
-            .filter(|c| c.is_element() && c.tag_name().name() == *name);
-        if let (Some(_), Some(second)) = (found.next(), found.next()) {
-            return Err(invalid(
-                second,
-                None,
-                format!("{what}: more than one <{name}>"),
-            ));
-        }
-    }
-    Ok(())
-}
-
-/// Exactly `N` finite numbers separated by whitespace.
-fn parse_numbers<const N: usize>(text: &str) -> Option<[f64; N]> {
-    let mut values = [0.0; N];
-    let mut words = text.split_whitespace();
-    for value in values.iter_mut() {
-        *value = words
-            .next()?
-            .parse::<f64>()
-            .ok()
-            .filter(|v| v.is_finite())?;
-    }
-    words.next().is_none().then_some(values)
-}
-
-fn numbers<const N: usize>(
-    node: Node,
-    attribute: &str,
-    what: &str,
-) -> Result<Option<[f64; N]>, ModelError> {
-    let Some(text) = node.attribute(attribute) else {
-        return Ok(None);
-    };
-    parse_numbers::<N>(text).map(Some).ok_or_else(|| {
-        let expected = if N == 1 {
-            "a finite number".to_string()
-        } else {
-            format!("{N} finite numbers")
-        };
-        invalid(
-            node,
-            Some(attribute),
-            format!("{what}: expected {expected}, got '{text}'"),
-        )
-    })
-}
-
-fn required_numbers<const N: usize>(
-    node: Node,
-    attribute: &str,
-    what: &str,
-) -> Result<[f64; N], ModelError> {
-    numbers::<N>(node, attribute, what)?.ok_or_else(|| {
-        invalid(
-            node,
-            Some(attribute),
-            format!("{what}: missing attribute '{attribute}'"),
-        )
-    })
 }
