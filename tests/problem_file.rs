@@ -488,3 +488,44 @@ proptest! {
         }
     }
 }
+
+/// A two-joint URDF pendulum, pinned at both ends; `{root}` is replaced by a `root = ...` line.
+const URDF_BASE: &str = r#"model = "../tests/data/urdf/pendulum2.urdf"
+{root}
+horizon = 10
+bounds = false
+
+[pins.start]
+knots = [0]
+q = [0.0, 0.0]
+"#;
+
+#[test]
+fn root_free_gives_a_urdf_model_a_floating_base() {
+    let with = |root: &str| URDF_BASE.replace("{root}", root);
+    // Fixed, the default, and said explicitly: q has the two joint angles.
+    let default = parse(&with("")).expect("fixed root");
+    let fixed = parse(&with("root = \"fixed\"")).expect("fixed root");
+    assert_eq!(default.problems[0].model.nq(), 2);
+    assert_eq!(fixed.problems[0].model, default.problems[0].model);
+    // Free: nq = 7 + 2, the free joint's position and quaternion first.
+    let e = error(&with("root = \"free\""));
+    assert_mentions(
+        &e,
+        &[
+            "pins.start.q",
+            "has 2 numbers, expected 9",
+            "root_joint, shoulder, elbow",
+        ],
+    );
+}
+
+#[test]
+fn root_is_refused_for_mjcf_and_unknown_values() {
+    let e = error(&format!("root = \"free\"\n{BASE}"));
+    assert_mentions(&e, &["1:8:", "root", "URDF models only", "<freejoint>"]);
+    let e = error(&URDF_BASE.replace("{root}", "root = \"floating\""));
+    assert_mentions(&e, &["2:8:", "root", "\"fixed\" or \"free\"", "floating"]);
+    let e = error(&URDF_BASE.replace("{root}", "root = 1"));
+    assert_mentions(&e, &["2:8:", "root", "\"fixed\" or \"free\""]);
+}

@@ -144,7 +144,7 @@ impl ModelError {
 }
 
 /// How a URDF robot's root link is attached to the world.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum Root {
     /// Welded to the world (URDF's meaning, and the default).
     #[default]

@@ -3,6 +3,7 @@
 //! ```toml
 //! name = "cartpole_swingup"        # optional; default: the file's stem
 //! model = "../models/cartpole.xml" # MJCF (.xml) or URDF (.urdf), relative to this file
+//! root = "fixed"                   # URDF only: "fixed" (default) or "free" (a floating base)
 //! horizon = 100                    # T: knots 0..=T
 //! timestep = 0.02                  # h; default: the model's <option timestep>
 //! dynamics = "hard"                # unactuated rows of tau: "hard" (default) or { soft = 1000.0 }

@@ -2,7 +2,7 @@
 //! Every failure names the field of the file at fault (a [`FieldPath`]).
 
 use super::batch::{BatchSpec, FieldPath};
-use crate::model::{self, Model, ModelError};
+use crate::model::{self, LoadOptions, Model, ModelError, Root};
 use crate::problem::{ControlBounds, Enforcement, Pin, Problem, ProblemError, StateTarget};
 use crate::settings::Settings;
 use serde::Deserialize;
@@ -19,6 +19,7 @@ pub(super) const MAX_HORIZON: usize = 1_000_000;
 pub(super) struct Spec {
     pub name: Option<String>,
     pub model: String,
+    pub root: Option<Value>,
     pub horizon: usize,
     pub timestep: Option<f64>,
     pub dynamics: Option<Value>,
@@ -148,11 +149,12 @@ impl SolverSpec {
     }
 }
 
-/// Loads each model file once; instances share it unless they override body parameters.
+/// Loads each model file once per root option; instances share it unless they override body
+/// parameters.
 #[derive(Clone)]
 pub(super) struct Models {
     base_dir: PathBuf,
-    cache: HashMap<PathBuf, Arc<Model>>,
+    cache: HashMap<(PathBuf, Root), Arc<Model>>,
 }
 
 impl Models {
@@ -163,17 +165,53 @@ impl Models {
         }
     }
 
-    fn get(&mut self, relative: &str) -> Result<Arc<Model>> {
+    fn get(&mut self, relative: &str, root: Root) -> Result<Arc<Model>> {
         let path = self.base_dir.join(relative);
-        if let Some(m) = self.cache.get(&path) {
+        let key = (path, root);
+        if let Some(m) = self.cache.get(&key) {
             return Ok(m.clone());
         }
-        let m = Arc::new(model::load(&path).map_err(|error| BuildError::Model {
-            path: path.clone(),
-            error,
-        })?);
-        self.cache.insert(path, m.clone());
+        let options = LoadOptions {
+            root,
+            ..LoadOptions::default()
+        };
+        let m =
+            Arc::new(
+                model::load_with(&key.0, &options).map_err(|error| BuildError::Model {
+                    path: key.0.clone(),
+                    error,
+                })?,
+            );
+        self.cache.insert(key, m.clone());
         Ok(m)
+    }
+}
+
+/// `root = "fixed" | "free"`: how a URDF model's root link is attached (default fixed). MJCF
+/// models say it themselves (a `<freejoint>`), so the key is refused for them.
+fn root_option(value: Option<&Value>, model_path: &str) -> Result<Root> {
+    let Some(value) = value else {
+        return Ok(Root::Fixed);
+    };
+    let field = root("root");
+    let is_urdf = Path::new(model_path)
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("urdf"));
+    if !is_urdf {
+        return bad(
+            &field,
+            "is for URDF models only: an MJCF model says how its root is attached itself \
+             (a <freejoint> in a child of <worldbody>)",
+        );
+    }
+    match value.as_str() {
+        Some("fixed") => Ok(Root::Fixed),
+        Some("free") => Ok(Root::Free),
+        _ => bad(
+            &field,
+            format!("must be \"fixed\" or \"free\", got {value}"),
+        ),
     }
 }
 
@@ -360,7 +398,8 @@ fn override_bodies(model: &Model, bodies: &BTreeMap<String, BodySpec>) -> Result
 impl Spec {
     /// The problem this table describes.
     pub fn build(&self, models: &mut Models) -> Result<Problem> {
-        let mut model = models.get(&self.model)?;
+        let attachment = root_option(self.root.as_ref(), &self.model)?;
+        let mut model = models.get(&self.model, attachment)?;
         if !self.bodies.is_empty() {
             model = Arc::new(override_bodies(&model, &self.bodies)?);
         }
