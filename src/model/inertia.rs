@@ -4,6 +4,10 @@
 //!
 //! Every shape is centred at its frame's origin with its symmetry axis along z; the diagonal
 //! inertias are about the centre, in the shape's own frame.
+//!
+//! Also the physical-validity test on principal moments ([`defect`], with a relative and an
+//! absolute slack; the MJCF reader uses [`satisfies_triangle_inequality`], relative only, as
+//! before) and MuJoCo's `balanceinertia` repair ([`balanced`]).
 
 use glam::{DMat3, DQuat, DVec3};
 use std::f64::consts::PI;

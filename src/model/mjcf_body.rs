@@ -340,19 +340,7 @@ impl<'a> Tree<'a> {
     fn free_joint(&mut self, node: Node, body: usize) -> Result<()> {
         let attrs = Attrs::new(node, &["name", "group", "align"])?;
         attrs.refuse_true("align", "align=\"true\" (a free body frame moved to its inertial frame) is not supported")?;
-        let joint = Joint {
-            name: self.claim(1, &attrs)?,
-            kind: JointKind::Free,
-            body,
-            axis: DVec3::Z,
-            pos: DVec3::ZERO,
-            reference: 0.0,
-            armature: 0.0,
-            damping: 0.0,
-            stiffness: 0.0,
-            springref: 0.0,
-            range: None,
-        };
+        let joint = Joint::free(self.claim(1, &attrs)?, body);
         self.add_joint(joint, &attrs)
     }
 

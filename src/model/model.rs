@@ -97,6 +97,26 @@ pub struct Joint {
     pub range: Option<[f64; 2]>,
 }
 
+impl Joint {
+    /// A free joint named `name` on `body` (a child of the world), as MuJoCo's `<freejoint>`:
+    /// no damping, spring, armature or range.
+    pub(crate) fn free(name: String, body: usize) -> Joint {
+        Joint {
+            name,
+            kind: JointKind::Free,
+            body,
+            axis: DVec3::Z,
+            pos: DVec3::ZERO,
+            reference: 0.0,
+            armature: 0.0,
+            damping: 0.0,
+            stiffness: 0.0,
+            springref: 0.0,
+            range: None,
+        }
+    }
+}
+
 /// A rigid body. Bodies are stored parents first (a body's parent has a smaller index).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Body {

@@ -349,23 +349,12 @@ fn build(
 /// `root_joint_free` when a URDF joint already has that name.
 fn free_joint(robot: &urdf_rs::Robot, body: usize) -> Joint {
     let taken = robot.joints.iter().any(|j| j.name == ROOT_JOINT);
-    Joint {
-        name: if taken {
-            format!("{ROOT_JOINT}_free")
-        } else {
-            ROOT_JOINT.to_string()
-        },
-        kind: JointKind::Free,
-        body,
-        axis: DVec3::Z,
-        pos: DVec3::ZERO,
-        reference: 0.0,
-        armature: 0.0,
-        damping: 0.0,
-        stiffness: 0.0,
-        springref: 0.0,
-        range: None,
-    }
+    let name = if taken {
+        format!("{ROOT_JOINT}_free")
+    } else {
+        ROOT_JOINT.to_string()
+    };
+    Joint::free(name, body)
 }
 
 /// The physical-validity test on a link's inertia ([`inertia::defect`]): the note to make when it
