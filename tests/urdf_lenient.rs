@@ -233,3 +233,33 @@ fn load_with_honours_the_root_option() {
     let m = model::load_with(data("pendulum2.urdf"), &free()).unwrap();
     assert_eq!(m.nq(), m.nv() + 1);
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 128, ..Default::default() })]
+
+    /// Mutations of a real URDF full of visuals, materials and gazebo blocks (the text that is
+    /// blanked before urdf-rs reads it): loads or fails, never panics, and a located error lies
+    /// inside the text.
+    #[test]
+    fn mutated_real_urdf_never_panics(
+        at in proptest::prelude::any::<proptest::sample::Index>(),
+        len in 0usize..40,
+        insert in "[<>/=\" a-zé0-9.\n-]{0,12}",
+    ) {
+        let mut text = std::fs::read_to_string(data("z1.urdf")).unwrap();
+        let mut start = at.index(text.len() + 1);
+        while !text.is_char_boundary(start) {
+            start -= 1;
+        }
+        let mut end = (start + len).min(text.len());
+        while !text.is_char_boundary(end) {
+            end -= 1;
+        }
+        text.replace_range(start..end, &insert);
+        if let Err(e) = urdf::parse(&text) {
+            if let Some(at) = e.position() {
+                proptest::prop_assert!(at.line as usize <= text.lines().count() + 1, "{e}");
+            }
+        }
+    }
+}
