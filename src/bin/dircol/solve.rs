@@ -308,6 +308,8 @@ pub fn instance_json(p: &Problem, s: &Solution) -> Value {
         "q": rows(&s.q, p.model.nq()),
         "u": rows(&s.u, p.model.nu()),
         "tau": rows(&s.tau, p.model.nv()),
+        // The names of tau's (and the tangent's) entries; q follows MuJoCo's qpos order.
+        "dofs": p.model.dof_names(),
         "cost": s.cost,
         "constraint_violation": s.constraint_violation,
         "iterations": s.iterations,
