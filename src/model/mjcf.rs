@@ -37,16 +37,20 @@
 //! ```
 
 use std::collections::HashSet;
+use std::path::Path;
 
 use glam::DVec3;
-use roxmltree::{Document, Node};
+use roxmltree::Node;
 
-use super::mjcf_attrs::{elements, invalid, line_of, tag, Attrs, Count, Result};
+use super::mjcf_actuator::{read_actuators, TendonNames};
+use super::mjcf_attrs::{elements, invalid, line_of, tag, Attrs, Notes, Result};
 use super::mjcf_body::{refuse_element, Tree};
 use super::mjcf_defaults::Defaults;
+use super::mjcf_include::{parse_document, Source};
 use super::mjcf_schema as schema;
+use super::mjcf_tendon::{read_tendons, TendonContext};
 use super::orientation::AngleConvention;
-use super::{Actuator, Joint, Model, ModelError, Transmission};
+use super::{Model, ModelError};
 
 /// When a body's inertia comes from its geoms (`<compiler inertiafromgeom>`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -68,6 +72,8 @@ pub(super) struct Compiler {
     pub inertia_group_range: [i64; 2],
     /// "auto" limits are on when a range is given.
     pub autolimits: bool,
+    /// The total mass the bodies are scaled to, when positive.
+    pub settotalmass: Option<f64>,
 }
 
 impl Default for Compiler {
@@ -77,6 +83,7 @@ impl Default for Compiler {
             inertia_from_geom: InertiaFromGeom::Auto,
             inertia_group_range: [0, 5],
             autolimits: true,
+            settotalmass: None,
         }
     }
 }
@@ -102,13 +109,31 @@ impl Default for Flags {
     }
 }
 
-/// Parse an MJCF document (the text of a `.xml` file) into a [`Model`].
+/// Parse an MJCF document (the text of a `.xml` file) into a [`Model`]. Its `<include>`s
+/// resolve against the current directory; [`parse_at`] resolves them against a file's.
 pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
-    let doc = Document::parse(text).map_err(|e| ModelError::Xml {
-        line: e.pos().row,
-        column: e.pos().col,
-        message: e.to_string(),
-    })?;
+    let source = Source::compose(text.to_string(), None)?;
+    read_source(&source)
+}
+
+/// Parse `text`, the content of the MJCF file at `path`: its `<include>`s are relative to the
+/// including file, and an error inside an included file is a [`ModelError::Included`] naming
+/// it. ([`crate::model::load`] reads the file and calls this.)
+pub fn parse_at(text: &str, path: &Path) -> std::result::Result<Model, ModelError> {
+    let source = Source::compose(text.to_string(), Some(path))?;
+    read_source(&source)
+}
+
+/// Read the composed document; errors and notes point into the file they are about.
+fn read_source(source: &Source) -> std::result::Result<Model, ModelError> {
+    let notes = Notes::default();
+    let mut model = read_document(&source.text, &notes).map_err(|e| source.relocate(e))?;
+    model.notes = notes.finish(|pos| source.describe(pos));
+    Ok(model)
+}
+
+fn read_document(text: &str, notes: &Notes) -> Result<Model> {
+    let doc = parse_document(text)?;
     let root = doc.root_element();
     let root_name = tag(root)?;
     if root_name != "mujoco" {
@@ -124,9 +149,12 @@ pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
     let sections: Vec<Node> = elements(root).collect();
     for section in &sections {
         match tag(*section)? {
-            "compiler" | "option" | "default" | "worldbody" | "actuator" => {}
+            "compiler" | "option" | "default" | "worldbody" | "tendon" | "actuator" => {}
             ignored if schema::IGNORED_SECTIONS.contains(&ignored) => {}
-            other => return Err(refuse_element(*section, other)),
+            other => match schema::NOTED_SECTIONS.iter().find(|(n, _)| *n == other) {
+                Some((_, why)) => notes.add(other, line_of(*section), format!("<{other}>: {why}")),
+                None => return Err(refuse_element(*section, other)),
+            },
         }
     }
     let named = |wanted: &'static str| {
@@ -147,18 +175,45 @@ pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
     for section in named("default") {
         defaults.read_top_level(*section)?;
     }
-    let mut tree = Tree::new(&compiler, &flags, &defaults);
+    let mut tree = Tree::new(&compiler, &flags, &defaults, notes);
     let worlds: Vec<Node> = named("worldbody").copied().collect();
     tree.world(&worlds)?;
     tree.check_moving_bodies()?;
+    let mut tendons = Vec::new();
+    let mut tendon_names = TendonNames {
+        fixed: Vec::new(),
+        spatial: Vec::new(),
+    };
+    let context = TendonContext {
+        joints: &tree.joints,
+        defaults: &defaults,
+        flags: &flags,
+        autolimits: compiler.autolimits,
+        notes,
+    };
+    for section in named("tendon") {
+        read_tendons(*section, &context, &mut tendons, &mut tendon_names)?;
+    }
     let mut actuators = Vec::new();
     for section in named("actuator") {
-        read_actuators(*section, &tree.joints, &defaults, &compiler, &mut actuators)?;
+        read_actuators(
+            *section,
+            &tree.joints,
+            &tendon_names,
+            &defaults,
+            &compiler,
+            notes,
+            &mut actuators,
+        )?;
     }
 
     let (mut bodies, mut joints, mut sites) = (tree.bodies, tree.joints, tree.sites);
+    if let Some(total) = compiler.settotalmass {
+        set_total_mass(&mut bodies, total);
+    }
     fill_names(bodies.iter_mut().map(|b| &mut b.name), "body");
     fill_names(joints.iter_mut().map(|j| &mut j.name), "joint");
+    fill_names(tendons.iter_mut().map(|t| &mut t.name), "tendon");
     fill_names(sites.iter_mut().map(|s| &mut s.name), "site");
     fill_names(actuators.iter_mut().map(|a| &mut a.name), "actuator");
     Ok(Model {
@@ -167,11 +222,23 @@ pub fn parse(text: &str) -> std::result::Result<Model, ModelError> {
         gravity: if flags.gravity { gravity } else { DVec3::ZERO },
         bodies,
         joints,
-        tendons: Vec::new(),
+        tendons,
         notes: Vec::new(),
         sites,
         actuators,
     })
+}
+
+/// `<compiler settotalmass>` as MuJoCo's `mj_setTotalmass`: every body's mass and inertia
+/// scaled by `total / Σ mass` (both guarded by `mjMINVAL`).
+fn set_total_mass(bodies: &mut [super::Body], total: f64) {
+    const MINVAL: f64 = 1e-15;
+    let current: f64 = bodies.iter().map(|b| b.mass).sum();
+    let scale = (total / current.max(MINVAL)).max(MINVAL);
+    for body in bodies {
+        body.mass *= scale;
+        body.inertia *= scale;
+    }
 }
 
 /// Give every unnamed element `{prefix}{index}` (MuJoCo leaves them empty), avoiding the names
@@ -227,9 +294,8 @@ fn read_compiler(node: Node, compiler: &mut Compiler) -> Result<()> {
     }
     attrs.refuse_nonzero("boundmass", "boundmass changes body masses")?;
     attrs.refuse_nonzero("boundinertia", "boundinertia changes body inertias")?;
-    if attrs.f64("settotalmass")?.is_some_and(|m| m > 0.0) {
-        let reason = "settotalmass rescales body masses";
-        return Err(attrs.unsupported(Some("settotalmass"), reason));
+    if let Some(total) = attrs.f64("settotalmass")?.filter(|m| *m > 0.0) {
+        compiler.settotalmass = Some(total);
     }
     attrs.refuse_true("balanceinertia", "balanceinertia changes body inertias")?;
     attrs.refuse_true("fusestatic", "fusestatic merges bodies")?;
@@ -301,88 +367,4 @@ fn read_flags(node: Node, flags: &mut Flags) -> Result<()> {
         }
     }
     Ok(())
-}
-
-fn read_actuators(
-    node: Node,
-    joints: &[Joint],
-    defaults: &Defaults,
-    compiler: &Compiler,
-    actuators: &mut Vec<Actuator>,
-) -> Result<()> {
-    Attrs::new(node, &[])?;
-    let mut names: HashSet<String> = actuators.iter().map(|a| a.name.clone()).collect();
-    for child in elements(node) {
-        let name = tag(child)?;
-        if name != "motor" {
-            return Err(refuse_element(child, name));
-        }
-        let actuator = read_motor(child, joints, defaults, compiler)?;
-        if !actuator.name.is_empty() && !names.insert(actuator.name.clone()) {
-            let message = format!("repeated actuator name '{}'", actuator.name);
-            return Err(invalid("motor", Some("name"), line_of(child), message));
-        }
-        actuators.push(actuator);
-    }
-    Ok(())
-}
-
-/// A `<motor>`: force `gear[0] * u` on one joint. Its class is its own or "main" (actuators
-/// are outside bodies, so no childclass applies).
-fn read_motor(
-    node: Node,
-    joints: &[Joint],
-    defaults: &Defaults,
-    compiler: &Compiler,
-) -> Result<Actuator> {
-    let own = Attrs::new(node, schema::MOTOR)?;
-    let class = defaults.class(
-        own.str("class").unwrap_or("main"),
-        "motor",
-        "class",
-        own.line,
-    )?;
-    let attrs = own.with_defaults(&class.actuator);
-    for target in [
-        "tendon",
-        "site",
-        "refsite",
-        "slidersite",
-        "cranksite",
-        "body",
-    ] {
-        if attrs.has(target) {
-            let reason = "only motors on joints are supported";
-            return Err(attrs.unsupported(Some(target), reason));
-        }
-    }
-    let (target, joint_name) = match (attrs.str("joint"), attrs.str("jointinparent")) {
-        (Some(_), Some(_)) => {
-            let message = "joint and jointinparent cannot both be given";
-            return Err(attrs.invalid(Some("jointinparent"), message));
-        }
-        // For hinge and slide joints, jointinparent is the same as joint.
-        (Some(name), None) => ("joint", name),
-        (None, Some(name)) => ("jointinparent", name),
-        (None, None) => return Err(attrs.invalid(None, "a motor needs a 'joint'")),
-    };
-    let joint = joints
-        .iter()
-        .position(|j| !j.name.is_empty() && j.name == joint_name)
-        .ok_or_else(|| attrs.invalid(Some(target), format!("unknown joint '{joint_name}'")))?;
-    let gear = attrs.floats("gear", Count::UpTo(6))?.map_or(1.0, |g| g[0]);
-    let ctrlrange = attrs.limits("ctrllimited", "ctrlrange", compiler.autolimits)?;
-    if attrs
-        .limits("forcelimited", "forcerange", compiler.autolimits)?
-        .is_some()
-    {
-        let reason = "actuator force limits are not supported yet";
-        return Err(attrs.unsupported(Some("forcerange"), reason));
-    }
-    Ok(Actuator {
-        name: attrs.str("name").unwrap_or_default().to_string(),
-        transmission: Transmission::Joint(joint),
-        gear,
-        ctrlrange,
-    })
 }

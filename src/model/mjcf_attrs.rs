@@ -334,3 +334,52 @@ impl Attrs {
         Ok(Some(r))
     }
 }
+
+/// What the loader accepts but does not model, for [`super::Model::notes`]: one entry per kind
+/// of thing (`key`), at its first occurrence, counting the others.
+#[derive(Debug, Default)]
+pub(super) struct Notes {
+    entries: std::cell::RefCell<Vec<Note>>,
+}
+
+#[derive(Debug)]
+struct Note {
+    key: String,
+    line: Pos,
+    text: String,
+    more: usize,
+}
+
+impl Notes {
+    /// Note `text` (`<element> 'name': what ignored (why)`) about the element at `line`, unless a
+    /// note of the same `key` exists: then count it there.
+    pub(crate) fn add(&self, key: &str, line: Pos, text: impl Into<String>) {
+        let mut entries = self.entries.borrow_mut();
+        match entries.iter_mut().find(|n| n.key == key) {
+            Some(note) => note.more += 1,
+            None => entries.push(Note {
+                key: key.to_string(),
+                line,
+                text: text.into(),
+                more: 0,
+            }),
+        }
+    }
+
+    /// The notes as lines, `describe` turning a position into `line L, column C` (with the
+    /// file, for an included one).
+    pub(crate) fn finish(self, describe: impl Fn(Pos) -> String) -> Vec<String> {
+        self.entries
+            .into_inner()
+            .into_iter()
+            .map(|n| {
+                let more = match n.more {
+                    0 => String::new(),
+                    1 => " (and 1 more like it)".to_string(),
+                    k => format!(" (and {k} more like it)"),
+                };
+                format!("{}: {}{more}", describe(n.line), n.text)
+            })
+            .collect()
+    }
+}

@@ -7,7 +7,9 @@ use glam::{DMat3, DQuat, DVec3};
 use roxmltree::Node;
 
 use super::mjcf::{Compiler, Flags, InertiaFromGeom};
-use super::mjcf_attrs::{elements, invalid, line_of, tag, unsupported, Attrs, Count, Result};
+use super::mjcf_attrs::{
+    elements, invalid, line_of, tag, unsupported, Attrs, Count, Notes, Result,
+};
 use super::mjcf_defaults::{Class, Defaults, MAX_DEPTH};
 use super::mjcf_mass::{self, body_mass, geom_mass, GeomMass};
 use super::mjcf_schema::{self as schema, with_name_and_class};
@@ -45,6 +47,7 @@ pub(super) struct Tree<'a> {
     compiler: &'a Compiler,
     flags: &'a Flags,
     defaults: &'a Defaults,
+    notes: &'a Notes,
     pub(crate) bodies: Vec<Body>,
     pub(crate) joints: Vec<Joint>,
     pub(crate) sites: Vec<Site>,
@@ -59,11 +62,17 @@ pub(super) struct Tree<'a> {
 }
 
 impl<'a> Tree<'a> {
-    pub(crate) fn new(compiler: &'a Compiler, flags: &'a Flags, defaults: &'a Defaults) -> Self {
+    pub(crate) fn new(
+        compiler: &'a Compiler,
+        flags: &'a Flags,
+        defaults: &'a Defaults,
+        notes: &'a Notes,
+    ) -> Self {
         Tree {
             compiler,
             flags,
             defaults,
+            notes,
             bodies: Vec::new(),
             joints: Vec::new(),
             sites: Vec::new(),
@@ -273,10 +282,17 @@ impl<'a> Tree<'a> {
             Some(_) => JointKind::Free,
         };
         let autolimits = self.compiler.autolimits;
-        attrs.refuse_nonzero(
-            "frictionloss",
-            "dry friction (frictionloss) is not supported",
-        )?;
+        if attrs.f64_or("frictionloss", 0.0)? > 0.0 {
+            let name = attrs.str("name").unwrap_or_default();
+            self.notes.add(
+                "joint frictionloss",
+                attrs.line,
+                format!(
+                    "<joint> '{name}': frictionloss ignored (dry friction is not in the smooth \
+                     dynamics)"
+                ),
+            );
+        }
         attrs.refuse_nonzero(
             "springdamper",
             "springdamper is not supported: give stiffness and damping",
@@ -339,7 +355,10 @@ impl<'a> Tree<'a> {
     /// `<freejoint name align group>`: a free joint.
     fn free_joint(&mut self, node: Node, body: usize) -> Result<()> {
         let attrs = Attrs::new(node, &["name", "group", "align"])?;
-        attrs.refuse_true("align", "align=\"true\" (a free body frame moved to its inertial frame) is not supported")?;
+        attrs.refuse_true(
+            "align",
+            "align=\"true\" (a free body frame moved to its inertial frame) is not supported",
+        )?;
         let joint = Joint {
             name: self.claim(1, &attrs)?,
             kind: JointKind::Free,
@@ -400,6 +419,15 @@ impl<'a> Tree<'a> {
             .with_defaults(&self.class_for(&own, inherited)?.geom);
         let kind = attrs.keyword("type", &GEOM_TYPES)?.unwrap_or("sphere");
         attrs.refuse_true("shellinertia", "shell inertia is not supported")?;
+        self.notes.add(
+            "geom",
+            attrs.line,
+            format!(
+                "<geom> '{}': contacts ignored (geoms give mass; the smooth dynamics has no \
+                 contacts)",
+                attrs.str("name").unwrap_or_default()
+            ),
+        );
         let group = attrs.int("group")?.unwrap_or(0);
         let [low, high] = self.compiler.inertia_group_range;
         let counts = role.from_geoms && (low..=high).contains(&group);

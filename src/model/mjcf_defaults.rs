@@ -9,6 +9,7 @@ use std::collections::HashMap;
 
 use roxmltree::Node;
 
+use super::mjcf_actuator::{self, ActuatorSpec};
 use super::mjcf_attrs::{
     elements, invalid, line_of, tag, unsupported, AttrMap, Attrs, Result, ORIENTATION,
 };
@@ -24,9 +25,9 @@ pub(super) struct Class {
     pub(crate) joint: AttrMap,
     pub(crate) geom: AttrMap,
     pub(crate) site: AttrMap,
-    /// Shared by all actuator kinds, as in MuJoCo; only the [`schema::MOTOR_INHERITED`]
-    /// attributes are kept.
-    pub(crate) actuator: AttrMap,
+    pub(crate) tendon: AttrMap,
+    /// Shared by all actuator kinds, as in MuJoCo.
+    pub(crate) actuator: ActuatorSpec,
 }
 
 /// All default classes by name; "main" always exists.
@@ -114,19 +115,27 @@ fn read_elements(node: Node, class: &mut Class) -> Result<()> {
     for child in elements(node) {
         let name = tag(child)?;
         let line = line_of(child);
+        if name == "default" {
+            continue;
+        }
+        if seen.contains(&name) {
+            let message = format!("a default class may hold only one <{name}>");
+            return Err(invalid(name, None, line, message));
+        }
+        if mjcf_actuator::is_supported(name) {
+            seen.push(name);
+            let attrs = Attrs::new(child, &mjcf_actuator::known_attributes(name, true))?;
+            class.actuator.apply(name, &attrs)?;
+            continue;
+        }
         let (target, known) = match name {
-            "default" => continue,
             "joint" => (&mut class.joint, schema::JOINT_DEFAULT),
             "geom" => (&mut class.geom, schema::GEOM_DEFAULT),
             "site" => (&mut class.site, schema::SITE_DEFAULT),
-            "motor" => (&mut class.actuator, schema::MOTOR_DEFAULT),
-            "general" | "position" | "velocity" | "intvelocity" | "damper" | "cylinder"
-            | "muscle" | "adhesion" => (&mut class.actuator, schema::ACTUATOR_DEFAULT),
-            // Defaults for assets, cameras, lights, contact pairs: nothing a Model holds. Defaults
-            // for tendons and equalities are harmless: those elements are refused where they occur.
-            "mesh" | "material" | "camera" | "light" | "pair" | "equality" | "tendon" | "flex" => {
-                continue
-            }
+            "tendon" => (&mut class.tendon, schema::TENDON_DEFAULT),
+            // Defaults for assets, cameras, lights, contact pairs, equalities: nothing a Model
+            // holds.
+            "mesh" | "material" | "camera" | "light" | "pair" | "equality" | "flex" => continue,
             other => {
                 return Err(match schema::refusal(other) {
                     Some(reason) => unsupported(other, None, line, reason),
@@ -134,21 +143,13 @@ fn read_elements(node: Node, class: &mut Class) -> Result<()> {
                 })
             }
         };
-        if seen.contains(&name) {
-            let message = format!("a default class may hold only one <{name}>");
-            return Err(invalid(name, None, line, message));
-        }
         seen.push(name);
         let attrs = Attrs::new(child, known)?;
         // An orientation of this class replaces its parent's, whichever form each uses.
         if ORIENTATION.iter().any(|k| attrs.has(k)) {
             target.retain(|key, _| !ORIENTATION.contains(&key.as_str()));
         }
-        let actuator = known == schema::ACTUATOR_DEFAULT || name == "motor";
         for (key, value) in attrs.map {
-            if actuator && !schema::MOTOR_INHERITED.contains(&key.as_str()) {
-                continue;
-            }
             target.insert(key, value);
         }
     }

@@ -202,82 +202,54 @@ pub(super) const SITE_DEFAULT: &[&str] = &[
     "user",
 ];
 
-/// `<motor>` inside `<default>`.
-pub(super) const MOTOR_DEFAULT: &[&str] = &[
-    "ctrllimited",
-    "forcelimited",
-    "ctrlrange",
-    "forcerange",
-    "gear",
-    "cranklength",
-    "user",
+/// The actuator kinds this loader reads (`<motor>`, `<general>`, `<position>`, `<velocity>`),
+/// inside `<default>` and inside `<actuator>`: every attribute MuJoCo 4 knows for them.
+/// MuJoCo keeps one actuator default per class, applied by each kind in its own way.
+pub(super) const ACTUATOR_COMMON: &[&str] = &[
     "group",
-];
-
-/// The other actuator shortcuts inside `<default>` (general, position, velocity, ...), all
-/// their attributes together. MuJoCo keeps one actuator default per class, so their common
-/// attributes (ctrlrange, gear, ...) also become the defaults of `<motor>`.
-pub(super) const ACTUATOR_DEFAULT: &[&str] = &[
-    "ctrllimited",
-    "forcelimited",
-    "actlimited",
+    "nsample",
+    "interp",
+    "delay",
     "ctrlrange",
-    "forcerange",
-    "actrange",
-    "gear",
-    "cranklength",
     "user",
-    "group",
-    "actdim",
-    "dyntype",
-    "gaintype",
-    "biastype",
-    "dynprm",
-    "gainprm",
-    "biasprm",
-    "actearly",
-    "inheritrange",
-    "kp",
-    "kv",
-    "dampratio",
-    "timeconst",
-    "area",
-    "diameter",
-    "bias",
-    "range",
-    "force",
-    "scale",
-    "lmin",
-    "lmax",
-    "vmax",
-    "fpmax",
-    "fvmax",
-    "gain",
-];
-
-/// The actuator attributes that a default class passes on to `<motor>`; the shortcut-specific
-/// ones (gains, biases, dynamics) are reset by the motor shortcut (`mjs_setToMotor`).
-pub(super) const MOTOR_INHERITED: &[&str] = &[
     "ctrllimited",
     "forcelimited",
-    "ctrlrange",
     "forcerange",
     "gear",
+    "damping",
+    "armature",
+    "cranklength",
 ];
 
-/// `<motor>` inside `<actuator>`.
-pub(super) const MOTOR: &[&str] = &[
+/// The attributes of `kind` beyond [`ACTUATOR_COMMON`].
+pub(super) fn actuator_specific(kind: &str) -> &'static [&'static str] {
+    match kind {
+        "general" => &[
+            "actlimited",
+            "actrange",
+            "actdim",
+            "input",
+            "velrange",
+            "ffrange",
+            "dyntype",
+            "gaintype",
+            "biastype",
+            "dynprm",
+            "gainprm",
+            "biasprm",
+            "actearly",
+        ],
+        "position" => &["inheritrange", "kp", "kv", "dampratio", "timeconst"],
+        "velocity" => &["kv"],
+        _ => &[],
+    }
+}
+
+/// The transmission attributes of an actuator inside `<actuator>` (with `name` and `class`).
+pub(super) const ACTUATOR_TARGETS: &[&str] = &[
     "name",
     "class",
-    "group",
-    "ctrllimited",
-    "forcelimited",
-    "ctrlrange",
-    "forcerange",
     "lengthrange",
-    "gear",
-    "cranklength",
-    "user",
     "joint",
     "jointinparent",
     "tendon",
@@ -288,6 +260,29 @@ pub(super) const MOTOR: &[&str] = &[
     "body",
 ];
 
+/// `<tendon>` inside `<default>`.
+pub(super) const TENDON_DEFAULT: &[&str] = &[
+    "group",
+    "limited",
+    "actuatorfrclimited",
+    "range",
+    "actuatorfrcrange",
+    "solreflimit",
+    "solimplimit",
+    "solreffriction",
+    "solimpfriction",
+    "frictionloss",
+    "springlength",
+    "width",
+    "material",
+    "margin",
+    "stiffness",
+    "damping",
+    "armature",
+    "rgba",
+    "user",
+];
+
 /// `list` plus the element's own `name` and `class`.
 pub(super) fn with_name_and_class(list: &[&'static str]) -> Vec<&'static str> {
     let mut all = list.to_vec();
@@ -295,24 +290,43 @@ pub(super) fn with_name_and_class(list: &[&'static str]) -> Vec<&'static str> {
     all
 }
 
-/// Elements of `<mujoco>` that hold nothing a `Model` uses and are skipped whole.
-pub(super) const IGNORED_SECTIONS: &[&str] = &[
-    "asset",
-    "visual",
-    "statistic",
-    "size",
-    "contact",
-    "sensor",
-    "keyframe",
-    "custom",
+/// Elements of `<mujoco>` that hold nothing a `Model` uses and are skipped whole, silently.
+pub(super) const IGNORED_SECTIONS: &[&str] = &["size"];
+
+/// Elements of `<mujoco>` whose physics the smooth inverse dynamics leaves out: accepted, and
+/// noted as ignored (why).
+pub(super) const NOTED_SECTIONS: &[(&str, &str)] = &[
+    (
+        "contact",
+        "contact pairs and excludes ignored (no contacts in the smooth dynamics)",
+    ),
+    (
+        "equality",
+        "equality constraints ignored (no constraints in the smooth dynamics)",
+    ),
+    (
+        "sensor",
+        "sensors ignored (they do not change the dynamics)",
+    ),
+    (
+        "keyframe",
+        "keyframes ignored (they do not change the dynamics)",
+    ),
+    (
+        "asset",
+        "assets ignored (meshes, textures and materials: no dynamics here)",
+    ),
+    ("visual", "visual settings ignored (no dynamics)"),
+    ("statistic", "statistics ignored (no dynamics)"),
+    (
+        "custom",
+        "custom numeric and text data ignored (no dynamics)",
+    ),
 ];
 
 /// Why an element that MuJoCo knows but this loader does not support is refused, if it is one.
 pub(super) fn refusal(element: &str) -> Option<&'static str> {
     Some(match element {
-        "include" => "<include> is not supported: inline the included file",
-        "tendon" => "tendons are not supported",
-        "equality" => "equality constraints are not supported",
         "extension" | "plugin" => "plugins are not supported",
         "deformable" | "flexcomp" | "composite" => {
             "deformable and composite objects are not supported"
@@ -320,8 +334,11 @@ pub(super) fn refusal(element: &str) -> Option<&'static str> {
         "frame" => "<frame> is not supported yet: put its pose on the bodies and geoms inside",
         "replicate" => "<replicate> is not supported: write the copies out",
         "attach" => "<attach> is not supported: copy the attached model in",
-        "general" | "position" | "velocity" | "intvelocity" | "damper" | "cylinder" | "muscle"
-        | "adhesion" => "only <motor> actuators are supported",
+        "intvelocity" | "damper" | "cylinder" | "muscle" | "adhesion" | "orientation" | "pid"
+        | "dcmotor" => {
+            "only <motor>, <general>, <position> and <velocity> actuators are supported (their \
+             force is gain * control + an affine bias in the transmission's length and velocity)"
+        }
         _ => return None,
     })
 }

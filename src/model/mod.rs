@@ -2,18 +2,21 @@
 
 mod inertia;
 pub mod mjcf;
+mod mjcf_actuator;
 mod mjcf_attrs;
 mod mjcf_body;
 mod mjcf_defaults;
+mod mjcf_include;
 mod mjcf_mass;
 mod mjcf_schema;
+mod mjcf_tendon;
 #[allow(clippy::module_inception)]
 mod model;
 mod orientation;
 pub mod random;
 pub mod urdf;
 
-pub use model::{Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
+pub use model::{Activation, Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
 
 use std::path::Path;
 
@@ -62,6 +65,15 @@ pub enum ModelError {
         line: Pos,
         /// What is wrong with the value.
         message: String,
+    },
+    /// An error inside a file that the model file `<include>`s: that file, and the error there.
+    #[error("in included file {path}: {source}")]
+    Included {
+        /// The included file (relative paths joined to the including file's directory).
+        path: String,
+        /// The error, positioned in that file.
+        #[source]
+        source: Box<ModelError>,
     },
     /// The URDF reader refused the robot (urdf-rs's message, or one naming the link or joint).
     #[error("URDF: {0}")]
@@ -122,6 +134,9 @@ impl ModelError {
     /// The message for the model file at `path`: `path:line:column: <element> attribute 'a':
     /// message` when the error has a place, else `path: message`.
     pub fn in_file(&self, path: &Path) -> String {
+        if let ModelError::Included { path, source } = self {
+            return source.in_file(Path::new(path));
+        }
         let text = self.to_string();
         match (self, self.position()) {
             (ModelError::Xml { message, .. }, Some(p)) => {
@@ -179,7 +194,7 @@ pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Model,
         .map(str::to_ascii_lowercase)
         .as_deref()
     {
-        Some("xml") | Some("mjcf") => mjcf::parse(&text),
+        Some("xml") | Some("mjcf") => mjcf::parse_at(&text, path),
         Some("urdf") => urdf::parse(&text),
         _ => Err(ModelError::UnknownFormat {
             path: path.display().to_string(),

@@ -160,27 +160,90 @@ pub enum Transmission {
     Tendon(usize),
 }
 
-/// An actuator whose force is linear in its control: generalized force `gear * u` through its
-/// transmission.
+/// An actuator's activation dynamics (MuJoCo's `dyntype`): how its activation `act` follows the
+/// control `u`. With [`Activation::None`] the force uses `u` itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Activation {
+    /// No activation state: the force uses the control.
+    None,
+    /// `d act/dt = (u - act) / timeconst` (MuJoCo's `filter`, integrated by Euler).
+    Filter {
+        /// Time constant in seconds (MuJoCo's `dynprm[0]`).
+        timeconst: f64,
+    },
+    /// The same filter, integrated exactly over a time step (MuJoCo's `filterexact`).
+    FilterExact {
+        /// Time constant in seconds (MuJoCo's `dynprm[0]`).
+        timeconst: f64,
+    },
+    /// `d act/dt = u` (MuJoCo's `integrator`).
+    Integrator,
+}
+
+/// An actuator with MuJoCo's fixed gain and affine bias: its scalar force is
+///
+///     force = gain · w + bias[0] + bias[1] · L + bias[2] · dL/dt
+///
+/// where w is the control (or the activation, see [`Activation`]) and L the actuator length,
+/// `gear` times the joint's position or the tendon's length; the generalized force is `gear ·
+/// force` on the joint's dof (`gear · coef_i · force` on a tendon's joints). A plain motor
+/// (MJCF `<motor>`, URDF) has gain 1, no bias, no activation: generalized force `gear · u`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Actuator {
     /// The actuator's name.
     pub name: String,
     /// The joint or tendon it drives.
     pub transmission: Transmission,
-    /// Force per unit of control.
+    /// Transmission ratio (MuJoCo's `gear[0]`).
     pub gear: f64,
     /// Control bounds, when the control is limited.
     pub ctrlrange: Option<[f64; 2]>,
+    /// Force per unit of control or activation (MuJoCo's `gainprm[0]`, fixed gain).
+    pub gain: f64,
+    /// The affine bias (MuJoCo's `biasprm[0..3]`, all zero without a bias): a position servo
+    /// has `[0, -kp, -kv]`, a velocity servo `[0, 0, -kv]`.
+    pub bias: [f64; 3],
+    /// The activation dynamics.
+    pub activation: Activation,
+    /// Force bounds (MuJoCo clamps the scalar force), when the force is limited.
+    pub forcerange: Option<[f64; 2]>,
 }
 
 impl Actuator {
+    /// A plain motor: generalized force `gear · u` through `transmission`.
+    pub fn motor(
+        name: impl Into<String>,
+        transmission: Transmission,
+        gear: f64,
+        ctrlrange: Option<[f64; 2]>,
+    ) -> Self {
+        Actuator {
+            name: name.into(),
+            transmission,
+            gear,
+            ctrlrange,
+            gain: 1.0,
+            bias: [0.0; 3],
+            activation: Activation::None,
+            forcerange: None,
+        }
+    }
+
     /// The joint it drives, when its transmission is a joint.
     pub fn joint(&self) -> Option<usize> {
         match self.transmission {
             Transmission::Joint(j) => Some(j),
             Transmission::Tendon(_) => None,
         }
+    }
+
+    /// Whether its force is `gear · u` exactly: unit gain, no bias, no activation, no force
+    /// limits (what the optimization layers assume today).
+    pub fn is_plain_motor(&self) -> bool {
+        self.gain == 1.0
+            && self.bias == [0.0; 3]
+            && self.activation == Activation::None
+            && self.forcerange.is_none()
     }
 }
 
@@ -313,18 +376,19 @@ impl Model {
         self.sites.iter().position(|s| s.name == name)
     }
 
-    /// The actuation matrix B (nv × nu, row-major): `tau = B u` (MuJoCo's actuator moments
-    /// times gear: a tendon actuator's column holds `coef_i · gear` at its joints' dofs).
+    /// The actuation matrix B (nv × nu, row-major): `tau = B u` for the gain part of the force
+    /// (MuJoCo's actuator moments times the gain: a joint actuator's column holds `gear · gain`
+    /// at its dof, a tendon actuator's `coef_i · gear · gain` at its joints' dofs).
     pub fn actuation_matrix(&self) -> Vec<f64> {
         let (nv, nu) = (self.nv(), self.nu());
         let dof = self.dof_addresses();
         let mut b = vec![0.0; nv * nu];
         for (k, act) in self.actuators.iter().enumerate() {
             match act.transmission {
-                Transmission::Joint(j) => b[dof[j] * nu + k] += act.gear,
+                Transmission::Joint(j) => b[dof[j] * nu + k] += act.gear * act.gain,
                 Transmission::Tendon(t) => {
                     for &(j, coef) in &self.tendons[t].joints {
-                        b[dof[j] * nu + k] += coef * act.gear;
+                        b[dof[j] * nu + k] += coef * act.gear * act.gain;
                     }
                 }
             }

@@ -89,11 +89,9 @@ pub fn random_tree(n_bodies: usize, seed: u64) -> Model {
     }
     let actuators = (0..joints.len())
         .step_by(2)
-        .map(|j| Actuator {
-            name: format!("m{j}"),
-            transmission: Transmission::Joint(j),
-            gear: rng.random_range(0.5..2.0),
-            ctrlrange: None,
+        .map(|j| {
+            let gear = rng.random_range(0.5..2.0);
+            Actuator::motor(format!("m{j}"), Transmission::Joint(j), gear, None)
         })
         .collect();
     Model {

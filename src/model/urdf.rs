@@ -582,12 +582,12 @@ fn convert_joint(
         springref: 0.0,
         range,
     };
-    let motor = Actuator {
-        name: joint.name.clone(),
-        transmission: Transmission::Joint(index),
-        gear: 1.0,
+    let motor = Actuator::motor(
+        joint.name.clone(),
+        Transmission::Joint(index),
+        1.0,
         ctrlrange,
-    };
+    );
     Some((dof, motor))
 }
 

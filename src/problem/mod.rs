@@ -364,6 +364,14 @@ impl Problem {
                 ),
             ));
         }
+        if let Some(a) = self.model.actuators.iter().find(|a| !a.is_plain_motor()) {
+            return Err(invalid(
+                format!("actuator '{}'", a.name),
+                "has a gain other than 1, a bias (position or velocity servo), activation \
+                 dynamics or force limits: not yet in optimization, which takes the force as \
+                 gear * u (such actuators work in `dircol inverse` and the dynamics API)",
+            ));
+        }
         let dofs = self.model.motor_dofs().map_err(|k| {
             invalid(
                 format!("actuator '{}'", self.model.actuators[k].name),
