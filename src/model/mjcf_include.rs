@@ -19,7 +19,8 @@ const MAX_INCLUDE_DEPTH: usize = 32;
 
 /// One file that took part, and its text.
 struct SourceFile {
-    /// The path as it was reached (relative paths joined to the including file's directory).
+    /// The path as shown: the main file's, or an included file's relative to the main file's
+    /// directory (`common/materials.xml`).
     path: PathBuf,
     text: String,
 }
@@ -118,6 +119,16 @@ impl Source {
                 return Err(self.in_file(file, attrs.invalid(None, message)));
             };
             let path = dir.join(name);
+            let shown = tidy(&self.files[file].path.parent().map_or_else(
+                || PathBuf::from(name),
+                |p| {
+                    if file == 0 {
+                        PathBuf::from(name)
+                    } else {
+                        p.join(name)
+                    }
+                },
+            ));
             let key = canonical(&path);
             if stack.contains(&key) {
                 let message = format!(
@@ -139,7 +150,7 @@ impl Source {
             };
             let index = self.files.len();
             self.files.push(SourceFile {
-                path: path.clone(),
+                path: shown,
                 text: included,
             });
             let inner = self.content_range(index)?;
@@ -287,6 +298,13 @@ pub(super) fn parse_document(text: &str) -> Result<Document<'_>> {
         column: e.pos().col,
         message: e.to_string(),
     })
+}
+
+/// `path` without `.` components.
+fn tidy(path: &Path) -> PathBuf {
+    path.components()
+        .filter(|c| !matches!(c, std::path::Component::CurDir))
+        .collect()
 }
 
 /// A path's identity for cycle detection (itself when it cannot be resolved).

@@ -80,12 +80,13 @@ pub(super) fn read_tendons(
         if joints.is_empty() {
             return Err(attrs.invalid(None, "a fixed tendon needs at least one <joint>"));
         }
-        // MuJoCo (mj_setConst): springlength "-1 -1", the default, is the length at qpos0.
+        // MuJoCo (mj_setConst): springlength "-1 -1", the default, is the length at
+        // qpos_spring (each joint at its springref).
         let springlength = match attrs.floats("springlength", Count::UpTo(2))?.as_deref() {
             None | Some([-1.0]) | Some([-1.0, -1.0]) => {
                 let length: f64 = joints
                     .iter()
-                    .map(|&(j, coef)| coef * context.joints[j].reference)
+                    .map(|&(j, coef)| coef * context.joints[j].springref)
                     .sum();
                 [length, length]
             }

@@ -369,6 +369,9 @@ fn indented(text: &str, indent: &str) -> String {
 pub fn run(model_path: &Path, input: &Path, out: Option<&PathBuf>) -> Result<(), CliError> {
     crate::output::preflight([("--out", out.map(PathBuf::as_path))])?;
     let model = model::load(model_path).map_err(|e| CliError(e.in_file(model_path)))?;
+    for line in &model.notes {
+        note!("{}: {line}", model_path.display());
+    }
     let checked = read_samples(
         input,
         &model,
@@ -404,10 +407,11 @@ pub fn run(model_path: &Path, input: &Path, out: Option<&PathBuf>) -> Result<(),
         None => Sink::Stdout(String::new()),
     };
     sink.write(&format!(
-        "{{\n  \"model\": {},\n  \"nq\": {},\n  \"nu\": {},\n  \"nv\": {nv},\n  \"samples\": [",
+        "{{\n  \"model\": {},\n  \"nq\": {},\n  \"nu\": {},\n  \"nv\": {nv},\n  \"dofs\": {},\n  \"samples\": [",
         json!(model.name),
         model.nq(),
-        model.nu()
+        model.nu(),
+        json!(model.dof_names())
     ))?;
     let mut ws = Workspace::new(&model);
     let mut d = Derivatives::new(nv);

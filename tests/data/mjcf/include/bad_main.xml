@@ -1,0 +1,5 @@
+<mujoco>
+  <worldbody>
+    <include file="parts/bad_part.xml"/>
+  </worldbody>
+</mujoco>

@@ -1,0 +1,3 @@
+<mujoco>
+  <include file="cycle_b.xml"/>
+</mujoco>

@@ -1,0 +1,4 @@
+<mujoco>
+
+  <include file="cycle_a.xml"/>
+</mujoco>

@@ -1,0 +1,6 @@
+<mujoco>
+  <body>
+    <geom size="0.1"/>
+    <joint dampnig="1"/>
+  </body>
+</mujoco>

@@ -1,0 +1,155 @@
+//! Real models against MuJoCo 4.1 (tests/data/reference/{ant,quadruped,floating_tendons}.json,
+//! written by tools/references.py): gymnasium's ant (a free joint), dm_control's quadruped
+//! (`<include>`, a free joint, fixed tendons, tendon actuators with activation dynamics and an
+//! affine bias) and dircol's own floating_tendons (free and ball joints, fixed tendons with
+//! springs, dead bands, dampers and armature). τ (mj_inverse, constraints disabled), the mass
+//! matrix (mj_fullM), the bias force and every site's position and Jacobian (mj_jacSite) agree
+//! to 1e-9 relative (1e-10 absolute near zero); the compiled actuators' force laws agree.
+
+use dircol::dynamics::{
+    bias_force, inverse_dynamics_derivatives, site_jacobian, site_position, Derivatives, Workspace,
+};
+use dircol::model::{Activation, Model};
+use serde_json::Value;
+
+fn numbers(v: &Value) -> Vec<f64> {
+    match v {
+        Value::Array(items) => items.iter().flat_map(numbers).collect(),
+        Value::Number(x) => vec![x.as_f64().unwrap()],
+        other => panic!("not a number: {other}"),
+    }
+}
+
+fn check(what: &str, got: &[f64], want: &[f64]) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    for (i, (g, w)) in got.iter().zip(want).enumerate() {
+        let ok = (g - w).abs() <= 1e-9 * w.abs() || (g - w).abs() <= 1e-10;
+        assert!(ok, "{what}[{i}]: dircol {g:.17e} vs MuJoCo {w:.17e}");
+    }
+}
+
+fn reference(name: &str) -> (Model, Value) {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let text = std::fs::read_to_string(format!("{root}/tests/data/reference/{name}.json")).unwrap();
+    let reference: Value = serde_json::from_str(&text).unwrap();
+    let path = format!("{root}/{}", reference["model"].as_str().unwrap());
+    let model = dircol::model::load(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let count = |key: &str| reference[key].as_u64().unwrap() as usize;
+    assert_eq!(
+        (count("nq"), count("nv"), count("nu")),
+        (model.nq(), model.nv(), model.nu()),
+        "{name}: nq, nv, nu"
+    );
+    (model, reference)
+}
+
+/// Every sample of `name`'s reference: τ, M, bias, site positions and Jacobians.
+fn agrees_with_mujoco(name: &str) {
+    let (model, reference) = reference(name);
+    let nv = model.nv();
+    let mut ws = Workspace::new(&model);
+    let mut d = Derivatives::new(nv);
+    let (mut bias, mut jac) = (vec![0.0; nv], vec![0.0; 3 * nv]);
+    let samples = reference["samples"].as_array().unwrap();
+    assert!(!samples.is_empty());
+    for (i, sample) in samples.iter().enumerate() {
+        let [q, v, a] = ["q", "v", "a"].map(|k| numbers(&sample[k]));
+        let what = |x: &str| format!("{name} sample {i} {x}");
+        inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
+        check(&what("tau"), &d.tau, &numbers(&sample["tau"]));
+        check(&what("M"), &d.mass_matrix, &numbers(&sample["mass_matrix"]));
+        bias_force(&model, &mut ws, &q, &v, &mut bias).unwrap();
+        check(&what("bias"), &bias, &numbers(&sample["bias"]));
+        let sites = sample["sites"].as_object().unwrap();
+        assert_eq!(sites.len(), model.sites.len(), "{name}: sites");
+        for (site, want) in sites {
+            let s = model.site_index(site).expect("site in model");
+            let p = site_position(&model, &ws, s).unwrap();
+            check(
+                &what(&format!("{site} pos")),
+                &p.to_array(),
+                &numbers(&want["pos"]),
+            );
+            site_jacobian(&model, &ws, s, &mut jac).unwrap();
+            check(
+                &what(&format!("{site} jacp")),
+                &jac,
+                &numbers(&want["jacp"]),
+            );
+        }
+    }
+}
+
+#[test]
+fn gymnasium_ant_agrees_with_mujoco() {
+    agrees_with_mujoco("ant");
+}
+
+#[test]
+fn dm_control_quadruped_with_includes_and_tendons_agrees_with_mujoco() {
+    agrees_with_mujoco("quadruped");
+}
+
+#[test]
+fn free_ball_and_tendon_springs_agree_with_mujoco() {
+    agrees_with_mujoco("floating_tendons");
+}
+
+/// The loader's actuators are MuJoCo's compiled ones: gear, gain, affine bias, activation
+/// dynamics and control range (defaults shared across actuator kinds, shortcuts' rewriting).
+#[test]
+fn actuator_force_laws_match_mujoco() {
+    for name in ["ant", "quadruped", "floating_tendons"] {
+        let (model, reference) = reference(name);
+        let wanted = reference["actuators"].as_array().unwrap();
+        for (act, want) in model.actuators.iter().zip(wanted) {
+            let what = format!("{name} actuator {}", act.name);
+            let wanted_name = want["name"].as_str().unwrap_or_default();
+            if !wanted_name.is_empty() {
+                assert_eq!(act.name, wanted_name, "{what}");
+            }
+            check(
+                &format!("{what} gear"),
+                &[act.gear],
+                &[want["gear"].as_f64().unwrap()],
+            );
+            check(
+                &format!("{what} gain"),
+                &[act.gain],
+                &[want["gain"].as_f64().unwrap()],
+            );
+            check(&format!("{what} bias"), &act.bias, &numbers(&want["bias"]));
+            let timeconst = want["timeconst"].as_f64().unwrap();
+            let activation = match want["dyntype"].as_str().unwrap() {
+                "none" => Activation::None,
+                "filter" => Activation::Filter { timeconst },
+                "filterexact" => Activation::FilterExact { timeconst },
+                "integrator" => Activation::Integrator,
+                other => panic!("{what}: dyntype {other}"),
+            };
+            assert_eq!(act.activation, activation, "{what}");
+            let range = want["ctrlrange"]
+                .as_array()
+                .map(|_| numbers(&want["ctrlrange"]));
+            assert_eq!(act.ctrlrange.map(|r| r.to_vec()), range, "{what} ctrlrange");
+        }
+        assert_eq!(model.actuators.len(), wanted.len(), "{name}");
+    }
+}
+
+/// What the quadruped has and dircol does not model is noted once each, with its place; the
+/// notes about the included files name them.
+#[test]
+fn quadruped_notes_what_it_ignores() {
+    let (model, _) = reference("quadruped");
+    let notes = model.notes.join("\n");
+    for expected in ["<equality>", "<sensor>", "<geom>", "line "] {
+        assert!(notes.contains(expected), "{expected} not in:\n{notes}");
+    }
+    assert!(
+        notes.contains("\ncommon/visual.xml, line 2, column 3: <visual>"),
+        "the included asset section names its file:\n{notes}"
+    );
+    let geoms = model.notes.iter().filter(|n| n.contains("<geom>")).count();
+    assert_eq!(geoms, 1, "one note for all geoms:\n{notes}");
+}
