@@ -979,3 +979,219 @@ proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------- issue 15: real-model features
+
+/// Includes at the top and in a body, nested and relative to the including file: the included
+/// elements are where the `<include>` was, and a note about an included element names its file.
+#[test]
+fn includes_splice_files_relative_to_the_includer() {
+    let m = model("mjcf/include/main.xml");
+    assert_eq!(m.timestep, 0.005, "option from parts/options.xml");
+    let hinge = &m.joints[m.joint_index("hinge").unwrap()];
+    assert_eq!(hinge.damping, 0.5, "default class from an included file");
+    assert_eq!(m.bodies[hinge.body].parent, m.body_index("base"));
+    let hand = m
+        .site_index("hand")
+        .expect("site from parts/hand.xml, included by arm.xml");
+    assert_eq!(m.sites[hand].body, m.body_index("arm"));
+    let note = m.notes.iter().find(|n| n.contains("frictionloss")).unwrap();
+    assert!(
+        note.starts_with("parts/arm.xml, line 3, column 5: <joint> 'hinge': frictionloss ignored"),
+        "{note}"
+    );
+}
+
+/// An error inside an included file names that file, its line and column; a cycle is refused
+/// at the `<include>` that closes it.
+#[test]
+fn include_errors_name_the_included_file() {
+    let path = data("mjcf/include/bad_main.xml");
+    let e = load(&path).unwrap_err();
+    assert!(matches!(e, ModelError::Included { .. }), "{e:?}");
+    let message = e.in_file(&path);
+    assert!(
+        message.starts_with("parts/bad_part.xml:4:12: <joint> attribute 'dampnig'"),
+        "{message}"
+    );
+    let path = data("mjcf/include/cycle_a.xml");
+    let message = load(&path).unwrap_err().in_file(&path);
+    assert!(
+        message.contains("cycle_b.xml:3:3: <include> attribute 'file': include cycle"),
+        "{message}"
+    );
+}
+
+/// A string's includes resolve against the current directory (the crate root under cargo).
+#[test]
+fn parse_resolves_includes_against_the_current_directory() {
+    let m = parse(
+        r#"<mujoco><worldbody><body><joint/><geom size="0.1"/>
+           <include file="tests/data/mjcf/include/parts/hand.xml"/></body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    assert_eq!(m.sites.len(), 1);
+}
+
+/// `<compiler settotalmass>` scales every body's mass and inertia by the same factor
+/// (MuJoCo's mj_setTotalmass).
+#[test]
+fn settotalmass_scales_masses_and_inertias() {
+    let body = r#"<worldbody><body name="a"><joint/><geom size="0.1"/>
+        <body name="b" pos="0 0 -1"><joint/><geom type="box" size="0.1 0.2 0.3"/></body>
+        </body></worldbody></mujoco>"#;
+    let plain = parse(&format!("<mujoco>{body}")).unwrap();
+    let scaled = parse(&format!(r#"<mujoco><compiler settotalmass="7"/>{body}"#)).unwrap();
+    assert_close(&[scaled.total_mass()], &[7.0], "total mass");
+    let factor = 7.0 / plain.total_mass();
+    for (p, s) in plain.bodies.iter().zip(&scaled.bodies) {
+        assert_close(&[s.mass], &[p.mass * factor], "mass");
+        assert_mat(s.inertia, p.inertia * factor, "inertia");
+        assert_vec(s.com, p.com, "centre of mass");
+    }
+}
+
+/// Fixed tendons: coefficients, springlength forms (none: the length at springref; one
+/// number; a dead band), defaults, the spring and damper flags; limits and friction noted.
+#[test]
+fn fixed_tendons_and_their_spring_lengths() {
+    let xml = r#"<mujoco><option><flag damper="disable"/></option>
+        <default><tendon stiffness="2" damping="1"/></default>
+        <worldbody><body><joint name="a" springref="0.5" ref="0.2"/><geom size="0.1"/>
+          <body><joint name="b" type="slide" springref="0.25"/><geom size="0.1"/></body>
+        </body></worldbody>
+        <tendon>
+          <fixed name="rest" armature="0.1"><joint joint="a" coef="2"/><joint joint="b" coef="-1"/></fixed>
+          <fixed name="one" springlength="0.3" range="-1 1" frictionloss="0.5"><joint joint="a" coef="1"/></fixed>
+          <fixed name="band" springlength="-0.1 0.2" stiffness="4"><joint joint="b" coef="3"/></fixed>
+        </tendon>
+        <actuator><motor tendon="band" gear="2"/></actuator></mujoco>"#;
+    let m = parse(xml).unwrap();
+    let names: Vec<&str> = m.tendons.iter().map(|t| t.name.as_str()).collect();
+    assert_eq!(names, ["rest", "one", "band"]);
+    let (a, b) = (m.joint_index("a").unwrap(), m.joint_index("b").unwrap());
+    let rest = &m.tendons[0];
+    assert_eq!(rest.joints, vec![(a, 2.0), (b, -1.0)]);
+    // 2 · 0.5 − 0.25, in radians for the hinge's springref (degrees by default).
+    let length = 2.0 * 0.5f64.to_radians() - 0.25;
+    assert_close(
+        &rest.springlength,
+        &[length, length],
+        "springlength at springref",
+    );
+    assert_eq!(
+        (rest.stiffness, rest.damping, rest.armature),
+        (2.0, 0.0, 0.1)
+    );
+    assert_eq!(m.tendons[1].springlength, [0.3, 0.3]);
+    assert_eq!(
+        (m.tendons[2].springlength, m.tendons[2].stiffness),
+        ([-0.1, 0.2], 4.0)
+    );
+    assert_eq!(
+        m.actuators[0].transmission,
+        dircol::model::Transmission::Tendon(2)
+    );
+    let b_column: Vec<f64> = m.actuation_matrix();
+    assert_eq!(
+        b_column,
+        vec![0.0, 6.0],
+        "coef · gear on the tendon's joint"
+    );
+    let notes = m.notes.join("\n");
+    assert!(
+        notes.contains("<fixed> 'one': range (tendon limit) ignored"),
+        "{notes}"
+    );
+    assert!(
+        notes.contains("<fixed> 'one': frictionloss ignored"),
+        "{notes}"
+    );
+}
+
+/// Actuator shortcuts as MuJoCo rewrites them: `<position>` (kp, kv, timeconst), `<velocity>`,
+/// `<general>` with a class default shared across kinds, and `<motor>` resetting the gain.
+#[test]
+fn actuator_shortcuts_and_their_force_laws() {
+    use dircol::model::Activation;
+    let xml = r#"<mujoco>
+        <default><general gainprm="5" biastype="affine" biasprm="1 -5 -0.5" dyntype="filter" dynprm="0.2"/>
+          <default class="servo"><position kp="10" kv="1" timeconst="0.05"/></default>
+        </default>
+        <worldbody><body><joint name="j" range="-1 3"/><geom size="0.1"/></body></worldbody>
+        <actuator>
+          <general name="g" joint="j"/>
+          <position name="p" joint="j" class="servo"/>
+          <position name="inherit" joint="j" kp="3" inheritrange="0.5"/>
+          <velocity name="v" joint="j" kv="4" gear="2"/>
+          <motor name="m" joint="j"/>
+        </actuator></mujoco>"#;
+    let m = parse(xml).unwrap();
+    let laws: Vec<(f64, [f64; 3], Activation)> = m
+        .actuators
+        .iter()
+        .map(|a| (a.gain, a.bias, a.activation))
+        .collect();
+    let filter = Activation::Filter { timeconst: 0.2 };
+    assert_eq!(laws[0], (5.0, [1.0, -5.0, -0.5], filter));
+    let exact = Activation::FilterExact { timeconst: 0.05 };
+    assert_eq!(laws[1], (10.0, [1.0, -10.0, -1.0], exact));
+    assert_eq!(
+        laws[2],
+        (3.0, [1.0, -3.0, -0.5], filter),
+        "keeps the class's dynamics"
+    );
+    assert_close(
+        &m.actuators[2].ctrlrange.unwrap(),
+        &[
+            1.0f64.to_radians() - 1.0f64.to_radians(),
+            2.0f64.to_radians(),
+        ],
+        "inheritrange: the joint range about its centre, halved",
+    );
+    assert_eq!(laws[3], (4.0, [0.0, 0.0, -4.0], Activation::None));
+    assert_eq!(
+        laws[4],
+        (1.0, [0.0; 3], Activation::None),
+        "a motor has no bias"
+    );
+    assert!(m.actuators[4].is_plain_motor());
+    assert_eq!(m.actuation_matrix(), vec![5.0, 10.0, 3.0, 8.0, 1.0]);
+}
+
+/// Fluid forces are refused with a message naming them; frictionloss and the sections a Model
+/// does not hold are accepted and noted once each, with their line.
+#[test]
+fn fluids_refused_and_unmodelled_physics_noted() {
+    let e = parse(r#"<mujoco><option density="1.2"/></mujoco>"#).unwrap_err();
+    assert!(e.to_string().contains("fluid density"), "{e}");
+    let m = parse(
+        r#"<mujoco>
+        <worldbody><body><joint name="a" frictionloss="1"/><joint name="b" frictionloss="1"/>
+          <geom size="0.1"/></body></worldbody>
+        <equality><joint joint1="a" joint2="b"/></equality>
+        <sensor><jointpos joint="a"/></sensor>
+        <keyframe><key qpos="0 0"/></keyframe>
+        </mujoco>"#,
+    )
+    .unwrap();
+    let notes = m.notes.join("\n");
+    for expected in [
+        "line 2, column 26: <joint> 'a': frictionloss ignored (dry friction is not in the smooth \
+         dynamics) (and 1 more like it)",
+        "line 4, column 9: <equality>: equality constraints ignored",
+        "line 5, column 9: <sensor>",
+        "line 6, column 9: <keyframe>",
+        "<geom> '': contacts ignored",
+    ] {
+        assert!(notes.contains(expected), "{expected:?} not in:\n{notes}");
+    }
+}
+
+/// A model without joints loads (dm_control's lqr has none until its generator adds them).
+#[test]
+fn a_model_without_joints_loads() {
+    let m = parse(r#"<mujoco><worldbody><geom type="plane" size="1 1 1"/></worldbody></mujoco>"#)
+        .unwrap();
+    assert_eq!((m.nq(), m.nv(), m.nu()), (0, 0, 0));
+}
