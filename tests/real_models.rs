@@ -153,3 +153,64 @@ fn quadruped_notes_what_it_ignores() {
     let geoms = model.notes.iter().filter(|n| n.contains("<geom>")).count();
     assert_eq!(geoms, 1, "one note for all geoms:\n{notes}");
 }
+
+/// `dircol inverse` on a free-floating model: q rows take nq numbers (v and a nv), the output
+/// names the dofs and has nv-sized τ and an nv × nv mass matrix, the notes go to stderr once,
+/// and a q row of nv numbers is refused with the count the model needs.
+#[test]
+fn dircol_inverse_takes_nq_numbers_and_names_the_dofs() {
+    let (model, reference) = reference("quadruped");
+    let sample = &reference["samples"][0];
+    let dir = std::env::temp_dir().join(format!("dircol-real-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |input: &Value| {
+        let path = dir.join("samples.json");
+        std::fs::write(&path, input.to_string()).unwrap();
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_dircol"))
+            .args(["inverse", "--model"])
+            .arg(format!(
+                "{}/{}",
+                env!("CARGO_MANIFEST_DIR"),
+                reference["model"].as_str().unwrap()
+            ))
+            .arg("--input")
+            .arg(&path)
+            .output()
+            .unwrap();
+        let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+        (out.status.code(), text(&out.stdout), text(&out.stderr))
+    };
+    let pick = |s: &Value| serde_json::json!({"q": s["q"], "v": s["v"], "a": s["a"]});
+    let (code, stdout, stderr) = run(&serde_json::json!({"samples": [pick(sample)]}));
+    assert_eq!(code, Some(0), "{stderr}");
+    let out: Value = serde_json::from_str(&stdout).unwrap();
+    assert_eq!(out["nq"], 30);
+    assert_eq!(out["nv"], 28);
+    let dofs: Vec<&str> = out["dofs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| d.as_str().unwrap())
+        .collect();
+    assert_eq!(dofs, model.dof_names());
+    assert_eq!(
+        dofs[..6],
+        ["root:tx", "root:ty", "root:tz", "root:rx", "root:ry", "root:rz"]
+    );
+    let got = &out["samples"][0];
+    check("cli tau", &numbers(&got["tau"]), &numbers(&sample["tau"]));
+    check(
+        "cli M",
+        &numbers(&got["mass_matrix"]),
+        &numbers(&sample["mass_matrix"]),
+    );
+    assert_eq!(stderr.matches("<equality>").count(), 1, "{stderr}");
+    let mut short = pick(sample);
+    short["q"] = short["v"].clone();
+    let (code, _, stderr) = run(&serde_json::json!({"samples": [short]}));
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("samples[0].q has 28 numbers, the model needs 30"),
+        "{stderr}"
+    );
+}
