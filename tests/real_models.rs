@@ -6,27 +6,11 @@
 //! matrix (mj_fullM), the bias force and every site's position and Jacobian (mj_jacSite) agree
 //! to 1e-9 relative (1e-10 absolute near zero); the compiled actuators' force laws agree.
 
-use dircol::dynamics::{
-    bias_force, inverse_dynamics_derivatives, site_jacobian, site_position, Derivatives, Workspace,
-};
+mod support;
+
 use dircol::model::{Activation, Model};
 use serde_json::Value;
-
-fn numbers(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(items) => items.iter().flat_map(numbers).collect(),
-        Value::Number(x) => vec![x.as_f64().unwrap()],
-        other => panic!("not a number: {other}"),
-    }
-}
-
-fn check(what: &str, got: &[f64], want: &[f64]) {
-    assert_eq!(got.len(), want.len(), "{what}: length");
-    for (i, (g, w)) in got.iter().zip(want).enumerate() {
-        let ok = (g - w).abs() <= 1e-9 * w.abs() || (g - w).abs() <= 1e-10;
-        assert!(ok, "{what}[{i}]: dircol {g:.17e} vs MuJoCo {w:.17e}");
-    }
-}
+use support::{check, numbers};
 
 fn reference(name: &str) -> (Model, Value) {
     let root = env!("CARGO_MANIFEST_DIR");
@@ -46,38 +30,7 @@ fn reference(name: &str) -> (Model, Value) {
 /// Every sample of `name`'s reference: τ, M, bias, site positions and Jacobians.
 fn agrees_with_mujoco(name: &str) {
     let (model, reference) = reference(name);
-    let nv = model.nv();
-    let mut ws = Workspace::new(&model);
-    let mut d = Derivatives::new(nv);
-    let (mut bias, mut jac) = (vec![0.0; nv], vec![0.0; 3 * nv]);
-    let samples = reference["samples"].as_array().unwrap();
-    assert!(!samples.is_empty());
-    for (i, sample) in samples.iter().enumerate() {
-        let [q, v, a] = ["q", "v", "a"].map(|k| numbers(&sample[k]));
-        let what = |x: &str| format!("{name} sample {i} {x}");
-        inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
-        check(&what("tau"), &d.tau, &numbers(&sample["tau"]));
-        check(&what("M"), &d.mass_matrix, &numbers(&sample["mass_matrix"]));
-        bias_force(&model, &mut ws, &q, &v, &mut bias).unwrap();
-        check(&what("bias"), &bias, &numbers(&sample["bias"]));
-        let sites = sample["sites"].as_object().unwrap();
-        assert_eq!(sites.len(), model.sites.len(), "{name}: sites");
-        for (site, want) in sites {
-            let s = model.site_index(site).expect("site in model");
-            let p = site_position(&model, &ws, s).unwrap();
-            check(
-                &what(&format!("{site} pos")),
-                &p.to_array(),
-                &numbers(&want["pos"]),
-            );
-            site_jacobian(&model, &ws, s, &mut jac).unwrap();
-            check(
-                &what(&format!("{site} jacp")),
-                &jac,
-                &numbers(&want["jacp"]),
-            );
-        }
-    }
+    assert!(support::check_samples(name, &model, &reference) > 0);
 }
 
 #[test]
