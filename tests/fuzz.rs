@@ -209,8 +209,10 @@ fn exercise(model: dircol::model::Model) {
         return; // a duplicated subtree grew a model too large to solve quickly
     }
     let mut rng = ChaCha8Rng::seed_from_u64(nv as u64);
-    let mut state = || -> Vec<f64> { (0..nv).map(|_| rng.random_range(-1.0..1.0)).collect() };
-    let (q, v, a) = (state(), state(), state());
+    let mut state =
+        |n: usize| -> Vec<f64> { (0..n).map(|_| rng.random_range(-1.0..1.0)).collect() };
+    // q has nq numbers (quaternions of ball and free joints), v and a nv.
+    let (q, v, a) = (state(model.nq()), state(nv), state(nv));
     let mut ws = Workspace::new(&model);
     let mut d = Derivatives::new(nv);
     inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();

@@ -1,15 +1,18 @@
 //! MJCF loader: MuJoCo's XML format, read into a [`Model`] with MuJoCo's semantics.
 //!
-//! Supported: `<compiler>` (angle, eulerseq, inertiafromgeom, inertiagrouprange, autolimits),
-//! `<option>` (timestep, gravity; integrator accepted; `<flag>` gravity, spring, damper, limit
-//! and constraint), `<default>` classes with `childclass`, `<worldbody>` with nested bodies,
-//! hinge and slide joints, `<inertial>`, geoms (sphere, capsule, cylinder, ellipsoid, box;
-//! their inertia as MuJoCo computes it), sites, and `<motor>` actuators on joints.
-//! Assets, visuals, sensors, keyframes, contacts, cameras and lights are skipped.
+//! Supported: `<include>` (see [`parse_at`]), `<compiler>` (angle, eulerseq, inertiafromgeom,
+//! inertiagrouprange, autolimits, settotalmass), `<option>` (timestep, gravity; integrator
+//! accepted; `<flag>` gravity, spring, damper, limit and constraint), `<default>` classes with
+//! `childclass`, `<worldbody>` with nested bodies, hinge, slide, ball and free joints,
+//! `<inertial>`, geoms (sphere, capsule, cylinder, ellipsoid, box; their inertia as MuJoCo
+//! computes it), sites, fixed tendons, and `<motor>`, `<general>`, `<position>`, `<velocity>`
+//! actuators on joints and fixed tendons (gain, affine bias, activation dynamics).
 //!
-//! Anything that would change the dynamics but is outside this subset (free and ball joints,
-//! tendons, equalities, other actuators, friction loss, mesh inertia, ...) is refused with the
-//! element, attribute and line; unknown elements and attributes too. User input never panics.
+//! What the smooth inverse dynamics leaves out (dry friction, tendon limits, contacts,
+//! equality constraints, sensors, keyframes, assets, visuals, spatial tendons that exert no
+//! force) is accepted and recorded in [`Model::notes`]. Anything else that would change the
+//! dynamics (fluid forces, mesh inertia, other actuators, ...) is refused with the element,
+//! attribute and line; unknown elements and attributes too. User input never panics.
 //!
 //! Where MuJoCo versions differ, this follows MuJoCo 4 (massless geoms take no part in a body's
 //! inertia; a moving body may take its mass from any body welded to it). `tests/mjcf.rs`

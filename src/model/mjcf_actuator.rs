@@ -6,7 +6,9 @@
 //! `mjs_setToPosition` and `mjs_setToVelocity` do (`user_api.cc`). [`ActuatorSpec`] is that
 //! state. The compiled actuator's force is MuJoCo's
 //!
-//!     force = gainprm[0] · (ctrl or act) + biasprm[0] + biasprm[1] · L + biasprm[2] · dL/dt
+//! ```text
+//! force = gainprm[0] · (ctrl or act) + biasprm[0] + biasprm[1] · L + biasprm[2] · dL/dt
+//! ```
 //!
 //! with L the actuator length (gear times the joint position or tendon length); any other gain
 //! or bias type, and activation dynamics other than none, filter, filterexact and integrator,

@@ -182,7 +182,9 @@ pub enum Activation {
 
 /// An actuator with MuJoCo's fixed gain and affine bias: its scalar force is
 ///
-///     force = gain · w + bias[0] + bias[1] · L + bias[2] · dL/dt
+/// ```text
+/// force = gain · w + bias[0] + bias[1] · L + bias[2] · dL/dt
+/// ```
 ///
 /// where w is the control (or the activation, see [`Activation`]) and L the actuator length,
 /// `gear` times the joint's position or the tendon's length; the generalized force is `gear ·
