@@ -7,7 +7,9 @@ use glam::{DMat3, DQuat, DVec3};
 use roxmltree::Node;
 
 use super::mjcf::{Compiler, Flags, InertiaFromGeom};
-use super::mjcf_attrs::{elements, invalid, line_of, tag, unsupported, Attrs, Count, Result};
+use super::mjcf_attrs::{
+    elements, invalid, line_of, tag, unsupported, Attrs, Count, Notes, Result,
+};
 use super::mjcf_defaults::{Class, Defaults, MAX_DEPTH};
 use super::mjcf_mass::{self, body_mass, geom_mass, GeomMass};
 use super::mjcf_schema::{self as schema, with_name_and_class};
@@ -45,6 +47,7 @@ pub(super) struct Tree<'a> {
     compiler: &'a Compiler,
     flags: &'a Flags,
     defaults: &'a Defaults,
+    notes: &'a Notes,
     pub(crate) bodies: Vec<Body>,
     pub(crate) joints: Vec<Joint>,
     pub(crate) sites: Vec<Site>,
@@ -59,11 +62,17 @@ pub(super) struct Tree<'a> {
 }
 
 impl<'a> Tree<'a> {
-    pub(crate) fn new(compiler: &'a Compiler, flags: &'a Flags, defaults: &'a Defaults) -> Self {
+    pub(crate) fn new(
+        compiler: &'a Compiler,
+        flags: &'a Flags,
+        defaults: &'a Defaults,
+        notes: &'a Notes,
+    ) -> Self {
         Tree {
             compiler,
             flags,
             defaults,
+            notes,
             bodies: Vec::new(),
             joints: Vec::new(),
             sites: Vec::new(),
@@ -273,10 +282,17 @@ impl<'a> Tree<'a> {
             Some(_) => JointKind::Free,
         };
         let autolimits = self.compiler.autolimits;
-        attrs.refuse_nonzero(
-            "frictionloss",
-            "dry friction (frictionloss) is not supported",
-        )?;
+        if attrs.f64_or("frictionloss", 0.0)? > 0.0 {
+            let name = attrs.str("name").unwrap_or_default();
+            self.notes.add(
+                "joint frictionloss",
+                attrs.line,
+                format!(
+                    "<joint> '{name}': frictionloss ignored (dry friction is not in the smooth \
+                     dynamics)"
+                ),
+            );
+        }
         attrs.refuse_nonzero(
             "springdamper",
             "springdamper is not supported: give stiffness and damping",
@@ -354,11 +370,11 @@ impl<'a> Tree<'a> {
         if joint.kind == JointKind::Free {
             if self.bodies[body].parent.is_some() {
                 let message = "a free joint must be in a child of the world body";
-                return Err(attrs.invalid(None, message));
+                return Err(attrs.invalid(attrs.has("type").then_some("type"), message));
             }
             if !existing.is_empty() {
                 let message = "a free joint must be the only joint of its body";
-                return Err(attrs.invalid(None, message));
+                return Err(attrs.invalid(attrs.has("type").then_some("type"), message));
             }
         }
         let dofs: usize = existing.iter().map(|&j| self.joints[j].kind.nv()).sum();
@@ -391,6 +407,15 @@ impl<'a> Tree<'a> {
             .with_defaults(&self.class_for(&own, inherited)?.geom);
         let kind = attrs.keyword("type", &GEOM_TYPES)?.unwrap_or("sphere");
         attrs.refuse_true("shellinertia", "shell inertia is not supported")?;
+        self.notes.add(
+            "geom",
+            attrs.line,
+            format!(
+                "<geom> '{}': contacts ignored (geoms give mass; the smooth dynamics has no \
+                 contacts)",
+                attrs.str("name").unwrap_or_default()
+            ),
+        );
         let group = attrs.int("group")?.unwrap_or(0);
         let [low, high] = self.compiler.inertia_group_range;
         let counts = role.from_geoms && (low..=high).contains(&group);

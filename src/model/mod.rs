@@ -2,11 +2,14 @@
 
 mod inertia;
 pub mod mjcf;
+mod mjcf_actuator;
 mod mjcf_attrs;
 mod mjcf_body;
 mod mjcf_defaults;
+mod mjcf_include;
 mod mjcf_mass;
 mod mjcf_schema;
+mod mjcf_tendon;
 #[allow(clippy::module_inception)]
 mod model;
 mod orientation;
@@ -14,7 +17,7 @@ pub mod random;
 pub mod urdf;
 mod urdf_source;
 
-pub use model::{Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
+pub use model::{Activation, Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
 
 use std::path::Path;
 
@@ -63,6 +66,15 @@ pub enum ModelError {
         line: Pos,
         /// What is wrong with the value.
         message: String,
+    },
+    /// An error inside a file that the model file `<include>`s: that file, and the error there.
+    #[error("in included file {path}: {source}")]
+    Included {
+        /// The included file (relative paths joined to the including file's directory).
+        path: String,
+        /// The error, positioned in that file.
+        #[source]
+        source: Box<ModelError>,
     },
     /// The URDF reader refused the robot (urdf-rs's message, or one naming the link or joint).
     #[error("URDF: {0}")]
@@ -123,6 +135,9 @@ impl ModelError {
     /// The message for the model file at `path`: `path:line:column: <element> attribute 'a':
     /// message` when the error has a place, else `path: message`.
     pub fn in_file(&self, path: &Path) -> String {
+        if let ModelError::Included { path, source } = self {
+            return source.in_file(Path::new(path));
+        }
         let text = self.to_string();
         match (self, self.position()) {
             (ModelError::Xml { message, .. }, Some(p)) => {
@@ -182,7 +197,7 @@ pub fn load_with(path: impl AsRef<Path>, options: &LoadOptions) -> Result<Model,
         .map(str::to_ascii_lowercase)
         .as_deref()
     {
-        Some("xml") | Some("mjcf") => mjcf::parse(&text),
+        Some("xml") | Some("mjcf") => mjcf::parse_at(&text, path),
         Some("urdf") => urdf::parse_with(&text, options),
         _ => Err(ModelError::UnknownFormat {
             path: path.display().to_string(),
