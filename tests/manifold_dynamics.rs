@@ -120,8 +120,9 @@ fn check(m: &Model, seed: f64) {
     mass_matrix(m, &mut ws, &q, &mut mm).unwrap();
     assert_close("mass_matrix", &mm, &d.mass_matrix, 1e-13);
 
-    // (v, v) Hessian columns: differences of ∂τ/∂v along e_k.
-    for k in 0..nv {
+    // (v, v) Hessian columns: differences of ∂τ/∂v along e_k (without fluid forces, which are
+    // not quadratic in v: `velocity_hessian_column` documents it).
+    for k in (0..nv).filter(|_| !m.fluid.is_active()) {
         inverse_dynamics_derivatives(m, &mut ws, &q, &v, &a, &mut d).unwrap();
         let mut column = vec![0.0; nv * nv];
         velocity_hessian_column(&mut ws, k, &mut column).unwrap();
@@ -220,4 +221,17 @@ fn differentiate_inverts_integrate_on_the_model() {
     let mut back = vec![0.0; m.nv()];
     differentiate(&m, &q, &q2, 0.01, &mut back);
     assert_close("velocity", &back, &v, 1e-10);
+}
+
+/// MuJoCo's inertia-box fluid forces (tests/data/fluid.xml: density, viscosity and wind on a
+/// free body with a fin): the derivative blocks, which take the fluid term by differences,
+/// against central differences of τ; the agreement with MuJoCo is `fluid` in tests/reference.rs.
+#[test]
+fn fluid_forces_enter_the_derivative_blocks() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
+    let m = dircol::model::load(format!("{dir}/fluid.xml")).unwrap();
+    assert!(m.fluid.is_active());
+    for seed in [0.3, 1.7] {
+        check(&m, seed);
+    }
 }

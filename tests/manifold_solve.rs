@@ -244,3 +244,38 @@ fn the_cat_turns_over_and_its_plan_replays() {
     assert!(worst < 1e-8, "replay drifts by {worst}");
     assert_eq!(solution.u.len(), (t - 1) * nu);
 }
+
+/// The knot-by-knot path also serves fluid forces (tests/data/fluid.xml: a free swimmer with a
+/// fin in a windy, viscous fluid): the gradient against differences of the merit.
+#[test]
+fn gradient_with_fluid_forces() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data");
+    let model = Arc::new(dircol::model::load(format!("{dir}/fluid.xml")).unwrap());
+    let (nv, t) = (model.nv(), 8);
+    let mut problem = Problem::new(model.clone(), t)
+        .with_timestep(0.25)
+        .with_pin(0, model.reference_configuration());
+    problem.dynamics = Enforcement::Soft(5.0);
+    problem.validate().unwrap();
+    let q = wavy(&model, t);
+    let (merit, gradient) = evaluate(&problem, &q, true);
+    let eps = 1e-5;
+    let noise = 1e-15 * merit / eps;
+    let mut worst = 0.0f64;
+    for i in nv..(t + 1) * nv {
+        let mut e = vec![0.0; (t + 1) * nv];
+        let mut moved = [vec![0.0; q.len()], vec![0.0; q.len()]];
+        for (side, sign) in [(0, 1.0), (1, -1.0)] {
+            e[i] = sign * eps;
+            retract_trajectory(&model, &q, &e, &mut moved[side]);
+        }
+        let fd = (evaluate(&problem, &moved[0], false).0 - evaluate(&problem, &moved[1], false).0)
+            / (2.0 * eps);
+        worst = worst.max((2.0 * gradient[i] - fd).abs() / (fd.abs().max(1.0) * 1e-5 + noise));
+    }
+    assert!(
+        worst < 1.0,
+        "gradient vs differences {worst:e} (of the tolerance)"
+    );
+    assert!(noise < 1e-3, "merit {merit}");
+}

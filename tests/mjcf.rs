@@ -1162,9 +1162,15 @@ fn actuator_shortcuts_and_their_force_laws() {
 /// Fluid forces are refused with a message naming them; frictionloss and the sections a Model
 /// does not hold are accepted and noted once each, with their line.
 #[test]
-fn fluids_refused_and_unmodelled_physics_noted() {
-    let e = parse(r#"<mujoco><option density="1.2"/></mujoco>"#).unwrap_err();
-    assert!(e.to_string().contains("fluid density"), "{e}");
+fn fluids_read_and_unmodelled_physics_noted() {
+    let m =
+        parse(r#"<mujoco><option density="1.2" viscosity="0.1" wind="1 0 0"/></mujoco>"#).unwrap();
+    let fluid = dircol::model::Fluid {
+        density: 1.2,
+        viscosity: 0.1,
+        wind: DVec3::X,
+    };
+    assert_eq!(m.fluid, fluid);
     let m = parse(
         r#"<mujoco>
         <worldbody><body><joint name="a" frictionloss="1"/><joint name="b" frictionloss="1"/>

@@ -25,4 +25,4 @@ macro_rules! reference_test {
     )*};
 }
 
-reference_test!(particle, cartpole, acrobot, chain5, arm7, walker, freeball);
+reference_test!(particle, cartpole, acrobot, chain5, arm7, walker, freeball, fluid);

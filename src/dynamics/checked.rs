@@ -237,7 +237,8 @@ pub fn inverse_dynamics_derivatives_at_same_q(
 /// `∂(∂τ/∂v)/∂v_k` (nv × nv row-major, `out[j * nv + l]` = ∂²τ_j/∂v_l∂v_k) at the configuration
 /// of the last [`inverse_dynamics_derivatives`] or [`mass_matrix`], whose kinematics and
 /// composite inertias it reuses: `Err(NoDerivativePass)` where there is none since the last
-/// [`forward_kinematics`] (or none at all).
+/// [`forward_kinematics`] (or none at all). The rigid-body terms only: a model's fluid forces
+/// (`Model::fluid`) are not quadratic in v and are left out.
 pub fn velocity_hessian_column(
     ws: &mut Workspace,
     k: usize,

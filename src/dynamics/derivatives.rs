@@ -225,6 +225,21 @@ fn derivatives_with(
         out.dtau_dq[j * nv + j] += stiffness;
         out.dtau_dv[j * nv + j] += joint.damping;
     }
+    if model.fluid.is_active() {
+        // τ's fluid term now, while the workspace holds this pass; its derivatives by
+        // differences in a scratch workspace (see `fluid`).
+        super::fluid::add_fluid_forces(model, ws, &model.fluid, &mut out.tau[..nv]);
+        let mut scratch = ws.clone();
+        super::fluid::add_fluid_derivatives(
+            model,
+            &model.fluid,
+            &mut scratch,
+            q,
+            v,
+            &mut out.dtau_dq[..nv * nv],
+            &mut out.dtau_dv[..nv * nv],
+        );
+    }
     if !model.tendons.is_empty() {
         super::rnea::add_tendon_forces(model, ws, q, v, a, &mut out.tau[..nv]);
         super::rnea::add_tendon_derivatives(

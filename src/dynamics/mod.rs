@@ -21,6 +21,7 @@
 mod checked;
 pub mod configuration;
 pub mod derivatives;
+mod fluid;
 pub mod kinematics;
 pub mod lanes;
 pub mod rnea;

@@ -86,6 +86,9 @@ pub(crate) fn inverse_dynamics(
             + spring(joint, q, ws.dof_qpos[j]);
     }
     add_tendon_forces(model, ws, q, v, a, tau);
+    if model.fluid.is_active() {
+        super::fluid::add_fluid_forces(model, ws, &model.fluid, tau);
+    }
 }
 
 /// A hinge's or slide's spring force `stiffness (q − springref)` (zero for ball and free

@@ -177,6 +177,9 @@ impl Simulator {
                 + spring(joint, q_t, self.ws.dof_qpos[j]);
         }
         add_tendon_forces(model, &self.ws, q_t, &self.v, &self.zero, &mut self.force);
+        if model.fluid.is_active() {
+            super::fluid::add_fluid_forces(model, &self.ws, &model.fluid, &mut self.force);
+        }
         let nu = model.nu();
         for (j, force) in self.force.iter_mut().enumerate() {
             let pushed: f64 = (0..nu).map(|k| self.actuation[j * nu + k] * u_t[k]).sum();

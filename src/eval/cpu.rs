@@ -65,6 +65,7 @@ pub struct Scratch {
     /// Models with ball or free joints ([`manifold`]): v_{t+1}, the first dof of each rotation
     /// group, and the difference blocks of every knot pair (s − 1 major) and of one pair.
     next_v: Vec<f64>,
+    knot_by_knot: bool,
     groups: Vec<usize>,
     diff: Vec<[glam::DMat3; 2]>,
     diff_knot: Vec<[glam::DMat3; 2]>,
@@ -112,6 +113,7 @@ impl Scratch {
             forces: None,
             terms: TermScratch::default(),
             next_v: vec![0.0; nv],
+            knot_by_knot: needs_knot_by_knot(&problem.model),
             groups: crate::dynamics::configuration::rotation_groups(&problem.model),
             diff: Vec::new(),
             diff_knot: Vec::new(),
@@ -230,8 +232,9 @@ fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
 fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     let (problem, layout, q, mult, mut bands, second_order, out, s) = args;
     let model = &*problem.model;
-    // Ball and free joints: knot by knot on the manifold (see `manifold`).
-    let on_manifold = !s.groups.is_empty();
+    // Ball and free joints, fluid forces and tendon forces: knot by knot (see `manifold`), the
+    // four-knot lanes know hinges and slides alone.
+    let on_manifold = s.knot_by_knot;
     let (h, t_max) = (problem.timestep, layout.horizon);
     let width = 3 * n;
     let rho = mult.rho;
@@ -462,6 +465,17 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     out.penalty = penalty;
 }
 
+/// Whether `model` needs the knot-by-knot evaluation of [`manifold`]: ball or free joints,
+/// fluid forces or tendon forces, which the four-knot lanes do not model.
+fn needs_knot_by_knot(model: &crate::model::Model) -> bool {
+    !model.is_scalar()
+        || model.fluid.is_active()
+        || model
+            .tendons
+            .iter()
+            .any(|t| t.stiffness != 0.0 || t.damping != 0.0 || t.armature != 0.0)
+}
+
 /// The native evaluator: every request on the rayon pool, one scratch per task.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CpuEvaluator;
@@ -491,6 +505,7 @@ impl Evaluator for CpuEvaluator {
                     s.tau.len() == model.nv()
                         && s.groups.len()
                             == crate::dynamics::configuration::rotation_groups(model).len()
+                        && s.knot_by_knot == needs_knot_by_knot(model)
                         && s.r.len() == model.nu() * 3 + model.nv() + 3
                         && s.ws.fits(model)
                 });

@@ -171,8 +171,20 @@ fn read_document(text: &str, notes: &Notes) -> Result<Model> {
     }
     let (mut timestep, mut gravity, mut flags) =
         (0.002, DVec3::new(0.0, 0.0, -9.81), Flags::default());
+    let mut fluid = crate::model::Fluid::default();
     for section in named("option") {
-        read_option(*section, &mut timestep, &mut gravity, &mut flags)?;
+        read_option(
+            *section,
+            &mut timestep,
+            &mut gravity,
+            &mut flags,
+            &mut fluid,
+        )?;
+    }
+    // MuJoCo skips all passive forces, the fluid's included, when springs and dampers are
+    // both disabled.
+    if !flags.spring && !flags.damper {
+        fluid = crate::model::Fluid::default();
     }
     let mut defaults = Defaults::default();
     for section in named("default") {
@@ -226,6 +238,7 @@ fn read_document(text: &str, notes: &Notes) -> Result<Model> {
         bodies,
         joints,
         tendons,
+        fluid,
         notes: Vec::new(),
         sites,
         actuators,
@@ -316,6 +329,7 @@ fn read_option(
     timestep: &mut f64,
     gravity: &mut DVec3,
     flags: &mut Flags,
+    fluid: &mut crate::model::Fluid,
 ) -> Result<()> {
     let attrs = Attrs::new(node, schema::OPTION)?;
     if let Some(h) = attrs.f64("timestep")? {
@@ -325,12 +339,10 @@ fn read_option(
         *timestep = h;
     }
     *gravity = attrs.vec3_or("gravity", *gravity)?;
-    attrs.refuse_nonzero("wind", "wind (fluid forces) is not supported")?;
-    attrs.refuse_nonzero("density", "fluid density (fluid forces) is not supported")?;
-    attrs.refuse_nonzero(
-        "viscosity",
-        "fluid viscosity (fluid forces) is not supported",
-    )?;
+    // MuJoCo's inertia-box fluid model ([`crate::dynamics`]).
+    fluid.density = attrs.non_negative_or("density", fluid.density)?;
+    fluid.viscosity = attrs.non_negative_or("viscosity", fluid.viscosity)?;
+    fluid.wind = attrs.vec3_or("wind", fluid.wind)?;
     // The model holds no integrator: every MuJoCo integrator is accepted.
     attrs.keyword("integrator", &["Euler", "RK4", "implicit", "implicitfast"])?;
     if attrs

@@ -407,6 +407,10 @@ impl<'a> Tree<'a> {
             .with_defaults(&self.class_for(&own, inherited)?.geom);
         let kind = attrs.keyword("type", &GEOM_TYPES)?.unwrap_or("sphere");
         attrs.refuse_true("shellinertia", "shell inertia is not supported")?;
+        if attrs.keyword("fluidshape", &["none", "ellipsoid"])? == Some("ellipsoid") {
+            let reason = "the ellipsoid fluid model is not supported (the inertia-box model is)";
+            return Err(attrs.unsupported(Some("fluidshape"), reason));
+        }
         self.notes.add(
             "geom",
             attrs.line,

@@ -17,7 +17,9 @@ pub mod random;
 pub mod urdf;
 mod urdf_source;
 
-pub use model::{Activation, Actuator, Body, Joint, JointKind, Model, Site, Tendon, Transmission};
+pub use model::{
+    Activation, Actuator, Body, Fluid, Joint, JointKind, Model, Site, Tendon, Transmission,
+};
 
 use std::path::Path;
 

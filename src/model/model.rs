@@ -269,6 +269,25 @@ impl Actuator {
     }
 }
 
+/// The medium the bodies move through: MJCF `<option density viscosity wind>`, MuJoCo's
+/// inertia-box fluid model ([`crate::dynamics`] applies it). All zero (the default): no fluid.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Fluid {
+    /// ρ, kg/m³.
+    pub density: f64,
+    /// μ, Pa·s.
+    pub viscosity: f64,
+    /// The medium's velocity in the world frame, m/s.
+    pub wind: DVec3,
+}
+
+impl Fluid {
+    /// Whether it exerts any force (MuJoCo skips the model when density and viscosity are 0).
+    pub fn is_active(&self) -> bool {
+        self.density != 0.0 || self.viscosity != 0.0
+    }
+}
+
 /// A kinematic tree of bodies and joints with its tendons, sites and actuators.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
@@ -284,6 +303,8 @@ pub struct Model {
     pub joints: Vec<Joint>,
     /// The fixed tendons.
     pub tendons: Vec<Tendon>,
+    /// The fluid medium (none by default).
+    pub fluid: Fluid,
     /// The named sites.
     pub sites: Vec<Site>,
     /// The actuators; actuator `k` is control `u[k]`.

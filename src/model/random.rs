@@ -101,6 +101,7 @@ pub fn random_tree(n_bodies: usize, seed: u64) -> Model {
         bodies,
         joints,
         tendons: Vec::new(),
+        fluid: Default::default(),
         notes: Vec::new(),
         sites,
         actuators,

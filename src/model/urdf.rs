@@ -250,6 +250,7 @@ fn build(
         bodies: Vec::with_capacity(robot.links.len()),
         joints: Vec::new(),
         tendons: Vec::new(),
+        fluid: Default::default(),
         notes: Vec::new(),
         sites: Vec::new(),
         actuators: Vec::new(),

@@ -298,6 +298,27 @@ impl Problem {
     /// Refuses models with ball or free joints for the paths that do not handle them yet
     /// (`what`: robust optimization, contacts, policies, feedback gains); the plain solve does.
     pub fn require_hinges_and_slides(&self, what: &str) -> Result<(), ProblemError> {
+        if let Some(tendon) = self
+            .model
+            .tendons
+            .iter()
+            .find(|t| t.stiffness != 0.0 || t.damping != 0.0 || t.armature != 0.0)
+        {
+            return Err(invalid(
+                "model",
+                format!(
+                    "tendon '{}' has a spring, damper or armature: {what} do not model tendon \
+                     forces yet (`dircol solve` does)",
+                    tendon.name
+                ),
+            ));
+        }
+        if self.model.fluid.is_active() {
+            return Err(invalid(
+                "model",
+                format!("{what} do not model fluid forces yet (`dircol solve` does)"),
+            ));
+        }
         match self.model.joints.iter().find(|j| !j.kind.is_scalar()) {
             Some(joint) => Err(invalid(
                 "model",
@@ -354,30 +375,6 @@ impl Problem {
             return Err(invalid(
                 "timestep",
                 format!("must be positive, got {}", self.timestep),
-            ));
-        }
-        if let Some(tendon) = self
-            .model
-            .tendons
-            .iter()
-            .find(|t| t.stiffness != 0.0 || t.damping != 0.0 || t.armature != 0.0)
-        {
-            return Err(invalid(
-                "model",
-                format!(
-                    "tendon '{}' has a spring, damper or armature: trajectory optimization does \
-                     not model tendon forces yet (they work in `dircol inverse` and the \
-                     dynamics API)",
-                    tendon.name
-                ),
-            ));
-        }
-        if let Some(a) = self.model.actuators.iter().find(|a| !a.is_plain_motor()) {
-            return Err(invalid(
-                format!("actuator '{}'", a.name),
-                "has a gain other than 1, a bias (position or velocity servo), activation \
-                 dynamics or force limits: not yet in optimization, which takes the force as \
-                 gear * u (such actuators work in `dircol inverse` and the dynamics API)",
             ));
         }
         let dofs = self.model.motor_dofs().map_err(|k| {

@@ -101,7 +101,7 @@ impl Topology {
         let mut body_dof = vec![NONE; nb];
         let mut first = vec![0u32; nb];
         let mut count = vec![0u32; nb];
-        if !model.is_scalar() || !model.tendons.is_empty() {
+        if !model.is_scalar() || !model.tendons.is_empty() || model.fluid.is_active() {
             // The kernels know hinges and slides without tendons only.
             return None;
         }
