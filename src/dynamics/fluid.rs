@@ -14,6 +14,9 @@
 //! manifold for q): fluid models are small and the term is smooth except where a velocity
 //! component crosses zero (|x| x is C¹).
 
+// The Jacobi rotations index rows and columns like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 use super::kinematics::{forward_kinematics, Workspace};
 use super::spatial::Force;
 use crate::model::{Fluid, Model};
