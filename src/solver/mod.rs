@@ -590,35 +590,13 @@ pub(super) fn solve_batch_from(
         .collect();
     let total = problems.len();
     loop {
-        let mut requests: Vec<Request<'_>> = instances
-            .iter_mut()
-            .filter(|s| s.phase == Phase::Evaluate)
-            .map(|s| {
-                let newton = settings.second_order && s.newton;
-                s.request(newton)
-            })
-            .collect();
-        if !requests.is_empty() {
-            evaluator.evaluate(&mut requests);
-        }
-        drop(requests);
+        evaluate_phase(&mut instances, Phase::Evaluate, settings, evaluator);
         instances.par_iter_mut().for_each(|s| {
             if matches!(s.phase, Phase::Evaluate | Phase::Step) {
                 s.plan_step(settings, observer);
             }
         });
-        let mut requests: Vec<Request<'_>> = instances
-            .iter_mut()
-            .filter(|s| s.phase == Phase::Trial)
-            .map(|s| {
-                let newton = settings.second_order && s.newton;
-                s.request(newton)
-            })
-            .collect();
-        if !requests.is_empty() {
-            evaluator.evaluate(&mut requests);
-        }
-        drop(requests);
+        evaluate_phase(&mut instances, Phase::Trial, settings, evaluator);
         instances.par_iter_mut().for_each(|s| {
             if s.phase == Phase::Trial {
                 s.judge_trial(settings, observer);
@@ -648,4 +626,25 @@ pub(super) fn solve_batch_from(
             None => solved.next().expect("one solution per valid problem"),
         })
         .collect()
+}
+
+/// One batched evaluation of the instances in `phase` (Gauss–Newton bands, and Newton
+/// curvature where the settings and the instance ask for it).
+fn evaluate_phase(
+    instances: &mut [Instance],
+    phase: Phase,
+    settings: &Settings,
+    evaluator: &dyn Evaluator,
+) {
+    let mut requests: Vec<Request<'_>> = instances
+        .iter_mut()
+        .filter(|s| s.phase == phase)
+        .map(|s| {
+            let newton = settings.second_order && s.newton;
+            s.request(newton)
+        })
+        .collect();
+    if !requests.is_empty() {
+        evaluator.evaluate(&mut requests);
+    }
 }

@@ -69,7 +69,7 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
     let start = Instant::now();
     let outcomes: Vec<Outcome> = problems.par_iter().map(solve_one).collect();
     let wall = start.elapsed().as_secs_f64();
-    if let Some(out) = &args.out {
+    if let Some(out) = &args.outputs.out {
         let text = result_json(wall, &problems, &outcomes).to_string();
         crate::output::write_atomic(out, text.as_bytes())?;
     }
@@ -80,7 +80,7 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
         .find_map(|(i, o)| Some((i, o.solved()?)));
     // What the exit status must report, after the files and the summary.
     let mut errors = Vec::new();
-    if let Some(fig) = &args.plot {
+    if let Some(fig) = &args.outputs.plot {
         match drawn {
             Some((i, (s, _))) => {
                 let title = if i == 0 {
@@ -97,10 +97,10 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
         }
     }
     crate::output::print_stdout(&summary(&name, &problems, &outcomes, wall));
-    if let Some(out) = &args.out {
+    if let Some(out) = &args.outputs.out {
         say!("  wrote {}", out.display());
     }
-    if let (Some(fig), Some((i, _))) = (&args.plot, drawn) {
+    if let (Some(fig), Some((i, _))) = (&args.outputs.plot, drawn) {
         let which = if i == 0 {
             String::new()
         } else {

@@ -45,10 +45,13 @@ enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
-    /// Solve the trajectory-optimization problem (or batch) of a TOML problem file.
+    /// Solve the trajectory-optimization problem (or batch) of a TOML problem file. `--out`
+    /// writes every instance's trajectory, controls, forces and status; `--plot` draws q and u
+    /// over time (a fan for a batch).
     Solve(solve_args::SolveArgs),
     /// A robust plan over perturbed models against the nominal plan, both executed open loop on
-    /// held-out models.
+    /// held-out models. `--out` writes controls, plans, sampled parameters and both error lists;
+    /// `--plot` draws both error distributions and a fan of executed trajectories.
     Robust(robust::RobustArgs),
     /// Learn a feedback policy jointly with many optimized trajectories, or evaluate one
     /// closed loop.

@@ -92,6 +92,35 @@ fn cannot_write(path: &Path, e: impl std::fmt::Display) -> CliError {
     CliError(format!("cannot write {}: {e}", path.display()))
 }
 
+/// `--out` and `--plot`, the output files of `solve`, `robust` and `policy eval` (each
+/// command's description says what they hold).
+#[derive(clap::Args)]
+pub struct Outputs {
+    /// Write the results as JSON.
+    #[arg(long, value_name = "RESULT.json")]
+    pub out: Option<PathBuf>,
+    /// Draw the results as SVG.
+    #[arg(long, value_name = "FIG.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+impl Outputs {
+    /// [`preflight`] on both paths.
+    pub fn preflight(&self) -> Result<(), CliError> {
+        preflight([
+            ("--out", self.out.as_deref()),
+            ("--plot", self.plot.as_deref()),
+        ])
+    }
+
+    /// Says which of the two files were written.
+    pub fn say_written(&self) {
+        for path in [&self.out, &self.plot].into_iter().flatten() {
+            say!("  wrote {}", path.display());
+        }
+    }
+}
+
 /// Checks, before any work, that each of `paths` can be written: not a folder, and its folder
 /// exists and accepts a new file (created and removed again). The old file, if any, is left
 /// alone. Names the option (`--out`) with the path.

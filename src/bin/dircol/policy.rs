@@ -20,6 +20,8 @@ pub enum PolicyCommand {
     /// Train a policy on a problem file with a [policy] table (see examples/cartpole_policy.toml).
     Train(TrainArgs),
     /// Roll a policy out closed loop from fresh initial states; print success rate and cost.
+    /// `--out` writes {"success_rate", "successes", "costs", ...}; `--plot` draws the
+    /// closed-loop trajectories.
     Eval(EvalArgs),
 }
 
@@ -78,12 +80,8 @@ pub struct EvalArgs {
     /// own stream, so even the training seed gives states training never saw).
     #[arg(long, value_name = "K")]
     pub seed: Option<u64>,
-    /// Write {"success_rate", "successes", "costs", ...} as JSON.
-    #[arg(long, value_name = "EVAL.json")]
-    pub out: Option<PathBuf>,
-    /// Draw the closed-loop trajectories as SVG.
-    #[arg(long, value_name = "FIG.svg")]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub outputs: crate::output::Outputs,
 }
 
 /// Closed-loop runs drawn by `eval --plot`.
@@ -393,10 +391,7 @@ fn draw_curve(
 }
 
 fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
-    crate::output::preflight([
-        ("--out", args.out.as_deref()),
-        ("--plot", args.plot.as_deref()),
-    ])?;
+    args.outputs.preflight()?;
     let file = load(&args.problem)?;
     let spec = &file.policy;
     let base = file.base();
@@ -431,7 +426,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     } else {
         costs[costs.len() / 2]
     };
-    if let Some(path) = &args.out {
+    if let Some(path) = &args.outputs.out {
         let value = json!({
             "success_rate": rate,
             "successes": successes,
@@ -446,7 +441,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
         });
         crate::write_output(Some(path), &serde_json::to_string_pretty(&value)?)?;
     }
-    if let Some(path) = &args.plot {
+    if let Some(path) = &args.outputs.plot {
         // A representative prefix (the states are i.i.d.), so the figure stays small.
         let shown = runs.len().min(MAX_PLOTTED);
         let solutions: Vec<Solution> = runs[..shown]
@@ -487,8 +482,6 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
         runs.iter().filter(|r| r.cost.is_none()).count(),
         wall
     );
-    for path in [&args.out, &args.plot].into_iter().flatten() {
-        say!("  wrote {}", path.display());
-    }
+    args.outputs.say_written();
     Ok(())
 }

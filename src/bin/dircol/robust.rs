@@ -38,12 +38,8 @@ pub struct RobustArgs {
     /// the file sets robust.eval_seed).
     #[arg(long, value_name = "K")]
     pub seed: Option<u64>,
-    /// Write controls, plans, sampled parameters and both error lists as JSON.
-    #[arg(long, value_name = "RESULT.json")]
-    pub out: Option<PathBuf>,
-    /// Draw both error distributions and a fan of executed trajectories as SVG.
-    #[arg(long, value_name = "FIG.svg")]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub outputs: crate::output::Outputs,
 }
 
 /// One plan executed on the held-out models.
@@ -160,10 +156,7 @@ fn models_of(nominal: &Model, samples: &[ModelSample]) -> Vec<Arc<Model>> {
 }
 
 pub fn run(args: &RobustArgs) -> Result<(), CliError> {
-    crate::output::preflight([
-        ("--out", args.out.as_deref()),
-        ("--plot", args.plot.as_deref()),
-    ])?;
+    args.outputs.preflight()?;
     let mut rf = file::load(&args.problem)?;
     let spec: &mut RobustSpec = &mut rf.robust;
     for (option, value, max, slot) in [
@@ -228,7 +221,7 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
         spec.seed,
     );
 
-    if let Some(out) = &args.out {
+    if let Some(out) = &args.outputs.out {
         let text = result_json(
             &problem,
             &spec,
@@ -244,7 +237,7 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
         );
         crate::output::write_atomic(out, text.to_string().as_bytes())?;
     }
-    if let Some(fig) = &args.plot {
+    if let Some(fig) = &args.outputs.plot {
         draw(
             fig,
             &name,
@@ -270,9 +263,7 @@ pub fn run(args: &RobustArgs) -> Result<(), CliError> {
         &ratio,
     );
     crate::output::print_stdout(&text);
-    for path in [&args.out, &args.plot].into_iter().flatten() {
-        say!("  wrote {}", path.display());
-    }
+    args.outputs.say_written();
     Ok(())
 }
 

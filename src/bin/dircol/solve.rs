@@ -131,7 +131,7 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
     let total = source.count();
     let evaluator = choose_evaluator(args.backend, total)?;
     let backend = evaluator.describe();
-    let mut result = match &args.out {
+    let mut result = match &args.outputs.out {
         Some(path) => Some(ResultWriter::create(path, &backend)?),
         None => None,
     };
@@ -165,7 +165,8 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
                 Ok((p, s)) => {
                     let value = result.as_ref().map(|_| instance_json(p, &s));
                     let record = Record::of(&s);
-                    if args.plot.is_some() && drawn.len() < plot::MAX_FAN && !s.q.is_empty() {
+                    if args.outputs.plot.is_some() && drawn.len() < plot::MAX_FAN && !s.q.is_empty()
+                    {
                         drawn.push((p.clone(), s));
                     }
                     (record, value)
@@ -192,15 +193,15 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
     }
     // A figure that cannot be drawn (no instance has a trajectory) still leaves RESULT.json
     // and the summary; its error is the exit status.
-    let drawing = args.plot.as_ref().map(|fig| {
+    let drawing = args.outputs.plot.as_ref().map(|fig| {
         let (problems, solutions): (Vec<Problem>, Vec<Solution>) = drawn.into_iter().unzip();
         plot::draw(fig, &source.name, &problems, &solutions, total)
     });
     crate::output::print_stdout(&summary(&source.name, &backend, &records, wall));
-    if let Some(out) = &args.out {
+    if let Some(out) = &args.outputs.out {
         say!("  wrote {}", out.display());
     }
-    match (drawing, &args.plot) {
+    match (drawing, &args.outputs.plot) {
         (Some(Err(e)), _) => Err(e),
         (_, Some(fig)) => {
             say!("  wrote {}", fig.display());

@@ -23,12 +23,8 @@ pub struct SolveArgs {
     pub problem: PathBuf,
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     pub backend: Backend,
-    /// Write every instance's trajectory, controls, forces and status as JSON.
-    #[arg(long, value_name = "RESULT.json")]
-    pub out: Option<PathBuf>,
-    /// Draw q and u over time (a fan for a batch) as SVG.
-    #[arg(long, value_name = "FIG.svg")]
-    pub plot: Option<PathBuf>,
+    #[command(flatten)]
+    pub outputs: crate::output::Outputs,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub threads: Option<usize>,
@@ -71,10 +67,7 @@ pub enum ProblemText {
 
 /// Checks the output paths, starts the worker threads and reads the problem file.
 pub fn read_problem(args: &SolveArgs) -> Result<ProblemText, CliError> {
-    crate::output::preflight([
-        ("--out", args.out.as_deref()),
-        ("--plot", args.plot.as_deref()),
-    ])?;
+    args.outputs.preflight()?;
     start_threads(args.threads)?;
     // A problem with a [contact] table is a contact-invariant problem (dircol::contact).
     let text = std::fs::read_to_string(&args.problem).map_err(|e| {

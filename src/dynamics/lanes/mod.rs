@@ -53,6 +53,33 @@ macro_rules! by_size {
     };
 }
 
+/// `pub fn $name(args) => body`: the public lane entry point, which runs `body` in a copy
+/// compiled for AVX2 where the CPU has it (checked at run time: a lane vector is then one
+/// register) and as plain code otherwise. `body` is inlined into both copies.
+macro_rules! lane_pass {
+    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),*) => $body:expr) => {
+        $(#[$doc])*
+        #[allow(clippy::too_many_arguments)]
+        pub fn $name($($arg: $ty),*) {
+            #[inline(always)]
+            fn plain($($arg: $ty),*) {
+                $body
+            }
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) {
+                plain($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { avx2($($arg),*) };
+            }
+            plain($($arg),*)
+        }
+    };
+}
+
 /// Per-dof lane buffers of the derivative pass; make one per thread with
 /// [`LaneWorkspace::new`] (nothing allocates afterwards).
 #[derive(Clone, Debug)]
@@ -126,16 +153,13 @@ impl LaneWorkspace {
     }
 }
 
-/// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
-/// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
-/// (which depends on the tree, not on q) skip their products as there. `ws` gives the tree only.
-pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::forward_kinematics(model, ws, lw, q) };
-    }
-    kinematics_with(model, ws, lw, q)
+lane_pass! {
+    /// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
+    /// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the
+    /// identity (which depends on the tree, not on q) skip their products as there. `ws` gives
+    /// the tree only.
+    pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4])
+        => kinematics_with(model, ws, lw, q)
 }
 
 #[inline(always)]
@@ -218,101 +242,32 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
     }
 }
 
-/// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
-/// with q, v, a given per dof as lanes; lane l's results go to `out[l]` (`out` may be shorter
-/// than [`LANES`]: the remaining lanes are computed and dropped). `ws` gives the tree only.
-///
-/// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
-/// vector is then one register, and the pass costs about half the time per knot of the scalar
-/// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
-pub fn derivatives_lanes(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [Derivatives],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::derivatives(model, ws, lw, q, v, a, out) };
-    }
-    derivatives_by_size(model, ws, lw, q, v, a, out)
-}
-
-/// The lane functions compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::*;
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn derivatives(
-        model: &Model,
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        q: &[F4],
-        v: &[F4],
-        a: &[F4],
-        out: &mut [Derivatives],
-    ) {
-        derivatives_by_size(model, ws, lw, q, v, a, out)
-    }
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn forward_kinematics(
-        model: &Model,
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        q: &[F4],
-    ) {
-        kinematics_with(model, ws, lw, q)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn inverse_dynamics(
-        model: &Model,
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        q: &[F4],
-        v: &[F4],
-        a: &[F4],
-        out: &mut [f64],
-    ) {
-        inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
-    }
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn velocity_column(
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        k: usize,
-        out: &mut [f64],
-    ) {
-        velocity_column_by_size(ws, lw, k, out)
-    }
-}
-
-/// Small trees get a copy compiled for their size (unrolled dof loops).
-#[inline(always)]
-fn derivatives_by_size(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [Derivatives],
-) {
-    by_size!(lw.nv(), derivatives_lanes_with(model, ws, lw, q, v, a, out))
+lane_pass! {
+    /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane
+    /// ([`super::inverse_dynamics_derivatives`]), with q, v, a given per dof as lanes; lane l's
+    /// results go to `out[l]` (`out` may be shorter than [`LANES`]: the remaining lanes are
+    /// computed and dropped). `ws` gives the tree only.
+    ///
+    /// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
+    /// vector is then one register, and the pass costs about half the time per knot of the scalar
+    /// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
+    pub fn derivatives_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4], v: &[F4], a: &[F4], out: &mut [Derivatives])
+        => {
+            by_size!(lw.nv(), rnea_with(model, ws, lw, [q, v, a]));
+            by_size!(lw.nv(), derivatives_with(model, ws, lw, out))
+        }
 }
 
 /// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
-/// accelerations and subtree forces per dof.
+/// accelerations and subtree forces per dof, and τ per dof in `lw.tau`.
 #[inline(always)]
-fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v: &[F4], a: &[F4]) {
+fn rnea_with(
+    nv: usize,
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    [q, v, a]: [&[F4]; 3],
+) {
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         let s = lw.axis[j];
@@ -333,6 +288,9 @@ fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v
             lw.force[p] += f;
         }
     }
+    for j in 0..nv {
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
+    }
 }
 
 /// tau_j = S_j · F_j plus the joint's armature, damper and spring (`rnea::inverse_dynamics`).
@@ -345,55 +303,20 @@ fn joint_force(model: &Model, lw: &LaneWorkspace, j: usize, q: &[F4], v: &[F4], 
         + (q[j] - F4::splat(joint.springref)) * joint.stiffness
 }
 
-/// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
-/// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
-/// fewer than [`LANES`]).
-pub fn inverse_dynamics_lanes(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::inverse_dynamics(model, ws, lw, q, v, a, out) };
-    }
-    inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
+lane_pass! {
+    /// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
+    /// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
+    /// fewer than [`LANES`]).
+    pub fn inverse_dynamics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4], v: &[F4], a: &[F4], out: &mut [f64])
+        => {
+            by_size!(lw.nv(), rnea_with(model, ws, lw, [q, v, a]));
+            by_size!(lw.nv(), spread_tau(lw, out))
+        }
 }
 
+/// Lane l's τ from `lw.tau` into `out[l nv .. (l + 1) nv]`.
 #[inline(always)]
-fn inverse_dynamics_by_size(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [f64],
-) {
-    by_size!(lw.nv(), inverse_dynamics_with(model, ws, lw, q, v, a, out))
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn inverse_dynamics_with(
-    nv: usize,
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [f64],
-) {
-    rnea_with(nv, model, ws, lw, v, a);
-    for j in 0..nv {
-        lw.tau[j] = joint_force(model, lw, j, q, v, a);
-    }
+fn spread_tau(nv: usize, lw: &LaneWorkspace, out: &mut [f64]) {
     for (lane, tau) in out.chunks_exact_mut(nv).enumerate() {
         for j in 0..nv {
             tau[j] = lw.tau[j].0[lane];
@@ -401,19 +324,15 @@ fn inverse_dynamics_with(
     }
 }
 
-#[allow(clippy::too_many_arguments)]
+/// ∂τ/∂q, ∂τ/∂v and M after [`rnea_with`], with its τ, into the lanes' `out`.
 #[inline(always)]
-fn derivatives_lanes_with(
+fn derivatives_with(
     nv: usize,
     model: &Model,
     ws: &Workspace,
     lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
     out: &mut [Derivatives],
 ) {
-    rnea_with(nv, model, ws, lw, v, a);
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         lw.composite[j] = lw.inertia[j];
@@ -452,7 +371,6 @@ fn derivatives_lanes_with(
         let joint = &model.joints[j];
         let s = lw.axis[j];
         let ic = &lw.composite[j];
-        lw.tau[j] = joint_force(model, lw, j, q, v, a);
         let u = ic.apply(s);
         if ws.translation_only[j] {
             for &k in ws.self_and_ancestors(j) {
@@ -513,26 +431,12 @@ fn accumulate_bilinear(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
     }
 }
 
-/// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
-/// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
-/// than [`LANES`] columns).
-pub fn velocity_hessian_column_lanes(
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    k: usize,
-    out: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::velocity_column(ws, lw, k, out) };
-    }
-    velocity_column_by_size(ws, lw, k, out)
-}
-
-#[inline(always)]
-fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-    by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
+lane_pass! {
+    /// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
+    /// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
+    /// than [`LANES`] columns).
+    pub fn velocity_hessian_column_lanes(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64])
+        => by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
 }
 
 #[inline(always)]
