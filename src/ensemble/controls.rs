@@ -15,7 +15,7 @@ pub(crate) fn for_each_bound(
     mut f: impl FnMut(usize, f64, f64),
 ) {
     for (i, &ui) in u.iter().enumerate() {
-        let k = i % shape.nu;
+        let k = i % shape.nu();
         if b.upper[k].is_finite() {
             f(2 * i, ui - b.upper[k], 1.0);
         }
@@ -40,7 +40,7 @@ pub(crate) fn control_terms(
         ..Default::default()
     };
     for (i, &ui) in u.iter().enumerate() {
-        let w = shape.h * shape.effort[i % shape.nu];
+        let w = shape.h * shape.effort[i % shape.nu()];
         t.effort += w * ui * ui;
         if let Some((d, g)) = lin.as_mut() {
             d[i] += w;
@@ -90,7 +90,7 @@ pub(crate) fn control_model(
 ) -> f64 {
     let mut acc = 0.0;
     for (i, (&ui, &di)) in u.iter().zip(du).enumerate() {
-        let w = shape.h * shape.effort[i % shape.nu];
+        let w = shape.h * shape.effort[i % shape.nu()];
         acc += w * di * (2.0 * ui + di);
     }
     if let Some(b) = bounds {

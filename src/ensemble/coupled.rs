@@ -29,6 +29,7 @@ use crate::dynamics::unchecked::{
     site_position,
 };
 use crate::dynamics::{Derivatives, Workspace};
+use crate::eval::Layout;
 use crate::linalg::dense::cholesky_in_place;
 use crate::problem::transcription::knot_state;
 use crate::problem::Enforcement;
@@ -61,17 +62,12 @@ pub(crate) enum TaskKind {
     },
 }
 
-/// Sizes and shared data of a robust problem.
+/// Sizes and shared data of a robust problem: the plain problem's [`Layout`] and the task rows.
 #[derive(Clone, Debug)]
 pub(crate) struct Shape {
-    pub n: usize,
-    pub nu: usize,
-    pub horizon: usize,
+    pub layout: Layout,
     pub h: f64,
-    pub act_joint: Vec<usize>,
-    pub gear: Vec<f64>,
     pub rows: Vec<TaskRow>,
-    pub hard: bool,
     /// Hard dynamics met exactly by re-simulating every trial point (the feasible-path method of
     /// [`super::solve`]): σ² = ∞ in the elimination.
     pub feasible: bool,
@@ -83,7 +79,6 @@ pub(crate) struct Shape {
 impl Shape {
     pub fn new(rp: &RobustProblem) -> Self {
         let p = &rp.problem;
-        let model = &p.model;
         let s = rp.models.len().max(1) as f64;
         let mut rows = Vec::new();
         // One row per weighted coordinate of the configuration and velocity targets.
@@ -127,29 +122,41 @@ impl Shape {
                 }
             }
         }
-        let (hard, soft_weight) = match p.dynamics {
-            Enforcement::Hard => (true, 0.0),
-            Enforcement::Soft(w) => (false, w),
+        let soft_weight = match p.dynamics {
+            Enforcement::Hard => 0.0,
+            Enforcement::Soft(w) => w,
         };
         Shape {
-            n: model.nv(),
-            nu: model.nu(),
-            horizon: p.horizon,
+            layout: Layout::new(p),
             h: p.timestep,
-            // Validated problems have motors on single dofs (`Problem::validate`).
-            act_joint: model.motor_dofs().unwrap_or_default(),
-            gear: model.actuators.iter().map(|a| a.gear).collect(),
             rows,
-            hard,
             feasible: false,
             soft_weight,
             effort: p.effort.clone(),
         }
     }
 
+    /// Dofs per sample (= coordinates: validated problems have hinges and slides only).
+    pub fn n(&self) -> usize {
+        self.layout.nq
+    }
+
+    pub fn nu(&self) -> usize {
+        self.layout.nu
+    }
+
+    pub fn horizon(&self) -> usize {
+        self.layout.horizon
+    }
+
+    /// Whether the dynamics rows are hard constraints.
+    pub fn hard(&self) -> bool {
+        self.layout.hard_dynamics
+    }
+
     /// σ² of the dynamics rows: ρ (hard), w (soft), or ∞ on the feasible path.
     pub fn sigma2(&self, rho: f64) -> f64 {
-        match (self.hard, self.feasible) {
+        match (self.hard(), self.feasible) {
             (true, true) => f64::INFINITY,
             (true, false) => rho,
             (false, _) => self.soft_weight,
@@ -158,12 +165,12 @@ impl Shape {
 
     /// Free configuration variables per sample, (T−1)·n (knots 2..T), = constraint rows.
     pub fn nx(&self) -> usize {
-        (self.horizon - 1) * self.n
+        (self.horizon() - 1) * self.n()
     }
 
     /// Shared control variables, (T−1)·nu.
     pub fn ndu(&self) -> usize {
-        (self.horizon - 1) * self.nu
+        (self.horizon() - 1) * self.nu()
     }
 
     pub fn m(&self) -> usize {
@@ -227,7 +234,7 @@ pub(crate) struct Scratch {
 
 impl Scratch {
     pub fn new(rp: &RobustProblem, shape: &Shape) -> Self {
-        let (n, nx, m) = (shape.n, shape.nx(), shape.m());
+        let (n, nx, m) = (shape.n(), shape.nx(), shape.m());
         Scratch {
             ws: Workspace::new(&rp.problem.model),
             d: Derivatives::new(n),
@@ -247,7 +254,7 @@ impl Scratch {
 
 impl Sample {
     pub fn new(shape: &Shape, q: Vec<f64>) -> Self {
-        let (n, nx, m) = (shape.n, shape.nx(), shape.m());
+        let (n, nx, m) = (shape.n(), shape.nx(), shape.m());
         Sample {
             trial: q.clone(),
             q,
@@ -267,7 +274,7 @@ impl Sample {
     /// d = c + λ/ρ (hard) or c (soft), entry i.
     #[inline]
     pub fn shifted(&self, shape: &Shape, rho: f64, i: usize) -> f64 {
-        if shape.hard {
+        if shape.hard() {
             self.c[i] + self.lambda[i] / rho
         } else {
             self.c[i]
@@ -288,8 +295,8 @@ impl Sample {
         linearize: bool,
         s: &mut Scratch,
     ) -> SampleMerit {
-        let (n, h, nu) = (shape.n, shape.h, shape.nu);
-        let sigma2 = if shape.hard { rho } else { shape.soft_weight };
+        let (n, h, nu) = (shape.n(), shape.h, shape.nu());
+        let sigma2 = if shape.hard() { rho } else { shape.soft_weight };
         let mut out = SampleMerit {
             finite: true,
             ..Default::default()
@@ -300,7 +307,7 @@ impl Sample {
         let knots = if trial && shape.feasible {
             1
         } else {
-            shape.horizon
+            shape.horizon()
         };
         for t in 1..knots {
             knot_state(q, n, t, h, &mut s.v, &mut s.a);
@@ -323,8 +330,8 @@ impl Sample {
             } else {
                 inverse_dynamics(rp_model, &mut s.ws, q_t, &s.v, &s.a, &mut s.tau);
             }
-            for (a, &j) in shape.act_joint.iter().enumerate() {
-                s.tau[j] -= shape.gear[a] * u[(t - 1) * nu + a];
+            for (a, &j) in shape.layout.actuated_joint.iter().enumerate() {
+                s.tau[j] -= shape.layout.gear[a] * u[(t - 1) * nu + a];
             }
             for j in 0..n {
                 let c = s.tau[j];
@@ -332,7 +339,7 @@ impl Sample {
                     self.c[k + j] = c;
                 }
                 out.violation = out.violation.max(c.abs());
-                if shape.hard {
+                if shape.hard() {
                     let lambda = self.lambda[k + j];
                     let shifted = c + lambda / rho;
                     out.merit += rho * shifted * shifted - lambda * lambda / rho;

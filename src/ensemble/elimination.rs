@@ -57,8 +57,8 @@ use faer::Mat;
 impl Sample {
     /// `A x = b` (b over constraints 1..T−1, x over knots 2..T; both nx long).
     fn forward_solve(&self, shape: &Shape, b: &[f64], x: &mut [f64], tmp: &mut [f64]) {
-        let (n, h2) = (shape.n, shape.h * shape.h);
-        for t in 1..shape.horizon {
+        let (n, h2) = (shape.n(), shape.h * shape.h);
+        for t in 1..shape.horizon() {
             let rhs = &mut tmp[..n];
             rhs.copy_from_slice(&b[(t - 1) * n..t * n]);
             let blk = (t - 1) * n * n;
@@ -96,7 +96,7 @@ impl Sample {
         last: usize,
         tmp: &mut [f64],
     ) {
-        let (n, h2, t_max) = (shape.n, shape.h * shape.h, shape.horizon);
+        let (n, h2, t_max) = (shape.n(), shape.h * shape.h, shape.horizon());
         let last = last.min(t_max);
         if last < 2 {
             y.fill(0.0);
@@ -135,8 +135,8 @@ impl Sample {
 
     /// `out = A x` (constraint-shaped).
     pub fn multiply(&self, shape: &Shape, x: &[f64], out: &mut [f64], tmp: &mut [f64]) {
-        let (n, ih2) = (shape.n, 1.0 / (shape.h * shape.h));
-        for t in 1..shape.horizon {
+        let (n, ih2) = (shape.n(), 1.0 / (shape.h * shape.h));
+        for t in 1..shape.horizon() {
             let blk = (t - 1) * n * n;
             let o = &mut out[(t - 1) * n..t * n];
             // M_t x_{t+1} / h² = G (Gᵀ x) / h², G(i, k) at l[i + k n].
@@ -170,7 +170,7 @@ impl Sample {
 
     /// `out = Aᵀ y` (variable-shaped).
     pub fn multiply_transpose(&self, shape: &Shape, y: &[f64], out: &mut [f64], tmp: &mut [f64]) {
-        let (n, ih2, t_max) = (shape.n, 1.0 / (shape.h * shape.h), shape.horizon);
+        let (n, ih2, t_max) = (shape.n(), 1.0 / (shape.h * shape.h), shape.horizon());
         out.fill(0.0);
         for t in 1..t_max {
             let blk = (t - 1) * n * n;
@@ -197,7 +197,7 @@ impl Sample {
 
     /// Adds `coef · (Tᵀ e_i)` into the variable-shaped `g` (pinned knots dropped).
     fn add_task_row_transpose(&self, shape: &Shape, i: usize, coef: f64, g: &mut [f64]) {
-        let n = shape.n;
+        let n = shape.n();
         let k = shape.rows[i].knot;
         let jac = &self.task_jac[i * 2 * n..(i + 1) * 2 * n];
         if k >= 2 {
@@ -214,7 +214,7 @@ impl Sample {
 
     /// (T x)_i for the variable-shaped x.
     fn task_row_times(&self, shape: &Shape, i: usize, x: &[f64]) -> f64 {
-        let n = shape.n;
+        let n = shape.n();
         let k = shape.rows[i].knot;
         let jac = &self.task_jac[i * 2 * n..(i + 1) * 2 * n];
         let mut acc = 0.0;
@@ -239,7 +239,7 @@ impl Sample {
         qt: &mut [f64],
         s: &mut Scratch,
     ) -> Result<(), EnsembleError> {
-        let (n, nx, m, nu, ndu) = (shape.n, shape.nx(), shape.m(), shape.nu, shape.ndu());
+        let (n, nx, m, nu, ndu) = (shape.n(), shape.nx(), shape.m(), shape.nu(), shape.ndu());
         let sigma2 = (1.0 + mu) * shape.sigma2(rho);
         for i in 0..m {
             s.g.fill(0.0);
@@ -273,7 +273,7 @@ impl Sample {
             let (t, a) = (col / nu, col % nu);
             let p = &mut s.tmp[..m];
             for (i, pi) in p.iter_mut().enumerate() {
-                *pi = shape.gear[a] * s.y[i * nx + t * n + shape.act_joint[a]];
+                *pi = shape.layout.gear[a] * s.y[i * nx + t * n + shape.layout.actuated_joint[a]];
             }
             lower_solve(&self.chol_k, m, p);
             for i in 0..m {
@@ -295,7 +295,7 @@ impl Sample {
         du: &[f64],
         s: &mut Scratch,
     ) -> f64 {
-        let (n, nx, m, nu, ndu) = (shape.n, shape.nx(), shape.m(), shape.nu, shape.ndu());
+        let (n, nx, m, nu, ndu) = (shape.n(), shape.nx(), shape.m(), shape.nu(), shape.ndu());
         let sigma2 = shape.sigma2(rho);
         // α = −C⁻ᵀ (w + Q δu)/σ'² (zero on the feasible path, σ = ∞).
         let alpha = &mut s.row[..m];
@@ -328,9 +328,9 @@ impl Sample {
             }
         }
         // δx = A⁻¹(z' + B δu).
-        for t in 0..shape.horizon - 1 {
-            for (a, &j) in shape.act_joint.iter().enumerate() {
-                z[t * n + j] += shape.gear[a] * du[t * nu + a];
+        for t in 0..shape.horizon() - 1 {
+            for (a, &j) in shape.layout.actuated_joint.iter().enumerate() {
+                z[t * n + j] += shape.layout.gear[a] * du[t * nu + a];
             }
         }
         let mut dx = std::mem::take(&mut self.dx);
@@ -353,7 +353,7 @@ impl Sample {
         task: &mut [f64],
         s: &mut Scratch,
     ) {
-        let sigma2 = if shape.hard { rho } else { shape.soft_weight };
+        let sigma2 = if shape.hard() { rho } else { shape.soft_weight };
         for r in 0..shape.nx() {
             s.b[r] = sigma2 * self.shifted(shape, rho, r);
         }
@@ -368,7 +368,7 @@ impl Sample {
 /// Dense copy of one sample's Jacobian blocks (for tests): A (nx × nx) and T (m × nx).
 pub(crate) fn dense_blocks(shape: &Shape, sample: &Sample) -> (Mat<f64>, Mat<f64>) {
     let nx = shape.nx();
-    let mut s_tmp = vec![0.0; shape.n];
+    let mut s_tmp = vec![0.0; shape.n()];
     let mut a = Mat::zeros(nx, nx);
     let mut e = vec![0.0; nx];
     let mut col = vec![0.0; nx];

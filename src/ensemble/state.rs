@@ -109,7 +109,7 @@ impl<'a> CoupledState<'a> {
         rho: f64,
     ) -> Result<Self, EnsembleError> {
         let shape = Shape::new(rp);
-        let (n, ndu) = (shape.n, shape.ndu());
+        let (n, ndu) = (shape.n(), shape.ndu());
         if u.len() != ndu || qs.len() != rp.models.len() {
             return Err(EnsembleError::invalid(
                 "initial controls",
@@ -125,7 +125,7 @@ impl<'a> CoupledState<'a> {
         let (q0, q1) = rp.start();
         let mut samples = Vec::with_capacity(qs.len());
         for (s, mut q) in qs.into_iter().enumerate() {
-            if q.len() != (shape.horizon + 1) * n {
+            if q.len() != (shape.horizon() + 1) * n {
                 return Err(EnsembleError::Sample {
                     sample: s,
                     message: "trajectory length".into(),
@@ -213,7 +213,9 @@ impl<'a> CoupledState<'a> {
             t.merit += m.merit;
             t.cost += m.cost;
             t.task += m.task;
-            t.violation = t.violation.max(if shape.hard { m.violation } else { 0.0 });
+            t.violation = t
+                .violation
+                .max(if shape.hard() { m.violation } else { 0.0 });
             t.finite &= m.finite;
         }
         let c = control_terms(shape, bounds_of(rp), u, &self.bound_lambda, rho, None);
@@ -223,6 +225,22 @@ impl<'a> CoupledState<'a> {
         t.violation = t.violation.max(c.violation);
         t.finite &= t.merit.is_finite();
         t
+    }
+
+    /// The effort and bound terms at the current controls: their Gauss-Newton diagonal
+    /// (returned) and half-gradient (added to `half_gradient`).
+    fn control_linearization(&self, half_gradient: &mut [f64]) -> Vec<f64> {
+        let mut diag = vec![0.0; self.u.len()];
+        let (bounds, lin) = (bounds_of(self.rp), Some((&mut diag[..], half_gradient)));
+        control_terms(
+            &self.shape,
+            bounds,
+            &self.u,
+            &self.bound_lambda,
+            self.rho,
+            lin,
+        );
+        diag
     }
 
     /// Linearizes at the current point: every sample's Jacobian blocks and task rows.
@@ -284,18 +302,12 @@ impl<'a> CoupledState<'a> {
             1.0,
             Par::rayon(0),
         );
-        let mut diag = vec![0.0; ndu];
-        for (gi, gv) in self.gradient.iter_mut().zip(g.col(0).iter()) {
+        let mut gradient = std::mem::take(&mut self.gradient);
+        for (gi, gv) in gradient.iter_mut().zip(g.col(0).iter()) {
             *gi = *gv;
         }
-        control_terms(
-            shape,
-            bounds_of(rp),
-            &self.u,
-            &self.bound_lambda,
-            rho,
-            Some((&mut diag, &mut self.gradient)),
-        );
+        let diag = self.control_linearization(&mut gradient);
+        self.gradient = gradient;
         for (i, d) in diag.iter().enumerate() {
             self.hessian[(i, i)] += d;
         }
@@ -368,7 +380,7 @@ impl<'a> CoupledState<'a> {
 
     /// Sets the trial point: the current point plus the last step.
     pub fn make_trial(&mut self) {
-        let n = self.shape.n;
+        let n = self.shape.n();
         for ((t, u), d) in self.trial_u.iter_mut().zip(&self.u).zip(&self.du) {
             *t = u + d;
         }
@@ -413,8 +425,8 @@ impl<'a> CoupledState<'a> {
     pub fn gradient(&mut self) -> MeritGradient {
         let (shape, rho) = (&self.shape, self.rho);
         let mut scratch = Scratch::new(self.rp, shape);
-        let (n, nu, nx, ndu) = (shape.n, shape.nu, shape.nx(), shape.ndu());
-        let sigma2 = if shape.hard { rho } else { shape.soft_weight };
+        let (n, nu, nx, ndu) = (shape.n(), shape.nu(), shape.nx(), shape.ndu());
+        let sigma2 = if shape.hard() { rho } else { shape.soft_weight };
         let (mut x, mut scale2) = (Vec::new(), 0.0);
         let mut gu = vec![0.0; ndu];
         let mut u_abs = vec![0.0; ndu];
@@ -433,25 +445,16 @@ impl<'a> CoupledState<'a> {
                 .zip(&task)
                 .map(|(a, b)| (2.0 * (a.abs() + b.abs())).powi(2))
                 .sum::<f64>();
-            for t in 0..shape.horizon - 1 {
-                for (a, &j) in shape.act_joint.iter().enumerate() {
-                    let g = -2.0 * sigma2 * shape.gear[a] * s.shifted(shape, rho, t * n + j);
+            for t in 0..shape.horizon() - 1 {
+                for (a, &j) in shape.layout.actuated_joint.iter().enumerate() {
+                    let g = -2.0 * sigma2 * shape.layout.gear[a] * s.shifted(shape, rho, t * n + j);
                     gu[t * nu + a] += g;
                     u_abs[t * nu + a] += g.abs();
                 }
             }
         }
-        let mut diag = vec![0.0; ndu];
         let mut half = vec![0.0; ndu];
-        let rp = self.rp;
-        control_terms(
-            shape,
-            bounds_of(rp),
-            &self.u,
-            &self.bound_lambda,
-            rho,
-            Some((&mut diag, &mut half)),
-        );
+        self.control_linearization(&mut half);
         for ((g, h), a) in gu.iter_mut().zip(&half).zip(&u_abs) {
             *g += 2.0 * h;
             scale2 += (a + 2.0 * h.abs()).powi(2);
@@ -474,13 +477,13 @@ impl<'a> CoupledState<'a> {
     /// effort rows. Bound rows are not included.
     pub fn dense_system(&self) -> (Mat<f64>, Vec<f64>) {
         let shape = &self.shape;
-        let (nx, ndu, m, n, nu) = (shape.nx(), shape.ndu(), shape.m(), shape.n, shape.nu);
+        let (nx, ndu, m, n, nu) = (shape.nx(), shape.ndu(), shape.m(), shape.n(), shape.nu());
         let ns = self.samples.len();
         let rows = ns * (nx + m) + ndu;
         let cols = ns * nx + ndu;
         let mut j = Mat::zeros(rows, cols);
         let mut r = vec![0.0; rows];
-        let sigma = if shape.hard {
+        let sigma = if shape.hard() {
             self.rho
         } else {
             shape.soft_weight
@@ -495,9 +498,10 @@ impl<'a> CoupledState<'a> {
                     j[(r0 + i, c0 + k)] = sigma * a[(i, k)];
                 }
             }
-            for tt in 0..shape.horizon - 1 {
-                for (act, &jt) in shape.act_joint.iter().enumerate() {
-                    j[(r0 + tt * n + jt, ns * nx + tt * nu + act)] = -sigma * shape.gear[act];
+            for tt in 0..shape.horizon() - 1 {
+                for (act, &jt) in shape.layout.actuated_joint.iter().enumerate() {
+                    j[(r0 + tt * n + jt, ns * nx + tt * nu + act)] =
+                        -sigma * shape.layout.gear[act];
                 }
             }
             for i in 0..m {
@@ -524,7 +528,7 @@ impl<'a> CoupledState<'a> {
     /// λ ← λ + ρ c (dynamics), λ ← max(0, λ + ρ g) (bounds), at the last linearization.
     pub(crate) fn update_multipliers(&mut self) {
         let rho = self.rho;
-        if self.shape.hard {
+        if self.shape.hard() {
             for s in &mut self.samples {
                 for (l, c) in s.lambda.iter_mut().zip(&s.c) {
                     *l += rho * c;
@@ -540,14 +544,14 @@ impl<'a> CoupledState<'a> {
 
     /// Whether any hard constraint rows are left to the augmented Lagrangian.
     pub(crate) fn has_constraints(&self) -> bool {
-        self.shape.hard && !self.shape.feasible
+        self.shape.hard() && !self.shape.feasible
             || bounds_of(self.rp).is_some_and(|b| b.enforcement == Enforcement::Hard)
     }
 
     /// Meets hard dynamics by re-simulating every trial point (σ = ∞) instead of by the
     /// augmented Lagrangian; see [`super::solve::Method`].
     pub fn set_feasible_path(&mut self, feasible: bool) {
-        self.shape.feasible = feasible && self.shape.hard;
+        self.shape.feasible = feasible && self.shape.hard();
     }
 
     pub(crate) fn into_solution(

@@ -429,10 +429,7 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
 /// Reads a policy problem file.
 pub fn load(path: impl AsRef<Path>) -> Result<PolicyFile, PolicyError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|e| PolicyError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+    let text = std::fs::read_to_string(path).map_err(|e| PolicyError::io(path, e))?;
     parse_as(&text, path)
 }
 

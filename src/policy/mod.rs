@@ -91,6 +91,14 @@ impl PolicyError {
             message: message.into(),
         }
     }
+
+    /// [`PolicyError::Io`] naming `path`.
+    pub(crate) fn io(path: &std::path::Path, e: std::io::Error) -> Self {
+        PolicyError::Io {
+            path: path.display().to_string(),
+            message: e.to_string(),
+        }
+    }
 }
 
 /// Which model a policy is for: its name, sizes and a hash of its topology (what the policy's

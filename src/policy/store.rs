@@ -240,10 +240,7 @@ fn temp_path(target: &Path) -> PathBuf {
 pub fn save(policy: &Policy, path: impl AsRef<Path>) -> Result<(), PolicyError> {
     let path = path.as_ref();
     let bytes = to_bytes(policy)?;
-    let io = |e: std::io::Error| PolicyError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    };
+    let io = |e| PolicyError::io(path, e);
     let temp = temp_path(path);
     let written = std::fs::File::create(&temp).and_then(|mut f| {
         f.write_all(&bytes)?;
@@ -260,10 +257,7 @@ pub fn save(policy: &Policy, path: impl AsRef<Path>) -> Result<(), PolicyError> 
 /// version 1 file); [`load_for`] reads one for a given model.
 pub fn load(path: impl AsRef<Path>) -> Result<Policy, PolicyError> {
     let path = path.as_ref();
-    let data = std::fs::read(path).map_err(|e| PolicyError::Io {
-        path: path.display().to_string(),
-        message: e.to_string(),
-    })?;
+    let data = std::fs::read(path).map_err(|e| PolicyError::io(path, e))?;
     from_bytes(&data).map_err(|e| PolicyError::File {
         path: path.display().to_string(),
         message: e.to_string(),

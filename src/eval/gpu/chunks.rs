@@ -5,7 +5,6 @@ use super::buffers::{read_mapped, wait};
 use super::host;
 use super::kernels::{self, InstanceRecord, Topology};
 use super::{scratch_for, GpuError, GpuEvaluator, State};
-use crate::eval::cpu;
 use crate::eval::Request;
 use crate::model::Model;
 use rayon::prelude::*;
@@ -120,16 +119,7 @@ impl GpuEvaluator {
                 || None,
                 |slot, (r, out)| {
                     let sc = scratch_for(slot, r.problem);
-                    cpu::evaluate_instance(
-                        r.problem,
-                        r.layout,
-                        r.q,
-                        r.multipliers,
-                        None,
-                        false,
-                        r.out,
-                        &mut sc.cpu,
-                    );
+                    super::evaluate_request_on_cpu(r, false, &mut sc.cpu);
                     host::knot_inputs(r.problem, r.layout, r.q, r.multipliers, &mut sc.host, out);
                 },
             );

@@ -406,17 +406,28 @@ fn evaluate_on_cpu(requests: &mut [&mut Request<'_>]) {
         || None,
         |slot, r| {
             let sc = scratch_for(slot, r.problem);
-            cpu::evaluate_instance(
-                r.problem,
-                r.layout,
-                r.q,
-                r.multipliers,
-                r.bands.as_deref_mut(),
-                r.second_order,
-                r.out,
-                &mut sc.cpu,
-            );
+            evaluate_request_on_cpu(r, true, &mut sc.cpu);
         },
+    );
+}
+
+/// The CPU evaluator's code on one request: its merits, and its bands (and Newton curvature
+/// where it asks for them) if `with_bands`.
+fn evaluate_request_on_cpu(r: &mut Request<'_>, with_bands: bool, sc: &mut Scratch) {
+    let (bands, second_order) = match with_bands {
+        true => (r.bands.as_deref_mut(), r.second_order),
+        false => (None, false),
+    };
+    let (problem, layout, q, multipliers) = (r.problem, r.layout, r.q, r.multipliers);
+    cpu::evaluate_instance(
+        problem,
+        layout,
+        q,
+        multipliers,
+        bands,
+        second_order,
+        r.out,
+        sc,
     );
 }
 
