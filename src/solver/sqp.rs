@@ -39,7 +39,8 @@
 //! against 40).
 
 use super::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
-use super::{Instance, Phase, Settings};
+use super::instance::{Instance, Phase};
+use super::Settings;
 use crate::solver::Status;
 
 /// The regularization ρ of the KKT system's multiplier block.

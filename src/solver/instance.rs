@@ -1,0 +1,445 @@
+//! One instance's solver state and its round of the batch loop ([`super`]): the damped step,
+//! the trial's acceptance and the multiplier updates (the SQP iteration is in `sqp.rs`).
+
+use super::driver::{self, Damping, DampingRule, StopTest};
+use super::{sqp, Iteration, Kind, Observer, Settings, Solution, Status};
+use crate::eval::{Bands, Evaluation, Layout, Multipliers, Request};
+use crate::linalg::FactorError;
+use crate::problem::Problem;
+
+/// Newton evaluations between recomputations of a cached curvature.
+const CURVATURE_REFRESH: usize = 10;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Phase {
+    /// Needs a bands evaluation at q.
+    Evaluate,
+    /// Has bands; will compute a step (possibly again with a larger μ).
+    Step,
+    /// Has a trial point waiting for its merit.
+    Trial,
+    Done,
+}
+
+/// One instance's solver state.
+pub(super) struct Instance {
+    pub(super) problem: Problem,
+    pub(super) layout: Layout,
+    pub(super) q: Vec<f64>,
+    pub(super) trial: Vec<f64>,
+    pub(super) step: Vec<f64>,
+    pub(super) shift: Vec<f64>,
+    pub(super) mult: Multipliers,
+    pub(super) bands: Bands,
+    pub(super) eval: Evaluation,
+    pub(super) trial_eval: Evaluation,
+    /// Speculative bands at the trial point (see [`crate::eval::Evaluator::speculative_bands`]): an accepted
+    /// step adopts them instead of evaluating its new point again. `None` when not used.
+    pub(super) trial_bands: Option<Bands>,
+    /// The multipliers a trial point is evaluated with: the ones it would adopt (λ⁺ for SQP).
+    pub(super) trial_mult: Multipliers,
+    /// Whether the pending trial evaluation fills `trial_bands`.
+    pub(super) trial_has_bands: bool,
+    /// The instance's index in its batch (for observers).
+    pub(super) index: usize,
+    /// Levenberg-Marquardt damping.
+    pub(super) damping: Damping,
+    pub(super) predicted: f64,
+    pub(super) inner_tolerance: f64,
+    pub(super) last_violation: f64,
+    pub(super) iterations: usize,
+    pub(super) outer_iterations: usize,
+    /// Newton bands evaluations so far (for the curvature-cache refresh schedule).
+    pub(super) newton_evaluations: usize,
+    /// Whether steps use the second-order Hessian (switched on once Gauss-Newton has brought
+    /// the first inner problem near its minimum, where Newton converges quadratically).
+    pub(super) newton: bool,
+    pub(super) phase: Phase,
+    pub(super) status: Status,
+    /// Whether this instance runs the SQP iteration, and its state.
+    pub(super) use_sqp: bool,
+    pub(super) sqp_eligible: bool,
+    pub(super) sqp: sqp::SqpState,
+}
+
+impl Instance {
+    pub(super) fn new(
+        index: usize,
+        problem: Problem,
+        settings: &Settings,
+        evaluator_sqp: bool,
+        speculate: bool,
+    ) -> Self {
+        let layout = Layout::new(&problem);
+        let q = problem.initial_trajectory();
+        let n = layout.paired_variables();
+        let sqp_eligible =
+        // With hard bounds the augmented Lagrangian stays in charge: SQP from the first inner
+        // solve (before the bounds join) switched too early on the acrobot (cost 46.4 after 751
+        // iterations, against 44.6 after 315).
+            settings.sqp
+                && evaluator_sqp
+                && layout.hard_dynamics
+                && !layout.unactuated.is_empty()
+                && !layout.hard_bounds;
+        let rho = settings.initial_penalty;
+        let mult = Multipliers {
+            bounds_active: !layout.hard_bounds,
+            ..Multipliers::new(&layout, rho)
+        };
+        // SQP computes the curvature at every evaluation, so it keeps no cache (the speculative
+        // bands, which swap with the current ones, follow the same rule): its endgame is
+        // quadratic only with an exact Lagrangian Hessian (with the filter, the batch of 48
+        // swing-ups took 6% fewer instructions refreshed every evaluation than every other one:
+        // median 17 against 20 iterations).
+        let bands = || {
+            if sqp_eligible {
+                Bands::without_curvature_cache(&layout)
+            } else {
+                Bands::new(&layout)
+            }
+        };
+        Instance {
+            use_sqp: false,
+            sqp_eligible,
+            sqp: Default::default(),
+            trial: q.clone(),
+            q,
+            step: vec![0.0; n],
+            shift: vec![0.0; n],
+            trial_mult: mult.clone(),
+            mult,
+            bands: bands(),
+            eval: Evaluation::default(),
+            trial_eval: Evaluation::default(),
+            trial_bands: speculate.then(bands),
+            trial_has_bands: false,
+            index,
+            damping: Damping::new(DampingRule::batch(settings.initial_damping)),
+            predicted: 0.0,
+            inner_tolerance: settings.inner_tolerance,
+            last_violation: f64::INFINITY,
+            iterations: 0,
+            outer_iterations: 0,
+            newton: false,
+            newton_evaluations: 0,
+            phase: Phase::Evaluate,
+            status: Status::MaxIterations,
+            layout,
+            problem,
+        }
+    }
+
+    pub(super) fn request(&mut self, second_order: bool) -> Request<'_> {
+        if self.phase == Phase::Trial {
+            return self.trial_request(second_order);
+        }
+        if second_order {
+            // Refresh cached curvature every few Newton evaluations (it changes slowly once the
+            // iterates are near a solution, which is when Newton steps are taken). SQP
+            // instances keep no cache: they compute it at every evaluation.
+            self.bands.refresh_curvature |= self.newton_evaluations % CURVATURE_REFRESH == 0;
+            self.newton_evaluations += 1;
+        }
+        Request {
+            problem: &self.problem,
+            layout: &self.layout,
+            q: &self.q,
+            multipliers: &self.mult,
+            bands: Some(&mut self.bands),
+            second_order,
+            out: &mut self.eval,
+        }
+    }
+
+    /// The trial point's request: the merit alone, or speculative bands with the multipliers the
+    /// step would adopt. Not with a cached curvature that is refreshed only now and then (the
+    /// augmented Lagrangian's Newton steps), whose schedule belongs to the current point.
+    pub(super) fn trial_request(&mut self, second_order: bool) -> Request<'_> {
+        let has_bands = self.trial_bands.is_some()
+            && (!second_order || self.use_sqp)
+            && !(self.use_sqp && self.sqp.final_step);
+        self.trial_has_bands = has_bands;
+        if has_bands && self.use_sqp {
+            self.prepare_trial_multipliers();
+        }
+        let bands = self.trial_bands.as_mut().filter(|_| has_bands);
+        Request {
+            problem: &self.problem,
+            layout: &self.layout,
+            q: &self.trial,
+            multipliers: if self.trial_has_bands && self.use_sqp {
+                &self.trial_mult
+            } else {
+                &self.mult
+            },
+            bands,
+            second_order,
+            out: &mut self.trial_eval,
+        }
+    }
+
+    /// Moves to the trial point; with speculative bands there, they and its evaluation become
+    /// the current ones and the next phase is a step, otherwise a bands evaluation.
+    pub(super) fn adopt_trial(&mut self) {
+        std::mem::swap(&mut self.q, &mut self.trial);
+        match self.trial_bands.as_mut() {
+            Some(trial_bands) if self.trial_has_bands => {
+                std::mem::swap(&mut self.bands, trial_bands);
+                std::mem::swap(&mut self.eval, &mut self.trial_eval);
+                self.phase = Phase::Step;
+            }
+            _ => self.phase = Phase::Evaluate,
+        }
+    }
+
+    pub(super) fn finish(&mut self, status: Status) {
+        self.status = status;
+        self.phase = Phase::Done;
+    }
+
+    /// Moves the multipliers; returns false when the penalty cannot grow any more.
+    pub(super) fn update_multipliers(&mut self, settings: &Settings) {
+        let per_knot = self.layout.constraints_per_knot();
+        let n_eq = if self.layout.hard_dynamics {
+            self.layout.unactuated.len()
+        } else {
+            0
+        };
+        let rho = self.mult.rho;
+        for (i, (l, c)) in self
+            .mult
+            .lambda
+            .iter_mut()
+            .zip(&self.eval.constraints)
+            .enumerate()
+        {
+            if i % per_knot.max(1) < n_eq {
+                *l += rho * c;
+            } else {
+                *l = (*l + rho * c).max(0.0);
+            }
+        }
+        if !self.mult.bounds_active {
+            // First inner solve done without the bounds: switch them on (multipliers start at 0).
+            self.mult.bounds_active = true;
+            self.phase = Phase::Evaluate;
+            self.outer_iterations += 1;
+            return;
+        }
+        if self.eval.violation > driver::VIOLATION_DECREASE * self.last_violation {
+            self.mult.rho = (rho * settings.penalty_growth).min(settings.max_penalty);
+        }
+        self.last_violation = self.eval.violation;
+        self.inner_tolerance = (self.inner_tolerance * driver::INNER_TOLERANCE_DECREASE)
+            .max(settings.optimality_tolerance);
+        self.outer_iterations += 1;
+        self.newton = true;
+        self.phase = Phase::Evaluate;
+    }
+
+    /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
+    /// definite), then solves for the step `δ = −(H + shift)⁻¹ g`. Returns
+    /// `(gᵀδ, δᵀHδ)`, or `None` (and finishes the instance) when no damping makes it factor.
+    pub(super) fn damped_step(&mut self, floor: f64) -> Option<(f64, f64)> {
+        loop {
+            match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
+                Ok(()) => break,
+                Err(FactorError::NonFinite { .. }) => {
+                    self.finish(Status::NonFinite);
+                    return None;
+                }
+                Err(FactorError::NotPositiveDefinite { .. }) => {
+                    let blown = self.damping.failed();
+                    for s in self.shift.iter_mut() {
+                        *s = (*s * driver::FAILED_STEP_GROWTH).max(floor);
+                    }
+                    if blown {
+                        self.finish(Status::Stalled);
+                        return None;
+                    }
+                }
+            }
+        }
+        let n = self.layout.variables();
+        self.step[..n]
+            .iter_mut()
+            .zip(&self.bands.gradient)
+            .for_each(|(s, g)| *s = -g);
+        self.step[n..].fill(0.0);
+        self.bands.hessian.solve_in_place(&mut self.step);
+        let g_step: f64 = self
+            .bands
+            .gradient
+            .iter()
+            .zip(&self.step)
+            .map(|(g, s)| g * s)
+            .sum();
+        // (H + S) δ = −g, so δᵀHδ = −gᵀδ − δᵀSδ (no product with H needed: that cost as much
+        // as the factorization).
+        let shifted: f64 = self
+            .step
+            .iter()
+            .zip(&self.shift)
+            .map(|(s, d)| d * s * s)
+            .sum();
+        Some((g_step, -g_step - shifted))
+    }
+
+    /// After a bands evaluation (or a rejected step): compute the next step, or move the
+    /// multipliers, or stop.
+    pub(super) fn plan_step(&mut self, settings: &Settings, observer: &dyn Observer) {
+        if !self.eval.merit.is_finite() || self.bands.gradient.iter().any(|g| !g.is_finite()) {
+            self.finish(Status::NonFinite);
+            return;
+        }
+        if self.iterations >= settings.max_iterations {
+            self.finish(Status::MaxIterations);
+            return;
+        }
+        self.iterations += 1;
+        if self.use_sqp {
+            self.plan_sqp_step(settings, observer);
+            return;
+        }
+        // Marquardt scaling with a floor, so flat directions still get damped.
+        let h = &self.bands.hessian;
+        let bs = h.block_size();
+        let diag = |row: usize| h.diagonal(row / bs)[(row % bs, row % bs)];
+        let floor = self.damping.floor(
+            (0..self.layout.paired_variables())
+                .map(diag)
+                .fold(0.0f64, f64::max),
+        );
+        for row in 0..self.layout.paired_variables() {
+            self.shift[row] = self.damping.shift(diag(row), floor);
+        }
+        let Some((g_step, s_h_s)) = self.damped_step(floor) else {
+            return;
+        };
+        self.predicted = -2.0 * g_step - s_h_s;
+        let relative = self.predicted / (1.0 + self.eval.merit.abs());
+        self.damping.predicted(relative);
+        observer.iteration(&Iteration {
+            instance: self.index,
+            iteration: self.iterations,
+            merit: self.eval.merit,
+            cost: self.eval.cost,
+            violation: self.eval.violation,
+            damping: self.damping.mu(),
+            penalty: self.mult.rho,
+            predicted: relative,
+            kind: Kind::Batch,
+        });
+        let hard = self.layout.constraint_count() > 0;
+        let feasible = self.feasible(settings);
+        let mu = self.damping.mu();
+        if StopTest::new(settings).optimal(relative, mu) {
+            if feasible {
+                self.finish(Status::Converged);
+            } else if self.mult.rho >= settings.max_penalty {
+                self.finish(Status::Stalled);
+            } else {
+                self.update_multipliers(settings);
+            }
+            return;
+        }
+        if !hard && settings.second_order && !self.newton && relative <= self.inner_tolerance {
+            // Close enough for Newton's quadratic convergence: redo this point with curvature.
+            self.newton = true;
+            self.phase = Phase::Evaluate;
+            return;
+        }
+        if self.sqp_eligible && relative <= sqp::SWITCH && mu <= driver::NEARLY_UNDAMPED {
+            self.start_sqp();
+            return;
+        }
+        if hard && relative <= self.inner_tolerance && mu <= driver::NEARLY_UNDAMPED {
+            if feasible && relative <= settings.optimality_tolerance {
+                self.finish(Status::Converged);
+            } else {
+                self.update_multipliers(settings);
+            }
+            return;
+        }
+        for (t, (q, s)) in self.trial.iter_mut().zip(self.q.iter().zip(&self.step)) {
+            *t = q + s;
+        }
+        self.phase = Phase::Trial;
+    }
+
+    /// After the trial merit: accept or reject (gain ratio) and adapt μ.
+    pub(super) fn judge_trial(&mut self, settings: &Settings, observer: &dyn Observer) {
+        if self.use_sqp {
+            self.judge_sqp_trial(settings, observer);
+            return;
+        }
+        let actual = self.eval.merit - self.trial_eval.merit;
+        let gain = actual / self.predicted;
+        if self.trial_eval.merit.is_finite() && self.predicted > 0.0 && gain > driver::ACCEPT_GAIN {
+            self.damping.accepted(gain);
+            self.adopt_trial();
+        } else {
+            self.rejected(settings);
+        }
+    }
+
+    /// The feasibility test at the current point: no hard constraints, or every one of them
+    /// (the bounds included) within the constraint tolerance.
+    pub(super) fn feasible(&self, settings: &Settings) -> bool {
+        self.layout.constraint_count() == 0
+            || (self.mult.bounds_active && StopTest::new(settings).feasible(self.eval.violation))
+    }
+
+    /// A rejected step: μ grows (ν doubling), and the same bands give a shorter step; when μ
+    /// blows up, no descent even for tiny steps: converged only if the tests passed
+    /// ([`StopTest::blown`]).
+    pub(super) fn rejected(&mut self, settings: &Settings) {
+        if self.damping.rejected() {
+            let status = StopTest::new(settings).blown(&self.damping, self.feasible(settings));
+            self.finish(status);
+            return;
+        }
+        self.phase = Phase::Step;
+    }
+
+    /// The multipliers of the hard dynamics rows at the current point ([`Solution`]'s
+    /// `dynamics_multipliers`): the augmented Lagrangian's first-order estimate `λ + ρc` (its
+    /// next update, which makes `g = g_f + Cᵀ(λ + ρc)` the Lagrangian gradient), or under SQP
+    /// the adopted `λ⁺`, whose stationarity residual is `−H_L δ` (see `solver/sqp.rs`).
+    pub(super) fn dynamics_multipliers(&self) -> Option<Vec<f64>> {
+        let n_eq = self.layout.unactuated.len();
+        if !self.layout.hard_dynamics || n_eq == 0 {
+            return None;
+        }
+        let per_knot = self.layout.constraints_per_knot();
+        let shift = if self.use_sqp { 0.0 } else { self.mult.rho };
+        let c = &self.eval.constraints;
+        let evaluated = c.len() == self.mult.lambda.len();
+        Some(
+            self.mult
+                .lambda
+                .chunks_exact(per_knot)
+                .enumerate()
+                .flat_map(|(k, l)| {
+                    (0..n_eq).map(move |r| {
+                        let ck = if evaluated { c[k * per_knot + r] } else { 0.0 };
+                        l[r] + shift * ck
+                    })
+                })
+                .collect(),
+        )
+    }
+
+    pub(super) fn into_solution(self) -> Solution {
+        let multipliers = self.dynamics_multipliers();
+        Solution::from_trajectory(
+            &self.problem,
+            self.q,
+            self.status,
+            self.iterations,
+            self.outer_iterations,
+            multipliers,
+        )
+    }
+}
