@@ -27,7 +27,7 @@ pub struct Settings {
     /// Hessian (from differences of the analytic Jacobians; costs 2·nv extra derivative
     /// evaluations per knot, and converges quadratically instead of linearly).
     pub second_order: bool,
-    /// Hard equality constraints by sequential quadratic programming (`solver/sqp.rs`); `false`, or
+    /// Hard equality constraints by sequential quadratic programming (`solver/instance/sqp.rs`); `false`, or
     /// hard control bounds, or an evaluator without SQP support: the augmented Lagrangian.
     pub sqp: bool,
 }

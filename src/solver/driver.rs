@@ -16,7 +16,7 @@
 //! Wright, *Numerical Optimization*, Alg. 17.4).
 //!
 //! [`Damping`] and [`StopTest`] are those rules as values: the batch solver's lockstep state
-//! machine (`solver/mod.rs`, `solver/sqp.rs`) calls them between its batched evaluations; the
+//! machine (`solver/instance.rs`, `solver/instance/sqp.rs`) calls them between its batched evaluations; the
 //! sequential loops (the robust solve, the contact stages) implement [`DampedProblem`] and are
 //! run by [`run`]. `Converged` always means both documented tests passed: the predicted
 //! relative decrease of a nearly undamped step was within the optimality tolerance (or within

@@ -1,11 +1,13 @@
 //! One instance's solver state and its round of the batch loop ([`super`]): the damped step,
-//! the trial's acceptance and the multiplier updates (the SQP iteration is in `sqp.rs`).
+//! the trial's acceptance and the multiplier updates (the SQP iteration is in `instance/sqp.rs`).
 
 use super::driver::{self, Damping, DampingRule, StopTest};
-use super::{sqp, Iteration, Kind, Observer, Settings, Solution, Status};
+use super::{Iteration, Kind, Observer, Settings, Solution, Status};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers, Request};
 use crate::linalg::FactorError;
 use crate::problem::Problem;
+
+mod sqp;
 
 /// Newton evaluations between recomputations of a cached curvature.
 const CURVATURE_REFRESH: usize = 10;
@@ -23,43 +25,43 @@ pub(super) enum Phase {
 
 /// One instance's solver state.
 pub(super) struct Instance {
-    pub(super) problem: Problem,
-    pub(super) layout: Layout,
-    pub(super) q: Vec<f64>,
-    pub(super) trial: Vec<f64>,
-    pub(super) step: Vec<f64>,
-    pub(super) shift: Vec<f64>,
-    pub(super) mult: Multipliers,
-    pub(super) bands: Bands,
-    pub(super) eval: Evaluation,
-    pub(super) trial_eval: Evaluation,
+    problem: Problem,
+    layout: Layout,
+    q: Vec<f64>,
+    trial: Vec<f64>,
+    step: Vec<f64>,
+    shift: Vec<f64>,
+    mult: Multipliers,
+    bands: Bands,
+    eval: Evaluation,
+    trial_eval: Evaluation,
     /// Speculative bands at the trial point (see [`crate::eval::Evaluator::speculative_bands`]): an accepted
     /// step adopts them instead of evaluating its new point again. `None` when not used.
-    pub(super) trial_bands: Option<Bands>,
+    trial_bands: Option<Bands>,
     /// The multipliers a trial point is evaluated with: the ones it would adopt (λ⁺ for SQP).
-    pub(super) trial_mult: Multipliers,
+    trial_mult: Multipliers,
     /// Whether the pending trial evaluation fills `trial_bands`.
-    pub(super) trial_has_bands: bool,
+    trial_has_bands: bool,
     /// The instance's index in its batch (for observers).
     pub(super) index: usize,
     /// Levenberg-Marquardt damping.
-    pub(super) damping: Damping,
-    pub(super) predicted: f64,
-    pub(super) inner_tolerance: f64,
-    pub(super) last_violation: f64,
+    damping: Damping,
+    predicted: f64,
+    inner_tolerance: f64,
+    last_violation: f64,
     pub(super) iterations: usize,
-    pub(super) outer_iterations: usize,
+    outer_iterations: usize,
     /// Newton bands evaluations so far (for the curvature-cache refresh schedule).
-    pub(super) newton_evaluations: usize,
+    newton_evaluations: usize,
     /// Whether steps use the second-order Hessian (switched on once Gauss-Newton has brought
     /// the first inner problem near its minimum, where Newton converges quadratically).
     pub(super) newton: bool,
     pub(super) phase: Phase,
     pub(super) status: Status,
     /// Whether this instance runs the SQP iteration, and its state.
-    pub(super) use_sqp: bool,
-    pub(super) sqp_eligible: bool,
-    pub(super) sqp: sqp::SqpState,
+    use_sqp: bool,
+    sqp_eligible: bool,
+    sqp: sqp::SqpState,
 }
 
 impl Instance {
@@ -406,7 +408,7 @@ impl Instance {
     /// The multipliers of the hard dynamics rows at the current point ([`Solution`]'s
     /// `dynamics_multipliers`): the augmented Lagrangian's first-order estimate `λ + ρc` (its
     /// next update, which makes `g = g_f + Cᵀ(λ + ρc)` the Lagrangian gradient), or under SQP
-    /// the adopted `λ⁺`, whose stationarity residual is `−H_L δ` (see `solver/sqp.rs`).
+    /// the adopted `λ⁺`, whose stationarity residual is `−H_L δ` (see `solver/instance/sqp.rs`).
     pub(super) fn dynamics_multipliers(&self) -> Option<Vec<f64>> {
         let n_eq = self.layout.unactuated.len();
         if !self.layout.hard_dynamics || n_eq == 0 {

@@ -1,7 +1,7 @@
 //! Damped Gauss-Newton (Levenberg-Marquardt) with an augmented Lagrangian for hard constraints,
 //! over batches of independent instances; when the dynamics rows are the only hard constraints,
 //! the augmented Lagrangian's first Gauss-Newton steps hand over to sequential quadratic
-//! programming (`solver/sqp.rs`) for a quadratic endgame.
+//! programming (`solver/instance/sqp.rs`) for a quadratic endgame.
 //!
 //! Each instance minimizes the merit Φ of [`crate::eval`] by Levenberg-Marquardt steps
 //!
@@ -27,7 +27,6 @@ pub mod driver;
 mod instance;
 mod observer;
 pub mod report;
-mod sqp;
 
 pub use crate::settings::{Settings, SettingsError};
 pub use chunked::{approximate_bytes, solve_chunked, CHUNK_BYTES, MAX_CHUNK};

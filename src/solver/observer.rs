@@ -11,7 +11,7 @@ pub enum Kind {
     /// The batch solver's Levenberg-Marquardt on the augmented Lagrangian merit.
     #[default]
     Batch,
-    /// The batch solver's SQP endgame (`solver/sqp.rs`): the merit is the ℓ1 merit φ, with
+    /// The batch solver's SQP endgame (`solver/instance/sqp.rs`): the merit is the ℓ1 merit φ, with
     /// its penalty `l1_penalty`; `newton`: the step uses the second-order Hessian.
     Sqp {
         /// The ℓ1 penalty ν of φ = f + ν ‖c‖₁.
@@ -55,7 +55,7 @@ pub struct Iteration {
     pub kind: Kind,
 }
 
-/// The SQP endgame's verdict on a trial point (`solver/sqp.rs`).
+/// The SQP endgame's verdict on a trial point (`solver/instance/sqp.rs`).
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub struct Trial {

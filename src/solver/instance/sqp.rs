@@ -38,9 +38,9 @@
 //! batch the filter takes 17% fewer instructions (median 17 against 22 iterations, max 21
 //! against 40).
 
-use super::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
-use super::instance::{Instance, Phase};
-use super::Settings;
+use super::{Instance, Phase};
+use crate::solver::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
+use crate::solver::Settings;
 use crate::solver::Status;
 
 /// The regularization ρ of the KKT system's multiplier block.
