@@ -139,12 +139,7 @@ fn cartpole_is_a_slide_then_a_hinge_with_one_motor() {
     assert_eq!(m.actuators.len(), 1);
     let push = &m.actuators[0];
     assert_eq!(
-        (
-            push.name.as_str(),
-            push.joint().unwrap(),
-            push.gear,
-            push.ctrlrange
-        ),
+        (push.name.as_str(), push.joint().unwrap(), push.gear, push.ctrlrange),
         ("push", 0, 1.0, None)
     );
     assert_eq!(
@@ -263,11 +258,7 @@ fn chain5_particle_and_walker_match_their_files() {
         [None, Some(0), Some(1), Some(2), Some(0), Some(4), Some(5)]
     );
     assert_eq!(walker.bodies[0].joints, [0, 1, 2]);
-    let driven: Vec<usize> = walker
-        .actuators
-        .iter()
-        .map(|a| a.joint().unwrap())
-        .collect();
+    let driven: Vec<usize> = walker.actuators.iter().map(|a| a.joint().unwrap()).collect();
     assert_eq!(driven, [3, 4, 5, 6, 7, 8]);
     assert_eq!(walker.joint_index("ankle_l"), Some(8));
     assert_eq!(walker.sites.len(), 4);
@@ -557,7 +548,12 @@ fn random_models_match_mujoco() {
         let actuators = want["actuators"].as_array().unwrap();
         assert_eq!(m.actuators.len(), actuators.len(), "{file}");
         for (i, (got, a)) in m.actuators.iter().zip(actuators).enumerate() {
-            assert_eq!(got.joint(), index(&a["joint"]), "{}", what("actuator", i));
+            assert_eq!(
+                got.joint(),
+                index(&a["joint"]),
+                "{}",
+                what("actuator", i)
+            );
             assert_close(
                 &[got.gear],
                 &[a["gear"].as_f64().unwrap()],

@@ -182,12 +182,7 @@ mod tests {
         q1[3..7].copy_from_slice(&[0.8, 0.3, -0.2, 0.4]);
         normalize(&m, &mut q1);
         let mut q2 = q1.clone();
-        integrate(
-            &m,
-            &mut q2,
-            &[0.1, 0.2, 0.3, 1.5, -0.9, 0.6, 0.7, -1.3, 0.4, 0.2],
-            1.0,
-        );
+        integrate(&m, &mut q2, &[0.1, 0.2, 0.3, 1.5, -0.9, 0.6, 0.7, -1.3, 0.4, 0.2], 1.0);
         let mut blocks = Vec::new();
         difference_jacobians(&m, &q1, &q2, &mut blocks);
         let eps = 1e-6;
@@ -199,13 +194,7 @@ mod tests {
                 integrate(&m, &mut plus, &e, 1.0);
                 integrate(&m, &mut minus, &e, -1.0);
                 let (mut vp, mut vm) = (vec![0.0; m.nv()], vec![0.0; m.nv()]);
-                let pair = |p: &Vec<f64>| {
-                    if which == 0 {
-                        (p.clone(), q2.clone())
-                    } else {
-                        (q1.clone(), p.clone())
-                    }
-                };
+                let pair = |p: &Vec<f64>| if which == 0 { (p.clone(), q2.clone()) } else { (q1.clone(), p.clone()) };
                 let (a, b) = pair(&plus);
                 differentiate(&m, &a, &b, 1.0, &mut vp);
                 let (a, b) = pair(&minus);
@@ -218,18 +207,11 @@ mod tests {
                             .then(|| blocks[g][which].col(d - lo)[r - lo])
                     };
                     let want = group(3, 0).or_else(|| group(6, 1)).unwrap_or(if r == d {
-                        if which == 0 {
-                            -1.0
-                        } else {
-                            1.0
-                        }
+                        if which == 0 { -1.0 } else { 1.0 }
                     } else {
                         0.0
                     });
-                    assert!(
-                        (fd - want).abs() < 1e-7,
-                        "side {which} d{d} r{r}: {fd} vs {want}"
-                    );
+                    assert!((fd - want).abs() < 1e-7, "side {which} d{d} r{r}: {fd} vs {want}");
                 }
             }
         }

@@ -153,8 +153,7 @@ impl Workspace {
             return false;
         }
         if model.bodies.iter().enumerate().any(|(b, body)| {
-            body.parent.is_some_and(|p| p >= b)
-                || body.joints.iter().any(|&j| j >= self.joint_dof.len())
+            body.parent.is_some_and(|p| p >= b) || body.joints.iter().any(|&j| j >= self.joint_dof.len())
         }) {
             return false;
         }
@@ -221,9 +220,7 @@ impl Topology {
         };
         let dof_address = model.dof_addresses();
         for (b, body) in model.bodies.iter().enumerate() {
-            let mut last = body
-                .parent
-                .and_then(|p| t.body_dof.get(p).copied().flatten());
+            let mut last = body.parent.and_then(|p| t.body_dof.get(p).copied().flatten());
             for &j in &body.joints {
                 let Some(joint) = model.joints.get(j) else {
                     continue;
@@ -247,7 +244,8 @@ impl Topology {
                     }
                     let slides = joint.kind == JointKind::Slide
                         || (joint.kind == JointKind::Free && d < first + translations);
-                    t.translation_only[d] = slides && last.is_none_or(|p| t.translation_only[p]);
+                    t.translation_only[d] =
+                        slides && last.is_none_or(|p| t.translation_only[p]);
                     last = Some(d);
                 }
             }

@@ -100,7 +100,12 @@ pub(crate) fn spring(joint: &crate::model::Joint, q: &[f64], qa: usize) -> f64 {
 }
 
 /// A fixed tendon's length and rate: `L = Σ c_i q_i`, `L̇ = Σ c_i v_i`.
-fn tendon_state(tendon: &crate::model::Tendon, ws: &Workspace, q: &[f64], v: &[f64]) -> (f64, f64) {
+fn tendon_state(
+    tendon: &crate::model::Tendon,
+    ws: &Workspace,
+    q: &[f64],
+    v: &[f64],
+) -> (f64, f64) {
     let mut length = 0.0;
     let mut rate = 0.0;
     for &(j, c) in &tendon.joints {

@@ -339,10 +339,7 @@ impl<'a> Tree<'a> {
     /// `<freejoint name align group>`: a free joint.
     fn free_joint(&mut self, node: Node, body: usize) -> Result<()> {
         let attrs = Attrs::new(node, &["name", "group", "align"])?;
-        attrs.refuse_true(
-            "align",
-            "align=\"true\" (a free body frame moved to its inertial frame) is not supported",
-        )?;
+        attrs.refuse_true("align", "align=\"true\" (a free body frame moved to its inertial frame) is not supported")?;
         let joint = Joint {
             name: self.claim(1, &attrs)?,
             kind: JointKind::Free,
