@@ -117,24 +117,29 @@ impl V3 {
     }
 }
 
-/// `impl $trait for $ty`, the operator applied field by field.
-macro_rules! fieldwise {
-    ($trait:ident, $method:ident, $op:tt, $ty:ident { $($field:ident),* }) => {
-        impl $trait for $ty {
-            type Output = $ty;
-            #[inline(always)]
-            fn $method(self, o: $ty) -> $ty {
-                $ty { $($field: self.$field $op o.$field),* }
-            }
+impl Add for V3 {
+    type Output = V3;
+    #[inline(always)]
+    fn add(self, o: V3) -> V3 {
+        V3 {
+            x: self.x + o.x,
+            y: self.y + o.y,
+            z: self.z + o.z,
         }
-    };
+    }
 }
-fieldwise!(Add, add, +, V3 { x, y, z });
-fieldwise!(Sub, sub, -, V3 { x, y, z });
-fieldwise!(Add, add, +, Motion4 { w, v });
-fieldwise!(Sub, sub, -, Motion4 { w, v });
-fieldwise!(Add, add, +, Force4 { n, f });
-fieldwise!(Add, add, +, Inertia4 { mass, h, rot });
+
+impl Sub for V3 {
+    type Output = V3;
+    #[inline(always)]
+    fn sub(self, o: V3) -> V3 {
+        V3 {
+            x: self.x - o.x,
+            y: self.y - o.y,
+            z: self.z - o.z,
+        }
+    }
+}
 
 impl Neg for V3 {
     type Output = V3;
@@ -385,6 +390,39 @@ impl Motion4 {
     }
 }
 
+impl Add for Motion4 {
+    type Output = Motion4;
+    #[inline(always)]
+    fn add(self, o: Motion4) -> Motion4 {
+        Motion4 {
+            w: self.w + o.w,
+            v: self.v + o.v,
+        }
+    }
+}
+
+impl Sub for Motion4 {
+    type Output = Motion4;
+    #[inline(always)]
+    fn sub(self, o: Motion4) -> Motion4 {
+        Motion4 {
+            w: self.w - o.w,
+            v: self.v - o.v,
+        }
+    }
+}
+
+impl Add for Force4 {
+    type Output = Force4;
+    #[inline(always)]
+    fn add(self, o: Force4) -> Force4 {
+        Force4 {
+            n: self.n + o.n,
+            f: self.f + o.f,
+        }
+    }
+}
+
 impl AddAssign for Force4 {
     #[inline(always)]
     fn add_assign(&mut self, o: Force4) {
@@ -472,6 +510,18 @@ impl Inertia4 {
             b11: p + p.transpose() - vh + two_vh - M3::skew(momentum.n),
             b12: wh + mv - ff,
             b21: -wh - mv - ff,
+        }
+    }
+}
+
+impl Add for Inertia4 {
+    type Output = Inertia4;
+    #[inline(always)]
+    fn add(self, o: Inertia4) -> Inertia4 {
+        Inertia4 {
+            mass: self.mass + o.mass,
+            h: self.h + o.h,
+            rot: self.rot + o.rot,
         }
     }
 }

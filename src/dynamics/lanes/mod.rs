@@ -27,6 +27,15 @@
 //! acrobot's loss. Worth re-measuring on a quiet machine before another attempt: the small,
 //! unrolled trees (nv ≤ 4) are where it lost.
 
+//!
+//! # Why one file of ~680 lines
+//!
+//! The entry points, their AVX2 copies and the size-specialized copies are one pass each, read
+//! side by side with `derivatives.rs`; a fold of the AVX2 entry points into one macro was
+//! written (2026-12-17) but not kept, because a slowdown measured at the same time (which
+//! turned out to come from splitting `linalg/block_tridiagonal.rs`) could not be told apart in
+//! the time there was. It is the next thing to retry, with the bench run interleaved.
+
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
@@ -49,33 +58,6 @@ macro_rules! by_size {
             3 => $f(3, $($arg),*),
             4 => $f(4, $($arg),*),
             nv => $f(nv, $($arg),*),
-        }
-    };
-}
-
-/// `pub fn $name(args) => body`: the public lane entry point, which runs `body` in a copy
-/// compiled for AVX2 where the CPU has it (checked at run time: a lane vector is then one
-/// register) and as plain code otherwise. `body` is inlined into both copies.
-macro_rules! lane_pass {
-    ($(#[$doc:meta])* pub fn $name:ident($($arg:ident: $ty:ty),*) => $body:expr) => {
-        $(#[$doc])*
-        #[allow(clippy::too_many_arguments)]
-        pub fn $name($($arg: $ty),*) {
-            #[inline(always)]
-            fn plain($($arg: $ty),*) {
-                $body
-            }
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            unsafe fn avx2($($arg: $ty),*) {
-                plain($($arg),*)
-            }
-            #[cfg(target_arch = "x86_64")]
-            if std::arch::is_x86_feature_detected!("avx2") {
-                // SAFETY: the CPU supports AVX2, checked just above.
-                return unsafe { avx2($($arg),*) };
-            }
-            plain($($arg),*)
         }
     };
 }
@@ -153,13 +135,16 @@ impl LaneWorkspace {
     }
 }
 
-lane_pass! {
-    /// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
-    /// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the
-    /// identity (which depends on the tree, not on q) skip their products as there. `ws` gives
-    /// the tree only.
-    pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4])
-        => kinematics_with(model, ws, lw, q)
+/// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
+/// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
+/// (which depends on the tree, not on q) skip their products as there. `ws` gives the tree only.
+pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::forward_kinematics(model, ws, lw, q) };
+    }
+    kinematics_with(model, ws, lw, q)
 }
 
 #[inline(always)]
@@ -242,32 +227,101 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
     }
 }
 
-lane_pass! {
-    /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane
-    /// ([`super::inverse_dynamics_derivatives`]), with q, v, a given per dof as lanes; lane l's
-    /// results go to `out[l]` (`out` may be shorter than [`LANES`]: the remaining lanes are
-    /// computed and dropped). `ws` gives the tree only.
-    ///
-    /// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
-    /// vector is then one register, and the pass costs about half the time per knot of the scalar
-    /// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
-    pub fn derivatives_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4], v: &[F4], a: &[F4], out: &mut [Derivatives])
-        => {
-            by_size!(lw.nv(), rnea_with(model, ws, lw, [q, v, a]));
-            by_size!(lw.nv(), derivatives_with(model, ws, lw, out))
-        }
-}
-
-/// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
-/// accelerations and subtree forces per dof, and τ per dof in `lw.tau`.
-#[inline(always)]
-fn rnea_with(
-    nv: usize,
+/// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
+/// with q, v, a given per dof as lanes; lane l's results go to `out[l]` (`out` may be shorter
+/// than [`LANES`]: the remaining lanes are computed and dropped). `ws` gives the tree only.
+///
+/// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
+/// vector is then one register, and the pass costs about half the time per knot of the scalar
+/// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
+pub fn derivatives_lanes(
     model: &Model,
     ws: &Workspace,
     lw: &mut LaneWorkspace,
-    [q, v, a]: [&[F4]; 3],
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [Derivatives],
 ) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::derivatives(model, ws, lw, q, v, a, out) };
+    }
+    derivatives_by_size(model, ws, lw, q, v, a, out)
+}
+
+/// The lane functions compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+mod avx2 {
+    use super::*;
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn derivatives(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+        v: &[F4],
+        a: &[F4],
+        out: &mut [Derivatives],
+    ) {
+        derivatives_by_size(model, ws, lw, q, v, a, out)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn forward_kinematics(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+    ) {
+        kinematics_with(model, ws, lw, q)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn inverse_dynamics(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+        v: &[F4],
+        a: &[F4],
+        out: &mut [f64],
+    ) {
+        inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
+    }
+
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn velocity_column(
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        k: usize,
+        out: &mut [f64],
+    ) {
+        velocity_column_by_size(ws, lw, k, out)
+    }
+}
+
+/// Small trees get a copy compiled for their size (unrolled dof loops).
+#[inline(always)]
+fn derivatives_by_size(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [Derivatives],
+) {
+    by_size!(lw.nv(), derivatives_lanes_with(model, ws, lw, q, v, a, out))
+}
+
+/// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
+/// accelerations and subtree forces per dof.
+#[inline(always)]
+fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v: &[F4], a: &[F4]) {
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         let s = lw.axis[j];
@@ -288,9 +342,6 @@ fn rnea_with(
             lw.force[p] += f;
         }
     }
-    for j in 0..nv {
-        lw.tau[j] = joint_force(model, lw, j, q, v, a);
-    }
 }
 
 /// tau_j = S_j · F_j plus the joint's armature, damper and spring (`rnea::inverse_dynamics`).
@@ -303,20 +354,55 @@ fn joint_force(model: &Model, lw: &LaneWorkspace, j: usize, q: &[F4], v: &[F4], 
         + (q[j] - F4::splat(joint.springref)) * joint.stiffness
 }
 
-lane_pass! {
-    /// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
-    /// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
-    /// fewer than [`LANES`]).
-    pub fn inverse_dynamics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4], v: &[F4], a: &[F4], out: &mut [f64])
-        => {
-            by_size!(lw.nv(), rnea_with(model, ws, lw, [q, v, a]));
-            by_size!(lw.nv(), spread_tau(lw, out))
-        }
+/// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
+/// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
+/// fewer than [`LANES`]).
+pub fn inverse_dynamics_lanes(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::inverse_dynamics(model, ws, lw, q, v, a, out) };
+    }
+    inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
 }
 
-/// Lane l's τ from `lw.tau` into `out[l nv .. (l + 1) nv]`.
 #[inline(always)]
-fn spread_tau(nv: usize, lw: &LaneWorkspace, out: &mut [f64]) {
+fn inverse_dynamics_by_size(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [f64],
+) {
+    by_size!(lw.nv(), inverse_dynamics_with(model, ws, lw, q, v, a, out))
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn inverse_dynamics_with(
+    nv: usize,
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+    out: &mut [f64],
+) {
+    rnea_with(nv, model, ws, lw, v, a);
+    for j in 0..nv {
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
+    }
     for (lane, tau) in out.chunks_exact_mut(nv).enumerate() {
         for j in 0..nv {
             tau[j] = lw.tau[j].0[lane];
@@ -324,15 +410,19 @@ fn spread_tau(nv: usize, lw: &LaneWorkspace, out: &mut [f64]) {
     }
 }
 
-/// ∂τ/∂q, ∂τ/∂v and M after [`rnea_with`], with its τ, into the lanes' `out`.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn derivatives_with(
+fn derivatives_lanes_with(
     nv: usize,
     model: &Model,
     ws: &Workspace,
     lw: &mut LaneWorkspace,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
     out: &mut [Derivatives],
 ) {
+    rnea_with(nv, model, ws, lw, v, a);
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         lw.composite[j] = lw.inertia[j];
@@ -371,6 +461,7 @@ fn derivatives_with(
         let joint = &model.joints[j];
         let s = lw.axis[j];
         let ic = &lw.composite[j];
+        lw.tau[j] = joint_force(model, lw, j, q, v, a);
         let u = ic.apply(s);
         if ws.translation_only[j] {
             for &k in ws.self_and_ancestors(j) {
@@ -431,12 +522,26 @@ fn accumulate_bilinear(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
     }
 }
 
-lane_pass! {
-    /// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
-    /// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
-    /// than [`LANES`] columns).
-    pub fn velocity_hessian_column_lanes(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64])
-        => by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
+/// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
+/// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
+/// than [`LANES`] columns).
+pub fn velocity_hessian_column_lanes(
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    k: usize,
+    out: &mut [f64],
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { avx2::velocity_column(ws, lw, k, out) };
+    }
+    velocity_column_by_size(ws, lw, k, out)
+}
+
+#[inline(always)]
+fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
+    by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
 }
 
 #[inline(always)]

@@ -4,9 +4,9 @@
 use super::Scratch;
 use crate::dynamics::lanes::{
     derivatives_lanes, forward_kinematics_lanes, inverse_dynamics_lanes,
-    velocity_hessian_column_lanes, LaneWorkspace, F4, LANES,
+    velocity_hessian_column_lanes, LaneWorkspace, LANES,
 };
-use crate::dynamics::{Derivatives, Workspace};
+use crate::dynamics::Derivatives;
 use crate::problem::transcription::knot_state;
 
 /// The derivative pass (tau, Dq, Dv, M) at every knot 1..T−1 into `s.knot_d`, four knots at
@@ -38,13 +38,16 @@ pub(super) fn derivative_pass(
         let count = LANES.min(t_max - first);
         load_lane_states(n, q, h, first, count, s);
         let lanes = s.lanes.as_mut().expect("made above");
-        let states = [&s.lane_q[..], &s.lane_v, &s.lane_a];
-        derivatives_at(
+        forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+        let slots = first - 1..first - 1 + count;
+        derivatives_lanes(
             model,
             &s.ws,
             lanes,
-            states,
-            &mut s.knot_d[first - 1..][..count],
+            &s.lane_q,
+            &s.lane_v,
+            &s.lane_a,
+            &mut s.knot_d[slots.clone()],
         );
         if !curvature {
             continue;
@@ -71,25 +74,19 @@ pub(super) fn derivative_pass(
                 }
                 s.lane_q[k].0[lane] = perturbed;
             }
-            let states = [&s.lane_q[..], &s.lane_v, &s.lane_a];
-            let out = &mut s.knot_d2[k * knots + first - 1..][..count];
-            derivatives_at(model, &s.ws, lanes, states, out);
+            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+            derivatives_lanes(
+                model,
+                &s.ws,
+                lanes,
+                &s.lane_q,
+                &s.lane_v,
+                &s.lane_a,
+                &mut s.knot_d2[k * knots + first - 1..k * knots + first - 1 + count],
+            );
             s.lane_q[k] = saved;
         }
     }
-}
-
-/// Forward kinematics, then the derivative pass, at the lanes' `[q, v, a]`.
-#[inline(always)]
-fn derivatives_at(
-    model: &crate::model::Model,
-    ws: &Workspace,
-    lanes: &mut LaneWorkspace,
-    [q, v, a]: [&[F4]; 3],
-    out: &mut [Derivatives],
-) {
-    forward_kinematics_lanes(model, ws, lanes, q);
-    derivatives_lanes(model, ws, lanes, q, v, a, out);
 }
 
 /// Knots `first..first + count` (q, v, a by finite differences) into the lanes' states, the
