@@ -1,4 +1,13 @@
 //! [`BlockTridiagonal`]: storage, block Cholesky factor and solve (see the [module docs](super)).
+//!
+//! # Why one file of ~680 lines
+//!
+//! Storage, factor and solve stay in one module: moving the factor and solve into a child
+//! module (`block_tridiagonal/factor.rs`, tried 2026-12-17) made `cargo bench --bench solver`'s
+//! per-iteration times 20–35% slower on the cart-pole and the particle (Gauss-Newton and
+//! Newton, T = 100; interleaved runs against the unsplit build), presumably because the split
+//! changed which codegen unit the small-block kernels land in. Worth re-trying with
+//! `#[inline]` on the kernels or `codegen-units = 1`, measured the same way.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::llt::factor::{

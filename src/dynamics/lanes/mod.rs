@@ -27,6 +27,15 @@
 //! acrobot's loss. Worth re-measuring on a quiet machine before another attempt: the small,
 //! unrolled trees (nv ≤ 4) are where it lost.
 
+//!
+//! # Why one file of ~680 lines
+//!
+//! The entry points, their AVX2 copies and the size-specialized copies are one pass each, read
+//! side by side with `derivatives.rs`; a fold of the AVX2 entry points into one macro was
+//! written (2026-12-17) but not kept, because a slowdown measured at the same time (which
+//! turned out to come from splitting `linalg/block_tridiagonal.rs`) could not be told apart in
+//! the time there was. It is the next thing to retry, with the bench run interleaved.
+
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 

@@ -38,9 +38,10 @@
 //! batch the filter takes 17% fewer instructions (median 17 against 22 iterations, max 21
 //! against 40).
 
-use super::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
-use super::{Instance, Phase, Settings};
+use super::{Instance, Phase};
 use crate::dynamics::configuration::{retract_trajectory, retract_trajectory_in_place};
+use crate::solver::driver::{self, Iteration, Kind, Observer, StopTest, Trial};
+use crate::solver::Settings;
 use crate::solver::Status;
 
 /// The regularization ρ of the KKT system's multiplier block.
