@@ -171,7 +171,11 @@ fn integrate_quaternion(q: &mut [f64], w: &[f64], scale: f64) {
     q.copy_from_slice(&[out.w, out.x, out.y, out.z]);
 }
 
-/// J_r⁻¹(θ) = I + ½[θ]× + (1/|θ|² − (1 + cos|θ|)/(2|θ| sin|θ|)) [θ]×² (series near 0).
+/// The inverse right Jacobian of SO(3) (series near 0):
+///
+/// ```text
+///     J_r⁻¹(θ) = I + ½ K + (1/|θ|² − (1 + cos|θ|)/(2|θ| sin|θ|)) K²,   K = skew(θ)
+/// ```
 pub fn right_jacobian_inverse(theta: DVec3) -> DMat3 {
     let t2 = theta.length_squared();
     let k = skew(theta);

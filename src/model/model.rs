@@ -67,7 +67,7 @@ impl JointKind {
     }
 }
 
-/// One joint. Joint `j` owns the coordinates and dofs described in the [module docs](self);
+/// One joint. Joint `j` owns the coordinates and dofs described in the [`Model`] docs;
 /// for a hinge or slide they are one each.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
@@ -289,6 +289,13 @@ impl Fluid {
 }
 
 /// A kinematic tree of bodies and joints with its tendons, sites and actuators.
+///
+/// Coordinates follow MuJoCo's `qpos`/`qvel` layout: joint `j` owns [`JointKind::nq`]
+/// consecutive entries of q from [`Model::qpos_addresses`]`[j]` and [`JointKind::nv`] entries of
+/// v (and τ) from [`Model::dof_addresses`]`[j]`: one each for a hinge or slide, a unit quaternion
+/// (w, x, y, z) and three body-frame angular velocities for a ball joint, a world position and a
+/// unit quaternion, then the world-frame linear and the body-frame angular velocity, for a free
+/// joint.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     /// The model's name (MJCF `<mujoco model="…">`, URDF `<robot name="…">`).

@@ -7,8 +7,8 @@
 //! ```
 //!
 //! The data types are the problem's ([`crate::problem::Problem::configuration_targets`] and
-//! friends); [`State`] views a [`StateTarget`] as one or the other residual ([`configuration`],
-//! [`velocity`]), and a [`SiteTarget`] is a residual itself.
+//! friends); [`State`] views a [`StateTarget`] as one or the other residual ([`configuration()`],
+//! [`velocity()`]), and a [`SiteTarget`] is a residual itself.
 
 use super::{Knots, Residual, Window};
 use crate::dynamics::configuration;
