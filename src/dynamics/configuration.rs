@@ -86,19 +86,25 @@ pub fn retract_trajectory_in_place(model: &Model, q: &mut [f64], step: &[f64]) {
 /// Normalizes every quaternion of q in place (MuJoCo's `mj_normalizeQuat`); a zero quaternion
 /// becomes the identity.
 pub fn normalize(model: &Model, q: &mut [f64]) {
+    for at in quaternion_addresses(model) {
+        let r = super::kinematics::unit_quaternion(&q[at..at + 4]);
+        q[at..at + 4].copy_from_slice(&[r.w, r.x, r.y, r.z]);
+    }
+}
+
+/// Where each rotation group's quaternion starts in q (a ball joint's coordinates, a free
+/// joint's last four), in joint order: the order of [`rotation_groups`].
+fn quaternion_addresses(model: &Model) -> impl Iterator<Item = usize> + '_ {
     let mut qa = 0;
-    for joint in &model.joints {
+    model.joints.iter().filter_map(move |joint| {
         let at = match joint.kind {
             JointKind::Ball => Some(qa),
             JointKind::Free => Some(qa + 3),
             _ => None,
         };
-        if let Some(at) = at {
-            let r = super::kinematics::unit_quaternion(&q[at..at + 4]);
-            q[at..at + 4].copy_from_slice(&[r.w, r.x, r.y, r.z]);
-        }
         qa += joint.kind.nq();
-    }
+        at
+    })
 }
 
 /// The 3 × 3 blocks of `∂(q2 ⊖ q1)/∂δ1` and `∂(q2 ⊖ q1)/∂δ2` for each rotation group
@@ -106,20 +112,11 @@ pub fn normalize(model: &Model, q: &mut [f64]) {
 /// θ = q2 ⊖ q1. Every other dof's pair is (−1, 1).
 pub fn difference_jacobians(model: &Model, q1: &[f64], q2: &[f64], out: &mut Vec<[DMat3; 2]>) {
     out.clear();
-    let mut qa = 0;
-    for joint in &model.joints {
-        let at = match joint.kind {
-            JointKind::Ball => Some(qa),
-            JointKind::Free => Some(qa + 3),
-            _ => None,
-        };
-        if let Some(at) = at {
-            let theta = quaternion_difference(&q1[at..at + 4], &q2[at..at + 4]);
-            let right = right_jacobian_inverse(theta);
-            // J_l⁻¹(θ) = J_r⁻¹(θ)ᵀ.
-            out.push([-right.transpose(), right]);
-        }
-        qa += joint.kind.nq();
+    for at in quaternion_addresses(model) {
+        let theta = quaternion_difference(&q1[at..at + 4], &q2[at..at + 4]);
+        let right = right_jacobian_inverse(theta);
+        // J_l⁻¹(θ) = J_r⁻¹(θ)ᵀ.
+        out.push([-right.transpose(), right]);
     }
 }
 
