@@ -23,6 +23,9 @@ MODELS = {
     "ant": "tests/data/mjcf/real/gymnasium/ant.xml",
     "quadruped": "tests/data/mjcf/real/dm_control/quadruped.xml",
     "floating_tendons": "tests/data/mjcf/floating_tendons.xml",
+    # Read by tests/reference.rs: a free, a ball, a hinge and a slide joint; fluid forces.
+    "freeball": "tests/data/freeball.xml",
+    "fluid": "tests/data/fluid.xml",
 }
 SAMPLES = 5
 
