@@ -598,3 +598,33 @@ fn dynamics_multipliers_make_the_lagrangian_stationary() {
     let soft = solve(&problem.with_dynamics(Enforcement::Soft(10.0)));
     assert_eq!(soft.dynamics_multipliers, None);
 }
+
+/// The acrobot swing-up from the straight line with the default penalty ρ = 100: the guess's
+/// shoulder rows are off by hundreds of N·m, the penalty swamps the effort, and the solver
+/// used to stop `stalled` at violation 15 after 41 iterations (an infeasible local minimum of
+/// the penalized violation; ρ = 1 converged). A stall at an infeasible point now restarts the
+/// augmented Lagrangian with a smaller penalty, and the defaults converge.
+#[test]
+fn an_infeasible_stall_restarts_with_a_smaller_penalty() {
+    let t = 150;
+    let problem = Problem::new(load("acrobot"), t)
+        .with_timestep(0.02)
+        .with_pin(0, vec![0.0, 0.0])
+        .with_pin(1, vec![0.0, 0.0])
+        .with_pin(t - 1, vec![PI, 0.0])
+        .with_pin(t, vec![PI, 0.0]);
+    let solution = solve(&problem);
+    assert_eq!(solution.status, Status::Converged);
+    assert!(solution.constraint_violation <= 1e-8);
+    // The local optima dircol finds from this start with hand-set penalties between 0.01 and
+    // 10 (CasADi + IPOPT from the same start: 56.60).
+    assert!(
+        (44.0..47.0).contains(&solution.cost),
+        "cost {}",
+        solution.cost
+    );
+    // The shoulder is unactuated: its row of tau is zero along the plan.
+    for t in 0..t - 1 {
+        assert!(solution.tau[t * 2].abs() <= 1e-8, "knot {}", t + 1);
+    }
+}

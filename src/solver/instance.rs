@@ -63,7 +63,19 @@ pub(super) struct Instance {
     use_sqp: bool,
     sqp_eligible: bool,
     sqp: sqp::SqpState,
+    /// Whether SQP may take over (again, after a recovery).
+    sqp_allowed: bool,
+    /// The augmented Lagrangian's ρ when SQP took over.
+    al_rho: f64,
+    /// Recoveries from stalls so far ([`Instance::recover`]).
+    recoveries: usize,
 }
+
+/// The most stalls an instance recovers from.
+const MAX_RECOVERIES: usize = 3;
+
+/// A recovery's cut of the penalty.
+const RECOVERY_PENALTY_CUT: f64 = 1e-2;
 
 impl Instance {
     pub(super) fn new(
@@ -104,6 +116,9 @@ impl Instance {
         };
         Instance {
             use_sqp: false,
+            sqp_allowed: sqp_eligible,
+            al_rho: rho,
+            recoveries: 0,
             sqp_eligible,
             sqp: Default::default(),
             trial: q.clone(),
@@ -244,7 +259,7 @@ impl Instance {
     /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
     /// definite), then solves for the step `δ = −(H + shift)⁻¹ g`. Returns
     /// `(gᵀδ, δᵀHδ)`, or `None` (and finishes the instance) when no damping makes it factor.
-    pub(super) fn damped_step(&mut self, floor: f64) -> Option<(f64, f64)> {
+    pub(super) fn damped_step(&mut self, floor: f64, settings: &Settings) -> Option<(f64, f64)> {
         loop {
             match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
                 Ok(()) => break,
@@ -258,7 +273,9 @@ impl Instance {
                         *s = (*s * driver::FAILED_STEP_GROWTH).max(floor);
                     }
                     if blown {
-                        self.finish(Status::Stalled);
+                        if !self.recover(settings) {
+                            self.finish(Status::Stalled);
+                        }
                         return None;
                     }
                 }
@@ -317,7 +334,7 @@ impl Instance {
         for row in 0..self.layout.paired_variables() {
             self.shift[row] = self.damping.shift(diag(row), floor);
         }
-        let Some((g_step, s_h_s)) = self.damped_step(floor) else {
+        let Some((g_step, s_h_s)) = self.damped_step(floor, settings) else {
             return;
         };
         self.predicted = -2.0 * g_step - s_h_s;
@@ -341,7 +358,9 @@ impl Instance {
             if feasible {
                 self.finish(Status::Converged);
             } else if self.mult.rho >= settings.max_penalty {
-                self.finish(Status::Stalled);
+                if !self.recover(settings) {
+                    self.finish(Status::Stalled);
+                }
             } else {
                 self.update_multipliers(settings);
             }
@@ -385,6 +404,42 @@ impl Instance {
         }
     }
 
+    /// A stall at an infeasible point (the damping blew up, or the penalty reached its largest
+    /// value) is a local minimum of the penalized violation, typically because the penalty
+    /// swamped the cost far from feasibility (the acrobot swing-up from the straight line with
+    /// ρ = 100 stalls at violation 15). Restarts the augmented Lagrangian from the current point
+    /// with ρ cut a hundredfold, zero multipliers and fresh damping, SQP allowed again, so the
+    /// cost can shape the path out of that valley. Returns false (the caller finishes the
+    /// instance) at a feasible point, without hard rows, or after [`MAX_RECOVERIES`].
+    fn recover(&mut self, settings: &Settings) -> bool {
+        if self.recoveries >= MAX_RECOVERIES
+            || self.layout.constraint_count() == 0
+            || self.feasible(settings)
+        {
+            return false;
+        }
+        self.recoveries += 1;
+        let rho = if self.use_sqp {
+            self.al_rho
+        } else {
+            self.mult.rho
+        };
+        let rho = (rho * RECOVERY_PENALTY_CUT).max(Settings::RANGES[3].1);
+        self.mult = Multipliers {
+            bounds_active: self.mult.bounds_active,
+            ..Multipliers::new(&self.layout, rho)
+        };
+        self.use_sqp = false;
+        self.sqp_eligible = self.sqp_allowed;
+        self.newton = false;
+        self.damping = Damping::new(DampingRule::batch(settings.initial_damping));
+        self.inner_tolerance = settings.inner_tolerance;
+        self.last_violation = f64::INFINITY;
+        self.outer_iterations += 1;
+        self.phase = Phase::Evaluate;
+        true
+    }
+
     /// The feasibility test at the current point: no hard constraints, or every one of them
     /// (the bounds included) within the constraint tolerance.
     pub(super) fn feasible(&self, settings: &Settings) -> bool {
@@ -398,7 +453,9 @@ impl Instance {
     pub(super) fn rejected(&mut self, settings: &Settings) {
         if self.damping.rejected() {
             let status = StopTest::new(settings).blown(&self.damping, self.feasible(settings));
-            self.finish(status);
+            if status != Status::Stalled || !self.recover(settings) {
+                self.finish(status);
+            }
             return;
         }
         self.phase = Phase::Step;

@@ -165,6 +165,7 @@ impl Instance {
             }
         }
         self.sqp_eligible = false;
+        self.al_rho = rho;
         self.sqp.filter.clear();
         self.sqp.theta_max = 0.0;
         self.mult.rho = REGULARIZATION;
@@ -211,7 +212,7 @@ impl Instance {
         for row in 0..layout.paired_variables() {
             self.shift[row] = self.damping.shift(lagrangian_diag(row), floor);
         }
-        let Some((g_step, s_h_s)) = self.damped_step(floor) else {
+        let Some((g_step, s_h_s)) = self.damped_step(floor, settings) else {
             return;
         };
 
