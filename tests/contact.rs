@@ -73,7 +73,7 @@ fn site_hessian_matches_finite_differences_of_the_site_jacobian() {
 #[test]
 fn inner_residual_jacobian_matches_finite_differences() {
     let cp = walker();
-    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let layout = VariableLayout::new(9, 9, 4, cp.contact.phase_knots, cp.problem.horizon);
     let mut scratch = Scratch::new(&cp);
     let mut checked_active = 0;
     for (seed, t) in [(1, 5), (2, 20), (3, 47), (4, 80)] {
@@ -123,7 +123,7 @@ fn inner_residual_jacobian_matches_finite_differences() {
 #[test]
 fn cost_gradient_matches_finite_differences() {
     let cp = walker();
-    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let layout = VariableLayout::new(9, 9, 4, cp.contact.phase_knots, cp.problem.horizon);
     let fixed = fixed_mask(&cp, &layout);
     let mut scratch = Scratch::new(&cp);
     let mut normal = Normal::new(&layout);
@@ -170,7 +170,7 @@ fn cost_gradient_matches_finite_differences() {
 #[test]
 fn inner_solve_keeps_forces_in_the_cone_and_off_inactive_sites() {
     let cp = walker();
-    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let layout = VariableLayout::new(9, 9, 4, cp.contact.phase_knots, cp.problem.horizon);
     let mut scratch = Scratch::new(&cp);
     let mu = cp.contact.friction;
     // Standing still with the right foot's sites inactive (c ≈ 3e-4) and the left active
@@ -297,7 +297,7 @@ fn contact_cost_includes_outside_residuals() {
     let mut cp = walker();
     let knot = 40;
     cp.problem = cp.problem.with_residual(Coupling { knot });
-    let layout = VariableLayout::new(9, 4, cp.contact.phase_knots, cp.problem.horizon);
+    let layout = VariableLayout::new(9, 9, 4, cp.contact.phase_knots, cp.problem.horizon);
     let fixed = fixed_mask(&cp, &layout);
     let mut scratch = Scratch::new(&cp);
     let mut normal = Normal::new(&layout);

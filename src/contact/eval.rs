@@ -3,10 +3,12 @@
 //!
 //! # Variables and blocks
 //!
-//! x holds every knot's configuration q_t and, per contact phase of `P = phase_knots` knots,
-//! one logit s per site, with activity `c = 1 / (1 + e^{−s})` (so c stays in (0, 1) without
-//! constraints). Block b of the normal matrix is the P knots `bP .. bP + P − 1` followed by
-//! phase b's logits: `n = P nq + K` variables. Every residual reads at most three consecutive
+//! x holds every knot's configuration q_t (nq numbers, MuJoCo's qpos) and, per contact phase of
+//! `P = phase_knots` knots, one logit s per site, with activity `c = 1 / (1 + e^{−s})` (so c
+//! stays in (0, 1) without constraints). The variables are each knot's tangent increment δ_t
+//! (nv numbers; `q_t ⊕ δ_t`, [`crate::dynamics::configuration`]) and the logits: block b of the
+//! normal matrix is the P knots `bP .. bP + P − 1` followed by phase b's logits, `n = P nv + K`
+//! variables ([`VariableLayout`]; for hinge and slide models δ is the change of q). Every residual reads at most three consecutive
 //! knots and the logits of one phase (or of two neighbouring phases), and P ≥ 2, so it touches
 //! at most two neighbouring blocks: the normal matrix is block tridiagonal — the plain problem's
 //! knot pairing, with the contact phase riding along. Knots past T in the last block are
@@ -19,19 +21,25 @@
 //! - contact consistency, per site: `√(w_d c) p_z` (t = 0..T) and `√(w_s c) ṗ_x` (t = 1..T, the
 //!   backward difference): `c (w_d d² + w_s |ṗ_tangential|²)`, the term with weights;
 //! - non-penetration `√w_pen min(p_z, 0)` for every site at every knot, whatever c;
-//! - joint limits `√w_lim (q − clamp(q, lo, hi))`;
+//! - joint limits `√w_lim (q − clamp(q, lo, hi))` (hinges and slides);
 //! - the plain problem's configuration, velocity and site targets;
 //! - activity smoothness between neighbouring phases, `√w_sm (c_b − c_{b−1})`.
 
 use super::inner::{bounded_least_squares, residual_jacobian, InnerError};
 use super::kinematics::site_hessian;
 use super::{ContactProblem, Stage};
-use crate::dynamics::derivatives::{inverse_dynamics_derivatives, Derivatives};
-use crate::dynamics::kinematics::{forward_kinematics, site_jacobian, site_position, Workspace};
-use crate::dynamics::rnea::inverse_dynamics;
+use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
+use crate::dynamics::unchecked::{
+    forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
+    site_position,
+};
+use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::terms::{self, TermScratch};
-use crate::problem::transcription::collocation_jacobian;
+use crate::residual::transcription::{
+    collocation_jacobian, collocation_jacobian_on_manifold, knot_state_on_manifold,
+};
 use crate::residual::Knots;
+use glam::DMat3;
 
 mod layout;
 pub use layout::{fixed_mask, Normal, VariableLayout};
@@ -99,6 +107,12 @@ pub struct Scratch {
     window_q: Vec<f64>,
     window_cols: Vec<usize>,
     terms: TermScratch,
+    /// On the manifold: the rotation groups' first dofs and the difference blocks of the pairs
+    /// (q_{t−1}, q_t) and (q_t, q_{t+1}).
+    groups: Vec<usize>,
+    before: Vec<[DMat3; 2]>,
+    after: Vec<[DMat3; 2]>,
+    next_v: Vec<f64>,
 }
 
 impl Scratch {
@@ -116,6 +130,10 @@ impl Scratch {
             window_q: Vec::new(),
             window_cols: Vec::new(),
             terms: TermScratch::default(),
+            groups: rotation_groups(model),
+            before: Vec::new(),
+            after: Vec::new(),
+            next_v: vec![0.0; nv],
         }
     }
 }
@@ -138,8 +156,13 @@ pub enum EvalError {
 
 /// The inner solve of knot t (1 ≤ t ≤ T−1), after [`evaluate`] (or [`site_pass`]) has filled
 /// the site data of `scratch` at x. Returns ρ* (`m = nv + 2K + nu` rows: unexplained force,
-/// `√w(c) f`, `√R u`), when `derivatives` its Jacobian (`m × (3 nq + K)`, row-major, over
-/// `[q_{t−1}, q_t, q_{t+1}, s_phase(t)]`), the forces (K × (x, z)) and the controls.
+/// `√w(c) f`, `√R u`), when `derivatives` its Jacobian (`m × (3 nv + K)`, row-major, over
+/// `[δ_{t−1}, δ_t, δ_{t+1}, s_phase(t)]`), the forces (K × (x, z)) and the controls.
+///
+/// Velocity and acceleration come from the transcription: the finite differences of q for
+/// hinge and slide models, `v_t = (q_t ⊖ q_{t−1})/h`, `a_t = (v_{t+1} − v_t)/h` on the
+/// manifold otherwise (the same numbers up to round-off for hinges and slides; the scalar form
+/// keeps the fixed-base path's numbers). The inverse dynamics include tendon and fluid forces.
 #[allow(clippy::type_complexity)]
 pub fn dynamics_knot(
     cp: &ContactProblem,
@@ -158,10 +181,28 @@ pub fn dynamics_knot(
         layout.configuration(x, t),
         layout.configuration(x, t + 1),
     );
-    let v: Vec<f64> = (0..nv).map(|i| (q1[i] - q0[i]) / h).collect();
-    let a: Vec<f64> = (0..nv)
-        .map(|i| (q2[i] - 2.0 * q1[i] + q0[i]) / (h * h))
-        .collect();
+    let scalar = model.is_scalar();
+    let (mut v, mut a) = (vec![0.0; nv], vec![0.0; nv]);
+    if scalar {
+        for i in 0..nv {
+            v[i] = (q1[i] - q0[i]) / h;
+            a[i] = (q2[i] - 2.0 * q1[i] + q0[i]) / (h * h);
+        }
+    } else {
+        scratch.window_q.clear();
+        for q in [q0, q1, q2] {
+            scratch.window_q.extend_from_slice(q);
+        }
+        knot_state_on_manifold(
+            model,
+            &scratch.window_q,
+            1,
+            h,
+            &mut v,
+            &mut a,
+            &mut scratch.next_v,
+        );
+    }
     let mut tau = vec![0.0; nv];
     if derivatives {
         inverse_dynamics_derivatives(model, &mut scratch.ws, q1, &v, &a, &mut scratch.deriv);
@@ -219,8 +260,22 @@ pub fn dynamics_knot(
     let nx = 3 * nv + kk;
     let d = &scratch.deriv;
     let mut g = vec![0.0; m * nx];
-    collocation_jacobian(d, h, nx, &mut g);
-    // − ∂(Jᵀ f)/∂q_t and dA_Fᵀ ρ.
+    if scalar {
+        collocation_jacobian(d, h, nx, &mut g);
+    } else {
+        difference_jacobians(model, q0, q1, &mut scratch.before);
+        difference_jacobians(model, q1, q2, &mut scratch.after);
+        collocation_jacobian_on_manifold(
+            d,
+            h,
+            &scratch.groups,
+            &scratch.before,
+            &scratch.after,
+            nx,
+            &mut g,
+        );
+    }
+    // − ∂(Jᵀ f)/∂δ_t and dA_Fᵀ ρ (site_hessian: the Jacobian's derivative along δ_t).
     let mut dmat = vec![0.0; ncol * nx];
     for (k, &site) in spec.sites.iter().enumerate() {
         let hk = &mut scratch.hess[k * 3 * nv * nv..(k + 1) * 3 * nv * nv];
@@ -286,7 +341,7 @@ pub fn evaluate(
 ) -> Result<f64, EvalError> {
     let model = &cp.problem.model;
     let spec = &cp.contact;
-    let (nq, nv, kk, big_t) = (model.nq(), model.nv(), spec.sites.len(), cp.problem.horizon);
+    let (nv, kk, big_t) = (model.nv(), spec.sites.len(), cp.problem.horizon);
     let h = cp.problem.timestep;
     let want = normal.is_some();
     if let Some(n) = normal.as_deref_mut() {
@@ -315,11 +370,11 @@ pub fn evaluate(
                 .push(rho[..nv].iter().map(|r| r * r).sum::<f64>().sqrt());
         }
         if let Some(jac) = jac {
-            let mut cols = Vec::with_capacity(3 * nq + kk);
+            let mut cols = Vec::with_capacity(3 * nv + kk);
             for tt in [t - 1, t, t + 1] {
-                cols.extend(layout.q(tt)..layout.q(tt) + nq);
+                cols.extend(layout.dq(tt)..layout.dq(tt) + nv);
             }
-            cols.extend((0..kk).map(|k| layout.s(layout.phase(t), k)));
+            cols.extend((0..kk).map(|k| layout.ds(layout.phase(t), k)));
             let r: Vec<f64> = rho.iter().map(|r| r * sw).collect();
             let jac: Vec<f64> = jac.iter().map(|j| j * sw).collect();
             add(&mut normal, &cols, &jac, &r);
@@ -330,12 +385,12 @@ pub fn evaluate(
         spec.distance_weight * weights.consistency,
         spec.slip_weight * weights.consistency,
     );
-    let mut cols = Vec::with_capacity(2 * nq + 1);
-    let mut jac = Vec::with_capacity(2 * nq + 1);
+    let mut cols = Vec::with_capacity(2 * nv + 1);
+    let mut jac = Vec::with_capacity(2 * nv + 1);
     for t in 0..=big_t {
         for k in 0..kk {
-            let si = layout.s(layout.phase(t), k);
-            let c = activity(x[si]);
+            let si = layout.ds(layout.phase(t), k);
+            let c = activity(x[layout.s(layout.phase(t), k)]);
             let dc = c * (1.0 - c);
             let sqrt_c = c.sqrt();
             let dsqrt_c = 0.5 * dc / sqrt_c.max(1e-300);
@@ -347,7 +402,7 @@ pub fn evaluate(
             if want {
                 cols.clear();
                 jac.clear();
-                cols.extend(layout.q(t)..layout.q(t) + nq);
+                cols.extend(layout.dq(t)..layout.dq(t) + nv);
                 cols.push(si);
                 for i in 0..nv {
                     jac.push(wd.sqrt() * sqrt_c * scratch.site_jac[at + 2 * nv + i]);
@@ -363,7 +418,7 @@ pub fn evaluate(
                 if want {
                     cols.clear();
                     jac.clear();
-                    cols.extend(layout.q(t)..layout.q(t) + nq);
+                    cols.extend(layout.dq(t)..layout.dq(t) + nv);
                     for i in 0..nv {
                         jac.push(wp * scratch.site_jac[at + 2 * nv + i]);
                     }
@@ -380,8 +435,8 @@ pub fn evaluate(
                 if want {
                     cols.clear();
                     jac.clear();
-                    cols.extend(layout.q(t - 1)..layout.q(t - 1) + nq);
-                    cols.extend(layout.q(t)..layout.q(t) + nq);
+                    cols.extend(layout.dq(t - 1)..layout.dq(t - 1) + nv);
+                    cols.extend(layout.dq(t)..layout.dq(t) + nv);
                     cols.push(si);
                     let f = wsl.sqrt() * sqrt_c / h;
                     for i in 0..nv {
@@ -396,12 +451,13 @@ pub fn evaluate(
             }
         }
     }
-    // Joint limits.
+    // Joint limits (hinges and slides: `ContactProblem::validate` refuses others).
     let wl = spec.limit_weight.sqrt();
+    let (qpos, dofs) = (model.qpos_addresses(), model.dof_addresses());
     for t in 0..=big_t {
         let q = layout.configuration(x, t);
         for lim in &spec.limits {
-            let v = q[lim.joint];
+            let v = q[qpos[lim.joint]];
             let excess = if v > lim.upper {
                 v - lim.upper
             } else if v < lim.lower {
@@ -411,7 +467,7 @@ pub fn evaluate(
             };
             let r = wl * excess;
             cost += r * r;
-            add(&mut normal, &[layout.q(t) + lim.joint], &[wl], &[r]);
+            add(&mut normal, &[layout.dq(t) + dofs[lim.joint]], &[wl], &[r]);
         }
     }
     // The plain problem's targets and residuals, through the residual trait: each window's
@@ -426,7 +482,7 @@ pub fn evaluate(
             scratch
                 .window_q
                 .extend_from_slice(layout.configuration(x, t));
-            scratch.window_cols.extend(layout.q(t)..layout.q(t) + nq);
+            scratch.window_cols.extend(layout.dq(t)..layout.dq(t) + nv);
         }
         let mut at = Knots::unchecked(model, h, w.first, &scratch.window_q, &mut scratch.ws);
         if want {
@@ -447,13 +503,12 @@ pub fn evaluate(
     if wsm > 0.0 {
         for b in 1..layout.blocks {
             for k in 0..kk {
-                let (sa, sb) = (layout.s(b - 1, k), layout.s(b, k));
-                let (ca, cb) = (activity(x[sa]), activity(x[sb]));
+                let (ca, cb) = (activity(x[layout.s(b - 1, k)]), activity(x[layout.s(b, k)]));
                 let r = wsm * (cb - ca);
                 cost += r * r;
                 add(
                     &mut normal,
-                    &[sa, sb],
+                    &[layout.ds(b - 1, k), layout.ds(b, k)],
                     &[-wsm * ca * (1.0 - ca), wsm * cb * (1.0 - cb)],
                     &[r],
                 );

@@ -2,6 +2,7 @@
 //! [`ContactSolution`] alone, so the CLI's `--check`, the tests and the README agree.
 
 use super::{ContactProblem, ContactSolution};
+use crate::dynamics::configuration::differentiate;
 use crate::dynamics::kinematics::{forward_kinematics, Workspace};
 use crate::model::JointKind;
 
@@ -49,8 +50,9 @@ pub struct Figures {
     /// "End at rest": the root body origin's linear speed |p_T − p_{T−1}|/h at the last knot
     /// (m/s).
     pub final_root_speed: f64,
-    /// "End at rest": max |q_T,i − q_{T−1},i|/h over the hinge coordinates at the last knot
-    /// (torso pitch and every joint, rad/s).
+    /// "End at rest": the largest angular speed of a dof at the last knot, from
+    /// `(q_T ⊖ q_{T−1})/h` over the hinges and the rotations of ball and free joints (the
+    /// walker's torso pitch and every joint, rad/s).
     pub final_max_angular_speed: f64,
     /// Per site, one character per knot 1..T−1: '#' loaded (|f| > 5 N), '.' not.
     pub schedule: Vec<String>,
@@ -85,12 +87,20 @@ impl Figures {
         );
         forward_kinematics(model, &mut ws, q_prev);
         let final_root_speed = (p_end - ws.body_position(0)).length() / h;
+        let mut v_end = vec![0.0; model.nv()];
+        differentiate(model, q_prev, q_end, h, &mut v_end);
+        let dofs = model.dof_addresses();
         let final_max_angular_speed = model
             .joints
             .iter()
-            .enumerate()
-            .filter(|(_, j)| j.kind == JointKind::Hinge)
-            .map(|(i, _)| ((q_end[i] - q_prev[i]) / h).abs())
+            .zip(&dofs)
+            .flat_map(|(j, &d)| match j.kind {
+                JointKind::Hinge => d..d + 1,
+                JointKind::Ball => d..d + 3,
+                JointKind::Free => d + 3..d + 6,
+                JointKind::Slide => d..d,
+            })
+            .map(|d| v_end[d].abs())
             .fold(0.0, f64::max);
         let mu = cp.contact.friction;
         let mut f = Figures {
@@ -177,7 +187,7 @@ impl Figures {
         }
         if !(self.final_max_angular_speed <= REST_ANGULAR_SPEED) {
             out.push(format!(
-                "not at rest: a hinge turns {:.4} rad/s at the last knot \
+                "not at rest: a joint turns {:.4} rad/s at the last knot \
                  (> {REST_ANGULAR_SPEED} rad/s)",
                 self.final_max_angular_speed
             ));

@@ -105,7 +105,7 @@ fn site_moves(model: &crate::model::Model, site: usize) -> bool {
     false
 }
 
-/// Soft limits `lower ≤ q_joint ≤ upper` at every knot.
+/// Soft limits `lower ≤ q_joint ≤ upper` at every knot, on a hinge or a slide.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointLimit {
     /// The joint's index in the model's joints.
@@ -215,9 +215,7 @@ impl ContactProblem {
     /// path in a problem file.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN weights
     pub fn validate(&self) -> Result<(), ContactError> {
-        let checked = self.problem.validate();
-        let checked = checked.and_then(|()| self.problem.require_hinges_and_slides("contacts"));
-        checked.map_err(|e| ContactError::Invalid {
+        self.problem.validate().map_err(|e| ContactError::Invalid {
             field: "problem".into(),
             message: e.to_string(),
             source: Some(e),
@@ -290,7 +288,7 @@ impl ContactProblem {
         }
         // At least 2 so that a residual over three knots touches at most two neighbouring
         // blocks (eval's block-tridiagonal layout); at most T, since a longer phase only pads
-        // the one dense block (P nq + K variables) with fixed knots.
+        // the one dense block (P nv + K variables) with fixed knots.
         if !(2..=p.horizon).contains(&c.phase_knots) {
             return Err(invalid(
                 "contact.phase_knots",
@@ -303,8 +301,18 @@ impl ContactProblem {
         for l in &c.limits {
             let joint = model.joints.get(l.joint).map(|j| j.name.as_str());
             let field = format!("contact.limits.{}", joint.unwrap_or("?"));
-            if joint.is_none() {
+            let Some(kind) = model.joints.get(l.joint).map(|j| j.kind) else {
                 return Err(invalid(field, format!("no joint with index {}", l.joint)));
+            };
+            if !kind.is_scalar() {
+                return Err(invalid(
+                    field,
+                    format!(
+                        "is a {} joint: limits apply to hinges and slides (a rotation or a \
+                         position in space has no single coordinate to bound)",
+                        kind.as_str()
+                    ),
+                ));
             }
             // −∞ and +∞ are fine as one-sided limits; NaN, lower > upper, or a bound that no
             // finite q can meet (lower = +∞, upper = −∞) are not.

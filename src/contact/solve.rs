@@ -230,9 +230,9 @@ impl DampedProblem for Stage<'_> {
     }
 
     fn trial_merit(&mut self) -> Option<f64> {
-        self.trial.clear();
-        self.trial
-            .extend(self.x.iter().zip(&self.delta).map(|(x, d)| x + d));
+        self.trial.resize(self.x.len(), 0.0);
+        self.layout
+            .retract(&self.cp.problem.model, self.x, &self.delta, &mut self.trial);
         evaluate(
             self.cp,
             self.layout,
@@ -275,10 +275,16 @@ pub fn solve_contact_observed(
 ) -> Result<ContactSolution, SolveError> {
     cp.validate()?;
     let start = Instant::now();
-    let (nq, kk, big_t) = (cp.problem.nq(), cp.contact.sites.len(), cp.problem.horizon);
-    let layout = VariableLayout::new(nq, kk, cp.contact.phase_knots, big_t);
+    let model = &cp.problem.model;
+    let (nq, nv, kk, big_t) = (
+        model.nq(),
+        model.nv(),
+        cp.contact.sites.len(),
+        cp.problem.horizon,
+    );
+    let layout = VariableLayout::of(cp);
     let fixed = fixed_mask(cp, &layout);
-    let mut x = vec![0.0; layout.len()];
+    let mut x = vec![0.0; layout.point_len()];
     let q0 = cp.problem.initial_trajectory();
     for t in 0..=big_t {
         let at = layout.q(t);
@@ -300,25 +306,28 @@ pub fn solve_contact_observed(
     for (si, stage) in cp.contact.stages.iter().enumerate() {
         if stage.perturbation > 0.0 {
             // Smooth in time (independent noise per knot would only add acceleration spikes
-            // that the physics removes at once): per coordinate a random mix of the first
-            // three sine modes of the horizon, zero at both ends.
-            for i in 0..nq {
+            // that the physics removes at once): per dof a random mix of the first three sine
+            // modes of the horizon, zero at both ends, as a step retracted onto the manifold.
+            let mut step = vec![0.0; layout.len()];
+            for i in 0..nv {
                 let modes: Vec<f64> = (0..PERTURBATION_MODES)
                     .map(|_| rng.random_range(-1.0..1.0) * stage.perturbation)
                     .collect();
                 for t in 0..=big_t {
-                    let at = layout.q(t) + i;
+                    let at = layout.dq(t) + i;
                     if fixed[at] {
                         continue;
                     }
                     let phase = std::f64::consts::PI * t as f64 / big_t as f64;
-                    x[at] += modes
+                    step[at] = modes
                         .iter()
                         .enumerate()
                         .map(|(m, a)| a * ((m + 1) as f64 * phase).sin() / (m + 1) as f64)
                         .sum::<f64>();
                 }
             }
+            let from = x.clone();
+            layout.retract(model, &from, &step, &mut x);
         }
         let weights = StageWeights::from(stage);
         let err = |iteration, source| SolveError::Evaluation {

@@ -2,41 +2,73 @@
 //! block-tridiagonal normal equations the residuals are summed into ([`Normal`]).
 
 use crate::contact::ContactProblem;
+use crate::dynamics::configuration::retract_trajectory;
+use crate::model::Model;
 
-/// Where each variable lives in x (and in the block-tridiagonal matrix).
+/// Where each number lives in a point x and in a step δ (and in the block-tridiagonal matrix).
+///
+/// A point holds the configurations (nq a knot, MuJoCo's qpos) and the logits, `P nq + K` a
+/// block; a step, the normal matrix and the fixed mask hold the tangent increments (nv a knot)
+/// and the logits, `P nv + K` a block. [`VariableLayout::retract`] applies a step to a point
+/// (`q ⊕ δ`, `s + δ_s`). For hinge and slide models nq = nv and the two layouts coincide.
 #[derive(Clone, Copy, Debug)]
 pub struct VariableLayout {
     /// Configuration dimension.
     pub nq: usize,
+    /// Tangent dimension (dofs).
+    pub nv: usize,
     /// K: contact sites, one logit each per phase.
     pub sites: usize,
     /// P: knots per contact phase (and per block).
     pub phase_knots: usize,
     /// T: knots are 0..=T.
     pub horizon: usize,
-    /// Variables per block, `P nq + K`.
+    /// Variables per block, `P nv + K`.
     pub block: usize,
+    /// Numbers of a point per block, `P nq + K`.
+    pub point_block: usize,
     /// Blocks (= phases), `⌈(T + 1) / P⌉`.
     pub blocks: usize,
 }
 
 impl VariableLayout {
-    /// The layout for `sites` sites over knots 0..=`horizon`, `phase_knots` knots a phase.
-    pub fn new(nq: usize, sites: usize, phase_knots: usize, horizon: usize) -> Self {
+    /// The layout for a model of `nq` coordinates and `nv` dofs with `sites` sites over knots
+    /// 0..=`horizon`, `phase_knots` knots a phase.
+    pub fn new(nq: usize, nv: usize, sites: usize, phase_knots: usize, horizon: usize) -> Self {
         let blocks = (horizon + 1).div_ceil(phase_knots);
         VariableLayout {
             nq,
+            nv,
             sites,
             phase_knots,
             horizon,
-            block: phase_knots * nq + sites,
+            block: phase_knots * nv + sites,
+            point_block: phase_knots * nq + sites,
             blocks,
         }
     }
 
-    /// Length of x, padding included.
+    /// The layout of `cp`.
+    pub fn of(cp: &ContactProblem) -> Self {
+        let model = &cp.problem.model;
+        VariableLayout::new(
+            model.nq(),
+            model.nv(),
+            cp.contact.sites.len(),
+            cp.contact.phase_knots,
+            cp.problem.horizon,
+        )
+    }
+
+    /// Number of variables (length of a step, the gradient and the fixed mask), padding
+    /// included.
     pub fn len(&self) -> usize {
         self.blocks * self.block
+    }
+
+    /// Length of a point x, padding included.
+    pub fn point_len(&self) -> usize {
+        self.blocks * self.point_block
     }
 
     /// No blocks.
@@ -44,14 +76,24 @@ impl VariableLayout {
         self.blocks == 0
     }
 
-    /// Index of `q_t[0]`.
+    /// Index of `q_t[0]` in a point.
     pub fn q(&self, t: usize) -> usize {
-        (t / self.phase_knots) * self.block + (t % self.phase_knots) * self.nq
+        (t / self.phase_knots) * self.point_block + (t % self.phase_knots) * self.nq
     }
 
-    /// Index of the logit of site k in phase b.
+    /// Index of the logit of site k in phase b, in a point.
     pub fn s(&self, phase: usize, k: usize) -> usize {
-        phase * self.block + self.phase_knots * self.nq + k
+        phase * self.point_block + self.phase_knots * self.nq + k
+    }
+
+    /// Index of `δ_t[0]`, knot t's tangent increment, among the variables.
+    pub fn dq(&self, t: usize) -> usize {
+        (t / self.phase_knots) * self.block + (t % self.phase_knots) * self.nv
+    }
+
+    /// Index of the logit of site k in phase b among the variables.
+    pub fn ds(&self, phase: usize, k: usize) -> usize {
+        phase * self.block + self.phase_knots * self.nv + k
     }
 
     /// The phase of knot t.
@@ -59,9 +101,30 @@ impl VariableLayout {
         t / self.phase_knots
     }
 
-    /// q_t, the nq entries of x from [`VariableLayout::q`].
+    /// q_t, the nq entries of a point from [`VariableLayout::q`].
     pub fn configuration<'a>(&self, x: &'a [f64], t: usize) -> &'a [f64] {
         &x[self.q(t)..self.q(t) + self.nq]
+    }
+
+    /// `out = x ⊕ δ`: each block's knots retracted on the configuration manifold
+    /// ([`retract_trajectory`]; the plain sum for hinges and slides), the logits added.
+    /// Padding knots past T are copied (they are fixed, and hold no configuration).
+    pub fn retract(&self, model: &Model, x: &[f64], delta: &[f64], out: &mut [f64]) {
+        let (p, nq, nv) = (self.phase_knots, self.nq, self.nv);
+        out.copy_from_slice(x);
+        for b in 0..self.blocks {
+            let knots = (self.horizon + 1 - b * p).min(p);
+            let (xb, db) = (b * self.point_block, b * self.block);
+            retract_trajectory(
+                model,
+                &x[xb..xb + knots * nq],
+                &delta[db..db + knots * nv],
+                &mut out[xb..xb + knots * nq],
+            );
+            for k in 0..self.sites {
+                out[self.s(b, k)] = x[self.s(b, k)] + delta[self.ds(b, k)];
+            }
+        }
     }
 }
 
@@ -137,21 +200,22 @@ impl Normal {
     }
 }
 
-/// The fixed-variable mask: pinned knots and padding.
+/// The fixed-variable mask (over the variables, [`VariableLayout::len`]): pinned knots and
+/// padding.
 pub fn fixed_mask(cp: &ContactProblem, layout: &VariableLayout) -> Vec<bool> {
     let mut fixed = vec![false; layout.len()];
     for b in 0..layout.blocks {
         for slot in 0..layout.phase_knots {
             let t = b * layout.phase_knots + slot;
             if t > layout.horizon {
-                let start = b * layout.block + slot * layout.nq;
-                fixed[start..start + layout.nq].fill(true);
+                let start = b * layout.block + slot * layout.nv;
+                fixed[start..start + layout.nv].fill(true);
             }
         }
     }
     for pin in &cp.problem.pins {
-        let start = layout.q(pin.knot);
-        fixed[start..start + layout.nq].fill(true);
+        let start = layout.dq(pin.knot);
+        fixed[start..start + layout.nv].fill(true);
     }
     fixed
 }
