@@ -202,6 +202,21 @@ fn manifold_point(cp: &ContactProblem, layout: &VariableLayout, seed: u64) -> Ve
     x
 }
 
+/// Both stages' weights 1.
+const UNIT: StageWeights = StageWeights {
+    physics: 1.0,
+    consistency: 1.0,
+};
+
+/// The cost at x (weights [`UNIT`]) and its half gradient Jᵀr over the variables.
+fn cost_and_gradient(cp: &ContactProblem, layout: &VariableLayout, x: &[f64]) -> (f64, Vec<f64>) {
+    let fixed = fixed_mask(cp, layout);
+    let (mut scratch, mut normal) = (Scratch::new(cp), Normal::new(layout));
+    let at = Some(&mut normal);
+    let cost = evaluate(cp, layout, x, UNIT, &fixed, &mut scratch, at, None).unwrap();
+    (cost, normal.gradient)
+}
+
 /// `x ⊕ ε e_i` for variable i.
 fn moved(cp: &ContactProblem, layout: &VariableLayout, x: &[f64], i: usize, eps: f64) -> Vec<f64> {
     let mut step = vec![0.0; layout.len()];
@@ -301,24 +316,9 @@ fn contact_jacobians_match_central_differences_on_the_manifold() {
             }
         }
     }
-    let fixed = fixed_mask(&cp, &layout);
-    let mut normal = Normal::new(&layout);
-    let w = StageWeights {
-        physics: 1.0,
-        consistency: 1.0,
-    };
+    let (fixed, w) = (fixed_mask(&cp, &layout), UNIT);
     let x = manifold_point(&cp, &layout, 11);
-    let cost = evaluate(
-        &cp,
-        &layout,
-        &x,
-        w,
-        &fixed,
-        &mut scratch,
-        Some(&mut normal),
-        None,
-    )
-    .unwrap();
+    let (cost, gradient) = cost_and_gradient(&cp, &layout, &x);
     let mut rng = ChaCha8Rng::seed_from_u64(5);
     let mut checked = 0;
     while checked < 60 {
@@ -331,7 +331,7 @@ fn contact_jacobians_match_central_differences_on_the_manifold() {
         let xm = moved(&cp, &layout, &x, i, -eps);
         let cp_ = evaluate(&cp, &layout, &xp, w, &fixed, &mut scratch, None, None).unwrap();
         let cm = evaluate(&cp, &layout, &xm, w, &fixed, &mut scratch, None, None).unwrap();
-        let (fd, an) = ((cp_ - cm) / (2.0 * eps), 2.0 * normal.gradient[i]);
+        let (fd, an) = ((cp_ - cm) / (2.0 * eps), 2.0 * gradient[i]);
         assert!(
             (fd - an).abs() < 1e-6 * an.abs() + 1e-8 * cost / eps,
             "variable {i}: fd {fd} vs 2Jᵀr {an}"
@@ -457,11 +457,6 @@ fn tendon_spring_is_the_joint_spring_in_the_contact_cost() {
     let without = problem("walker_plain.xml", &walker);
     assert_eq!(with_tendon.problem.model.tendons.len(), 1);
     let layout = VariableLayout::of(&without);
-    let fixed = fixed_mask(&without, &layout);
-    let w = StageWeights {
-        physics: 1.0,
-        consistency: 1.0,
-    };
     // A slow crouch (the knee bending at 1 rad/s, so the damper acts too), random logits.
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let mut x = vec![0.0; layout.point_len()];
@@ -485,22 +480,7 @@ fn tendon_spring_is_the_joint_spring_in_the_contact_cost() {
             x[layout.s(b, k)] = rng.random_range(-2.0..2.0);
         }
     }
-    let cost = |cp: &ContactProblem| {
-        let mut scratch = Scratch::new(cp);
-        let mut normal = Normal::new(&layout);
-        let c = evaluate(
-            cp,
-            &layout,
-            &x,
-            w,
-            &fixed,
-            &mut scratch,
-            Some(&mut normal),
-            None,
-        )
-        .unwrap();
-        (c, normal.gradient)
-    };
+    let cost = |cp: &ContactProblem| cost_and_gradient(cp, &layout, &x);
     let ((ct, gt), (cs, gs), (c0, _)) = (cost(&with_tendon), cost(&with_spring), cost(&without));
     assert!(
         (ct - cs).abs() < 1e-9 * cs,
