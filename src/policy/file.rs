@@ -9,7 +9,7 @@
 //! batch_size = 256
 //! learning_rate = 1e-3       # Adam
 //! hidden = [64, 64]          # tanh hidden widths; inputs (q, v), outputs u
-//! noise = [0.05, 0.05, 0.3, 0.3]  # std of ε on (q, v); targets u + K ε
+//! noise = [0.05, 0.05, 0.3, 0.3]  # std of ε on (q, v), 2·nv (tangent); targets u + K ε
 //! noise_copies = 4           # noisy visits of every sample per epoch (streamed, not stored)
 //! consistency = 1.0          # R of the "stay close to the policy" term (default: effort)
 //! seed = 0                   # training states, initial weights, shuffling, noise
@@ -27,6 +27,14 @@
 //! from = 3.0
 //! ```
 //!
+//! Sizes (nq coordinates, nv velocities; nv = nq without ball and free joints): `q_low`,
+//! `q_high`, `target`, `tolerance` and `wrap` are per coordinate (MuJoCo's qpos, nq), `v_low`
+//! and `v_high` per velocity (qvel, nv), `noise` per tangent direction of the state (2·nv: the
+//! configuration is perturbed as q ⊕ ε_q, which keeps quaternions unit and matches the gains'
+//! columns, then the velocity as v + ε_v). A sampled configuration's quaternions are
+//! normalized ([`instance`]): the box bounds each component, the sample is then projected onto
+//! the unit sphere.
+//!
 //! The rest of the file is read by [`crate::problem::file::parse_as`] with the `[policy]` table
 //! blanked out line by line, so its errors keep their lines and columns. The table is checked
 //! against that problem ([`PolicySpec::validate`]): counts within the `MAX_*` limits below, a
@@ -36,6 +44,7 @@
 use super::mlp::param_count;
 use super::rollout::SuccessCriterion;
 use super::PolicyError;
+use crate::dynamics::configuration;
 use crate::ensemble::file::{one_problem, table};
 use crate::problem::file::Spans;
 use crate::problem::file::{self, ProblemFile};
@@ -50,7 +59,7 @@ use std::path::Path;
 // is refused at once instead of running for days or exhausting memory.
 
 /// Most trajectories optimized with the policy: each is a trajectory solve per alternation and
-/// its feedback gains ((T − 1) · nu · 2nq numbers) are kept; 100 take minutes, 10 000 hours.
+/// its feedback gains ((T − 1) · nu · 2nv numbers) are kept; 100 take minutes, 10 000 hours.
 pub const MAX_TRAJECTORIES: usize = 10_000;
 /// Most alternations (trajectory solve, regression).
 pub const MAX_ITERATIONS: usize = 1_000;
@@ -86,17 +95,17 @@ pub fn check_noise_copies(value: usize) -> Result<(), String> {
     }
 }
 
-/// Uniform ranges of the initial state.
+/// Uniform ranges of the initial state (quaternions are normalized after sampling).
 #[derive(Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct InitialStates {
-    /// Lower bounds of q, nq.
+    /// Lower bounds of q, nq (MuJoCo's qpos).
     pub q_low: Vec<f64>,
     /// Upper bounds of q, nq.
     pub q_high: Vec<f64>,
-    /// Lower bounds of v, nq.
+    /// Lower bounds of v, nv (MuJoCo's qvel).
     pub v_low: Vec<f64>,
-    /// Upper bounds of v, nq.
+    /// Upper bounds of v, nv.
     pub v_high: Vec<f64>,
 }
 
@@ -108,7 +117,7 @@ pub struct SuccessSpec {
     pub target: Vec<f64>,
     /// Allowed |q_i − target_i|, nq.
     pub tolerance: Vec<f64>,
-    /// Which coordinates compare modulo 2π (default: none).
+    /// Which coordinates compare modulo 2π, nq (default: none; never a quaternion component).
     #[serde(default)]
     pub wrap: Vec<bool>,
     /// Start of the success window, in seconds.
@@ -137,7 +146,8 @@ pub struct PolicySpec {
     /// Widths of the tanh hidden layers (default [64, 64]).
     #[serde(default = "default_hidden")]
     pub hidden: Vec<usize>,
-    /// Standard deviations of the noise ε on (q, v), 2·nq (default: none).
+    /// Standard deviations of the noise ε on the state's tangent (δq, δv), 2·nv (default:
+    /// none).
     #[serde(default)]
     pub noise: Vec<f64>,
     /// Noisy visits of every sample per epoch, targets u + K ε (default 0).
@@ -200,7 +210,7 @@ impl PolicySpec {
     /// Checks counts, rates and sizes against the problem (the task from one initial state);
     /// every message names the field.
     pub fn validate(&self, problem: &Problem) -> Result<(), PolicyError> {
-        let nq = problem.nq();
+        let (nq, nv) = (problem.nq(), problem.model.nv());
         for (name, n, max) in [
             ("trajectories", self.trajectories, MAX_TRAJECTORIES),
             ("iterations", self.iterations, MAX_ITERATIONS),
@@ -238,7 +248,7 @@ impl PolicySpec {
                 format!("must be between 1 and {MAX_WIDTH}, got {}", self.hidden[i]),
             ));
         }
-        let mut sizes = vec![2 * nq];
+        let mut sizes = vec![nq + nv];
         sizes.extend_from_slice(&self.hidden);
         sizes.push(problem.model.nu());
         let parameters = param_count(&sizes);
@@ -257,7 +267,7 @@ impl PolicySpec {
             }
         }
         if !self.noise.is_empty() {
-            check_len("policy.noise", &self.noise, 2 * nq)?;
+            check_len("policy.noise", &self.noise, 2 * nv, NOISE_SIZE)?;
             if let Some(i) = self.noise.iter().position(|&s| s < 0.0) {
                 return Err(PolicyError::invalid(
                     format!("policy.noise[{i}]"),
@@ -268,16 +278,23 @@ impl PolicySpec {
             return Err(PolicyError::invalid(
                 "policy.noise_copies",
                 format!(
-                    "noise_copies > 0 needs noise: {} standard deviations (q, v)",
-                    2 * nq
+                    "noise_copies > 0 needs noise: {} standard deviations",
+                    2 * nv
                 ),
             ));
         }
         let s = &self.initial_state;
-        for (name, lo, hi) in [("q", &s.q_low, &s.q_high), ("v", &s.v_low, &s.v_high)] {
-            check_len(&format!("policy.initial_state.{name}_low"), lo, nq)?;
-            check_len(&format!("policy.initial_state.{name}_high"), hi, nq)?;
-            if let Some(i) = (0..nq).find(|&i| lo[i] > hi[i]) {
+        for (name, lo, hi, n, what) in [
+            ("q", &s.q_low, &s.q_high, nq, "nq"),
+            ("v", &s.v_low, &s.v_high, nv, "nv"),
+        ] {
+            let size = match what {
+                "nq" => "nq, one per coordinate (MuJoCo's qpos, quaternions as w, x, y, z)",
+                _ => "nv, one per velocity (MuJoCo's qvel)",
+            };
+            check_len(&format!("policy.initial_state.{name}_low"), lo, n, size)?;
+            check_len(&format!("policy.initial_state.{name}_high"), hi, n, size)?;
+            if let Some(i) = (0..n).find(|&i| lo[i] > hi[i]) {
                 return Err(PolicyError::invalid(
                     format!("policy.initial_state.{name}_low[{i}]"),
                     "must not exceed the high end",
@@ -295,7 +312,7 @@ impl PolicySpec {
         if !s.wrap.is_empty() && s.wrap.len() != nq {
             return Err(PolicyError::invalid(
                 "policy.success.wrap",
-                format!("has {} values, expected {nq}", s.wrap.len()),
+                format!("has {} values, expected nq = {nq}", s.wrap.len()),
             ));
         }
         let criterion = SuccessCriterion {
@@ -313,7 +330,8 @@ impl PolicySpec {
     }
 
     /// `count` initial states (q, v) of `stream` of `seed`: the same arguments give the same
-    /// states, and a count's states are a prefix of a larger count's.
+    /// states, and a count's states are a prefix of a larger count's. Each number is drawn
+    /// from its box; [`instance`] normalizes the quaternions of q.
     pub fn initial_states(
         &self,
         count: usize,
@@ -339,11 +357,15 @@ impl PolicySpec {
     }
 }
 
-fn check_len(field: &str, xs: &[f64], n: usize) -> Result<(), PolicyError> {
+/// What `policy.noise` holds, for its size errors.
+const NOISE_SIZE: &str = "2·nv, one per tangent direction of the state (δq, δv)";
+
+/// `xs` has `n` finite values; `size` says what n is (`"nq, one per coordinate"`).
+fn check_len(field: &str, xs: &[f64], n: usize, size: &str) -> Result<(), PolicyError> {
     if xs.len() != n {
         return Err(PolicyError::invalid(
             field,
-            format!("has {} values, expected {n}", xs.len()),
+            format!("has {} values, expected {n} ({size})", xs.len()),
         ));
     }
     if let Some(i) = xs.iter().position(|x| !x.is_finite()) {
@@ -355,20 +377,27 @@ fn check_len(field: &str, xs: &[f64], n: usize) -> Result<(), PolicyError> {
     Ok(())
 }
 
-/// `base` started from (q, v) at knot 1: q_1 = q and q_0 = q − h v replace the pins at knots
-/// 0 and 1.
+/// `base` started from (q, v) at knot 1 (q nq numbers, v nv): q_1 = q with its quaternions
+/// normalized and q_0 = q_1 ⊕ (−h v) (q − h v on hinges and slides, so that
+/// (q_1 ⊖ q_0) / h = v) replace the pins at knots 0 and 1.
 pub fn instance(base: &Problem, q: &[f64], v: &[f64]) -> Problem {
+    let model = &base.model;
     let h = base.timestep;
     let mut p = base.clone();
+    let mut q1 = q.to_vec();
+    let on_manifold = !model.is_scalar() && q.len() == model.nq() && v.len() == model.nv();
+    let q0 = if on_manifold {
+        configuration::normalize(model, &mut q1);
+        let mut q0 = q1.clone();
+        configuration::integrate(model, &mut q0, v, -h);
+        q0
+    } else {
+        // Hinges and slides (or sizes that `Problem::validate` will refuse, naming the pin).
+        q.iter().zip(v).map(|(q, v)| q - h * v).collect()
+    };
     p.pins.retain(|pin| pin.knot > 1);
-    p.pins.push(Pin {
-        knot: 0,
-        q: q.iter().zip(v).map(|(q, v)| q - h * v).collect(),
-    });
-    p.pins.push(Pin {
-        knot: 1,
-        q: q.to_vec(),
-    });
+    p.pins.push(Pin { knot: 0, q: q0 });
+    p.pins.push(Pin { knot: 1, q: q1 });
     p
 }
 

@@ -40,6 +40,22 @@
 //!     K_q  = U_{t−1} + U_{t+1} G'_t + U_t + U_{t+1} G_t,     K_v = −h (U_{t−1} + U_{t+1} G'_t)
 //! ```
 //!
+//! On the configuration manifold (ball and free joints) every dq above is a tangent increment
+//! δ (nv numbers, q ⊕ δ), the windows are `collocation_jacobian_on_manifold`'s and the
+//! Hessian is the evaluator's, all with respect to those increments. The state error is a
+//! tangent vector too, (e_q, e_v) = (q ⊖ q_ref, v − v_ref), so K_t is nu × 2nv. With the
+//! difference blocks A = ∂(q_t ⊖ q_{t−1})/∂δ_{t−1} and B = ∂(q_t ⊖ q_{t−1})/∂δ_t of
+//! [`crate::dynamics::configuration::difference_jacobians`], h e_v = A δ_{t−1} + B e_q, so
+//! δ_{t−1} = A⁻¹ (h e_v − B e_q) and, with P = U_{t−1} + U_{t+1} G'_t and
+//! C = U_t + U_{t+1} G_t,
+//!
+//! ```text
+//!     K_q = C − P A⁻¹ B,     K_v = h P A⁻¹
+//! ```
+//!
+//! which is the formula above where A = −1 and B = 1 (hinges, slides, a free joint's position).
+//! The inverse dynamics are the unchecked ones, with tendon passive forces and fluid forces.
+//!
 //! Pins are supported at knots 0 and 1 only (the initial state, as policy problems have).
 //! Hard control bounds are not supported
 //! (an active bound would fix its control; use soft bounds). `tests/policy.rs` checks K against
@@ -49,22 +65,26 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::PolicyError;
+use crate::dynamics::configuration::{difference_jacobians, integrate, rotation_groups};
 use crate::dynamics::unchecked::inverse_dynamics_derivatives;
 use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
 use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
-use crate::problem::transcription::{collocation_jacobian, knot_state};
+use crate::problem::transcription::{collocation_jacobian, knot_state, knot_state_on_manifold};
 use crate::problem::{Enforcement, Pin, Problem, StateTarget};
+use crate::residual::transcription::collocation_jacobian_on_manifold;
+use glam::DVec3;
 
-/// Feedback gains of one trajectory, K_t = ∂u_t/∂(q_t, v_t) for knots t = 1..T−1.
+/// Feedback gains of one trajectory, K_t = ∂u_t/∂(q_t, v_t) for knots t = 1..T−1, with
+/// respect to the state's tangent increments (q ⊕ e_q, v + e_v): u ≈ u_t + K_t (q ⊖ q_t, v − v_t).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeedbackGains {
     /// Controls per knot (the rows of each K_t).
     pub nu: usize,
-    /// 2·nq: the columns are (q, v).
+    /// 2·nv: the columns are (e_q, e_v) (2·nq on hinge and slide models, where nv = nq).
     pub nx: usize,
-    /// (T−1) × nu × 2nq, row-major per knot.
+    /// (T−1) × nu × 2nv, row-major per knot.
     pub values: Vec<f64>,
     /// |g_F + C_Fᵀλ|_∞ / |g_F|_∞ of the multiplier fit (small at a converged solution).
     pub stationarity: f64,
@@ -74,7 +94,7 @@ pub struct FeedbackGains {
 }
 
 impl FeedbackGains {
-    /// K_t (nu × 2nq row-major), t in 1..T−1.
+    /// K_t (nu × 2nv row-major), t in 1..T−1.
     pub fn at(&self, t: usize) -> &[f64] {
         let len = self.nu * self.nx;
         &self.values[(t - 1) * len..t * len]
@@ -137,7 +157,8 @@ fn invert(a: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(inv)
 }
 
-/// The gains of `problem` along its (converged) trajectory `q`, (T+1) × nq.
+/// The gains of `problem` along its (converged) trajectory `q`, (T+1) × nq. Any model the
+/// solver takes: ball and free joints (on the manifold), tendon forces, fluid forces.
 ///
 /// # Example
 ///
@@ -164,7 +185,6 @@ fn invert(a: &[f64], n: usize) -> Option<Vec<f64>> {
 pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, PolicyError> {
     problem
         .validate()
-        .and_then(|()| problem.require_hinges_and_slides("feedback gains"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     if matches!(&problem.control_bounds, Some(b) if b.enforcement == Enforcement::Hard) {
         return Err(PolicyError::invalid(
@@ -183,14 +203,28 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
             ),
         ));
     }
-    let (n, t_max, h) = (problem.nq(), problem.horizon, problem.timestep);
-    if q.len() != (t_max + 1) * n || q.iter().any(|x| !x.is_finite()) {
+    let model = &*problem.model;
+    // n: tangent size (nv), the variables per knot; nq: numbers per knot of q.
+    let (nq, n, t_max, h) = (model.nq(), model.nv(), problem.horizon, problem.timestep);
+    if q.len() != (t_max + 1) * nq || q.iter().any(|x| !x.is_finite()) {
         return Err(PolicyError::invalid(
             "q",
-            format!("need {} finite values", (t_max + 1) * n),
+            format!("need (T+1)·nq = {} finite values", (t_max + 1) * nq),
         ));
     }
-    let model = &*problem.model;
+    let scalar = model.is_scalar();
+    // Difference blocks of every pair (q_{s−1}, q_s), s = 1..=T (s − 1 major, groups minor).
+    let groups = rotation_groups(model);
+    let ng = groups.len();
+    let mut diff = Vec::with_capacity(t_max * ng);
+    if !scalar {
+        let mut blocks = Vec::new();
+        for s in 1..=t_max {
+            let (a, b) = (&q[(s - 1) * nq..s * nq], &q[s * nq..(s + 1) * nq]);
+            difference_jacobians(model, a, b, &mut blocks);
+            diff.extend_from_slice(&blocks);
+        }
+    }
     let pinned = Layout::new(problem).pinned;
     let mut free_problem = problem.clone();
     free_problem.pins.clear();
@@ -206,11 +240,21 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
     // Collocation windows ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}), n × 3n per knot.
     let mut windows = vec![0.0; (t_max - 1) * n * w3];
     let (mut ws, mut d) = (Workspace::new(model), Derivatives::new(n));
-    let (mut v, mut a) = (vec![0.0; n], vec![0.0; n]);
+    let (mut v, mut a, mut next) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for t in 1..t_max {
-        knot_state(q, n, t, h, &mut v, &mut a);
-        inverse_dynamics_derivatives(model, &mut ws, &q[t * n..(t + 1) * n], &v, &a, &mut d);
-        collocation_jacobian(&d, h, w3, &mut windows[(t - 1) * n * w3..t * n * w3]);
+        if scalar {
+            knot_state(q, n, t, h, &mut v, &mut a);
+        } else {
+            knot_state_on_manifold(model, q, t, h, &mut v, &mut a, &mut next);
+        }
+        inverse_dynamics_derivatives(model, &mut ws, &q[t * nq..(t + 1) * nq], &v, &a, &mut d);
+        let window = &mut windows[(t - 1) * n * w3..t * n * w3];
+        if scalar {
+            collocation_jacobian(&d, h, w3, window);
+        } else {
+            let (before, after) = (&diff[(t - 1) * ng..t * ng], &diff[t * ng..(t + 1) * ng]);
+            collocation_jacobian_on_manifold(&d, h, &groups, before, after, w3, window);
+        }
     }
     // Constraint row (t, r): windows[t][unactuated[r]], over knots t−1..t+1.
     let c_row = |t: usize, r: usize| {
@@ -275,9 +319,19 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
                 }
             }
         }
+        // A relative 1e-12 ridge keeps the factorization defined. On a floating base the rows
+        // mix forces and torques (a free joint's rows scale with the mass and with the much
+        // smaller inertia), so a ridge relative to the largest row swamps the torque rows
+        // (stationarity 1e-3 on the falling cat): there each row gets its own. Hinge and slide
+        // models keep the ridge they always had, so their gains stay bit for bit.
         let diag_max = (0..rows).map(|i| normal[i * rows + i]).fold(0.0, f64::max);
         for i in 0..rows {
-            normal[i * rows + i] += 1e-12 * diag_max.max(1e-300);
+            let scale = if scalar {
+                diag_max
+            } else {
+                normal[i * rows + i]
+            };
+            normal[i * rows + i] += 1e-12 * scale.max(1e-300);
         }
         cholesky_in_place(&mut normal, rows)
             .map_err(|_| PolicyError::Numerical("the constraint Jacobian is singular".into()))?;
@@ -311,18 +365,30 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         multipliers = rhs;
     }
 
-    // The Lagrangian Hessian (Newton bands at the fitted multipliers).
+    // The Lagrangian Hessian: the Newton bands at the fitted multipliers, or on the manifold
+    // the differences of the Lagrangian's gradient (see `hessian_on_manifold`).
     let mut bands = Bands::new(&layout);
-    evaluate_instance(
-        &free_problem,
-        &layout,
-        q,
-        &mult,
-        Some(&mut bands),
-        true,
-        &mut eval,
-        &mut scratch,
-    );
+    let on_manifold = if scalar {
+        evaluate_instance(
+            &free_problem,
+            &layout,
+            q,
+            &mult,
+            Some(&mut bands),
+            true,
+            &mut eval,
+            &mut scratch,
+        );
+        None
+    } else {
+        Some(hessian_on_manifold(
+            &free_problem,
+            &layout,
+            q,
+            &mult,
+            &mut scratch,
+        ))
+    };
     // The tail KKT matrix, block-pentadiagonal over stages j = 0..T with y_j = (q_j, λ_{j−1})
     // (b = n + m; λ_{j−1} is the multiplier of c_{j−1}(q_{j−2}, q_{j−1}, q_j), absent for
     // j < 2, where its slots are an identity). Lower blocks: diag[j] = A_{j,j},
@@ -335,6 +401,9 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         vec![0.0; (t_max + 1) * bb],
     );
     let entry = |ka: usize, i: usize, kb: usize, j: usize| -> f64 {
+        if let Some(lower) = &on_manifold {
+            return lower[((ka * 3 + ka - kb) * n + i) * n + j];
+        }
         let (pa, pb, oa, ob) = (ka / 2, kb / 2, (ka % 2) * n, (kb % 2) * n);
         if pa == pb {
             bands.hessian.diagonal(pa)[(oa + i, ob + j)]
@@ -410,9 +479,10 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         }
     }
 
-    // K_t from the chain rule of the controls.
+    // K_t from the chain rule of the controls: P (`prev`) and C (`cur`) per row.
     let nx = 2 * n;
     let mut values = vec![0.0; (t_max - 1) * nu * nx];
+    let (mut prev, mut cur) = (vec![0.0; n], vec![0.0; n]);
     for t in 1..t_max {
         let win = &windows[(t - 1) * n * w3..t * n * w3];
         let (g_t, g_p) = (&gt[t * nn..(t + 1) * nn], &gp[t * nn..(t + 1) * nn]);
@@ -421,13 +491,24 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
             let u = |b: usize, c: usize| win[jk * w3 + b * n + c] / gear;
             let row = &mut values[((t - 1) * nu + k) * nx..((t - 1) * nu + k + 1) * nx];
             for c in 0..n {
-                let (mut prev, mut cur) = (u(0, c), u(1, c));
+                (prev[c], cur[c]) = (u(0, c), u(1, c));
                 for i in 0..n {
-                    prev += u(2, i) * g_p[i * n + c];
-                    cur += u(2, i) * g_t[i * n + c];
+                    prev[c] += u(2, i) * g_p[i * n + c];
+                    cur[c] += u(2, i) * g_t[i * n + c];
                 }
-                row[c] = prev + cur;
-                row[n + c] = -h * prev;
+                // A = −1, B = 1: K_q = C + P, K_v = −h P.
+                row[c] = prev[c] + cur[c];
+                row[n + c] = -h * prev[c];
+            }
+            // Rotation groups: K_q = C − P A⁻¹ B, K_v = h P A⁻¹ (row vectors times blocks).
+            for (r, &g) in groups.iter().enumerate() {
+                let [block_a, block_b] = diff[(t - 1) * ng + r];
+                let p = DVec3::new(prev[g], prev[g + 1], prev[g + 2]);
+                let c = DVec3::new(cur[g], cur[g + 1], cur[g + 2]);
+                let pa = block_a.inverse().transpose() * p;
+                let (kq, kv) = (c - block_b.transpose() * pa, h * pa);
+                row[g..g + 3].copy_from_slice(&kq.to_array());
+                row[n + g..n + g + 3].copy_from_slice(&kv.to_array());
             }
         }
     }
@@ -438,6 +519,85 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         stationarity,
         multipliers,
     })
+}
+
+/// The Hessian of the Lagrangian `½ cost + λᵀc` (λ: `mult`, ρ ≈ 0) with respect to tangent
+/// increments, on the manifold, as its lower blocks `H[k][k − d]` (d = 0, 1, 2; n × n row-major,
+/// n = nv) for k = 0..=T: forward differences (ε = 1e-7) of the evaluator's gradient at the
+/// trajectory retracted along one tangent direction at every fifth knot at once (the gradient
+/// at knot k depends on knots k − 2..=k + 2 only), 5·nv + 1 evaluations, symmetrized.
+///
+/// The evaluator's Newton bands leave out the curvature of the targets on the manifold (the
+/// quaternion part of `q ⊖ x*` and of `(q_t ⊖ q_{t−1})/h` is not linear), which moves the gains'
+/// rotation columns by about 1 % on the falling cat; the differences have it. Differences of
+/// the gradient at retracted points differ from the second derivative of `L(q ⊕ δ)` by a term
+/// in the gradient, which vanishes where the gains use it (the free knots, stationary at a
+/// solution).
+fn hessian_on_manifold(
+    problem: &Problem,
+    layout: &Layout,
+    q: &[f64],
+    mult: &Multipliers,
+    scratch: &mut Scratch,
+) -> Vec<f64> {
+    const EPS: f64 = 1e-7;
+    const COLOURS: usize = 5;
+    let model = &*problem.model;
+    let (nq, n, t_max) = (model.nq(), model.nv(), layout.horizon);
+    let mut bands = Bands::new(layout);
+    let mut eval = Evaluation::default();
+    let mut gradient = |at: &[f64], out: &mut Vec<f64>| {
+        evaluate_instance(
+            problem,
+            layout,
+            at,
+            mult,
+            Some(&mut bands),
+            false,
+            &mut eval,
+            scratch,
+        );
+        out.clone_from(&bands.gradient);
+    };
+    let (mut g0, mut g1) = (Vec::new(), Vec::new());
+    gradient(q, &mut g0);
+    // full[(k·5 + e)·n² + i·n + j] = ∂g_{k,i}/∂δ_{k+e−2, j}.
+    let mut full = vec![0.0; (t_max + 1) * COLOURS * n * n];
+    let (mut moved, mut step) = (q.to_vec(), vec![0.0; n]);
+    for colour in 0..COLOURS.min(t_max + 1) {
+        for j in 0..n {
+            moved.copy_from_slice(q);
+            step.fill(0.0);
+            step[j] = EPS;
+            for k in (colour..=t_max).step_by(COLOURS) {
+                integrate(model, &mut moved[k * nq..(k + 1) * nq], &step, 1.0);
+            }
+            gradient(&moved, &mut g1);
+            for kp in (colour..=t_max).step_by(COLOURS) {
+                for k in kp.saturating_sub(2)..=(kp + 2).min(t_max) {
+                    let e = kp + 2 - k;
+                    for i in 0..n {
+                        full[((k * COLOURS + e) * n + i) * n + j] =
+                            (g1[k * n + i] - g0[k * n + i]) / EPS;
+                    }
+                }
+            }
+        }
+    }
+    let mut lower = vec![0.0; (t_max + 1) * 3 * n * n];
+    for k in 0..=t_max {
+        for d in 0..3.min(k + 1) {
+            let kb = k - d;
+            for i in 0..n {
+                for j in 0..n {
+                    let below = full[((k * COLOURS + 2 - d) * n + i) * n + j];
+                    let above = full[((kb * COLOURS + 2 + d) * n + j) * n + i];
+                    lower[((k * 3 + d) * n + i) * n + j] = 0.5 * (below + above);
+                }
+            }
+        }
+    }
+    lower
 }
 
 /// The tail of `problem` from knot t − 1 on, with (q_{t−1}, q_t) pinned to `q_prev`, `q_cur`:

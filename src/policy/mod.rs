@@ -30,6 +30,7 @@ pub use mlp::Mlp;
 pub use rollout::{rollout, Rollout, SuccessCriterion};
 pub use train::{train, Method, TrainOptions, TrainReport};
 
+use crate::dynamics::configuration::differentiate;
 use crate::model::{Model, Transmission};
 use crate::problem::file::Location;
 use std::fmt;
@@ -99,6 +100,23 @@ impl PolicyError {
             message: e.to_string(),
         }
     }
+}
+
+/// For each of `model`'s nq coordinates, whether it is a quaternion component (a ball joint's
+/// four, a free joint's last four).
+pub(crate) fn quaternion_coordinates(model: &Model) -> Vec<bool> {
+    use crate::model::JointKind;
+    let mut out = Vec::with_capacity(model.nq());
+    for joint in &model.joints {
+        let (linear, rotation) = match joint.kind {
+            JointKind::Hinge | JointKind::Slide => (1, 0),
+            JointKind::Ball => (0, 4),
+            JointKind::Free => (3, 4),
+        };
+        out.extend(std::iter::repeat_n(false, linear));
+        out.extend(std::iter::repeat_n(true, rotation));
+    }
+    out
 }
 
 /// Which model a policy is for: its name, sizes and a hash of its topology (what the policy's
@@ -177,13 +195,17 @@ impl fmt::Display for ModelIdentity {
     }
 }
 
-/// A feedback policy u = π(q, v) for a model with nq coordinates and nu controls.
+/// A feedback policy u = π(q, v) for a model with nq coordinates, nv velocities and nu
+/// controls. The input is (q, v) as the simulator holds them, nq + nv numbers: MuJoCo's qpos
+/// (a ball or free joint's unit quaternion as is) and qvel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Policy {
     /// The network: input (q, v), output u.
     pub net: Mlp,
-    /// Generalized coordinates (the input is 2·nq wide).
+    /// Generalized coordinates (the input's first nq numbers).
     pub nq: usize,
+    /// Velocities (the input's last nv numbers; nv = nq without ball and free joints).
+    pub nv: usize,
     /// Controls (the output's width).
     pub nu: usize,
     /// The model the policy is for; `None` for one built by hand ([`Policy::new`]) or read
@@ -193,25 +215,37 @@ pub struct Policy {
 
 impl Policy {
     /// A fresh policy with the given hidden widths (tanh), seeded, for no particular model
-    /// (see [`Policy::for_model`]).
+    /// (see [`Policy::for_model`]) with nv = nq (hinges and slides).
     pub fn new(nq: usize, nu: usize, hidden: &[usize], seed: u64) -> Result<Self, PolicyError> {
-        let mut sizes = vec![2 * nq];
+        Self::with_sizes(nq, nq, nu, hidden, seed)
+    }
+
+    /// [`Policy::new`] for nq coordinates and nv velocities (an input of nq + nv numbers).
+    pub fn with_sizes(
+        nq: usize,
+        nv: usize,
+        nu: usize,
+        hidden: &[usize],
+        seed: u64,
+    ) -> Result<Self, PolicyError> {
+        let mut sizes = vec![nq + nv];
         sizes.extend_from_slice(hidden);
         sizes.push(nu);
         Ok(Policy {
             net: Mlp::new(&sizes, seed)?,
             nq,
+            nv,
             nu,
             model: None,
         })
     }
 
-    /// A fresh policy for `model` (its nq and nu, and its identity, which the policy file
+    /// A fresh policy for `model` (its nq, nv and nu, and its identity, which the policy file
     /// records and [`store::load_for`] checks).
     pub fn for_model(model: &Model, hidden: &[usize], seed: u64) -> Result<Self, PolicyError> {
         Ok(Policy {
             model: Some(ModelIdentity::of(model)),
-            ..Policy::new(model.nq(), model.nu(), hidden, seed)?
+            ..Policy::with_sizes(model.nq(), model.nv(), model.nu(), hidden, seed)?
         })
     }
 
@@ -236,7 +270,7 @@ impl Policy {
         }
     }
 
-    /// u = π(q, v) into `u` (nu long); `x` is scratch of 2·nq.
+    /// u = π(q, v) into `u` (nu long); q has nq numbers, v nv, `x` is scratch of nq + nv.
     pub fn control(
         &self,
         q: &[f64],
@@ -250,18 +284,17 @@ impl Policy {
         self.net.forward(x, ws, u);
     }
 
-    /// The policy's controls along a trajectory q ((T+1) × nq), knots 1..T−1, with
-    /// v_t = (q_t − q_{t−1}) / h: the control reference of the next trajectory solve.
-    pub(crate) fn controls_along(&self, q: &[f64], h: f64) -> Vec<f64> {
+    /// The policy's controls along a trajectory q ((T+1) × nq) of `model`, knots 1..T−1, with
+    /// v_t = (q_t ⊖ q_{t−1}) / h: the control reference of the next trajectory solve.
+    pub(crate) fn controls_along(&self, model: &Model, q: &[f64], h: f64) -> Vec<f64> {
         let n = self.nq;
         let t_max = q.len() / n - 1;
         let mut ws = self.net.workspace();
-        let (mut x, mut v) = (vec![0.0; 2 * n], vec![0.0; n]);
+        let (mut x, mut v) = (vec![0.0; n + self.nv], vec![0.0; self.nv]);
         let mut out = vec![0.0; (t_max - 1) * self.nu];
         for t in 1..t_max {
-            for i in 0..n {
-                v[i] = (q[t * n + i] - q[(t - 1) * n + i]) / h;
-            }
+            let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
+            differentiate(model, prev, cur, h, &mut v);
             self.control(
                 &q[t * n..(t + 1) * n],
                 &v,

@@ -1,9 +1,11 @@
 //! Closed-loop rollouts: the policy drives the forward simulator (semi-implicit Euler, the exact
-//! inverse of the collocation map), u_t = π(q_t, v_t) with v_t = (q_t − q_{t−1}) / h, from the
-//! problem's pinned knots 0 and 1 for T knots. Knot t is at time (t − 1) h (knot 1 holds the
-//! initial state).
+//! inverse of the collocation map), u_t = π(q_t, v_t) with v_t = (q_t ⊖ q_{t−1}) / h (MuJoCo's
+//! `mj_differentiatePos`; q_t − q_{t−1} on hinges and slides), from the problem's pinned knots 0
+//! and 1 for T knots. Knot t is at time (t − 1) h (knot 1 holds the initial state). The
+//! simulator integrates on the configuration manifold, so quaternions stay unit.
 
-use super::{ModelIdentity, Policy, PolicyError};
+use super::{quaternion_coordinates, ModelIdentity, Policy, PolicyError};
+use crate::dynamics::configuration::differentiate;
 use crate::dynamics::simulate::Simulator;
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Evaluation, Layout, Multipliers};
@@ -19,7 +21,9 @@ fn last_time(problem: &Problem) -> f64 {
 }
 
 /// Success: `|q_i − target_i| ≤ tolerance_i` (modulo 2π where `wrap_i`) at every knot whose time
-/// is at least `from` seconds, to the end of the horizon.
+/// is at least `from` seconds, to the end of the horizon. The coordinates are MuJoCo's qpos, nq
+/// of them: a quaternion's four components compare as numbers (q and −q, the same rotation,
+/// differ; the simulator never flips the sign along a run), and cannot wrap.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SuccessCriterion {
     /// Target configuration, nq.
@@ -49,6 +53,14 @@ impl SuccessCriterion {
                     format!("has {len} values, expected {n}"),
                 ));
             }
+        }
+        let quaternion = quaternion_coordinates(&problem.model);
+        if let Some(i) = (0..n).find(|&i| self.wrap[i] && quaternion[i]) {
+            return Err(PolicyError::invalid(
+                format!("policy.success.wrap[{i}]"),
+                "is a quaternion component (of a ball or free joint), which cannot compare \
+                 modulo 2π; set it to false",
+            ));
         }
         if let Some(i) = self.target.iter().position(|x| !x.is_finite()) {
             return Err(PolicyError::invalid(
@@ -148,12 +160,13 @@ pub fn rollout(
 ) -> Result<Rollout, PolicyError> {
     let model = &*problem.model;
     let (n, nu, t_max, h) = (problem.nq(), model.nu(), problem.horizon, problem.timestep);
-    if policy.nq != n || policy.nu != nu {
+    let nv = model.nv();
+    if policy.nq != n || policy.nv != nv || policy.nu != nu {
         return Err(PolicyError::invalid(
             "policy",
             format!(
-                "maps nq = {} to nu = {}; the model has nq = {n}, nu = {nu}",
-                policy.nq, policy.nu
+                "maps (nq, nv) = ({}, {}) to nu = {}; the model has nq = {n}, nv = {nv}, nu = {nu}",
+                policy.nq, policy.nv, policy.nu
             ),
         ));
     }
@@ -168,19 +181,22 @@ pub fn rollout(
     }
     problem
         .validate()
-        .and_then(|()| problem.require_hinges_and_slides("policies"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     criterion.validate(problem)?;
     let mut q = problem.initial_trajectory();
     let mut u = vec![0.0; (t_max - 1) * nu];
     let mut sim = Simulator::new(model);
     let mut ws = policy.net.workspace();
-    let (mut x, mut v, mut window) = (vec![0.0; 2 * n], vec![0.0; n], vec![0.0; 3 * n]);
+    let (mut x, mut v, mut window) = (vec![0.0; n + nv], vec![0.0; nv], vec![0.0; 3 * n]);
     let mut diverged = false;
     for t in 1..t_max {
-        for i in 0..n {
-            v[i] = (q[t * n + i] - q[(t - 1) * n + i]) / h;
-        }
+        differentiate(
+            model,
+            &q[(t - 1) * n..t * n],
+            &q[t * n..(t + 1) * n],
+            h,
+            &mut v,
+        );
         let u_t = &mut u[(t - 1) * nu..t * nu];
         policy.control(&q[t * n..(t + 1) * n], &v, &mut x, &mut ws, u_t);
         let ok = u_t.iter().all(|c| c.is_finite())

@@ -3,8 +3,10 @@
 //! Python with `safetensors.numpy.load_file`.
 //!
 //! Tensors (all F64): `layers.{l}.weight` (out × in), `layers.{l}.bias` (out), `input_mean`,
-//! `input_std` (2·nq), `output_mean`, `output_std` (nu). Metadata: `format = "dircol-policy"`,
-//! `version = "2"`, `activation = "tanh"`, `nq`, `nu`, `inputs = "q,v"`, and the model the
+//! `input_std` (nq + nv), `output_mean`, `output_std` (nu). Metadata: `format =
+//! "dircol-policy"`, `version = "2"`, `activation = "tanh"`, `nq`, `nv` (absent in files
+//! written before floating bases, which are hinge and slide models: nv = nq), `nu`, `inputs =
+//! "q,v"` (qpos as is, quaternions included, then qvel), and the model the
 //! policy is for ([`super::ModelIdentity`]): `model` (its name) and `model_topology` (16 hex
 //! digits, a hash of the joints' kinds, axes and bodies, the body tree and the actuators).
 //!
@@ -41,12 +43,14 @@ pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
             "the policy records no model; make it with Policy::for_model (or set Policy::model)",
         ));
     };
-    if model.nq != policy.nq || model.nu != policy.nu {
+    let inputs = net.sizes.first().copied().unwrap_or(0);
+    if model.nq != policy.nq || model.nu != policy.nu || inputs != policy.nq + policy.nv {
         return Err(PolicyError::invalid(
             "model",
             format!(
-                "model {model} does not match the policy's nq = {}, nu = {}",
-                policy.nq, policy.nu
+                "model {model} does not match the policy's nq = {}, nv = {}, nu = {} (or the \
+                 network's {} inputs are not nq + nv)",
+                policy.nq, policy.nv, policy.nu, inputs
             ),
         ));
     }
@@ -89,6 +93,7 @@ pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
         ("activation", "tanh".to_string()),
         ("inputs", "q,v".to_string()),
         ("nq", policy.nq.to_string()),
+        ("nv", policy.nv.to_string()),
         ("nu", policy.nu.to_string()),
         ("model", model.name.clone()),
         ("model_topology", model.topology.clone()),
@@ -163,6 +168,18 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
             .ok_or_else(|| PolicyError::invalid(format!("metadata.{k}"), "not a positive count"))
     };
     let (nq, nu) = (count("nq")?, count("nu")?);
+    // Files from before floating bases have no nv: hinge and slide models, nv = nq.
+    let nv = if meta.contains_key("nv") {
+        count("nv")?
+    } else {
+        nq
+    };
+    if nv > nq {
+        return Err(PolicyError::invalid(
+            "metadata.nv",
+            format!("{nv} velocities for {nq} coordinates (nv ≤ nq)"),
+        ));
+    }
     let model = if version == VERSION {
         let topology = key("model_topology")?;
         if topology.len() != 16 || !topology.bytes().all(|b| b.is_ascii_hexdigit()) {
@@ -188,7 +205,7 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
     if layers == 0 {
         return Err(PolicyError::invalid("layers.0.weight", "missing tensor"));
     }
-    let mut sizes = vec![2 * nq];
+    let mut sizes = vec![nq + nv];
     let mut params = Vec::new();
     for l in 0..layers {
         let name = format!("layers.{l}.weight");
@@ -214,15 +231,21 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
         ));
     }
     let net = Mlp {
-        input_mean: tensor(&st, "input_mean", &[2 * nq])?,
-        input_std: tensor(&st, "input_std", &[2 * nq])?,
+        input_mean: tensor(&st, "input_mean", &[nq + nv])?,
+        input_std: tensor(&st, "input_std", &[nq + nv])?,
         output_mean: tensor(&st, "output_mean", &[nu])?,
         output_std: tensor(&st, "output_std", &[nu])?,
         sizes,
         params,
     };
     net.validate()?;
-    Ok(Policy { net, nq, nu, model })
+    Ok(Policy {
+        net,
+        nq,
+        nv,
+        nu,
+        model,
+    })
 }
 
 /// A temporary path beside `target` (same folder, so the rename cannot cross file systems).

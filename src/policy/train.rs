@@ -9,6 +9,11 @@
 //! u_t + K_t ε when noise is on. It stops after `iterations` alternations, or earlier once the
 //! policy reproduces the optimized controls (relative mismatch below 1e-3).
 //!
+//! The state x_t = (q_t, v_t) is the network's input as the simulator holds it (nq + nv numbers,
+//! quaternions as is), with v_t = (q_t ⊖ q_{t−1}) / h. Noise lives on the state's tangent
+//! (2·nv numbers, the columns of the gains K_t): the noisy input is (q_t ⊕ ε_q, v_t + ε_v), so
+//! a perturbed quaternion stays unit (on hinges and slides this is x_t + ε).
+//!
 //! Noise is streamed: every epoch visits each sample once clean and `noise_copies` times with a
 //! fresh ε drawn per visit from the seeded generator, so memory is that of the clean data set
 //! (N·(T−1) samples with their gains) whatever the number of copies.
@@ -21,7 +26,9 @@ use super::gain::feedback_gains;
 use super::mlp::{Adam, Mlp};
 use super::rollout::{rollout, SuccessCriterion};
 use super::{Policy, PolicyError};
+use crate::dynamics::configuration::{differentiate, integrate};
 use crate::eval::Evaluator;
+use crate::model::Model;
 use crate::problem::Problem;
 use crate::solver::{solve_batch, Settings, Solution};
 use rand::{RngExt, SeedableRng};
@@ -112,11 +119,14 @@ pub struct TrainReport {
 
 /// The clean data set: x_t = (q_t, v_t), u_t and K_t of every knot 1..T−1 of every trajectory.
 struct Dataset {
+    /// nq + nv: the network's input.
     nx: usize,
+    /// nv: where v starts in x is `nx − nv`.
+    nv: usize,
     nu: usize,
     x: Vec<f64>,
     u: Vec<f64>,
-    /// nu × nx per sample, empty without noise.
+    /// nu × 2nv per sample (the gains' tangent columns), empty without noise.
     k: Vec<f64>,
 }
 
@@ -126,13 +136,16 @@ impl Dataset {
     }
 }
 
-fn states_and_controls(solution: &Solution, n: usize, nu: usize, h: f64, data: &mut Dataset) {
+fn states_and_controls(model: &Model, solution: &Solution, h: f64, data: &mut Dataset) {
+    let (n, nu) = (model.nq(), model.nu());
     let t_max = solution.q.len() / n - 1;
     let q = &solution.q;
+    let mut v = vec![0.0; model.nv()];
     for t in 1..t_max {
-        data.x.extend_from_slice(&q[t * n..(t + 1) * n]);
-        data.x
-            .extend((0..n).map(|i| (q[t * n + i] - q[(t - 1) * n + i]) / h));
+        let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
+        differentiate(model, prev, cur, h, &mut v);
+        data.x.extend_from_slice(cur);
+        data.x.extend_from_slice(&v);
         data.u.extend_from_slice(&solution.u[(t - 1) * nu..t * nu]);
     }
 }
@@ -219,9 +232,11 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 /// Samples per parallel slice of a minibatch gradient.
 const GRADIENT_SLICE: usize = 64;
 
-/// One epoch of minibatch Adam; returns the mean loss over the visits.
+/// One epoch of minibatch Adam; returns the mean loss over the visits. `manifold` is the model
+/// when it has ball or free joints (noisy configurations are then q ⊕ ε_q).
 #[allow(clippy::too_many_arguments)]
 fn epoch(
+    manifold: Option<&Model>,
     net: &mut Mlp,
     adam: &mut Adam,
     data: &Dataset,
@@ -231,14 +246,15 @@ fn epoch(
     rng: &mut ChaCha8Rng,
     order: &mut Vec<usize>,
 ) -> f64 {
-    let (nx, nu) = (data.nx, data.nu);
+    let (nx, nu, nk) = (data.nx, data.nu, 2 * data.nv);
+    let nq = nx - data.nv;
     let passes = 1 + if data.k.is_empty() { 0 } else { copies };
     let mut total = 0.0;
     let mut visits = 0usize;
     // Noisy inputs and targets of one minibatch: batch-sized buffers, refilled per batch.
     let mut xb = vec![0.0; batch * nx];
     let mut ub = vec![0.0; batch * nu];
-    let mut eps = vec![0.0; nx];
+    let mut eps = vec![0.0; nk];
     let mut grad = vec![0.0; net.params.len()];
     for pass in 0..passes {
         order.clear();
@@ -256,12 +272,18 @@ fn epoch(
                     for (e, sd) in eps.iter_mut().zip(noise) {
                         *e = sd * normal(rng);
                     }
-                    let k = &data.k[s * nu * nx..(s + 1) * nu * nx];
-                    for j in 0..nx {
-                        x[j] += eps[j];
+                    let k = &data.k[s * nu * nk..(s + 1) * nu * nk];
+                    if let Some(model) = manifold {
+                        let (q, v) = x.split_at_mut(nq);
+                        integrate(model, q, &eps[..data.nv], 1.0);
+                        v.iter_mut().zip(&eps[data.nv..]).for_each(|(v, e)| *v += e);
+                    } else {
+                        for j in 0..nx {
+                            x[j] += eps[j];
+                        }
                     }
                     for c in 0..nu {
-                        u[c] += (0..nx).map(|j| k[c * nx + j] * eps[j]).sum::<f64>();
+                        u[c] += (0..nk).map(|j| k[c * nk + j] * eps[j]).sum::<f64>();
                     }
                 }
             }
@@ -349,21 +371,26 @@ pub fn train(
     on_event: &(dyn Fn(Event) + Sync),
 ) -> Result<TrainReport, PolicyError> {
     let start = Instant::now();
-    let (n, nu, h) = (base.nq(), base.model.nu(), base.timestep);
+    let model = &*base.model;
+    let (nv, nu, h) = (model.nv(), model.nu(), base.timestep);
     base.validate()
-        .and_then(|()| base.require_hinges_and_slides("policies"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     spec.validate(base)?;
     let criterion: SuccessCriterion = spec.criterion(base)?;
     check_noise_copies(options.noise_copies)
         .map_err(|m| PolicyError::invalid("noise_copies", m))?;
     let noisy = options.noise_copies > 0;
-    if noisy && spec.noise.len() != 2 * n {
+    if noisy && spec.noise.len() != 2 * nv {
         return Err(PolicyError::invalid(
             "policy.noise",
-            format!("noise injection needs {} standard deviations", 2 * n),
+            format!(
+                "noise injection needs {} standard deviations (2·nv, one per tangent direction \
+                 of the state)",
+                2 * nv
+            ),
         ));
     }
+    let manifold = (!model.is_scalar()).then_some(model);
     let seed_guess = seed_trajectory(base, solver, spec, evaluator)?;
     let problems: Vec<Problem> = spec
         .initial_states(spec.trajectories, spec.seed, Stream::Training)
@@ -404,11 +431,11 @@ pub fn train(
                 .map(|(p, s)| {
                     let mut p = p.clone();
                     if s.converged() {
-                        p.control_reference = Some(policy.controls_along(&s.q, h));
+                        p.control_reference = Some(policy.controls_along(model, &s.q, h));
                         p.initial_guess = Some(s.q.clone());
                     } else {
                         p.control_reference =
-                            Some(policy.controls_along(&p.initial_trajectory(), h));
+                            Some(policy.controls_along(model, &p.initial_trajectory(), h));
                     }
                     if let Some(r) = &consistency {
                         p.effort = r.clone();
@@ -434,14 +461,15 @@ pub fn train(
             )));
         }
         let mut data = Dataset {
-            nx: 2 * n,
+            nx: model.nq() + nv,
+            nv,
             nu,
             x: Vec::new(),
             u: Vec::new(),
             k: Vec::new(),
         };
         for &i in &converged {
-            states_and_controls(&solutions[i], n, nu, h, &mut data);
+            states_and_controls(model, &solutions[i], h, &mut data);
         }
         if noisy {
             let gains = converged
@@ -465,6 +493,7 @@ pub fn train(
         let mut loss = f64::NAN;
         for e in 0..epochs {
             loss = epoch(
+                manifold,
                 &mut policy.net,
                 &mut adam,
                 &data,

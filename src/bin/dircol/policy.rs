@@ -141,12 +141,12 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
         Method::Joint => spec.noise_copies,
         Method::Plain => 0,
     });
-    if noise_copies > 0 && spec.noise.len() != 2 * base.nq() {
+    if noise_copies > 0 && spec.noise.len() != 2 * base.model.nv() {
         return Err(CliError(format!(
             "--noise-copies: noise injection needs policy.noise in {} ({} standard deviations \
-             of (q, v))",
+             of (q, v), 2·nv)",
             args.problem.display(),
-            2 * base.nq()
+            2 * base.model.nv()
         )));
     }
     let spec = spec.clone();
@@ -436,7 +436,9 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
                 let h = p.timestep;
                 let q1 = &p.pins.iter().find(|pin| pin.knot == 1).expect("instance pins knot 1").q;
                 let q0 = &p.pins.iter().find(|pin| pin.knot == 0).expect("instance pins knot 0").q;
-                json!({"q": q1, "v": q1.iter().zip(q0).map(|(a, b)| (a - b) / h).collect::<Vec<_>>()})
+                let mut v = vec![0.0; p.model.nv()];
+                dircol::dynamics::configuration::differentiate(&p.model, q0, q1, h, &mut v);
+                json!({"q": q1, "v": v})
             }).collect::<Vec<_>>(),
         });
         crate::write_output(Some(path), &serde_json::to_string_pretty(&value)?)?;
