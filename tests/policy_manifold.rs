@@ -305,34 +305,36 @@ fn policy_table_sizes_follow_nq_and_nv() {
     let base = cat_task(12);
     let model = base.model.clone();
     let (nq, nv) = (model.nq(), model.nv());
-    let message = |spec: &PolicySpec| spec.validate(&base).unwrap_err().to_string();
-    let mut spec = cat_spec(&model);
-    spec.noise = vec![0.01; 2 * nq];
-    let e = message(&spec);
-    assert!(
-        e.contains("policy.noise") && e.contains(&format!("expected {}", 2 * nv)),
-        "{e}"
-    );
-    spec = cat_spec(&model);
-    spec.initial_state.v_low = vec![0.0; nq];
-    let e = message(&spec);
-    assert!(
-        e.contains("policy.initial_state.v_low") && e.contains(&format!("expected {nv} (nv")),
-        "{e}"
-    );
-    spec = cat_spec(&model);
-    spec.initial_state.q_high = vec![0.0; nv];
-    let e = message(&spec);
-    assert!(
-        e.contains("policy.initial_state.q_high") && e.contains(&format!("expected {nq} (nq")),
-        "{e}"
-    );
-    spec = cat_spec(&model);
-    spec.success.wrap = vec![false; nq];
-    spec.success.wrap[4] = true;
-    let e = message(&spec);
-    assert!(
-        e.contains("policy.success.wrap[4]") && e.contains("quaternion"),
-        "{e}"
-    );
+    type Edit = Box<dyn Fn(&mut PolicySpec)>;
+    let cases: Vec<(Edit, String, String)> = vec![
+        (
+            Box::new(move |s| s.noise = vec![0.01; 2 * nq]),
+            "policy.noise".into(),
+            format!("expected {} (2·nv", 2 * nv),
+        ),
+        (
+            Box::new(move |s| s.initial_state.v_low = vec![0.0; nq]),
+            "policy.initial_state.v_low".into(),
+            format!("expected {nv} (nv"),
+        ),
+        (
+            Box::new(move |s| s.initial_state.q_high = vec![0.0; nv]),
+            "policy.initial_state.q_high".into(),
+            format!("expected {nq} (nq"),
+        ),
+        (
+            Box::new(move |s| {
+                s.success.wrap = vec![false; nq];
+                s.success.wrap[4] = true;
+            }),
+            "policy.success.wrap[4]".into(),
+            "quaternion".into(),
+        ),
+    ];
+    for (edit, field, says) in cases {
+        let mut spec = cat_spec(&model);
+        edit(&mut spec);
+        let e = spec.validate(&base).unwrap_err().to_string();
+        assert!(e.contains(&field) && e.contains(&says), "{e}");
+    }
 }
