@@ -40,31 +40,56 @@
 //!     K_q  = U_{t−1} + U_{t+1} G'_t + U_t + U_{t+1} G_t,     K_v = −h (U_{t−1} + U_{t+1} G'_t)
 //! ```
 //!
+//! On the configuration manifold (ball and free joints) every dq above is a tangent increment
+//! δ (nv numbers, q ⊕ δ), the windows are `collocation_jacobian_on_manifold`'s and the
+//! Hessian comes from differences of the Lagrangian's gradient along retracted directions
+//! (`hessian::on_manifold`: the Newton bands lack the targets' curvature there), all with
+//! respect to those increments. The state error is a
+//! tangent vector too, (e_q, e_v) = (q ⊖ q_ref, v − v_ref), so K_t is nu × 2nv. With the
+//! difference blocks A = ∂(q_t ⊖ q_{t−1})/∂δ_{t−1} and B = ∂(q_t ⊖ q_{t−1})/∂δ_t of
+//! [`crate::dynamics::configuration::difference_jacobians`], h e_v = A δ_{t−1} + B e_q, so
+//! δ_{t−1} = A⁻¹ (h e_v − B e_q) and, with P = U_{t−1} + U_{t+1} G'_t and
+//! C = U_t + U_{t+1} G_t,
+//!
+//! ```text
+//!     K_q = C − P A⁻¹ B,     K_v = h P A⁻¹
+//! ```
+//!
+//! which is the formula above where A = −1 and B = 1 (hinges, slides, a free joint's position).
+//! The inverse dynamics are the unchecked ones, with tendon passive forces and fluid forces.
+//!
 //! Pins are supported at knots 0 and 1 only (the initial state, as policy problems have).
 //! Hard control bounds are not supported
-//! (an active bound would fix its control; use soft bounds). `tests/policy.rs` checks K against
+//! (an active bound would fix its control; use soft bounds). `tests/policy.rs` (and
+//! `tests/policy_manifold.rs` on the falling cat and on a tendon-and-fluid arm) checks K against
 //! central differences of re-solved tail problems ([`tail_problem`]).
 
 // Index loops over rows and columns read like the formulas.
 #![allow(clippy::needless_range_loop)]
 
+mod hessian;
+
 use super::PolicyError;
+use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
 use crate::dynamics::unchecked::inverse_dynamics_derivatives;
 use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
 use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
-use crate::problem::transcription::{collocation_jacobian, knot_state};
+use crate::problem::transcription::{collocation_jacobian, knot_state, knot_state_on_manifold};
 use crate::problem::{Enforcement, Pin, Problem, StateTarget};
+use crate::residual::transcription::collocation_jacobian_on_manifold;
+use glam::DVec3;
 
-/// Feedback gains of one trajectory, K_t = ∂u_t/∂(q_t, v_t) for knots t = 1..T−1.
+/// Feedback gains of one trajectory, K_t = ∂u_t/∂(q_t, v_t) for knots t = 1..T−1, with
+/// respect to the state's tangent increments (q ⊕ e_q, v + e_v): u ≈ u_t + K_t (q ⊖ q_t, v − v_t).
 #[derive(Clone, Debug, PartialEq)]
 pub struct FeedbackGains {
     /// Controls per knot (the rows of each K_t).
     pub nu: usize,
-    /// 2·nq: the columns are (q, v).
+    /// 2·nv: the columns are (e_q, e_v) (2·nq on hinge and slide models, where nv = nq).
     pub nx: usize,
-    /// (T−1) × nu × 2nq, row-major per knot.
+    /// (T−1) × nu × 2nv, row-major per knot.
     pub values: Vec<f64>,
     /// |g_F + C_Fᵀλ|_∞ / |g_F|_∞ of the multiplier fit (small at a converged solution).
     pub stationarity: f64,
@@ -74,7 +99,7 @@ pub struct FeedbackGains {
 }
 
 impl FeedbackGains {
-    /// K_t (nu × 2nq row-major), t in 1..T−1.
+    /// K_t (nu × 2nv row-major), t in 1..T−1.
     pub fn at(&self, t: usize) -> &[f64] {
         let len = self.nu * self.nx;
         &self.values[(t - 1) * len..t * len]
@@ -137,7 +162,8 @@ fn invert(a: &[f64], n: usize) -> Option<Vec<f64>> {
     Some(inv)
 }
 
-/// The gains of `problem` along its (converged) trajectory `q`, (T+1) × nq.
+/// The gains of `problem` along its (converged) trajectory `q`, (T+1) × nq. Any model the
+/// solver takes: ball and free joints (on the manifold), tendon forces, fluid forces.
 ///
 /// # Example
 ///
@@ -164,7 +190,6 @@ fn invert(a: &[f64], n: usize) -> Option<Vec<f64>> {
 pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, PolicyError> {
     problem
         .validate()
-        .and_then(|()| problem.require_hinges_and_slides("feedback gains"))
         .map_err(|e| PolicyError::invalid("problem", e.to_string()))?;
     if matches!(&problem.control_bounds, Some(b) if b.enforcement == Enforcement::Hard) {
         return Err(PolicyError::invalid(
@@ -183,14 +208,28 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
             ),
         ));
     }
-    let (n, t_max, h) = (problem.nq(), problem.horizon, problem.timestep);
-    if q.len() != (t_max + 1) * n || q.iter().any(|x| !x.is_finite()) {
+    let model = &*problem.model;
+    // n: tangent size (nv), the variables per knot; nq: numbers per knot of q.
+    let (nq, n, t_max, h) = (model.nq(), model.nv(), problem.horizon, problem.timestep);
+    if q.len() != (t_max + 1) * nq || q.iter().any(|x| !x.is_finite()) {
         return Err(PolicyError::invalid(
             "q",
-            format!("need {} finite values", (t_max + 1) * n),
+            format!("need (T+1)·nq = {} finite values", (t_max + 1) * nq),
         ));
     }
-    let model = &*problem.model;
+    let scalar = model.is_scalar();
+    // Difference blocks of every pair (q_{s−1}, q_s), s = 1..=T (s − 1 major, groups minor).
+    let groups = rotation_groups(model);
+    let ng = groups.len();
+    let mut diff = Vec::with_capacity(t_max * ng);
+    if !scalar {
+        let mut blocks = Vec::new();
+        for s in 1..=t_max {
+            let (a, b) = (&q[(s - 1) * nq..s * nq], &q[s * nq..(s + 1) * nq]);
+            difference_jacobians(model, a, b, &mut blocks);
+            diff.extend_from_slice(&blocks);
+        }
+    }
     let pinned = Layout::new(problem).pinned;
     let mut free_problem = problem.clone();
     free_problem.pins.clear();
@@ -206,11 +245,21 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
     // Collocation windows ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}), n × 3n per knot.
     let mut windows = vec![0.0; (t_max - 1) * n * w3];
     let (mut ws, mut d) = (Workspace::new(model), Derivatives::new(n));
-    let (mut v, mut a) = (vec![0.0; n], vec![0.0; n]);
+    let (mut v, mut a, mut next) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
     for t in 1..t_max {
-        knot_state(q, n, t, h, &mut v, &mut a);
-        inverse_dynamics_derivatives(model, &mut ws, &q[t * n..(t + 1) * n], &v, &a, &mut d);
-        collocation_jacobian(&d, h, w3, &mut windows[(t - 1) * n * w3..t * n * w3]);
+        if scalar {
+            knot_state(q, n, t, h, &mut v, &mut a);
+        } else {
+            knot_state_on_manifold(model, q, t, h, &mut v, &mut a, &mut next);
+        }
+        inverse_dynamics_derivatives(model, &mut ws, &q[t * nq..(t + 1) * nq], &v, &a, &mut d);
+        let window = &mut windows[(t - 1) * n * w3..t * n * w3];
+        if scalar {
+            collocation_jacobian(&d, h, w3, window);
+        } else {
+            let (before, after) = (&diff[(t - 1) * ng..t * ng], &diff[t * ng..(t + 1) * ng]);
+            collocation_jacobian_on_manifold(&d, h, &groups, before, after, w3, window);
+        }
     }
     // Constraint row (t, r): windows[t][unactuated[r]], over knots t−1..t+1.
     let c_row = |t: usize, r: usize| {
@@ -275,9 +324,19 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
                 }
             }
         }
+        // A relative 1e-12 ridge keeps the factorization defined. On a floating base the rows
+        // mix forces and torques (a free joint's rows scale with the mass and with the much
+        // smaller inertia), so a ridge relative to the largest row swamps the torque rows
+        // (stationarity 1e-3 on the falling cat): there each row gets its own. Hinge and slide
+        // models keep the ridge they always had, so their gains stay bit for bit.
         let diag_max = (0..rows).map(|i| normal[i * rows + i]).fold(0.0, f64::max);
         for i in 0..rows {
-            normal[i * rows + i] += 1e-12 * diag_max.max(1e-300);
+            let scale = if scalar {
+                diag_max
+            } else {
+                normal[i * rows + i]
+            };
+            normal[i * rows + i] += 1e-12 * scale.max(1e-300);
         }
         cholesky_in_place(&mut normal, rows)
             .map_err(|_| PolicyError::Numerical("the constraint Jacobian is singular".into()))?;
@@ -311,18 +370,30 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         multipliers = rhs;
     }
 
-    // The Lagrangian Hessian (Newton bands at the fitted multipliers).
+    // The Lagrangian Hessian: the Newton bands at the fitted multipliers, or on the manifold
+    // the differences of the Lagrangian's gradient (see `hessian::on_manifold`).
     let mut bands = Bands::new(&layout);
-    evaluate_instance(
-        &free_problem,
-        &layout,
-        q,
-        &mult,
-        Some(&mut bands),
-        true,
-        &mut eval,
-        &mut scratch,
-    );
+    let on_manifold = if scalar {
+        evaluate_instance(
+            &free_problem,
+            &layout,
+            q,
+            &mult,
+            Some(&mut bands),
+            true,
+            &mut eval,
+            &mut scratch,
+        );
+        None
+    } else {
+        Some(hessian::on_manifold(
+            &free_problem,
+            &layout,
+            q,
+            &mult,
+            &mut scratch,
+        ))
+    };
     // The tail KKT matrix, block-pentadiagonal over stages j = 0..T with y_j = (q_j, λ_{j−1})
     // (b = n + m; λ_{j−1} is the multiplier of c_{j−1}(q_{j−2}, q_{j−1}, q_j), absent for
     // j < 2, where its slots are an identity). Lower blocks: diag[j] = A_{j,j},
@@ -335,6 +406,9 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         vec![0.0; (t_max + 1) * bb],
     );
     let entry = |ka: usize, i: usize, kb: usize, j: usize| -> f64 {
+        if let Some(lower) = &on_manifold {
+            return lower[((ka * 3 + ka - kb) * n + i) * n + j];
+        }
         let (pa, pb, oa, ob) = (ka / 2, kb / 2, (ka % 2) * n, (kb % 2) * n);
         if pa == pb {
             bands.hessian.diagonal(pa)[(oa + i, ob + j)]
@@ -410,9 +484,10 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         }
     }
 
-    // K_t from the chain rule of the controls.
+    // K_t from the chain rule of the controls: P (`prev`) and C (`cur`) per row.
     let nx = 2 * n;
     let mut values = vec![0.0; (t_max - 1) * nu * nx];
+    let (mut prev, mut cur) = (vec![0.0; n], vec![0.0; n]);
     for t in 1..t_max {
         let win = &windows[(t - 1) * n * w3..t * n * w3];
         let (g_t, g_p) = (&gt[t * nn..(t + 1) * nn], &gp[t * nn..(t + 1) * nn]);
@@ -421,13 +496,24 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
             let u = |b: usize, c: usize| win[jk * w3 + b * n + c] / gear;
             let row = &mut values[((t - 1) * nu + k) * nx..((t - 1) * nu + k + 1) * nx];
             for c in 0..n {
-                let (mut prev, mut cur) = (u(0, c), u(1, c));
+                (prev[c], cur[c]) = (u(0, c), u(1, c));
                 for i in 0..n {
-                    prev += u(2, i) * g_p[i * n + c];
-                    cur += u(2, i) * g_t[i * n + c];
+                    prev[c] += u(2, i) * g_p[i * n + c];
+                    cur[c] += u(2, i) * g_t[i * n + c];
                 }
-                row[c] = prev + cur;
-                row[n + c] = -h * prev;
+                // A = −1, B = 1: K_q = C + P, K_v = −h P.
+                row[c] = prev[c] + cur[c];
+                row[n + c] = -h * prev[c];
+            }
+            // Rotation groups: K_q = C − P A⁻¹ B, K_v = h P A⁻¹ (row vectors times blocks).
+            for (r, &g) in groups.iter().enumerate() {
+                let [block_a, block_b] = diff[(t - 1) * ng + r];
+                let p = DVec3::new(prev[g], prev[g + 1], prev[g + 2]);
+                let c = DVec3::new(cur[g], cur[g + 1], cur[g + 2]);
+                let pa = block_a.inverse().transpose() * p;
+                let (kq, kv) = (c - block_b.transpose() * pa, h * pa);
+                row[g..g + 3].copy_from_slice(&kq.to_array());
+                row[n + g..n + g + 3].copy_from_slice(&kv.to_array());
             }
         }
     }
