@@ -22,8 +22,19 @@
 //! ([`crate::problem::transcription`]), so the same trajectories that [`crate::dynamics::simulate`]
 //! produces satisfy c = 0 exactly. The elimination that gives the exact Gauss-Newton step is in
 //! [`super::elimination`].
+//!
+//! # Floating bases
+//!
+//! With ball or free joints the trajectories hold nq numbers a knot (MuJoCo's qpos) and the
+//! variables are tangent increments δ (nv a knot), applied as q ⊕ δ
+//! ([`crate::dynamics::configuration::retract_trajectory`]), exactly as in the plain solve: the
+//! velocities are `v_t = (q_t ⊖ q_{t−1})/h`, the dynamics Jacobian is
+//! [`crate::residual::transcription`]'s `collocation_jacobian_on_manifold`, and the
+//! configuration and velocity targets are the residuals of [`crate::residual::targets`]
+//! (error `q_t ⊖ x*`, nv rows). Hinge and slide models keep the plain sums.
 
 use super::RobustProblem;
+use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
 use crate::dynamics::unchecked::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
     site_position,
@@ -31,8 +42,11 @@ use crate::dynamics::unchecked::{
 use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::Layout;
 use crate::linalg::dense::cholesky_in_place;
-use crate::problem::transcription::knot_state;
-use crate::problem::Enforcement;
+use crate::problem::transcription::{knot_state, knot_state_on_manifold};
+use crate::problem::{Enforcement, StateTarget};
+use crate::residual::transcription::collocation_jacobian_on_manifold;
+use crate::residual::{targets, Knots, Residual};
+use glam::DMat3;
 use rayon::prelude::*;
 
 /// One task row (the same for every sample): the knot it reads and what it measures.
@@ -60,12 +74,28 @@ pub(crate) enum TaskKind {
         axis: usize,
         target: f64,
     },
+    /// Row `dof` of the residual [`targets::configuration`] (or [`targets::velocity`]) of
+    /// target `index` (models with ball or free joints: the error is a tangent difference, so
+    /// a row may read three coordinates); `scale` is then sqrt(1/S), the weight is the
+    /// residual's.
+    State {
+        index: usize,
+        velocity: bool,
+        dof: usize,
+    },
 }
 
 /// Sizes and shared data of a robust problem: the plain problem's [`Layout`] and the task rows.
 #[derive(Clone, Debug)]
 pub(crate) struct Shape {
     pub layout: Layout,
+    /// Coordinates per knot of the trajectories (MuJoCo's nq; = nv for hinge and slide models).
+    pub nq: usize,
+    /// Whether the model has ball or free joints: knots are differenced on the manifold.
+    pub manifold: bool,
+    /// The first dof of each rotation group ([`rotation_groups`]): where the difference blocks
+    /// of the manifold go.
+    pub groups: Vec<usize>,
     pub h: f64,
     pub rows: Vec<TaskRow>,
     /// Hard dynamics met exactly by re-simulating every trial point (the feasible-path method of
@@ -80,7 +110,12 @@ impl Shape {
     pub fn new(rp: &RobustProblem) -> Self {
         let p = &rp.problem;
         let s = rp.models.len().max(1) as f64;
-        let mut rows = Vec::new();
+        let manifold = !p.model.is_scalar();
+        let mut rows = if manifold {
+            state_rows_on_manifold(p, s)
+        } else {
+            Vec::new()
+        };
         // One row per weighted coordinate of the configuration and velocity targets.
         type Kind = fn(usize, f64) -> TaskKind;
         let state_targets: [(&[crate::problem::StateTarget], Kind); 2] = [
@@ -92,7 +127,7 @@ impl Shape {
                 target,
             }),
         ];
-        for (targets, kind) in state_targets {
+        for (targets, kind) in state_targets.into_iter().filter(|_| !manifold) {
             for target in targets {
                 for (joint, (&w, &goal)) in target.weights.iter().zip(&target.target).enumerate() {
                     if w > 0.0 {
@@ -128,6 +163,9 @@ impl Shape {
         };
         Shape {
             layout: Layout::new(p),
+            nq: p.model.nq(),
+            manifold,
+            groups: rotation_groups(&p.model),
             h: p.timestep,
             rows,
             feasible: false,
@@ -136,9 +174,14 @@ impl Shape {
         }
     }
 
-    /// Dofs per sample (= coordinates: validated problems have hinges and slides only).
+    /// Dofs per knot (nv): the size of a knot's tangent increment and of its dynamics rows.
     pub fn n(&self) -> usize {
         self.layout.nq
+    }
+
+    /// Rotation groups (ball joints, free joints' rotations) per knot.
+    pub fn ng(&self) -> usize {
+        self.groups.len()
     }
 
     pub fn nu(&self) -> usize {
@@ -163,7 +206,8 @@ impl Shape {
         }
     }
 
-    /// Free configuration variables per sample, (T−1)·n (knots 2..T), = constraint rows.
+    /// Free variables per sample, (T−1)·nv (tangent increments at knots 2..T), = constraint
+    /// rows.
     pub fn nx(&self) -> usize {
         (self.horizon() - 1) * self.n()
     }
@@ -178,10 +222,40 @@ impl Shape {
     }
 }
 
+/// The rows of the configuration and velocity targets on the manifold: one per weighted dof of
+/// each target's residual ([`targets::configuration`], [`targets::velocity`]), consecutive per
+/// target (so that one evaluation of the residual serves them all).
+fn state_rows_on_manifold(p: &crate::problem::Problem, s: f64) -> Vec<TaskRow> {
+    let mut rows = Vec::new();
+    let lists: [(&[StateTarget], bool); 2] = [
+        (&p.configuration_targets, false),
+        (&p.velocity_targets, true),
+    ];
+    for (list, velocity) in lists {
+        for (index, target) in list.iter().enumerate() {
+            for (dof, &w) in target.weights.iter().enumerate() {
+                if w > 0.0 {
+                    rows.push(TaskRow {
+                        knot: target.knot,
+                        kind: TaskKind::State {
+                            index,
+                            velocity,
+                            dof,
+                        },
+                        scale: (1.0 / s).sqrt(),
+                    });
+                }
+            }
+        }
+    }
+    rows
+}
+
 /// One sample's trajectory, multipliers and (after [`Sample::evaluate`] with linearization) its
 /// Jacobian blocks and Schur pieces.
 #[derive(Clone, Debug)]
 pub(crate) struct Sample {
+    /// Configurations, (T+1) × nq.
     pub q: Vec<f64>,
     pub trial: Vec<f64>,
     /// λ^s, laid out like c: (T−1) × n.
@@ -193,6 +267,11 @@ pub(crate) struct Sample {
     pub chol_m: Vec<f64>,
     pub a_mid: Vec<f64>,
     pub a_prev: Vec<f64>,
+    /// On the manifold, per knot t = 1..T−1 and rotation group: the block B_{t+1} of
+    /// ∂(q_{t+1} ⊖ q_t)/∂δ_{t+1} and its inverse, so that ∂c_t/∂δ_{t+1} = M(q_t) B_{t+1}/h²
+    /// (identity on hinges and slides; empty for models without rotation groups).
+    pub b_next: Vec<DMat3>,
+    pub b_next_inv: Vec<DMat3>,
     /// Task residuals and their Jacobian rows: ∂/∂q_k then ∂/∂q_{k−1} (2n per row).
     pub task_r: Vec<f64>,
     pub task_jac: Vec<f64>,
@@ -220,6 +299,18 @@ pub(crate) struct Scratch {
     pub(crate) d: Derivatives,
     pub(crate) v: Vec<f64>,
     pub(crate) a: Vec<f64>,
+    /// v_{t+1} of [`knot_state_on_manifold`].
+    pub(crate) next: Vec<f64>,
+    /// Difference blocks of (q_{t−1}, q_t) and (q_t, q_{t+1}).
+    pub(crate) before: Vec<[DMat3; 2]>,
+    pub(crate) after: Vec<[DMat3; 2]>,
+    /// The n × 3n collocation window on the manifold.
+    pub(crate) window: Vec<f64>,
+    /// A state target's residual (nv) and Jacobian (nv × 2nv) on the manifold, and which
+    /// target (velocity?, index) and knot they belong to.
+    pub(crate) state_value: Vec<f64>,
+    pub(crate) state_jac: Vec<f64>,
+    pub(crate) state_of: Option<(bool, usize)>,
     pub(crate) tau: Vec<f64>,
     pub(crate) site_jac: Vec<f64>,
     /// Adjoint vectors y_i = A⁻ᵀ Tᵀ e_i, one per task row, nx each.
@@ -240,13 +331,20 @@ impl Scratch {
             d: Derivatives::new(n),
             v: vec![0.0; n],
             a: vec![0.0; n],
+            next: vec![0.0; n],
+            before: Vec::new(),
+            after: Vec::new(),
+            window: vec![0.0; 3 * n * n],
+            state_value: vec![0.0; n],
+            state_jac: vec![0.0; 2 * n * n],
+            state_of: None,
             tau: vec![0.0; n],
             site_jac: vec![0.0; 3 * n],
             y: vec![0.0; nx * m],
             w: vec![0.0; (nx + m) * m],
             g: vec![0.0; nx],
             b: vec![0.0; nx],
-            tmp: vec![0.0; n.max(m)],
+            tmp: vec![0.0; (2 * n).max(m)],
             row: vec![0.0; m],
         }
     }
@@ -255,7 +353,10 @@ impl Scratch {
 impl Sample {
     pub fn new(shape: &Shape, q: Vec<f64>) -> Self {
         let (n, nx, m) = (shape.n(), shape.nx(), shape.m());
+        let blocks = (shape.horizon() - 1) * shape.ng();
         Sample {
+            b_next: vec![DMat3::IDENTITY; blocks],
+            b_next_inv: vec![DMat3::IDENTITY; blocks],
             trial: q.clone(),
             q,
             lambda: vec![0.0; nx],
@@ -288,6 +389,7 @@ impl Sample {
     pub fn evaluate(
         &mut self,
         rp_model: &crate::model::Model,
+        problem: &crate::problem::Problem,
         shape: &Shape,
         u: &[f64],
         rho: f64,
@@ -295,7 +397,7 @@ impl Sample {
         linearize: bool,
         s: &mut Scratch,
     ) -> SampleMerit {
-        let (n, h, nu) = (shape.n(), shape.h, shape.nu());
+        let (n, nq, h, nu) = (shape.n(), shape.nq, shape.h, shape.nu());
         let sigma2 = if shape.hard() { rho } else { shape.soft_weight };
         let mut out = SampleMerit {
             finite: true,
@@ -310,17 +412,36 @@ impl Sample {
             shape.horizon()
         };
         for t in 1..knots {
-            knot_state(q, n, t, h, &mut s.v, &mut s.a);
-            let q_t = &q[t * n..(t + 1) * n];
+            if shape.manifold {
+                knot_state_on_manifold(rp_model, q, t, h, &mut s.v, &mut s.a, &mut s.next);
+            } else {
+                knot_state(q, n, t, h, &mut s.v, &mut s.a);
+            }
+            let q_t = &q[t * nq..(t + 1) * nq];
             let k = (t - 1) * n;
             if linearize {
                 inverse_dynamics_derivatives(rp_model, &mut s.ws, q_t, &s.v, &s.a, &mut s.d);
                 s.tau.copy_from_slice(&s.d.tau);
                 let blk = (t - 1) * n * n;
-                for i in 0..n * n {
-                    let (dq, dv, mm) = (s.d.dtau_dq[i], s.d.dtau_dv[i], s.d.mass_matrix[i]);
-                    self.a_prev[blk + i] = -dv * ih + mm * ih2;
-                    self.a_mid[blk + i] = dq + dv * ih - 2.0 * mm * ih2;
+                if shape.manifold {
+                    manifold_window(rp_model, shape, q, t, s);
+                    for j in 0..n {
+                        let row = &s.window[j * 3 * n..(j + 1) * 3 * n];
+                        let at = blk + j * n..blk + (j + 1) * n;
+                        self.a_prev[at.clone()].copy_from_slice(&row[..n]);
+                        self.a_mid[at].copy_from_slice(&row[n..2 * n]);
+                    }
+                    let ng = shape.ng();
+                    for (g, [_, b]) in s.after.iter().enumerate() {
+                        self.b_next[(t - 1) * ng + g] = *b;
+                        self.b_next_inv[(t - 1) * ng + g] = b.inverse();
+                    }
+                } else {
+                    for i in 0..n * n {
+                        let (dq, dv, mm) = (s.d.dtau_dq[i], s.d.dtau_dv[i], s.d.mass_matrix[i]);
+                        self.a_prev[blk + i] = -dv * ih + mm * ih2;
+                        self.a_mid[blk + i] = dq + dv * ih - 2.0 * mm * ih2;
+                    }
                 }
                 let chol = &mut self.chol_m[blk..blk + n * n];
                 chol.copy_from_slice(&s.d.mass_matrix);
@@ -351,6 +472,7 @@ impl Sample {
         }
         // Task rows: forward kinematics once per knot that has site rows.
         let mut fk_knot = usize::MAX;
+        s.state_of = None;
         for (i, row) in shape.rows.iter().enumerate() {
             let t = row.knot;
             let jac = &mut self.task_jac[i * 2 * n..(i + 1) * 2 * n];
@@ -360,7 +482,7 @@ impl Sample {
                         jac.fill(0.0);
                         jac[joint] = row.scale;
                     }
-                    row.scale * (q[t * n + joint] - target)
+                    row.scale * (q[t * nq + joint] - target)
                 }
                 TaskKind::Velocity { joint, target } => {
                     if linearize {
@@ -368,11 +490,11 @@ impl Sample {
                         jac[joint] = row.scale * ih;
                         jac[n + joint] = -row.scale * ih;
                     }
-                    row.scale * ((q[t * n + joint] - q[(t - 1) * n + joint]) * ih - target)
+                    row.scale * ((q[t * nq + joint] - q[(t - 1) * nq + joint]) * ih - target)
                 }
                 TaskKind::Site { site, axis, target } => {
                     if fk_knot != t {
-                        forward_kinematics(rp_model, &mut s.ws, &q[t * n..(t + 1) * n]);
+                        forward_kinematics(rp_model, &mut s.ws, &q[t * nq..(t + 1) * nq]);
                         if linearize {
                             site_jacobian(rp_model, &s.ws, site, &mut s.site_jac);
                         }
@@ -389,6 +511,43 @@ impl Sample {
                     let p = site_position(rp_model, &s.ws, site);
                     row.scale * (p[axis] - target)
                 }
+                TaskKind::State {
+                    index,
+                    velocity,
+                    dof,
+                } => {
+                    let list = if velocity {
+                        &problem.velocity_targets
+                    } else {
+                        &problem.configuration_targets
+                    };
+                    if s.state_of != Some((velocity, index)) {
+                        state_residual(rp_model, h, q, &list[index], velocity, s);
+                        s.state_of = Some((velocity, index));
+                    }
+                    if linearize {
+                        // The residual's window is (t) or (t − 1, t); the row's is (t, t − 1).
+                        let width = if velocity { 2 * n } else { n };
+                        let src = &s.state_jac[dof * width..(dof + 1) * width];
+                        let (cur, prev) = if velocity {
+                            (&src[n..], Some(&src[..n]))
+                        } else {
+                            (src, None)
+                        };
+                        for (j, &x) in jac[..n].iter_mut().zip(cur) {
+                            *j = row.scale * x;
+                        }
+                        match prev {
+                            Some(prev) => {
+                                for (j, &x) in jac[n..].iter_mut().zip(prev) {
+                                    *j = row.scale * x;
+                                }
+                            }
+                            None => jac[n..].fill(0.0),
+                        }
+                    }
+                    row.scale * s.state_value[dof]
+                }
             };
             if linearize {
                 self.task_r[i] = r;
@@ -402,6 +561,53 @@ impl Sample {
         }
         out
     }
+}
+
+/// The collocation window of knot t on the manifold (n × 3n, columns δ_{t−1}, δ_t, δ_{t+1};
+/// [`collocation_jacobian_on_manifold`]) from the derivatives in `s.d` into `s.window`, with
+/// the difference blocks of (q_{t−1}, q_t) and (q_t, q_{t+1}) in `s.before`, `s.after`: the
+/// block on δ_{t+1} is M B_{t+1}/h², B_{t+1} = `s.after[g][1]` per rotation group g.
+fn manifold_window(
+    model: &crate::model::Model,
+    shape: &Shape,
+    q: &[f64],
+    t: usize,
+    s: &mut Scratch,
+) {
+    let (n, nq) = (shape.n(), shape.nq);
+    let knot = |k: usize| &q[k * nq..(k + 1) * nq];
+    difference_jacobians(model, knot(t - 1), knot(t), &mut s.before);
+    difference_jacobians(model, knot(t), knot(t + 1), &mut s.after);
+    collocation_jacobian_on_manifold(
+        &s.d,
+        shape.h,
+        &shape.groups,
+        &s.before,
+        &s.after,
+        3 * n,
+        &mut s.window,
+    );
+}
+
+/// The residual of a configuration or velocity target on the manifold and its Jacobian (over
+/// the target's window: δ_t, or δ_{t−1} then δ_t) into `s.state_value`, `s.state_jac`.
+fn state_residual(
+    model: &crate::model::Model,
+    h: f64,
+    q: &[f64],
+    target: &StateTarget,
+    velocity: bool,
+    s: &mut Scratch,
+) {
+    let nq = model.nq();
+    let (residual, first) = if velocity {
+        (targets::velocity(target), target.knot - 1)
+    } else {
+        (targets::configuration(target), target.knot)
+    };
+    let window = &q[first * nq..(target.knot + 1) * nq];
+    let mut at = Knots::unchecked(model, h, first, window, &mut s.ws);
+    residual.evaluate(&mut at, &mut s.state_value, Some(&mut s.state_jac));
 }
 
 /// Runs `f` on every sample in parallel with a per-thread scratch.

@@ -41,6 +41,11 @@
 //! `w = r_T`, and the step is the Gauss-Newton step of the open-loop objective
 //! `Σ_s |r_T(sim_s(u))|² + effort`, with `P = T A⁻¹ B` its exact Jacobian (adjoint sensitivities).
 //!
+//! On the configuration manifold (ball and free joints) the variables are tangent increments and
+//! the block on δ_{t+1} is `M(q_t) B_{t+1}/h²`, B_{t+1} = ∂(q_{t+1} ⊖ q_t)/∂δ_{t+1} (the inverse
+//! right Jacobian of SO(3) on each rotation group, the identity elsewhere): the sweeps solve
+//! with M and then with B (forward) or Bᵀ then M (backward), 3 × 3 blocks per rotation group.
+//!
 //! Levenberg-Marquardt damping: `μ (σ² |A δx − B δu|² + δuᵀ D δu)` with D Marquardt's diagonal
 //! of the Schur complement. The first part damps the change of every dynamics residual (not the
 //! configurations themselves, which must follow the controls), and keeps the structure: it is
@@ -53,8 +58,30 @@ use super::coupled::{Sample, Scratch, Shape};
 use super::EnsembleError;
 use crate::linalg::dense::cholesky_solve;
 use faer::Mat;
+use glam::{DMat3, DVec3};
+
+/// `x ← blocks[g] x` on each rotation group's three dofs (`transpose`: `blocks[g]ᵀ x`); the
+/// other dofs are left (their block is the identity).
+fn apply_groups(blocks: &[DMat3], groups: &[usize], transpose: bool, x: &mut [f64]) {
+    for (b, &g) in blocks.iter().zip(groups) {
+        let v = DVec3::new(x[g], x[g + 1], x[g + 2]);
+        let out = if transpose { b.transpose() * v } else { *b * v };
+        x[g..g + 3].copy_from_slice(&out.to_array());
+    }
+}
 
 impl Sample {
+    /// B_{t+1} of constraint t (1..T−1) per rotation group, or its inverse.
+    fn next_blocks<'a>(&'a self, shape: &Shape, t: usize, inverse: bool) -> &'a [DMat3] {
+        let ng = shape.ng();
+        let blocks = if inverse {
+            &self.b_next_inv
+        } else {
+            &self.b_next
+        };
+        &blocks[(t - 1) * ng..t * ng]
+    }
+
     /// `A x = b` (b over constraints 1..T−1, x over knots 2..T; both nx long).
     fn forward_solve(&self, shape: &Shape, b: &[f64], x: &mut [f64], tmp: &mut [f64]) {
         let (n, h2) = (shape.n(), shape.h * shape.h);
@@ -80,9 +107,11 @@ impl Sample {
                 );
             }
             cholesky_solve(&self.chol_m[blk..blk + n * n], n, rhs);
-            for (xi, r) in x[(t - 1) * n..t * n].iter_mut().zip(rhs.iter()) {
+            let xt = &mut x[(t - 1) * n..t * n];
+            for (xi, r) in xt.iter_mut().zip(rhs.iter()) {
                 *xi = h2 * r;
             }
+            apply_groups(self.next_blocks(shape, t, true), &shape.groups, false, xt);
         }
     }
 
@@ -125,6 +154,13 @@ impl Sample {
                     n,
                 );
             }
+            // The block of knot k in constraint k − 1 is M B_k/h²: Bᵀ first, then M.
+            apply_groups(
+                self.next_blocks(shape, k - 1, true),
+                &shape.groups,
+                true,
+                rhs,
+            );
             let blk = (k - 2) * n * n;
             cholesky_solve(&self.chol_m[blk..blk + n * n], n, rhs);
             for (yi, r) in y[(k - 2) * n..(k - 1) * n].iter_mut().zip(rhs.iter()) {
@@ -139,10 +175,12 @@ impl Sample {
         for t in 1..shape.horizon() {
             let blk = (t - 1) * n * n;
             let o = &mut out[(t - 1) * n..t * n];
-            // M_t x_{t+1} / h² = G (Gᵀ x) / h², G(i, k) at l[i + k n].
+            // M_t B_{t+1} x_{t+1} / h² = G (Gᵀ B x) / h², G(i, k) at l[i + k n].
             let l = &self.chol_m[blk..blk + n * n];
-            let xn = &x[(t - 1) * n..t * n];
-            let lt = &mut tmp[..n];
+            let (lt, bx) = tmp[..2 * n].split_at_mut(n);
+            bx.copy_from_slice(&x[(t - 1) * n..t * n]);
+            apply_groups(self.next_blocks(shape, t, false), &shape.groups, false, bx);
+            let xn = &*bx;
             for i in 0..n {
                 lt[i] = (i..n).map(|k| l[k + i * n] * xn[k]).sum();
             }
@@ -180,9 +218,14 @@ impl Sample {
             for i in 0..n {
                 lt[i] = (i..n).map(|k| l[k + i * n] * yt[k]).sum();
             }
-            let o = &mut out[(t - 1) * n..t * n];
+            let (lt, my) = tmp[..2 * n].split_at_mut(n);
             for i in 0..n {
-                o[i] += ih2 * (0..=i).map(|k| l[i + k * n] * lt[k]).sum::<f64>();
+                my[i] = ih2 * (0..=i).map(|k| l[i + k * n] * lt[k]).sum::<f64>();
+            }
+            apply_groups(self.next_blocks(shape, t, false), &shape.groups, true, my);
+            let o = &mut out[(t - 1) * n..t * n];
+            for (oi, mi) in o.iter_mut().zip(my.iter()) {
+                *oi += mi;
             }
             if t >= 2 {
                 let o = &mut out[(t - 2) * n..(t - 1) * n];
@@ -368,7 +411,7 @@ impl Sample {
 /// Dense copy of one sample's Jacobian blocks (for tests): A (nx × nx) and T (m × nx).
 pub(crate) fn dense_blocks(shape: &Shape, sample: &Sample) -> (Mat<f64>, Mat<f64>) {
     let nx = shape.nx();
-    let mut s_tmp = vec![0.0; shape.n()];
+    let mut s_tmp = vec![0.0; 2 * shape.n()];
     let mut a = Mat::zeros(nx, nx);
     let mut e = vec![0.0; nx];
     let mut col = vec![0.0; nx];

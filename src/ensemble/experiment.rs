@@ -3,6 +3,7 @@
 //! their median errors with a paired bootstrap interval (Efron & Tibshirani, *An Introduction to
 //! the Bootstrap*, 1993, ch. 13: percentile interval).
 
+use crate::dynamics::configuration::differentiate;
 use crate::dynamics::simulate::simulate_batch;
 use crate::dynamics::unchecked::{forward_kinematics, site_position};
 use crate::dynamics::Workspace;
@@ -21,6 +22,7 @@ pub enum ErrorMeasure {
     Site,
     /// `sqrt(Σ (q_T,i − q*_i)² + Σ (v_T,i − v*_i)²)` over the coordinates that the
     /// configuration and velocity targets at knot T weight (unweighted: metres, radians, per s).
+    /// With ball or free joints the differences are tangent (`q_T ⊖ q*`, `(q_T ⊖ q_{T−1})/h`).
     State,
 }
 
@@ -41,6 +43,7 @@ impl ErrorMeasure {
     /// The error of trajectory `q` ((T+1) × nq) on `model`.
     pub fn error(self, problem: &Problem, model: &Model, q: &[f64]) -> f64 {
         let (n, t, h) = (model.nq(), problem.horizon, problem.timestep);
+        let nv = model.nv();
         if q.len() != (t + 1) * n || q.iter().any(|x| !x.is_finite()) {
             return f64::INFINITY;
         }
@@ -63,6 +66,19 @@ impl ErrorMeasure {
                     .sum();
                 total / targets.len().max(1) as f64
             }
+            ErrorMeasure::State if !model.is_scalar() => {
+                let (mut sum, mut d) = (0.0, vec![0.0; nv]);
+                let q_prev = &q[(t - 1) * n..t * n];
+                for s in problem.configuration_targets.iter().filter(|s| s.knot == t) {
+                    differentiate(model, &s.target, q_t, 1.0, &mut d);
+                    sum += weighted_squares(&s.weights, &d, None);
+                }
+                for s in problem.velocity_targets.iter().filter(|s| s.knot == t) {
+                    differentiate(model, q_prev, q_t, h, &mut d);
+                    sum += weighted_squares(&s.weights, &d, Some(&s.target));
+                }
+                sum.sqrt()
+            }
             ErrorMeasure::State => {
                 let mut sum = 0.0;
                 for s in problem.configuration_targets.iter().filter(|s| s.knot == t) {
@@ -80,6 +96,14 @@ impl ErrorMeasure {
             }
         }
     }
+}
+
+/// Σ (d_i − target_i)² over the dofs i with a positive weight (target zero when `None`).
+fn weighted_squares(weights: &[f64], d: &[f64], target: Option<&[f64]>) -> f64 {
+    (0..d.len())
+        .filter(|&i| weights[i] > 0.0)
+        .map(|i| (d[i] - target.map_or(0.0, |x| x[i])).powi(2))
+        .sum()
 }
 
 /// Executes controls `u` ((T−1) × nu) open loop from the problem's pinned start on every model;

@@ -105,10 +105,7 @@ impl RobustProblem {
     /// (each sample's states follow from the shared controls; a later pin would over-determine
     /// them), and that every model has the nominal topology.
     pub fn new(problem: Problem, models: Vec<Arc<Model>>) -> Result<Self, EnsembleError> {
-        let checked = problem.validate();
-        let checked =
-            checked.and_then(|()| problem.require_hinges_and_slides("robust optimization"));
-        checked.map_err(|e| EnsembleError::Invalid {
+        problem.validate().map_err(|e| EnsembleError::Invalid {
             field: "problem".into(),
             message: e.to_string(),
             source: Some(e),

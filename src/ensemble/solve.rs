@@ -51,17 +51,14 @@ impl RobustSolution {
 }
 
 /// Controls that hold the start: at every knot, the actuated forces of the inverse dynamics at
-/// (q_1, v_1, a = 0), v_1 = (q_1 − q_0)/h. From rest at an equilibrium the simulation stays
+/// (q_1, v_1, a = 0), v_1 = (q_1 ⊖ q_0)/h. From rest at an equilibrium the simulation stays
 /// put; it is a benign initial guess when no plan is known, (T−1) × nu.
 pub fn hold_controls(rp: &RobustProblem) -> Vec<f64> {
     let p = &rp.problem;
     let model = &p.model;
     let (q0, q1) = rp.start();
-    let v: Vec<f64> = q0
-        .iter()
-        .zip(&q1)
-        .map(|(a, b)| (b - a) / p.timestep)
-        .collect();
+    let mut v = vec![0.0; model.nv()];
+    crate::dynamics::configuration::differentiate(model, &q0, &q1, p.timestep, &mut v);
     let mut tau = vec![0.0; model.nv()];
     let mut ws = crate::dynamics::Workspace::new(model);
     crate::dynamics::unchecked::inverse_dynamics(

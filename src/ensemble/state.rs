@@ -6,6 +6,7 @@ use super::controls::{control_model, control_terms, for_each_bound};
 use super::coupled::{for_each_sample, Sample, SampleMerit, Scratch, Shape};
 use super::solve::RobustSolution;
 use super::{EnsembleError, RobustProblem};
+use crate::dynamics::configuration::retract_trajectory;
 use crate::dynamics::simulate::simulate_batch;
 use crate::problem::{ControlBounds, Enforcement};
 use crate::solver::{driver, Status};
@@ -21,7 +22,7 @@ use rayon::prelude::*;
 /// ∇Φ per sample (knots 2..T) and over the controls, and the scale of its parts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MeritGradient {
-    /// Per sample, ∂Φ/∂q over the free knots 2..T, (T−1) × nq.
+    /// Per sample, ∂Φ/∂δ over the free knots 2..T (tangent increments, q ⊕ δ), (T−1) × nv.
     pub x: Vec<Vec<f64>>,
     /// ∂Φ/∂u over the shared controls, (T−1) × nu.
     pub u: Vec<f64>,
@@ -101,7 +102,7 @@ impl<'a> CoupledState<'a> {
     }
 
     /// A state at given trajectories ((T+1) × nq each; knots 0 and 1 are reset to the start)
-    /// and controls, multipliers zero.
+    /// and controls, multipliers zero. Quaternions are taken as given (normalize them first).
     pub fn from_trajectories(
         rp: &'a RobustProblem,
         qs: Vec<Vec<f64>>,
@@ -109,7 +110,7 @@ impl<'a> CoupledState<'a> {
         rho: f64,
     ) -> Result<Self, EnsembleError> {
         let shape = Shape::new(rp);
-        let (n, ndu) = (shape.n(), shape.ndu());
+        let (nq, ndu) = (shape.nq, shape.ndu());
         if u.len() != ndu || qs.len() != rp.models.len() {
             return Err(EnsembleError::invalid(
                 "initial controls",
@@ -125,14 +126,14 @@ impl<'a> CoupledState<'a> {
         let (q0, q1) = rp.start();
         let mut samples = Vec::with_capacity(qs.len());
         for (s, mut q) in qs.into_iter().enumerate() {
-            if q.len() != (shape.horizon() + 1) * n {
+            if q.len() != (shape.horizon() + 1) * nq {
                 return Err(EnsembleError::Sample {
                     sample: s,
                     message: "trajectory length".into(),
                 });
             }
-            q[..n].copy_from_slice(&q0);
-            q[n..2 * n].copy_from_slice(&q1);
+            q[..nq].copy_from_slice(&q0);
+            q[nq..2 * nq].copy_from_slice(&q1);
             samples.push(Sample::new(&shape, q));
         }
         let m = shape.m();
@@ -189,7 +190,7 @@ impl<'a> CoupledState<'a> {
         self.bound_lambda.copy_from_slice(lambda);
     }
 
-    /// Free variables per sample, (T−1)·nq, and controls, (T−1)·nu.
+    /// Free variables per sample, (T−1)·nv (tangent increments), and controls, (T−1)·nu.
     pub fn dims(&self) -> (usize, usize) {
         (self.shape.nx(), self.shape.ndu())
     }
@@ -202,7 +203,16 @@ impl<'a> CoupledState<'a> {
         let mut merits = vec![SampleMerit::default(); self.samples.len()];
         let out = std::sync::Mutex::new(&mut merits);
         for_each_sample(rp, shape, &mut self.samples, |i, sample, s| {
-            let m = sample.evaluate(&rp.models[i], shape, u, rho, trial, linearize, s);
+            let m = sample.evaluate(
+                &rp.models[i],
+                &rp.problem,
+                shape,
+                u,
+                rho,
+                trial,
+                linearize,
+                s,
+            );
             out.lock().expect("no panics while holding the lock")[i] = m;
         });
         let mut t = Totals {
@@ -378,9 +388,9 @@ impl<'a> CoupledState<'a> {
         &self.shift
     }
 
-    /// Sets the trial point: the current point plus the last step.
+    /// Sets the trial point: the current point plus the last step (q ⊕ δ on the manifold).
     pub fn make_trial(&mut self) {
-        let n = self.shape.n();
+        let nq = self.shape.nq;
         for ((t, u), d) in self.trial_u.iter_mut().zip(&self.u).zip(&self.du) {
             *t = u + d;
         }
@@ -402,11 +412,10 @@ impl<'a> CoupledState<'a> {
             );
             return;
         }
+        let model = &self.rp.problem.model;
         for s in &mut self.samples {
-            s.trial[..2 * n].copy_from_slice(&s.q[..2 * n]);
-            for ((t, q), d) in s.trial[2 * n..].iter_mut().zip(&s.q[2 * n..]).zip(&s.dx) {
-                *t = q + d;
-            }
+            s.trial[..2 * nq].copy_from_slice(&s.q[..2 * nq]);
+            retract_trajectory(model, &s.q[2 * nq..], &s.dx, &mut s.trial[2 * nq..]);
         }
     }
 
