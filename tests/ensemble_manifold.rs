@@ -429,3 +429,65 @@ fn tendon_forces_and_fluid_are_accepted_and_solved() {
         );
     }
 }
+
+#[test]
+fn the_floating_base_example_converges_and_beats_the_nominal_plan() {
+    let path = format!(
+        "{}/examples/free_floating_robust.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let file = dircol::ensemble::file::load(&path).unwrap();
+    let problem = file.problem.problems[0].clone();
+    assert!(!problem.model.is_scalar());
+    let spec = &file.robust;
+    let models = samples(
+        &problem.model,
+        &spec.perturbation(),
+        spec.train_samples,
+        spec.seed,
+    );
+    let rp = RobustProblem::new(problem.clone(), models).unwrap();
+    let settings = spec.settings(&file.problem.settings).unwrap();
+    let robust = solve_robust(&rp, &hold_controls(&rp), &settings).unwrap();
+    assert!(robust.converged(), "{:?}", robust.status);
+    assert!(robust.constraint_violation < 1e-10);
+    // The nominal plan: the coupled solver on the nominal model alone.
+    let single = RobustProblem::new(problem.clone(), vec![problem.model.clone()]).unwrap();
+    let nominal = solve_robust(&single, &hold_controls(&single), &settings).unwrap();
+    assert!(nominal.converged(), "{:?}", nominal.status);
+    // Both executed open loop on held-out models (seed + 1): the robust median error is lower.
+    let held_out = samples(&problem.model, &spec.perturbation(), 40, spec.seed + 1);
+    let measure = dircol::ensemble::experiment::ErrorMeasure::State;
+    let median = |u: &[f64]| {
+        let runs = dircol::ensemble::experiment::execute(&problem, &held_out, u);
+        let errors: Vec<f64> = runs
+            .iter()
+            .zip(&held_out)
+            .map(|(q, m)| measure.error(&problem, m, q))
+            .collect();
+        dircol::ensemble::experiment::Summary::of(&errors).median
+    };
+    let (robust_error, nominal_error) = (median(&robust.u), median(&nominal.u));
+    assert!(
+        robust_error < 0.6 * nominal_error,
+        "median final-state error: robust {robust_error:e}, nominal {nominal_error:e}"
+    );
+}
+
+#[test]
+fn the_state_error_is_the_tangent_distance_to_the_targets() {
+    let problem = cat_turn(cat(), 4, 1.0);
+    let model = &problem.model;
+    let (nq, goal) = (model.nq(), problem.configuration_targets[0].target.clone());
+    // The last two knots: the target turned by d (root and shape), at rest.
+    let d = [0.3, -0.1, 0.2, 0.4, 0.5, -0.6, 0.02, -0.03, 0.06];
+    let end = turned(model, &goal, &d);
+    let mut q = vec![0.0; 5 * nq];
+    for k in 0..5 {
+        q[k * nq..(k + 1) * nq].copy_from_slice(&end);
+    }
+    let error = dircol::ensemble::experiment::ErrorMeasure::State.error(&problem, model, &q);
+    // Only the shape is targeted (the root's weights are zero); the velocity is zero.
+    let expected = (0.02f64.powi(2) + 0.03f64.powi(2) + 0.06f64.powi(2)).sqrt();
+    assert!((error - expected).abs() < 1e-12, "{error} vs {expected}");
+}

@@ -71,16 +71,22 @@ fn fans(
             }
         }
         ErrorMeasure::State => {
-            let mut joints: Vec<usize> = problem
-                .configuration_targets
-                .iter()
-                .chain(&problem.velocity_targets)
-                .filter(|s| s.knot == t_max)
-                .flat_map(|s| (0..n).filter(|&i| s.weights[i] > 0.0))
+            // Hinge and slide joints with a final target, by joint: qpos index qa, dof da
+            // (they differ after a ball or free joint, whose quaternions are not plotted).
+            let model = &problem.model;
+            let (qpos, dof) = (model.qpos_addresses(), model.dof_addresses());
+            let joints: Vec<(usize, usize, usize)> = (0..model.joints.len())
+                .filter(|&j| model.joints[j].kind.is_scalar())
+                .filter(|&j| {
+                    problem
+                        .configuration_targets
+                        .iter()
+                        .chain(&problem.velocity_targets)
+                        .any(|s| s.knot == t_max && s.weights[dof[j]] > 0.0)
+                })
+                .map(|j| (j, qpos[j], dof[j]))
                 .collect();
-            joints.sort_unstable();
-            joints.dedup();
-            for i in joints {
+            for (j, i, da) in joints {
                 let curves = runs.map(|run| {
                     run.trajectories
                         .iter()
@@ -96,8 +102,8 @@ fn fans(
                 let target = problem
                     .configuration_targets
                     .iter()
-                    .find(|s| s.knot == t_max && s.weights[i] > 0.0);
-                let joint = &problem.model.joints[i];
+                    .find(|s| s.knot == t_max && s.weights[da] > 0.0);
+                let joint = &problem.model.joints[j];
                 let unit = match joint.kind {
                     dircol::model::JointKind::Slide => "m",
                     _ => "rad",
