@@ -9,11 +9,12 @@ use dircol::ensemble::solve::{solve_robust, solve_robust_with, CoupledState, Met
 use dircol::ensemble::RobustProblem;
 use dircol::model::{self, Model};
 use dircol::problem::{ControlBounds, Enforcement, Problem};
-use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use rand::RngExt;
 use std::sync::Arc;
+
+#[path = "support/ensemble.rs"]
+mod support;
+use support::{max_abs_diff, samples};
 
 fn load(name: &str) -> Model {
     model::load(format!("{}/models/{name}.xml", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -44,22 +45,6 @@ fn arm7_reach(t: usize) -> Problem {
         p = p.with_velocity_target(k, vec![0.0; 7], vec![0.1; 7]);
     }
     p
-}
-
-fn samples(model: &Model, spread: &Perturbation, count: usize, seed: u64) -> Vec<Arc<Model>> {
-    spread
-        .sample(model, count, seed)
-        .unwrap()
-        .iter()
-        .map(|s| Arc::new(s.apply(model)))
-        .collect()
-}
-
-fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -145,27 +130,10 @@ fn the_sampler_is_reproducible_and_serializable() {
 
 /// A tiny robust problem at a random point: random trajectories, controls and multipliers.
 fn random_state<'a>(rp: &'a RobustProblem, rho: f64, seed: u64) -> CoupledState<'a> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let p = &rp.problem;
-    let (n, t) = (p.model.nq(), p.horizon);
-    let qs = (0..rp.models.len())
-        .map(|_| {
-            (0..(t + 1) * n)
-                .map(|_| rng.random_range(-0.5..0.5))
-                .collect()
-        })
-        .collect();
-    let u = (0..(t - 1) * p.model.nu())
-        .map(|_| rng.random_range(-2.0..2.0))
-        .collect();
-    let mut st = CoupledState::from_trajectories(rp, qs, u, rho).unwrap();
-    for s in 0..rp.models.len() {
-        let lambda: Vec<f64> = (0..(t - 1) * n)
-            .map(|_| rng.random_range(-3.0..3.0))
-            .collect();
-        st.set_multipliers(s, &lambda);
-    }
-    st
+    let n = rp.problem.model.nq();
+    support::random_state(rp, rho, seed, |rng| {
+        (0..n).map(|_| rng.random_range(-0.5..0.5)).collect()
+    })
 }
 
 fn tiny_problems() -> Vec<(&'static str, RobustProblem)> {
@@ -278,48 +246,7 @@ fn the_coupled_gradient_matches_finite_differences() {
 fn the_schur_step_equals_the_dense_coupled_solve() {
     for (name, rp) in tiny_problems() {
         let mut st = random_state(&rp, 7.0, 5);
-        let totals = st.linearize().unwrap();
-        let (nx, ndu) = st.dims();
-        let mu = 0.3;
-        let predicted = st.step(mu).unwrap().unwrap();
-        let shift = st.last_shift().to_vec();
-        let (j, r) = st.dense_system();
-        let cols = j.ncols();
-        // Damping: μ times the dynamics rows' JᵀJ (σ² |A δx − B δu|²), and the control shift.
-        let mut normal = j.transpose() * &j;
-        let m = (j.nrows() - ndu) / rp.models.len() - nx;
-        for s in 0..rp.models.len() {
-            let dynamics = j.subrows(s * (nx + m), nx);
-            normal += faer::Scale(mu) * (dynamics.transpose() * dynamics);
-        }
-        for (i, s) in shift.iter().enumerate() {
-            normal[(cols - ndu + i, cols - ndu + i)] += s;
-        }
-        let rv = Mat::from_fn(r.len(), 1, |i, _| r[i]);
-        let g = j.transpose() * &rv;
-        let delta = normal.llt(Side::Lower).unwrap().solve(-&g);
-        let mut step = Vec::new();
-        for s in 0..rp.models.len() {
-            step.extend_from_slice(st.last_step(s).0);
-        }
-        step.extend_from_slice(st.last_step(0).1);
-        let dense: Vec<f64> = (0..cols).map(|i| delta[(i, 0)]).collect();
-        let size = dense.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-        let err = max_abs_diff(&step, &dense);
-        assert!(
-            err < 1e-8 * (1.0 + size),
-            "{name}: Schur step differs by {err:e} (size {size:e})"
-        );
-        assert_eq!(step.len(), rp.models.len() * nx + ndu);
-        // The predicted decrease −2 gᵀδ − δᵀ JᵀJ δ of the dense model.
-        let jd = &j * &delta;
-        let dense_predicted: f64 = (0..r.len())
-            .map(|i| -jd[(i, 0)] * (2.0 * r[i] + jd[(i, 0)]))
-            .sum();
-        assert!(
-            (predicted - dense_predicted).abs() < 1e-8 * (1.0 + totals.merit.abs()),
-            "{name}: predicted {predicted} vs {dense_predicted}"
-        );
+        support::assert_schur_step_is_dense(name, &mut st, rp.models.len());
     }
 }
 

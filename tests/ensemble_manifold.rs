@@ -13,11 +13,13 @@ use dircol::eval::CpuEvaluator;
 use dircol::model::{mjcf, Model};
 use dircol::problem::{transcription::knot_forces, Enforcement, Problem};
 use dircol::solver::{solve_batch, Settings};
-use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use faer::Mat;
+use rand::RngExt;
 use std::sync::Arc;
+
+#[path = "support/ensemble.rs"]
+mod support;
+use support::{max_abs_diff, samples};
 
 fn read(path: &str) -> String {
     std::fs::read_to_string(format!("{}/{path}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -41,22 +43,6 @@ fn freeball() -> Model {
 
 fn cat() -> Model {
     dircol::model::load(format!("{}/models/cat.xml", env!("CARGO_MANIFEST_DIR"))).unwrap()
-}
-
-fn samples(model: &Model, spread: &Perturbation, count: usize, seed: u64) -> Vec<Arc<Model>> {
-    spread
-        .sample(model, count, seed)
-        .unwrap()
-        .iter()
-        .map(|s| Arc::new(s.apply(model)))
-        .collect()
-}
-
-fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
 }
 
 /// `q` turned by the tangent vector `d`.
@@ -93,32 +79,14 @@ fn freeball_problem(t: usize, dynamics: Enforcement) -> Problem {
 /// A state at random trajectories (each knot the start turned by a random tangent vector),
 /// controls and multipliers.
 fn random_state<'a>(rp: &'a RobustProblem, rho: f64, seed: u64) -> CoupledState<'a> {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let p = &rp.problem;
-    let model = &p.model;
-    let (nv, t) = (model.nv(), p.horizon);
+    let model = &rp.problem.model;
     let (q0, _) = rp.start();
-    let qs = (0..rp.models.len())
-        .map(|_| {
-            (0..=t)
-                .flat_map(|_| {
-                    let d: Vec<f64> = (0..nv).map(|_| rng.random_range(-0.6..0.6)).collect();
-                    turned(model, &q0, &d)
-                })
-                .collect()
-        })
-        .collect();
-    let u = (0..(t - 1) * model.nu())
-        .map(|_| rng.random_range(-2.0..2.0))
-        .collect();
-    let mut st = CoupledState::from_trajectories(rp, qs, u, rho).unwrap();
-    for s in 0..rp.models.len() {
-        let lambda: Vec<f64> = (0..(t - 1) * nv)
-            .map(|_| rng.random_range(-3.0..3.0))
+    support::random_state(rp, rho, seed, |rng| {
+        let d: Vec<f64> = (0..model.nv())
+            .map(|_| rng.random_range(-0.6..0.6))
             .collect();
-        st.set_multipliers(s, &lambda);
-    }
-    st
+        turned(model, &q0, &d)
+    })
 }
 
 fn tiny_problems() -> Vec<(&'static str, RobustProblem)> {
@@ -249,41 +217,13 @@ fn the_coupled_jacobian_is_the_tangent_derivative_of_the_residuals() {
 fn the_schur_step_and_gradient_match_the_dense_system_on_the_manifold() {
     for (name, rp) in tiny_problems() {
         let mut st = random_state(&rp, 7.0, 5);
-        st.linearize().unwrap();
-        let (nx, ndu) = st.dims();
-        let mu = 0.3;
-        st.step(mu).unwrap().unwrap();
-        let shift = st.last_shift().to_vec();
-        let (j, r) = st.dense_system();
-        let cols = j.ncols();
-        let mut normal = j.transpose() * &j;
-        let m = (j.nrows() - ndu) / rp.models.len() - nx;
-        for s in 0..rp.models.len() {
-            let dynamics = j.subrows(s * (nx + m), nx);
-            normal += faer::Scale(mu) * (dynamics.transpose() * dynamics);
-        }
-        for (i, s) in shift.iter().enumerate() {
-            normal[(cols - ndu + i, cols - ndu + i)] += s;
-        }
-        let rv = Mat::from_fn(r.len(), 1, |i, _| r[i]);
-        let g = j.transpose() * &rv;
-        let delta = normal.llt(Side::Lower).unwrap().solve(-&g);
-        let mut step = Vec::new();
-        for s in 0..rp.models.len() {
-            step.extend_from_slice(st.last_step(s).0);
-        }
-        step.extend_from_slice(st.last_step(0).1);
-        let dense: Vec<f64> = (0..cols).map(|i| delta[(i, 0)]).collect();
-        let size = dense.iter().fold(0.0f64, |a, b| a.max(b.abs()));
-        let err = max_abs_diff(&step, &dense);
-        assert!(
-            err < 1e-8 * (1.0 + size),
-            "{name}: Schur step differs by {err:e} (size {size:e})"
-        );
+        support::assert_schur_step_is_dense(name, &mut st, rp.models.len());
         // ∇Φ = 2 Jᵀr (without the bound rows, of which there are none here).
+        let (j, r) = st.dense_system();
+        let g = j.transpose() * Mat::from_fn(r.len(), 1, |i, _| r[i]);
         let grad = st.gradient();
         let ours: Vec<f64> = grad.x.iter().flatten().chain(&grad.u).copied().collect();
-        let dense: Vec<f64> = (0..cols).map(|i| 2.0 * g[(i, 0)]).collect();
+        let dense: Vec<f64> = (0..j.ncols()).map(|i| 2.0 * g[(i, 0)]).collect();
         let err = max_abs_diff(&ours, &dense);
         assert!(
             err < 1e-9 * (1.0 + grad.scale),
