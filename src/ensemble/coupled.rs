@@ -307,7 +307,7 @@ pub(crate) struct Scratch {
     /// The n × 3n collocation window on the manifold.
     pub(crate) window: Vec<f64>,
     /// A state target's residual (nv) and Jacobian (nv × 2nv) on the manifold, and which
-    /// target (velocity?, index) and knot they belong to.
+    /// target (velocity?, index) they belong to.
     pub(crate) state_value: Vec<f64>,
     pub(crate) state_jac: Vec<f64>,
     pub(crate) state_of: Option<(bool, usize)>,
@@ -524,6 +524,8 @@ impl Sample {
                     if s.state_of != Some((velocity, index)) {
                         state_residual(rp_model, h, q, &list[index], velocity, s);
                         s.state_of = Some((velocity, index));
+                        // The residual had the workspace: no kinematics are cached there now.
+                        fk_knot = usize::MAX;
                     }
                     if linearize {
                         // The residual's window is (t) or (t − 1, t); the row's is (t, t − 1).
