@@ -1,10 +1,12 @@
 //! Per-knot cost of the model layer: tau + ∂tau/∂q + ∂tau/∂v + M in one pass, against RNEA alone,
 //! for every shipped model, on one core; and the same pass for four knots at once
-//! (`derivatives_x4`: `dynamics::lanes`, forward kinematics included), per four knots.
+//! (`derivatives_x4`: `dynamics::lanes`, forward kinematics included), per four knots; the
+//! lanes know hinges and slides only, so the humanoid (a free root) has no `derivatives_x4`.
 //!
 //! `cargo bench --bench dynamics`
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
+use dircol::dynamics::configuration::integrate;
 use dircol::dynamics::lanes::{
     derivatives_lanes, forward_kinematics_lanes, LaneWorkspace, F4, LANES,
 };
@@ -25,18 +27,35 @@ fn state(n: usize, seed: u64) -> Vec<f64> {
 
 fn bench(c: &mut Criterion) {
     let mut group = c.benchmark_group("per_knot");
-    for name in [
+    let root = env!("CARGO_MANIFEST_DIR");
+    let shipped = [
         "particle", "cartpole", "acrobot", "chain5", "arm7", "walker",
-    ] {
-        let path = format!("{}/models/{name}.xml", env!("CARGO_MANIFEST_DIR"));
+    ]
+    .map(|name| (name, format!("{root}/models/{name}.xml")));
+    // dm_control's humanoid: 27 dofs, a free root (the issue's ≤ 6 µs target).
+    let humanoid = (
+        "humanoid",
+        format!("{root}/tests/data/mjcf/real/dm_control/humanoid.xml"),
+    );
+    for (name, path) in shipped.into_iter().chain([humanoid]) {
         let model = dircol::model::load(path).unwrap();
         let nv = model.nv();
-        let (q, v, a) = (state(nv, 1), state(nv, 2), state(nv, 3));
+        // A valid configuration (unit quaternions): the reference one moved along a tangent.
+        let mut q = model.reference_configuration();
+        integrate(&model, &mut q, &state(nv, 1), 1.0);
+        let (v, a) = (state(nv, 2), state(nv, 3));
         let mut ws = Workspace::new(&model);
         let mut d = Derivatives::new(nv);
         group.bench_with_input(BenchmarkId::new("derivatives", name), &(), |b, _| {
             b.iter(|| inverse_dynamics_derivatives(&model, &mut ws, black_box(&q), &v, &a, &mut d))
         });
+        let mut tau = vec![0.0; nv];
+        group.bench_with_input(BenchmarkId::new("rnea", name), &(), |b, _| {
+            b.iter(|| inverse_dynamics(&model, &mut ws, black_box(&q), &v, &a, &mut tau))
+        });
+        if !model.is_scalar() {
+            continue;
+        }
         let mut lw = LaneWorkspace::new(&model);
         let lanes = |x: &[f64]| x.iter().map(|&x| F4::splat(x)).collect::<Vec<_>>();
         let (q4, v4, a4) = (lanes(&q), lanes(&v), lanes(&a));
@@ -46,10 +65,6 @@ fn bench(c: &mut Criterion) {
                 forward_kinematics_lanes(&model, &ws, &mut lw, black_box(&q4));
                 derivatives_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut d4)
             })
-        });
-        let mut tau = vec![0.0; nv];
-        group.bench_with_input(BenchmarkId::new("rnea", name), &(), |b, _| {
-            b.iter(|| inverse_dynamics(&model, &mut ws, black_box(&q), &v, &a, &mut tau))
         });
     }
     group.finish();

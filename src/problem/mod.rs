@@ -295,45 +295,6 @@ impl Problem {
         (dofs, by_dof)
     }
 
-    /// Refuses models with ball or free joints for the paths that do not handle them yet
-    /// (`what`: robust optimization, contacts, policies, feedback gains); the plain solve does.
-    pub fn require_hinges_and_slides(&self, what: &str) -> Result<(), ProblemError> {
-        if let Some(tendon) = self
-            .model
-            .tendons
-            .iter()
-            .find(|t| t.stiffness != 0.0 || t.damping != 0.0 || t.armature != 0.0)
-        {
-            return Err(invalid(
-                "model",
-                format!(
-                    "tendon '{}' has a spring, damper or armature: {what} do not model tendon \
-                     forces yet (`dircol solve` does)",
-                    tendon.name
-                ),
-            ));
-        }
-        if self.model.fluid.is_active() {
-            return Err(invalid(
-                "model",
-                format!("{what} do not model fluid forces yet (`dircol solve` does)"),
-            ));
-        }
-        match self.model.joints.iter().find(|j| !j.kind.is_scalar()) {
-            Some(joint) => Err(invalid(
-                "model",
-                format!(
-                    "joint '{}' is a {} joint: {what} support hinge and slide joints only so far \
-                     (ball and free joints work in `dircol solve`, `dircol inverse` and the \
-                     dynamics API)",
-                    joint.name,
-                    joint.kind.as_str()
-                ),
-            )),
-            None => Ok(()),
-        }
-    }
-
     /// Checks sizes, finiteness and knot ranges; every message names the field.
     pub fn validate(&self) -> Result<(), ProblemError> {
         let (nq, nu, t) = (self.nq(), self.model.nu(), self.horizon);
