@@ -5,8 +5,8 @@ use dircol::contact::eval::{
     dynamics_knot, evaluate, fixed_mask, site_pass, Normal, Scratch, StageWeights, VariableLayout,
 };
 use dircol::contact::figures::{Figures, Thresholds};
-use dircol::contact::kinematics::site_hessian;
 use dircol::contact::{file, solve_contact, ContactProblem};
+use dircol::dynamics::site_hessian::site_hessian;
 use dircol::dynamics::{forward_kinematics, site_jacobian, Workspace};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -6,9 +6,9 @@
 use dircol::contact::eval::{
     dynamics_knot, evaluate, fixed_mask, site_pass, Normal, Scratch, StageWeights, VariableLayout,
 };
-use dircol::contact::kinematics::site_hessian;
 use dircol::contact::{file, solve_contact, ContactProblem, ContactSolution};
 use dircol::dynamics::configuration::integrate;
+use dircol::dynamics::site_hessian::site_hessian;
 use dircol::dynamics::{forward_kinematics, site_jacobian, Workspace};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

@@ -154,13 +154,9 @@ fn check_derivatives(problem: &Problem, seed: u64) {
             max_err = max_err.max((fd - h_newton[j * n + i]).abs() / hscale);
         }
     }
-    // Site terms stay Gauss-Newton (their residuals vanish at a reached target), so compare only
-    // where no site target acts when the problem has one.
-    let tol = if problem.site_targets.is_empty() {
-        1e-5
-    } else {
-        2e-2
-    };
+    // Site targets included (their curvature from the site Hessian; Gauss-Newton alone missed
+    // by 2e-2 on the arm7 and the walker).
+    let tol = 1e-5;
     assert!(
         max_err < tol,
         "Newton Hessian vs differences of the gradient: {max_err:e}"

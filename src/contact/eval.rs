@@ -26,9 +26,9 @@
 //! - activity smoothness between neighbouring phases, `√w_sm (c_b − c_{b−1})`.
 
 use super::inner::{bounded_least_squares, residual_jacobian, InnerError};
-use super::kinematics::site_hessian;
 use super::{ContactProblem, Stage};
 use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
+use crate::dynamics::site_hessian::site_hessian;
 use crate::dynamics::unchecked::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
     site_position,

@@ -34,7 +34,6 @@ pub mod eval;
 pub mod figures;
 pub mod file;
 pub mod inner;
-pub mod kinematics;
 pub mod solve;
 mod status;
 

@@ -26,6 +26,7 @@ pub mod kinematics;
 pub mod lanes;
 pub mod rnea;
 pub mod simulate;
+pub mod site_hessian;
 pub(crate) mod spatial;
 
 pub use checked::{

@@ -12,6 +12,7 @@
 
 use super::{Knots, Residual, Window};
 use crate::dynamics::configuration;
+use crate::dynamics::site_hessian::site_hessian;
 use crate::model::Model;
 
 /// Cost `Σ_i w_i (x_i − target_i)²` on q_t (configuration) or v_t (velocity, t ≥ 1).
@@ -229,5 +230,27 @@ impl Residual for SiteTarget {
             at.site_jacobian(0, self.site, j);
             j.iter_mut().for_each(|x| *x *= w);
         }
+    }
+
+    /// `Σ_c r_c ∇²r_c = √w Σ_c r_c ∇²p_c` with `∇²p_c` the symmetric part of the site
+    /// Jacobian's derivative along the tangent increments ([`site_hessian`]: exact for hinges
+    /// and slides; within a rotation group the symmetric part is the Hessian of `p(q ⊕ δ)` at
+    /// δ = 0). Without it a weighted site target that is not reached at the optimum (the
+    /// residual stays finite) left Newton's endgame linear.
+    fn curvature(&self, at: &mut Knots<'_>, weights: &[f64], hessian: &mut [f64]) -> bool {
+        let nv = at.model().nv();
+        at.kinematics_at(0);
+        let mut d2 = vec![0.0; 3 * nv * nv];
+        site_hessian(at.model, at.ws, self.site, &mut d2);
+        let w = self.weight.sqrt();
+        for a in 0..nv {
+            for b in 0..nv {
+                let sum: f64 = (0..3)
+                    .map(|c| weights[c] * (d2[(c * nv + a) * nv + b] + d2[(c * nv + b) * nv + a]))
+                    .sum();
+                hessian[a * nv + b] += 0.5 * w * sum;
+            }
+        }
+        true
     }
 }

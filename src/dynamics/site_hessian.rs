@@ -1,4 +1,5 @@
-//! Second derivatives of site positions, for the derivative of `J(q)ᵀ f` in the inner solve.
+//! Second derivatives of site positions: the derivative of `J(q)ᵀ f` in the contact inner solve
+//! and the Newton curvature of site targets.
 //!
 //! The site Jacobian's column j is the point velocity of dof j's world motion axis at the site,
 //! `col_j = S_j.point_velocity(p)`; the columns are with respect to qvel, which is the tangent
@@ -27,7 +28,7 @@
 //! coordinates. (A free joint's translations are world-fixed and nearer the root than its
 //! rotations, so the first rule covers them.)
 
-use crate::dynamics::kinematics::{site_position, Workspace};
+use super::kinematics::{site_position, Workspace};
 use crate::model::Model;
 
 /// `out[(c * nv + j) * nv + i] = ∂J_cj/∂δ_i`, the derivative of component c of site `s`'s
