@@ -149,15 +149,44 @@ fn pins_keep_their_quaternions() {
 #[test]
 fn newton_hessian_is_the_tangent_hessian_of_the_merit() {
     let model = cat();
-    let (nv, t) = (model.nv(), 8);
+    let t = 8;
     let mut problem = Problem::new(model.clone(), t)
         .with_timestep(0.25)
         .with_pin(0, model.reference_configuration());
     problem.dynamics = Enforcement::Soft(20.0);
     problem.effort = vec![0.5, 1.0, 2.0];
-    let q = wavy(&model, t);
-    let (merit, _, bands) = evaluate_with(&problem, &q, true, true);
-    let (_, _, gauss_newton) = evaluate_with(&problem, &q, true, false);
+    assert_newton_hessian(&problem, &wavy(&model, t));
+}
+
+/// The same with configuration and velocity targets far from the trajectory on the free root's
+/// rotation: their error `q_t ⊖ x*` is not linear in the increments, and their curvature
+/// (`State::curvature` on the manifold) is part of the Hessian (without it the check fails).
+#[test]
+fn newton_hessian_includes_the_targets_curvature_on_the_manifold() {
+    let model = cat();
+    let (nv, t) = (model.nv(), 8);
+    let mut far = model.reference_configuration();
+    let turn: Vec<f64> = (0..nv).map(|i| 1.5 - 0.3 * i as f64).collect();
+    integrate(&model, &mut far, &turn, 1.0);
+    let spin: Vec<f64> = (0..nv).map(|i| 2.0 + 0.5 * i as f64).collect();
+    let mut problem = Problem::new(model.clone(), t)
+        .with_timestep(0.25)
+        .with_pin(0, model.reference_configuration())
+        .with_configuration_target(5, far, vec![300.0; nv])
+        .with_velocity_target(t, spin, vec![50.0; nv]);
+    problem.dynamics = Enforcement::Soft(20.0);
+    problem.effort = vec![0.5, 1.0, 2.0];
+    assert_newton_hessian(&problem, &wavy(&model, t));
+}
+
+/// `2 dᵀHd` of the Newton bands against the second difference of the merit along retracted
+/// lines (three directions; knot 0 pinned), to 1e-4 relative, and Gauss-Newton alone ten times
+/// further off (so the curvature is tested, not negligible).
+fn assert_newton_hessian(problem: &Problem, q: &[f64]) {
+    let model = problem.model.clone();
+    let (nv, t) = (model.nv(), problem.horizon);
+    let (merit, _, bands) = evaluate_with(problem, q, true, true);
+    let (_, _, gauss_newton) = evaluate_with(problem, q, true, false);
     let (hessian, gauss_newton) = (bands.unwrap().hessian, gauss_newton.unwrap().hessian);
     let eps = 1e-4;
     for seed in 0..3 {
@@ -172,8 +201,8 @@ fn newton_hessian_is_the_tangent_hessian_of_the_merit() {
         let along = |s: f64| -> f64 {
             let step: Vec<f64> = d.iter().map(|x| s * x).collect();
             let mut moved = vec![0.0; q.len()];
-            retract_trajectory(&model, &q, &step, &mut moved);
-            evaluate(&problem, &moved, false).0
+            retract_trajectory(&model, q, &step, &mut moved);
+            evaluate(problem, &moved, false).0
         };
         let second = (along(eps) - 2.0 * merit + along(-eps)) / (eps * eps);
         let (newton, gn) = (quadratic(&hessian), quadratic(&gauss_newton));

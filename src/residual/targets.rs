@@ -136,9 +136,98 @@ impl Residual for State<'_> {
             }
         }
     }
+
+    /// Hinges and slides: none (the error is linear in q). Rotation groups: the error's
+    /// rotation rows are `q_t ⊖ x*` (or a difference of two knots), not linear in the tangent
+    /// increments; their `Σ w_i ∇²r_i` comes from [`State::curvature_on_manifold`].
+    fn curvature(&self, at: &mut Knots<'_>, weights: &[f64], hessian: &mut [f64]) -> bool {
+        if at.model().is_scalar() {
+            return false;
+        }
+        self.curvature_on_manifold(at, weights, hessian);
+        true
+    }
 }
 
 impl State<'_> {
+    /// `Σ_i w_i ∇²r_i` over the rotation groups' rows, by central differences (ε = 1e-6) of
+    /// the weighted Jacobian `Jᵀw` along each rotation increment of the window's moving knots
+    /// (the last knot, and the first for a velocity target), symmetrized: the Jacobian at
+    /// `q ⊕ εd` is taken in the tangent space there, which differs from `∂/∂ε` of the
+    /// Jacobian of `r(q ⊕ δ)` by half a Lie bracket, antisymmetric in the two directions; the
+    /// symmetric part is the Hessian of `r(q ⊕ δ)` at δ = 0.
+    fn curvature_on_manifold(&self, at: &mut Knots<'_>, weights: &[f64], hessian: &mut [f64]) {
+        const EPS: f64 = 1e-6;
+        let t = self.target;
+        let model = at.model();
+        let nv = model.nv();
+        let scale = if self.velocity {
+            1.0 / at.timestep()
+        } else {
+            1.0
+        };
+        let last = at.len() - 1;
+        let width = (last + 1) * nv;
+        let (from, to) = if self.velocity {
+            (at.q(0).to_vec(), at.q(1).to_vec())
+        } else {
+            (t.target.clone(), at.q(0).to_vec())
+        };
+        let groups = configuration::rotation_groups(model);
+        // u_i = w_i ∂r_i/∂e_i, e = the tangent error before weighting and goal.
+        let u: Vec<f64> = (0..nv)
+            .map(|i| weights[i] * t.weights[i].sqrt() * scale)
+            .collect();
+        let mut blocks = Vec::new();
+        // Jᵀw over the window's columns at (from, to).
+        let mut weighted = |from: &[f64], to: &[f64], out: &mut [f64]| {
+            configuration::difference_jacobians(model, from, to, &mut blocks);
+            out.fill(0.0);
+            for (k, &g) in groups.iter().enumerate() {
+                let ug = glam::DVec3::new(u[g], u[g + 1], u[g + 2]);
+                let [a, b] = blocks[k];
+                let (ga, gb) = (a.transpose() * ug, b.transpose() * ug);
+                for c in 0..3 {
+                    out[last * nv + g + c] += gb[c];
+                    if self.velocity {
+                        out[g + c] += ga[c];
+                    }
+                }
+            }
+        };
+        let moving: &[(usize, bool)] = if self.velocity {
+            &[(0, true), (1, false)]
+        } else {
+            &[(0, false)]
+        };
+        let mut local = vec![0.0; width * width];
+        let (mut plus, mut minus) = (vec![0.0; width], vec![0.0; width]);
+        let mut step = vec![0.0; nv];
+        for &(knot, is_from) in moving {
+            for &g in &groups {
+                for c in 0..3 {
+                    for (sign, out) in [(1.0, &mut plus), (-1.0, &mut minus)] {
+                        step.fill(0.0);
+                        step[g + c] = sign * EPS;
+                        let (mut f, mut q) = (from.clone(), to.clone());
+                        let moved = if is_from { &mut f } else { &mut q };
+                        configuration::integrate(model, moved, &step, 1.0);
+                        weighted(&f, &q, out);
+                    }
+                    let col = knot * nv + g + c;
+                    for row in 0..width {
+                        local[row * width + col] = (plus[row] - minus[row]) / (2.0 * EPS);
+                    }
+                }
+            }
+        }
+        for a in 0..width {
+            for b in 0..width {
+                hessian[a * width + b] += 0.5 * (local[a * width + b] + local[b * width + a]);
+            }
+        }
+    }
+
     /// [`Residual::evaluate`] for models with ball or free joints: the error is
     /// `q_t ⊖ x*` or `(q_t ⊖ q_{t−1})/h − v*`, its Jacobian the blocks of
     /// [`configuration::difference_jacobians`] (±1 on hinges and slides).
