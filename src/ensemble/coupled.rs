@@ -29,7 +29,7 @@
 //! variables are tangent increments δ (nv a knot), applied as q ⊕ δ
 //! ([`crate::dynamics::configuration::retract_trajectory`]), exactly as in the plain solve: the
 //! velocities are `v_t = (q_t ⊖ q_{t−1})/h`, the dynamics Jacobian is
-//! [`crate::residual::transcription`]'s `collocation_jacobian_on_manifold`, and the
+//! `residual::transcription`'s `collocation_jacobian_on_manifold`, and the
 //! configuration and velocity targets are the residuals of [`crate::residual::targets`]
 //! (error `q_t ⊖ x*`, nv rows). Hinge and slide models keep the plain sums.
 

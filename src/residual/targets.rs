@@ -139,7 +139,7 @@ impl Residual for State<'_> {
 
     /// Hinges and slides: none (the error is linear in q). Rotation groups: the error's
     /// rotation rows are `q_t ⊖ x*` (or a difference of two knots), not linear in the tangent
-    /// increments; their `Σ w_i ∇²r_i` comes from [`State::curvature_on_manifold`].
+    /// increments; their `Σ w_i ∇²r_i` comes from central differences of the weighted Jacobian (`State::curvature_on_manifold`).
     fn curvature(&self, at: &mut Knots<'_>, weights: &[f64], hessian: &mut [f64]) -> bool {
         if at.model().is_scalar() {
             return false;
