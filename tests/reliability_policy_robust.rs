@@ -536,6 +536,32 @@ fn robust_runs_and_its_interval_contains_the_ratio() {
     assert_eq!(r["resamples"], 1000);
 }
 
+/// The falling cat's robust example (a free root): RESULT.json's mean trajectory keeps unit
+/// quaternions (an arithmetic mean of the samples' would not be).
+#[test]
+fn robust_means_of_floating_bases_are_configurations() {
+    let dir = scratch("robust-cat");
+    let example = root().join("examples/free_floating_robust.toml");
+    let (code, _, err) = dircol(
+        &dir,
+        &["robust", example.to_str().unwrap(), "--out", "r.json"],
+    );
+    assert_eq!(code, Some(0), "{err}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r.json")).unwrap()).unwrap();
+    let rows = json["robust"]["q_mean"].as_array().unwrap();
+    assert!(rows.len() > 2);
+    for row in rows {
+        // The cat's free root: position (3), then the quaternion (4).
+        let quat: Vec<f64> = row.as_array().unwrap()[3..7]
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect();
+        let norm = quat.iter().map(|x| x * x).sum::<f64>().sqrt();
+        assert!((norm - 1.0).abs() < 1e-12, "|quaternion| = {norm}");
+    }
+}
+
 #[test]
 fn robust_tables_that_measure_or_perturb_nothing_are_refused() {
     let dir = scratch("robust-bad");

@@ -368,6 +368,10 @@ fn result_json(
             *m += x / robust.q.len() as f64;
         }
     }
+    // A mean of unit quaternions is not one: normalized, it is their chordal mean.
+    for knot in mean.chunks_mut(nq) {
+        dircol::dynamics::configuration::normalize(&problem.model, knot);
+    }
     let per_sample = (robust.q.len() <= MAX_SAMPLE_TRAJECTORIES)
         .then(|| Value::Array(robust.q.iter().map(|q| rows(q, nq)).collect()));
     json!({
