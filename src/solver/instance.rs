@@ -77,6 +77,9 @@ const MAX_RECOVERIES: usize = 3;
 /// A recovery's cut of the penalty.
 const RECOVERY_PENALTY_CUT: f64 = 1e-2;
 
+/// The smallest penalty a recovery sets (the least `initial_penalty` a file may ask for).
+const LEAST_RECOVERY_PENALTY: f64 = 1e-8;
+
 impl Instance {
     pub(super) fn new(
         index: usize,
@@ -258,7 +261,7 @@ impl Instance {
 
     /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
     /// definite), then solves for the step `δ = −(H + shift)⁻¹ g`. Returns
-    /// `(gᵀδ, δᵀHδ)`, or `None` (and finishes the instance) when no damping makes it factor.
+    /// `(gᵀδ, δᵀHδ)`, or `None` when no damping makes it factor (a stall: [`Instance::stall`]).
     pub(super) fn damped_step(&mut self, floor: f64, settings: &Settings) -> Option<(f64, f64)> {
         loop {
             match self.bands.hessian.factor_shifted_diagonal(&self.shift) {
@@ -273,9 +276,7 @@ impl Instance {
                         *s = (*s * driver::FAILED_STEP_GROWTH).max(floor);
                     }
                     if blown {
-                        if !self.recover(settings) {
-                            self.finish(Status::Stalled);
-                        }
+                        self.stall(settings);
                         return None;
                     }
                 }
@@ -358,9 +359,7 @@ impl Instance {
             if feasible {
                 self.finish(Status::Converged);
             } else if self.mult.rho >= settings.max_penalty {
-                if !self.recover(settings) {
-                    self.finish(Status::Stalled);
-                }
+                self.stall(settings);
             } else {
                 self.update_multipliers(settings);
             }
@@ -424,7 +423,7 @@ impl Instance {
         } else {
             self.mult.rho
         };
-        let rho = (rho * RECOVERY_PENALTY_CUT).max(Settings::RANGES[3].1);
+        let rho = (rho * RECOVERY_PENALTY_CUT).max(LEAST_RECOVERY_PENALTY);
         self.mult = Multipliers {
             bounds_active: self.mult.bounds_active,
             ..Multipliers::new(&self.layout, rho)
@@ -440,6 +439,14 @@ impl Instance {
         true
     }
 
+    /// An infeasible stall: a recovery ([`Instance::recover`]) if one is left, otherwise the
+    /// instance ends `Stalled`.
+    fn stall(&mut self, settings: &Settings) {
+        if !self.recover(settings) {
+            self.finish(Status::Stalled);
+        }
+    }
+
     /// The feasibility test at the current point: no hard constraints, or every one of them
     /// (the bounds included) within the constraint tolerance.
     pub(super) fn feasible(&self, settings: &Settings) -> bool {
@@ -453,8 +460,9 @@ impl Instance {
     pub(super) fn rejected(&mut self, settings: &Settings) {
         if self.damping.rejected() {
             let status = StopTest::new(settings).blown(&self.damping, self.feasible(settings));
-            if status != Status::Stalled || !self.recover(settings) {
-                self.finish(status);
+            match status {
+                Status::Stalled => self.stall(settings),
+                status => self.finish(status),
             }
             return;
         }
