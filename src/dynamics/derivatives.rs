@@ -40,7 +40,7 @@
 //! rigid turn of S_j cancels that of F_j), and the velocity product of a group dof uses v_λ(G),
 //! so that `∂a_i/∂qd_k = 2 ν_k + ω_G × S_k − v_i × S_k` below the group (ω_G its own velocity).
 
-use super::kinematics::{forward_kinematics, Workspace};
+use super::kinematics::{forward_kinematics_inline, Workspace};
 use super::rnea::{composite_inertias, rnea_passes_sized};
 use super::spatial::{Bilinear, Motion};
 use crate::model::Model;
@@ -85,8 +85,7 @@ pub(crate) fn inverse_dynamics_derivatives(
     a: &[f64],
     out: &mut Derivatives,
 ) {
-    forward_kinematics(model, ws, q);
-    inverse_dynamics_derivatives_at_same_q(model, ws, q, v, a, out);
+    pass(true, model, ws, q, v, a, out)
 }
 
 /// [`inverse_dynamics_derivatives`] reusing the forward kinematics of the last call, which must
@@ -100,6 +99,56 @@ pub(crate) fn inverse_dynamics_derivatives_at_same_q(
     a: &[f64],
     out: &mut Derivatives,
 ) {
+    pass(false, model, ws, q, v, a, out)
+}
+
+/// The pass, with forward kinematics first if `kinematics`. Where the CPU has AVX2 (checked at
+/// run time) a copy compiled for it runs: without FMA, so its roundings are those of the
+/// other copy; about 3 % faster on the 27-dof humanoid (`cargo bench --bench dynamics`).
+fn pass(
+    kinematics: bool,
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { pass_avx2(kinematics, model, ws, q, v, a, out) };
+    }
+    pass_by_size(kinematics, model, ws, q, v, a, out)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn pass_avx2(
+    kinematics: bool,
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    pass_by_size(kinematics, model, ws, q, v, a, out)
+}
+
+#[inline(always)]
+fn pass_by_size(
+    kinematics: bool,
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    out: &mut Derivatives,
+) {
+    if kinematics {
+        forward_kinematics_inline(model, ws, q);
+    }
     // Small trees get a copy compiled for their size (unrolled dof loops).
     match ws.nv() {
         1 => derivatives_sized::<1>(model, ws, q, v, a, out),
@@ -110,6 +159,7 @@ pub(crate) fn inverse_dynamics_derivatives_at_same_q(
     }
 }
 
+#[inline(always)]
 fn derivatives_sized<const NV: usize>(
     model: &Model,
     ws: &mut Workspace,
@@ -153,7 +203,11 @@ fn derivatives_with(
         let nu = v_parent.cross(s);
         ws.nu_q[j] = nu;
         ws.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
-        ws.bilinear[j] = ws.inertia[j].velocity_derivative(ws.vel[j]);
+        ws.bilinear[j] = if ws.carries_body[j] {
+            ws.inertia[j].velocity_derivative(ws.vel[j])
+        } else {
+            Bilinear::ZERO
+        };
     }
     velocity_terms(nv, ws);
     accumulate_bilinear(nv, ws);
@@ -305,7 +359,7 @@ pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f
             continue;
         }
         // Outside k's subtree the velocity is zero, and so is the bilinear term.
-        ws.bilinear[j] = if ws.vel[j] == Motion::ZERO {
+        ws.bilinear[j] = if !ws.carries_body[j] || ws.vel[j] == Motion::ZERO {
             Bilinear::ZERO
         } else {
             ws.inertia[j].velocity_derivative(ws.vel[j])

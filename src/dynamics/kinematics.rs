@@ -55,6 +55,10 @@ pub struct Workspace {
     pub(crate) axis: Vec<Motion>,
     /// World-frame spatial inertia of all bodies moving with each dof.
     pub(crate) inertia: Vec<Inertia>,
+    /// Whether some body moves with the dof (`inertia` is zero otherwise: a free joint's first
+    /// five dofs, every joint of a body but its last), so that its own force and bilinear
+    /// terms vanish and are skipped.
+    pub(crate) carries_body: Vec<bool>,
     // Per-dof recursion buffers.
     pub(crate) vel: Vec<Motion>,
     pub(crate) acc: Vec<Motion>,
@@ -103,6 +107,10 @@ impl Workspace {
             }
             chain_start.push(chain.len());
         }
+        let mut carries_body = vec![false; nv];
+        for &d in body_dof.iter().flatten() {
+            carries_body[d] = true;
+        }
         let joint_qpos = model.qpos_addresses();
         let joint_dof = model.dof_addresses();
         let dof_qpos = dof_joint.iter().map(|&j| joint_qpos[j]).collect();
@@ -129,6 +137,7 @@ impl Workspace {
             body_identity: vec![true; nb],
             axis: vec![Motion::ZERO; nv],
             inertia: vec![Inertia::ZERO; nv],
+            carries_body,
             vel: vec![Motion::ZERO; nv],
             acc: vec![Motion::ZERO; nv],
             force: vec![Force::ZERO; nv],
@@ -259,6 +268,12 @@ impl Topology {
 
 /// Computes body poses, joint axes and lumped inertias at configuration `q` (length nq).
 pub(crate) fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
+    forward_kinematics_inline(model, ws, q)
+}
+
+/// [`forward_kinematics`], inlined where it is called (into the derivative pass's AVX2 copy).
+#[inline(always)]
+pub(crate) fn forward_kinematics_inline(model: &Model, ws: &mut Workspace, q: &[f64]) {
     debug_assert_eq!(q.len(), model.nq());
     ws.composites_ready = false;
     ws.kinematics_ready = true;

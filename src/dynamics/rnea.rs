@@ -56,7 +56,11 @@ pub(crate) fn rnea_passes_sized(
         let inertia = &ws.inertia[j];
         ws.vel[j] = vj;
         ws.acc[j] = aj;
-        ws.force[j] = inertia.apply(aj) + vj.cross_force(inertia.apply(vj));
+        ws.force[j] = if ws.carries_body[j] {
+            inertia.apply(aj) + vj.cross_force(inertia.apply(vj))
+        } else {
+            Force::ZERO
+        };
     }
     for j in (0..nv).rev() {
         if let Some(p) = ws.dof_parent[j] {
