@@ -1,7 +1,6 @@
 //! Per-knot cost of the model layer: tau + ∂tau/∂q + ∂tau/∂v + M in one pass, against RNEA alone,
 //! for every shipped model, on one core; and the same pass for four knots at once
-//! (`derivatives_x4`: `dynamics::lanes`, forward kinematics included), per four knots; the
-//! lanes know hinges and slides only, so the humanoid (a free root) has no `derivatives_x4`.
+//! (`derivatives_x4`: `dynamics::lanes`, forward kinematics included), per four knots.
 //!
 //! `cargo bench --bench dynamics`
 
@@ -53,9 +52,6 @@ fn bench(c: &mut Criterion) {
         group.bench_with_input(BenchmarkId::new("rnea", name), &(), |b, _| {
             b.iter(|| inverse_dynamics(&model, &mut ws, black_box(&q), &v, &a, &mut tau))
         });
-        if !model.is_scalar() {
-            continue;
-        }
         let mut lw = LaneWorkspace::new(&model);
         let lanes = |x: &[f64]| x.iter().map(|&x| F4::splat(x)).collect::<Vec<_>>();
         let (q4, v4, a4) = (lanes(&q), lanes(&v), lanes(&a));

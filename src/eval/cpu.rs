@@ -11,7 +11,7 @@ mod passes;
 use super::bands::{control_reference, fix_pinned, scatter_any, worst};
 use super::terms::{add_residuals, TermScratch};
 use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
-use crate::dynamics::lanes::{LaneWorkspace, F4};
+use crate::dynamics::lanes::{LaneWorkspace, F4, LANES};
 use crate::dynamics::{Derivatives, Workspace};
 use crate::problem::transcription::collocation_jacobian_sized;
 use crate::problem::{Enforcement, Problem};
@@ -65,7 +65,10 @@ pub struct Scratch {
     /// Models with ball or free joints ([`manifold`]): v_{t+1}, the first dof of each rotation
     /// group, and the difference blocks of every knot pair (s − 1 major) and of one pair.
     next_v: Vec<f64>,
-    knot_by_knot: bool,
+    on_manifold: bool,
+    /// Whether the four-knot lanes model this model's forces (no fluid, no passive tendon):
+    /// [`manifold`] then runs its passes four knots at a time.
+    lanes_fit: bool,
     groups: Vec<usize>,
     diff: Vec<[glam::DMat3; 2]>,
     diff_knot: Vec<[glam::DMat3; 2]>,
@@ -73,7 +76,7 @@ pub struct Scratch {
     /// there, its difference blocks and Jacobian, Wᵀ dtau at the window, the window Hessian.
     curv_q: Vec<f64>,
     curv_e: Vec<f64>,
-    curv_d: Derivatives,
+    curv_d: Vec<Derivatives>,
     curv_blocks: Vec<[glam::DMat3; 2]>,
     curv_dtau: Vec<f64>,
     curv_g0: Vec<f64>,
@@ -101,7 +104,7 @@ impl Scratch {
             knot_d2: Vec::new(),
             knot_eps: Vec::new(),
             knot_vv: Vec::new(),
-            lane_q: vec![F4::ZERO; nv],
+            lane_q: vec![F4::ZERO; problem.model.nq()],
             lane_v: vec![F4::ZERO; nv],
             lane_a: vec![F4::ZERO; nv],
             pass_v: vec![0.0; nv],
@@ -113,13 +116,14 @@ impl Scratch {
             forces: None,
             terms: TermScratch::default(),
             next_v: vec![0.0; nv],
-            knot_by_knot: needs_knot_by_knot(&problem.model),
+            on_manifold: needs_manifold(&problem.model),
+            lanes_fit: lanes_fit(&problem.model),
             groups: crate::dynamics::configuration::rotation_groups(&problem.model),
             diff: Vec::new(),
             diff_knot: Vec::new(),
             curv_q: Vec::new(),
             curv_e: Vec::new(),
-            curv_d: Derivatives::new(nv),
+            curv_d: vec![Derivatives::new(nv); LANES],
             curv_blocks: Vec::new(),
             curv_dtau: vec![0.0; nv * 3 * nv],
             curv_g0: Vec::new(),
@@ -232,9 +236,8 @@ fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
 fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     let (problem, layout, q, mult, mut bands, second_order, out, s) = args;
     let model = &*problem.model;
-    // Ball and free joints, fluid forces and tendon forces: knot by knot (see `manifold`), the
-    // four-knot lanes know hinges and slides alone.
-    let on_manifold = s.knot_by_knot;
+    // Ball and free joints, fluid forces and tendon forces: see `manifold`.
+    let on_manifold = s.on_manifold;
     let (h, t_max) = (problem.timestep, layout.horizon);
     let width = 3 * n;
     let rho = mult.rho;
@@ -465,12 +468,17 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
     out.penalty = penalty;
 }
 
-/// Whether `model` needs the knot-by-knot evaluation of [`manifold`]: ball or free joints,
-/// fluid forces or tendon forces, which the four-knot lanes do not model.
-fn needs_knot_by_knot(model: &crate::model::Model) -> bool {
-    !model.is_scalar()
-        || model.fluid.is_active()
-        || model
+/// Whether `model` needs the evaluation of [`manifold`]: ball or free joints (the manifold),
+/// or forces that the lanes do not model (which [`manifold`] then evaluates knot by knot).
+fn needs_manifold(model: &crate::model::Model) -> bool {
+    !model.is_scalar() || !lanes_fit(model)
+}
+
+/// Whether the four-knot lanes model every force of `model`: no fluid forces and no tendon
+/// with a spring, damper or armature.
+fn lanes_fit(model: &crate::model::Model) -> bool {
+    !model.fluid.is_active()
+        && !model
             .tendons
             .iter()
             .any(|t| t.stiffness != 0.0 || t.damping != 0.0 || t.armature != 0.0)
@@ -505,7 +513,8 @@ impl Evaluator for CpuEvaluator {
                     s.tau.len() == model.nv()
                         && s.groups.len()
                             == crate::dynamics::configuration::rotation_groups(model).len()
-                        && s.knot_by_knot == needs_knot_by_knot(model)
+                        && s.on_manifold == needs_manifold(model)
+                        && s.lanes_fit == lanes_fit(model)
                         && s.r.len() == model.nu() * 3 + model.nv() + 3
                         && s.ws.fits(model)
                 });

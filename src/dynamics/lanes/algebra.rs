@@ -435,14 +435,6 @@ impl Force4 {
         n: V3::ZERO,
         f: V3::ZERO,
     };
-
-    #[inline(always)]
-    pub(super) fn scale(self, s: F4) -> Force4 {
-        Force4 {
-            n: self.n.scale(s),
-            f: self.f.scale(s),
-        }
-    }
 }
 
 /// A spatial inertia per lane ([`Inertia`]).

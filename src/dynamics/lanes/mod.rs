@@ -6,9 +6,11 @@
 //! Forward kinematics runs in lanes too ([`forward_kinematics_lanes`]; its branches depend on
 //! the tree only, and `sincos` is taken per lane), or a lane's joint axes and lumped inertias
 //! are loaded from a [`Workspace`] after [`super::forward_kinematics`] ([`LaneWorkspace::load`]).
-//! The formulas are those of `kinematics.rs`, `derivatives.rs` and `rnea.rs` term by term (the
-//! tests check the lanes against the scalar code to rounding on random trees); see there for
-//! the derivation.
+//! The formulas are those of `kinematics.rs`, `derivatives.rs` and `rnea.rs` term by term,
+//! rotation groups (ball and free joints) included (the tests check the lanes against the
+//! scalar code to rounding on random trees with and without them); see there for the
+//! derivation. Fluid forces and tendon forces are not in the lanes: the scalar pass adds them,
+//! and the evaluator sends models with them knot by knot.
 //!
 //! # Why a twin, not one implementation generic over the scalar
 //!
@@ -81,6 +83,8 @@ pub struct LaneWorkspace {
     composite: Vec<Inertia4>,
     bilinear: Vec<Bilinear4>,
     nu_q: Vec<Motion4>,
+    /// `∂a/∂q̇`'s terms ([`super::kinematics::Workspace`]'s `nu_v`).
+    nu_v: Vec<Motion4>,
     alpha_q: Vec<Motion4>,
     /// Outputs before they are spread over the lanes' [`Derivatives`].
     tau: Vec<F4>,
@@ -111,6 +115,7 @@ impl LaneWorkspace {
             composite: vec![Inertia4::default(); nv],
             bilinear: vec![Bilinear4::ZERO; nv],
             nu_q: vec![Motion4::ZERO; nv],
+            nu_v: vec![Motion4::ZERO; nv],
             alpha_q: vec![Motion4::ZERO; nv],
             tau: vec![F4::ZERO; nv],
             dq: vec![F4::ZERO; nv * nv],
@@ -135,8 +140,8 @@ impl LaneWorkspace {
     }
 }
 
-/// [`super::forward_kinematics`] at configurations `q` (per dof, a knot per lane): the joint
-/// axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
+/// [`super::forward_kinematics`] at configurations `q` (per coordinate, nq of them; a knot per
+/// lane): the joint axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
 /// (which depends on the tree, not on q) skip their products as there. `ws` gives the tree only.
 pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
     #[cfg(target_arch = "x86_64")]
@@ -176,20 +181,29 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
         };
         for &j in &body.joints {
             let joint = &model.joints[j];
-            let axis = if identity {
-                V3::splat(joint.axis)
-            } else {
-                rot.apply(V3::splat(joint.axis))
-            };
-            let angle = q[j] - F4::splat(joint.reference);
+            let (d, qa) = (ws.joint_dof[j], ws.joint_qpos[j]);
             match joint.kind {
-                JointKind::Hinge => {
+                JointKind::Hinge | JointKind::Slide => {
+                    let axis = if identity {
+                        V3::splat(joint.axis)
+                    } else {
+                        rot.apply(V3::splat(joint.axis))
+                    };
+                    let angle = q[qa] - F4::splat(joint.reference);
+                    if joint.kind == JointKind::Slide {
+                        lw.axis[d] = Motion4 {
+                            w: V3::ZERO,
+                            v: axis,
+                        };
+                        pos = pos + axis.scale(angle);
+                        continue;
+                    }
                     let anchor = if identity {
                         pos + V3::splat(joint.pos)
                     } else {
                         pos + rot.apply(V3::splat(joint.pos))
                     };
-                    lw.axis[j] = Motion4 {
+                    lw.axis[d] = Motion4 {
                         w: axis,
                         v: anchor.cross(axis),
                     };
@@ -198,15 +212,38 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
                     identity = false;
                     pos = anchor - rot.apply(V3::splat(joint.pos));
                 }
-                // Only hinge and slide models reach the lanes (the problem layer refuses others;
-                // `LaneWorkspace::new` documents it).
-                JointKind::Slide | JointKind::Ball | JointKind::Free => {
-                    debug_assert_eq!(joint.kind, JointKind::Slide);
-                    lw.axis[j] = Motion4 {
-                        w: V3::ZERO,
-                        v: axis,
+                JointKind::Ball => {
+                    let anchor = pos + rot.apply(V3::splat(joint.pos));
+                    rot = rot.mul(&rotation_lanes(&q[qa..qa + 4]));
+                    identity = false;
+                    pos = anchor - rot.apply(V3::splat(joint.pos));
+                    for k in 0..3 {
+                        let axis = rot.c[k];
+                        lw.axis[d + k] = Motion4 {
+                            w: axis,
+                            v: anchor.cross(axis),
+                        };
+                    }
+                }
+                JointKind::Free => {
+                    pos = V3 {
+                        x: q[qa],
+                        y: q[qa + 1],
+                        z: q[qa + 2],
                     };
-                    pos = pos + axis.scale(angle);
+                    rot = rotation_lanes(&q[qa + 3..qa + 7]);
+                    identity = false;
+                    for k in 0..3 {
+                        lw.axis[d + k] = Motion4 {
+                            w: V3::ZERO,
+                            v: V3::splat(glam::DVec3::AXES[k]),
+                        };
+                        let axis = rot.c[k];
+                        lw.axis[d + 3 + k] = Motion4 {
+                            w: axis,
+                            v: pos.cross(axis),
+                        };
+                    }
                 }
             }
         }
@@ -227,9 +264,25 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
     }
 }
 
+/// The rotation of a stored quaternion (w, x, y, z) per lane, normalized as the scalar pass
+/// does ([`super::kinematics::unit_quaternion`]).
+#[inline(always)]
+fn rotation_lanes(q: &[F4]) -> M3 {
+    let mut out = M3::ZERO;
+    for lane in 0..LANES {
+        let quat = [q[0].0[lane], q[1].0[lane], q[2].0[lane], q[3].0[lane]];
+        let m = DMat3::from_quat(super::kinematics::unit_quaternion(&quat));
+        for (column, value) in out.c.iter_mut().zip([m.x_axis, m.y_axis, m.z_axis]) {
+            column.set_lane(lane, value);
+        }
+    }
+    out
+}
+
 /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
-/// with q, v, a given per dof as lanes; lane l's results go to `out[l]` (`out` may be shorter
-/// than [`LANES`]: the remaining lanes are computed and dropped). `ws` gives the tree only.
+/// with q (nq coordinates), v and a (nv dofs) given as lanes; lane l's results go to `out[l]`
+/// (`out` may be shorter than [`LANES`]: the remaining lanes are computed and dropped). `ws`
+/// gives the tree only. Fluid and tendon forces are not included (see the module docs).
 ///
 /// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
 /// vector is then one register, and the pass costs about half the time per knot of the scalar
@@ -329,12 +382,22 @@ fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v
             Some(p) => (lw.vel[p], lw.acc[p]),
             None => (Motion4::ZERO, root),
         };
+        // The velocity-product term uses the rate parent (the parent but in a rotation group).
+        let v_rate = match ws.rate_parent[j] {
+            r if r == ws.dof_parent[j] => v_parent,
+            Some(r) => lw.vel[r],
+            None => Motion4::ZERO,
+        };
         let vj = v_parent + s.scale(v[j]);
-        let aj = a_parent + s.scale(a[j]) + v_parent.cross(s).scale(v[j]);
+        let aj = a_parent + s.scale(a[j]) + v_rate.cross(s).scale(v[j]);
         let inertia = &lw.inertia[j];
         lw.vel[j] = vj;
         lw.acc[j] = aj;
-        lw.force[j] = inertia.apply(aj) + vj.cross_force(inertia.apply(vj));
+        lw.force[j] = if ws.carries_body[j] {
+            inertia.apply(aj) + vj.cross_force(inertia.apply(vj))
+        } else {
+            Force4::ZERO
+        };
     }
     for j in (0..nv).rev() {
         if let Some(p) = ws.dof_parent[j] {
@@ -344,14 +407,26 @@ fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v
     }
 }
 
-/// tau_j = S_j · F_j plus the joint's armature, damper and spring (`rnea::inverse_dynamics`).
+/// tau_j = S_j · F_j plus the joint's armature, damper and spring (`rnea::inverse_dynamics`;
+/// only hinges and slides have springs).
 #[inline(always)]
-fn joint_force(model: &Model, lw: &LaneWorkspace, j: usize, q: &[F4], v: &[F4], a: &[F4]) -> F4 {
-    let joint = &model.joints[j];
-    lw.axis[j].dot(lw.force[j])
-        + a[j] * joint.armature
-        + v[j] * joint.damping
-        + (q[j] - F4::splat(joint.springref)) * joint.stiffness
+#[allow(clippy::too_many_arguments)]
+fn joint_force(
+    model: &Model,
+    ws: &Workspace,
+    lw: &LaneWorkspace,
+    j: usize,
+    q: &[F4],
+    v: &[F4],
+    a: &[F4],
+) -> F4 {
+    let joint = &model.joints[ws.dof_joint[j]];
+    let tau = lw.axis[j].dot(lw.force[j]) + a[j] * joint.armature + v[j] * joint.damping;
+    if joint.kind.is_scalar() {
+        tau + (q[ws.dof_qpos[j]] - F4::splat(joint.springref)) * joint.stiffness
+    } else {
+        tau
+    }
 }
 
 /// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
@@ -401,7 +476,7 @@ fn inverse_dynamics_with(
 ) {
     rnea_with(nv, model, ws, lw, v, a);
     for j in 0..nv {
-        lw.tau[j] = joint_force(model, lw, j, q, v, a);
+        lw.tau[j] = joint_force(model, ws, lw, j, q, v, a);
     }
     for (lane, tau) in out.chunks_exact_mut(nv).enumerate() {
         for j in 0..nv {
@@ -443,25 +518,35 @@ fn derivatives_lanes_with(
             continue;
         }
         let s = lw.axis[j];
-        let (v_parent, a_parent) = match ws.dof_parent[j] {
+        let (v_parent, a_parent) = match ws.rate_parent[j] {
             Some(p) => (lw.vel[p], lw.acc[p]),
             None => (Motion4::ZERO, root_acc),
         };
         let nu = v_parent.cross(s);
         lw.nu_q[j] = nu;
         lw.alpha_q[j] = a_parent.cross(s) - nu.cross(v_parent);
-        lw.bilinear[j] = lw.inertia[j].velocity_derivative(lw.vel[j]);
+        lw.bilinear[j] = if ws.carries_body[j] {
+            lw.inertia[j].velocity_derivative(lw.vel[j])
+        } else {
+            Bilinear4::ZERO
+        };
     }
+    velocity_terms(nv, ws, lw);
     accumulate_bilinear(nv, ws, lw);
 
-    for x in [&mut lw.dq, &mut lw.dv, &mut lw.mass] {
-        x[..nv * nv].fill(F4::ZERO);
-    }
+    // No zeroing: every entry that the tree's pattern (ancestor pairs, rotation groups) holds
+    // is assigned below, and nothing outside it is ever written (the (v, v) column, which
+    // shares `dv`, writes within it after zeroing), so the rest keeps `new`'s zeros.
     for j in 0..nv {
-        let joint = &model.joints[j];
+        let joint = &model.joints[ws.dof_joint[j]];
+        let stiffness = if joint.kind.is_scalar() {
+            joint.stiffness
+        } else {
+            0.0
+        };
         let s = lw.axis[j];
         let ic = &lw.composite[j];
-        lw.tau[j] = joint_force(model, lw, j, q, v, a);
+        lw.tau[j] = joint_force(model, ws, lw, j, q, v, a);
         let u = ic.apply(s);
         if ws.translation_only[j] {
             for &k in ws.self_and_ancestors(j) {
@@ -470,8 +555,8 @@ fn derivatives_lanes_with(
                 lw.mass[k * nv + j] = m;
             }
             lw.mass[j * nv + j] += F4::splat(joint.armature);
-            lw.dq[j * nv + j] += F4::splat(joint.stiffness);
-            lw.dv[j * nv + j] += F4::splat(joint.damping);
+            lw.dq[j * nv + j] = F4::splat(stiffness);
+            lw.dv[j * nv + j] = F4::splat(joint.damping);
             continue;
         }
         let bc = &lw.bilinear[j];
@@ -479,31 +564,68 @@ fn derivatives_lanes_with(
         for &k in ws.self_and_ancestors(j) {
             let (sk, nu, alpha) = (lw.axis[k], lw.nu_q[k], lw.alpha_q[k]);
             lw.dq[j * nv + k] = alpha.dot(u) + nu.dot(w);
-            lw.dv[j * nv + k] = sk.dot(w) + nu.dot(u) * 2.0;
+            lw.dv[j * nv + k] = sk.dot(w) + lw.nu_v[k].dot(u);
             let m = sk.dot(u);
             lw.mass[j * nv + k] = m;
             lw.mass[k * nv + j] = m;
         }
+        // The later dofs of j's rotation group turn S_j too: the row formula holds for them.
+        let group = ws.rot_group[j];
+        if let Some(g) = group {
+            for k in j + 1..g + 3 {
+                lw.dq[j * nv + k] = lw.alpha_q[k].dot(u) + lw.nu_q[k].dot(w);
+            }
+        }
         lw.mass[j * nv + j] += F4::splat(joint.armature);
+        // Column j, rows k strictly above j (outside j's group, done by its rows).
         let g = s.cross_force(lw.force[j]) + ic.apply(lw.alpha_q[j]) + bc.apply(lw.nu_q[j]);
-        let e = bc.apply(s) + ic.apply(lw.nu_q[j]).scale(F4::splat(2.0));
+        let e = bc.apply(s) + ic.apply(lw.nu_v[j]);
         for &k in ws.ancestors(j) {
             let sk = lw.axis[k];
-            lw.dq[k * nv + j] = sk.dot(g);
+            if group.is_none_or(|g| k < g) {
+                lw.dq[k * nv + j] = sk.dot(g);
+            }
             lw.dv[k * nv + j] = sk.dot(e);
         }
-        lw.dq[j * nv + j] += F4::splat(joint.stiffness);
+        lw.dq[j * nv + j] += F4::splat(stiffness);
         lw.dv[j * nv + j] += F4::splat(joint.damping);
     }
+    spread(&lw.tau[..nv], out, |d| &mut d.tau);
+    spread(&lw.dq[..nv * nv], out, |d| &mut d.dtau_dq);
+    spread(&lw.dv[..nv * nv], out, |d| &mut d.dtau_dv);
+    spread(&lw.mass[..nv * nv], out, |d| &mut d.mass_matrix);
+}
+
+/// Lane l of `from` into `field(out[l])`, for every given lane: for all four at once, one
+/// pass over `from`.
+#[inline(always)]
+fn spread(from: &[F4], out: &mut [Derivatives], field: fn(&mut Derivatives) -> &mut [f64]) {
+    if let [a, b, c, d] = out {
+        let (a, b, c, d) = (field(a), field(b), field(c), field(d));
+        for ((((x, a), b), c), d) in from.iter().zip(a).zip(b).zip(c).zip(d) {
+            (*a, *b, *c, *d) = (x.0[0], x.0[1], x.0[2], x.0[3]);
+        }
+        return;
+    }
     for (lane, d) in out.iter_mut().enumerate() {
-        for j in 0..nv {
-            d.tau[j] = lw.tau[j].0[lane];
+        for (x, y) in field(d).iter_mut().zip(from) {
+            *x = y.0[lane];
         }
-        for i in 0..nv * nv {
-            d.dtau_dq[i] = lw.dq[i].0[lane];
-            d.dtau_dv[i] = lw.dv[i].0[lane];
-            d.mass_matrix[i] = lw.mass[i].0[lane];
-        }
+    }
+}
+
+/// `nu_v` from `nu_q` and the velocities (`derivatives::velocity_terms`).
+#[inline(always)]
+fn velocity_terms(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
+    for j in 0..nv {
+        lw.nu_v[j] = match ws.rot_group[j] {
+            None => lw.nu_q[j].scale(F4::splat(2.0)),
+            Some(g) => {
+                let before = ws.rate_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
+                let own = lw.vel[g + 2] - before;
+                lw.nu_q[j].scale(F4::splat(2.0)) + own.cross(lw.axis[j])
+            }
+        };
     }
 }
 
@@ -554,17 +676,19 @@ fn velocity_column_with(
 ) {
     for j in 0..nv {
         let parent = ws.dof_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
+        let rate = ws.rate_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
         let s = lw.axis[j];
-        lw.nu_q[j] = parent.cross(s);
+        lw.nu_q[j] = rate.cross(s);
         lw.vel[j] = if j == k { parent + s } else { parent };
     }
+    velocity_terms(nv, ws, lw);
     // Outside k's subtree the unit velocity is zero, and so is the bilinear term.
     for j in 0..nv {
         if ws.translation_only[j] {
             continue;
         }
-        let in_subtree = ws.self_and_ancestors(j).contains(&k);
-        lw.bilinear[j] = if in_subtree {
+        let moves = ws.carries_body[j] && ws.self_and_ancestors(j).contains(&k);
+        lw.bilinear[j] = if moves {
             lw.inertia[j].velocity_derivative(lw.vel[j])
         } else {
             Bilinear4::ZERO
@@ -582,9 +706,9 @@ fn velocity_column_with(
         let u = ic.apply(s);
         let w = bc.apply_transpose(s);
         for &l in ws.self_and_ancestors(j) {
-            lw.dv[j * nv + l] = lw.axis[l].dot(w) + lw.nu_q[l].dot(u) * 2.0;
+            lw.dv[j * nv + l] = lw.axis[l].dot(w) + lw.nu_v[l].dot(u);
         }
-        let e = bc.apply(s) + ic.apply(lw.nu_q[j]).scale(F4::splat(2.0));
+        let e = bc.apply(s) + ic.apply(lw.nu_v[j]);
         for &l in ws.ancestors(j) {
             lw.dv[l * nv + j] = lw.axis[l].dot(e);
         }
@@ -610,13 +734,39 @@ mod tests {
             .all(|(x, y)| (x - y).abs() <= 1e-12 * (1.0 + x.abs().max(y.abs())))
     }
 
+    /// `random_tree` with rotation groups: for odd seeds the root body's joint becomes a free
+    /// joint, and every third body's last joint a ball (no springs on either).
+    fn with_rotation_groups(mut model: crate::model::Model, seed: u64) -> crate::model::Model {
+        for (b, body) in model.bodies.iter().enumerate() {
+            let Some(&last) = body.joints.last() else {
+                continue;
+            };
+            let kind = match b {
+                0 if seed % 2 == 1 => JointKind::Free,
+                _ if b % 3 == 1 => JointKind::Ball,
+                _ => continue,
+            };
+            model.joints[last].kind = kind;
+            model.joints[last].stiffness = 0.0;
+        }
+        model
+    }
+
     /// Every lane agrees with the scalar pass (to rounding) on random trees with hinges and
-    /// slides, four different states at once, fewer outputs than lanes included.
+    /// slides, and with ball and free joints too, four different states at once, fewer outputs
+    /// than lanes included.
     #[test]
     fn lanes_match_the_scalar_pass() {
-        for seed in 0..40u64 {
-            let model = random_tree(1 + seed as usize % 6, seed);
-            let nv = model.nv();
+        let mut with_groups = 0;
+        for seed in 0..80u64 {
+            let tree = random_tree(1 + seed as usize % 6, seed);
+            let model = if seed < 40 {
+                tree
+            } else {
+                with_rotation_groups(tree, seed)
+            };
+            let (nq, nv) = (model.nq(), model.nv());
+            with_groups += usize::from(!model.is_scalar());
             let mut ws = Workspace::new(&model);
             let mut lw = LaneWorkspace::new(&model);
             let mut lw_fk = LaneWorkspace::new(&model);
@@ -624,15 +774,19 @@ mod tests {
                 ((seed as f64 + 1.0) * 0.37 * kind + lane as f64 * 0.91 + i as f64 * 0.53).sin()
             };
             let (mut q4, mut v4, mut a4) =
-                (vec![F4::ZERO; nv], vec![F4::ZERO; nv], vec![F4::ZERO; nv]);
+                (vec![F4::ZERO; nq], vec![F4::ZERO; nv], vec![F4::ZERO; nv]);
             let mut expected = Vec::new();
             let mut expected_vv = Vec::new();
             for lane in 0..LANES {
-                let q: Vec<f64> = (0..nv).map(|i| state(lane, i, 1.0)).collect();
+                // Quaternions need not be unit: both passes normalize them.
+                let q: Vec<f64> = (0..nq).map(|i| state(lane, i, 1.0)).collect();
                 let v: Vec<f64> = (0..nv).map(|i| 2.0 * state(lane, i, 2.0)).collect();
                 let a: Vec<f64> = (0..nv).map(|i| 3.0 * state(lane, i, 3.0)).collect();
+                for i in 0..nq {
+                    q4[i].0[lane] = q[i];
+                }
                 for i in 0..nv {
-                    (q4[i].0[lane], v4[i].0[lane], a4[i].0[lane]) = (q[i], v[i], a[i]);
+                    (v4[i].0[lane], a4[i].0[lane]) = (v[i], a[i]);
                 }
                 let mut d = Derivatives::new(nv);
                 inverse_dynamics_derivatives(&model, &mut ws, &q, &v, &a, &mut d).unwrap();
@@ -686,6 +840,15 @@ mod tests {
                     assert!(close(got, &want[k]), "seed {seed}: (v, v) column {k}");
                 }
             }
+            // Again after the columns (which share the lanes' buffers): the same blocks.
+            let mut again = vec![Derivatives::new(nv); used];
+            forward_kinematics_lanes(&model, &ws, &mut lw, &q4);
+            derivatives_lanes(&model, &ws, &mut lw, &q4, &v4, &a4, &mut again);
+            assert_eq!(again, out, "seed {seed}: a second pass");
         }
+        assert!(
+            with_groups >= 20,
+            "only {with_groups} trees with ball or free joints"
+        );
     }
 }

@@ -1,11 +1,14 @@
-//! The model layer for models with ball or free joints: knot by knot (the four-knot lanes know
-//! hinges and slides only), on the configuration manifold
-//! ([`crate::residual::transcription`]'s `_on_manifold` functions). Gauss-Newton only: the
-//! Newton curvature of the manifold's difference maps is not there yet, so the evaluator turns
-//! `second_order` off for these models.
+//! The model layer on the configuration manifold ([`crate::residual::transcription`]'s
+//! `_on_manifold` functions), for models with ball or free joints, fluid forces or tendon
+//! forces. Where the four-knot lanes model every force (no fluid, no passive tendon:
+//! [`Scratch`]'s `lanes_fit`), the passes run four knots at a time, and the Newton curvature
+//! four directions at a time; otherwise knot by knot.
 
 use super::Scratch;
 use crate::dynamics::configuration::difference_jacobians;
+use crate::dynamics::lanes::{
+    derivatives_lanes, forward_kinematics_lanes, inverse_dynamics_lanes, LaneWorkspace, LANES,
+};
 use crate::dynamics::unchecked::{inverse_dynamics, inverse_dynamics_derivatives};
 use crate::dynamics::Derivatives;
 use crate::model::Model;
@@ -29,6 +32,25 @@ pub(super) fn derivative_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s:
         );
         s.diff.extend_from_slice(&s.diff_knot);
     }
+    if s.lanes_fit {
+        s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+        for first in (1..t_max).step_by(LANES) {
+            let count = LANES.min(t_max - first);
+            load_knots(model, q, h, first, count, s);
+            let lanes = s.lanes.as_mut().expect("made above");
+            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+            derivatives_lanes(
+                model,
+                &s.ws,
+                lanes,
+                &s.lane_q,
+                &s.lane_v,
+                &s.lane_a,
+                &mut s.knot_d[first - 1..first - 1 + count],
+            );
+        }
+        return;
+    }
     for t in 1..t_max {
         knot_state_on_manifold(model, q, t, h, &mut s.pass_v, &mut s.pass_a, &mut s.next_v);
         let q_t = &q[t * nq..(t + 1) * nq];
@@ -47,6 +69,25 @@ pub(super) fn derivative_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s:
 pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut Scratch) {
     let (nv, nq) = (model.nv(), model.nq());
     s.knot_tau.resize((t_max - 1) * nv, 0.0);
+    if s.lanes_fit {
+        s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+        for first in (1..t_max).step_by(LANES) {
+            let count = LANES.min(t_max - first);
+            load_knots(model, q, h, first, count, s);
+            let lanes = s.lanes.as_mut().expect("made above");
+            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+            inverse_dynamics_lanes(
+                model,
+                &s.ws,
+                lanes,
+                &s.lane_q,
+                &s.lane_v,
+                &s.lane_a,
+                &mut s.knot_tau[(first - 1) * nv..(first - 1 + count) * nv],
+            );
+        }
+        return;
+    }
     for t in 1..t_max {
         knot_state_on_manifold(model, q, t, h, &mut s.pass_v, &mut s.pass_a, &mut s.next_v);
         inverse_dynamics(
@@ -57,6 +98,28 @@ pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut
             &s.pass_a,
             &mut s.knot_tau[(t - 1) * nv..t * nv],
         );
+    }
+}
+
+/// Knots `first..first + count` of `q` (their states on the manifold) into the lanes, the last
+/// one repeated in unused lanes.
+fn load_knots(model: &Model, q: &[f64], h: f64, first: usize, count: usize, s: &mut Scratch) {
+    let nq = model.nq();
+    for lane in 0..LANES {
+        let t = first + lane.min(count - 1);
+        knot_state_on_manifold(model, q, t, h, &mut s.pass_v, &mut s.pass_a, &mut s.next_v);
+        set_lane(lane, &q[t * nq..(t + 1) * nq], s);
+    }
+}
+
+/// `q_t` and the state in `s.pass_v`, `s.pass_a` into lane `lane`.
+fn set_lane(lane: usize, q_t: &[f64], s: &mut Scratch) {
+    for (x, &y) in s.lane_q.iter_mut().zip(q_t) {
+        x.0[lane] = y;
+    }
+    for i in 0..s.pass_v.len() {
+        s.lane_v[i].0[lane] = s.pass_v[i];
+        s.lane_a[i].0[lane] = s.pass_a[i];
     }
 }
 
@@ -82,64 +145,102 @@ pub(super) fn add_curvature(model: &Model, q: &[f64], t: usize, h: f64, s: &mut 
     }
     s.curv_h.clear();
     s.curv_h.resize(w3 * w3, 0.0);
+    // Batches of directions: four (one a lane) where the lanes fit the model, else one. Each
+    // direction c gets the window retracted along it, `s.curv_q[l 3nq..(l + 1) 3nq]` for its
+    // slot l in the batch (unused slots repeat the last direction).
+    let batch = if s.lanes_fit { LANES } else { 1 };
     let window = &q[(t - 1) * nq..(t + 2) * nq];
-    for c in 0..w3 {
-        s.curv_q.clear();
-        s.curv_q.extend_from_slice(window);
-        s.curv_e.clear();
-        s.curv_e.resize(nv, 0.0);
-        s.curv_e[c % nv] = 1.0;
-        let knot = c / nv;
-        crate::dynamics::configuration::integrate(
-            model,
-            &mut s.curv_q[knot * nq..(knot + 1) * nq],
-            &s.curv_e,
-            EPS,
-        );
-        knot_state_on_manifold(
-            model,
-            &s.curv_q,
-            1,
-            h,
-            &mut s.pass_v,
-            &mut s.pass_a,
-            &mut s.next_v,
-        );
-        inverse_dynamics_derivatives(
-            model,
-            &mut s.ws,
-            &s.curv_q[nq..2 * nq],
-            &s.pass_v,
-            &s.pass_a,
-            &mut s.curv_d,
-        );
-        s.curv_blocks.clear();
-        for k in 0..2 {
-            difference_jacobians(
+    s.curv_q.resize(batch * 3 * nq, 0.0);
+    for first in (0..w3).step_by(batch) {
+        let count = batch.min(w3 - first);
+        for slot in 0..batch {
+            let c = first + slot.min(count - 1);
+            let retracted = &mut s.curv_q[slot * 3 * nq..(slot + 1) * 3 * nq];
+            retracted.copy_from_slice(window);
+            s.curv_e.clear();
+            s.curv_e.resize(nv, 0.0);
+            s.curv_e[c % nv] = 1.0;
+            let knot = c / nv;
+            crate::dynamics::configuration::integrate(
                 model,
-                &s.curv_q[k * nq..(k + 1) * nq],
-                &s.curv_q[(k + 1) * nq..(k + 2) * nq],
-                &mut s.diff_knot,
+                &mut retracted[knot * nq..(knot + 1) * nq],
+                &s.curv_e,
+                EPS,
             );
-            s.curv_blocks.extend_from_slice(&s.diff_knot);
-        }
-        let g = s.groups.len();
-        crate::residual::transcription::collocation_jacobian_on_manifold(
-            &s.curv_d,
-            h,
-            &s.groups,
-            &s.curv_blocks[..g],
-            &s.curv_blocks[g..],
-            w3,
-            &mut s.curv_dtau,
-        );
-        for r in 0..w3 {
-            let mut x = 0.0;
-            for (j, &w) in s.weights[..nv].iter().enumerate() {
-                x += w * s.curv_dtau[j * w3 + r];
+            let retracted = &s.curv_q[slot * 3 * nq..(slot + 1) * 3 * nq];
+            knot_state_on_manifold(
+                model,
+                retracted,
+                1,
+                h,
+                &mut s.pass_v,
+                &mut s.pass_a,
+                &mut s.next_v,
+            );
+            if s.lanes_fit {
+                let q_t = &s.curv_q[slot * 3 * nq + nq..slot * 3 * nq + 2 * nq];
+                for (x, &y) in s.lane_q.iter_mut().zip(q_t) {
+                    x.0[slot] = y;
+                }
+                for i in 0..nv {
+                    s.lane_v[i].0[slot] = s.pass_v[i];
+                    s.lane_a[i].0[slot] = s.pass_a[i];
+                }
+            } else {
+                inverse_dynamics_derivatives(
+                    model,
+                    &mut s.ws,
+                    &s.curv_q[nq..2 * nq],
+                    &s.pass_v,
+                    &s.pass_a,
+                    &mut s.curv_d[0],
+                );
             }
-            // Column c of the Hessian, row r.
-            s.curv_h[r * w3 + c] = (x - s.curv_g0[r]) / EPS;
+        }
+        if s.lanes_fit {
+            let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+            derivatives_lanes(
+                model,
+                &s.ws,
+                lanes,
+                &s.lane_q,
+                &s.lane_v,
+                &s.lane_a,
+                &mut s.curv_d[..count],
+            );
+        }
+        for slot in 0..count {
+            let retracted = &s.curv_q[slot * 3 * nq..(slot + 1) * 3 * nq];
+            s.curv_blocks.clear();
+            for k in 0..2 {
+                difference_jacobians(
+                    model,
+                    &retracted[k * nq..(k + 1) * nq],
+                    &retracted[(k + 1) * nq..(k + 2) * nq],
+                    &mut s.diff_knot,
+                );
+                s.curv_blocks.extend_from_slice(&s.diff_knot);
+            }
+            let g = s.groups.len();
+            crate::residual::transcription::collocation_jacobian_on_manifold(
+                &s.curv_d[slot],
+                h,
+                &s.groups,
+                &s.curv_blocks[..g],
+                &s.curv_blocks[g..],
+                w3,
+                &mut s.curv_dtau,
+            );
+            let c = first + slot;
+            for r in 0..w3 {
+                let mut x = 0.0;
+                for (j, &w) in s.weights[..nv].iter().enumerate() {
+                    x += w * s.curv_dtau[j * w3 + r];
+                }
+                // Column c of the Hessian, row r.
+                s.curv_h[r * w3 + c] = (x - s.curv_g0[r]) / EPS;
+            }
         }
     }
     for kr in 0..3 {
