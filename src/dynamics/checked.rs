@@ -108,13 +108,14 @@ fn state(
 ) -> Result<(), DynamicsError> {
     workspace(model, ws)?;
     length("q", q, model.nq())?;
-    length("v", v, model.nv())?;
-    a.map_or(Ok(()), |a| length("a", a, model.nv()))
+    // The workspace serves the model: its dof count is the model's (without summing again).
+    length("v", v, ws.nv())?;
+    a.map_or(Ok(()), |a| length("a", a, ws.nv()))
 }
 
-/// Every buffer of `out` sized for the model.
-fn derivatives_out(model: &Model, out: &Derivatives) -> Result<(), DynamicsError> {
-    let nv = model.nv();
+/// Every buffer of `out` sized for the model (whose dof count `ws` has, after [`state`]).
+fn derivatives_out(ws: &Workspace, out: &Derivatives) -> Result<(), DynamicsError> {
+    let nv = ws.nv();
     length("out.tau", &out.tau, nv)?;
     length("out.dtau_dq", &out.dtau_dq, nv * nv)?;
     length("out.dtau_dv", &out.dtau_dv, nv * nv)?;
@@ -166,7 +167,7 @@ pub fn inverse_dynamics(
     tau: &mut [f64],
 ) -> Result<(), DynamicsError> {
     state(model, ws, q, v, Some(a))?;
-    length("tau", tau, model.nv())?;
+    length("tau", tau, ws.nv())?;
     rnea::inverse_dynamics(model, ws, q, v, a, tau);
     Ok(())
 }
@@ -180,7 +181,7 @@ pub fn bias_force(
     bias: &mut [f64],
 ) -> Result<(), DynamicsError> {
     state(model, ws, q, v, None)?;
-    length("bias", bias, model.nv())?;
+    length("bias", bias, ws.nv())?;
     rnea::bias_force(model, ws, q, v, bias);
     Ok(())
 }
@@ -209,7 +210,7 @@ pub fn inverse_dynamics_derivatives(
     out: &mut Derivatives,
 ) -> Result<(), DynamicsError> {
     state(model, ws, q, v, Some(a))?;
-    derivatives_out(model, out)?;
+    derivatives_out(ws, out)?;
     derivatives::inverse_dynamics_derivatives(model, ws, q, v, a, out);
     Ok(())
 }
@@ -226,7 +227,7 @@ pub fn inverse_dynamics_derivatives_at_same_q(
     out: &mut Derivatives,
 ) -> Result<(), DynamicsError> {
     state(model, ws, q, v, Some(a))?;
-    derivatives_out(model, out)?;
+    derivatives_out(ws, out)?;
     if !ws.kinematics_ready {
         return Err(DynamicsError::NoKinematics);
     }

@@ -149,13 +149,15 @@ fn pass_by_size(
     if kinematics {
         forward_kinematics_inline(model, ws, q);
     }
-    // Small trees get a copy compiled for their size (unrolled dof loops).
-    match ws.nv() {
-        1 => derivatives_sized::<1>(model, ws, q, v, a, out),
-        2 => derivatives_sized::<2>(model, ws, q, v, a, out),
-        3 => derivatives_sized::<3>(model, ws, q, v, a, out),
-        4 => derivatives_sized::<4>(model, ws, q, v, a, out),
-        nv => derivatives_with(nv, model, ws, q, v, a, out),
+    // Trees of hinges and slides get a copy without the rotation groups' lookups, and small
+    // ones a copy compiled for their size (unrolled dof loops).
+    match (ws.scalar, ws.nv()) {
+        (true, 1) => derivatives_sized::<1>(model, ws, q, v, a, out),
+        (true, 2) => derivatives_sized::<2>(model, ws, q, v, a, out),
+        (true, 3) => derivatives_sized::<3>(model, ws, q, v, a, out),
+        (true, 4) => derivatives_sized::<4>(model, ws, q, v, a, out),
+        (true, nv) => derivatives_with::<true>(nv, model, ws, q, v, a, out),
+        (false, nv) => derivatives_with::<false>(nv, model, ws, q, v, a, out),
     }
 }
 
@@ -168,11 +170,11 @@ fn derivatives_sized<const NV: usize>(
     a: &[f64],
     out: &mut Derivatives,
 ) {
-    derivatives_with(NV, model, ws, q, v, a, out)
+    derivatives_with::<true>(NV, model, ws, q, v, a, out)
 }
 
 #[inline(always)]
-fn derivatives_with(
+fn derivatives_with<const SCALAR: bool>(
     nv: usize,
     model: &Model,
     ws: &mut Workspace,
@@ -181,7 +183,7 @@ fn derivatives_with(
     a: &[f64],
     out: &mut Derivatives,
 ) {
-    rnea_passes_sized(nv, model, ws, v, Some(a));
+    rnea_passes_sized::<SCALAR>(nv, model, ws, v, Some(a));
     composite_inertias(ws);
 
     // A translation-only dof (a slide with only slides above it) moves its subtree without
@@ -196,7 +198,7 @@ fn derivatives_with(
             continue;
         }
         let s = ws.axis[j];
-        let (v_parent, a_parent) = match ws.rate_parent[j] {
+        let (v_parent, a_parent) = match ws.rate_parent_of::<SCALAR>(j) {
             Some(p) => (ws.vel[p], ws.acc[p]),
             None => (Motion::ZERO, root),
         };
@@ -209,14 +211,14 @@ fn derivatives_with(
             Bilinear::ZERO
         };
     }
-    velocity_terms(nv, ws);
+    velocity_terms::<SCALAR>(nv, ws);
     accumulate_bilinear(nv, ws);
 
     out.dtau_dq[..nv * nv].fill(0.0);
     out.dtau_dv[..nv * nv].fill(0.0);
     out.mass_matrix[..nv * nv].fill(0.0);
     for j in 0..nv {
-        let joint = &model.joints[ws.dof_joint[j]];
+        let joint = &model.joints[ws.joint_of::<SCALAR>(j)];
         let s = ws.axis[j];
         let ic = &ws.composite[j];
         let bc: &Bilinear = &ws.bilinear[j];
@@ -228,7 +230,7 @@ fn derivatives_with(
         out.tau[j] = s.dot(ws.force[j])
             + joint.armature * a[j]
             + joint.damping * v[j]
-            + super::rnea::spring(joint, q, ws.dof_qpos[j]);
+            + super::rnea::spring(joint, q, ws.qpos_of::<SCALAR>(j));
         // Row j, columns k ≼ j: u = Ic_j S_j, w = Bc_jᵀ S_j, so that
         // S_j · (Ic_j x) = x · u and S_j · (Bc_j x) = x · w.
         let u = ic.apply(s);
@@ -259,7 +261,7 @@ fn derivatives_with(
             out.mass_matrix[k * nv + j] = m;
         }
         // The later dofs of j's rotation group turn S_j too: the row formula holds for them.
-        let group = ws.rot_group[j];
+        let group = ws.group_of::<SCALAR>(j);
         if let Some(g) = group {
             for (k, entry) in row_q.iter_mut().enumerate().take(g + 3).skip(j + 1) {
                 *entry = ws.alpha_q[k].dot(u) + ws.nu_q[k].dot(w);
@@ -310,9 +312,9 @@ fn derivatives_with(
 /// `nu_v` from `nu_q` and the velocities: 2ν_k, plus `ω_G × S_k` in a rotation group (see the
 /// module docs).
 #[inline(always)]
-fn velocity_terms(nv: usize, ws: &mut Workspace) {
+fn velocity_terms<const SCALAR: bool>(nv: usize, ws: &mut Workspace) {
     for j in 0..nv {
-        ws.nu_v[j] = match ws.rot_group[j] {
+        ws.nu_v[j] = match ws.group_of::<SCALAR>(j) {
             None => ws.nu_q[j] * 2.0,
             Some(g) => {
                 let before = ws.rate_parent[j].map_or(Motion::ZERO, |p| ws.vel[p]);
@@ -353,7 +355,7 @@ pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f
         ws.nu_q[j] = rate.cross(s);
         ws.vel[j] = if j == k { parent + s } else { parent };
     }
-    velocity_terms(nv, ws);
+    velocity_terms::<false>(nv, ws);
     for j in 0..nv {
         if ws.translation_only[j] {
             continue;

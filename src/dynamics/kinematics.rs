@@ -80,6 +80,10 @@ pub struct Workspace {
     pub(crate) composites_ready: bool,
     /// Whether [`forward_kinematics`] ran since [`Workspace::new`].
     pub(crate) kinematics_ready: bool,
+    /// Whether every joint is a hinge or a slide, so that dof, joint and coordinate indices
+    /// coincide: the passes then run a copy compiled without the rotation groups' lookups
+    /// (the `SCALAR` parameter of the helpers below).
+    pub(crate) scalar: bool,
 }
 
 impl Workspace {
@@ -148,6 +152,7 @@ impl Workspace {
             alpha_q: vec![Motion::ZERO; nv],
             composites_ready: false,
             kinematics_ready: false,
+            scalar: model.is_scalar(),
         }
     }
 
@@ -168,7 +173,8 @@ impl Workspace {
             return false;
         }
         let t = Topology::of(model);
-        t.dof_parent == self.dof_parent
+        self.scalar == model.is_scalar()
+            && t.dof_parent == self.dof_parent
             && t.rate_parent == self.rate_parent
             && t.rot_group == self.rot_group
             && t.dof_joint == self.dof_joint
@@ -203,6 +209,47 @@ impl Workspace {
     #[inline]
     pub(crate) fn self_and_ancestors(&self, j: usize) -> &[usize] {
         &self.chain[self.chain_start[j]..self.chain_start[j + 1]]
+    }
+
+    /// The joint of dof `j` (`j` itself in a tree of hinges and slides: `SCALAR`).
+    #[inline(always)]
+    pub(crate) fn joint_of<const SCALAR: bool>(&self, j: usize) -> usize {
+        if SCALAR {
+            j
+        } else {
+            self.dof_joint[j]
+        }
+    }
+
+    /// The coordinate of dof `j` of a hinge or slide.
+    #[inline(always)]
+    pub(crate) fn qpos_of<const SCALAR: bool>(&self, j: usize) -> usize {
+        if SCALAR {
+            j
+        } else {
+            self.dof_qpos[j]
+        }
+    }
+
+    /// The dof whose velocity enters dof `j`'s velocity product (the parent outside rotation
+    /// groups).
+    #[inline(always)]
+    pub(crate) fn rate_parent_of<const SCALAR: bool>(&self, j: usize) -> Option<usize> {
+        if SCALAR {
+            self.dof_parent[j]
+        } else {
+            self.rate_parent[j]
+        }
+    }
+
+    /// The first dof of `j`'s rotation group, if it is in one.
+    #[inline(always)]
+    pub(crate) fn group_of<const SCALAR: bool>(&self, j: usize) -> Option<usize> {
+        if SCALAR {
+            None
+        } else {
+            self.rot_group[j]
+        }
     }
 }
 
@@ -274,6 +321,16 @@ pub(crate) fn forward_kinematics(model: &Model, ws: &mut Workspace, q: &[f64]) {
 /// [`forward_kinematics`], inlined where it is called (into the derivative pass's AVX2 copy).
 #[inline(always)]
 pub(crate) fn forward_kinematics_inline(model: &Model, ws: &mut Workspace, q: &[f64]) {
+    if ws.scalar {
+        kinematics_for::<true>(model, ws, q)
+    } else {
+        kinematics_for::<false>(model, ws, q)
+    }
+}
+
+/// The kinematics, compiled for trees of hinges and slides alone (`SCALAR`) or for any tree.
+#[inline(always)]
+fn kinematics_for<const SCALAR: bool>(model: &Model, ws: &mut Workspace, q: &[f64]) {
     debug_assert_eq!(q.len(), model.nq());
     ws.composites_ready = false;
     ws.kinematics_ready = true;
@@ -305,7 +362,11 @@ pub(crate) fn forward_kinematics_inline(model: &Model, ws: &mut Workspace, q: &[
         };
         for &j in &body.joints {
             let joint = &model.joints[j];
-            let (d, qa) = (ws.joint_dof[j], ws.joint_qpos[j]);
+            let (d, qa) = if SCALAR {
+                (j, j)
+            } else {
+                (ws.joint_dof[j], ws.joint_qpos[j])
+            };
             match joint.kind {
                 JointKind::Hinge => {
                     let axis = if identity {

@@ -25,12 +25,17 @@ pub(crate) fn root_acceleration(model: &Model) -> Motion {
 /// Forward and backward RNEA passes after [`forward_kinematics`]; leaves v, a and the subtree
 /// forces F_j in the workspace. `a = None` means zero joint acceleration (the bias force).
 pub(crate) fn rnea_passes(model: &Model, ws: &mut Workspace, v: &[f64], a: Option<&[f64]>) {
-    rnea_passes_sized(ws.nv(), model, ws, v, a)
+    if ws.scalar {
+        rnea_passes_sized::<true>(ws.nv(), model, ws, v, a)
+    } else {
+        rnea_passes_sized::<false>(ws.nv(), model, ws, v, a)
+    }
 }
 
-/// [`rnea_passes`] with `nv` passed in (a constant where the caller is compiled per size).
+/// [`rnea_passes`] with `nv` passed in (a constant where the caller is compiled per size), for
+/// trees of hinges and slides alone (`SCALAR`) or any tree.
 #[inline(always)]
-pub(crate) fn rnea_passes_sized(
+pub(crate) fn rnea_passes_sized<const SCALAR: bool>(
     nv: usize,
     model: &Model,
     ws: &mut Workspace,
@@ -45,7 +50,7 @@ pub(crate) fn rnea_passes_sized(
             None => (Motion::ZERO, root),
         };
         // The velocity-product term uses the rate parent (the parent but in a rotation group).
-        let v_rate = match ws.rate_parent[j] {
+        let v_rate = match ws.rate_parent_of::<SCALAR>(j) {
             r if r == ws.dof_parent[j] => v_parent,
             Some(r) => ws.vel[r],
             None => Motion::ZERO,
@@ -80,18 +85,67 @@ pub(crate) fn inverse_dynamics(
     a: &[f64],
     tau: &mut [f64],
 ) {
-    forward_kinematics(model, ws, q);
-    rnea_passes(model, ws, v, Some(a));
-    for j in 0..ws.nv() {
-        let joint = &model.joints[ws.dof_joint[j]];
-        tau[j] = ws.axis[j].dot(ws.force[j])
-            + joint.armature * a[j]
-            + joint.damping * v[j]
-            + spring(joint, q, ws.dof_qpos[j]);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2, checked just above.
+        return unsafe { inverse_dynamics_avx2(model, ws, q, v, a, tau) };
+    }
+    inverse_dynamics_inline(model, ws, q, v, a, tau)
+}
+
+/// [`inverse_dynamics`] compiled for AVX2 (no FMA: the same roundings), as the derivative pass.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn inverse_dynamics_avx2(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    tau: &mut [f64],
+) {
+    inverse_dynamics_inline(model, ws, q, v, a, tau)
+}
+
+#[inline(always)]
+fn inverse_dynamics_inline(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    tau: &mut [f64],
+) {
+    super::kinematics::forward_kinematics_inline(model, ws, q);
+    if ws.scalar {
+        joint_forces::<true>(model, ws, q, v, a, tau)
+    } else {
+        joint_forces::<false>(model, ws, q, v, a, tau)
     }
     add_tendon_forces(model, ws, q, v, a, tau);
     if model.fluid.is_active() {
         super::fluid::add_fluid_forces(model, ws, &model.fluid, tau);
+    }
+}
+
+/// The RNEA passes and `tau_j = S_j · F_j` plus the joint's armature, damper and spring, for
+/// trees of hinges and slides alone (`SCALAR`) or any tree.
+#[inline(always)]
+fn joint_forces<const SCALAR: bool>(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+    tau: &mut [f64],
+) {
+    rnea_passes_sized::<SCALAR>(ws.nv(), model, ws, v, Some(a));
+    for j in 0..ws.nv() {
+        let joint = &model.joints[ws.joint_of::<SCALAR>(j)];
+        tau[j] = ws.axis[j].dot(ws.force[j])
+            + joint.armature * a[j]
+            + joint.damping * v[j]
+            + spring(joint, q, ws.qpos_of::<SCALAR>(j));
     }
 }
 

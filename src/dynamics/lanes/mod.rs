@@ -50,16 +50,28 @@ use algebra::{Bilinear4, Force4, Inertia4, Motion4, M3, V3};
 pub use algebra::{F4, LANES};
 use glam::{DMat3, DQuat};
 
-/// `$f(nv, args…)` with `nv` a literal for trees of up to four dofs, so each of those sizes gets
+/// `$f::<true>(nv, args…)` with `nv` a literal for trees of up to four dofs, so each of those sizes gets
 /// a copy of the inlined pass with its dof loops unrolled.
 macro_rules! by_size {
     ($nv:expr, $f:ident($($arg:expr),*)) => {
         match $nv {
-            1 => $f(1, $($arg),*),
-            2 => $f(2, $($arg),*),
-            3 => $f(3, $($arg),*),
-            4 => $f(4, $($arg),*),
-            nv => $f(nv, $($arg),*),
+            1 => $f::<true>(1, $($arg),*),
+            2 => $f::<true>(2, $($arg),*),
+            3 => $f::<true>(3, $($arg),*),
+            4 => $f::<true>(4, $($arg),*),
+            nv => $f::<true>(nv, $($arg),*),
+        }
+    };
+}
+
+/// `$f::<true>` through [`by_size`] for trees of hinges and slides (`ws.scalar`), else one
+/// copy of `$f::<false>` (the rotation groups' lookups included) for every size.
+macro_rules! by_tree {
+    ($ws:expr, $nv:expr, $f:ident($($arg:expr),*)) => {
+        if $ws.scalar {
+            by_size!($nv, $f($($arg),*))
+        } else {
+            $f::<false>($nv, $($arg),*)
         }
     };
 }
@@ -149,11 +161,27 @@ pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWork
         // SAFETY: the CPU supports AVX2, checked just above.
         return unsafe { avx2::forward_kinematics(model, ws, lw, q) };
     }
-    kinematics_with(model, ws, lw, q)
+    kinematics_by_tree(model, ws, lw, q)
 }
 
 #[inline(always)]
-fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
+fn kinematics_by_tree(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
+    if ws.scalar {
+        kinematics_with::<true>(model, ws, lw, q)
+    } else {
+        kinematics_with::<false>(model, ws, lw, q)
+    }
+}
+
+/// The kinematics for trees of hinges and slides alone (`SCALAR`: dof, joint and coordinate
+/// indices coincide) or for any tree.
+#[inline(always)]
+fn kinematics_with<const SCALAR: bool>(
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    q: &[F4],
+) {
     for inertia in lw.inertia.iter_mut() {
         *inertia = Inertia4::default();
     }
@@ -181,7 +209,11 @@ fn kinematics_with(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F
         };
         for &j in &body.joints {
             let joint = &model.joints[j];
-            let (d, qa) = (ws.joint_dof[j], ws.joint_qpos[j]);
+            let (d, qa) = if SCALAR {
+                (j, j)
+            } else {
+                (ws.joint_dof[j], ws.joint_qpos[j])
+            };
             match joint.kind {
                 JointKind::Hinge | JointKind::Slide => {
                     let axis = if identity {
@@ -329,7 +361,7 @@ mod avx2 {
         lw: &mut LaneWorkspace,
         q: &[F4],
     ) {
-        kinematics_with(model, ws, lw, q)
+        kinematics_by_tree(model, ws, lw, q)
     }
 
     #[allow(clippy::too_many_arguments)]
@@ -368,13 +400,24 @@ fn derivatives_by_size(
     a: &[F4],
     out: &mut [Derivatives],
 ) {
-    by_size!(lw.nv(), derivatives_lanes_with(model, ws, lw, q, v, a, out))
+    by_tree!(
+        ws,
+        lw.nv(),
+        derivatives_lanes_with(model, ws, lw, q, v, a, out)
+    )
 }
 
 /// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
 /// accelerations and subtree forces per dof.
 #[inline(always)]
-fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v: &[F4], a: &[F4]) {
+fn rnea_with<const SCALAR: bool>(
+    nv: usize,
+    model: &Model,
+    ws: &Workspace,
+    lw: &mut LaneWorkspace,
+    v: &[F4],
+    a: &[F4],
+) {
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         let s = lw.axis[j];
@@ -383,7 +426,7 @@ fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v
             None => (Motion4::ZERO, root),
         };
         // The velocity-product term uses the rate parent (the parent but in a rotation group).
-        let v_rate = match ws.rate_parent[j] {
+        let v_rate = match ws.rate_parent_of::<SCALAR>(j) {
             r if r == ws.dof_parent[j] => v_parent,
             Some(r) => lw.vel[r],
             None => Motion4::ZERO,
@@ -411,7 +454,7 @@ fn rnea_with(nv: usize, model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, v
 /// only hinges and slides have springs).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn joint_force(
+fn joint_force<const SCALAR: bool>(
     model: &Model,
     ws: &Workspace,
     lw: &LaneWorkspace,
@@ -420,10 +463,10 @@ fn joint_force(
     v: &[F4],
     a: &[F4],
 ) -> F4 {
-    let joint = &model.joints[ws.dof_joint[j]];
+    let joint = &model.joints[ws.joint_of::<SCALAR>(j)];
     let tau = lw.axis[j].dot(lw.force[j]) + a[j] * joint.armature + v[j] * joint.damping;
     if joint.kind.is_scalar() {
-        tau + (q[ws.dof_qpos[j]] - F4::splat(joint.springref)) * joint.stiffness
+        tau + (q[ws.qpos_of::<SCALAR>(j)] - F4::splat(joint.springref)) * joint.stiffness
     } else {
         tau
     }
@@ -459,12 +502,16 @@ fn inverse_dynamics_by_size(
     a: &[F4],
     out: &mut [f64],
 ) {
-    by_size!(lw.nv(), inverse_dynamics_with(model, ws, lw, q, v, a, out))
+    by_tree!(
+        ws,
+        lw.nv(),
+        inverse_dynamics_with(model, ws, lw, q, v, a, out)
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn inverse_dynamics_with(
+fn inverse_dynamics_with<const SCALAR: bool>(
     nv: usize,
     model: &Model,
     ws: &Workspace,
@@ -474,9 +521,9 @@ fn inverse_dynamics_with(
     a: &[F4],
     out: &mut [f64],
 ) {
-    rnea_with(nv, model, ws, lw, v, a);
+    rnea_with::<SCALAR>(nv, model, ws, lw, v, a);
     for j in 0..nv {
-        lw.tau[j] = joint_force(model, ws, lw, j, q, v, a);
+        lw.tau[j] = joint_force::<SCALAR>(model, ws, lw, j, q, v, a);
     }
     for (lane, tau) in out.chunks_exact_mut(nv).enumerate() {
         for j in 0..nv {
@@ -487,7 +534,7 @@ fn inverse_dynamics_with(
 
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn derivatives_lanes_with(
+fn derivatives_lanes_with<const SCALAR: bool>(
     nv: usize,
     model: &Model,
     ws: &Workspace,
@@ -497,7 +544,7 @@ fn derivatives_lanes_with(
     a: &[F4],
     out: &mut [Derivatives],
 ) {
-    rnea_with(nv, model, ws, lw, v, a);
+    rnea_with::<SCALAR>(nv, model, ws, lw, v, a);
     let root = Motion4::splat(super::rnea::root_acceleration(model));
     for j in 0..nv {
         lw.composite[j] = lw.inertia[j];
@@ -518,7 +565,7 @@ fn derivatives_lanes_with(
             continue;
         }
         let s = lw.axis[j];
-        let (v_parent, a_parent) = match ws.rate_parent[j] {
+        let (v_parent, a_parent) = match ws.rate_parent_of::<SCALAR>(j) {
             Some(p) => (lw.vel[p], lw.acc[p]),
             None => (Motion4::ZERO, root_acc),
         };
@@ -531,14 +578,14 @@ fn derivatives_lanes_with(
             Bilinear4::ZERO
         };
     }
-    velocity_terms(nv, ws, lw);
+    velocity_terms::<SCALAR>(nv, ws, lw);
     accumulate_bilinear(nv, ws, lw);
 
     // No zeroing: every entry that the tree's pattern (ancestor pairs, rotation groups) holds
     // is assigned below, and nothing outside it is ever written (the (v, v) column, which
     // shares `dv`, writes within it after zeroing), so the rest keeps `new`'s zeros.
     for j in 0..nv {
-        let joint = &model.joints[ws.dof_joint[j]];
+        let joint = &model.joints[ws.joint_of::<SCALAR>(j)];
         let stiffness = if joint.kind.is_scalar() {
             joint.stiffness
         } else {
@@ -546,7 +593,7 @@ fn derivatives_lanes_with(
         };
         let s = lw.axis[j];
         let ic = &lw.composite[j];
-        lw.tau[j] = joint_force(model, ws, lw, j, q, v, a);
+        lw.tau[j] = joint_force::<SCALAR>(model, ws, lw, j, q, v, a);
         let u = ic.apply(s);
         if ws.translation_only[j] {
             for &k in ws.self_and_ancestors(j) {
@@ -570,7 +617,7 @@ fn derivatives_lanes_with(
             lw.mass[k * nv + j] = m;
         }
         // The later dofs of j's rotation group turn S_j too: the row formula holds for them.
-        let group = ws.rot_group[j];
+        let group = ws.group_of::<SCALAR>(j);
         if let Some(g) = group {
             for k in j + 1..g + 3 {
                 lw.dq[j * nv + k] = lw.alpha_q[k].dot(u) + lw.nu_q[k].dot(w);
@@ -616,9 +663,9 @@ fn spread(from: &[F4], out: &mut [Derivatives], field: fn(&mut Derivatives) -> &
 
 /// `nu_v` from `nu_q` and the velocities (`derivatives::velocity_terms`).
 #[inline(always)]
-fn velocity_terms(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
+fn velocity_terms<const SCALAR: bool>(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
     for j in 0..nv {
-        lw.nu_v[j] = match ws.rot_group[j] {
+        lw.nu_v[j] = match ws.group_of::<SCALAR>(j) {
             None => lw.nu_q[j].scale(F4::splat(2.0)),
             Some(g) => {
                 let before = ws.rate_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
@@ -663,11 +710,11 @@ pub fn velocity_hessian_column_lanes(
 
 #[inline(always)]
 fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-    by_size!(lw.nv(), velocity_column_with(ws, lw, k, out))
+    by_tree!(ws, lw.nv(), velocity_column_with(ws, lw, k, out))
 }
 
 #[inline(always)]
-fn velocity_column_with(
+fn velocity_column_with<const SCALAR: bool>(
     nv: usize,
     ws: &Workspace,
     lw: &mut LaneWorkspace,
@@ -676,12 +723,14 @@ fn velocity_column_with(
 ) {
     for j in 0..nv {
         let parent = ws.dof_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
-        let rate = ws.rate_parent[j].map_or(Motion4::ZERO, |p| lw.vel[p]);
+        let rate = ws
+            .rate_parent_of::<SCALAR>(j)
+            .map_or(Motion4::ZERO, |p| lw.vel[p]);
         let s = lw.axis[j];
         lw.nu_q[j] = rate.cross(s);
         lw.vel[j] = if j == k { parent + s } else { parent };
     }
-    velocity_terms(nv, ws, lw);
+    velocity_terms::<SCALAR>(nv, ws, lw);
     // Outside k's subtree the unit velocity is zero, and so is the bilinear term.
     for j in 0..nv {
         if ws.translation_only[j] {
