@@ -6,9 +6,7 @@
 
 use super::Scratch;
 use crate::dynamics::configuration::difference_jacobians;
-use crate::dynamics::lanes::{
-    derivatives_lanes, forward_kinematics_lanes, inverse_dynamics_lanes, LaneWorkspace, LANES,
-};
+use crate::dynamics::lanes::{derivatives_lanes, forward_kinematics_lanes, LaneWorkspace, LANES};
 use crate::dynamics::unchecked::{inverse_dynamics, inverse_dynamics_derivatives};
 use crate::dynamics::Derivatives;
 use crate::model::Model;
@@ -33,21 +31,10 @@ pub(super) fn derivative_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s:
         s.diff.extend_from_slice(&s.diff_knot);
     }
     if s.lanes_fit {
-        s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
         for first in (1..t_max).step_by(LANES) {
             let count = LANES.min(t_max - first);
             load_knots(model, q, h, first, count, s);
-            let lanes = s.lanes.as_mut().expect("made above");
-            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-            derivatives_lanes(
-                model,
-                &s.ws,
-                lanes,
-                &s.lane_q,
-                &s.lane_v,
-                &s.lane_a,
-                &mut s.knot_d[first - 1..first - 1 + count],
-            );
+            super::passes::lane_derivatives(model, first, count, s);
         }
         return;
     }
@@ -70,21 +57,10 @@ pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut
     let (nv, nq) = (model.nv(), model.nq());
     s.knot_tau.resize((t_max - 1) * nv, 0.0);
     if s.lanes_fit {
-        s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
         for first in (1..t_max).step_by(LANES) {
             let count = LANES.min(t_max - first);
             load_knots(model, q, h, first, count, s);
-            let lanes = s.lanes.as_mut().expect("made above");
-            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-            inverse_dynamics_lanes(
-                model,
-                &s.ws,
-                lanes,
-                &s.lane_q,
-                &s.lane_v,
-                &s.lane_a,
-                &mut s.knot_tau[(first - 1) * nv..(first - 1 + count) * nv],
-            );
+            super::passes::lane_forces(model, first, count, s);
         }
         return;
     }
@@ -108,15 +84,24 @@ fn load_knots(model: &Model, q: &[f64], h: f64, first: usize, count: usize, s: &
     for lane in 0..LANES {
         let t = first + lane.min(count - 1);
         knot_state_on_manifold(model, q, t, h, &mut s.pass_v, &mut s.pass_a, &mut s.next_v);
-        set_lane(lane, &q[t * nq..(t + 1) * nq], s);
+        for (x, &y) in s.lane_q.iter_mut().zip(&q[t * nq..(t + 1) * nq]) {
+            x.0[lane] = y;
+        }
+        set_state_lane(lane, s);
     }
 }
 
-/// `q_t` and the state in `s.pass_v`, `s.pass_a` into lane `lane`.
-fn set_lane(lane: usize, q_t: &[f64], s: &mut Scratch) {
-    for (x, &y) in s.lane_q.iter_mut().zip(q_t) {
+/// The configuration at `s.curv_q[at..]` and the state in `s.pass_v`, `s.pass_a` into lane
+/// `lane`.
+fn set_lane(lane: usize, at: usize, s: &mut Scratch) {
+    for (x, &y) in s.lane_q.iter_mut().zip(&s.curv_q[at..]) {
         x.0[lane] = y;
     }
+    set_state_lane(lane, s);
+}
+
+/// The state in `s.pass_v`, `s.pass_a` into lane `lane`.
+fn set_state_lane(lane: usize, s: &mut Scratch) {
     for i in 0..s.pass_v.len() {
         s.lane_v[i].0[lane] = s.pass_v[i];
         s.lane_a[i].0[lane] = s.pass_a[i];
@@ -178,14 +163,7 @@ pub(super) fn add_curvature(model: &Model, q: &[f64], t: usize, h: f64, s: &mut 
                 &mut s.next_v,
             );
             if s.lanes_fit {
-                let q_t = &s.curv_q[slot * 3 * nq + nq..slot * 3 * nq + 2 * nq];
-                for (x, &y) in s.lane_q.iter_mut().zip(q_t) {
-                    x.0[slot] = y;
-                }
-                for i in 0..nv {
-                    s.lane_v[i].0[slot] = s.pass_v[i];
-                    s.lane_a[i].0[slot] = s.pass_a[i];
-                }
+                set_lane(slot, slot * 3 * nq + nq, s);
             } else {
                 inverse_dynamics_derivatives(
                     model,

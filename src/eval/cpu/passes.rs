@@ -37,18 +37,8 @@ pub(super) fn derivative_pass(
     for first in (1..t_max).step_by(LANES) {
         let count = LANES.min(t_max - first);
         load_lane_states(n, q, h, first, count, s);
+        lane_derivatives(model, first, count, s);
         let lanes = s.lanes.as_mut().expect("made above");
-        forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-        let slots = first - 1..first - 1 + count;
-        derivatives_lanes(
-            model,
-            &s.ws,
-            lanes,
-            &s.lane_q,
-            &s.lane_v,
-            &s.lane_a,
-            &mut s.knot_d[slots.clone()],
-        );
         if !curvature {
             continue;
         }
@@ -121,16 +111,50 @@ pub(super) fn force_pass(
     for first in (1..t_max).step_by(LANES) {
         let count = LANES.min(t_max - first);
         load_lane_states(n, q, h, first, count, s);
-        let lanes = s.lanes.as_mut().expect("made above");
-        forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-        inverse_dynamics_lanes(
-            model,
-            &s.ws,
-            lanes,
-            &s.lane_q,
-            &s.lane_v,
-            &s.lane_a,
-            &mut s.knot_tau[(first - 1) * n..(first - 1 + count) * n],
-        );
+        lane_forces(model, first, count, s);
     }
+}
+
+/// The derivative pass of knots `first..first + count` (their states in the lanes) into
+/// `s.knot_d`, forward kinematics included (also [`super::manifold`]'s).
+#[inline(always)]
+pub(super) fn lane_derivatives(
+    model: &crate::model::Model,
+    first: usize,
+    count: usize,
+    s: &mut Scratch,
+) {
+    let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+    forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+    derivatives_lanes(
+        model,
+        &s.ws,
+        lanes,
+        &s.lane_q,
+        &s.lane_v,
+        &s.lane_a,
+        &mut s.knot_d[first - 1..first - 1 + count],
+    );
+}
+
+/// tau of knots `first..first + count` (their states in the lanes) into `s.knot_tau`.
+#[inline(always)]
+pub(super) fn lane_forces(
+    model: &crate::model::Model,
+    first: usize,
+    count: usize,
+    s: &mut Scratch,
+) {
+    let n = s.lane_v.len();
+    let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
+    forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
+    inverse_dynamics_lanes(
+        model,
+        &s.ws,
+        lanes,
+        &s.lane_q,
+        &s.lane_v,
+        &s.lane_a,
+        &mut s.knot_tau[(first - 1) * n..(first - 1 + count) * n],
+    );
 }
