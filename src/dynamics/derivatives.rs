@@ -102,62 +102,31 @@ pub(crate) fn inverse_dynamics_derivatives_at_same_q(
     pass(false, model, ws, q, v, a, out)
 }
 
-/// The pass, with forward kinematics first if `kinematics`. Where the CPU has AVX2 (checked at
-/// run time) a copy compiled for it runs: without FMA, so its roundings are those of the
-/// other copy; about 3 % faster on the 27-dof humanoid (`cargo bench --bench dynamics`).
-fn pass(
-    kinematics: bool,
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    out: &mut Derivatives,
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { pass_avx2(kinematics, model, ws, q, v, a, out) };
-    }
-    pass_by_size(kinematics, model, ws, q, v, a, out)
-}
-
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn pass_avx2(
-    kinematics: bool,
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    out: &mut Derivatives,
-) {
-    pass_by_size(kinematics, model, ws, q, v, a, out)
-}
-
-#[inline(always)]
-fn pass_by_size(
-    kinematics: bool,
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    out: &mut Derivatives,
-) {
-    if kinematics {
-        forward_kinematics_inline(model, ws, q);
-    }
-    // Trees of hinges and slides get a copy without the rotation groups' lookups, and small
-    // ones a copy compiled for their size (unrolled dof loops).
-    match (ws.scalar, ws.nv()) {
-        (true, 1) => derivatives_sized::<1>(model, ws, q, v, a, out),
-        (true, 2) => derivatives_sized::<2>(model, ws, q, v, a, out),
-        (true, 3) => derivatives_sized::<3>(model, ws, q, v, a, out),
-        (true, 4) => derivatives_sized::<4>(model, ws, q, v, a, out),
-        (true, nv) => derivatives_with::<true>(nv, model, ws, q, v, a, out),
-        (false, nv) => derivatives_with::<false>(nv, model, ws, q, v, a, out),
+with_avx2_copy! {
+    /// The pass, with forward kinematics first if `kinematics` (the AVX2 copy: about 3 % on
+    /// the 27-dof humanoid, `cargo bench --bench pass_timing`).
+    fn pass(
+        kinematics: bool,
+        model: &Model,
+        ws: &mut Workspace,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+        out: &mut Derivatives,
+    ) {
+        if kinematics {
+            forward_kinematics_inline(model, ws, q);
+        }
+        // Trees of hinges and slides get a copy without the rotation groups' lookups, and
+        // small ones a copy compiled for their size (unrolled dof loops).
+        match (ws.scalar, ws.nv()) {
+            (true, 1) => derivatives_sized::<1>(model, ws, q, v, a, out),
+            (true, 2) => derivatives_sized::<2>(model, ws, q, v, a, out),
+            (true, 3) => derivatives_sized::<3>(model, ws, q, v, a, out),
+            (true, 4) => derivatives_sized::<4>(model, ws, q, v, a, out),
+            (true, nv) => derivatives_with::<true>(nv, model, ws, q, v, a, out),
+            (false, nv) => derivatives_with::<false>(nv, model, ws, q, v, a, out),
+        }
     }
 }
 

@@ -18,6 +18,34 @@
 //!
 //! with the joint armature added to the diagonal of M.
 
+/// A function whose body is compiled twice: once for AVX2 (without FMA, so with the same
+/// roundings), which runs where the CPU has it (checked at run time, x86-64 only), and once
+/// portable. The body is inlined into both copies, so what it calls with `#[inline(always)]`
+/// is compiled for AVX2 too.
+macro_rules! with_avx2_copy {
+    ($(#[$m:meta])* $vis:vis fn $name:ident($($arg:ident: $ty:ty),* $(,)?) $body:block) => {
+        $(#[$m])*
+        #[allow(clippy::too_many_arguments)]
+        $vis fn $name($($arg: $ty),*) {
+            #[allow(clippy::too_many_arguments)]
+            #[inline(always)]
+            fn body($($arg: $ty),*) $body
+            #[cfg(target_arch = "x86_64")]
+            #[allow(clippy::too_many_arguments)]
+            #[target_feature(enable = "avx2")]
+            unsafe fn avx2($($arg: $ty),*) {
+                body($($arg),*)
+            }
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: the CPU supports AVX2, checked just above.
+                return unsafe { avx2($($arg),*) };
+            }
+            body($($arg),*)
+        }
+    };
+}
+
 mod checked;
 pub mod configuration;
 pub mod derivatives;

@@ -75,56 +75,27 @@ pub(crate) fn rnea_passes_sized<const SCALAR: bool>(
     }
 }
 
-/// Inverse dynamics `tau = M(q) a + bias(q, v) − passive(q, v)` (MuJoCo's `mj_inverse` without
-/// constraints). All slices have length nv.
-pub(crate) fn inverse_dynamics(
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    tau: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { inverse_dynamics_avx2(model, ws, q, v, a, tau) };
-    }
-    inverse_dynamics_inline(model, ws, q, v, a, tau)
-}
-
-/// [`inverse_dynamics`] compiled for AVX2 (no FMA: the same roundings), as the derivative pass.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-unsafe fn inverse_dynamics_avx2(
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    tau: &mut [f64],
-) {
-    inverse_dynamics_inline(model, ws, q, v, a, tau)
-}
-
-#[inline(always)]
-fn inverse_dynamics_inline(
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    tau: &mut [f64],
-) {
-    super::kinematics::forward_kinematics_inline(model, ws, q);
-    if ws.scalar {
-        joint_forces::<true>(model, ws, q, v, a, tau)
-    } else {
-        joint_forces::<false>(model, ws, q, v, a, tau)
-    }
-    add_tendon_forces(model, ws, q, v, a, tau);
-    if model.fluid.is_active() {
-        super::fluid::add_fluid_forces(model, ws, &model.fluid, tau);
+with_avx2_copy! {
+    /// Inverse dynamics `tau = M(q) a + bias(q, v) − passive(q, v)` (MuJoCo's `mj_inverse`
+    /// without constraints). All slices have length nv.
+    pub(crate) fn inverse_dynamics(
+        model: &Model,
+        ws: &mut Workspace,
+        q: &[f64],
+        v: &[f64],
+        a: &[f64],
+        tau: &mut [f64],
+    ) {
+        super::kinematics::forward_kinematics_inline(model, ws, q);
+        if ws.scalar {
+            joint_forces::<true>(model, ws, q, v, a, tau)
+        } else {
+            joint_forces::<false>(model, ws, q, v, a, tau)
+        }
+        add_tendon_forces(model, ws, q, v, a, tau);
+        if model.fluid.is_active() {
+            super::fluid::add_fluid_forces(model, ws, &model.fluid, tau);
+        }
     }
 }
 

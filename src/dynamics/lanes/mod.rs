@@ -28,15 +28,12 @@
 //! out is compiled without AVX2 there); writing the columns out removed that, not the
 //! acrobot's loss. Worth re-measuring on a quiet machine before another attempt: the small,
 //! unrolled trees (nv ≤ 4) are where it lost.
-
 //!
-//! # Why one file of ~680 lines
+//! # Why one file
 //!
-//! The entry points, their AVX2 copies and the size-specialized copies are one pass each, read
-//! side by side with `derivatives.rs`; a fold of the AVX2 entry points into one macro was
-//! written (2026-12-17) but not kept, because a slowdown measured at the same time (which
-//! turned out to come from splitting `linalg/block_tridiagonal.rs`) could not be told apart in
-//! the time there was. It is the next thing to retry, with the bench run interleaved.
+//! The entry points (each with its AVX2 copy, `with_avx2_copy!` in `dynamics/mod.rs`) and the
+//! tree- and size-specialized copies (`by_tree!`, `by_size!`) are one pass each, read side by
+//! side with `derivatives.rs`.
 
 // Index loops over dofs read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -152,24 +149,22 @@ impl LaneWorkspace {
     }
 }
 
-/// [`super::forward_kinematics`] at configurations `q` (per coordinate, nq of them; a knot per
-/// lane): the joint axes and lumped inertias [`derivatives_lanes`] reads. Rotations that are exactly the identity
-/// (which depends on the tree, not on q) skip their products as there. `ws` gives the tree only.
-pub fn forward_kinematics_lanes(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::forward_kinematics(model, ws, lw, q) };
-    }
-    kinematics_by_tree(model, ws, lw, q)
-}
-
-#[inline(always)]
-fn kinematics_by_tree(model: &Model, ws: &Workspace, lw: &mut LaneWorkspace, q: &[F4]) {
-    if ws.scalar {
-        kinematics_with::<true>(model, ws, lw, q)
-    } else {
-        kinematics_with::<false>(model, ws, lw, q)
+with_avx2_copy! {
+    /// [`super::forward_kinematics`] at configurations `q` (per coordinate, nq of them; a knot
+    /// per lane): the joint axes and lumped inertias [`derivatives_lanes`] reads. Rotations
+    /// that are exactly the identity (which depends on the tree, not on q) skip their products
+    /// as there. `ws` gives the tree only.
+    pub fn forward_kinematics_lanes(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+    ) {
+        if ws.scalar {
+            kinematics_with::<true>(model, ws, lw, q)
+        } else {
+            kinematics_with::<false>(model, ws, lw, q)
+        }
     }
 }
 
@@ -311,38 +306,17 @@ fn rotation_lanes(q: &[F4]) -> M3 {
     out
 }
 
-/// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane ([`super::inverse_dynamics_derivatives`]),
-/// with q (nq coordinates), v and a (nv dofs) given as lanes; lane l's results go to `out[l]`
-/// (`out` may be shorter than [`LANES`]: the remaining lanes are computed and dropped). `ws`
-/// gives the tree only. Fluid and tendon forces are not included (see the module docs).
-///
-/// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
-/// vector is then one register, and the pass costs about half the time per knot of the scalar
-/// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
-pub fn derivatives_lanes(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [Derivatives],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::derivatives(model, ws, lw, q, v, a, out) };
-    }
-    derivatives_by_size(model, ws, lw, q, v, a, out)
-}
-
-/// The lane functions compiled for AVX2.
-#[cfg(target_arch = "x86_64")]
-mod avx2 {
-    use super::*;
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn derivatives(
+with_avx2_copy! {
+    /// τ(q, v, a), ∂τ/∂q, ∂τ/∂v and M for each loaded lane
+    /// ([`super::inverse_dynamics_derivatives`]), with q (nq coordinates), v and a (nv dofs)
+    /// given as lanes; lane l's results go to `out[l]` (`out` may be shorter than [`LANES`]:
+    /// the remaining lanes are computed and dropped). `ws` gives the tree only. Fluid and tendon
+    /// forces are not included (see the module docs).
+    ///
+    /// Where the CPU has AVX2 (checked at run time) this runs a copy compiled for it: a lane
+    /// vector is then one register, and the pass costs about half the time per knot of the scalar
+    /// one on the cart-pole (`cargo bench --bench dynamics`); without it, little is gained.
+    pub fn derivatives_lanes(
         model: &Model,
         ws: &Workspace,
         lw: &mut LaneWorkspace,
@@ -351,60 +325,8 @@ mod avx2 {
         a: &[F4],
         out: &mut [Derivatives],
     ) {
-        derivatives_by_size(model, ws, lw, q, v, a, out)
+        by_tree!(ws, lw.nv(), derivatives_lanes_with(model, ws, lw, q, v, a, out))
     }
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn forward_kinematics(
-        model: &Model,
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        q: &[F4],
-    ) {
-        kinematics_by_tree(model, ws, lw, q)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn inverse_dynamics(
-        model: &Model,
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        q: &[F4],
-        v: &[F4],
-        a: &[F4],
-        out: &mut [f64],
-    ) {
-        inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
-    }
-
-    #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn velocity_column(
-        ws: &Workspace,
-        lw: &mut LaneWorkspace,
-        k: usize,
-        out: &mut [f64],
-    ) {
-        velocity_column_by_size(ws, lw, k, out)
-    }
-}
-
-/// Small trees get a copy compiled for their size (unrolled dof loops).
-#[inline(always)]
-fn derivatives_by_size(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [Derivatives],
-) {
-    by_tree!(
-        ws,
-        lw.nv(),
-        derivatives_lanes_with(model, ws, lw, q, v, a, out)
-    )
 }
 
 /// The RNEA forward and backward passes (`rnea::rnea_passes_sized`): velocities,
@@ -472,41 +394,21 @@ fn joint_force<const SCALAR: bool>(
     }
 }
 
-/// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
-/// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
-/// fewer than [`LANES`]).
-pub fn inverse_dynamics_lanes(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::inverse_dynamics(model, ws, lw, q, v, a, out) };
+with_avx2_copy! {
+    /// [`super::inverse_dynamics`] for each loaded lane (after [`forward_kinematics_lanes`] or
+    /// [`LaneWorkspace::load`]): lane l's tau goes to `out[l nv .. (l + 1) nv]` (`out` may hold
+    /// fewer than [`LANES`]).
+    pub fn inverse_dynamics_lanes(
+        model: &Model,
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        q: &[F4],
+        v: &[F4],
+        a: &[F4],
+        out: &mut [f64],
+    ) {
+        by_tree!(ws, lw.nv(), inverse_dynamics_with(model, ws, lw, q, v, a, out))
     }
-    inverse_dynamics_by_size(model, ws, lw, q, v, a, out)
-}
-
-#[inline(always)]
-fn inverse_dynamics_by_size(
-    model: &Model,
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    q: &[F4],
-    v: &[F4],
-    a: &[F4],
-    out: &mut [f64],
-) {
-    by_tree!(
-        ws,
-        lw.nv(),
-        inverse_dynamics_with(model, ws, lw, q, v, a, out)
-    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -691,26 +593,18 @@ fn accumulate_bilinear(nv: usize, ws: &Workspace, lw: &mut LaneWorkspace) {
     }
 }
 
-/// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
-/// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
-/// than [`LANES`] columns).
-pub fn velocity_hessian_column_lanes(
-    ws: &Workspace,
-    lw: &mut LaneWorkspace,
-    k: usize,
-    out: &mut [f64],
-) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU supports AVX2, checked just above.
-        return unsafe { avx2::velocity_column(ws, lw, k, out) };
+with_avx2_copy! {
+    /// [`super::velocity_hessian_column`] for each lane, after [`derivatives_lanes`] at the same
+    /// configurations: lane l's column goes to `out[l n² .. (l + 1) n²]` (`out` may hold fewer
+    /// than [`LANES`] columns).
+    pub fn velocity_hessian_column_lanes(
+        ws: &Workspace,
+        lw: &mut LaneWorkspace,
+        k: usize,
+        out: &mut [f64],
+    ) {
+        by_tree!(ws, lw.nv(), velocity_column_with(ws, lw, k, out))
     }
-    velocity_column_by_size(ws, lw, k, out)
-}
-
-#[inline(always)]
-fn velocity_column_by_size(ws: &Workspace, lw: &mut LaneWorkspace, k: usize, out: &mut [f64]) {
-    by_tree!(ws, lw.nv(), velocity_column_with(ws, lw, k, out))
 }
 
 #[inline(always)]
