@@ -60,6 +60,8 @@ fn load_model<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<
 #[pymodule]
 fn _dircol(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve::solve, m)?)?;
+    m.add_function(wrap_pyfunction!(solve::solve_slice, m)?)?;
+    m.add_function(wrap_pyfunction!(solve::count, m)?)?;
     m.add_function(wrap_pyfunction!(inverse::inverse, m)?)?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;
     Ok(())

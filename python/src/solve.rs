@@ -144,13 +144,17 @@ fn matrix(py: Python<'_>, values: Vec<f64>, columns: usize) -> PyResult<Bound<'_
 }
 
 /// The problem's text: a path to a problem file, or a dict with a problem file's structure
-/// (whose relative model paths resolve against the current directory).
-fn request(problem: &Bound<'_, PyAny>) -> PyResult<Request> {
+/// (whose relative model paths resolve against `base_dir`, by default the current directory).
+fn request(problem: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Request> {
     if let Ok(dict) = problem.cast::<PyDict>() {
+        let base_dir = match base_dir {
+            Some(dir) => dir,
+            None => std::env::current_dir()
+                .map_err(|e| invalid(format!("problem: no current directory: {e}")))?,
+        };
         return Ok(Request {
             text: crate::table::problem_text(dict)?,
-            base_dir: std::env::current_dir()
-                .map_err(|e| invalid(format!("problem: no current directory: {e}")))?,
+            base_dir,
             file: "<problem>".into(),
             default_name: "problem".into(),
         });
@@ -192,13 +196,8 @@ fn pool(n: usize) -> PyResult<rayon::ThreadPool> {
         .map_err(|e| PyRuntimeError::new_err(format!("cannot start {n} threads: {e}")))
 }
 
-/// Solves the request's instances in chunks as `dircol solve` does, until `stop`.
-fn run(
-    request: &Request,
-    backend: Backend,
-    stop: &AtomicBool,
-    done: &AtomicUsize,
-) -> Result<Vec<Solved>, Failure> {
+/// The request's problem file opened (its models loaded, its batch checked).
+fn open(request: &Request) -> Result<Source, Failure> {
     if dircol::contact::file::has_contact_table(&request.text) {
         return Err(Failure::Problem(format!(
             "{}: contact: problems with a [contact] table are solved by `dircol solve`, not \
@@ -206,13 +205,33 @@ fn run(
             request.file
         )));
     }
-    let source = Source::new(
+    Source::new(
         request.text.clone(),
         &request.base_dir,
         &request.file,
         &request.default_name,
     )
-    .map_err(|e| Failure::Problem(e.to_string()))?;
+    .map_err(|e| Failure::Problem(e.to_string()))
+}
+
+/// Solves instances `range` (all by default) of the request in chunks as `dircol solve`
+/// does, until `stop`. A sampled instance is drawn as in the whole batch (the draws before it
+/// are made and dropped), so a slice's results are the whole batch's.
+fn run(
+    request: &Request,
+    range: Option<(usize, usize)>,
+    backend: Backend,
+    stop: &AtomicBool,
+    done: &AtomicUsize,
+) -> Result<Vec<Solved>, Failure> {
+    let source = open(request)?;
+    let (start, end) = range.unwrap_or((0, source.count()));
+    if start > end || end > source.count() {
+        return Err(Failure::Problem(format!(
+            "instances {start}..{end} are not within the problem's {}",
+            source.count()
+        )));
+    }
     let evaluator: Box<dyn Evaluator> = match backend {
         Backend::Cpu => Box::new(CpuEvaluator),
         Backend::Gpu => Box::new(
@@ -223,7 +242,7 @@ fn run(
             .map_err(|e| Failure::Backend(format!("backend=\"gpu\": {e}")))?,
         ),
     };
-    let total = source.count();
+    let total = end - start;
     let report = |finished: usize, _total: usize| done.store(finished, Ordering::Relaxed);
     let monitor = Monitor {
         progress: Some(&report),
@@ -233,6 +252,8 @@ fn run(
     // Ctrl-C ends the stream: the chunk being solved finishes, no further one starts.
     let problems = source
         .instances()
+        .skip(start)
+        .take(total)
         .take_while(|_| !stop.load(Ordering::Relaxed));
     solve_chunked(
         problems,
@@ -262,6 +283,51 @@ pub fn solve<'py>(
     threads: Option<usize>,
     progress: bool,
 ) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let request = request(problem, None)?;
+    solve_request(py, &request, None, backend, threads, progress)
+}
+
+/// Instances `start..stop` of [`solve`]'s result, solved alone (for `dircol.ray`); relative
+/// model paths of a dict resolve against `base_dir`.
+#[pyfunction]
+#[pyo3(signature = (problem, base_dir, start, stop, backend = "cpu", threads = None))]
+pub fn solve_slice<'py>(
+    py: Python<'py>,
+    problem: &Bound<'py, PyAny>,
+    base_dir: PathBuf,
+    start: usize,
+    stop: usize,
+    backend: &str,
+    threads: Option<usize>,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
+    let request = request(problem, Some(base_dir))?;
+    solve_request(py, &request, Some((start, stop)), backend, threads, false)
+}
+
+/// How many instances the problem describes (a dict's models resolve against `base_dir`, by
+/// default the current directory).
+#[pyfunction]
+#[pyo3(signature = (problem, base_dir = None))]
+pub fn count(
+    py: Python<'_>,
+    problem: &Bound<'_, PyAny>,
+    base_dir: Option<PathBuf>,
+) -> PyResult<usize> {
+    let request = request(problem, base_dir)?;
+    match py.detach(|| open(&request).map(|s| s.count())) {
+        Ok(n) => Ok(n),
+        Err(Failure::Problem(m) | Failure::Backend(m)) => Err(PyValueError::new_err(m)),
+    }
+}
+
+fn solve_request<'py>(
+    py: Python<'py>,
+    request: &Request,
+    range: Option<(usize, usize)>,
+    backend: &str,
+    threads: Option<usize>,
+    progress: bool,
+) -> PyResult<Vec<Bound<'py, PyDict>>> {
     let backend = match backend {
         "cpu" => Backend::Cpu,
         "gpu" => Backend::Gpu,
@@ -272,7 +338,6 @@ pub fn solve<'py>(
             )))
         }
     };
-    let request = request(problem)?;
     let pool = threads.map(pool).transpose()?;
     let stop = AtomicBool::new(false);
     let done = AtomicUsize::new(0);
@@ -281,9 +346,9 @@ pub fn solve<'py>(
     let (outcome, interrupted) = py.detach(|| {
         std::thread::scope(|scope| {
             let (finished, wait) = mpsc::channel();
-            let (request, stop, done, pool) = (&request, &stop, &done, &pool);
+            let (stop, done, pool) = (&stop, &done, &pool);
             let worker = scope.spawn(move || {
-                let solve = || run(request, backend, stop, done);
+                let solve = || run(request, range, backend, stop, done);
                 let outcome = match pool {
                     Some(pool) => pool.install(solve),
                     None => solve(),
