@@ -624,3 +624,25 @@ fn an_infeasible_stall_restarts_with_a_smaller_penalty() {
         assert!(solution.tau[t * 2].abs() <= 1e-8, "knot {}", t + 1);
     }
 }
+
+/// A fully actuated five-link chain raised through 90° in 1 s (no hard rows: an unconstrained
+/// least-squares problem, `benches/zoo/chain5_raise.toml`). With Marquardt's scaling of the
+/// damping it crept and stopped at `max_iterations` at cost 0.78; Levenberg's scaling
+/// (`solver::driver::Scaling`) converges in 83 iterations to 0.1349.
+#[test]
+fn an_unconstrained_raise_converges_with_the_defaults() {
+    let path = format!(
+        "{}/benches/zoo/chain5_raise.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let file = dircol::problem::file::load(&path).unwrap();
+    assert_eq!(file.settings, Settings::default());
+    let solution = solve(&file.problems[0]);
+    assert_eq!(solution.status, Status::Converged);
+    assert!(
+        solution.iterations <= 150,
+        "{} iterations",
+        solution.iterations
+    );
+    assert!(solution.cost < 0.14, "cost {}", solution.cost);
+}

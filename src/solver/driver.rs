@@ -2,7 +2,9 @@
 //! stopping tests and the [`Status`] they give, and the observers that watch it.
 //!
 //! A damped Gauss-Newton step solves `(H + μ D) δ = −g` with Marquardt's scaling `D = diag(H)`
-//! (floored, so flat directions are damped too) and is judged by its gain ratio
+//! (floored, so flat directions are damped too), or, for problems without hard rows,
+//! Levenberg's `D = d̄ I` with `d̄` the mean of `diag(H)` ([`Scaling`]), and is judged by its gain
+//! ratio
 //!
 //! ```text
 //!     ϱ = (Φ(x) − Φ(x + δ)) / (−2 gᵀδ − δᵀ H δ)
@@ -102,6 +104,56 @@ impl DampingRule {
             relative_floor: RELATIVE_FLOOR,
             blow_up: 1e16,
             failed_blow_up: 1e20,
+        }
+    }
+
+    /// The batch solver's rule for a problem without hard rows (its steps are scaled by
+    /// [`Scaling::Levenberg`]): as [`DampingRule::batch`], but μ may fall to 10⁻⁸ × the
+    /// initial damping. The smooth motions such a problem converges along have curvatures
+    /// 10⁻⁸ to 10⁻¹⁰ of the mean diagonal (the finite differences' 1/Δt⁴ stiffness dominates
+    /// it), so a floor of 10⁻¹⁰ kept the endgame linear: the arm7 reach with effort only
+    /// crept at μ = 10⁻¹⁰ with predictions falling fivefold per 500 iterations, and ended
+    /// quadratically once μ could reach 10⁻¹⁴.
+    pub fn unconstrained(initial_damping: f64) -> Self {
+        DampingRule {
+            least: initial_damping * 1e-8,
+            ..DampingRule::batch(initial_damping)
+        }
+    }
+}
+
+/// How the damping term `μ D` of a step is scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scaling {
+    /// `D = diag(H)` (Marquardt 1963): invariant to the variables' units. The batch solver's
+    /// choice with hard rows, where the penalty's `ρ CᵀC` makes the diagonal's entries differ
+    /// by orders of magnitude between the rows a constraint touches and the others.
+    Marquardt,
+    /// `D = d̄ I`, `d̄` the mean of `diag(H)` (Levenberg 1944): a trust region in configuration
+    /// space, where the models' nonlinearity lives (sin and cos of the joint angles, on the
+    /// same scale for every joint and knot). Without hard rows the diagonal is dominated by
+    /// the finite differences' stiffness `(M/Δt²)²`, which is exactly linear and largest on
+    /// the heaviest joints, so Marquardt's scaling damped most the joints that must move most:
+    /// a five-link chain raised through 90° stopped at `max_iterations` at cost 0.78 with it,
+    /// and converges in 83 iterations to 0.135 with this one (`benches/zoo`, `docs/benchmarks.md`).
+    Levenberg,
+}
+
+impl Scaling {
+    /// The scaling of a problem with `hard_rows` hard constraint rows.
+    pub fn for_rows(hard_rows: usize) -> Self {
+        if hard_rows == 0 {
+            Scaling::Levenberg
+        } else {
+            Scaling::Marquardt
+        }
+    }
+
+    /// The damping rule that goes with this scaling.
+    pub fn rule(self, initial_damping: f64) -> DampingRule {
+        match self {
+            Scaling::Marquardt => DampingRule::batch(initial_damping),
+            Scaling::Levenberg => DampingRule::unconstrained(initial_damping),
         }
     }
 }
@@ -563,6 +615,18 @@ mod tests {
         };
         let out = run(&mut p, &rule(1e-15), &Quiet, 0);
         assert_eq!(out.status, Ok(Status::Converged));
+    }
+
+    #[test]
+    fn problems_without_hard_rows_damp_by_levenberg() {
+        assert_eq!(Scaling::for_rows(0), Scaling::Levenberg);
+        assert_eq!(Scaling::for_rows(3), Scaling::Marquardt);
+        assert_eq!(Scaling::Marquardt.rule(1e-4), DampingRule::batch(1e-4));
+        let mut least = Damping::new(Scaling::Levenberg.rule(1e-4));
+        for _ in 0..100 {
+            least.accepted(1.0);
+        }
+        assert_eq!(least.mu(), 1e-12);
     }
 
     #[test]

@@ -1,7 +1,7 @@
 //! One instance's solver state and its round of the batch loop ([`super`]): the damped step,
 //! the trial's acceptance and the multiplier updates (the SQP iteration is in `instance/sqp.rs`).
 
-use super::driver::{self, Damping, DampingRule, StopTest};
+use super::driver::{self, Damping, Scaling, StopTest};
 use super::{Iteration, Kind, Observer, Settings, Solution, Status};
 use crate::dynamics::configuration::retract_trajectory;
 use crate::eval::{Bands, Evaluation, Layout, Multipliers, Request};
@@ -47,6 +47,8 @@ pub(super) struct Instance {
     pub(super) index: usize,
     /// Levenberg-Marquardt damping.
     damping: Damping,
+    /// How the damping is scaled ([`Scaling::for_rows`]).
+    scaling: Scaling,
     predicted: f64,
     inner_tolerance: f64,
     last_violation: f64,
@@ -100,6 +102,7 @@ impl Instance {
                 && layout.hard_dynamics
                 && !layout.unactuated.is_empty()
                 && !layout.hard_bounds;
+        let scaling = Scaling::for_rows(layout.constraint_count());
         let rho = settings.initial_penalty;
         let mult = Multipliers {
             bounds_active: !layout.hard_bounds,
@@ -136,7 +139,8 @@ impl Instance {
             trial_bands: speculate.then(bands),
             trial_has_bands: false,
             index,
-            damping: Damping::new(DampingRule::batch(settings.initial_damping)),
+            damping: Damping::new(scaling.rule(settings.initial_damping)),
+            scaling,
             predicted: 0.0,
             inner_tolerance: settings.inner_tolerance,
             last_violation: f64::INFINITY,
@@ -323,17 +327,22 @@ impl Instance {
             self.plan_sqp_step(settings, observer);
             return;
         }
-        // Marquardt scaling with a floor, so flat directions still get damped.
+        // Marquardt's or Levenberg's scaling ([`Scaling`]), with a floor, so flat directions
+        // still get damped.
         let h = &self.bands.hessian;
         let bs = h.block_size();
+        let rows = self.layout.paired_variables();
         let diag = |row: usize| h.diagonal(row / bs)[(row % bs, row % bs)];
-        let floor = self.damping.floor(
-            (0..self.layout.paired_variables())
-                .map(diag)
-                .fold(0.0f64, f64::max),
-        );
-        for row in 0..self.layout.paired_variables() {
-            self.shift[row] = self.damping.shift(diag(row), floor);
+        let floor = self
+            .damping
+            .floor((0..rows).map(diag).fold(0.0f64, f64::max));
+        let mean = (0..rows).map(diag).sum::<f64>() / rows.max(1) as f64;
+        for row in 0..rows {
+            let scale = match self.scaling {
+                Scaling::Marquardt => diag(row),
+                Scaling::Levenberg => mean,
+            };
+            self.shift[row] = self.damping.shift(scale, floor);
         }
         let Some((g_step, s_h_s)) = self.damped_step(floor, settings) else {
             return;
@@ -431,7 +440,7 @@ impl Instance {
         self.use_sqp = false;
         self.sqp_eligible = self.sqp_allowed;
         self.newton = false;
-        self.damping = Damping::new(DampingRule::batch(settings.initial_damping));
+        self.damping = Damping::new(self.scaling.rule(settings.initial_damping));
         self.inner_tolerance = settings.inner_tolerance;
         self.last_violation = f64::INFINITY;
         self.outer_iterations += 1;
