@@ -46,6 +46,61 @@ macro_rules! with_avx2_copy {
     };
 }
 
+/// The operators of a struct whose arithmetic is its fields' arithmetic:
+/// `fieldwise!(#[inline] Force { n, f }: Add, AddAssign, Scale)` writes `impl Add for Force`
+/// (`Force { n: self.n + o.n, f: self.f + o.f }`), `impl AddAssign` (`self.n += o.n; ...`) and
+/// `impl Mul<f64>` (`Scale`: every field times the scalar); `Sub` and `Neg` likewise. Each
+/// operator method gets the attribute given (`#[inline]`, `#[inline(always)]` in the lanes).
+macro_rules! fieldwise {
+    (#[$m:meta] $t:ident $fields:tt: $($op:ident),+) => {
+        $(fieldwise!(@$op #[$m] $t $fields);)+
+    };
+    (@Add #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Add for $t {
+            type Output = $t;
+            #[$m]
+            fn add(self, o: $t) -> $t {
+                $t { $($f: self.$f + o.$f),+ }
+            }
+        }
+    };
+    (@Sub #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Sub for $t {
+            type Output = $t;
+            #[$m]
+            fn sub(self, o: $t) -> $t {
+                $t { $($f: self.$f - o.$f),+ }
+            }
+        }
+    };
+    (@Neg #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Neg for $t {
+            type Output = $t;
+            #[$m]
+            fn neg(self) -> $t {
+                $t { $($f: -self.$f),+ }
+            }
+        }
+    };
+    (@Scale #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Mul<f64> for $t {
+            type Output = $t;
+            #[$m]
+            fn mul(self, s: f64) -> $t {
+                $t { $($f: self.$f * s),+ }
+            }
+        }
+    };
+    (@AddAssign #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::AddAssign for $t {
+            #[$m]
+            fn add_assign(&mut self, o: $t) {
+                $(self.$f += o.$f;)+
+            }
+        }
+    };
+}
+
 mod checked;
 pub mod configuration;
 pub mod derivatives;

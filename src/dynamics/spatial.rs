@@ -7,7 +7,6 @@
 //! with joint axis `s` changes at rate `s × m` (motion), `s ×* f` (force).
 
 use glam::{DMat3, DVec3};
-use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 
 /// A spatial motion vector `(w, v)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -16,12 +15,16 @@ pub struct Motion {
     pub v: DVec3,
 }
 
+fieldwise!(#[inline] Motion { w, v }: Add, Sub, Neg, Scale);
+
 /// A spatial force vector `(n, f)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Force {
     pub n: DVec3,
     pub f: DVec3,
 }
+
+fieldwise!(#[inline] Force { n, f }: Add, AddAssign, Scale);
 
 impl Motion {
     pub const ZERO: Motion = Motion {
@@ -64,85 +67,11 @@ impl Motion {
     }
 }
 
-impl Add for Motion {
-    type Output = Motion;
-    #[inline]
-    fn add(self, o: Motion) -> Motion {
-        Motion {
-            w: self.w + o.w,
-            v: self.v + o.v,
-        }
-    }
-}
-
-impl Sub for Motion {
-    type Output = Motion;
-    #[inline]
-    fn sub(self, o: Motion) -> Motion {
-        Motion {
-            w: self.w - o.w,
-            v: self.v - o.v,
-        }
-    }
-}
-
-impl Neg for Motion {
-    type Output = Motion;
-    #[inline]
-    fn neg(self) -> Motion {
-        Motion {
-            w: -self.w,
-            v: -self.v,
-        }
-    }
-}
-
-impl Mul<f64> for Motion {
-    type Output = Motion;
-    #[inline]
-    fn mul(self, s: f64) -> Motion {
-        Motion {
-            w: self.w * s,
-            v: self.v * s,
-        }
-    }
-}
-
 impl Force {
     pub const ZERO: Force = Force {
         n: DVec3::ZERO,
         f: DVec3::ZERO,
     };
-}
-
-impl Add for Force {
-    type Output = Force;
-    #[inline]
-    fn add(self, o: Force) -> Force {
-        Force {
-            n: self.n + o.n,
-            f: self.f + o.f,
-        }
-    }
-}
-
-impl AddAssign for Force {
-    #[inline]
-    fn add_assign(&mut self, o: Force) {
-        self.n += o.n;
-        self.f += o.f;
-    }
-}
-
-impl Mul<f64> for Force {
-    type Output = Force;
-    #[inline]
-    fn mul(self, s: f64) -> Force {
-        Force {
-            n: self.n * s,
-            f: self.f * s,
-        }
-    }
 }
 
 /// The skew matrix `[a]` with `[a] b = a × b`.
@@ -171,6 +100,8 @@ pub struct Inertia {
     /// Rotational inertia about the origin.
     pub rot: DMat3,
 }
+
+fieldwise!(#[inline] Inertia { mass, h, rot }: Add, AddAssign);
 
 impl Default for Inertia {
     fn default() -> Self {
@@ -234,27 +165,6 @@ impl Inertia {
     }
 }
 
-impl Add for Inertia {
-    type Output = Inertia;
-    #[inline]
-    fn add(self, o: Inertia) -> Inertia {
-        Inertia {
-            mass: self.mass + o.mass,
-            h: self.h + o.h,
-            rot: self.rot + o.rot,
-        }
-    }
-}
-
-impl AddAssign for Inertia {
-    #[inline]
-    fn add_assign(&mut self, o: Inertia) {
-        self.mass += o.mass;
-        self.h += o.h;
-        self.rot += o.rot;
-    }
-}
-
 /// A 6×6 map from motion to force with a zero lower-right block: `[[b11, b12], [b21, 0]]`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Bilinear {
@@ -262,6 +172,8 @@ pub struct Bilinear {
     pub b12: DMat3,
     pub b21: DMat3,
 }
+
+fieldwise!(#[inline] Bilinear { b11, b12, b21 }: AddAssign);
 
 impl Default for Bilinear {
     fn default() -> Self {
@@ -292,15 +204,6 @@ impl Bilinear {
             n: self.b11.transpose() * m.w + self.b21.transpose() * m.v,
             f: self.b12.transpose() * m.w,
         }
-    }
-}
-
-impl AddAssign for Bilinear {
-    #[inline]
-    fn add_assign(&mut self, o: Bilinear) {
-        self.b11 += o.b11;
-        self.b12 += o.b12;
-        self.b21 += o.b21;
     }
 }
 

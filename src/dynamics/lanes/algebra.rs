@@ -70,6 +70,8 @@ pub(crate) struct V3 {
     pub z: F4,
 }
 
+fieldwise!(#[inline(always)] V3 { x, y, z }: Add, Sub, Neg);
+
 impl V3 {
     pub const ZERO: V3 = V3 {
         x: F4::ZERO,
@@ -114,42 +116,6 @@ impl V3 {
         self.x.0[lane] = v.x;
         self.y.0[lane] = v.y;
         self.z.0[lane] = v.z;
-    }
-}
-
-impl Add for V3 {
-    type Output = V3;
-    #[inline(always)]
-    fn add(self, o: V3) -> V3 {
-        V3 {
-            x: self.x + o.x,
-            y: self.y + o.y,
-            z: self.z + o.z,
-        }
-    }
-}
-
-impl Sub for V3 {
-    type Output = V3;
-    #[inline(always)]
-    fn sub(self, o: V3) -> V3 {
-        V3 {
-            x: self.x - o.x,
-            y: self.y - o.y,
-            z: self.z - o.z,
-        }
-    }
-}
-
-impl Neg for V3 {
-    type Output = V3;
-    #[inline(always)]
-    fn neg(self) -> V3 {
-        V3 {
-            x: -self.x,
-            y: -self.y,
-            z: -self.z,
-        }
     }
 }
 
@@ -332,12 +298,16 @@ pub(crate) struct Motion4 {
     pub v: V3,
 }
 
+fieldwise!(#[inline(always)] Motion4 { w, v }: Add, Sub);
+
 /// A spatial force `(n, f)` per lane ([`crate::dynamics::spatial::Force`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub(crate) struct Force4 {
     pub n: V3,
     pub f: V3,
 }
+
+fieldwise!(#[inline(always)] Force4 { n, f }: Add);
 
 impl Motion4 {
     pub const ZERO: Motion4 = Motion4 {
@@ -390,39 +360,6 @@ impl Motion4 {
     }
 }
 
-impl Add for Motion4 {
-    type Output = Motion4;
-    #[inline(always)]
-    fn add(self, o: Motion4) -> Motion4 {
-        Motion4 {
-            w: self.w + o.w,
-            v: self.v + o.v,
-        }
-    }
-}
-
-impl Sub for Motion4 {
-    type Output = Motion4;
-    #[inline(always)]
-    fn sub(self, o: Motion4) -> Motion4 {
-        Motion4 {
-            w: self.w - o.w,
-            v: self.v - o.v,
-        }
-    }
-}
-
-impl Add for Force4 {
-    type Output = Force4;
-    #[inline(always)]
-    fn add(self, o: Force4) -> Force4 {
-        Force4 {
-            n: self.n + o.n,
-            f: self.f + o.f,
-        }
-    }
-}
-
 impl AddAssign for Force4 {
     #[inline(always)]
     fn add_assign(&mut self, o: Force4) {
@@ -444,6 +381,8 @@ pub(crate) struct Inertia4 {
     pub h: V3,
     pub rot: M3,
 }
+
+fieldwise!(#[inline(always)] Inertia4 { mass, h, rot }: Add);
 
 impl Inertia4 {
     #[inline(always)]
@@ -502,18 +441,6 @@ impl Inertia4 {
             b11: p + p.transpose() - vh + two_vh - M3::skew(momentum.n),
             b12: wh + mv - ff,
             b21: -wh - mv - ff,
-        }
-    }
-}
-
-impl Add for Inertia4 {
-    type Output = Inertia4;
-    #[inline(always)]
-    fn add(self, o: Inertia4) -> Inertia4 {
-        Inertia4 {
-            mass: self.mass + o.mass,
-            h: self.h + o.h,
-            rot: self.rot + o.rot,
         }
     }
 }
