@@ -205,12 +205,19 @@ mod tests {
         crate::model::mjcf::parse(xml).unwrap()
     }
 
+    /// The ball model's reference configuration with the free joint's quaternion set to
+    /// `quat`, normalized.
+    fn ball_configuration(m: &Model, quat: [f64; 4]) -> Vec<f64> {
+        let mut q = m.reference_configuration();
+        q[3..7].copy_from_slice(&quat);
+        normalize(m, &mut q);
+        q
+    }
+
     #[test]
     fn integrate_then_differentiate_gives_back_the_velocity() {
         let m = ball_model();
-        let mut q = m.reference_configuration();
-        q[3..7].copy_from_slice(&[0.9, 0.1, -0.3, 0.2]);
-        normalize(&m, &mut q);
+        let q = ball_configuration(&m, [0.9, 0.1, -0.3, 0.2]);
         let v = [0.3, -0.2, 0.1, 1.2, -0.7, 0.4, 0.5, 0.9, -1.1, 0.8];
         let mut q2 = q.clone();
         integrate(&m, &mut q2, &v, 0.1);
@@ -224,9 +231,7 @@ mod tests {
     #[test]
     fn difference_jacobians_match_central_differences() {
         let m = ball_model();
-        let mut q1 = m.reference_configuration();
-        q1[3..7].copy_from_slice(&[0.8, 0.3, -0.2, 0.4]);
-        normalize(&m, &mut q1);
+        let q1 = ball_configuration(&m, [0.8, 0.3, -0.2, 0.4]);
         let mut q2 = q1.clone();
         integrate(
             &m,
