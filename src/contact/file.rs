@@ -139,16 +139,8 @@ pub struct ContactFile {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum ContactFileError {
-    /// The file could not be read.
-    #[error("cannot read problem file {path}: {error}")]
-    Io {
-        /// The file's path.
-        path: String,
-        /// Why reading it failed.
-        #[source]
-        error: std::io::Error,
-    },
-    /// The plain part of the file (everything but `[contact]`).
+    /// The plain part of the file (everything but `[contact]`), or the file could not be read
+    /// ([`file::FileError::Io`]).
     #[error(transparent)]
     Problem(#[from] file::FileError),
     /// A value of the `[contact]` table, or a plain key that contact problems refuse.
@@ -495,10 +487,7 @@ fn spec_for(
 /// Reads a contact problem file; relative model paths resolve against the file's folder.
 pub fn load(path: impl AsRef<Path>) -> Result<ContactFile, ContactFileError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|error| ContactFileError::Io {
-        path: path.display().to_string(),
-        error,
-    })?;
+    let text = file::read_text(path)?;
     parse_as(&text, path)
 }
 

@@ -32,7 +32,7 @@ use super::solve::Method;
 use super::{EnsembleError, RobustProblem};
 use crate::problem::file::Spans;
 use crate::problem::file::{self, FileError, Location, ProblemFile};
-use crate::problem::Problem;
+use crate::problem::{FieldError, Problem};
 use crate::solver::Settings;
 use serde::Deserialize;
 use std::path::Path;
@@ -60,10 +60,15 @@ pub const MAX_BOOTSTRAP: usize = 100_000;
 
 /// `value` as a count in `1..=max`; the message says the limit.
 pub fn check_count(value: usize, max: usize) -> Result<(), String> {
-    if (1..=max).contains(&value) {
-        Ok(())
-    } else {
-        Err(format!("must be between 1 and {max}, got {value}"))
+    check_range(value, 1, max)
+}
+
+/// `value` in `min..=max`; the message says the limits (only `max` where `min` is 0).
+pub fn check_range(value: usize, min: usize, max: usize) -> Result<(), String> {
+    match (min..=max).contains(&value) {
+        true => Ok(()),
+        false if min == 0 => Err(format!("must be at most {max}, got {value}")),
+        false => Err(format!("must be between {min} and {max}, got {value}")),
     }
 }
 
@@ -306,16 +311,8 @@ pub struct RobustFile {
 /// Why a robust problem file could not be read; displays as `file:line:column: field: message`.
 #[derive(Debug, thiserror::Error)]
 pub enum RobustFileError {
-    /// The file could not be read.
-    #[error("cannot read problem file {path}: {error}")]
-    Io {
-        /// The file's path.
-        path: String,
-        /// Why reading it failed.
-        #[source]
-        error: std::io::Error,
-    },
-    /// The problem part of the file (everything but `[robust]`).
+    /// The problem part of the file (everything but `[robust]`), or the file could not be read
+    /// ([`FileError::Io`]).
     #[error(transparent)]
     Problem(FileError),
     /// The `[robust]` table, or the problem as a robust problem.
@@ -464,7 +461,7 @@ pub fn parse(
     let missing = "no [robust] table (mass_spread, com_spread, train_samples, ...)";
     let robust = table(&source, text, |o: Outer| o.robust, missing).map_err(&located)?;
     let located = |e: EnsembleError| match e {
-        EnsembleError::Invalid { field, message, .. } => at(field, message),
+        EnsembleError::Invalid(FieldError { field, message, .. }) => at(field, message),
         e => at("robust".into(), e.to_string()),
     };
     robust.validate().map_err(located)?;
@@ -477,7 +474,9 @@ pub fn parse(
     robust
         .validate_for(nominal, &problem.settings)
         .map_err(|e| match e {
-            EnsembleError::Invalid { field, message, .. } if field.starts_with("pins") => {
+            EnsembleError::Invalid(FieldError { field, message, .. })
+                if field.starts_with("pins") =>
+            {
                 at(later_pin(text, nominal.horizon).unwrap_or(field), message)
             }
             e => located(e),
@@ -488,10 +487,7 @@ pub fn parse(
 /// Reads a robust problem file; relative model paths resolve against the file's folder.
 pub fn load(path: impl AsRef<Path>) -> Result<RobustFile, RobustFileError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|error| RobustFileError::Io {
-        path: path.display().to_string(),
-        error,
-    })?;
+    let text = file::read_text(path).map_err(RobustFileError::Problem)?;
     let mut file = parse(
         &text,
         path.parent().unwrap_or(Path::new("")),

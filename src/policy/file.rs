@@ -88,11 +88,7 @@ pub use crate::ensemble::file::check_count;
 
 /// `value` as a noise-copy count, at most [`MAX_NOISE_COPIES`].
 pub fn check_noise_copies(value: usize) -> Result<(), String> {
-    if value <= MAX_NOISE_COPIES {
-        Ok(())
-    } else {
-        Err(format!("must be at most {MAX_NOISE_COPIES}, got {value}"))
-    }
+    crate::ensemble::file::check_range(value, 0, MAX_NOISE_COPIES)
 }
 
 /// Uniform ranges of the initial state (quaternions are normalized after sampling).

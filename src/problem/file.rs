@@ -227,13 +227,19 @@ fn model_message(path: &Path, error: &ModelError) -> String {
     }
 }
 
+/// The text of the problem file at `path` ([`FileError::Io`] where it cannot be read); the
+/// readers of plain, contact and robust files all start here.
+pub fn read_text(path: &Path) -> Result<String, FileError> {
+    std::fs::read_to_string(path).map_err(|error| FileError::Io {
+        path: path.to_path_buf(),
+        error,
+    })
+}
+
 /// Reads a problem file; relative model paths resolve against the file's folder.
 pub fn load(path: impl AsRef<Path>) -> Result<ProblemFile, FileError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|error| FileError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let text = read_text(path)?;
     parse_as(&text, path)
 }
 
@@ -495,10 +501,7 @@ enum Kind {
 /// Opens the problem file at `path` for streaming (see [`Source`]).
 pub fn open(path: impl AsRef<Path>) -> Result<Source, FileError> {
     let path = path.as_ref();
-    let text = std::fs::read_to_string(path).map_err(|error| FileError::Io {
-        path: path.to_path_buf(),
-        error,
-    })?;
+    let text = read_text(path)?;
     open_as(text, path)
 }
 
