@@ -40,38 +40,30 @@ mod status;
 pub use solve::{solve_contact, ContactSolution};
 pub use status::ContactStatus;
 
-use crate::problem::{Enforcement, Problem, ProblemError};
+use crate::problem::{Enforcement, FieldError, Problem};
 
 /// Why a contact problem is not well formed; names the field by its path in a problem file
 /// (`contact.friction`, `contact.sites[2]`, `effort[0]`).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ContactError {
-    /// `field` breaks the rule in `message`.
-    #[error("{field}: {message}")]
-    Invalid {
-        /// The offending field's path.
-        field: String,
-        /// What is wrong with it.
-        message: String,
-        /// The error `message` tells, when it comes from another layer (the plain problem's).
-        #[source]
-        source: Option<ProblemError>,
-    },
+    /// A field breaks a rule.
+    #[error(transparent)]
+    Invalid(#[from] FieldError),
 }
 
 impl ContactError {
     /// The field path the error names.
     pub fn field(&self) -> &str {
         match self {
-            ContactError::Invalid { field, .. } => field,
+            ContactError::Invalid(e) => &e.field,
         }
     }
 
     /// What is wrong with the field, in words.
     pub fn message(&self) -> &str {
         match self {
-            ContactError::Invalid { message, .. } => message,
+            ContactError::Invalid(e) => &e.message,
         }
     }
 }
@@ -84,11 +76,7 @@ pub const DYNAMICS_WITH_CONTACTS: &str =
      by each stage's `physics` ([[contact.stages]]); leave `dynamics` out";
 
 fn invalid(field: impl Into<String>, message: impl Into<String>) -> ContactError {
-    ContactError::Invalid {
-        field: field.into(),
-        message: message.into(),
-        source: None,
-    }
+    ContactError::Invalid(FieldError::new(field, message))
 }
 
 /// Whether a site moves with the model: some joint moves its body or one of its ancestors
@@ -214,11 +202,9 @@ impl ContactProblem {
     /// path in a problem file.
     #[allow(clippy::neg_cmp_op_on_partial_ord)] // also rejects NaN weights
     pub fn validate(&self) -> Result<(), ContactError> {
-        self.problem.validate().map_err(|e| ContactError::Invalid {
-            field: "problem".into(),
-            message: e.to_string(),
-            source: Some(e),
-        })?;
+        self.problem
+            .validate()
+            .map_err(|e| ContactError::Invalid(FieldError::problem(e)))?;
         let p = &self.problem;
         let c = &self.contact;
         let model = &p.model;

@@ -51,23 +51,15 @@ pub mod solve;
 mod state;
 
 use crate::model::Model;
-use crate::problem::{Problem, ProblemError};
+use crate::problem::{FieldError, Problem};
 use std::sync::Arc;
 
 /// Why a robust problem could not be built or solved. Each variant names what is at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum EnsembleError {
-    /// `field` breaks the rule in `message`.
-    #[error("{field}: {message}")]
-    Invalid {
-        /// The offending field's path.
-        field: String,
-        /// What is wrong with it.
-        message: String,
-        /// The error `message` tells, when it comes from another layer (the problem's).
-        #[source]
-        source: Option<ProblemError>,
-    },
+    /// A field breaks a rule.
+    #[error(transparent)]
+    Invalid(#[from] FieldError),
     /// One sampled model is unusable.
     #[error("sample {sample}: {message}")]
     Sample {
@@ -83,11 +75,7 @@ pub enum EnsembleError {
 
 impl EnsembleError {
     pub(crate) fn invalid(field: impl Into<String>, message: impl Into<String>) -> Self {
-        EnsembleError::Invalid {
-            field: field.into(),
-            message: message.into(),
-            source: None,
-        }
+        EnsembleError::Invalid(FieldError::new(field, message))
     }
 }
 
@@ -105,11 +93,9 @@ impl RobustProblem {
     /// (each sample's states follow from the shared controls; a later pin would over-determine
     /// them), and that every model has the nominal topology.
     pub fn new(problem: Problem, models: Vec<Arc<Model>>) -> Result<Self, EnsembleError> {
-        problem.validate().map_err(|e| EnsembleError::Invalid {
-            field: "problem".into(),
-            message: e.to_string(),
-            source: Some(e),
-        })?;
+        problem
+            .validate()
+            .map_err(|e| EnsembleError::Invalid(FieldError::problem(e)))?;
         if models.is_empty() {
             return Err(EnsembleError::invalid(
                 "samples",
@@ -199,6 +185,7 @@ impl RobustProblem {
 mod tests {
     use super::*;
     use crate::model::random::random_tree;
+    use crate::problem::ProblemError;
 
     #[test]
     fn an_invalid_problem_is_the_source_of_the_ensemble_error() {

@@ -42,6 +42,41 @@ pub(crate) fn invalid(field: impl Into<String>, message: impl Into<String>) -> P
     }
 }
 
+/// A field (by its path in a problem file: `contact.friction`, `robust.bodies[1]`, `effort[0]`)
+/// that breaks the rule in `message`: what the contact and ensemble layers report as their
+/// `Invalid` errors.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{field}: {message}")]
+pub struct FieldError {
+    /// The offending field's path.
+    pub field: String,
+    /// What is wrong with it.
+    pub message: String,
+    /// The error `message` tells, when it comes from another layer (the plain problem's).
+    #[source]
+    pub source: Option<ProblemError>,
+}
+
+impl FieldError {
+    /// `field` breaks the rule in `message`.
+    pub(crate) fn new(field: impl Into<String>, message: impl Into<String>) -> Self {
+        FieldError {
+            field: field.into(),
+            message: message.into(),
+            source: None,
+        }
+    }
+
+    /// The plain problem, named `problem`, is not well formed.
+    pub(crate) fn problem(e: ProblemError) -> Self {
+        FieldError {
+            field: "problem".into(),
+            message: e.to_string(),
+            source: Some(e),
+        }
+    }
+}
+
 /// How a family of residuals enters the optimization.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Enforcement {
