@@ -78,6 +78,25 @@ impl Reader<'_> {
     }
 }
 
+/// `DeserializeSeed` for visitors that read their value themselves: the seed hands the
+/// deserializer the visitor, asking for a map or a sequence (a generic impl could not choose).
+macro_rules! seeds_of_visitors {
+    ($($visitor:ident: $method:ident -> $value:ty),+ $(,)?) => {$(
+        impl<'de> DeserializeSeed<'de> for $visitor<'_, '_> {
+            type Value = $value;
+            fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<$value, D::Error> {
+                d.$method(self)
+            }
+        }
+    )+};
+}
+
+seeds_of_visitors!(
+    Root: deserialize_map -> bool,
+    Samples: deserialize_seq -> (),
+    Sample: deserialize_map -> (),
+);
+
 /// The top-level object: its `samples` list, other keys ignored.
 struct Root<'r, 'a>(&'r mut Reader<'a>);
 
@@ -100,21 +119,7 @@ impl<'de> Visitor<'de> for Root<'_, '_> {
     }
 }
 
-impl<'de> DeserializeSeed<'de> for Root<'_, '_> {
-    type Value = bool;
-    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<bool, D::Error> {
-        d.deserialize_map(self)
-    }
-}
-
 struct Samples<'r, 'a>(&'r mut Reader<'a>);
-
-impl<'de> DeserializeSeed<'de> for Samples<'_, '_> {
-    type Value = ();
-    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
-        d.deserialize_seq(self)
-    }
-}
 
 impl<'de> Visitor<'de> for Samples<'_, '_> {
     type Value = ();
@@ -136,13 +141,6 @@ impl<'de> Visitor<'de> for Samples<'_, '_> {
 }
 
 struct Sample<'r, 'a>(&'r mut Reader<'a>, usize);
-
-impl<'de> DeserializeSeed<'de> for Sample<'_, '_> {
-    type Value = ();
-    fn deserialize<D: de::Deserializer<'de>>(self, d: D) -> Result<(), D::Error> {
-        d.deserialize_map(self)
-    }
-}
 
 impl<'de> Visitor<'de> for Sample<'_, '_> {
     type Value = ();
