@@ -4,9 +4,10 @@
 //! [`Scratch`]'s `lanes_fit`), the passes run four knots at a time, and the Newton curvature
 //! four directions at a time; otherwise knot by knot.
 
+use super::passes::{lane_derivatives, LaneSlots};
 use super::Scratch;
 use crate::dynamics::configuration::difference_jacobians;
-use crate::dynamics::lanes::{derivatives_lanes, forward_kinematics_lanes, LaneWorkspace, LANES};
+use crate::dynamics::lanes::LANES;
 use crate::dynamics::unchecked::{inverse_dynamics, inverse_dynamics_derivatives};
 use crate::dynamics::Derivatives;
 use crate::model::Model;
@@ -30,12 +31,10 @@ pub(super) fn derivative_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s:
         );
         s.diff.extend_from_slice(&s.diff_knot);
     }
-    if s.lanes_fit {
-        for first in (1..t_max).step_by(LANES) {
-            let count = LANES.min(t_max - first);
-            load_knots(model, q, h, first, count, s);
-            super::passes::lane_derivatives(model, first, count, s);
-        }
+    let derivatives = |model: &Model, first, count, s: &mut Scratch| {
+        lane_derivatives(model, LaneSlots::Knots(first), count, s)
+    };
+    if lane_groups(model, q, h, t_max, s, derivatives) {
         return;
     }
     for t in 1..t_max {
@@ -56,12 +55,7 @@ pub(super) fn derivative_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s:
 pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut Scratch) {
     let (nv, nq) = (model.nv(), model.nq());
     s.knot_tau.resize((t_max - 1) * nv, 0.0);
-    if s.lanes_fit {
-        for first in (1..t_max).step_by(LANES) {
-            let count = LANES.min(t_max - first);
-            load_knots(model, q, h, first, count, s);
-            super::passes::lane_forces(model, first, count, s);
-        }
+    if lane_groups(model, q, h, t_max, s, super::passes::lane_forces) {
         return;
     }
     for t in 1..t_max {
@@ -75,6 +69,29 @@ pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut
             &mut s.knot_tau[(t - 1) * nv..t * nv],
         );
     }
+}
+
+/// Where the lanes model every force (`s.lanes_fit`): `pass` over knots 1..T−1 four at a
+/// time, their states on the manifold loaded into the lanes first, and `true`; otherwise
+/// `false`, nothing done.
+#[inline(always)]
+fn lane_groups(
+    model: &Model,
+    q: &[f64],
+    h: f64,
+    t_max: usize,
+    s: &mut Scratch,
+    pass: impl Fn(&Model, usize, usize, &mut Scratch),
+) -> bool {
+    if !s.lanes_fit {
+        return false;
+    }
+    for first in (1..t_max).step_by(LANES) {
+        let count = LANES.min(t_max - first);
+        load_knots(model, q, h, first, count, s);
+        pass(model, first, count, s);
+    }
+    true
 }
 
 /// Knots `first..first + count` of `q` (their states on the manifold) into the lanes, the last
@@ -176,17 +193,7 @@ pub(super) fn add_curvature(model: &Model, q: &[f64], t: usize, h: f64, s: &mut 
             }
         }
         if s.lanes_fit {
-            let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
-            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-            derivatives_lanes(
-                model,
-                &s.ws,
-                lanes,
-                &s.lane_q,
-                &s.lane_v,
-                &s.lane_a,
-                &mut s.curv_d[..count],
-            );
+            lane_derivatives(model, LaneSlots::Curvature, count, s);
         }
         for slot in 0..count {
             let retracted = &s.curv_q[slot * 3 * nq..(slot + 1) * 3 * nq];

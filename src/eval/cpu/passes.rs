@@ -37,7 +37,7 @@ pub(super) fn derivative_pass(
     for first in (1..t_max).step_by(LANES) {
         let count = LANES.min(t_max - first);
         load_lane_states(n, q, h, first, count, s);
-        lane_derivatives(model, first, count, s);
+        lane_derivatives(model, LaneSlots::Knots(first), count, s);
         let lanes = s.lanes.as_mut().expect("made above");
         if !curvature {
             continue;
@@ -115,26 +115,31 @@ pub(super) fn force_pass(
     }
 }
 
-/// The derivative pass of knots `first..first + count` (their states in the lanes) into
-/// `s.knot_d`, forward kinematics included (also [`super::manifold`]'s).
+/// Where [`lane_derivatives`] writes its `count` results.
+#[derive(Clone, Copy)]
+pub(super) enum LaneSlots {
+    /// `s.knot_d`, from knot `first` (the `usize`) on.
+    Knots(usize),
+    /// `s.curv_d`, from its start: the Newton curvature's directions ([`super::manifold`]).
+    Curvature,
+}
+
+/// The derivative pass of the states in the lanes, forward kinematics included, into `count`
+/// slots (also [`super::manifold`]'s).
 #[inline(always)]
 pub(super) fn lane_derivatives(
     model: &crate::model::Model,
-    first: usize,
+    slots: LaneSlots,
     count: usize,
     s: &mut Scratch,
 ) {
     let lanes = s.lanes.get_or_insert_with(|| LaneWorkspace::new(model));
     forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-    derivatives_lanes(
-        model,
-        &s.ws,
-        lanes,
-        &s.lane_q,
-        &s.lane_v,
-        &s.lane_a,
-        &mut s.knot_d[first - 1..first - 1 + count],
-    );
+    let out = match slots {
+        LaneSlots::Knots(first) => &mut s.knot_d[first - 1..first - 1 + count],
+        LaneSlots::Curvature => &mut s.curv_d[..count],
+    };
+    derivatives_lanes(model, &s.ws, lanes, &s.lane_q, &s.lane_v, &s.lane_a, out);
 }
 
 /// tau of knots `first..first + count` (their states in the lanes) into `s.knot_tau`.
