@@ -64,16 +64,7 @@ pub(super) fn derivative_pass(
                 }
                 s.lane_q[k].0[lane] = perturbed;
             }
-            forward_kinematics_lanes(model, &s.ws, lanes, &s.lane_q);
-            derivatives_lanes(
-                model,
-                &s.ws,
-                lanes,
-                &s.lane_q,
-                &s.lane_v,
-                &s.lane_a,
-                &mut s.knot_d2[k * knots + first - 1..k * knots + first - 1 + count],
-            );
+            lane_derivatives(model, LaneSlots::Perturbed(k * knots + first - 1), count, s);
             s.lane_q[k] = saved;
         }
     }
@@ -122,6 +113,8 @@ pub(super) enum LaneSlots {
     Knots(usize),
     /// `s.curv_d`, from its start: the Newton curvature's directions ([`super::manifold`]).
     Curvature,
+    /// `s.knot_d2`, from this index on: the passes at a perturbed coordinate of q.
+    Perturbed(usize),
 }
 
 /// The derivative pass of the states in the lanes, forward kinematics included, into `count`
@@ -138,6 +131,7 @@ pub(super) fn lane_derivatives(
     let out = match slots {
         LaneSlots::Knots(first) => &mut s.knot_d[first - 1..first - 1 + count],
         LaneSlots::Curvature => &mut s.curv_d[..count],
+        LaneSlots::Perturbed(start) => &mut s.knot_d2[start..start + count],
     };
     derivatives_lanes(model, &s.ws, lanes, &s.lane_q, &s.lane_v, &s.lane_a, out);
 }
