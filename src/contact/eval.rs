@@ -33,6 +33,7 @@ use crate::dynamics::unchecked::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
     site_position,
 };
+use crate::dynamics::JointState;
 use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::terms::{self, TermScratch};
 use crate::residual::transcription::{
@@ -204,11 +205,12 @@ pub fn dynamics_knot(
         );
     }
     let mut tau = vec![0.0; nv];
+    let state = JointState::new(q1, &v, &a);
     if derivatives {
-        inverse_dynamics_derivatives(model, &mut scratch.ws, q1, &v, &a, &mut scratch.deriv);
+        inverse_dynamics_derivatives(model, &mut scratch.ws, state, &mut scratch.deriv);
         tau.copy_from_slice(&scratch.deriv.tau);
     } else {
-        inverse_dynamics(model, &mut scratch.ws, q1, &v, &a, &mut tau);
+        inverse_dynamics(model, &mut scratch.ws, state, &mut tau);
     }
     // ws now holds the kinematics at q_t.
     let mu = spec.friction;

@@ -7,6 +7,7 @@
 use super::derivatives::{self, Derivatives};
 use super::kinematics::{self, Workspace};
 use super::rnea;
+use super::JointState;
 use crate::model::Model;
 use glam::DVec3;
 
@@ -168,7 +169,7 @@ pub fn inverse_dynamics(
 ) -> Result<(), DynamicsError> {
     state(model, ws, q, v, Some(a))?;
     length("tau", tau, ws.nv())?;
-    rnea::inverse_dynamics(model, ws, q, v, a, tau);
+    rnea::inverse_dynamics(model, ws, JointState { q, v, a }, tau);
     Ok(())
 }
 
@@ -211,7 +212,7 @@ pub fn inverse_dynamics_derivatives(
 ) -> Result<(), DynamicsError> {
     state(model, ws, q, v, Some(a))?;
     derivatives_out(ws, out)?;
-    derivatives::inverse_dynamics_derivatives(model, ws, q, v, a, out);
+    derivatives::inverse_dynamics_derivatives(model, ws, JointState { q, v, a }, out);
     Ok(())
 }
 
@@ -231,7 +232,7 @@ pub fn inverse_dynamics_derivatives_at_same_q(
     if !ws.kinematics_ready {
         return Err(DynamicsError::NoKinematics);
     }
-    derivatives::inverse_dynamics_derivatives_at_same_q(model, ws, q, v, a, out);
+    derivatives::pass(false, model, ws, JointState { q, v, a }, out);
     Ok(())
 }
 

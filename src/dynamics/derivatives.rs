@@ -43,6 +43,7 @@
 use super::kinematics::{forward_kinematics_inline, Workspace};
 use super::rnea::{composite_inertias, rnea_passes_sized};
 use super::spatial::{Bilinear, Motion};
+use super::JointState;
 use crate::model::Model;
 
 /// Inverse dynamics with its derivative blocks, all nv × nv row-major (`d[j * nv + k]` is
@@ -80,52 +81,36 @@ impl Derivatives {
 pub(crate) fn inverse_dynamics_derivatives(
     model: &Model,
     ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
+    x: JointState<'_>,
     out: &mut Derivatives,
 ) {
-    pass(true, model, ws, q, v, a, out)
-}
-
-/// [`inverse_dynamics_derivatives`] reusing the forward kinematics of the last call, which must
-/// have been at this same `q` (saves a third of the work when only v or a change, e.g. for
-/// finite differences in v).
-pub(crate) fn inverse_dynamics_derivatives_at_same_q(
-    model: &Model,
-    ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
-    out: &mut Derivatives,
-) {
-    pass(false, model, ws, q, v, a, out)
+    pass(true, model, ws, x, out)
 }
 
 with_avx2_copy! {
-    /// The pass, with forward kinematics first if `kinematics` (the AVX2 copy: about 3 % on
-    /// the 27-dof humanoid, `cargo bench --bench pass_timing`).
-    fn pass(
+    /// The pass, with forward kinematics first if `kinematics`; without, it reuses the forward
+    /// kinematics of the last call, which must have been at this same `q` (saves a third of
+    /// the work when only v or a change, e.g. for finite differences in v). The AVX2 copy:
+    /// about 3 % on the 27-dof humanoid, `cargo bench --bench pass_timing`.
+    pub(super) fn pass(
         kinematics: bool,
         model: &Model,
         ws: &mut Workspace,
-        q: &[f64],
-        v: &[f64],
-        a: &[f64],
+        x: JointState<'_>,
         out: &mut Derivatives,
     ) {
         if kinematics {
-            forward_kinematics_inline(model, ws, q);
+            forward_kinematics_inline(model, ws, x.q);
         }
         // Trees of hinges and slides get a copy without the rotation groups' lookups, and
         // small ones a copy compiled for their size (unrolled dof loops).
         match (ws.scalar, ws.nv()) {
-            (true, 1) => derivatives_sized::<1>(model, ws, q, v, a, out),
-            (true, 2) => derivatives_sized::<2>(model, ws, q, v, a, out),
-            (true, 3) => derivatives_sized::<3>(model, ws, q, v, a, out),
-            (true, 4) => derivatives_sized::<4>(model, ws, q, v, a, out),
-            (true, nv) => derivatives_with::<true>(nv, model, ws, q, v, a, out),
-            (false, nv) => derivatives_with::<false>(nv, model, ws, q, v, a, out),
+            (true, 1) => derivatives_sized::<1>(model, ws, x, out),
+            (true, 2) => derivatives_sized::<2>(model, ws, x, out),
+            (true, 3) => derivatives_sized::<3>(model, ws, x, out),
+            (true, 4) => derivatives_sized::<4>(model, ws, x, out),
+            (true, nv) => derivatives_with::<true>(nv, model, ws, x, out),
+            (false, nv) => derivatives_with::<false>(nv, model, ws, x, out),
         }
     }
 }
@@ -134,12 +119,10 @@ with_avx2_copy! {
 fn derivatives_sized<const NV: usize>(
     model: &Model,
     ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
+    x: JointState<'_>,
     out: &mut Derivatives,
 ) {
-    derivatives_with::<true>(NV, model, ws, q, v, a, out)
+    derivatives_with::<true>(NV, model, ws, x, out)
 }
 
 #[inline(always)]
@@ -147,11 +130,10 @@ fn derivatives_with<const SCALAR: bool>(
     nv: usize,
     model: &Model,
     ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
+    x: JointState<'_>,
     out: &mut Derivatives,
 ) {
+    let JointState { q, v, a } = x;
     rnea_passes_sized::<SCALAR>(nv, model, ws, v, Some(a));
     composite_inertias(ws);
 
@@ -266,7 +248,7 @@ fn derivatives_with<const SCALAR: bool>(
         );
     }
     if !model.tendons.is_empty() {
-        super::rnea::add_tendon_forces(model, ws, q, v, a, &mut out.tau[..nv]);
+        super::rnea::add_tendon_forces(model, ws, x, &mut out.tau[..nv]);
         super::rnea::add_tendon_derivatives(
             model,
             ws,
@@ -340,7 +322,7 @@ pub(crate) fn velocity_hessian_column(ws: &mut Workspace, k: usize, out: &mut [f
     out.fill(0.0);
     for j in 0..nv {
         if ws.translation_only[j] {
-            // Its row and column vanish (see `inverse_dynamics_derivatives_at_same_q`).
+            // Its row and column vanish (see `derivatives_with`).
             continue;
         }
         let s = ws.axis[j];

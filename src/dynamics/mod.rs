@@ -120,6 +120,23 @@ pub use checked::{
 pub use derivatives::Derivatives;
 pub use kinematics::Workspace;
 
+/// The joint state a pass runs at: positions q (nq), velocities v and accelerations a (nv
+/// each), the three slices every inverse-dynamics entry point reads.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct JointState<'a> {
+    pub(crate) q: &'a [f64],
+    pub(crate) v: &'a [f64],
+    pub(crate) a: &'a [f64],
+}
+
+impl<'a> JointState<'a> {
+    /// The state (q, v, a).
+    #[inline]
+    pub(crate) fn new(q: &'a [f64], v: &'a [f64], a: &'a [f64]) -> Self {
+        JointState { q, v, a }
+    }
+}
+
 /// The same entry points without their argument checks, for the crate's hot loops, which size
 /// their buffers once per model: a wrong length there is a bug (`debug_assert`s catch it in
 /// tests), not an input error.

@@ -14,6 +14,7 @@
 
 use super::kinematics::{forward_kinematics, Workspace};
 use super::spatial::{Force, Motion};
+use super::JointState;
 use crate::model::Model;
 
 /// The root "acceleration" that makes gravity act on every body: `(0, −g)`.
@@ -81,18 +82,16 @@ with_avx2_copy! {
     pub(crate) fn inverse_dynamics(
         model: &Model,
         ws: &mut Workspace,
-        q: &[f64],
-        v: &[f64],
-        a: &[f64],
+        x: JointState<'_>,
         tau: &mut [f64],
     ) {
-        super::kinematics::forward_kinematics_inline(model, ws, q);
+        super::kinematics::forward_kinematics_inline(model, ws, x.q);
         if ws.scalar {
-            joint_forces::<true>(model, ws, q, v, a, tau)
+            joint_forces::<true>(model, ws, x, tau)
         } else {
-            joint_forces::<false>(model, ws, q, v, a, tau)
+            joint_forces::<false>(model, ws, x, tau)
         }
-        add_tendon_forces(model, ws, q, v, a, tau);
+        add_tendon_forces(model, ws, x, tau);
         if model.fluid.is_active() {
             super::fluid::add_fluid_forces(model, ws, &model.fluid, tau);
         }
@@ -105,9 +104,7 @@ with_avx2_copy! {
 fn joint_forces<const SCALAR: bool>(
     model: &Model,
     ws: &mut Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
+    JointState { q, v, a }: JointState<'_>,
     tau: &mut [f64],
 ) {
     rnea_passes_sized::<SCALAR>(ws.nv(), model, ws, v, Some(a));
@@ -159,9 +156,7 @@ fn tendon_stretch(tendon: &crate::model::Tendon, length: f64) -> f64 {
 pub(crate) fn add_tendon_forces(
     model: &Model,
     ws: &Workspace,
-    q: &[f64],
-    v: &[f64],
-    a: &[f64],
+    JointState { q, v, a }: JointState<'_>,
     tau: &mut [f64],
 ) {
     for tendon in &model.tendons {

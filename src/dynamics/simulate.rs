@@ -21,6 +21,7 @@ use super::rnea::{
     add_tendon_armature, add_tendon_forces, composite_inertias, fill_mass_matrix, rnea_passes,
     spring,
 };
+use super::JointState;
 use super::Workspace;
 use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 use crate::model::Model;
@@ -176,7 +177,12 @@ impl Simulator {
                 + joint.damping * self.v[j]
                 + spring(joint, q_t, self.ws.dof_qpos[j]);
         }
-        add_tendon_forces(model, &self.ws, q_t, &self.v, &self.zero, &mut self.force);
+        add_tendon_forces(
+            model,
+            &self.ws,
+            JointState::new(q_t, &self.v, &self.zero),
+            &mut self.force,
+        );
         if model.fluid.is_active() {
             super::fluid::add_fluid_forces(model, &self.ws, &model.fluid, &mut self.force);
         }
@@ -265,7 +271,12 @@ mod tests {
                 v[i] = (cur - prev) / h;
                 a[i] = (next - 2.0 * cur + prev) / (h * h);
             }
-            inverse_dynamics(&model, &mut ws, &q[k * nq..(k + 1) * nq], &v, &a, &mut tau);
+            inverse_dynamics(
+                &model,
+                &mut ws,
+                JointState::new(&q[k * nq..(k + 1) * nq], &v, &a),
+                &mut tau,
+            );
             let mut expected = vec![0.0; nq];
             for (i, act) in model.actuators.iter().enumerate() {
                 expected[act.joint().unwrap()] += act.gear * u[(k - 1) * nu + i];

@@ -39,6 +39,7 @@ use crate::dynamics::unchecked::{
     forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives, site_jacobian,
     site_position,
 };
+use crate::dynamics::JointState;
 use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::Layout;
 use crate::linalg::dense::cholesky_in_place;
@@ -419,8 +420,9 @@ impl Sample {
             }
             let q_t = &q[t * nq..(t + 1) * nq];
             let k = (t - 1) * n;
+            let state = JointState::new(q_t, &s.v, &s.a);
             if linearize {
-                inverse_dynamics_derivatives(rp_model, &mut s.ws, q_t, &s.v, &s.a, &mut s.d);
+                inverse_dynamics_derivatives(rp_model, &mut s.ws, state, &mut s.d);
                 s.tau.copy_from_slice(&s.d.tau);
                 let blk = (t - 1) * n * n;
                 if shape.manifold {
@@ -449,7 +451,7 @@ impl Sample {
                     out.finite = false;
                 }
             } else {
-                inverse_dynamics(rp_model, &mut s.ws, q_t, &s.v, &s.a, &mut s.tau);
+                inverse_dynamics(rp_model, &mut s.ws, state, &mut s.tau);
             }
             for (a, &j) in shape.layout.actuated_joint.iter().enumerate() {
                 s.tau[j] -= shape.layout.gear[a] * u[(t - 1) * nu + a];

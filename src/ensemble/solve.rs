@@ -9,6 +9,7 @@
 
 pub use super::state::{CoupledState, MeritGradient, Totals};
 use super::{EnsembleError, RobustProblem};
+use crate::dynamics::JointState;
 use crate::solver::driver::{run, DampedProblem, Kind, LoopRule, Observer, Point, Quiet};
 use crate::solver::{Settings, Status};
 
@@ -64,9 +65,7 @@ pub fn hold_controls(rp: &RobustProblem) -> Vec<f64> {
     crate::dynamics::unchecked::inverse_dynamics(
         model,
         &mut ws,
-        &q1,
-        &v,
-        &vec![0.0; model.nv()],
+        JointState::new(&q1, &v, &vec![0.0; model.nv()]),
         &mut tau,
     );
     let dofs = model.motor_dofs().unwrap_or_default();

@@ -72,6 +72,7 @@ mod hessian;
 use super::PolicyError;
 use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
 use crate::dynamics::unchecked::inverse_dynamics_derivatives;
+use crate::dynamics::JointState;
 use crate::dynamics::{Derivatives, Workspace};
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Bands, Evaluation, Layout, Multipliers};
@@ -252,7 +253,12 @@ pub fn feedback_gains(problem: &Problem, q: &[f64]) -> Result<FeedbackGains, Pol
         } else {
             knot_state_on_manifold(model, q, t, h, &mut v, &mut a, &mut next);
         }
-        inverse_dynamics_derivatives(model, &mut ws, &q[t * nq..(t + 1) * nq], &v, &a, &mut d);
+        inverse_dynamics_derivatives(
+            model,
+            &mut ws,
+            JointState::new(&q[t * nq..(t + 1) * nq], &v, &a),
+            &mut d,
+        );
         let window = &mut windows[(t - 1) * n * w3..t * n * w3];
         if scalar {
             collocation_jacobian(&d, h, w3, window);

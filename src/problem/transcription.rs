@@ -25,6 +25,7 @@ pub(crate) use crate::residual::transcription::{
 
 use super::{invalid, Problem, ProblemError};
 use crate::dynamics::unchecked::inverse_dynamics;
+use crate::dynamics::JointState;
 use crate::dynamics::Workspace;
 
 /// Generalized forces tau_t at knots 1..T-1, (T−1) × nv row-major, of the trajectory `q`
@@ -58,9 +59,7 @@ pub fn knot_forces(problem: &Problem, q: &[f64]) -> Result<Vec<f64>, ProblemErro
         inverse_dynamics(
             &problem.model,
             &mut ws,
-            q_t,
-            &v,
-            &a,
+            JointState::new(q_t, &v, &a),
             &mut tau[(t - 1) * nv..t * nv],
         );
     }

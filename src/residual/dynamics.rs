@@ -17,6 +17,7 @@ use super::transcription::{collocation_jacobian, knot_state};
 use super::{Knots, Residual, Window};
 use crate::dynamics::unchecked::inverse_dynamics_derivatives;
 use crate::dynamics::Derivatives;
+use crate::dynamics::JointState;
 use crate::model::Model;
 
 /// tau_t and ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) (nv × 3nv, row-major) of a collocation window.
@@ -28,7 +29,12 @@ fn knot_forces(at: &mut Knots<'_>) -> (Vec<f64>, Vec<f64>) {
     let mut d = Derivatives::new(n);
     // The window's fields are this module's parent's: borrow the model and the workspace apart.
     at.kinematics = None;
-    inverse_dynamics_derivatives(at.model, at.ws, &q[n..2 * n], &v, &a, &mut d);
+    inverse_dynamics_derivatives(
+        at.model,
+        at.ws,
+        JointState::new(&q[n..2 * n], &v, &a),
+        &mut d,
+    );
     let mut dtau = vec![0.0; n * 3 * n];
     collocation_jacobian(&d, h, 3 * n, &mut dtau);
     (d.tau, dtau)

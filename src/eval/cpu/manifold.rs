@@ -10,6 +10,7 @@ use crate::dynamics::configuration::difference_jacobians;
 use crate::dynamics::lanes::LANES;
 use crate::dynamics::unchecked::{inverse_dynamics, inverse_dynamics_derivatives};
 use crate::dynamics::Derivatives;
+use crate::dynamics::JointState;
 use crate::model::Model;
 use crate::residual::transcription::knot_state_on_manifold;
 
@@ -43,9 +44,7 @@ pub(super) fn derivative_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s:
         inverse_dynamics_derivatives(
             model,
             &mut s.ws,
-            q_t,
-            &s.pass_v,
-            &s.pass_a,
+            JointState::new(q_t, &s.pass_v, &s.pass_a),
             &mut s.knot_d[t - 1],
         );
     }
@@ -63,9 +62,7 @@ pub(super) fn force_pass(model: &Model, q: &[f64], h: f64, t_max: usize, s: &mut
         inverse_dynamics(
             model,
             &mut s.ws,
-            &q[t * nq..(t + 1) * nq],
-            &s.pass_v,
-            &s.pass_a,
+            JointState::new(&q[t * nq..(t + 1) * nq], &s.pass_v, &s.pass_a),
             &mut s.knot_tau[(t - 1) * nv..t * nv],
         );
     }
@@ -185,9 +182,7 @@ pub(super) fn add_curvature(model: &Model, q: &[f64], t: usize, h: f64, s: &mut 
                 inverse_dynamics_derivatives(
                     model,
                     &mut s.ws,
-                    &s.curv_q[nq..2 * nq],
-                    &s.pass_v,
-                    &s.pass_a,
+                    JointState::new(&s.curv_q[nq..2 * nq], &s.pass_v, &s.pass_a),
                     &mut s.curv_d[0],
                 );
             }

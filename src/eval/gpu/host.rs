@@ -14,6 +14,7 @@
 //! penalty of 1e4..1e8 would swamp the multiplier.
 
 use crate::dynamics::unchecked::inverse_dynamics;
+use crate::dynamics::JointState;
 use crate::dynamics::Workspace;
 use crate::eval::bands::{control_reference, fix_pinned};
 use crate::eval::terms::{add_residuals, TermScratch};
@@ -69,7 +70,12 @@ pub(crate) fn knot_inputs(
     for (t, rec) in (1..layout.horizon).zip(out.chunks_exact_mut(5 * n)) {
         knot_state(q, n, t, h, &mut sc.v, &mut sc.a);
         let q_t = &q[t * n..(t + 1) * n];
-        inverse_dynamics(model, &mut sc.ws, q_t, &sc.v, &sc.a, &mut sc.tau);
+        inverse_dynamics(
+            model,
+            &mut sc.ws,
+            JointState::new(q_t, &sc.v, &sc.a),
+            &mut sc.tau,
+        );
         sc.w.fill(0.0);
         sc.s.fill(0.0);
         let (w, s, tau) = (&mut sc.w, &mut sc.s, &sc.tau);
