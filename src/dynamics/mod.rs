@@ -46,6 +46,61 @@ macro_rules! with_avx2_copy {
     };
 }
 
+/// The operators of a struct whose arithmetic is its fields' arithmetic:
+/// `fieldwise!(#[inline] Force { n, f }: Add, AddAssign, Scale)` writes `impl Add for Force`
+/// (`Force { n: self.n + o.n, f: self.f + o.f }`), `impl AddAssign` (`self.n += o.n; ...`) and
+/// `impl Mul<f64>` (`Scale`: every field times the scalar); `Sub` and `Neg` likewise. Each
+/// operator method gets the attribute given (`#[inline]`, `#[inline(always)]` in the lanes).
+macro_rules! fieldwise {
+    (#[$m:meta] $t:ident $fields:tt: $($op:ident),+) => {
+        $(fieldwise!(@$op #[$m] $t $fields);)+
+    };
+    (@Add #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Add for $t {
+            type Output = $t;
+            #[$m]
+            fn add(self, o: $t) -> $t {
+                $t { $($f: self.$f + o.$f),+ }
+            }
+        }
+    };
+    (@Sub #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Sub for $t {
+            type Output = $t;
+            #[$m]
+            fn sub(self, o: $t) -> $t {
+                $t { $($f: self.$f - o.$f),+ }
+            }
+        }
+    };
+    (@Neg #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Neg for $t {
+            type Output = $t;
+            #[$m]
+            fn neg(self) -> $t {
+                $t { $($f: -self.$f),+ }
+            }
+        }
+    };
+    (@Scale #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::Mul<f64> for $t {
+            type Output = $t;
+            #[$m]
+            fn mul(self, s: f64) -> $t {
+                $t { $($f: self.$f * s),+ }
+            }
+        }
+    };
+    (@AddAssign #[$m:meta] $t:ident { $($f:ident),+ }) => {
+        impl std::ops::AddAssign for $t {
+            #[$m]
+            fn add_assign(&mut self, o: $t) {
+                $(self.$f += o.$f;)+
+            }
+        }
+    };
+}
+
 mod checked;
 pub mod configuration;
 pub mod derivatives;
@@ -64,6 +119,23 @@ pub use checked::{
 };
 pub use derivatives::Derivatives;
 pub use kinematics::Workspace;
+
+/// The joint state a pass runs at: positions q (nq), velocities v and accelerations a (nv
+/// each), the three slices every inverse-dynamics entry point reads.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct JointState<'a> {
+    pub(crate) q: &'a [f64],
+    pub(crate) v: &'a [f64],
+    pub(crate) a: &'a [f64],
+}
+
+impl<'a> JointState<'a> {
+    /// The state (q, v, a).
+    #[inline]
+    pub(crate) fn new(q: &'a [f64], v: &'a [f64], a: &'a [f64]) -> Self {
+        JointState { q, v, a }
+    }
+}
 
 /// The same entry points without their argument checks, for the crate's hot loops, which size
 /// their buffers once per model: a wrong length there is a bug (`debug_assert`s catch it in
