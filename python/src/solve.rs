@@ -6,7 +6,7 @@ use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
 use dircol::eval::{CpuEvaluator, Evaluator};
 use dircol::problem::file::Source;
 use dircol::problem::Problem;
-use dircol::solver::{solve_chunked, Monitor, Solution, CHUNK_BYTES};
+use dircol::solver::{solve_chunked, Monitor, Solution, Summary, CHUNK_BYTES};
 use numpy::{PyArray1, PyArrayMethods};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -23,10 +23,10 @@ const POLL: Duration = Duration::from_millis(50);
 const MAX_THREADS_PER_CORE: usize = 4;
 
 /// A problem's text and how to name it, read while holding the GIL.
-struct Request {
-    text: String,
-    base_dir: PathBuf,
-    file: String,
+pub(crate) struct Request {
+    pub(crate) text: String,
+    pub(crate) base_dir: PathBuf,
+    pub(crate) file: String,
     default_name: String,
 }
 
@@ -49,12 +49,7 @@ struct Solved {
     /// `None` for an instance that could not be built (invalid draws).
     shape: Option<Shape>,
     solution: Option<Solution>,
-    cost: f64,
-    violation: f64,
-    iterations: usize,
-    converged: bool,
-    status: &'static str,
-    message: Option<String>,
+    summary: Summary,
 }
 
 struct Shape {
@@ -75,12 +70,7 @@ impl Solved {
                 nv: p.model.nv(),
                 dofs: p.model.dof_names(),
             }),
-            cost: s.cost,
-            violation: s.constraint_violation,
-            iterations: s.iterations,
-            converged: s.converged(),
-            status: s.status.code(),
-            message: (!s.converged()).then(|| s.status.to_string()),
+            summary: Summary::of(&s),
             solution: Some(s),
         }
     }
@@ -89,12 +79,7 @@ impl Solved {
         Solved {
             shape: None,
             solution: None,
-            cost: f64::NAN,
-            violation: f64::NAN,
-            iterations: 0,
-            converged: false,
-            status: "invalid",
-            message: Some(message),
+            summary: Summary::invalid(message),
         }
     }
 
@@ -123,12 +108,13 @@ impl Solved {
         if let Some(shape) = self.shape {
             out.set_item("dofs", shape.dofs)?;
         }
-        out.set_item("cost", self.cost)?;
-        out.set_item("constraint_violation", self.violation)?;
-        out.set_item("iterations", self.iterations)?;
-        out.set_item("converged", self.converged)?;
-        out.set_item("status", self.status)?;
-        if let Some(message) = self.message {
+        let summary = self.summary;
+        out.set_item("cost", summary.cost)?;
+        out.set_item("constraint_violation", summary.constraint_violation)?;
+        out.set_item("iterations", summary.iterations)?;
+        out.set_item("converged", summary.converged)?;
+        out.set_item("status", summary.status)?;
+        if let Some(message) = summary.message {
             out.set_item("message", message)?;
         }
         Ok(out)
@@ -145,7 +131,7 @@ fn matrix(py: Python<'_>, values: Vec<f64>, columns: usize) -> PyResult<Bound<'_
 
 /// The problem's text: a path to a problem file, or a dict with a problem file's structure
 /// (whose relative model paths resolve against `base_dir`, by default the current directory).
-fn request(problem: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Request> {
+pub(crate) fn request(problem: &Bound<'_, PyAny>, base_dir: Option<PathBuf>) -> PyResult<Request> {
     if let Ok(dict) = problem.cast::<PyDict>() {
         let base_dir = match base_dir {
             Some(dir) => dir,
@@ -244,19 +230,15 @@ fn run(
     };
     let total = end - start;
     let report = |finished: usize, _total: usize| done.store(finished, Ordering::Relaxed);
+    // Ctrl-C sets `stop`: the round being solved finishes, no further one starts.
     let monitor = Monitor {
         progress: Some(&report),
-        observer: None,
+        cancel: Some(stop),
+        ..Monitor::default()
     };
     let mut solved = Vec::with_capacity(total);
-    // Ctrl-C ends the stream: the chunk being solved finishes, no further one starts.
-    let problems = source
-        .instances()
-        .skip(start)
-        .take(total)
-        .take_while(|_| !stop.load(Ordering::Relaxed));
     solve_chunked(
-        problems,
+        source.instances().skip(start).take(total),
         &source.settings,
         evaluator.as_ref(),
         CHUNK_BYTES,

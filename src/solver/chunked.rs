@@ -26,6 +26,10 @@ pub const CHUNK_BYTES: usize = 256 << 20;
 /// not by its count. A chunk takes instances until their [`approximate_bytes`] reach `budget`
 /// (at least one, at most [`MAX_CHUNK`]).
 ///
+/// Once `monitor` is [cancelled](Monitor::cancel), the chunk being solved returns (its
+/// unfinished instances [`Status::Cancelled`](super::Status::Cancelled)) and `each` sees no
+/// instance after it.
+///
 /// `problems` may carry instances that could not be built (`Err(e)`, e.g. a sampled instance
 /// whose draws are invalid): they reach `each` as `Err(e)` in their place and do not disturb
 /// the others. `monitor`'s progress receives (instances finished, `total`), its observer every
@@ -60,7 +64,8 @@ pub fn solve_chunked<E>(
 ) {
     let mut problems = problems.into_iter();
     let mut index = 0;
-    loop {
+    // A cancelled solve starts no further chunk (the one cancelled returns its instances).
+    while !monitor.cancelled() {
         let mut valid = Vec::new();
         let mut slots: Vec<Option<E>> = Vec::new();
         let mut bytes = 0;
@@ -86,7 +91,7 @@ pub fn solve_chunked<E>(
         };
         let chunk_monitor = Monitor {
             progress: Some(&report),
-            observer: monitor.observer,
+            ..*monitor
         };
         // The observer numbers instances in the stream, where the failed slots count too.
         let numbers: Vec<usize> = (index..)

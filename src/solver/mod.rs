@@ -27,12 +27,14 @@ pub mod driver;
 mod instance;
 mod observer;
 pub mod report;
+mod summary;
 
 pub use crate::settings::{Settings, SettingsError};
 pub use chunked::{approximate_bytes, solve_chunked, CHUNK_BYTES, MAX_CHUNK};
 use instance::{Instance, Phase};
 pub use observer::{Iteration, Kind, Observer, Trial};
 pub use report::{Solution, Status};
+pub use summary::Summary;
 
 use crate::eval::{Evaluator, Request};
 use crate::problem::Problem;
@@ -80,7 +82,7 @@ pub fn solve(problem: &Problem) -> Solution {
 pub type Progress<'a> = &'a (dyn Fn(usize, usize) + Sync);
 
 /// What a batch solve reports while it runs: its progress, and each iteration to an
-/// [`Observer`]. The default reports nothing.
+/// [`Observer`]; and a flag that cancels it. The default reports nothing and runs to the end.
 #[derive(Clone, Copy, Default)]
 pub struct Monitor<'a> {
     /// Receives (instances finished, total instances) after every round.
@@ -88,6 +90,35 @@ pub struct Monitor<'a> {
     /// Receives every iteration of every instance (instance indices count from the start of
     /// the batch, or of the stream in [`solve_chunked`]).
     pub observer: Option<&'a dyn Observer>,
+    /// Cancels the solve once set (e.g. from another thread on Ctrl-C): the batch stops at the
+    /// end of its round (one iteration of every instance), its unfinished instances come back
+    /// with [`Status::Cancelled`] and their last point, and [`solve_chunked`] starts no further
+    /// chunk. See [`Monitor::cancelled`] for an example.
+    pub cancel: Option<&'a std::sync::atomic::AtomicBool>,
+}
+
+impl Monitor<'_> {
+    /// Whether [`Monitor::cancel`] is set.
+    ///
+    /// ```
+    /// use dircol::solver::{solve_batch_with, Monitor, Settings, Status};
+    /// use std::sync::atomic::AtomicBool;
+    /// let model = std::sync::Arc::new(dircol::model::load("models/cartpole.xml").unwrap());
+    /// let problem = dircol::problem::Problem::new(model, 40)
+    ///     .with_pin(0, vec![0.0, 0.0])
+    ///     .with_pin(40, vec![0.0, std::f64::consts::PI]);
+    /// // Set before the solve starts: every instance stops after its first iteration.
+    /// let cancel = AtomicBool::new(true);
+    /// let monitor = Monitor { cancel: Some(&cancel), ..Monitor::default() };
+    /// assert!(monitor.cancelled());
+    /// let solution = solve_batch_with(&[problem], &Settings::default(),
+    ///     &dircol::eval::CpuEvaluator, &monitor).pop().unwrap();
+    /// assert_eq!((solution.status, solution.iterations), (Status::Cancelled, 1));
+    /// ```
+    pub fn cancelled(&self) -> bool {
+        self.cancel
+            .is_some_and(|c| c.load(std::sync::atomic::Ordering::Relaxed))
+    }
 }
 
 /// Solves a batch of independent instances in lockstep rounds. Invalid instances come back with
@@ -100,7 +131,7 @@ pub fn solve_batch(
 ) -> Vec<Solution> {
     let monitor = Monitor {
         progress,
-        observer: None,
+        ..Monitor::default()
     };
     solve_batch_with(problems, settings, evaluator, &monitor)
 }
@@ -169,6 +200,12 @@ pub(super) fn solve_batch_from(
             report(done + invalid.iter().filter(|b| b.is_some()).count(), total);
         }
         if done == instances.len() {
+            break;
+        }
+        if monitor.cancelled() {
+            for s in instances.iter_mut().filter(|s| s.phase != Phase::Done) {
+                s.finish(Status::Cancelled);
+            }
             break;
         }
     }

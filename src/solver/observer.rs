@@ -181,6 +181,29 @@ mod tests {
     }
 
     #[test]
+    fn a_cancelled_chunked_solve_stops_at_the_end_of_its_round() {
+        let cancel = std::sync::atomic::AtomicBool::new(false);
+        let set = |_: usize, _: usize| cancel.store(true, std::sync::atomic::Ordering::Relaxed);
+        let monitor = Monitor {
+            progress: Some(&set),
+            cancel: Some(&cancel),
+            ..Monitor::default()
+        };
+        let mut seen = Vec::new();
+        // One instance a chunk: the first round cancels the first chunk, no second one starts.
+        solve_chunked(
+            (0..3).map(|i| Ok::<_, ()>(swing(0.1 * i as f64 + 0.1))),
+            &Settings::default(),
+            &crate::eval::CpuEvaluator,
+            1,
+            3,
+            &monitor,
+            |i, r| seen.push((i, r.map(|(_, s)| (s.status, s.iterations)))),
+        );
+        assert_eq!(seen, [(0, Ok((Status::Cancelled, 1)))]);
+    }
+
+    #[test]
     fn chunked_observers_number_instances_in_the_stream() {
         let stream = (0..4).map(|i| {
             if i == 1 {

@@ -19,6 +19,8 @@ pub enum Status {
     NonFinite,
     /// The problem was rejected before solving.
     Invalid(String),
+    /// The solve was cancelled ([`Monitor::cancel`](super::Monitor::cancel)) before it finished.
+    Cancelled,
 }
 
 impl Status {
@@ -31,6 +33,7 @@ impl Status {
             Status::Stalled => "stalled",
             Status::NonFinite => "non_finite",
             Status::Invalid(_) => "invalid",
+            Status::Cancelled => "cancelled",
         }
     }
 
@@ -42,6 +45,7 @@ impl Status {
             Status::Stalled => "stalled".into(),
             Status::NonFinite => "non_finite".into(),
             Status::Invalid(m) => format!("invalid: {m}"),
+            Status::Cancelled => "cancelled".into(),
         }
     }
 }
@@ -70,6 +74,7 @@ impl std::fmt::Display for Status {
                  and the model's parameters for extreme values)"
             ),
             Status::Invalid(m) => write!(f, "invalid: {m}"),
+            Status::Cancelled => write!(f, "cancelled before it finished"),
         }
     }
 }

@@ -9,7 +9,7 @@ use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
 use dircol::eval::{CpuEvaluator, Evaluator};
 use dircol::problem::file;
 use dircol::problem::Problem;
-use dircol::solver::{solve_chunked, Solution};
+use dircol::solver::{solve_chunked, Solution, Summary};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::{json, Value};
 use std::io::Write;
@@ -82,43 +82,6 @@ pub fn choose_evaluator(
     }
 }
 
-/// What the summary needs of an instance (the trajectories themselves go to RESULT.json as
-/// they are solved, and are not kept).
-pub struct Record {
-    pub cost: f64,
-    pub violation: f64,
-    pub iterations: usize,
-    pub converged: bool,
-    /// [`Status::code`], or `invalid` for an instance that could not be built.
-    pub status: &'static str,
-    /// Why it did not converge (absent when it did).
-    pub message: Option<String>,
-}
-
-impl Record {
-    fn of(s: &Solution) -> Self {
-        Record {
-            cost: s.cost,
-            violation: s.constraint_violation,
-            iterations: s.iterations,
-            converged: s.converged(),
-            status: s.status.code(),
-            message: (!s.converged()).then(|| s.status.to_string()),
-        }
-    }
-
-    fn invalid(message: String) -> Self {
-        Record {
-            cost: f64::NAN,
-            violation: f64::NAN,
-            iterations: 0,
-            converged: false,
-            status: "invalid",
-            message: Some(message),
-        }
-    }
-}
-
 /// Solves a plain problem file (no `[contact]` table), already read by
 /// [`solve_args::read_problem`].
 pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
@@ -159,12 +122,13 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
         &dircol::solver::Monitor {
             progress: Some(&report),
             observer: Some(crate::trace::observer()),
+            ..Default::default()
         },
         |_, solved| {
             let (record, value) = match solved {
                 Ok((p, s)) => {
                     let value = result.as_ref().map(|_| instance_json(p, &s));
-                    let record = Record::of(&s);
+                    let record = Summary::of(&s);
                     if args.outputs.plot.is_some() && drawn.len() < plot::MAX_FAN && !s.q.is_empty()
                     {
                         drawn.push((p.clone(), s));
@@ -172,7 +136,7 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
                     (record, value)
                 }
                 Err(e) => {
-                    let record = Record::invalid(e.to_string());
+                    let record = Summary::invalid(e.to_string());
                     let value = result.as_ref().map(|_| invalid_json(&record));
                     (record, value)
                 }
@@ -230,11 +194,11 @@ fn duration(seconds: f64) -> String {
 }
 
 /// The terminal summary: counts, cost, violation and iteration statistics, timing, failures.
-pub fn summary(name: &str, backend: &str, records: &[Record], wall: f64) -> String {
+pub fn summary(name: &str, backend: &str, records: &[Summary], wall: f64) -> String {
     let n = records.len();
     let converged = records.iter().filter(|s| s.converged).count();
     let costs: Vec<f64> = records.iter().map(|s| s.cost).collect();
-    let violations: Vec<f64> = records.iter().map(|s| s.violation).collect();
+    let violations: Vec<f64> = records.iter().map(|s| s.constraint_violation).collect();
     let iterations: Vec<f64> = records.iter().map(|s| s.iterations as f64).collect();
     let mut out = format!(
         "{name}: {n} instance{} on {backend}\n",
@@ -268,7 +232,7 @@ pub fn summary(name: &str, backend: &str, records: &[Record], wall: f64) -> Stri
         duration(wall),
         n as f64 / wall.max(1e-9)
     );
-    let failed: Vec<(usize, &Record)> = records
+    let failed: Vec<(usize, &Summary)> = records
         .iter()
         .enumerate()
         .filter(|(_, s)| !s.converged)
@@ -286,7 +250,7 @@ pub fn summary(name: &str, backend: &str, records: &[Record], wall: f64) -> Stri
             } else {
                 out += &format!(
                     "    instance {i}: {} (cost {:.6}, violation {:.2e}, {} iterations)\n",
-                    s.status, s.cost, s.violation, s.iterations
+                    s.status, s.cost, s.constraint_violation, s.iterations
                 );
             }
         }
@@ -324,7 +288,7 @@ pub fn instance_json(p: &Problem, s: &Solution) -> Value {
 }
 
 /// An instance that could not be built (its draws are invalid): no trajectory, its message.
-fn invalid_json(record: &Record) -> Value {
+fn invalid_json(record: &Summary) -> Value {
     json!({
         "q": [],
         "u": [],
