@@ -2,10 +2,52 @@
 
 ``solve`` solves a problem file (or a dict with its structure) as ``dircol solve`` does and
 returns RESULT.json's instances as dicts with numpy arrays; ``inverse`` evaluates what
-``dircol inverse`` writes; ``load_model`` names a model's parts; ``dircol.ray.solve`` spreads a
-batch over Ray tasks. See docs/guide/python.md.
+``dircol inverse`` writes; ``robust`` runs ``dircol robust``'s experiment; ``load_model`` names
+a model's parts; ``dircol.ray.solve`` spreads a batch over Ray tasks. See docs/guide/python.md.
 """
 
+import json as _json
+
+import numpy as _np
+
+from . import _dircol
 from ._dircol import inverse, load_model, solve
 
-__all__ = ["inverse", "load_model", "solve"]
+__all__ = ["inverse", "load_model", "robust", "solve"]
+
+# RESULT.json's arrays of `dircol robust`, by their path in it (JSON's null is NaN).
+_ROBUST_ARRAYS = (
+    ("shared_controls",),
+    ("nominal", "q"),
+    ("nominal", "u"),
+    ("robust", "u"),
+    ("robust", "q_mean"),
+    ("robust", "q_samples"),
+    ("nominal_errors",),
+    ("robust_errors",),
+)
+
+
+def robust(problem, train_samples=None, eval_samples=None, seed=None):
+    """Runs ``dircol robust``'s experiment on ``problem`` (a path to a problem file with a
+    ``[robust]`` table, or a dict with its structure): the nominal plan against the robust
+    plan, both executed open loop on held-out perturbed models.
+
+    ``train_samples``, ``eval_samples``, ``seed`` override the table's (the command's
+    ``--train-samples``, ``--eval-samples``, ``--seed``). Returns RESULT.json of
+    ``dircol robust --out`` as a dict, its trajectories, controls and errors as numpy arrays
+    (``robust["q_samples"]`` is None beyond 64 training models). Invalid input raises
+    ``ValueError`` with the command's message. The GIL is released while it runs.
+    """
+    if not isinstance(problem, dict):
+        import os
+
+        problem = os.fspath(problem)
+    result = _json.loads(_dircol.robust_json(problem, train_samples, eval_samples, seed))
+    for path in _ROBUST_ARRAYS:
+        parent = result
+        for key in path[:-1]:
+            parent = parent[key]
+        if parent.get(path[-1]) is not None:
+            parent[path[-1]] = _np.array(parent[path[-1]], dtype=float)
+    return result

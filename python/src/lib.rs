@@ -6,6 +6,7 @@
 //! input raises `ValueError` with the library's message (`file:line:column: field: message`).
 
 mod inverse;
+mod robust;
 mod solve;
 mod table;
 
@@ -63,6 +64,7 @@ fn _dircol(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve::solve_slice, m)?)?;
     m.add_function(wrap_pyfunction!(solve::count, m)?)?;
     m.add_function(wrap_pyfunction!(inverse::inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(robust::robust_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;
     Ok(())
 }

@@ -41,6 +41,7 @@
 //! assert_eq!(solution.u.len(), t - 1);
 //! ```
 
+pub mod comparison;
 mod controls;
 pub mod coupled;
 pub mod elimination;
