@@ -2,18 +2,19 @@
 
 ``solve`` solves a problem file (or a dict with its structure) as ``dircol solve`` does and
 returns RESULT.json's instances as dicts with numpy arrays; ``inverse`` evaluates what
-``dircol inverse`` writes; ``robust`` runs ``dircol robust``'s experiment; ``load_model`` names
-a model's parts; ``dircol.ray.solve`` spreads a batch over Ray tasks. See docs/guide/python.md.
+``dircol inverse`` writes; ``robust`` runs ``dircol robust``'s experiment and ``policy.eval``
+that of ``dircol policy eval``; ``load_model`` names a model's parts; ``dircol.ray.solve``
+spreads a batch over Ray tasks. See docs/guide/python.md.
 """
 
 import json as _json
 
 import numpy as _np
 
-from . import _dircol
+from . import _dircol, policy
 from ._dircol import inverse, load_model, solve
 
-__all__ = ["inverse", "load_model", "robust", "solve"]
+__all__ = ["inverse", "load_model", "policy", "robust", "solve"]
 
 # RESULT.json's arrays of `dircol robust`, by their path in it (JSON's null is NaN).
 _ROBUST_ARRAYS = (

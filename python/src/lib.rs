@@ -6,6 +6,7 @@
 //! input raises `ValueError` with the library's message (`file:line:column: field: message`).
 
 mod inverse;
+mod policy;
 mod robust;
 mod solve;
 mod table;
@@ -65,6 +66,7 @@ fn _dircol(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve::count, m)?)?;
     m.add_function(wrap_pyfunction!(inverse::inverse, m)?)?;
     m.add_function(wrap_pyfunction!(robust::robust_json, m)?)?;
+    m.add_function(wrap_pyfunction!(policy::policy_eval_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;
     Ok(())
 }

@@ -45,6 +45,16 @@ def small_batch(tmp_path, count=96):
     return path
 
 
+def assert_same_results(results, expected):
+    """Two lists of result dicts are equal bitwise (trajectories and figures)."""
+    assert len(results) == len(expected)
+    for a, b in zip(results, expected):
+        for key in ("q", "u", "tau"):
+            assert np.array_equal(a[key], b[key]), key
+        for key in ("cost", "constraint_violation", "iterations", "status", "converged"):
+            assert a[key] == b[key], key
+
+
 def assert_same(result, reference):
     """A result dict equals RESULT.json's instance bitwise (JSON's null is NaN here)."""
     for key in ("q", "u", "tau"):

@@ -3,10 +3,10 @@
 import pathlib
 import time
 
-import numpy as np
 import pytest
 
 import dircol
+from test_dircol import assert_same_results
 
 ray = pytest.importorskip("ray")
 import dircol.ray  # noqa: E402  (after the skip: it needs nothing of Ray to import, but is pointless without it)
@@ -29,12 +29,8 @@ def test_ray_equals_local_on_the_1024_batch(local_ray):
     spread = dircol.ray.solve(BATCH, num_workers=2)
     ray_seconds = time.perf_counter() - start
     print(f"1024 swing-ups: local (2 threads) {local_seconds:.2f} s, Ray (2 workers) {ray_seconds:.2f} s")
-    assert len(spread) == len(local) == 1024
-    for a, b in zip(spread, local):
-        for key in ("q", "u", "tau"):
-            assert np.array_equal(a[key], b[key]), key
-        for key in ("cost", "constraint_violation", "iterations", "status", "converged"):
-            assert a[key] == b[key], key
+    assert len(local) == 1024
+    assert_same_results(spread, local)
 
 
 def test_ray_chunks_keep_instance_order(local_ray):

@@ -1,11 +1,10 @@
 """dircol.ray.solve on a simulated two-node Ray cluster equals the local solve (skipped
 without Ray)."""
 
-import numpy as np
 import pytest
 
 import dircol
-from test_dircol import small_batch
+from test_dircol import assert_same_results, small_batch
 
 ray = pytest.importorskip("ray")
 cluster_utils = pytest.importorskip("ray.cluster_utils")
@@ -27,12 +26,8 @@ def test_ray_on_two_nodes_equals_local(tmp_path):
         problem = small_batch(tmp_path, count=96)
         spread = dircol.ray.solve(problem, chunk=24)
         local = dircol.solve(problem)
-        assert len(spread) == len(local) == 96
-        for a, b in zip(spread, local):
-            for key in ("q", "u", "tau"):
-                assert np.array_equal(a[key], b[key]), key
-            for key in ("cost", "constraint_violation", "iterations", "status", "converged"):
-                assert a[key] == b[key], key
+        assert len(local) == 96
+        assert_same_results(spread, local)
     finally:
         ray.shutdown()
         cluster.shutdown()

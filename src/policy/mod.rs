@@ -18,6 +18,7 @@
 //! noise copies. [`rollout()`] runs a policy closed loop in the forward simulator; [`store`] saves
 //! and loads policies as safetensors; [`mod@file`] reads the `[policy]` table of a problem file.
 
+pub mod evaluation;
 pub mod file;
 pub mod gain;
 pub mod mlp;

@@ -3,17 +3,16 @@
 
 use crate::{plot, CliError};
 use dircol::eval::CpuEvaluator;
-use dircol::policy::file::{self, instance, PolicyFile, Stream};
+use dircol::policy::evaluation::{Evaluation, EvaluationError};
+use dircol::policy::file::{self, PolicyFile};
 use dircol::policy::train::{Event, IterationRecord};
-use dircol::policy::{rollout, store, train, Method, Rollout, TrainOptions};
+use dircol::policy::{store, train, Method, TrainOptions};
 use dircol::solver::{Solution, Status};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
-use rayon::prelude::*;
 use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
-use std::time::Instant;
 
 #[derive(clap::Subcommand)]
 pub enum PolicyCommand {
@@ -393,32 +392,26 @@ fn draw_curve(
 fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     args.outputs.preflight()?;
     let file = load(&args.problem)?;
-    let spec = &file.policy;
-    let base = file.base();
     if let Some(n) = args.initial_states {
         file::check_count(n, file::MAX_STATES)
             .map_err(|e| CliError(format!("--initial-states: {e}")))?;
     }
-    let count = args.initial_states.unwrap_or(spec.eval_states);
-    let policy = store::load_for(&args.policy, &base.model).map_err(|e| CliError(e.to_string()))?;
-    let seed = args.seed.unwrap_or(spec.seed.wrapping_add(1));
-    let criterion = spec
-        .criterion(base)
-        .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
-    let problems: Vec<_> = spec
-        .initial_states(count, seed, Stream::Evaluation)
-        .iter()
-        .map(|(q, v)| instance(base, q, v))
-        .collect();
-    let start = Instant::now();
-    let runs: Vec<Rollout> = problems
-        .par_iter()
-        .map(|p| rollout(&policy, p, &criterion))
-        .collect::<Result<_, _>>()
-        .map_err(|e| CliError(format!("{}: {e}", args.policy.display())))?;
-    let wall = start.elapsed().as_secs_f64();
-    let successes: Vec<bool> = runs.iter().map(|r| r.success).collect();
-    let rate = successes.iter().filter(|&&s| s).count() as f64 / count as f64;
+    let policy =
+        store::load_for(&args.policy, &file.base().model).map_err(|e| CliError(e.to_string()))?;
+    let evaluation =
+        Evaluation::run(&file, &policy, args.initial_states, args.seed).map_err(|e| match e {
+            EvaluationError::Count(e) => CliError(format!("--initial-states: {e}")),
+            EvaluationError::Problem(e) => CliError(format!("{}: {e}", args.problem.display())),
+            EvaluationError::Policy(e) => CliError(format!("{}: {e}", args.policy.display())),
+        })?;
+    let (problems, runs, wall) = (
+        &evaluation.problems,
+        &evaluation.runs,
+        evaluation.wall_seconds,
+    );
+    let count = runs.len();
+    let successes = evaluation.successes();
+    let rate = evaluation.success_rate();
     let mut costs: Vec<f64> = runs.iter().filter_map(|r| r.cost).collect();
     costs.sort_by(f64::total_cmp);
     let median = if costs.is_empty() {
@@ -427,20 +420,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
         costs[costs.len() / 2]
     };
     if let Some(path) = &args.outputs.out {
-        let value = json!({
-            "success_rate": rate,
-            "successes": successes,
-            "costs": runs.iter().map(|r| r.cost).collect::<Vec<_>>(),
-            "seed": seed,
-            "initial_states": problems.iter().map(|p| {
-                let h = p.timestep;
-                let q1 = &p.pins.iter().find(|pin| pin.knot == 1).expect("instance pins knot 1").q;
-                let q0 = &p.pins.iter().find(|pin| pin.knot == 0).expect("instance pins knot 0").q;
-                let mut v = vec![0.0; p.model.nv()];
-                dircol::dynamics::configuration::differentiate(&p.model, q0, q1, h, &mut v);
-                json!({"q": q1, "v": v})
-            }).collect::<Vec<_>>(),
-        });
+        let value = evaluation.to_json();
         crate::write_output(Some(path), &serde_json::to_string_pretty(&value)?)?;
     }
     if let Some(path) = &args.outputs.plot {
