@@ -14,7 +14,7 @@ use super::solve::{hold_controls, solve_robust_observed, Method, RobustSolution}
 use super::{EnsembleError, RobustProblem};
 use crate::eval::CpuEvaluator;
 use crate::model::Model;
-use crate::problem::Problem;
+use crate::problem::{FieldError, Problem};
 use crate::solver::{solve_batch_with, Monitor, Observer, Settings, Solution};
 use serde_json::{json, Value};
 use std::sync::Arc;
@@ -103,11 +103,10 @@ pub fn nominal_plan(
     .pop()
     .expect("one problem, one solution");
     if plain.q.is_empty() {
-        return Err(EnsembleError::Invalid {
-            field: "the nominal problem".into(),
-            message: plain.status.as_str(),
-            source: None,
-        });
+        return Err(EnsembleError::Invalid(FieldError::new(
+            "the nominal problem",
+            plain.status.as_str(),
+        )));
     }
     let as_is = |plain: Solution| NominalPlan {
         cost: plain.cost,
