@@ -27,8 +27,8 @@
 //!     ▲
 //!   eval (cpu | gpu)       residuals, Jacobian blocks and Gauss-Newton bands per knot
 //!     ▲                    (`eval::gpu`: feature `gpu`)
-//!   residual               the cost and constraint terms, one knot window each
-//!     ▲
+//!   residual, identify     the cost and constraint terms, one knot window each;
+//!     ▲                    inertial parameters identified from data
 //!   problem                problems, their transcription (knot states) and problem files
 //!     ▲
 //!   dynamics               RNEA, mass matrix, sites, derivatives, forward simulation
@@ -47,6 +47,8 @@
 //!   TOML problem file ([`problem::file`]).
 //! - [`eval`]: the [`eval::Evaluator`] trait and its CPU implementation ([`eval::CpuEvaluator`]);
 //!   the GPU one is `eval::gpu` (feature `gpu`).
+//! - [`identify`]: inertial parameters (mass, centre of mass, inertia per body) fitted to
+//!   measured samples (q, v, a, τ): the regressor, batch and recursive least squares.
 //! - [`linalg`]: the block-tridiagonal Cholesky factor the Gauss-Newton step solves with.
 //! - [`solver`]: [`solver::solve`] one problem or [`solver::solve_batch`] many, and their
 //!   [`solver::Solution`]s.
@@ -96,6 +98,7 @@ pub mod contact;
 pub mod dynamics;
 pub mod ensemble;
 pub mod eval;
+pub mod identify;
 pub mod linalg;
 pub mod model;
 pub mod policy;

@@ -1157,6 +1157,19 @@ fn output_reference_matches_the_written_files() {
             "inverse.json",
         ],
     );
+    run_ok(
+        &dir,
+        &[
+            "identify",
+            "--model",
+            "tests/data/identify/arm7_prior.xml",
+            "--input",
+            "tests/data/identify/arm7.json",
+            "--out",
+            "identify.json",
+        ],
+    );
+    let identify = json(&dir.join("identify.json"));
     let solve = json(&dir.join("solve.json"));
     let contact = json(&dir.join("contact.json"));
     let robust = json(&dir.join("robust.json"));
@@ -1209,6 +1222,8 @@ fn output_reference_matches_the_written_files() {
             "inverse.samples.sites.SITE",
             first(&inverse["samples"][0]["sites"]),
         ),
+        ("identify", identify.clone()),
+        ("identify.bodies.BODY", first(&identify["bodies"])),
     ];
     // Objects documented once for several places in the file.
     let alike = [

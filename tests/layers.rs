@@ -13,7 +13,7 @@ const LAYERS: &[&[&str]] = &[
     &["settings"],
     &["model"],
     &["dynamics"],
-    &["residual"],
+    &["residual", "identify"],
     &["problem"],
     &["eval"],
     &["solver"],

@@ -1,4 +1,5 @@
-//! Models: the kinematic tree ([`Model`]) and its loaders (MJCF, URDF).
+//! Models: the kinematic tree ([`Model`]), its loaders (MJCF, URDF) and its MJCF writer
+//! ([`to_mjcf`]).
 
 mod inertia;
 pub mod mjcf;
@@ -10,6 +11,7 @@ mod mjcf_include;
 mod mjcf_mass;
 mod mjcf_schema;
 mod mjcf_tendon;
+mod mjcf_write;
 #[allow(clippy::module_inception)]
 mod model;
 mod orientation;
@@ -17,6 +19,7 @@ pub mod random;
 pub mod urdf;
 mod urdf_source;
 
+pub use mjcf_write::to_mjcf;
 pub use model::{
     Activation, Actuator, Body, Fluid, Joint, JointKind, Model, Site, Tendon, Transmission,
 };

@@ -8,10 +8,12 @@ mod output;
 mod bench;
 mod contact;
 mod filmstrip;
+mod identify;
 mod inverse;
 mod plot;
 mod policy;
 mod robust;
+mod samples;
 mod solve;
 mod solve_args;
 mod trace;
@@ -44,6 +46,27 @@ enum Command {
         /// Where to write the result (standard output when absent).
         #[arg(long)]
         out: Option<PathBuf>,
+    },
+    /// Fit a model's inertial parameters (mass, centre of mass, inertia per body) to measured
+    /// samples (q, v, a, tau) by least squares; what the samples cannot determine keeps the
+    /// model's values.
+    Identify {
+        /// Model file (MJCF or URDF): the tree, the passive terms and the prior parameters.
+        #[arg(long)]
+        model: PathBuf,
+        /// JSON file {"samples": [{"q": [...], "v": [...], "a": [...], "tau": [...]}, ...]}.
+        #[arg(long)]
+        input: PathBuf,
+        /// Pull toward the model's parameters (0: only along what the samples cannot see).
+        #[arg(long, default_value_t = 0.0)]
+        prior_weight: f64,
+        /// Where to write PARAMS.json (standard output when absent).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Also write the identified model as MJCF (the tree, joints, sites, tendons and
+        /// actuators; no geoms).
+        #[arg(long)]
+        model_out: Option<PathBuf>,
     },
     /// Solve the trajectory-optimization problem (or batch) of a TOML problem file. `--out`
     /// writes every instance's trajectory, controls, forces and status; `--plot` draws q and u
@@ -102,6 +125,19 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Inverse { model, input, out } => inverse::run(&model, &input, out.as_ref()),
+        Command::Identify {
+            model,
+            input,
+            prior_weight,
+            out,
+            model_out,
+        } => identify::run(&identify::IdentifyArgs {
+            model: &model,
+            input: &input,
+            prior_weight,
+            out: out.as_deref(),
+            model_out: model_out.as_deref(),
+        }),
         Command::Solve(args) => match solve_args::read_problem(&args) {
             Ok(solve_args::ProblemText::Plain(text)) => solve::run(&args, text),
             Ok(solve_args::ProblemText::Contact(text)) => contact::run(&args, &text),
