@@ -22,6 +22,7 @@ pub mod evaluation;
 pub mod file;
 pub mod gain;
 pub mod mlp;
+pub mod online;
 pub mod rollout;
 pub mod store;
 pub mod train;

@@ -5,8 +5,9 @@ use crate::{plot, CliError};
 use dircol::eval::CpuEvaluator;
 use dircol::policy::evaluation::{Evaluation, EvaluationError};
 use dircol::policy::file::{self, PolicyFile};
+use dircol::policy::online::{Mode, OnlineExperiment};
 use dircol::policy::train::{Event, IterationRecord};
-use dircol::policy::{store, train, Method, TrainOptions};
+use dircol::policy::{store, train, Method, Policy, TrainOptions};
 use dircol::solver::{Solution, Status};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
@@ -79,6 +80,18 @@ pub struct EvalArgs {
     /// own stream, so even the training seed gives states training never saw).
     #[arg(long, value_name = "K")]
     pub seed: Option<u64>,
+    /// Run the online-learning experiment instead: each initial state on a robot whose body
+    /// masses are off by up to --mass-spread, driven four ways (torques; the desired next state
+    /// realized under the nominal, the online-identified and the true model).
+    #[arg(long)]
+    pub online: bool,
+    /// With --online: the relative spread of the robots' masses (each body's mass and inertia
+    /// scaled by U(1 − s, 1 + s)).
+    #[arg(long, value_name = "S", default_value_t = 0.4, requires = "online")]
+    pub mass_spread: f64,
+    /// With --online: the seed of the robots' masses.
+    #[arg(long, value_name = "SEED", default_value_t = 1, requires = "online")]
+    pub perturb: u64,
     #[command(flatten)]
     pub outputs: crate::output::Outputs,
 }
@@ -398,6 +411,9 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     }
     let policy =
         store::load_for(&args.policy, &file.base().model).map_err(|e| CliError(e.to_string()))?;
+    if args.online {
+        return run_online(args, &file, &policy);
+    }
     let evaluation =
         Evaluation::run(&file, &policy, args.initial_states, args.seed).map_err(|e| match e {
             EvaluationError::Count(e) => CliError(format!("--initial-states: {e}")),
@@ -466,4 +482,213 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     );
     args.outputs.say_written();
     Ok(())
+}
+
+/// `policy eval --online`: the four controllers on perturbed robots.
+fn run_online(args: &EvalArgs, file: &PolicyFile, policy: &Policy) -> Result<(), CliError> {
+    let start = std::time::Instant::now();
+    let experiment = OnlineExperiment::for_file(
+        file,
+        policy,
+        args.initial_states,
+        args.seed,
+        args.mass_spread,
+        args.perturb,
+    )
+    .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
+    if let Some(path) = &args.outputs.out {
+        let value = serde_json::json!({"online": experiment.to_json()});
+        crate::write_output(Some(path), &serde_json::to_string_pretty(&value)?)?;
+    }
+    if let Some(path) = &args.outputs.plot {
+        draw_online(path, &experiment, file.base())?;
+    }
+    let rates = experiment.success_rates();
+    say!(
+        "{}: {} initial states, masses within ±{:.0}% (seed {}), {:.1} s",
+        file.problem.name,
+        experiment.runs.len(),
+        100.0 * args.mass_spread,
+        args.perturb,
+        start.elapsed().as_secs_f64()
+    );
+    for (mode, rate) in Mode::ALL.iter().zip(rates) {
+        let what = match mode {
+            Mode::Torque => "policy torques",
+            Mode::Nominal => "next state, nominal model",
+            Mode::Online => "next state, model learned online",
+            Mode::True => "next state, true model",
+        };
+        say!("  {:<34} {:5.1}% succeed", what, 100.0 * rate);
+    }
+    args.outputs.say_written();
+    Ok(())
+}
+
+/// Closed-loop runs drawn by `eval --online --plot`, per controller.
+const MAX_ONLINE_PLOTTED: usize = 24;
+
+/// `eval --online --plot`: what the first robot's online estimate learns, step by step, against
+/// the truth (dashed): the total mass and each body's first moment |m·c| (the combinations a
+/// motion shows; a link's mass alone often is not); and the last coordinate of the first runs,
+/// driven by the policy's torques and by the online-learning controller.
+fn draw_online(
+    path: &Path,
+    experiment: &OnlineExperiment,
+    problem: &dircol::problem::Problem,
+) -> Result<(), CliError> {
+    use dircol::identify::PER_BODY;
+    let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
+    let file = crate::output::TempPath::new(path);
+    let temp = file.path().to_path_buf();
+    let root = SVGBackend::new(&temp, (1200, 360)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
+    let panels = root.split_evenly((1, 3));
+    let h = problem.timestep;
+    let model = &problem.model;
+    let Some(first) = experiment.runs.first() else {
+        return Err(CliError("--plot: no runs to draw".into()));
+    };
+    let estimates = &first[2].estimates;
+    let end = (estimates.len() as f64 * h).max(h);
+    let truth = dircol::identify::parameters(&{
+        let mut robot = (**model).clone();
+        for (body, s) in robot.bodies.iter_mut().zip(&experiment.mass_scales[0]) {
+            body.mass *= s;
+            body.inertia *= s;
+        }
+        robot
+    });
+    let bodies = model.bodies.len();
+    let total = |p: &[f64]| (0..bodies).map(|b| p[PER_BODY * b]).sum::<f64>();
+    let moment = |p: &[f64], b: usize| {
+        let h = &p[PER_BODY * b + 1..PER_BODY * b + 4];
+        (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
+    };
+    // (panel, caption, unit, series: (label, value of a parameter vector)).
+    type Of<'a> = Box<dyn Fn(&[f64]) -> f64 + 'a>;
+    let moments: Vec<(String, Of)> = (0..bodies)
+        .filter(|&b| moment(&truth, b) > 1e-9)
+        .map(|b| {
+            let of: Of = Box::new(move |p: &[f64]| moment(p, b));
+            (model.bodies[b].name.clone(), of)
+        })
+        .collect();
+    let totals: Vec<(String, Of)> = vec![("Σ m".to_string(), Box::new(total))];
+    for (panel, caption, unit, series) in [
+        (&panels[0], "total mass, identified online", "kg", totals),
+        (
+            &panels[1],
+            "first moments |m·c|, identified online",
+            "kg·m",
+            moments,
+        ),
+    ] {
+        let top = series
+            .iter()
+            .flat_map(|(_, of)| estimates.iter().map(|p| of(p)).chain([of(&truth)]))
+            .filter(|x| x.is_finite())
+            .fold(0.0f64, f64::max);
+        let mut chart = ChartBuilder::on(panel)
+            .caption(caption, ("sans-serif", 16))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0f64..end, 0f64..top * 1.2 + 1e-9)
+            .map_err(|e| fail(e.to_string()))?;
+        chart
+            .configure_mesh()
+            .x_desc("time (s)")
+            .y_desc(unit)
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+        for (k, (label, of)) in series.iter().enumerate() {
+            let colour = Palette99::pick(k).to_rgba();
+            let target = of(&truth);
+            chart
+                .draw_series(LineSeries::new(
+                    estimates
+                        .iter()
+                        .enumerate()
+                        .map(|(t, p)| ((t + 1) as f64 * h, of(p))),
+                    colour.stroke_width(2),
+                ))
+                .map_err(|e| fail(e.to_string()))?
+                .label(format!("{label} (true {target:.3}, dashed)"))
+                .legend(move |(x, y)| {
+                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                });
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(0.0, target), (end, target)],
+                    6,
+                    4,
+                    colour.stroke_width(1),
+                ))
+                .map_err(|e| fail(e.to_string()))?;
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerRight)
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    let n = model.nq();
+    let last = n - 1;
+    let shown = &experiment.runs[..experiment.runs.len().min(MAX_ONLINE_PLOTTED)];
+    let values = shown
+        .iter()
+        .flat_map(|r| [&r[0].q, &r[2].q])
+        .flat_map(|q| q.iter().skip(last).step_by(n).copied())
+        .filter(|x| x.is_finite());
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let (lo, hi) = if lo < hi { (lo, hi) } else { (-1.0, 1.0) };
+    let span = problem.horizon as f64 * h;
+    let rates = experiment.success_rates();
+    let mut chart = ChartBuilder::on(&panels[2])
+        .caption(
+            format!(
+                "{} closed loop: torques {:.0}% (red), online {:.0}% (blue)",
+                model.qpos_names()[last],
+                100.0 * rates[0],
+                100.0 * rates[2]
+            ),
+            ("sans-serif", 16),
+        )
+        .margin(10)
+        .x_label_area_size(30)
+        .y_label_area_size(50)
+        .build_cartesian_2d(0f64..span, lo..hi)
+        .map_err(|e| fail(e.to_string()))?;
+    chart
+        .configure_mesh()
+        .x_desc("time (s)")
+        .draw()
+        .map_err(|e| fail(e.to_string()))?;
+    for (mode, colour) in [(0, RED), (2, BLUE)] {
+        for run in shown {
+            chart
+                .draw_series(LineSeries::new(
+                    run[mode]
+                        .q
+                        .iter()
+                        .skip(last)
+                        .step_by(n)
+                        .enumerate()
+                        .filter(|(_, x)| x.is_finite())
+                        .map(|(t, &x)| ((t as f64 - 1.0) * h, x)),
+                    colour.mix(0.5).stroke_width(1),
+                ))
+                .map_err(|e| fail(e.to_string()))?;
+        }
+    }
+    root.present().map_err(|e| fail(e.to_string()))?;
+    drop(chart);
+    drop(panels);
+    drop(root);
+    file.commit()
 }
