@@ -30,8 +30,7 @@ use super::experiment::ErrorMeasure;
 use super::sampling::Perturbation;
 use super::solve::Method;
 use super::{EnsembleError, RobustProblem};
-use crate::problem::file::Spans;
-use crate::problem::file::{self, FileError, Location, ProblemFile};
+use crate::problem::file::{self, ExtraTable, FileError, ProblemFile, TableError};
 use crate::problem::{FieldError, Problem};
 use crate::solver::Settings;
 use serde::Deserialize;
@@ -316,25 +315,8 @@ pub enum RobustFileError {
     #[error(transparent)]
     Problem(FileError),
     /// The `[robust]` table, or the problem as a robust problem.
-    #[error("{file}{}: {}{message}", .location.map(|l| format!(":{l}")).unwrap_or_default(), field_prefix(.field))]
-    Robust {
-        /// The problem file, as named in messages.
-        file: String,
-        /// Where the field is written, when it is in the text.
-        location: Option<Location>,
-        /// The field at fault (`robust.bootstrap`, `pins.goal.knots`), empty for the file.
-        field: String,
-        /// What is wrong.
-        message: String,
-    },
-}
-
-fn field_prefix(field: &str) -> String {
-    if field.is_empty() {
-        String::new()
-    } else {
-        format!("{field}: ")
-    }
+    #[error(transparent)]
+    Robust(TableError),
 }
 
 /// `e` naming `name` instead of `<problem>`.
@@ -403,36 +385,6 @@ fn later_pin(text: &str, horizon: usize) -> Option<String> {
         .map(|(name, _)| format!("pins.{name}.knots"))
 }
 
-/// The extra table of a problem file (`[robust]`, `[policy]`): `pick` takes it from the file
-/// read as `O`; otherwise where and what is wrong (`missing` where there is no such table).
-pub(crate) fn table<O: serde::de::DeserializeOwned, T>(
-    source: &Spans,
-    text: &str,
-    pick: impl FnOnce(O) -> Option<T>,
-    missing: &str,
-) -> Result<T, (Option<Location>, String, String)> {
-    let outer: O = toml::from_str(text).map_err(|e| source.locate_error(&e))?;
-    pick(outer).ok_or_else(|| (source.locate(""), String::new(), missing.to_string()))
-}
-
-/// Unless `problem` is one problem (not a batch): the field that makes the batch and the message
-/// for a `kind` (robust, policy) problem file.
-pub(crate) fn one_problem(
-    source: &Spans,
-    kind: &str,
-    problem: &file::ProblemFile,
-) -> Option<(String, String)> {
-    let n = problem.problems.len();
-    (n != 1).then(|| {
-        let field = ["batch", "instances"]
-            .into_iter()
-            .find(|k| source.locate(k).is_some())
-            .unwrap_or_default();
-        let message = format!("a {kind} problem file states one problem, not a batch of {n}");
-        (field.to_string(), message)
-    })
-}
-
 /// Reads a robust problem file from text (`name` is used in messages; relative model paths
 /// resolve against `base_dir`).
 pub fn parse(
@@ -444,22 +396,18 @@ pub fn parse(
     struct Outer {
         robust: Option<RobustSpec>,
     }
-    let source = Spans::new(text);
-    if !source.is_toml() {
+    let extra = ExtraTable::new(text, name);
+    if !extra.is_toml() {
         // The problem reader words the syntax error.
         if let Err(e) = file::parse(text, base_dir.as_ref()) {
             return Err(RobustFileError::Problem(named(e, name)));
         }
     }
-    let located = |(location, field, message)| RobustFileError::Robust {
-        file: name.to_string(),
-        location,
-        field,
-        message,
-    };
-    let at = |field: String, message: String| located((source.locate(&field), field, message));
+    let at = |field: String, message: String| RobustFileError::Robust(extra.at(field, message));
     let missing = "no [robust] table (mass_spread, com_spread, train_samples, ...)";
-    let robust = table(&source, text, |o: Outer| o.robust, missing).map_err(&located)?;
+    let robust = extra
+        .read(|o: Outer| o.robust, missing)
+        .map_err(RobustFileError::Robust)?;
     let located = |e: EnsembleError| match e {
         EnsembleError::Invalid(FieldError { field, message, .. }) => at(field, message),
         e => at("robust".into(), e.to_string()),
@@ -467,9 +415,9 @@ pub fn parse(
     robust.validate().map_err(located)?;
     let problem = file::parse(&file::without_table(text, "robust"), base_dir)
         .map_err(|e| RobustFileError::Problem(named(e, name)))?;
-    if let Some((field, message)) = one_problem(&source, "robust", &problem) {
-        return Err(at(field, message));
-    }
+    extra
+        .one_problem("robust", &problem)
+        .map_err(RobustFileError::Robust)?;
     let nominal = &problem.problems[0];
     robust
         .validate_for(nominal, &problem.settings)

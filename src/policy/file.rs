@@ -45,9 +45,7 @@ use super::mlp::param_count;
 use super::rollout::SuccessCriterion;
 use super::PolicyError;
 use crate::dynamics::configuration;
-use crate::ensemble::file::{one_problem, table};
-use crate::problem::file::Spans;
-use crate::problem::file::{self, ProblemFile};
+use crate::problem::file::{self, ExtraTable, ProblemFile};
 use crate::problem::{Pin, Problem};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -423,27 +421,23 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<PolicyFile, Policy
         policy: Option<PolicySpec>,
     }
     let problem_error = |e: file::FileError| PolicyError::Problem(e.to_string());
-    let source = Spans::new(text);
-    if !source.is_toml() {
+    let extra = ExtraTable::new(text, &name);
+    if !extra.is_toml() {
         // The problem reader words the syntax error.
         return Err(file::parse_as(text, path).map_or_else(problem_error, |_| {
             PolicyError::Problem(format!("{name}: not a TOML file"))
         }));
     }
-    let located = |(location, field, message)| PolicyError::Located {
-        file: name.clone(),
-        location,
-        field,
-        message,
-    };
-    let at = |field: String, message: String| located((source.locate(&field), field, message));
+    let at = |field: String, message: String| PolicyError::Located(extra.at(field, message));
     let missing = "no [policy] table (trajectories, initial_state, success, ...)";
-    let policy = table(&source, text, |o: Outer| o.policy, missing).map_err(&located)?;
+    let policy = extra
+        .read(|o: Outer| o.policy, missing)
+        .map_err(PolicyError::Located)?;
     let problem =
         file::parse_as(&file::without_table(text, "policy"), path).map_err(problem_error)?;
-    if let Some((field, message)) = one_problem(&source, "policy", &problem) {
-        return Err(at(field, message));
-    }
+    extra
+        .one_problem("policy", &problem)
+        .map_err(PolicyError::Located)?;
     policy.validate(&problem.problems[0]).map_err(|e| match e {
         PolicyError::Invalid { field, message } => at(field, message),
         e => at("policy".into(), e.to_string()),

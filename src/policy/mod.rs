@@ -33,7 +33,7 @@ pub use train::{train, Method, TrainOptions, TrainReport};
 
 use crate::dynamics::configuration::differentiate;
 use crate::model::{Model, Transmission};
-use crate::problem::file::Location;
+use crate::problem::file::TableError;
 use std::fmt;
 
 /// Why a policy operation failed; each variant names the field, tensor or file.
@@ -48,17 +48,8 @@ pub enum PolicyError {
         message: String,
     },
     /// A field of a policy problem file: `file:line:column: field: message`.
-    #[error("{file}{}: {}{message}", .location.map(|l| format!(":{l}")).unwrap_or_default(), if .field.is_empty() { String::new() } else { format!("{field}: ") })]
-    Located {
-        /// The file.
-        file: String,
-        /// Where the field is written, when known.
-        location: Option<Location>,
-        /// The field's dotted path (empty for the file as a whole).
-        field: String,
-        /// What is wrong with it.
-        message: String,
-    },
+    #[error(transparent)]
+    Located(TableError),
     /// The problem part of a policy problem file (the message names file, line and field).
     #[error("{0}")]
     Problem(String),

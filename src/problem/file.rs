@@ -99,6 +99,7 @@
 //! ```
 
 mod batch;
+mod extra;
 mod spans;
 mod spec;
 
@@ -106,6 +107,8 @@ use crate::model::ModelError;
 use crate::problem::{Problem, ProblemError};
 use crate::settings::Settings;
 use batch::FieldPath;
+pub(crate) use extra::ExtraTable;
+pub use extra::TableError;
 pub use spans::Spans;
 use spec::{BuildError, Models, Spec};
 use std::fmt;
