@@ -44,24 +44,24 @@ use std::ops::Range;
 use std::path::Path;
 use toml::Spanned;
 
-/// `$m!(…)` over the plain scalar keys of the `[contact]` table: one list for the macros that
-/// find their spans and copy their values.
+/// `$m!(…)` over the plain scalar keys of the `[contact]` table and their types: the one list
+/// that declares them in [`ContactTable`], finds their spans and copies their values.
 macro_rules! with_scalar_keys {
     ($m:ident) => {
-        $m!(
-            friction,
-            initial_activity,
-            phase_knots,
-            force_weight,
-            force_steepness,
-            distance_weight,
-            slip_weight,
-            penetration_weight,
-            limit_weight,
-            activity_smoothness,
-            seed,
-            tolerance
-        )
+        $m! {
+            friction: f64,
+            initial_activity: f64,
+            phase_knots: usize,
+            force_weight: f64,
+            force_steepness: f64,
+            distance_weight: f64,
+            slip_weight: f64,
+            penetration_weight: f64,
+            limit_weight: f64,
+            activity_smoothness: f64,
+            seed: u64,
+            tolerance: f64
+        }
     };
 }
 
@@ -80,27 +80,23 @@ struct StageTable {
 /// `[contact.limits]`: joint name = [lower, upper].
 type Limits = BTreeMap<Spanned<String>, Spanned<[f64; 2]>>;
 
-#[derive(Clone, Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct ContactTable {
-    sites: Spanned<Vec<Spanned<String>>>,
-    friction: Option<Spanned<f64>>,
-    initial_activity: Option<Spanned<f64>>,
-    phase_knots: Option<Spanned<usize>>,
-    force_weight: Option<Spanned<f64>>,
-    force_steepness: Option<Spanned<f64>>,
-    distance_weight: Option<Spanned<f64>>,
-    slip_weight: Option<Spanned<f64>>,
-    penetration_weight: Option<Spanned<f64>>,
-    limit_weight: Option<Spanned<f64>>,
-    activity_smoothness: Option<Spanned<f64>>,
-    seed: Option<Spanned<u64>>,
-    tolerance: Option<Spanned<f64>>,
-    limits: Option<Spanned<Limits>>,
-    stages: Option<Spanned<Vec<StageTable>>>,
-    /// A number, or one number per instance (read by [`min_advance`]).
-    min_advance: Option<Spanned<toml::Value>>,
+/// Declares [`ContactTable`] with the scalar keys of [`with_scalar_keys`].
+macro_rules! contact_table {
+    ($($f:ident: $t:ty),*) => {
+        /// The `[contact]` table as written.
+        #[derive(Clone, Debug, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        struct ContactTable {
+            sites: Spanned<Vec<Spanned<String>>>,
+            $($f: Option<Spanned<$t>>,)*
+            limits: Option<Spanned<Limits>>,
+            stages: Option<Spanned<Vec<StageTable>>>,
+            /// A number, or one number per instance (read by [`min_advance`]).
+            min_advance: Option<Spanned<toml::Value>>,
+        }
+    };
 }
+with_scalar_keys!(contact_table);
 
 /// The keys of the plain part that a contact problem reads differently, with their spans (the
 /// plain part itself is read by [`file::parse_as`]); other keys are ignored here.
@@ -217,7 +213,7 @@ impl ContactTable {
             };
         }
         macro_rules! scalar {
-            ($($f:ident),*) => {
+            ($($f:ident: $t:ty),*) => {
                 match rest {
                     "sites" => Some(self.sites.span()),
                     "limits" => self.limits.as_ref().map(Spanned::span),
@@ -444,7 +440,7 @@ fn spec_for(
         })
         .collect::<Result<_, _>>()?;
     macro_rules! set {
-        ($($f:ident),*) => {$(if let Some(v) = &table.$f { spec.$f = *v.get_ref(); })*};
+        ($($f:ident: $t:ty),*) => {$(if let Some(v) = &table.$f { spec.$f = *v.get_ref(); })*};
     }
     with_scalar_keys!(set);
     if let Some(limits) = &table.limits {
