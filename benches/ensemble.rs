@@ -9,7 +9,7 @@
 //! /usr/bin/time -v target/release/dircol robust examples/arm7_robust.toml --train-samples 4096
 //! ```
 
-use dircol::dynamics::simulate::simulate_batch;
+use dircol::dynamics::simulate::{simulate_batch, OpenLoop};
 use dircol::ensemble::{file, solve::solve_robust, solve::CoupledState, RobustProblem};
 use dircol::model::Model;
 use std::sync::Arc;
@@ -87,14 +87,14 @@ fn main() {
             (0..reps)
                 .map(|_| {
                     let start = Instant::now();
-                    let runs = simulate_batch(
-                        &rp.models,
-                        &q0,
-                        &q1,
-                        &nominal.u,
-                        problem.timestep,
-                        problem.horizon,
-                    );
+                    let run = OpenLoop {
+                        q0: &q0,
+                        q1: &q1,
+                        u: &nominal.u,
+                        h: problem.timestep,
+                        horizon: problem.horizon,
+                    };
+                    let runs = simulate_batch(&rp.models, run);
                     assert!(runs.iter().all(|r| r.is_ok()));
                     start.elapsed().as_secs_f64()
                 })

@@ -2,7 +2,7 @@
 //! reproducibility, the coupled problem's derivatives and Schur-complement step against finite
 //! differences and a dense solve, and its optimality at the answer.
 
-use dircol::dynamics::simulate::{simulate, simulate_batch};
+use dircol::dynamics::simulate::{simulate, simulate_batch, OpenLoop};
 use dircol::ensemble::experiment::ErrorMeasure;
 use dircol::ensemble::sampling::Perturbation;
 use dircol::ensemble::solve::{solve_robust, solve_robust_with, CoupledState, Method};
@@ -56,15 +56,14 @@ fn resimulating_a_nominal_plan_reproduces_it() {
         let plan = dircol::solver::solve(&problem);
         assert!(plan.converged(), "{name}: {:?}", plan.status);
         let n = problem.model.nq();
-        let q = simulate(
-            &problem.model,
-            &plan.q[..n],
-            &plan.q[n..2 * n],
-            &plan.u,
-            problem.timestep,
-            problem.horizon,
-        )
-        .unwrap();
+        let run = OpenLoop {
+            q0: &plan.q[..n],
+            q1: &plan.q[n..2 * n],
+            u: &plan.u,
+            h: problem.timestep,
+            horizon: problem.horizon,
+        };
+        let q = simulate(&problem.model, run).unwrap();
         let err = max_abs_diff(&q, &plan.q);
         assert!(err < 1e-6, "{name}: re-simulation differs by {err:e}");
     }
@@ -82,9 +81,16 @@ fn batched_simulation_matches_single_runs() {
     let (t, h) = (40, 0.01);
     let u: Vec<f64> = (0..(t - 1) * 7).map(|i| (i as f64 * 0.1).sin()).collect();
     let q0 = vec![0.1; 7];
-    let batch = simulate_batch(&models, &q0, &q0, &u, h, t);
+    let run = OpenLoop {
+        q0: &q0,
+        q1: &q0,
+        u: &u,
+        h,
+        horizon: t,
+    };
+    let batch = simulate_batch(&models, run);
     for (m, b) in models.iter().zip(&batch) {
-        let single = simulate(m, &q0, &q0, &u, h, t).unwrap();
+        let single = simulate(m, run).unwrap();
         assert_eq!(b.as_ref().unwrap(), &single);
     }
     // Different masses give different motion.

@@ -4,7 +4,7 @@
 //! every sample is the nominal model, and models with tendon forces and fluid.
 
 use dircol::dynamics::configuration::integrate;
-use dircol::dynamics::simulate::simulate;
+use dircol::dynamics::simulate::{simulate, OpenLoop};
 use dircol::dynamics::{forward_kinematics, site_position, Workspace};
 use dircol::ensemble::sampling::Perturbation;
 use dircol::ensemble::solve::{hold_controls, solve_robust, CoupledState};
@@ -134,7 +134,15 @@ fn swimmer() -> Model {
 fn swimmer_problem(model: Model, t: usize, reach: f64) -> Problem {
     let h = 0.02;
     let q0 = model.reference_configuration();
-    let drift = simulate(&model, &q0, &q0, &vec![0.0; (t - 1) * model.nu()], h, t).unwrap();
+    let rest = vec![0.0; (t - 1) * model.nu()];
+    let run = OpenLoop {
+        q0: &q0,
+        q1: &q0,
+        u: &rest,
+        h,
+        horizon: t,
+    };
+    let drift = simulate(&model, run).unwrap();
     let nose = model.site_index("nose").unwrap();
     let mut ws = Workspace::new(&model);
     forward_kinematics(&model, &mut ws, &drift[t * model.nq()..]).unwrap();

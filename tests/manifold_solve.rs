@@ -249,15 +249,14 @@ fn the_cat_turns_over_and_its_plan_replays() {
         let r = &solution.q[k * nq + 3..k * nq + 7];
         assert!((r.iter().map(|x| x * x).sum::<f64>() - 1.0).abs() < 1e-12);
     }
-    let replay = dircol::dynamics::simulate::simulate(
-        model,
-        &solution.q[..nq],
-        &solution.q[nq..2 * nq],
-        &solution.u,
+    let run = dircol::dynamics::simulate::OpenLoop {
+        q0: &solution.q[..nq],
+        q1: &solution.q[nq..2 * nq],
+        u: &solution.u,
         h,
-        t,
-    )
-    .unwrap();
+        horizon: t,
+    };
+    let replay = dircol::dynamics::simulate::simulate(model, run).unwrap();
     let mut worst = 0.0f64;
     let mut gap = vec![0.0; model.nv()];
     for k in 0..=t {

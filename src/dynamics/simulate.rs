@@ -60,6 +60,23 @@ pub enum SimulateError {
     },
 }
 
+/// What an open-loop run starts from and is driven by: q_0 and q_1 (nq each), the controls
+/// u_1..u_{T−1} ((T−1) × nu row-major), the step h and the horizon T (the run fills knots
+/// 0..=T).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OpenLoop<'a> {
+    /// q_0, nq.
+    pub q0: &'a [f64],
+    /// q_1, nq.
+    pub q1: &'a [f64],
+    /// The controls at knots 1..T−1, (T−1) × nu row-major.
+    pub u: &'a [f64],
+    /// The step h (s).
+    pub h: f64,
+    /// T.
+    pub horizon: usize,
+}
+
 /// Reusable scratch for simulating models of one topology (no allocation per step).
 #[derive(Clone, Debug)]
 pub struct Simulator {
@@ -89,14 +106,14 @@ impl Simulator {
         self.ws.fits(model)
     }
 
-    /// Simulates `horizon` knots into `q` ((T+1) × nq row-major): q_0 and q_1 are copied, then
-    /// q_2..q_T follow from `u` ((T−1) × nu row-major, knots 1..T−1) with step `h`. On an error
-    /// the knots from the failing one on are NaN.
+    /// Simulates `run` into `q` ((T+1) × nq row-major): q_0 and q_1 are copied, then q_2..q_T
+    /// follow from the controls with step h. On an error the knots from the failing one on are
+    /// NaN.
     ///
     /// # Example
     ///
     /// ```
-    /// use dircol::dynamics::simulate::Simulator;
+    /// use dircol::dynamics::simulate::{OpenLoop, Simulator};
     /// use dircol::model::mjcf;
     ///
     /// // A 1 kg point on a vertical slide, pushed up by exactly its weight: it stays put.
@@ -106,22 +123,24 @@ impl Simulator {
     /// let model = mjcf::parse(xml).unwrap();
     /// let (t, h) = (10, 0.01);
     /// let mut q = vec![0.0; t + 1];
-    /// Simulator::new(&model)
-    ///     .run(&model, &[0.5], &[0.5], &vec![9.81; t - 1], h, t, &mut q)
-    ///     .unwrap();
+    /// let u = vec![9.81; t - 1];
+    /// let run = OpenLoop { q0: &[0.5], q1: &[0.5], u: &u, h, horizon: t };
+    /// Simulator::new(&model).run(&model, run, &mut q).unwrap();
     /// assert!(q.iter().all(|z| (z - 0.5).abs() < 1e-12));
     /// ```
-    #[allow(clippy::too_many_arguments)]
     pub fn run(
         &mut self,
         model: &Model,
-        q0: &[f64],
-        q1: &[f64],
-        u: &[f64],
-        h: f64,
-        horizon: usize,
+        run: OpenLoop,
         q: &mut [f64],
     ) -> Result<(), SimulateError> {
+        let OpenLoop {
+            q0,
+            q1,
+            u,
+            h,
+            horizon,
+        } = run;
         let (nq, nu) = (model.nq(), model.nu());
         let expected_u = horizon.saturating_sub(1) * nu;
         if q0.len() != nq
@@ -211,16 +230,9 @@ impl Simulator {
 }
 
 /// Simulates one model open loop (see [`Simulator::run`]); returns (T+1) × nq configurations.
-pub fn simulate(
-    model: &Model,
-    q0: &[f64],
-    q1: &[f64],
-    u: &[f64],
-    h: f64,
-    horizon: usize,
-) -> Result<Vec<f64>, SimulateError> {
-    let mut q = vec![0.0; (horizon + 1) * model.nq()];
-    Simulator::new(model).run(model, q0, q1, u, h, horizon, &mut q)?;
+pub fn simulate(model: &Model, run: OpenLoop) -> Result<Vec<f64>, SimulateError> {
+    let mut q = vec![0.0; (run.horizon + 1) * model.nq()];
+    Simulator::new(model).run(model, run, &mut q)?;
     Ok(q)
 }
 
@@ -228,11 +240,7 @@ pub fn simulate(
 /// Each result is that model's (T+1) × nq trajectory or why it stopped.
 pub fn simulate_batch<M: Borrow<Model> + Sync>(
     models: &[M],
-    q0: &[f64],
-    q1: &[f64],
-    u: &[f64],
-    h: f64,
-    horizon: usize,
+    run: OpenLoop,
 ) -> Vec<Result<Vec<f64>, SimulateError>> {
     models
         .par_iter()
@@ -241,8 +249,8 @@ pub fn simulate_batch<M: Borrow<Model> + Sync>(
             |slot, model| {
                 let model = model.borrow();
                 let sim = slot.get_or_insert_with(|| Simulator::new(model));
-                let mut q = vec![0.0; (horizon + 1) * model.nq()];
-                sim.run(model, q0, q1, u, h, horizon, &mut q).map(|()| q)
+                let mut q = vec![0.0; (run.horizon + 1) * model.nq()];
+                sim.run(model, run, &mut q).map(|()| q)
             },
         )
         .collect()
@@ -260,7 +268,14 @@ mod tests {
         let q0 = vec![0.1; nq];
         let q1: Vec<f64> = (0..nq).map(|i| 0.1 + 0.001 * i as f64).collect();
         let u: Vec<f64> = (0..(t - 1) * nu).map(|i| (i as f64 * 0.37).sin()).collect();
-        let q = simulate(&model, &q0, &q1, &u, h, t).unwrap();
+        let run = OpenLoop {
+            q0: &q0,
+            q1: &q1,
+            u: &u,
+            h,
+            horizon: t,
+        };
+        let q = simulate(&model, run).unwrap();
         let mut ws = Workspace::new(&model);
         use crate::dynamics::unchecked::inverse_dynamics;
         let (mut v, mut a, mut tau) = (vec![0.0; nq], vec![0.0; nq], vec![0.0; nq]);

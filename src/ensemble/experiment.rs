@@ -4,7 +4,7 @@
 //! the Bootstrap*, 1993, ch. 13: percentile interval).
 
 use crate::dynamics::configuration::differentiate;
-use crate::dynamics::simulate::simulate_batch;
+use crate::dynamics::simulate::{simulate_batch, OpenLoop};
 use crate::dynamics::unchecked::{forward_kinematics, site_position};
 use crate::dynamics::Workspace;
 use crate::model::Model;
@@ -119,7 +119,15 @@ pub fn execute(problem: &Problem, models: &[Arc<Model>], u: &[f64]) -> Vec<Vec<f
             .map_or_else(|| vec![0.0; n], |p| p.q.clone())
     };
     let (t, h) = (problem.horizon, problem.timestep);
-    simulate_batch(models, &start(0), &start(1), u, h, t)
+    let (q0, q1) = (start(0), start(1));
+    let run = OpenLoop {
+        q0: &q0,
+        q1: &q1,
+        u,
+        h,
+        horizon: t,
+    };
+    simulate_batch(models, run)
         .into_iter()
         .map(|r| r.unwrap_or_else(|_| vec![f64::NAN; (t + 1) * n]))
         .collect()

@@ -51,6 +51,7 @@ pub mod sampling;
 pub mod solve;
 mod state;
 
+use crate::dynamics::simulate::OpenLoop;
 use crate::model::Model;
 use crate::problem::{FieldError, Problem};
 use std::sync::Arc;
@@ -179,6 +180,18 @@ impl RobustProblem {
                 .expect("validated: knots 0 and 1 are pinned")
         };
         (pin(0), pin(1))
+    }
+
+    /// The run from the start `q0`, `q1` ([`RobustProblem::start`]) with controls `u` over
+    /// the problem's horizon and step.
+    pub(crate) fn open_loop<'a>(&self, q0: &'a [f64], q1: &'a [f64], u: &'a [f64]) -> OpenLoop<'a> {
+        OpenLoop {
+            q0,
+            q1,
+            u,
+            h: self.problem.timestep,
+            horizon: self.problem.horizon,
+        }
     }
 }
 

@@ -89,8 +89,7 @@ impl<'a> CoupledState<'a> {
     /// Trajectories simulated open loop from the pinned start with controls `u`.
     pub fn new(rp: &'a RobustProblem, u: &[f64], rho: f64) -> Result<Self, EnsembleError> {
         let (q0, q1) = rp.start();
-        let p = &rp.problem;
-        let runs = simulate_batch(&rp.models, &q0, &q1, u, p.timestep, p.horizon);
+        let runs = simulate_batch(&rp.models, rp.open_loop(&q0, &q1, u));
         let mut qs = Vec::with_capacity(runs.len());
         for (sample, run) in runs.into_iter().enumerate() {
             qs.push(run.map_err(|e| EnsembleError::Sample {
@@ -403,7 +402,7 @@ impl<'a> CoupledState<'a> {
                 |sim, (i, s)| {
                     let model = &rp.models[i];
                     if sim
-                        .run(model, &q0, &q1, u, p.timestep, p.horizon, &mut s.trial)
+                        .run(model, rp.open_loop(&q0, &q1, u), &mut s.trial)
                         .is_err()
                     {
                         s.trial.fill(f64::NAN);

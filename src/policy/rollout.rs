@@ -6,7 +6,7 @@
 
 use super::{quaternion_coordinates, ModelIdentity, Policy, PolicyError};
 use crate::dynamics::configuration::differentiate;
-use crate::dynamics::simulate::Simulator;
+use crate::dynamics::simulate::{OpenLoop, Simulator};
 use crate::eval::cpu::{evaluate_instance, Scratch};
 use crate::eval::{Evaluation, Layout, Multipliers};
 use crate::problem::Problem;
@@ -203,11 +203,13 @@ pub fn rollout(
             && sim
                 .run(
                     model,
-                    &q[(t - 1) * n..t * n],
-                    &q[t * n..(t + 1) * n],
-                    u_t,
-                    h,
-                    2,
+                    OpenLoop {
+                        q0: &q[(t - 1) * n..t * n],
+                        q1: &q[t * n..(t + 1) * n],
+                        u: u_t,
+                        h,
+                        horizon: 2,
+                    },
                     &mut window,
                 )
                 .is_ok()

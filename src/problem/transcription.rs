@@ -69,6 +69,7 @@ pub fn knot_forces(problem: &Problem, q: &[f64]) -> Result<Vec<f64>, ProblemErro
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::dynamics::simulate::OpenLoop;
     use crate::model::random::random_tree;
     use std::sync::Arc;
 
@@ -77,9 +78,15 @@ mod tests {
         let model = Arc::new(random_tree(3, 2));
         let (nq, nu, t, h) = (model.nq(), model.nu(), 8, 0.01);
         let u: Vec<f64> = (0..(t - 1) * nu).map(|i| (i as f64).cos()).collect();
-        let q =
-            crate::dynamics::simulate::simulate(&model, &vec![0.2; nq], &vec![0.2; nq], &u, h, t)
-                .unwrap();
+        let start = vec![0.2; nq];
+        let run = OpenLoop {
+            q0: &start,
+            q1: &start,
+            u: &u,
+            h,
+            horizon: t,
+        };
+        let q = crate::dynamics::simulate::simulate(&model, run).unwrap();
         let problem = Problem::new(model.clone(), t).with_timestep(h);
         let tau = knot_forces(&problem, &q).unwrap();
         for k in 1..t {
