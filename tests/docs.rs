@@ -1160,6 +1160,21 @@ fn output_reference_matches_the_written_files() {
     run_ok(
         &dir,
         &[
+            "policy",
+            "eval",
+            "tiny.policy",
+            "examples/cartpole_policy.toml",
+            "--online",
+            "--initial-states",
+            "3",
+            "--out",
+            "online.json",
+        ],
+    );
+    let online = json(&dir.join("online.json"));
+    run_ok(
+        &dir,
+        &[
             "identify",
             "--model",
             "tests/data/identify/arm7_prior.xml",
@@ -1222,6 +1237,7 @@ fn output_reference_matches_the_written_files() {
             "inverse.samples.sites.SITE",
             first(&inverse["samples"][0]["sites"]),
         ),
+        ("online", online["online"].clone()),
         ("identify", identify.clone()),
         ("identify.bodies.BODY", first(&identify["bodies"])),
     ];

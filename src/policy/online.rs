@@ -15,7 +15,7 @@
 //!
 //! The robot is the forward simulator of [`crate::dynamics::simulate`] with the true model.
 
-use super::rollout::SuccessCriterion;
+use super::rollout::{step, SuccessCriterion};
 use super::{Policy, PolicyError};
 use crate::dynamics::configuration::differentiate;
 use crate::dynamics::simulate::Simulator;
@@ -69,18 +69,21 @@ pub struct OnlineRun {
 
 /// τ(q, v, a) of the model a controller inverts.
 enum Inverse {
-    Known(Box<Model>, Workspace),
+    Known(Box<(Model, Workspace)>),
     Learned(Box<RecursiveIdentification>),
 }
 
 impl Inverse {
     fn known(model: &Model) -> Self {
-        Inverse::Known(Box::new(model.clone()), Workspace::new(model))
+        Inverse::Known(Box::new((model.clone(), Workspace::new(model))))
     }
 
     fn tau(&mut self, q: &[f64], v: &[f64], a: &[f64], out: &mut [f64]) -> bool {
         match self {
-            Inverse::Known(model, ws) => inverse_dynamics(model, ws, q, v, a, out).is_ok(),
+            Inverse::Known(known) => {
+                let (model, ws) = &mut **known;
+                inverse_dynamics(model, ws, q, v, a, out).is_ok()
+            }
             Inverse::Learned(rls) => rls.predict(q, v, a, out).is_ok(),
         }
     }
@@ -227,9 +230,7 @@ pub fn online_rollout(
                 u_t = solved;
             }
         }
-        let ok = u_t.iter().all(|c| c.is_finite())
-            && sim.run(truth, prev, cur, &u_t, h, 2, &mut window).is_ok()
-            && window[2 * n..].iter().all(|z| z.abs() < 1e6);
+        let ok = step(&mut sim, truth, [prev, cur], &u_t, h, &mut window);
         u[(t - 1) * nu..t * nu].copy_from_slice(&u_t);
         if !ok {
             q[(t + 1) * n..].fill(f64::NAN);

@@ -199,22 +199,8 @@ pub fn rollout(
         );
         let u_t = &mut u[(t - 1) * nu..t * nu];
         policy.control(&q[t * n..(t + 1) * n], &v, &mut x, &mut ws, u_t);
-        let ok = u_t.iter().all(|c| c.is_finite())
-            && sim
-                .run(
-                    model,
-                    OpenLoop {
-                        q0: &q[(t - 1) * n..t * n],
-                        q1: &q[t * n..(t + 1) * n],
-                        u: u_t,
-                        h,
-                        horizon: 2,
-                    },
-                    &mut window,
-                )
-                .is_ok()
-            && window[2 * n..].iter().all(|z| z.abs() < 1e6);
-        if !ok {
+        let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
+        if !step(&mut sim, model, [prev, cur], u_t, h, &mut window) {
             q[(t + 1) * n..].fill(f64::NAN);
             diverged = true;
             break;
@@ -246,4 +232,28 @@ pub fn rollout(
         u,
         cost,
     })
+}
+
+/// One step of the simulator from (q_{t−1}, q_t) = `knots` under `u_t` into `window` (3 nq: the
+/// two knots and q_{t+1}); false when the controls or the step are not finite or the state
+/// leaves |q| < 1e6 (a diverged run).
+pub(crate) fn step(
+    sim: &mut Simulator,
+    model: &crate::model::Model,
+    [q0, q1]: [&[f64]; 2],
+    u_t: &[f64],
+    h: f64,
+    window: &mut [f64],
+) -> bool {
+    let n = q0.len();
+    let open_loop = OpenLoop {
+        q0,
+        q1,
+        u: u_t,
+        h,
+        horizon: 2,
+    };
+    u_t.iter().all(|c| c.is_finite())
+        && sim.run(model, open_loop, window).is_ok()
+        && window[2 * n..].iter().all(|z| z.abs() < 1e6)
 }
