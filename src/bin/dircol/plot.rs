@@ -6,6 +6,7 @@ use crate::CliError;
 use dircol::model::JointKind;
 use dircol::problem::Problem;
 use dircol::solver::Solution;
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -206,5 +207,24 @@ pub fn draw(
         panel(&panels[k * 2 + 1], &title, &curves, U_COLOURS, t_end).map_err(fail)?;
     }
     root.present().map_err(|e| fail(e.to_string()))?;
+    file.commit()
+}
+
+/// An SVG of `size` pixels at `path`, written atomically: `draw` paints the white root area.
+/// Errors name the file.
+pub fn svg(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<SVGBackend, Shift>) -> Result<(), String>,
+) -> Result<(), CliError> {
+    let file = crate::output::TempPath::new(path);
+    let painted = {
+        let root = SVGBackend::new(file.path(), size).into_drawing_area();
+        root.fill(&WHITE)
+            .map_err(|e| e.to_string())
+            .and_then(|()| draw(&root))
+            .and_then(|()| root.present().map_err(|e| e.to_string()))
+    };
+    painted.map_err(|e| CliError(format!("cannot draw {}: {e}", path.display())))?;
     file.commit()
 }

@@ -333,73 +333,69 @@ fn draw_curve(
     records: &[IterationRecord],
     epochs: usize,
 ) -> Result<(), CliError> {
-    let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
-    let file = crate::output::TempPath::new(path);
-    let temp = file.path().to_path_buf();
-    let root = SVGBackend::new(&temp, (900, 360)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
-    let panels = root.split_evenly((1, 2));
-    let finite: Vec<f64> = losses
-        .iter()
-        .copied()
-        .filter(|l| l.is_finite() && *l > 0.0)
-        .collect();
-    let (lo, hi) = finite
-        .iter()
-        .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
-    if !finite.is_empty() {
-        let mut chart = ChartBuilder::on(&panels[0])
-            .caption("training loss per epoch", ("sans-serif", 16))
+    plot::svg(path, (900, 360), |root| {
+        let panels = root.split_evenly((1, 2));
+        let finite: Vec<f64> = losses
+            .iter()
+            .copied()
+            .filter(|l| l.is_finite() && *l > 0.0)
+            .collect();
+        let (lo, hi) = finite
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &l| (a.min(l), b.max(l)));
+        if !finite.is_empty() {
+            let mut chart = ChartBuilder::on(&panels[0])
+                .caption("training loss per epoch", ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(30)
+                .y_label_area_size(60)
+                .build_cartesian_2d(
+                    0f64..losses.len().max(1) as f64,
+                    (lo * 0.8..hi * 1.2).log_scale(),
+                )
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("epoch")
+                .draw()
+                .map_err(|e| e.to_string())?;
+            chart
+                .draw_series(LineSeries::new(
+                    losses
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, l)| l.is_finite() && **l > 0.0)
+                        .map(|(i, &l)| (i as f64 + 1.0, l)),
+                    BLUE.stroke_width(2),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        let mut chart = ChartBuilder::on(&panels[1])
+            .caption("closed-loop validation success", ("sans-serif", 16))
             .margin(10)
             .x_label_area_size(30)
-            .y_label_area_size(60)
-            .build_cartesian_2d(
-                0f64..losses.len().max(1) as f64,
-                (lo * 0.8..hi * 1.2).log_scale(),
-            )
-            .map_err(|e| fail(e.to_string()))?;
+            .y_label_area_size(50)
+            .build_cartesian_2d(0f64..(records.len() * epochs).max(1) as f64, 0f64..100f64)
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_desc("epoch")
+            .y_desc("%")
             .draw()
-            .map_err(|e| fail(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
+        let points: Vec<(f64, f64)> = records
+            .iter()
+            .enumerate()
+            .map(|(i, r)| (((i + 1) * epochs) as f64, 100.0 * r.validation_success))
+            .collect();
         chart
-            .draw_series(LineSeries::new(
-                losses
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, l)| l.is_finite() && **l > 0.0)
-                    .map(|(i, &l)| (i as f64 + 1.0, l)),
-                BLUE.stroke_width(2),
-            ))
-            .map_err(|e| fail(e.to_string()))?;
-    }
-    let mut chart = ChartBuilder::on(&panels[1])
-        .caption("closed-loop validation success", ("sans-serif", 16))
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0f64..(records.len() * epochs).max(1) as f64, 0f64..100f64)
-        .map_err(|e| fail(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .x_desc("epoch")
-        .y_desc("%")
-        .draw()
-        .map_err(|e| fail(e.to_string()))?;
-    let points: Vec<(f64, f64)> = records
-        .iter()
-        .enumerate()
-        .map(|(i, r)| (((i + 1) * epochs) as f64, 100.0 * r.validation_success))
-        .collect();
-    chart
-        .draw_series(LineSeries::new(points.iter().copied(), RED.stroke_width(2)))
-        .map_err(|e| fail(e.to_string()))?;
-    chart
-        .draw_series(points.iter().map(|&p| Circle::new(p, 4, RED.filled())))
-        .map_err(|e| fail(e.to_string()))?;
-    root.present().map_err(|e| fail(e.to_string()))?;
-    file.commit()
+            .draw_series(LineSeries::new(points.iter().copied(), RED.stroke_width(2)))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(points.iter().map(|&p| Circle::new(p, 4, RED.filled())))
+            .map_err(|e| e.to_string())?;
+        Ok(())
+    })
 }
 
 fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
@@ -538,157 +534,150 @@ fn draw_online(
     problem: &dircol::problem::Problem,
 ) -> Result<(), CliError> {
     use dircol::identify::PER_BODY;
-    let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
-    let file = crate::output::TempPath::new(path);
-    let temp = file.path().to_path_buf();
-    let root = SVGBackend::new(&temp, (1200, 360)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| fail(e.to_string()))?;
-    let panels = root.split_evenly((1, 3));
-    let h = problem.timestep;
-    let model = &problem.model;
-    let Some(first) = experiment.runs.first() else {
-        return Err(CliError("--plot: no runs to draw".into()));
-    };
-    let estimates = &first[2].estimates;
-    let end = (estimates.len() as f64 * h).max(h);
-    let truth = dircol::identify::parameters(&{
-        let mut robot = (**model).clone();
-        for (body, s) in robot.bodies.iter_mut().zip(&experiment.mass_scales[0]) {
-            body.mass *= s;
-            body.inertia *= s;
+    plot::svg(path, (1200, 360), |root| {
+        let panels = root.split_evenly((1, 3));
+        let h = problem.timestep;
+        let model = &problem.model;
+        let Some(first) = experiment.runs.first() else {
+            return Err("no runs to draw".into());
+        };
+        let estimates = &first[2].estimates;
+        let end = (estimates.len() as f64 * h).max(h);
+        let truth = dircol::identify::parameters(&{
+            let mut robot = (**model).clone();
+            for (body, s) in robot.bodies.iter_mut().zip(&experiment.mass_scales[0]) {
+                body.mass *= s;
+                body.inertia *= s;
+            }
+            robot
+        });
+        let bodies = model.bodies.len();
+        let total = |p: &[f64]| (0..bodies).map(|b| p[PER_BODY * b]).sum::<f64>();
+        let moment = |p: &[f64], b: usize| {
+            let h = &p[PER_BODY * b + 1..PER_BODY * b + 4];
+            (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
+        };
+        // (panel, caption, unit, series: (label, value of a parameter vector)).
+        type Of<'a> = Box<dyn Fn(&[f64]) -> f64 + 'a>;
+        let moments: Vec<(String, Of)> = (0..bodies)
+            .filter(|&b| moment(&truth, b) > 1e-9)
+            .map(|b| {
+                let of: Of = Box::new(move |p: &[f64]| moment(p, b));
+                (model.bodies[b].name.clone(), of)
+            })
+            .collect();
+        let totals: Vec<(String, Of)> = vec![("Σ m".to_string(), Box::new(total))];
+        for (panel, caption, unit, series) in [
+            (&panels[0], "total mass, identified online", "kg", totals),
+            (
+                &panels[1],
+                "first moments |m·c|, identified online",
+                "kg·m",
+                moments,
+            ),
+        ] {
+            let top = series
+                .iter()
+                .flat_map(|(_, of)| estimates.iter().map(|p| of(p)).chain([of(&truth)]))
+                .filter(|x| x.is_finite())
+                .fold(0.0f64, f64::max);
+            let mut chart = ChartBuilder::on(panel)
+                .caption(caption, ("sans-serif", 16))
+                .margin(10)
+                .x_label_area_size(30)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0f64..end, 0f64..top * 1.2 + 1e-9)
+                .map_err(|e| e.to_string())?;
+            chart
+                .configure_mesh()
+                .x_desc("time (s)")
+                .y_desc(unit)
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (k, (label, of)) in series.iter().enumerate() {
+                let colour = Palette99::pick(k).to_rgba();
+                let target = of(&truth);
+                chart
+                    .draw_series(LineSeries::new(
+                        estimates
+                            .iter()
+                            .enumerate()
+                            .map(|(t, p)| ((t + 1) as f64 * h, of(p))),
+                        colour.stroke_width(2),
+                    ))
+                    .map_err(|e| e.to_string())?
+                    .label(format!("{label} (true {target:.3}, dashed)"))
+                    .legend(move |(x, y)| {
+                        PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
+                    });
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        [(0.0, target), (end, target)],
+                        6,
+                        4,
+                        colour.stroke_width(1),
+                    ))
+                    .map_err(|e| e.to_string())?;
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::LowerRight)
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| e.to_string())?;
         }
-        robot
-    });
-    let bodies = model.bodies.len();
-    let total = |p: &[f64]| (0..bodies).map(|b| p[PER_BODY * b]).sum::<f64>();
-    let moment = |p: &[f64], b: usize| {
-        let h = &p[PER_BODY * b + 1..PER_BODY * b + 4];
-        (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt()
-    };
-    // (panel, caption, unit, series: (label, value of a parameter vector)).
-    type Of<'a> = Box<dyn Fn(&[f64]) -> f64 + 'a>;
-    let moments: Vec<(String, Of)> = (0..bodies)
-        .filter(|&b| moment(&truth, b) > 1e-9)
-        .map(|b| {
-            let of: Of = Box::new(move |p: &[f64]| moment(p, b));
-            (model.bodies[b].name.clone(), of)
-        })
-        .collect();
-    let totals: Vec<(String, Of)> = vec![("Σ m".to_string(), Box::new(total))];
-    for (panel, caption, unit, series) in [
-        (&panels[0], "total mass, identified online", "kg", totals),
-        (
-            &panels[1],
-            "first moments |m·c|, identified online",
-            "kg·m",
-            moments,
-        ),
-    ] {
-        let top = series
+        let n = model.nq();
+        let last = n - 1;
+        let shown = &experiment.runs[..experiment.runs.len().min(MAX_ONLINE_PLOTTED)];
+        let values = shown
             .iter()
-            .flat_map(|(_, of)| estimates.iter().map(|p| of(p)).chain([of(&truth)]))
-            .filter(|x| x.is_finite())
-            .fold(0.0f64, f64::max);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(caption, ("sans-serif", 16))
+            .flat_map(|r| [&r[0].q, &r[2].q])
+            .flat_map(|q| q.iter().skip(last).step_by(n).copied())
+            .filter(|x| x.is_finite());
+        let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+        let (lo, hi) = if lo < hi { (lo, hi) } else { (-1.0, 1.0) };
+        let span = problem.horizon as f64 * h;
+        let rates = experiment.success_rates();
+        let mut chart = ChartBuilder::on(&panels[2])
+            .caption(
+                format!(
+                    "{} closed loop: torques {:.0}% (red), online {:.0}% (blue)",
+                    model.qpos_names()[last],
+                    100.0 * rates[0],
+                    100.0 * rates[2]
+                ),
+                ("sans-serif", 16),
+            )
             .margin(10)
             .x_label_area_size(30)
-            .y_label_area_size(55)
-            .build_cartesian_2d(0f64..end, 0f64..top * 1.2 + 1e-9)
-            .map_err(|e| fail(e.to_string()))?;
+            .y_label_area_size(50)
+            .build_cartesian_2d(0f64..span, lo..hi)
+            .map_err(|e| e.to_string())?;
         chart
             .configure_mesh()
             .x_desc("time (s)")
-            .y_desc(unit)
             .draw()
-            .map_err(|e| fail(e.to_string()))?;
-        for (k, (label, of)) in series.iter().enumerate() {
-            let colour = Palette99::pick(k).to_rgba();
-            let target = of(&truth);
-            chart
-                .draw_series(LineSeries::new(
-                    estimates
-                        .iter()
-                        .enumerate()
-                        .map(|(t, p)| ((t + 1) as f64 * h, of(p))),
-                    colour.stroke_width(2),
-                ))
-                .map_err(|e| fail(e.to_string()))?
-                .label(format!("{label} (true {target:.3}, dashed)"))
-                .legend(move |(x, y)| {
-                    PathElement::new([(x, y), (x + 16, y)], colour.stroke_width(2))
-                });
-            chart
-                .draw_series(DashedLineSeries::new(
-                    [(0.0, target), (end, target)],
-                    6,
-                    4,
-                    colour.stroke_width(1),
-                ))
-                .map_err(|e| fail(e.to_string()))?;
+            .map_err(|e| e.to_string())?;
+        for (mode, colour) in [(0, RED), (2, BLUE)] {
+            for run in shown {
+                chart
+                    .draw_series(LineSeries::new(
+                        run[mode]
+                            .q
+                            .iter()
+                            .skip(last)
+                            .step_by(n)
+                            .enumerate()
+                            .filter(|(_, x)| x.is_finite())
+                            .map(|(t, &x)| ((t as f64 - 1.0) * h, x)),
+                        colour.mix(0.5).stroke_width(1),
+                    ))
+                    .map_err(|e| e.to_string())?;
+            }
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.8))
-            .border_style(BLACK)
-            .draw()
-            .map_err(|e| fail(e.to_string()))?;
-    }
-    let n = model.nq();
-    let last = n - 1;
-    let shown = &experiment.runs[..experiment.runs.len().min(MAX_ONLINE_PLOTTED)];
-    let values = shown
-        .iter()
-        .flat_map(|r| [&r[0].q, &r[2].q])
-        .flat_map(|q| q.iter().skip(last).step_by(n).copied())
-        .filter(|x| x.is_finite());
-    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
-    let (lo, hi) = if lo < hi { (lo, hi) } else { (-1.0, 1.0) };
-    let span = problem.horizon as f64 * h;
-    let rates = experiment.success_rates();
-    let mut chart = ChartBuilder::on(&panels[2])
-        .caption(
-            format!(
-                "{} closed loop: torques {:.0}% (red), online {:.0}% (blue)",
-                model.qpos_names()[last],
-                100.0 * rates[0],
-                100.0 * rates[2]
-            ),
-            ("sans-serif", 16),
-        )
-        .margin(10)
-        .x_label_area_size(30)
-        .y_label_area_size(50)
-        .build_cartesian_2d(0f64..span, lo..hi)
-        .map_err(|e| fail(e.to_string()))?;
-    chart
-        .configure_mesh()
-        .x_desc("time (s)")
-        .draw()
-        .map_err(|e| fail(e.to_string()))?;
-    for (mode, colour) in [(0, RED), (2, BLUE)] {
-        for run in shown {
-            chart
-                .draw_series(LineSeries::new(
-                    run[mode]
-                        .q
-                        .iter()
-                        .skip(last)
-                        .step_by(n)
-                        .enumerate()
-                        .filter(|(_, x)| x.is_finite())
-                        .map(|(t, &x)| ((t as f64 - 1.0) * h, x)),
-                    colour.mix(0.5).stroke_width(1),
-                ))
-                .map_err(|e| fail(e.to_string()))?;
-        }
-    }
-    root.present().map_err(|e| fail(e.to_string()))?;
-    drop(chart);
-    drop(panels);
-    drop(root);
-    file.commit()
+        Ok(())
+    })
 }
