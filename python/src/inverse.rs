@@ -21,7 +21,11 @@ struct Outputs {
 
 /// `name`'s rows as vectors of `columns` finite numbers, or a `ValueError` naming the first
 /// entry that is not.
-fn samples(name: &str, array: &PyReadonlyArray2<'_, f64>, columns: usize) -> PyResult<Vec<f64>> {
+pub(crate) fn samples(
+    name: &str,
+    array: &PyReadonlyArray2<'_, f64>,
+    columns: usize,
+) -> PyResult<Vec<f64>> {
     let shape = array.shape();
     if shape[1] != columns {
         return Err(invalid(format!(

@@ -2,9 +2,11 @@
 //!
 //! A thin layer over the library's public API: [`solve`] reads a problem as `dircol solve`
 //! does and returns RESULT.json's instances as dicts of numpy arrays; [`inverse`] evaluates
-//! what `dircol inverse` writes for each sample; [`load_model`] names a model's parts. Invalid
+//! what `dircol inverse` writes for each sample; `identify_json` fits inertial parameters as
+//! `dircol identify` does; [`load_model`] names a model's parts. Invalid
 //! input raises `ValueError` with the library's message (`file:line:column: field: message`).
 
+mod identify;
 mod inverse;
 mod policy;
 mod robust;
@@ -65,6 +67,7 @@ fn _dircol(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(solve::solve_slice, m)?)?;
     m.add_function(wrap_pyfunction!(solve::count, m)?)?;
     m.add_function(wrap_pyfunction!(inverse::inverse, m)?)?;
+    m.add_function(wrap_pyfunction!(identify::identify_json, m)?)?;
     m.add_function(wrap_pyfunction!(robust::robust_json, m)?)?;
     m.add_function(wrap_pyfunction!(policy::policy_eval_json, m)?)?;
     m.add_function(wrap_pyfunction!(load_model, m)?)?;

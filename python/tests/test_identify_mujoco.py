@@ -34,3 +34,29 @@ def test_the_written_model_reproduces_mujoco(tmp_path, name, prior):
         tau = np.array(s["tau"])
         worst = max(worst, np.linalg.norm(data.qfrc_inverse - tau) / np.linalg.norm(tau))
     assert worst <= 1e-8, f"{name}: MuJoCo on the written model is off by {worst:.1e} relative"
+
+
+@needs_cli
+def test_identify_equals_the_command(tmp_path):
+    import dircol
+
+    samples = DATA / "arm7.json"
+    status, stderr = cli("identify", "--model", str(DATA / "arm7_prior.xml"), "--input",
+                         str(samples), "--prior-weight", "0.25", "--out", str(tmp_path / "p.json"))
+    assert status == 0, stderr
+    expected = json.loads((tmp_path / "p.json").read_text())
+    data = json.loads(samples.read_text())["samples"]
+    got = dircol.identify(DATA / "arm7_prior.xml",
+                          *[np.array([s[k] for s in data]) for k in ("q", "v", "a", "tau")],
+                          prior_weight=0.25)
+    assert got["rank"] == expected["rank"] and got["samples"] == expected["samples"]
+    for name, body in expected["bodies"].items():
+        assert got["bodies"][name]["identifiable"] == body["identifiable"]
+        # The command reads the JSON numbers with serde_json, this test with Python's parser:
+        # they may differ in the last bit, so the fits agree to rounding, not bitwise.
+        assert np.allclose(got["bodies"][name]["parameters"], body["parameters"],
+                           rtol=1e-9, atol=1e-12)
+    with pytest.raises(ValueError, match="tau has 1 samples, q has 60"):
+        dircol.identify(DATA / "arm7_prior.xml",
+                        *[np.array([s[k] for s in data]) for k in ("q", "v", "a")],
+                        np.zeros((1, 7)))

@@ -16,9 +16,11 @@
 mod fit;
 mod recursive;
 mod regressor;
+mod report;
 
 pub use fit::{Fit, FitSettings, Identification};
 pub use recursive::{RecursiveIdentification, RecursiveSettings};
+pub use report::params_json;
 
 pub use regressor::{inertial, parameters, with_parameters, Regressor, PARAMETER_NAMES, PER_BODY};
 

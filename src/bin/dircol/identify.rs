@@ -4,11 +4,8 @@
 use crate::output::{write_atomic, AtomicFile};
 use crate::samples::{check_samples, read_samples, Pass};
 use crate::CliError;
-use dircol::identify::{
-    inertial, Fit, FitSettings, Identification, Sample, PARAMETER_NAMES, PER_BODY,
-};
-use dircol::model::{self, Model};
-use serde_json::{json, Map, Value};
+use dircol::identify::{params_json, FitSettings, Identification, Sample};
+use dircol::model;
 use std::io::Write;
 use std::path::Path;
 
@@ -66,7 +63,7 @@ pub fn run(args: &IdentifyArgs) -> Result<(), CliError> {
     let fit = identification
         .fit(&settings)
         .map_err(|e| CliError(format!("{}: {e}", args.input.display())))?;
-    let report = report(&prior, &fit, &identification, args.prior_weight);
+    let report = params_json(&prior, &fit, &identification, &settings);
     let text = serde_json::to_string_pretty(&report)? + "\n";
     if let Some(path) = args.model_out {
         let identified = fit.model(&prior).map_err(|e| {
@@ -105,56 +102,4 @@ pub fn run(args: &IdentifyArgs) -> Result<(), CliError> {
         }
     }
     Ok(())
-}
-
-/// PARAMS.json: the fit's figures and per body its identified inertial.
-fn report(prior: &Model, fit: &Fit, data: &Identification, prior_weight: f64) -> Value {
-    let mut bodies = Map::new();
-    for (b, body) in prior.bodies.iter().enumerate() {
-        let p = &fit.parameters[PER_BODY * b..PER_BODY * (b + 1)];
-        let determined = &fit.identifiable[PER_BODY * b..PER_BODY * (b + 1)];
-        let mut entry = Map::new();
-        match inertial(&body.name, p) {
-            Ok((mass, com, inertia)) => {
-                let c = |i: usize, j: usize| inertia.col(j)[i];
-                entry.insert("mass".into(), json!(mass));
-                entry.insert("com".into(), json!([com.x, com.y, com.z]));
-                entry.insert(
-                    "inertia".into(),
-                    json!([c(0, 0), c(1, 1), c(2, 2), c(0, 1), c(0, 2), c(1, 2)]),
-                );
-                entry.insert("physical".into(), json!(true));
-            }
-            Err(e) => {
-                entry.insert("mass".into(), json!(p[0]));
-                entry.insert("com".into(), Value::Null);
-                entry.insert("inertia".into(), Value::Null);
-                entry.insert("physical".into(), json!(false));
-                entry.insert("problem".into(), json!(e.to_string()));
-            }
-        }
-        entry.insert("parameters".into(), json!(p));
-        entry.insert(
-            "identifiable".into(),
-            json!(PARAMETER_NAMES
-                .iter()
-                .zip(determined)
-                .filter(|(_, ok)| **ok)
-                .map(|(name, _)| *name)
-                .collect::<Vec<_>>()),
-        );
-        bodies.insert(body.name.clone(), Value::Object(entry));
-    }
-    json!({
-        "model": prior.name,
-        "samples": data.samples(),
-        "rows": data.rows(),
-        "parameters": fit.parameters.len(),
-        "parameter_order": PARAMETER_NAMES,
-        "rank": fit.rank,
-        "prior_weight": prior_weight,
-        "rms_residual": fit.rms_residual,
-        "relative_residual": fit.relative_residual,
-        "bodies": Value::Object(bodies),
-    })
 }
