@@ -15,7 +15,9 @@ pub struct Settings {
     pub optimality_tolerance: f64,
     /// First inner (Gauss-Newton) tolerance on the predicted relative decrease.
     pub inner_tolerance: f64,
-    /// Initial augmented-Lagrangian penalty ρ.
+    /// Initial augmented-Lagrangian penalty ρ, at most: the batch solver lowers it where the
+    /// starting guess violates the hard equality rows so much that `ρ Σ c²` would exceed 3000×
+    /// the cost (so that the cost shapes the first steps too), to no less than 1e-5 of this.
     pub initial_penalty: f64,
     /// Factor by which ρ grows when the violation does not fall enough.
     pub penalty_growth: f64,

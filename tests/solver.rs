@@ -646,3 +646,23 @@ fn an_unconstrained_raise_converges_with_the_defaults() {
     );
     assert!(solution.cost < 0.14, "cost {}", solution.cost);
 }
+
+/// The acrobot swing-up from the straight-line guess with hard torque bounds
+/// (`examples/acrobot_swingup.toml`, which has no `[solver]` table): the guess violates the
+/// shoulder's dynamics by hundreds of N·m, and with the first penalty at its cap of 100 the
+/// solver sank into an infeasible valley (violation 789 after 500 iterations); balanced
+/// against the cost at the guess it converges (348 iterations, cost 45.55; IPOPT finds 56.6
+/// on the version without bounds).
+#[test]
+fn the_acrobot_swings_up_with_the_defaults() {
+    let path = format!(
+        "{}/examples/acrobot_swingup.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let file = dircol::problem::file::load(&path).unwrap();
+    assert_eq!(file.settings, Settings::default());
+    let solution = solve(&file.problems[0]);
+    assert_eq!(solution.status, Status::Converged, "{solution:?}");
+    assert!(solution.constraint_violation <= 1e-8);
+    assert!(solution.cost < 50.0, "cost {}", solution.cost);
+}

@@ -82,6 +82,45 @@ const RECOVERY_PENALTY_CUT: f64 = 1e-2;
 /// The smallest penalty a recovery sets (the least `initial_penalty` a file may ask for).
 const LEAST_RECOVERY_PENALTY: f64 = 1e-8;
 
+/// The initial penalty ρ₀ makes the penalty `ρ₀ Σ c²` at the start this many times the cost
+/// (when that is below [`Settings::initial_penalty`]), see [`initial_penalty`].
+const PENALTY_BALANCE: f64 = 3000.0;
+
+/// ρ₀ never falls below this fraction of [`Settings::initial_penalty`].
+const LEAST_INITIAL_PENALTY: f64 = 1e-5;
+
+/// The first penalty: [`Settings::initial_penalty`], lowered where the starting guess violates
+/// the hard equality rows so much that `ρ Σ c²` would dwarf the cost, to
+/// `PENALTY_BALANCE · f₀ / Σ c₀²` (f₀, c₀ at the guess). A penalty that large at the start makes
+/// the first steps restore feasibility alone, along whatever path is nearest: the acrobot
+/// swung up from the straight-line guess stalled in an infeasible valley with ρ₀ = 100 and
+/// needed `initial_penalty = 1` in its file; with the balance it converges by default, and the
+/// zoo converges two more starts (`docs/benchmarks.md`). Bounds join later, so only equality
+/// rows count.
+fn initial_penalty(problem: &Problem, layout: &Layout, q: &[f64], settings: &Settings) -> f64 {
+    let cap = settings.initial_penalty;
+    if layout.constraint_count() == 0 {
+        return cap;
+    }
+    let mut start = Evaluation::default();
+    crate::eval::cpu::evaluate_instance(
+        problem,
+        layout,
+        q,
+        &Multipliers::new(layout, 1.0),
+        None,
+        false,
+        &mut start,
+        &mut crate::eval::cpu::Scratch::new(problem),
+    );
+    // With ρ = 1 and no multipliers the equality rows' part of the merit is Σ c².
+    let squares = start.penalty;
+    if !(squares > 0.0 && squares.is_finite() && start.cost.is_finite()) {
+        return cap;
+    }
+    (PENALTY_BALANCE * start.cost / squares).clamp(LEAST_INITIAL_PENALTY * cap, cap)
+}
+
 impl Instance {
     pub(super) fn new(
         index: usize,
@@ -103,7 +142,7 @@ impl Instance {
                 && !layout.unactuated.is_empty()
                 && !layout.hard_bounds;
         let scaling = Scaling::for_rows(layout.constraint_count());
-        let rho = settings.initial_penalty;
+        let rho = initial_penalty(&problem, &layout, &q, settings);
         let mult = Multipliers {
             bounds_active: !layout.hard_bounds,
             ..Multipliers::new(&layout, rho)
