@@ -8,28 +8,10 @@ use dircol::identify::{
     parameters, with_parameters, FitSettings, Identification, IdentifyError,
     RecursiveIdentification, RecursiveSettings, Regressor, Sample, PER_BODY,
 };
-use dircol::model::random::random_tree;
-use dircol::model::{self, JointKind, Model};
+use dircol::model::random::{random_tree, with_rotation_groups};
+use dircol::model::{self, Model};
 use glam::DVec3;
 use serde_json::Value;
-
-/// `random_tree` with rotation groups: for odd seeds the root body's joint becomes a free joint,
-/// and every third body's last joint a ball (no springs on either, as the loaders require).
-fn with_rotation_groups(mut model: Model, seed: u64) -> Model {
-    for (b, body) in model.bodies.iter().enumerate() {
-        let Some(&last) = body.joints.last() else {
-            continue;
-        };
-        let kind = match b {
-            0 if seed % 2 == 1 => JointKind::Free,
-            _ if b % 3 == 1 => JointKind::Ball,
-            _ => continue,
-        };
-        model.joints[last].kind = kind;
-        model.joints[last].stiffness = 0.0;
-    }
-    model
-}
 
 /// The same tree without armature, dampers or springs: its τ is the rigid-body part alone.
 fn without_passive_terms(mut model: Model) -> Model {

@@ -48,6 +48,19 @@ pub struct RecursiveIdentification {
     /// P, p × p row-major.
     covariance: Vec<f64>,
     samples: usize,
+    scratch: Scratch,
+}
+
+/// The buffers of one update, sized once.
+struct Scratch {
+    /// P Yᵀ, p × nv.
+    pyt: Vec<f64>,
+    /// S = λ1 + Y P Yᵀ and then its Cholesky factor, nv × nv.
+    s: Vec<f64>,
+    /// K = P Yᵀ S⁻¹, p × nv.
+    gain: Vec<f64>,
+    /// r − Y δ, nv.
+    innovation: Vec<f64>,
 }
 
 impl RecursiveIdentification {
@@ -83,6 +96,12 @@ impl RecursiveIdentification {
             delta: vec![0.0; p],
             covariance,
             samples: 0,
+            scratch: Scratch {
+                pyt: vec![0.0; p * prior.nv()],
+                s: vec![0.0; prior.nv() * prior.nv()],
+                gain: vec![0.0; p * prior.nv()],
+                innovation: vec![0.0; prior.nv()],
+            },
         })
     }
 
@@ -116,40 +135,48 @@ impl RecursiveIdentification {
         let p = self.delta.len();
         let (y, model_tau) = (self.regressor.y(), self.regressor.tau());
         let cov = &self.covariance;
-        // PYᵀ (p × nv, row-major) and S = λ1 + Y P Yᵀ (nv × nv).
-        let mut pyt = vec![0.0; p * nv];
+        let Scratch {
+            pyt,
+            s,
+            gain,
+            innovation,
+        } = &mut self.scratch;
+        // P Yᵀ (p × nv, row-major) and S = λ1 + Y P Yᵀ (nv × nv).
         for i in 0..p {
             for j in 0..nv {
                 pyt[i * nv + j] = (0..p).map(|k| cov[i * p + k] * y[j * p + k]).sum();
             }
         }
-        let mut s = vec![0.0; nv * nv];
         for i in 0..nv {
             for j in 0..nv {
                 s[i * nv + j] = (0..p).map(|k| y[i * p + k] * pyt[k * nv + j]).sum::<f64>()
                     + if i == j { self.forgetting } else { 0.0 };
             }
         }
-        if cholesky_in_place(&mut s, nv).is_err() {
+        if cholesky_in_place(s, nv).is_err() {
             return Err(IdentifyError::Factorization);
         }
-        // The innovation e = r − Y δ, then S⁻¹ e and δ += P Yᵀ S⁻¹ e.
-        let mut e: Vec<f64> = (0..nv)
-            .map(|j| {
-                let predicted: f64 = (0..p).map(|k| y[j * p + k] * self.delta[k]).sum();
-                tau[j] - model_tau[j] - predicted
-            })
-            .collect();
-        cholesky_solve(&s, nv, &mut e);
-        for (i, d) in self.delta.iter_mut().enumerate() {
-            *d += (0..nv).map(|j| pyt[i * nv + j] * e[j]).sum::<f64>();
+        // The gain K = P Yᵀ S⁻¹ row by row (S is symmetric).
+        gain.copy_from_slice(pyt);
+        for row in gain.chunks_exact_mut(nv) {
+            cholesky_solve(s, nv, row);
         }
-        // P −= P Yᵀ S⁻¹ Y P, column by column of Y P = (P Yᵀ)ᵀ, then P /= λ.
+        // δ += K (r − Y δ), with the innovation of the estimate before the update.
+        for (j, e) in innovation.iter_mut().enumerate() {
+            let predicted: f64 = (0..p).map(|k| y[j * p + k] * self.delta[k]).sum();
+            *e = tau[j] - model_tau[j] - predicted;
+        }
+        for (d, k) in self.delta.iter_mut().zip(gain.chunks_exact(nv)) {
+            *d += k
+                .iter()
+                .zip(innovation.iter())
+                .map(|(k, e)| k * e)
+                .sum::<f64>();
+        }
+        // P −= K (P Yᵀ)ᵀ, then symmetrized and divided by λ.
         for i in 0..p {
-            let mut row: Vec<f64> = (0..nv).map(|j| pyt[i * nv + j]).collect();
-            cholesky_solve(&s, nv, &mut row);
             for k in 0..p {
-                let update: f64 = (0..nv).map(|j| row[j] * pyt[k * nv + j]).sum();
+                let update: f64 = (0..nv).map(|j| gain[i * nv + j] * pyt[k * nv + j]).sum();
                 self.covariance[i * p + k] -= update;
             }
         }

@@ -19,7 +19,7 @@
 use super::IdentifyError;
 use crate::dynamics::spatial::{outer, Force, Inertia};
 use crate::dynamics::{inverse_dynamics, Workspace};
-use crate::model::Model;
+use crate::model::{inertia, Model};
 use glam::{DMat3, DVec3};
 
 /// Parameters per body: `[m, m cx, m cy, m cz, Ixx, Ixy, Iyy, Ixz, Iyz, Izz]`, the inertia
@@ -98,7 +98,12 @@ pub fn inertial(body: &str, p: &[f64]) -> Result<(f64, DVec3, DMat3), IdentifyEr
     let com = DVec3::new(p[1], p[2], p[3]) / mass;
     let shift = DMat3::from_diagonal(DVec3::splat(com.length_squared())) - outer(com, com);
     let inertia = symmetric(&p[4..]) - shift * mass;
-    principal_moments_are_physical(inertia).map_err(|reason| inconsistent(body, reason))?;
+    // Principal moments ≥ 0 obeying A + B ≥ C: what a real mass distribution has.
+    let principal = inertia::symmetric_eigenvalues(&inertia);
+    if let Some(defect) = inertia::defect(principal, inertia::ROUNDING) {
+        let reason = format!("the inertia about the centre of mass: {defect}");
+        return Err(inconsistent(body, reason));
+    }
     Ok((mass, com, inertia))
 }
 
@@ -117,38 +122,6 @@ fn symmetric(e: &[f64]) -> DMat3 {
         m[r][c] = x;
     }
     DMat3::from_cols_array_2d(&m)
-}
-
-/// Whether a rotational inertia about the centre of mass has principal moments ≥ 0 that obey
-/// the triangle inequality `I1 + I2 ≥ I3` (to a relative 1e-9), the condition for a real mass
-/// distribution.
-fn principal_moments_are_physical(inertia: DMat3) -> Result<(), String> {
-    // The moments of a real body are the mass's second moments Σ = tr(I)/2 · 1 − I: positive
-    // semidefinite exactly when the triangle inequality holds (and then I ≥ 0 too).
-    let trace = inertia.x_axis.x + inertia.y_axis.y + inertia.z_axis.z;
-    let sigma = DMat3::from_diagonal(DVec3::splat(trace / 2.0)) - inertia;
-    let tolerance = 1e-9 * trace.abs().max(f64::MIN_POSITIVE);
-    // A symmetric 3 × 3 matrix is positive semidefinite when its principal minors are ≥ 0.
-    let c = |i: usize, j: usize| sigma.col(j)[i];
-    let minors = [
-        c(0, 0),
-        c(1, 1),
-        c(2, 2),
-        c(0, 0) * c(1, 1) - c(0, 1) * c(0, 1),
-        c(0, 0) * c(2, 2) - c(0, 2) * c(0, 2),
-        c(1, 1) * c(2, 2) - c(1, 2) * c(1, 2),
-        sigma.determinant(),
-    ];
-    let scales = [1, 1, 1, 2, 2, 2, 3].map(|k| tolerance * trace.abs().powi(k - 1));
-    if trace >= 0.0 && minors.iter().zip(scales).all(|(&m, s)| m >= -s) {
-        Ok(())
-    } else {
-        Err(format!(
-            "the inertia about the centre of mass {:?} has no real mass distribution \
-             (negative principal moment, or the triangle inequality fails)",
-            inertia.to_cols_array_2d()
-        ))
-    }
 }
 
 /// The regressor of one model, evaluated state by state: after [`Regressor::at`], [`Regressor::y`]

@@ -185,6 +185,13 @@ pub(crate) struct Tolerance {
     pub(crate) absolute: f64,
 }
 
+/// The slack for inertias that went through printing or arithmetic (URDF files, identified
+/// parameters): relative to the trace, with an absolute floor (MuJoCo's `mjEPS`).
+pub(crate) const ROUNDING: Tolerance = Tolerance {
+    relative: 1e-9,
+    absolute: 1e-14,
+};
+
 /// What keeps principal moments (A, B, C) from being those of a real body, and by how much.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum Defect {

@@ -1,7 +1,7 @@
 //! Models: the kinematic tree ([`Model`]), its loaders (MJCF, URDF) and its MJCF writer
 //! ([`to_mjcf`]).
 
-mod inertia;
+pub(crate) mod inertia;
 pub mod mjcf;
 mod mjcf_actuator;
 mod mjcf_attrs;

@@ -107,3 +107,22 @@ pub fn random_tree(n_bodies: usize, seed: u64) -> Model {
         actuators,
     }
 }
+
+/// `model` (a [`random_tree`]) with rotation groups: for odd seeds the root body's joint becomes
+/// a free joint, and every third body's last joint a ball (no springs on either, as the loaders
+/// require).
+pub fn with_rotation_groups(mut model: Model, seed: u64) -> Model {
+    for (b, body) in model.bodies.iter().enumerate() {
+        let Some(&last) = body.joints.last() else {
+            continue;
+        };
+        let kind = match b {
+            0 if seed % 2 == 1 => JointKind::Free,
+            _ if b % 3 == 1 => JointKind::Ball,
+            _ => continue,
+        };
+        model.joints[last].kind = kind;
+        model.joints[last].stiffness = 0.0;
+    }
+    model
+}

@@ -91,11 +91,8 @@ pub const GRAVITY: DVec3 = DVec3::new(0.0, 0.0, -9.81);
 pub const TIMESTEP: f64 = 0.002;
 
 /// Slack of the physical-validity test on URDF inertias, which are often printed with few
-/// digits or are placeholders: relative to the trace, with an absolute floor (MuJoCo's `mjEPS`).
-const INERTIA_TOLERANCE: Tolerance = Tolerance {
-    relative: 1e-9,
-    absolute: 1e-14,
-};
+/// digits or are placeholders.
+const INERTIA_TOLERANCE: Tolerance = super::inertia::ROUNDING;
 
 /// Name of the free joint of a floating base ([`Root::Free`]), as Pinocchio names it.
 pub const ROOT_JOINT: &str = "root_joint";

@@ -88,93 +88,81 @@ impl Inverse {
         }
     }
 
-    /// M (column-major, nv × nv) and b = bias − passive of the model at (q, v):
-    /// τ(q, v, a) = M a + b.
-    fn linearize(&mut self, q: &[f64], v: &[f64], m: &mut [f64], b: &mut [f64]) -> bool {
-        let nv = b.len();
-        let mut e = vec![0.0; nv];
-        let mut column = vec![0.0; nv];
-        if !self.tau(q, v, &e, b) {
-            return false;
+    /// The model at (q, v): τ(q, v, a) = M a + b, from nv + 1 evaluations of τ (exact: τ is
+    /// affine in a), with M factored; `None` when τ fails or M is not positive definite (a
+    /// learned estimate early on can be off).
+    fn linearize(&mut self, q: &[f64], v: &[f64]) -> Option<Linearized> {
+        let nv = v.len();
+        let (mut e, mut column) = (vec![0.0; nv], vec![0.0; nv]);
+        let mut b = vec![0.0; nv];
+        let mut factor = vec![0.0; nv * nv]; // column-major
+        if !self.tau(q, v, &e, &mut b) {
+            return None;
         }
         for i in 0..nv {
             e[i] = 1.0;
             if !self.tau(q, v, &e, &mut column) {
-                return false;
+                return None;
             }
             e[i] = 0.0;
             for (r, c) in column.iter().enumerate() {
-                m[i * nv + r] = c - b[r];
+                factor[i * nv + r] = c - b[r];
             }
         }
-        true
+        cholesky_in_place(&mut factor, nv).ok()?;
+        Some(Linearized { factor, b })
     }
 }
 
-/// The acceleration `M⁻¹(B u − b)` of a model at (q, v), or `None` when its mass matrix is not
-/// positive definite (a learned estimate early on can be off).
-fn acceleration(
-    inverse: &mut Inverse,
-    actuation: &[f64],
-    q: &[f64],
-    v: &[f64],
-    u: &[f64],
-) -> Option<Vec<f64>> {
-    let (nv, nu) = (v.len(), u.len());
-    let (mut m, mut b) = (vec![0.0; nv * nv], vec![0.0; nv]);
-    if !inverse.linearize(q, v, &mut m, &mut b) || cholesky_in_place(&mut m, nv).is_err() {
-        return None;
-    }
-    let mut a: Vec<f64> = (0..nv)
-        .map(|r| (0..nu).map(|k| actuation[r * nu + k] * u[k]).sum::<f64>() - b[r])
-        .collect();
-    cholesky_solve(&m, nv, &mut a);
-    Some(a)
+/// A model's dynamics at one state, `τ = M a + b`, with M's Cholesky factor.
+struct Linearized {
+    factor: Vec<f64>,
+    b: Vec<f64>,
 }
 
-/// `argmin_u ‖M⁻¹(B u − b) − ā‖²` under `inverse`'s model at (q, v), or `None` when its mass
-/// matrix is not positive definite or the least-squares system is singular.
-fn realizing_controls(
-    inverse: &mut Inverse,
-    actuation: &[f64],
-    q: &[f64],
-    v: &[f64],
-    target: &[f64],
-    nu: usize,
-) -> Option<Vec<f64>> {
-    let nv = v.len();
-    let (mut m, mut b) = (vec![0.0; nv * nv], vec![0.0; nv]);
-    if !inverse.linearize(q, v, &mut m, &mut b) || cholesky_in_place(&mut m, nv).is_err() {
-        return None;
+impl Linearized {
+    /// The acceleration `M⁻¹(B u − b)` (`actuation` B, nv × nu row-major).
+    fn acceleration(&self, actuation: &[f64], u: &[f64]) -> Vec<f64> {
+        let (nv, nu) = (self.b.len(), u.len());
+        let mut a: Vec<f64> = (0..nv)
+            .map(|r| (0..nu).map(|k| actuation[r * nu + k] * u[k]).sum::<f64>() - self.b[r])
+            .collect();
+        cholesky_solve(&self.factor, nv, &mut a);
+        a
     }
-    // G = M⁻¹ B column by column, and r = ā + M⁻¹ b: minimize ‖G u − r‖².
-    let mut g = vec![0.0; nv * nu]; // column-major, nv × nu
-    for k in 0..nu {
-        let column = &mut g[k * nv..(k + 1) * nv];
-        for (r, c) in column.iter_mut().enumerate() {
-            *c = actuation[r * nu + k];
+
+    /// `argmin_u ‖M⁻¹(B u − b) − ā‖²`, or `None` when the least-squares system is singular.
+    fn realizing_controls(&self, actuation: &[f64], target: &[f64], nu: usize) -> Option<Vec<f64>> {
+        let nv = self.b.len();
+        // G = M⁻¹ B column by column, and r = ā + M⁻¹ b: minimize ‖G u − r‖².
+        let mut g = vec![0.0; nv * nu]; // column-major, nv × nu
+        for k in 0..nu {
+            let column = &mut g[k * nv..(k + 1) * nv];
+            for (r, c) in column.iter_mut().enumerate() {
+                *c = actuation[r * nu + k];
+            }
+            cholesky_solve(&self.factor, nv, column);
         }
-        cholesky_solve(&m, nv, column);
-    }
-    let mut r = b;
-    cholesky_solve(&m, nv, &mut r);
-    r.iter_mut().zip(target).for_each(|(r, t)| *r += t);
-    let mut normal = vec![0.0; nu * nu];
-    let mut rhs = vec![0.0; nu];
-    for i in 0..nu {
-        let gi = &g[i * nv..(i + 1) * nv];
-        rhs[i] = gi.iter().zip(&r).map(|(a, b)| a * b).sum();
-        for j in 0..nu {
-            normal[j * nu + i] = gi
-                .iter()
-                .zip(&g[j * nv..(j + 1) * nv])
-                .map(|(a, b)| a * b)
-                .sum();
+        let mut r = self.b.clone();
+        cholesky_solve(&self.factor, nv, &mut r);
+        r.iter_mut().zip(target).for_each(|(r, t)| *r += t);
+        let mut normal = vec![0.0; nu * nu];
+        let mut rhs = vec![0.0; nu];
+        for i in 0..nu {
+            let gi = &g[i * nv..(i + 1) * nv];
+            rhs[i] = gi.iter().zip(&r).map(|(a, b)| a * b).sum();
+            for j in 0..nu {
+                normal[j * nu + i] = gi
+                    .iter()
+                    .zip(&g[j * nv..(j + 1) * nv])
+                    .map(|(a, b)| a * b)
+                    .sum();
+            }
         }
+        cholesky_in_place(&mut normal, nu).ok()?;
+        cholesky_solve(&normal, nu, &mut rhs);
+        rhs.iter().all(|x| x.is_finite()).then_some(rhs)
     }
-    cholesky_in_place(&mut normal, nu).ok()?;
-    cholesky_solve(&normal, nu, &mut rhs);
-    rhs.iter().all(|x| x.is_finite()).then_some(rhs)
 }
 
 /// Runs `policy` closed loop on the robot `truth` (same topology as the problem's model, other
@@ -221,13 +209,21 @@ pub fn online_rollout(
         let mut u_t = vec![0.0; nu];
         policy.control(cur, &v, &mut x, &mut ws, &mut u_t);
         if mode != Mode::Torque {
-            // The desired acceleration: what the nominal model does under the policy.
-            let desired = acceleration(&mut nominal_inverse, &actuation, cur, &v, &u_t);
-            let inverse = controller.as_mut().unwrap_or(&mut nominal_inverse);
-            if let Some(solved) =
-                desired.and_then(|a| realizing_controls(inverse, &actuation, cur, &v, &a, nu))
-            {
-                u_t = solved;
+            // The desired acceleration: what the nominal model does under the policy, realized
+            // under the controller's model (the nominal one's linearization serves both when it
+            // is the nominal model).
+            if let Some(nominal_now) = nominal_inverse.linearize(cur, &v) {
+                let desired = nominal_now.acceleration(&actuation, &u_t);
+                let own = controller.as_mut().map(|c| c.linearize(cur, &v));
+                let model_now = match &own {
+                    None => Some(&nominal_now),
+                    Some(linearized) => linearized.as_ref(),
+                };
+                if let Some(solved) =
+                    model_now.and_then(|m| m.realizing_controls(&actuation, &desired, nu))
+                {
+                    u_t = solved;
+                }
             }
         }
         let ok = step(&mut sim, truth, [prev, cur], &u_t, h, &mut window);
@@ -269,19 +265,28 @@ pub fn online_rollout(
 /// mass kept).
 pub fn perturbed_masses(model: &Model, spread: f64, rng: &mut impl rand::Rng) -> (Model, Vec<f64>) {
     use rand::RngExt;
+    let scales: Vec<f64> = model
+        .bodies
+        .iter()
+        .map(|_| {
+            if spread > 0.0 {
+                rng.random_range(1.0 - spread..1.0 + spread)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    (with_mass_scales(model, &scales), scales)
+}
+
+/// `model` with body b's mass and rotational inertia scaled by `scales[b]`.
+pub fn with_mass_scales(model: &Model, scales: &[f64]) -> Model {
     let mut out = model.clone();
-    let mut scales = Vec::with_capacity(model.bodies.len());
-    for body in &mut out.bodies {
-        let s = if spread > 0.0 {
-            rng.random_range(1.0 - spread..1.0 + spread)
-        } else {
-            1.0
-        };
+    for (body, s) in out.bodies.iter_mut().zip(scales) {
         body.mass *= s;
         body.inertia *= s;
-        scales.push(s);
     }
-    (out, scales)
+    out
 }
 
 /// The experiment of issue 20: each mode of [`Mode::ALL`] from the same initial states on the

@@ -5,7 +5,7 @@ use crate::{plot, CliError};
 use dircol::eval::CpuEvaluator;
 use dircol::policy::evaluation::{Evaluation, EvaluationError};
 use dircol::policy::file::{self, PolicyFile};
-use dircol::policy::online::{Mode, OnlineExperiment};
+use dircol::policy::online::{with_mass_scales, Mode, OnlineExperiment};
 use dircol::policy::train::{Event, IterationRecord};
 use dircol::policy::{store, train, Method, Policy, TrainOptions};
 use dircol::solver::{Solution, Status};
@@ -543,14 +543,8 @@ fn draw_online(
         };
         let estimates = &first[2].estimates;
         let end = (estimates.len() as f64 * h).max(h);
-        let truth = dircol::identify::parameters(&{
-            let mut robot = (**model).clone();
-            for (body, s) in robot.bodies.iter_mut().zip(&experiment.mass_scales[0]) {
-                body.mass *= s;
-                body.inertia *= s;
-            }
-            robot
-        });
+        let robot = with_mass_scales(model, &experiment.mass_scales[0]);
+        let truth = dircol::identify::parameters(&robot);
         let bodies = model.bodies.len();
         let total = |p: &[f64]| (0..bodies).map(|b| p[PER_BODY * b]).sum::<f64>();
         let moment = |p: &[f64], b: usize| {

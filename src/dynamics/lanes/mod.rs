@@ -669,30 +669,12 @@ mod tests {
     use crate::dynamics::{
         forward_kinematics, inverse_dynamics_derivatives, velocity_hessian_column,
     };
-    use crate::model::random::random_tree;
+    use crate::model::random::{random_tree, with_rotation_groups};
 
     fn close(a: &[f64], b: &[f64]) -> bool {
         a.iter()
             .zip(b)
             .all(|(x, y)| (x - y).abs() <= 1e-12 * (1.0 + x.abs().max(y.abs())))
-    }
-
-    /// `random_tree` with rotation groups: for odd seeds the root body's joint becomes a free
-    /// joint, and every third body's last joint a ball (no springs on either).
-    fn with_rotation_groups(mut model: crate::model::Model, seed: u64) -> crate::model::Model {
-        for (b, body) in model.bodies.iter().enumerate() {
-            let Some(&last) = body.joints.last() else {
-                continue;
-            };
-            let kind = match b {
-                0 if seed % 2 == 1 => JointKind::Free,
-                _ if b % 3 == 1 => JointKind::Ball,
-                _ => continue,
-            };
-            model.joints[last].kind = kind;
-            model.joints[last].stiffness = 0.0;
-        }
-        model
     }
 
     /// Every lane agrees with the scalar pass (to rounding) on random trees with hinges and
