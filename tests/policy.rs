@@ -5,7 +5,7 @@ use dircol::eval::CpuEvaluator;
 use dircol::policy::file::{self as policy_file, instance, PolicySpec, Stream};
 use dircol::policy::gain::{feedback_gains, tail_problem};
 use dircol::policy::mlp::Mlp;
-use dircol::policy::{store, train, Method, Policy, PolicyError, TrainOptions};
+use dircol::policy::{store, train, Method, Output, Policy, PolicyError, TrainOptions};
 use dircol::problem::Problem;
 use dircol::solver::{solve, solve_batch, Settings};
 use std::path::Path;
@@ -332,6 +332,7 @@ fn balance_spec() -> (Problem, PolicySpec) {
         hidden: vec![16, 16],
         noise: vec![0.02, 0.02, 0.1, 0.1],
         noise_copies: 2,
+        output: Output::Controls,
         consistency: None,
         seed: 4,
         validation_states: 20,
@@ -406,6 +407,50 @@ fn a_small_joint_training_improves_the_policy() {
         "success {before}/20 → {after}/20"
     );
     // The policy and the trajectories come to agree.
+    let last = report.iterations.last().unwrap();
+    assert!(last.mismatch_after < 0.05, "{last:?}");
+}
+
+#[test]
+fn a_next_state_policy_trains_and_balances_under_its_model() {
+    // The same task with the network predicting the next state's acceleration (noisy targets:
+    // the model's acceleration under the noisy controls); the rollout realizes it under the
+    // problem's model.
+    let (base, mut spec) = balance_spec();
+    spec.output = Output::NextState;
+    let criterion = spec.criterion(&base).unwrap();
+    let options = TrainOptions {
+        method: Method::Joint,
+        noise_copies: spec.noise_copies,
+    };
+    let report = train(
+        &base,
+        &Settings::default(),
+        &spec,
+        &options,
+        &CpuEvaluator,
+        &|_| {},
+    )
+    .unwrap();
+    assert_eq!(report.policy.output, Output::NextState);
+    assert_eq!(report.policy.net.sizes.last(), Some(&2));
+    let losses = &report.epoch_losses;
+    assert!(
+        losses[losses.len() - 1] < 0.25 * losses[0],
+        "loss {} → {}",
+        losses[0],
+        losses[losses.len() - 1]
+    );
+    let states = spec.initial_states(20, 99, Stream::Evaluation);
+    let successes = states
+        .iter()
+        .filter(|(q, v)| {
+            dircol::policy::rollout(&report.policy, &instance(&base, q, v), &criterion)
+                .unwrap()
+                .success
+        })
+        .count();
+    assert!(successes >= 18, "{successes}/20 balance");
     let last = report.iterations.last().unwrap();
     assert!(last.mismatch_after < 0.05, "{last:?}");
 }

@@ -222,6 +222,7 @@ fn cat_spec(model: &Model) -> PolicySpec {
         hidden: vec![8],
         noise,
         noise_copies: 1,
+        output: dircol::policy::Output::Controls,
         consistency: None,
         seed: 1,
         validation_states: 2,

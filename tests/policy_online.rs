@@ -5,8 +5,8 @@
 
 use dircol::identify::PER_BODY;
 use dircol::model;
-use dircol::policy::online::{online_rollout, perturbed_masses, Mode, OnlineExperiment};
-use dircol::policy::{Policy, SuccessCriterion};
+use dircol::policy::online::{online_rollout, perturbed_masses, Mode, OnlineExperiment, Robots};
+use dircol::policy::{rollout, store, Output, Policy, SuccessCriterion};
 use dircol::problem::Problem;
 use rand::SeedableRng;
 use std::f64::consts::PI;
@@ -104,11 +104,13 @@ fn the_experiment_runs_every_mode_on_the_same_robots() {
             problem.clone().with_pin(0, q.clone()).with_pin(1, q)
         })
         .collect();
-    let experiment = OnlineExperiment::run(&policy, &starts, &criterion, 0.4, 2).unwrap();
+    let perturbed = |spread| Robots::Perturbed { spread, seed: 2 };
+    let experiment =
+        OnlineExperiment::run(&policy, None, &starts, &criterion, perturbed(0.4)).unwrap();
     assert_eq!(experiment.runs.len(), 4);
     assert_eq!(
         experiment.success_rates(),
-        [1.0; 4],
+        [Some(1.0); 4],
         "the loose criterion holds"
     );
     let json = experiment.to_json();
@@ -117,5 +119,107 @@ fn the_experiment_runs_every_mode_on_the_same_robots() {
         json["mass_estimates"].as_array().unwrap().len(),
         problem.horizon - 1
     );
-    assert!(OnlineExperiment::run(&policy, &starts, &criterion, 1.5, 2).is_err());
+    assert!(OnlineExperiment::run(&policy, None, &starts, &criterion, perturbed(1.5)).is_err());
+    // One given robot: every instance runs on it, and its mass ratios are reported.
+    let heavy = dircol::policy::online::with_mass_scales(&problem.model, &[1.3, 0.8]);
+    let given = OnlineExperiment::run(
+        &policy,
+        None,
+        &starts,
+        &criterion,
+        Robots::Given(Box::new(heavy)),
+    )
+    .unwrap();
+    for scales in &given.mass_scales {
+        assert!(close(scales, &[1.3, 0.8], 1e-12), "{scales:?}");
+    }
+    assert_eq!(given.to_json()["true_model"], "cartpole");
+}
+
+/// A next-state policy that always asks for the same acceleration ā: a network with zero
+/// weights outputs its output mean.
+fn constant_next_state(model: &model::Model, target: &[f64]) -> Policy {
+    let mut policy = Policy::for_model_as(model, Output::NextState, &[4], 1).unwrap();
+    policy.net.params.iter_mut().for_each(|p| *p = 0.0);
+    policy.net.output_mean = target.to_vec();
+    policy
+}
+
+#[test]
+fn a_next_state_policy_is_realized_exactly_on_a_fully_actuated_arm() {
+    // arm7 under gravity: u* = M ā + b exactly, so the closed loop's second differences are
+    // h² ā at every step, on the nominal robot (rollout) and, with the true-model or online
+    // controller, on a robot whose masses are off.
+    let model = model::load("tests/data/arm7.xml").unwrap();
+    let h = 0.01;
+    let q0 = vec![0.1, 0.3, -0.2, 0.5, 0.0, -0.4, 0.2];
+    let problem = Problem::new(model.clone().into(), 40)
+        .with_timestep(h)
+        .with_pin(0, q0.clone())
+        .with_pin(1, q0);
+    let target = [0.5, -1.0, 0.25, 2.0, -0.5, 1.0, 3.0];
+    let policy = constant_next_state(&model, &target);
+    let anything = SuccessCriterion {
+        target: vec![0.0; 7],
+        tolerance: vec![1e9; 7],
+        wrap: vec![false; 7],
+        from: 0.0,
+    };
+    let second_differences_are = |q: &[f64], tol: f64| {
+        let n = 7;
+        for t in 1..problem.horizon {
+            for i in 0..n {
+                let d = (q[(t + 1) * n + i] - 2.0 * q[t * n + i] + q[(t - 1) * n + i]) / (h * h);
+                assert!(
+                    (d - target[i]).abs() <= tol * target[i].abs(),
+                    "knot {t}, joint {i}: {d} vs {}",
+                    target[i]
+                );
+            }
+        }
+    };
+    let plain = rollout(&policy, &problem, &anything).unwrap();
+    second_differences_are(&plain.q, 1e-8);
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let (robot, _) = perturbed_masses(&model, 0.4, &mut rng);
+    let truth = online_rollout(&policy, &problem, &robot, &anything, Mode::True).unwrap();
+    second_differences_are(&truth.q, 1e-8);
+    // Under the nominal model on that robot, the motion is not the one asked for.
+    let nominal = online_rollout(&policy, &problem, &robot, &anything, Mode::Nominal).unwrap();
+    let n = 7;
+    let t = problem.horizon - 1;
+    let d: f64 = (nominal.q[(t + 1) * n + 3] - 2.0 * nominal.q[t * n + 3]
+        + nominal.q[(t - 1) * n + 3])
+        / (h * h);
+    assert!((d - target[3]).abs() > 1e-3, "nominal realizes {d} exactly");
+    // The next-state policy has no torques of its own.
+    assert!(online_rollout(&policy, &problem, &robot, &anything, Mode::Torque).is_err());
+    let experiment = OnlineExperiment::run(
+        &policy,
+        None,
+        std::slice::from_ref(&problem),
+        &anything,
+        Robots::Given(Box::new(robot)),
+    )
+    .unwrap();
+    assert_eq!(experiment.success_rates()[0], None);
+    assert!(experiment.to_json()["success_rates"]["torque"].is_null());
+}
+
+#[test]
+fn a_next_state_policy_survives_its_file() {
+    let model = model::load("tests/data/arm7.xml").unwrap();
+    let policy = Policy::for_model_as(&model, Output::NextState, &[5], 2).unwrap();
+    assert_eq!(policy.width(), 7);
+    let bytes = store::to_bytes(&policy).unwrap();
+    let back = store::from_bytes(&bytes).unwrap();
+    assert_eq!(back, policy);
+    assert_eq!(back.output, Output::NextState);
+    // A controls policy with a next-state network's width is refused on write.
+    let mut wrong = policy.clone();
+    wrong.output = Output::Controls;
+    wrong.nu = 3;
+    wrong.model.as_mut().unwrap().nu = 3;
+    let err = store::to_bytes(&wrong).unwrap_err().to_string();
+    assert!(err.contains("outputs"), "{err}");
 }

@@ -147,6 +147,9 @@ pub struct PolicySpec {
     /// Noisy visits of every sample per epoch, targets u + K ε (default 0).
     #[serde(default)]
     pub noise_copies: usize,
+    /// What the policy outputs: `"controls"` (default) or `"next-state"` ([`super::Output`]).
+    #[serde(default)]
+    pub output: super::Output,
     /// R of the "stay close to the policy" term (`None`: the problem's effort).
     pub consistency: Option<f64>,
     /// Seed of the training states, initial weights, shuffling and noise (default 0).

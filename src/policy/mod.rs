@@ -23,6 +23,7 @@ pub mod file;
 pub mod gain;
 pub mod mlp;
 pub mod online;
+pub(crate) mod realize;
 pub mod rollout;
 pub mod store;
 pub mod train;
@@ -188,12 +189,44 @@ impl fmt::Display for ModelIdentity {
     }
 }
 
-/// A feedback policy u = π(q, v) for a model with nq coordinates, nv velocities and nu
-/// controls. The input is (q, v) as the simulator holds them, nq + nv numbers: MuJoCo's qpos
-/// (a ball or free joint's unit quaternion as is) and qvel.
+/// What a policy's network outputs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Output {
+    /// The controls u, nu numbers, applied as they are.
+    #[default]
+    Controls,
+    /// The desired next state (the interactive policies of Mordatch et al., ICRA 2016), as the
+    /// acceleration that reaches it, ā_t = (v̄_{t+1} − v_t)/h, nv numbers: v̄_{t+1} = v_t + h ā_t
+    /// and q̄_{t+1} = q_t ⊕ h v̄_{t+1}. A controller realizes it under a model of the robot,
+    /// u* = argmin_u ‖M⁻¹(B u − b) − ā_t‖² (exact when fully actuated).
+    NextState,
+}
+
+impl Output {
+    /// The name in files and on the command line: `controls`, `next-state`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Output::Controls => "controls",
+            Output::NextState => "next-state",
+        }
+    }
+
+    /// The output named `name` ([`Output::as_str`]).
+    pub fn parse(name: &str) -> Option<Self> {
+        [Output::Controls, Output::NextState]
+            .into_iter()
+            .find(|o| o.as_str() == name)
+    }
+}
+
+/// A feedback policy for a model with nq coordinates, nv velocities and nu controls: u = π(q, v)
+/// or, with [`Output::NextState`], the desired next state's acceleration ā = π(q, v). The input
+/// is (q, v) as the simulator holds them, nq + nv numbers: MuJoCo's qpos (a ball or free
+/// joint's unit quaternion as is) and qvel.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Policy {
-    /// The network: input (q, v), output u.
+    /// The network: input (q, v), output u (nu) or ā (nv).
     pub net: Mlp,
     /// Generalized coordinates (the input's first nq numbers).
     pub nq: usize,
@@ -204,6 +237,8 @@ pub struct Policy {
     /// The model the policy is for; `None` for one built by hand ([`Policy::new`]) or read
     /// from a file that predates model identity (format version 1).
     pub model: Option<ModelIdentity>,
+    /// What the network outputs.
+    pub output: Output,
 }
 
 impl Policy {
@@ -230,16 +265,46 @@ impl Policy {
             nv,
             nu,
             model: None,
+            output: Output::Controls,
         })
     }
 
     /// A fresh policy for `model` (its nq, nv and nu, and its identity, which the policy file
     /// records and [`store::load_for`] checks).
     pub fn for_model(model: &Model, hidden: &[usize], seed: u64) -> Result<Self, PolicyError> {
+        Self::for_model_as(model, Output::Controls, hidden, seed)
+    }
+
+    /// [`Policy::for_model`] with the given output (nu wide for controls, nv for a next state).
+    pub fn for_model_as(
+        model: &Model,
+        output: Output,
+        hidden: &[usize],
+        seed: u64,
+    ) -> Result<Self, PolicyError> {
+        let (nq, nv, nu) = (model.nq(), model.nv(), model.nu());
+        let mut sizes = vec![nq + nv];
+        sizes.extend_from_slice(hidden);
+        sizes.push(match output {
+            Output::Controls => nu,
+            Output::NextState => nv,
+        });
         Ok(Policy {
+            net: Mlp::new(&sizes, seed)?,
+            nq,
+            nv,
+            nu,
             model: Some(ModelIdentity::of(model)),
-            ..Policy::with_sizes(model.nq(), model.nv(), model.nu(), hidden, seed)?
+            output,
         })
+    }
+
+    /// The network's output width: nu, or nv for a next-state policy.
+    pub fn width(&self) -> usize {
+        match self.output {
+            Output::Controls => self.nu,
+            Output::NextState => self.nv,
+        }
     }
 
     /// Whether the policy is for `model`: same nq, nu and topology. A policy that records no
@@ -263,7 +328,8 @@ impl Policy {
         }
     }
 
-    /// u = π(q, v) into `u` (nu long); q has nq numbers, v nv, `x` is scratch of nq + nv.
+    /// The network's output π(q, v) into `u` ([`Policy::width`] long: the controls, or a
+    /// next-state policy's acceleration); q has nq numbers, v nv, `x` is scratch of nq + nv.
     pub fn control(
         &self,
         q: &[f64],
@@ -278,23 +344,21 @@ impl Policy {
     }
 
     /// The policy's controls along a trajectory q ((T+1) × nq) of `model`, knots 1..T−1, with
-    /// v_t = (q_t ⊖ q_{t−1}) / h: the control reference of the next trajectory solve.
+    /// v_t = (q_t ⊖ q_{t−1}) / h (a next state realized under `model`): the control reference
+    /// of the next trajectory solve. A knot where a next state cannot be realized gets 0.
     pub(crate) fn controls_along(&self, model: &Model, q: &[f64], h: f64) -> Vec<f64> {
         let n = self.nq;
         let t_max = q.len() / n - 1;
-        let mut ws = self.net.workspace();
-        let (mut x, mut v) = (vec![0.0; n + self.nv], vec![0.0; self.nv]);
+        let mut controller = realize::Controller::new(self, model);
+        let mut v = vec![0.0; self.nv];
         let mut out = vec![0.0; (t_max - 1) * self.nu];
         for t in 1..t_max {
             let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
             differentiate(model, prev, cur, h, &mut v);
-            self.control(
-                &q[t * n..(t + 1) * n],
-                &v,
-                &mut x,
-                &mut ws,
-                &mut out[(t - 1) * self.nu..t * self.nu],
-            );
+            let u = &mut out[(t - 1) * self.nu..t * self.nu];
+            if !controller.controls(cur, &v, u) {
+                u.fill(0.0);
+            }
         }
         out
     }

@@ -15,13 +15,12 @@
 //!
 //! The robot is the forward simulator of [`crate::dynamics::simulate`] with the true model.
 
+use super::realize::{Known, Linearized};
 use super::rollout::{step, SuccessCriterion};
-use super::{Policy, PolicyError};
+use super::{Output, Policy, PolicyError};
 use crate::dynamics::configuration::differentiate;
 use crate::dynamics::simulate::Simulator;
-use crate::dynamics::{inverse_dynamics, Workspace};
 use crate::identify::{RecursiveIdentification, RecursiveSettings, Sample};
-use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
 use crate::model::Model;
 use crate::problem::Problem;
 
@@ -69,104 +68,27 @@ pub struct OnlineRun {
 
 /// τ(q, v, a) of the model a controller inverts.
 enum Inverse {
-    Known(Box<(Model, Workspace)>),
+    Known(Box<Known>),
     Learned(Box<RecursiveIdentification>),
 }
 
 impl Inverse {
-    fn known(model: &Model) -> Self {
-        Inverse::Known(Box::new((model.clone(), Workspace::new(model))))
-    }
-
-    fn tau(&mut self, q: &[f64], v: &[f64], a: &[f64], out: &mut [f64]) -> bool {
-        match self {
-            Inverse::Known(known) => {
-                let (model, ws) = &mut **known;
-                inverse_dynamics(model, ws, q, v, a, out).is_ok()
-            }
-            Inverse::Learned(rls) => rls.predict(q, v, a, out).is_ok(),
-        }
-    }
-
-    /// The model at (q, v): τ(q, v, a) = M a + b, from nv + 1 evaluations of τ (exact: τ is
-    /// affine in a), with M factored; `None` when τ fails or M is not positive definite (a
-    /// learned estimate early on can be off).
+    /// The model at (q, v), `None` when τ fails or M is not positive definite (a learned
+    /// estimate early on can be off).
     fn linearize(&mut self, q: &[f64], v: &[f64]) -> Option<Linearized> {
-        let nv = v.len();
-        let (mut e, mut column) = (vec![0.0; nv], vec![0.0; nv]);
-        let mut b = vec![0.0; nv];
-        let mut factor = vec![0.0; nv * nv]; // column-major
-        if !self.tau(q, v, &e, &mut b) {
-            return None;
-        }
-        for i in 0..nv {
-            e[i] = 1.0;
-            if !self.tau(q, v, &e, &mut column) {
-                return None;
-            }
-            e[i] = 0.0;
-            for (r, c) in column.iter().enumerate() {
-                factor[i * nv + r] = c - b[r];
+        match self {
+            Inverse::Known(known) => known.linearize(q, v),
+            Inverse::Learned(rls) => {
+                Linearized::of(v.len(), |a, out| rls.predict(q, v, a, out).is_ok())
             }
         }
-        cholesky_in_place(&mut factor, nv).ok()?;
-        Some(Linearized { factor, b })
-    }
-}
-
-/// A model's dynamics at one state, `τ = M a + b`, with M's Cholesky factor.
-struct Linearized {
-    factor: Vec<f64>,
-    b: Vec<f64>,
-}
-
-impl Linearized {
-    /// The acceleration `M⁻¹(B u − b)` (`actuation` B, nv × nu row-major).
-    fn acceleration(&self, actuation: &[f64], u: &[f64]) -> Vec<f64> {
-        let (nv, nu) = (self.b.len(), u.len());
-        let mut a: Vec<f64> = (0..nv)
-            .map(|r| (0..nu).map(|k| actuation[r * nu + k] * u[k]).sum::<f64>() - self.b[r])
-            .collect();
-        cholesky_solve(&self.factor, nv, &mut a);
-        a
-    }
-
-    /// `argmin_u ‖M⁻¹(B u − b) − ā‖²`, or `None` when the least-squares system is singular.
-    fn realizing_controls(&self, actuation: &[f64], target: &[f64], nu: usize) -> Option<Vec<f64>> {
-        let nv = self.b.len();
-        // G = M⁻¹ B column by column, and r = ā + M⁻¹ b: minimize ‖G u − r‖².
-        let mut g = vec![0.0; nv * nu]; // column-major, nv × nu
-        for k in 0..nu {
-            let column = &mut g[k * nv..(k + 1) * nv];
-            for (r, c) in column.iter_mut().enumerate() {
-                *c = actuation[r * nu + k];
-            }
-            cholesky_solve(&self.factor, nv, column);
-        }
-        let mut r = self.b.clone();
-        cholesky_solve(&self.factor, nv, &mut r);
-        r.iter_mut().zip(target).for_each(|(r, t)| *r += t);
-        let mut normal = vec![0.0; nu * nu];
-        let mut rhs = vec![0.0; nu];
-        for i in 0..nu {
-            let gi = &g[i * nv..(i + 1) * nv];
-            rhs[i] = gi.iter().zip(&r).map(|(a, b)| a * b).sum();
-            for j in 0..nu {
-                normal[j * nu + i] = gi
-                    .iter()
-                    .zip(&g[j * nv..(j + 1) * nv])
-                    .map(|(a, b)| a * b)
-                    .sum();
-            }
-        }
-        cholesky_in_place(&mut normal, nu).ok()?;
-        cholesky_solve(&normal, nu, &mut rhs);
-        rhs.iter().all(|x| x.is_finite()).then_some(rhs)
     }
 }
 
 /// Runs `policy` closed loop on the robot `truth` (same topology as the problem's model, other
-/// masses), from the problem's knots 0 and 1, with the controller of `mode`.
+/// masses), from the problem's knots 0 and 1, with the controller of `mode`. A controls policy
+/// gives its desired next state as the nominal model's acceleration under its controls; a
+/// next-state policy ([`Output::NextState`]) gives it directly, and has no [`Mode::Torque`].
 pub fn online_rollout(
     policy: &Policy,
     problem: &Problem,
@@ -178,6 +100,13 @@ pub fn online_rollout(
     policy.check_model(nominal)?;
     policy.check_model(truth)?;
     criterion.validate(problem)?;
+    if mode == Mode::Torque && policy.output == Output::NextState {
+        return Err(PolicyError::invalid(
+            "policy",
+            "a next-state policy has no torques to apply; the torque baseline needs a controls \
+             policy",
+        ));
+    }
     let (n, nv, nu, h, t_max) = (
         nominal.nq(),
         nominal.nv(),
@@ -185,11 +114,11 @@ pub fn online_rollout(
         problem.timestep,
         problem.horizon,
     );
-    let actuation = nominal.actuation_matrix();
-    let mut nominal_inverse = Inverse::known(nominal);
+    let mut nominal_known = Known::new(nominal);
+    let actuation = nominal_known.actuation.clone();
     let mut controller = match mode {
         Mode::Torque | Mode::Nominal => None,
-        Mode::True => Some(Inverse::known(truth)),
+        Mode::True => Some(Inverse::Known(Box::new(Known::new(truth)))),
         Mode::Online => Some(Inverse::Learned(Box::new(
             RecursiveIdentification::new(nominal, &RecursiveSettings::default())
                 .map_err(|e| PolicyError::invalid("online identification", e.to_string()))?,
@@ -200,6 +129,7 @@ pub fn online_rollout(
     let mut sim = Simulator::new(truth);
     let mut ws = policy.net.workspace();
     let (mut x, mut v, mut v_next) = (vec![0.0; n + nv], vec![0.0; nv], vec![0.0; nv]);
+    let (mut out, mut desired) = (vec![0.0; policy.width()], vec![0.0; nv]);
     let mut window = vec![0.0; 3 * n];
     let mut estimates = Vec::new();
     let mut diverged = false;
@@ -207,23 +137,30 @@ pub fn online_rollout(
         let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
         differentiate(truth, prev, cur, h, &mut v);
         let mut u_t = vec![0.0; nu];
-        policy.control(cur, &v, &mut x, &mut ws, &mut u_t);
-        if mode != Mode::Torque {
-            // The desired acceleration: what the nominal model does under the policy, realized
-            // under the controller's model (the nominal one's linearization serves both when it
-            // is the nominal model).
-            if let Some(nominal_now) = nominal_inverse.linearize(cur, &v) {
-                let desired = nominal_now.acceleration(&actuation, &u_t);
-                let own = controller.as_mut().map(|c| c.linearize(cur, &v));
-                let model_now = match &own {
-                    None => Some(&nominal_now),
-                    Some(linearized) => linearized.as_ref(),
-                };
-                if let Some(solved) =
-                    model_now.and_then(|m| m.realizing_controls(&actuation, &desired, nu))
-                {
-                    u_t = solved;
+        policy.control(cur, &v, &mut x, &mut ws, &mut out);
+        let nominal_now = nominal_known.linearize(cur, &v);
+        match policy.output {
+            Output::Controls => {
+                u_t.copy_from_slice(&out);
+                if let Some(m) = &nominal_now {
+                    // The desired acceleration: what the nominal model does under the policy.
+                    m.acceleration(&actuation, &u_t, &mut desired);
                 }
+            }
+            Output::NextState => desired.copy_from_slice(&out),
+        }
+        if mode != Mode::Torque && (nominal_now.is_some() || policy.output == Output::NextState) {
+            // Realized under the controller's model (the nominal one's linearization serves
+            // when it is the nominal model); where that model cannot be inverted (a learned
+            // estimate early on), under the nominal model, else the controls stay.
+            let own = controller.as_mut().and_then(|c| c.linearize(cur, &v));
+            let mut solved = vec![0.0; nu];
+            if own
+                .as_ref()
+                .or(nominal_now.as_ref())
+                .is_some_and(|m| m.realizing_controls(&actuation, &desired, &mut solved))
+            {
+                u_t = solved;
             }
         }
         let ok = step(&mut sim, truth, [prev, cur], &u_t, h, &mut window);
@@ -289,82 +226,139 @@ pub fn with_mass_scales(model: &Model, scales: &[f64]) -> Model {
     out
 }
 
+/// The robots of an experiment.
+#[derive(Clone, Debug)]
+pub enum Robots {
+    /// Each instance's robot is the nominal model with every body's mass and inertia scaled by
+    /// its own factor from U(1 − spread, 1 + spread) ([`perturbed_masses`]), seeded.
+    Perturbed {
+        /// The relative spread of the masses, in [0, 1).
+        spread: f64,
+        /// The seed of the draws.
+        seed: u64,
+    },
+    /// One given true model for every instance (same topology as the nominal one).
+    Given(Box<Model>),
+}
+
 /// The experiment of issue 20: each mode of [`Mode::ALL`] from the same initial states on the
-/// same perturbed robots.
+/// same robots.
 #[derive(Clone, Debug)]
 pub struct OnlineExperiment {
-    /// The relative spread of the masses.
-    pub spread: f64,
-    /// The seed of the perturbations.
-    pub seed: u64,
-    /// Per instance, the mass scale of each body.
+    /// The robots.
+    pub robots: Robots,
+    /// Per instance, each body's mass on the robot over its nominal mass.
     pub mass_scales: Vec<Vec<f64>>,
-    /// Per instance, the run of each mode (in [`Mode::ALL`] order).
-    pub runs: Vec<[OnlineRun; 4]>,
+    /// Per instance, the run of each mode (in [`Mode::ALL`] order); [`Mode::Torque`] is `None`
+    /// when no controls policy was given.
+    pub runs: Vec<[Option<OnlineRun>; 4]>,
 }
 
 impl OnlineExperiment {
-    /// Runs the four modes from each of `problems`' starts (one instance each) on a robot of
-    /// [`perturbed_masses`], in parallel.
+    /// Runs the modes from each of `problems`' starts (one instance each) on its robot, in
+    /// parallel: [`Mode::Torque`] with `baseline` (a controls policy) or, without one, with
+    /// `policy` when it is a controls policy; the others with `policy`.
     pub fn run(
         policy: &Policy,
+        baseline: Option<&Policy>,
         problems: &[Problem],
         criterion: &SuccessCriterion,
-        spread: f64,
-        seed: u64,
+        robots: Robots,
     ) -> Result<Self, PolicyError> {
         use rand::SeedableRng;
         use rayon::prelude::*;
-        if !(spread.is_finite() && (0.0..1.0).contains(&spread)) {
-            return Err(PolicyError::invalid(
-                "mass spread",
-                format!("must be in [0, 1), got {spread}"),
-            ));
-        }
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-        let robots: Vec<(Model, Vec<f64>)> = problems
-            .iter()
-            .map(|p| perturbed_masses(&p.model, spread, &mut rng))
-            .collect();
+        let torque = match baseline {
+            Some(b) if b.output != Output::Controls => {
+                return Err(PolicyError::invalid(
+                    "baseline",
+                    "the torque baseline must be a controls policy (policy train without \
+                     --output next-state)",
+                ))
+            }
+            Some(b) => Some(b),
+            None => (policy.output == Output::Controls).then_some(policy),
+        };
+        let truths: Vec<Model> = match &robots {
+            Robots::Perturbed { spread, seed } => {
+                if !(spread.is_finite() && (0.0..1.0).contains(spread)) {
+                    return Err(PolicyError::invalid(
+                        "mass spread",
+                        format!("must be in [0, 1), got {spread}"),
+                    ));
+                }
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
+                problems
+                    .iter()
+                    .map(|p| perturbed_masses(&p.model, *spread, &mut rng).0)
+                    .collect()
+            }
+            Robots::Given(model) => problems.iter().map(|_| (**model).clone()).collect(),
+        };
         let runs = problems
             .par_iter()
-            .zip(&robots)
-            .map(|(problem, (truth, _))| {
-                let run = |mode| online_rollout(policy, problem, truth, criterion, mode);
+            .zip(&truths)
+            .map(|(problem, truth)| {
+                let run = |p: &Policy, mode| online_rollout(p, problem, truth, criterion, mode);
                 Ok([
-                    run(Mode::Torque)?,
-                    run(Mode::Nominal)?,
-                    run(Mode::Online)?,
-                    run(Mode::True)?,
+                    torque.map(|b| run(b, Mode::Torque)).transpose()?,
+                    Some(run(policy, Mode::Nominal)?),
+                    Some(run(policy, Mode::Online)?),
+                    Some(run(policy, Mode::True)?),
                 ])
             })
             .collect::<Result<Vec<_>, PolicyError>>()?;
+        let mass_scales = problems
+            .iter()
+            .zip(&truths)
+            .map(|(p, truth)| {
+                p.model
+                    .bodies
+                    .iter()
+                    .zip(&truth.bodies)
+                    .map(|(b, t)| if b.mass > 0.0 { t.mass / b.mass } else { 1.0 })
+                    .collect()
+            })
+            .collect();
         Ok(OnlineExperiment {
-            spread,
-            seed,
-            mass_scales: robots.into_iter().map(|(_, s)| s).collect(),
+            robots,
+            mass_scales,
             runs,
         })
     }
 
-    /// The share of instances each mode (in [`Mode::ALL`] order) brought to success.
-    pub fn success_rates(&self) -> [f64; 4] {
-        let n = self.runs.len().max(1) as f64;
-        std::array::from_fn(|m| self.runs.iter().filter(|r| r[m].success).count() as f64 / n)
+    /// The robot of instance `i` (`nominal` is the problem's model).
+    pub fn robot(&self, i: usize, nominal: &Model) -> Model {
+        match &self.robots {
+            Robots::Given(model) => (**model).clone(),
+            Robots::Perturbed { .. } => with_mass_scales(nominal, &self.mass_scales[i]),
+        }
     }
-}
 
-impl OnlineExperiment {
+    /// The share of instances each mode (in [`Mode::ALL`] order) brought to success; `None`
+    /// for a mode that was not run.
+    pub fn success_rates(&self) -> [Option<f64>; 4] {
+        let n = self.runs.len().max(1) as f64;
+        std::array::from_fn(|m| {
+            self.runs.first().and_then(|r| r[m].as_ref())?;
+            Some(
+                self.runs
+                    .iter()
+                    .filter(|r| r[m].as_ref().is_some_and(|run| run.success))
+                    .count() as f64
+                    / n,
+            )
+        })
+    }
+
     /// [`OnlineExperiment::run`] from `count` initial states of `file`'s evaluation stream
-    /// (default: `policy.eval_states`, seed `policy.seed + 1`, as `dircol policy eval`), on
-    /// robots perturbed with `perturb_seed`.
+    /// (default: `policy.eval_states`, seed `policy.seed + 1`, as `dircol policy eval`).
     pub fn for_file(
         file: &super::file::PolicyFile,
         policy: &Policy,
+        baseline: Option<&Policy>,
         count: Option<usize>,
         seed: Option<u64>,
-        spread: f64,
-        perturb_seed: u64,
+        robots: Robots,
     ) -> Result<Self, PolicyError> {
         use super::file::{check_count, instance, Stream, MAX_STATES};
         let spec = &file.policy;
@@ -380,12 +374,13 @@ impl OnlineExperiment {
             .iter()
             .map(|(q, v)| instance(base, q, v))
             .collect();
-        Self::run(policy, &problems, &criterion, spread, perturb_seed)
+        Self::run(policy, baseline, &problems, &criterion, robots)
     }
 
-    /// `online` of RESULT.json: `mass_spread`, `perturb_seed`, `success_rates` and `successes`
-    /// per mode, `mass_scales` per instance, and the first instance's online estimate of each
-    /// body's mass after every step (`mass_estimates`, steps × bodies).
+    /// `online` of RESULT.json: `mass_spread` and `perturb_seed` (or `true_model`, the given
+    /// robot's name), `success_rates` and `successes` per mode (null for a mode not run),
+    /// `mass_scales` per instance, and the first instance's online estimate of each body's mass
+    /// after every step (`mass_estimates`, steps × bodies).
     pub fn to_json(&self) -> serde_json::Value {
         use serde_json::{json, Map, Value};
         let rates = self.success_rates();
@@ -393,29 +388,41 @@ impl OnlineExperiment {
         let mut successes = Map::new();
         for (m, mode) in Mode::ALL.iter().enumerate() {
             success_rates.insert(mode.as_str().into(), json!(rates[m]));
-            successes.insert(
-                mode.as_str().into(),
-                json!(self.runs.iter().map(|r| r[m].success).collect::<Vec<_>>()),
-            );
-        }
-        let masses: Vec<Vec<f64>> = self.runs.first().map_or(Vec::new(), |r| {
-            r[2].estimates
+            let flags: Option<Vec<bool>> = self
+                .runs
                 .iter()
-                .map(|p| {
-                    p.iter()
-                        .step_by(crate::identify::PER_BODY)
-                        .copied()
+                .map(|r| r[m].as_ref().map(|run| run.success))
+                .collect();
+            successes.insert(mode.as_str().into(), json!(flags));
+        }
+        let masses: Vec<Vec<f64>> =
+            self.runs
+                .first()
+                .and_then(|r| r[2].as_ref())
+                .map_or(Vec::new(), |run| {
+                    run.estimates
+                        .iter()
+                        .map(|p| {
+                            p.iter()
+                                .step_by(crate::identify::PER_BODY)
+                                .copied()
+                                .collect()
+                        })
                         .collect()
-                })
-                .collect()
-        });
-        json!({
-            "mass_spread": self.spread,
-            "perturb_seed": self.seed,
+                });
+        let mut out = json!({
             "success_rates": Value::Object(success_rates),
             "successes": Value::Object(successes),
             "mass_scales": self.mass_scales,
             "mass_estimates": masses,
-        })
+        });
+        match &self.robots {
+            Robots::Perturbed { spread, seed } => {
+                out["mass_spread"] = json!(spread);
+                out["perturb_seed"] = json!(seed);
+            }
+            Robots::Given(model) => out["true_model"] = json!(model.name),
+        }
+        out
     }
 }

@@ -1,9 +1,11 @@
 //! Closed-loop rollouts: the policy drives the forward simulator (semi-implicit Euler, the exact
-//! inverse of the collocation map), u_t = π(q_t, v_t) with v_t = (q_t ⊖ q_{t−1}) / h (MuJoCo's
+//! inverse of the collocation map), u_t = π(q_t, v_t) (a next-state policy's output realized
+//! under the problem's model) with v_t = (q_t ⊖ q_{t−1}) / h (MuJoCo's
 //! `mj_differentiatePos`; q_t − q_{t−1} on hinges and slides), from the problem's pinned knots 0
 //! and 1 for T knots. Knot t is at time (t − 1) h (knot 1 holds the initial state). The
 //! simulator integrates on the configuration manifold, so quaternions stay unit.
 
+use super::realize::Controller;
 use super::{quaternion_coordinates, ModelIdentity, Policy, PolicyError};
 use crate::dynamics::configuration::differentiate;
 use crate::dynamics::simulate::{OpenLoop, Simulator};
@@ -186,8 +188,8 @@ pub fn rollout(
     let mut q = problem.initial_trajectory();
     let mut u = vec![0.0; (t_max - 1) * nu];
     let mut sim = Simulator::new(model);
-    let mut ws = policy.net.workspace();
-    let (mut x, mut v, mut window) = (vec![0.0; n + nv], vec![0.0; nv], vec![0.0; 3 * n]);
+    let mut controller = Controller::new(policy, model);
+    let (mut v, mut window) = (vec![0.0; nv], vec![0.0; 3 * n]);
     let mut diverged = false;
     for t in 1..t_max {
         differentiate(
@@ -198,7 +200,8 @@ pub fn rollout(
             &mut v,
         );
         let u_t = &mut u[(t - 1) * nu..t * nu];
-        policy.control(&q[t * n..(t + 1) * n], &v, &mut x, &mut ws, u_t);
+        // A next state that cannot be realized leaves NaN controls: the step refuses them.
+        controller.controls(&q[t * n..(t + 1) * n], &v, u_t);
         let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
         if !step(&mut sim, model, [prev, cur], u_t, h, &mut window) {
             q[(t + 1) * n..].fill(f64::NAN);

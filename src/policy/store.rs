@@ -3,10 +3,11 @@
 //! Python with `safetensors.numpy.load_file`.
 //!
 //! Tensors (all F64): `layers.{l}.weight` (out × in), `layers.{l}.bias` (out), `input_mean`,
-//! `input_std` (nq + nv), `output_mean`, `output_std` (nu). Metadata: `format =
-//! "dircol-policy"`, `version = "2"`, `activation = "tanh"`, `nq`, `nv` (absent in files
-//! written before floating bases, which are hinge and slide models: nv = nq), `nu`, `inputs =
-//! "q,v"` (qpos as is, quaternions included, then qvel), and the model the
+//! `input_std` (nq + nv), `output_mean`, `output_std` (nu, or nv for a next-state policy).
+//! Metadata: `format = "dircol-policy"`, `version = "2"`, `activation = "tanh"`, `nq`, `nv`
+//! (absent in files written before floating bases, which are hinge and slide models: nv = nq),
+//! `nu`, `inputs = "q,v"` (qpos as is, quaternions included, then qvel), `output` (`controls`
+//! or `next-state`, [`super::Output`]; absent in older files: controls), and the model the
 //! policy is for ([`super::ModelIdentity`]): `model` (its name) and `model_topology` (16 hex
 //! digits, a hash of the joints' kinds, axes and bodies, the body tree and the actuators).
 //!
@@ -16,7 +17,7 @@
 //! the only way to know; a warning would let exactly that mistake through.
 
 use super::mlp::Mlp;
-use super::{ModelIdentity, Policy, PolicyError};
+use super::{ModelIdentity, Output, Policy, PolicyError};
 use crate::model::Model;
 use safetensors::tensor::{Dtype, TensorView};
 use safetensors::SafeTensors;
@@ -51,6 +52,17 @@ pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
                 "model {model} does not match the policy's nq = {}, nv = {}, nu = {} (or the \
                  network's {} inputs are not nq + nv)",
                 policy.nq, policy.nv, policy.nu, inputs
+            ),
+        ));
+    }
+    let outputs = net.sizes.last().copied().unwrap_or(0);
+    if outputs != policy.width() {
+        return Err(PolicyError::invalid(
+            "net",
+            format!(
+                "has {outputs} outputs; a {} policy outputs {}",
+                policy.output.as_str(),
+                policy.width()
             ),
         ));
     }
@@ -95,6 +107,7 @@ pub fn to_bytes(policy: &Policy) -> Result<Vec<u8>, PolicyError> {
         ("nq", policy.nq.to_string()),
         ("nv", policy.nv.to_string()),
         ("nu", policy.nu.to_string()),
+        ("output", policy.output.as_str().to_string()),
         ("model", model.name.clone()),
         ("model_topology", model.topology.clone()),
     ]
@@ -197,6 +210,20 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
     } else {
         None
     };
+    // Files from before next-state policies have no output: controls.
+    let output = match meta.get("output") {
+        None => Output::Controls,
+        Some(name) => Output::parse(name).ok_or_else(|| {
+            PolicyError::invalid(
+                "metadata.output",
+                format!("is \"{name}\", expected \"controls\" or \"next-state\""),
+            )
+        })?,
+    };
+    let width = match output {
+        Output::Controls => nu,
+        Output::NextState => nv,
+    };
     let layers = st
         .names()
         .iter()
@@ -224,17 +251,21 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
         params.extend(tensor(&st, &format!("layers.{l}.bias"), &shape[..1])?);
         sizes.push(shape[0]);
     }
-    if sizes[layers] != nu {
+    if sizes[layers] != width {
+        let expected = match output {
+            Output::Controls => format!("metadata.nu is {nu}"),
+            Output::NextState => format!("a next-state policy outputs nv = {nv}"),
+        };
         return Err(PolicyError::invalid(
             format!("layers.{}.weight", layers - 1),
-            format!("has {} outputs, metadata.nu is {nu}", sizes[layers]),
+            format!("has {} outputs, {expected}", sizes[layers]),
         ));
     }
     let net = Mlp {
         input_mean: tensor(&st, "input_mean", &[nq + nv])?,
         input_std: tensor(&st, "input_std", &[nq + nv])?,
-        output_mean: tensor(&st, "output_mean", &[nu])?,
-        output_std: tensor(&st, "output_std", &[nu])?,
+        output_mean: tensor(&st, "output_mean", &[width])?,
+        output_std: tensor(&st, "output_std", &[width])?,
         sizes,
         params,
     };
@@ -245,6 +276,7 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
         nv,
         nu,
         model,
+        output,
     })
 }
 

@@ -14,6 +14,11 @@
 //! (2·nv numbers, the columns of the gains K_t): the noisy input is (q_t ⊕ ε_q, v_t + ε_v), so
 //! a perturbed quaternion stays unit (on hinges and slides this is x_t + ε).
 //!
+//! A next-state policy ([`super::Output::NextState`]) is trained the same way on the targets
+//! a_t = (v_{t+1} − v_t)/h of the trajectories (the desired next state's acceleration): the
+//! joint term measures the controls that realize the policy's output under the model, and a
+//! noisy sample's target is the model's acceleration at x_t + ε under u_t + K ε.
+//!
 //! Noise is streamed: every epoch visits each sample once clean and `noise_copies` times with a
 //! fresh ε drawn per visit from the seeded generator, so memory is that of the clean data set
 //! (N·(T−1) samples with their gains) whatever the number of copies.
@@ -24,8 +29,9 @@
 use super::file::{check_noise_copies, instance, PolicySpec, Stream};
 use super::gain::feedback_gains;
 use super::mlp::{Adam, Mlp};
+use super::realize::Known;
 use super::rollout::{rollout, SuccessCriterion};
-use super::{Policy, PolicyError};
+use super::{Output, Policy, PolicyError};
 use crate::dynamics::configuration::{differentiate, integrate};
 use crate::eval::Evaluator;
 use crate::model::Model;
@@ -117,15 +123,19 @@ pub struct TrainReport {
     pub seconds: f64,
 }
 
-/// The clean data set: x_t = (q_t, v_t), u_t and K_t of every knot 1..T−1 of every trajectory.
+/// The clean data set: x_t = (q_t, v_t), u_t, the network's target y_t (u_t, or a next-state
+/// policy's a_t = (v_{t+1} − v_t)/h) and K_t of every knot 1..T−1 of every trajectory.
 struct Dataset {
     /// nq + nv: the network's input.
     nx: usize,
     /// nv: where v starts in x is `nx − nv`.
     nv: usize,
     nu: usize,
+    /// The target's width: nu, or nv for a next-state policy.
+    ny: usize,
     x: Vec<f64>,
     u: Vec<f64>,
+    y: Vec<f64>,
     /// nu × 2nv per sample (the gains' tangent columns), empty without noise.
     k: Vec<f64>,
 }
@@ -136,31 +146,46 @@ impl Dataset {
     }
 }
 
-fn states_and_controls(model: &Model, solution: &Solution, h: f64, data: &mut Dataset) {
+fn states_and_controls(
+    model: &Model,
+    output: Output,
+    solution: &Solution,
+    h: f64,
+    data: &mut Dataset,
+) {
     let (n, nu) = (model.nq(), model.nu());
     let t_max = solution.q.len() / n - 1;
     let q = &solution.q;
-    let mut v = vec![0.0; model.nv()];
+    let (mut v, mut v_next) = (vec![0.0; model.nv()], vec![0.0; model.nv()]);
     for t in 1..t_max {
         let (prev, cur) = (&q[(t - 1) * n..t * n], &q[t * n..(t + 1) * n]);
         differentiate(model, prev, cur, h, &mut v);
         data.x.extend_from_slice(cur);
         data.x.extend_from_slice(&v);
-        data.u.extend_from_slice(&solution.u[(t - 1) * nu..t * nu]);
+        let u = &solution.u[(t - 1) * nu..t * nu];
+        data.u.extend_from_slice(u);
+        match output {
+            Output::Controls => data.y.extend_from_slice(u),
+            Output::NextState => {
+                differentiate(model, cur, &q[(t + 1) * n..(t + 2) * n], h, &mut v_next);
+                data.y
+                    .extend(v_next.iter().zip(&v).map(|(next, now)| (next - now) / h));
+            }
+        }
     }
 }
 
-/// Σ|π(x) − u|² / Σ|u|².
+/// Σ|π(x) − y|² / Σ|y|².
 fn mismatch(policy: &Policy, data: &Dataset) -> f64 {
     let mut ws = policy.net.workspace();
-    let mut u = vec![0.0; data.nu];
+    let mut u = vec![0.0; data.ny];
     let (mut num, mut den) = (0.0, 0.0);
     for s in 0..data.len() {
         policy
             .net
             .forward(&data.x[s * data.nx..(s + 1) * data.nx], &mut ws, &mut u);
-        for k in 0..data.nu {
-            let target = data.u[s * data.nu + k];
+        for k in 0..data.ny {
+            let target = data.y[s * data.ny + k];
             num += (u[k] - target).powi(2);
             den += target * target;
         }
@@ -182,8 +207,8 @@ fn normalize(net: &mut Mlp, data: &Dataset) {
     for j in 0..data.nx {
         (net.input_mean[j], net.input_std[j]) = stats(&data.x, data.nx, j);
     }
-    for k in 0..data.nu {
-        (net.output_mean[k], net.output_std[k]) = stats(&data.u, data.nu, k);
+    for k in 0..data.ny {
+        (net.output_mean[k], net.output_std[k]) = stats(&data.y, data.ny, k);
     }
 }
 
@@ -192,8 +217,8 @@ fn normalize(net: &mut Mlp, data: &Dataset) {
 fn mean_prediction_loss(net: &Mlp, data: &Dataset) -> f64 {
     let mut total = 0.0;
     for s in 0..data.len() {
-        for k in 0..data.nu {
-            total += ((data.u[s * data.nu + k] - net.output_mean[k]) / net.output_std[k]).powi(2);
+        for k in 0..data.ny {
+            total += ((data.y[s * data.ny + k] - net.output_mean[k]) / net.output_std[k]).powi(2);
         }
     }
     total / data.len().max(1) as f64
@@ -233,10 +258,13 @@ fn normal(rng: &mut ChaCha8Rng) -> f64 {
 const GRADIENT_SLICE: usize = 64;
 
 /// One epoch of minibatch Adam; returns the mean loss over the visits. `manifold` is the model
-/// when it has ball or free joints (noisy configurations are then q ⊕ ε_q).
+/// when it has ball or free joints (noisy configurations are then q ⊕ ε_q); `next_state` is
+/// the model of a next-state policy, whose noisy target is that model's acceleration at the
+/// noisy state under the noisy controls u + K ε.
 #[allow(clippy::too_many_arguments)]
 fn epoch(
     manifold: Option<&Model>,
+    next_state: Option<&Model>,
     net: &mut Mlp,
     adam: &mut Adam,
     data: &Dataset,
@@ -246,14 +274,16 @@ fn epoch(
     rng: &mut ChaCha8Rng,
     order: &mut Vec<usize>,
 ) -> f64 {
-    let (nx, nu, nk) = (data.nx, data.nu, 2 * data.nv);
+    let (nx, nu, ny, nk) = (data.nx, data.nu, data.ny, 2 * data.nv);
     let nq = nx - data.nv;
+    let mut known = next_state.map(Known::new);
+    let mut u_noisy = vec![0.0; nu];
     let passes = 1 + if data.k.is_empty() { 0 } else { copies };
     let mut total = 0.0;
     let mut visits = 0usize;
     // Noisy inputs and targets of one minibatch: batch-sized buffers, refilled per batch.
     let mut xb = vec![0.0; batch * nx];
-    let mut ub = vec![0.0; batch * nu];
+    let mut ub = vec![0.0; batch * ny];
     let mut eps = vec![0.0; nk];
     let mut grad = vec![0.0; net.params.len()];
     for pass in 0..passes {
@@ -265,9 +295,9 @@ fn epoch(
         }
         for chunk in order.chunks(batch) {
             for (b, &s) in chunk.iter().enumerate() {
-                let (x, u) = (&mut xb[b * nx..(b + 1) * nx], &mut ub[b * nu..(b + 1) * nu]);
+                let (x, y) = (&mut xb[b * nx..(b + 1) * nx], &mut ub[b * ny..(b + 1) * ny]);
                 x.copy_from_slice(&data.x[s * nx..(s + 1) * nx]);
-                u.copy_from_slice(&data.u[s * nu..(s + 1) * nu]);
+                y.copy_from_slice(&data.y[s * ny..(s + 1) * ny]);
                 if pass > 0 {
                     for (e, sd) in eps.iter_mut().zip(noise) {
                         *e = sd * normal(rng);
@@ -282,8 +312,19 @@ fn epoch(
                             x[j] += eps[j];
                         }
                     }
+                    u_noisy.copy_from_slice(&data.u[s * nu..(s + 1) * nu]);
                     for c in 0..nu {
-                        u[c] += (0..nk).map(|j| k[c * nk + j] * eps[j]).sum::<f64>();
+                        u_noisy[c] += (0..nk).map(|j| k[c * nk + j] * eps[j]).sum::<f64>();
+                    }
+                    match known.as_mut() {
+                        None => y.copy_from_slice(&u_noisy),
+                        Some(known) => {
+                            let (q, v) = x.split_at(nq);
+                            if !known.accelerate(q, v, &u_noisy, y) {
+                                // Not a model's state (M singular): the clean target.
+                                y.copy_from_slice(&data.y[s * ny..(s + 1) * ny]);
+                            }
+                        }
                     }
                 }
             }
@@ -301,7 +342,7 @@ fn epoch(
                     for &b in slice {
                         l += shared.accumulate_gradient(
                             &xb[b * nx..(b + 1) * nx],
-                            &ub[b * nu..(b + 1) * nu],
+                            &ub[b * ny..(b + 1) * ny],
                             weight,
                             &mut ws,
                             &mut g,
@@ -409,7 +450,8 @@ pub fn train(
         .map(|(q, v)| instance(base, q, v))
         .collect();
     let consistency = spec.consistency.map(|c| vec![c; nu]);
-    let mut policy = Policy::for_model(&base.model, &spec.hidden, spec.seed)?;
+    let mut policy = Policy::for_model_as(&base.model, spec.output, &spec.hidden, spec.seed)?;
+    let next_state = (spec.output == Output::NextState).then_some(model);
     let mut adam = Adam::new(policy.net.params.len(), spec.learning_rate);
     let mut rng = ChaCha8Rng::seed_from_u64(spec.seed.wrapping_add(0x5eed));
     let mut order = Vec::new();
@@ -464,12 +506,14 @@ pub fn train(
             nx: model.nq() + nv,
             nv,
             nu,
+            ny: policy.width(),
             x: Vec::new(),
             u: Vec::new(),
+            y: Vec::new(),
             k: Vec::new(),
         };
         for &i in &converged {
-            states_and_controls(model, &solutions[i], h, &mut data);
+            states_and_controls(model, spec.output, &solutions[i], h, &mut data);
         }
         if noisy {
             let gains = converged
@@ -494,6 +538,7 @@ pub fn train(
         for e in 0..epochs {
             loss = epoch(
                 manifold,
+                next_state,
                 &mut policy.net,
                 &mut adam,
                 &data,

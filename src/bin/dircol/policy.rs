@@ -5,9 +5,9 @@ use crate::{plot, CliError};
 use dircol::eval::CpuEvaluator;
 use dircol::policy::evaluation::{Evaluation, EvaluationError};
 use dircol::policy::file::{self, PolicyFile};
-use dircol::policy::online::{with_mass_scales, Mode, OnlineExperiment};
+use dircol::policy::online::{Mode, OnlineExperiment, Robots};
 use dircol::policy::train::{Event, IterationRecord};
-use dircol::policy::{store, train, Method, Policy, TrainOptions};
+use dircol::policy::{store, train, Method, Output, Policy, TrainOptions};
 use dircol::solver::{Solution, Status};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use plotters::prelude::*;
@@ -34,6 +34,15 @@ pub enum MethodArg {
     Plain,
 }
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutputArg {
+    /// The controls u, applied as torques.
+    Controls,
+    /// The desired next state (as the acceleration reaching it), realized under a model of the
+    /// robot: the interactive policy of `policy eval --online`.
+    NextState,
+}
+
 #[derive(clap::Args)]
 pub struct TrainArgs {
     /// Problem file (TOML) with a [policy] table.
@@ -46,6 +55,9 @@ pub struct TrainArgs {
     pub out: PathBuf,
     #[arg(long, value_enum, default_value = "joint")]
     pub method: MethodArg,
+    /// What the policy outputs (overrides policy.output; default controls).
+    #[arg(long, value_enum)]
+    pub output: Option<OutputArg>,
     /// Noisy copies per sample and epoch (overrides policy.noise_copies; 0: no noise). The
     /// plain method defaults to 0.
     #[arg(long, value_name = "C")]
@@ -81,8 +93,9 @@ pub struct EvalArgs {
     #[arg(long, value_name = "K")]
     pub seed: Option<u64>,
     /// Run the online-learning experiment instead: each initial state on a robot whose body
-    /// masses are off by up to --mass-spread, driven four ways (torques; the desired next state
-    /// realized under the nominal, the online-identified and the true model).
+    /// masses are off by up to --mass-spread (or the --true-model), driven four ways (torques;
+    /// the desired next state realized under the nominal, the online-identified and the true
+    /// model).
     #[arg(long)]
     pub online: bool,
     /// With --online: the relative spread of the robots' masses (each body's mass and inertia
@@ -92,6 +105,15 @@ pub struct EvalArgs {
     /// With --online: the seed of the robots' masses.
     #[arg(long, value_name = "SEED", default_value_t = 1, requires = "online")]
     pub perturb: u64,
+    /// With --online: one true robot for every instance instead of random masses, a model file
+    /// (MJCF or URDF) with the problem model's topology, or a problem file (TOML) whose model
+    /// is used.
+    #[arg(long, value_name = "TRUE", requires = "online", conflicts_with_all = ["mass_spread", "perturb"])]
+    pub true_model: Option<PathBuf>,
+    /// With --online: the controls policy whose torques are the baseline (row "torque"), when
+    /// POLICY is a next-state policy (a controls POLICY is its own baseline).
+    #[arg(long, value_name = "TORQUE_POLICY", requires = "online")]
+    pub baseline: Option<PathBuf>,
     #[command(flatten)]
     pub outputs: crate::output::Outputs,
 }
@@ -140,6 +162,12 @@ fn run_train(args: &TrainArgs) -> Result<(), CliError> {
     }
     if let Some(k) = args.seed {
         spec.seed = k;
+    }
+    if let Some(output) = args.output {
+        spec.output = match output {
+            OutputArg::Controls => Output::Controls,
+            OutputArg::NextState => Output::NextState,
+        };
     }
     let base = file.problem.problems[0].clone();
     let method = match args.method {
@@ -410,6 +438,9 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     if args.online {
         return run_online(args, &file, &policy);
     }
+    if args.baseline.is_some() || args.true_model.is_some() {
+        return Err(CliError("--baseline and --true-model need --online".into()));
+    }
     let evaluation =
         Evaluation::run(&file, &policy, args.initial_states, args.seed).map_err(|e| match e {
             EvaluationError::Count(e) => CliError(format!("--initial-states: {e}")),
@@ -480,16 +511,45 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// The robot of `--true-model`: a model file, or a problem file's model.
+fn true_model(path: &Path) -> Result<dircol::model::Model, CliError> {
+    if path.extension().is_some_and(|e| e == "toml") {
+        let problem = dircol::problem::file::load(path)
+            .map_err(|e| CliError(format!("--true-model: {e}")))?;
+        return Ok((*problem.problems[0].model).clone());
+    }
+    dircol::model::load(path).map_err(|e| CliError(format!("--true-model: {}", e.in_file(path))))
+}
+
 /// `policy eval --online`: the four controllers on perturbed robots.
 fn run_online(args: &EvalArgs, file: &PolicyFile, policy: &Policy) -> Result<(), CliError> {
     let start = std::time::Instant::now();
+    let nominal = &file.base().model;
+    let baseline = match &args.baseline {
+        Some(path) => Some(store::load_for(path, nominal).map_err(|e| CliError(e.to_string()))?),
+        None => None,
+    };
+    let robots = match &args.true_model {
+        Some(path) => {
+            let model = true_model(path)?;
+            // The same check the policy gets: the robot must have the problem model's topology.
+            policy
+                .check_model(&model)
+                .map_err(|e| CliError(format!("--true-model {}: {e}", path.display())))?;
+            Robots::Given(Box::new(model))
+        }
+        None => Robots::Perturbed {
+            spread: args.mass_spread,
+            seed: args.perturb,
+        },
+    };
     let experiment = OnlineExperiment::for_file(
         file,
         policy,
+        baseline.as_ref(),
         args.initial_states,
         args.seed,
-        args.mass_spread,
-        args.perturb,
+        robots,
     )
     .map_err(|e| CliError(format!("{}: {e}", args.problem.display())))?;
     if let Some(path) = &args.outputs.out {
@@ -500,12 +560,16 @@ fn run_online(args: &EvalArgs, file: &PolicyFile, policy: &Policy) -> Result<(),
         draw_online(path, &experiment, file.base())?;
     }
     let rates = experiment.success_rates();
+    let robots = match &experiment.robots {
+        Robots::Perturbed { spread, seed } => {
+            format!("masses within ±{:.0}% (seed {seed})", 100.0 * spread)
+        }
+        Robots::Given(model) => format!("the true model '{}'", model.name),
+    };
     say!(
-        "{}: {} initial states, masses within ±{:.0}% (seed {}), {:.1} s",
+        "{}: {} initial states, {robots}, {:.1} s",
         file.problem.name,
         experiment.runs.len(),
-        100.0 * args.mass_spread,
-        args.perturb,
         start.elapsed().as_secs_f64()
     );
     for (mode, rate) in Mode::ALL.iter().zip(rates) {
@@ -515,7 +579,13 @@ fn run_online(args: &EvalArgs, file: &PolicyFile, policy: &Policy) -> Result<(),
             Mode::Online => "next state, model learned online",
             Mode::True => "next state, true model",
         };
-        say!("  {:<34} {:5.1}% succeed", what, 100.0 * rate);
+        match rate {
+            Some(rate) => say!("  {:<34} {:5.1}% succeed", what, 100.0 * rate),
+            None => say!(
+                "  {:<34}     –  (no controls policy: give --baseline)",
+                what
+            ),
+        }
     }
     args.outputs.say_written();
     Ok(())
@@ -541,9 +611,9 @@ fn draw_online(
         let Some(first) = experiment.runs.first() else {
             return Err("no runs to draw".into());
         };
-        let estimates = &first[2].estimates;
+        let estimates = &first[2].as_ref().ok_or("no online run to draw")?.estimates;
         let end = (estimates.len() as f64 * h).max(h);
-        let robot = with_mass_scales(model, &experiment.mass_scales[0]);
+        let robot = experiment.robot(0, model);
         let truth = dircol::identify::parameters(&robot);
         let bodies = model.bodies.len();
         let total = |p: &[f64]| (0..bodies).map(|b| p[PER_BODY * b]).sum::<f64>();
@@ -626,8 +696,9 @@ fn draw_online(
         let shown = &experiment.runs[..experiment.runs.len().min(MAX_ONLINE_PLOTTED)];
         let values = shown
             .iter()
-            .flat_map(|r| [&r[0].q, &r[2].q])
-            .flat_map(|q| q.iter().skip(last).step_by(n).copied())
+            .flat_map(|r| [&r[0], &r[2]])
+            .flatten()
+            .flat_map(|run| run.q.iter().skip(last).step_by(n).copied())
             .filter(|x| x.is_finite());
         let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
             (a.min(x), b.max(x))
@@ -638,10 +709,10 @@ fn draw_online(
         let mut chart = ChartBuilder::on(&panels[2])
             .caption(
                 format!(
-                    "{} closed loop: torques {:.0}% (red), online {:.0}% (blue)",
+                    "{} closed loop: torques {} (red), online {} (blue)",
                     model.qpos_names()[last],
-                    100.0 * rates[0],
-                    100.0 * rates[2]
+                    rates[0].map_or("–".to_string(), |r| format!("{:.0}%", 100.0 * r)),
+                    rates[2].map_or("–".to_string(), |r| format!("{:.0}%", 100.0 * r)),
                 ),
                 ("sans-serif", 16),
             )
@@ -656,11 +727,10 @@ fn draw_online(
             .draw()
             .map_err(|e| e.to_string())?;
         for (mode, colour) in [(0, RED), (2, BLUE)] {
-            for run in shown {
+            for run in shown.iter().filter_map(|r| r[mode].as_ref()) {
                 chart
                     .draw_series(LineSeries::new(
-                        run[mode]
-                            .q
+                        run.q
                             .iter()
                             .skip(last)
                             .step_by(n)
