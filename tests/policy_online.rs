@@ -223,3 +223,78 @@ fn a_next_state_policy_survives_its_file() {
     let err = store::to_bytes(&wrong).unwrap_err().to_string();
     assert!(err.contains("outputs"), "{err}");
 }
+
+#[test]
+fn the_online_command_takes_a_baseline_and_a_true_model_and_names_bad_ones() {
+    let dir = std::env::temp_dir().join(format!("dircol-online-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let cartpole = model::load("models/cartpole.xml").unwrap();
+    let next = Policy::for_model_as(&cartpole, Output::NextState, &[4], 1).unwrap();
+    let torque = Policy::for_model(&cartpole, &[4], 2).unwrap();
+    let (next_path, torque_path) = (dir.join("next.policy"), dir.join("torque.policy"));
+    store::save(&next, &next_path).unwrap();
+    store::save(&torque, &torque_path).unwrap();
+    let heavy = dir.join("heavy.xml");
+    std::fs::write(
+        &heavy,
+        std::fs::read_to_string("models/cartpole.xml")
+            .unwrap()
+            .replace("mass=\"0.3\"", "mass=\"0.4\""),
+    )
+    .unwrap();
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "policy".to_string(),
+            "eval".into(),
+            next_path.display().to_string(),
+            "examples/cartpole_online.toml".into(),
+            "--online".into(),
+            "--initial-states".into(),
+            "3".into(),
+        ];
+        args.extend(extra.iter().map(|s| s.to_string()));
+        std::process::Command::new(env!("CARGO_BIN_EXE_dircol"))
+            .args(&args)
+            .output()
+            .unwrap()
+    };
+    let out_json = dir.join("online.json");
+    let ok = run(&[
+        "--baseline",
+        torque_path.to_str().unwrap(),
+        "--true-model",
+        heavy.to_str().unwrap(),
+        "--out",
+        out_json.to_str().unwrap(),
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_json).unwrap()).unwrap();
+    let online = &json["online"];
+    assert_eq!(online["true_model"], "cartpole");
+    assert!(online["success_rates"]["torque"].is_number(), "{online}");
+    let pole = cartpole.body_index("pole").unwrap();
+    let ratio = online["mass_scales"][0][pole].as_f64().unwrap();
+    assert!((ratio - 0.4 / 0.3).abs() < 1e-12, "{ratio}");
+    // Without a baseline a next-state policy has no torque row.
+    let no_baseline = run(&["--out", out_json.to_str().unwrap()]);
+    assert!(no_baseline.status.success());
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out_json).unwrap()).unwrap();
+    assert!(json["online"]["success_rates"]["torque"].is_null());
+    // A baseline that is itself a next-state policy, and a true model of another robot, are
+    // refused with exit 2 and a message naming them.
+    let bad = run(&["--baseline", next_path.to_str().unwrap()]);
+    assert_eq!(bad.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&bad.stderr);
+    assert!(e.contains("baseline"), "{e}");
+    let other = run(&["--true-model", "models/arm7.xml"]);
+    assert_eq!(other.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&other.stderr);
+    assert!(e.contains("--true-model") && e.contains("arm7"), "{e}");
+    std::fs::remove_dir_all(&dir).ok();
+}
