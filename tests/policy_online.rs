@@ -104,7 +104,11 @@ fn the_experiment_runs_every_mode_on_the_same_robots() {
             problem.clone().with_pin(0, q.clone()).with_pin(1, q)
         })
         .collect();
-    let perturbed = |spread| Robots::Perturbed { spread, seed: 2 };
+    let perturbed = |spread| Robots::Perturbed {
+        spread,
+        com_shift: 0.0,
+        seed: 2,
+    };
     let experiment =
         OnlineExperiment::run(&policy, None, &starts, &criterion, perturbed(0.4)).unwrap();
     assert_eq!(experiment.runs.len(), 4);
@@ -297,4 +301,31 @@ fn the_online_command_takes_a_baseline_and_a_true_model_and_names_bad_ones() {
     let e = String::from_utf8_lossy(&other.stderr);
     assert!(e.contains("--true-model") && e.contains("arm7"), "{e}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn perturbed_robots_move_centres_of_mass_within_the_shift() {
+    let model = model::load("tests/data/arm7.xml").unwrap();
+    let draw = |shift| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        dircol::policy::online::perturbed_robot(&model, 0.4, shift, &mut rng)
+    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+    let (masses_only, _) = perturbed_masses(&model, 0.4, &mut rng);
+    assert_eq!(draw(0.0), masses_only, "no shift draws nothing more");
+    let shifted = draw(0.02);
+    let mut largest = 0.0f64;
+    for ((a, b), nominal) in shifted
+        .bodies
+        .iter()
+        .zip(&masses_only.bodies)
+        .zip(&model.bodies)
+    {
+        assert_eq!(a.mass, b.mass);
+        assert_ne!(a.mass, nominal.mass);
+        let d = a.com - nominal.com;
+        largest = largest.max(d.abs().max_element());
+        assert!(d.abs().max_element() <= 0.02, "{d:?}");
+    }
+    assert!(largest > 0.005, "the centres moved: {largest}");
 }

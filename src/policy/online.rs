@@ -216,6 +216,25 @@ pub fn perturbed_masses(model: &Model, spread: f64, rng: &mut impl rand::Rng) ->
     (with_mass_scales(model, &scales), scales)
 }
 
+/// [`perturbed_masses`], then every body's centre of mass moved by U(−shift, shift) metres along
+/// each axis of its frame (its inertia about the centre kept); `shift` = 0 draws nothing more.
+pub fn perturbed_robot(
+    model: &Model,
+    spread: f64,
+    com_shift: f64,
+    rng: &mut impl rand::Rng,
+) -> Model {
+    use rand::RngExt;
+    let (mut robot, _) = perturbed_masses(model, spread, rng);
+    if com_shift > 0.0 {
+        for body in &mut robot.bodies {
+            let mut d = || rng.random_range(-com_shift..com_shift);
+            body.com += glam::DVec3::new(d(), d(), d());
+        }
+    }
+    robot
+}
+
 /// `model` with body b's mass and rotational inertia scaled by `scales[b]`.
 pub fn with_mass_scales(model: &Model, scales: &[f64]) -> Model {
     let mut out = model.clone();
@@ -230,10 +249,13 @@ pub fn with_mass_scales(model: &Model, scales: &[f64]) -> Model {
 #[derive(Clone, Debug)]
 pub enum Robots {
     /// Each instance's robot is the nominal model with every body's mass and inertia scaled by
-    /// its own factor from U(1 − spread, 1 + spread) ([`perturbed_masses`]), seeded.
+    /// its own factor from U(1 − spread, 1 + spread) and its centre of mass moved by up to
+    /// `com_shift` per axis ([`perturbed_robot`]), seeded.
     Perturbed {
         /// The relative spread of the masses, in [0, 1).
         spread: f64,
+        /// The largest shift of a centre of mass along each axis, metres (≥ 0).
+        com_shift: f64,
         /// The seed of the draws.
         seed: u64,
     },
@@ -247,6 +269,8 @@ pub enum Robots {
 pub struct OnlineExperiment {
     /// The robots.
     pub robots: Robots,
+    /// Per instance, its robot (the true model).
+    pub truths: Vec<Model>,
     /// Per instance, each body's mass on the robot over its nominal mass.
     pub mass_scales: Vec<Vec<f64>>,
     /// Per instance, the run of each mode (in [`Mode::ALL`] order); [`Mode::Torque`] is `None`
@@ -279,17 +303,27 @@ impl OnlineExperiment {
             None => (policy.output == Output::Controls).then_some(policy),
         };
         let truths: Vec<Model> = match &robots {
-            Robots::Perturbed { spread, seed } => {
+            Robots::Perturbed {
+                spread,
+                com_shift,
+                seed,
+            } => {
                 if !(spread.is_finite() && (0.0..1.0).contains(spread)) {
                     return Err(PolicyError::invalid(
                         "mass spread",
                         format!("must be in [0, 1), got {spread}"),
                     ));
                 }
+                if !(com_shift.is_finite() && *com_shift >= 0.0) {
+                    return Err(PolicyError::invalid(
+                        "com shift",
+                        format!("must be a non-negative length in metres, got {com_shift}"),
+                    ));
+                }
                 let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(*seed);
                 problems
                     .iter()
-                    .map(|p| perturbed_masses(&p.model, *spread, &mut rng).0)
+                    .map(|p| perturbed_robot(&p.model, *spread, *com_shift, &mut rng))
                     .collect()
             }
             Robots::Given(model) => problems.iter().map(|_| (**model).clone()).collect(),
@@ -321,17 +355,10 @@ impl OnlineExperiment {
             .collect();
         Ok(OnlineExperiment {
             robots,
+            truths,
             mass_scales,
             runs,
         })
-    }
-
-    /// The robot of instance `i` (`nominal` is the problem's model).
-    pub fn robot(&self, i: usize, nominal: &Model) -> Model {
-        match &self.robots {
-            Robots::Given(model) => (**model).clone(),
-            Robots::Perturbed { .. } => with_mass_scales(nominal, &self.mass_scales[i]),
-        }
     }
 
     /// The share of instances each mode (in [`Mode::ALL`] order) brought to success; `None`
@@ -377,7 +404,7 @@ impl OnlineExperiment {
         Self::run(policy, baseline, &problems, &criterion, robots)
     }
 
-    /// `online` of RESULT.json: `mass_spread` and `perturb_seed` (or `true_model`, the given
+    /// `online` of RESULT.json: `mass_spread`, `com_shift` and `perturb_seed` (or `true_model`, the given
     /// robot's name), `success_rates` and `successes` per mode (null for a mode not run),
     /// `mass_scales` per instance, and the first instance's online estimate of each body's mass
     /// after every step (`mass_estimates`, steps × bodies).
@@ -417,8 +444,13 @@ impl OnlineExperiment {
             "mass_estimates": masses,
         });
         match &self.robots {
-            Robots::Perturbed { spread, seed } => {
+            Robots::Perturbed {
+                spread,
+                com_shift,
+                seed,
+            } => {
                 out["mass_spread"] = json!(spread);
+                out["com_shift"] = json!(com_shift);
                 out["perturb_seed"] = json!(seed);
             }
             Robots::Given(model) => out["true_model"] = json!(model.name),

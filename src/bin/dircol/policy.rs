@@ -102,13 +102,17 @@ pub struct EvalArgs {
     /// scaled by U(1 − s, 1 + s)).
     #[arg(long, value_name = "S", default_value_t = 0.4, requires = "online")]
     pub mass_spread: f64,
+    /// With --online: the largest shift of each body's centre of mass along each axis, in
+    /// metres (U(−D, D) per axis).
+    #[arg(long, value_name = "D", default_value_t = 0.0, requires = "online")]
+    pub com_shift: f64,
     /// With --online: the seed of the robots' masses.
     #[arg(long, value_name = "SEED", default_value_t = 1, requires = "online")]
     pub perturb: u64,
     /// With --online: one true robot for every instance instead of random masses, a model file
     /// (MJCF or URDF) with the problem model's topology, or a problem file (TOML) whose model
     /// is used.
-    #[arg(long, value_name = "TRUE", requires = "online", conflicts_with_all = ["mass_spread", "perturb"])]
+    #[arg(long, value_name = "TRUE", requires = "online", conflicts_with_all = ["mass_spread", "perturb", "com_shift"])]
     pub true_model: Option<PathBuf>,
     /// With --online: the controls policy whose torques are the baseline (row "torque"), when
     /// POLICY is a next-state policy (a controls POLICY is its own baseline).
@@ -540,6 +544,7 @@ fn run_online(args: &EvalArgs, file: &PolicyFile, policy: &Policy) -> Result<(),
         }
         None => Robots::Perturbed {
             spread: args.mass_spread,
+            com_shift: args.com_shift,
             seed: args.perturb,
         },
     };
@@ -561,8 +566,17 @@ fn run_online(args: &EvalArgs, file: &PolicyFile, policy: &Policy) -> Result<(),
     }
     let rates = experiment.success_rates();
     let robots = match &experiment.robots {
-        Robots::Perturbed { spread, seed } => {
-            format!("masses within ±{:.0}% (seed {seed})", 100.0 * spread)
+        Robots::Perturbed {
+            spread,
+            com_shift,
+            seed,
+        } => {
+            let shift = if *com_shift > 0.0 {
+                format!(", centres of mass moved up to {com_shift} m per axis")
+            } else {
+                String::new()
+            };
+            format!("masses within ±{:.0}%{shift} (seed {seed})", 100.0 * spread)
         }
         Robots::Given(model) => format!("the true model '{}'", model.name),
     };
@@ -613,8 +627,8 @@ fn draw_online(
         };
         let estimates = &first[2].as_ref().ok_or("no online run to draw")?.estimates;
         let end = (estimates.len() as f64 * h).max(h);
-        let robot = experiment.robot(0, model);
-        let truth = dircol::identify::parameters(&robot);
+        let robot = &experiment.truths[0];
+        let truth = dircol::identify::parameters(robot);
         let bodies = model.bodies.len();
         let total = |p: &[f64]| (0..bodies).map(|b| p[PER_BODY * b]).sum::<f64>();
         let moment = |p: &[f64], b: usize| {
