@@ -256,16 +256,31 @@ impl Policy {
         hidden: &[usize],
         seed: u64,
     ) -> Result<Self, PolicyError> {
+        Self::build(nq, nv, nu, Output::Controls, hidden, seed)
+    }
+
+    /// A fresh network of nq + nv inputs, `hidden` widths and the output's width, for no model.
+    fn build(
+        nq: usize,
+        nv: usize,
+        nu: usize,
+        output: Output,
+        hidden: &[usize],
+        seed: u64,
+    ) -> Result<Self, PolicyError> {
         let mut sizes = vec![nq + nv];
         sizes.extend_from_slice(hidden);
-        sizes.push(nu);
+        sizes.push(match output {
+            Output::Controls => nu,
+            Output::NextState => nv,
+        });
         Ok(Policy {
             net: Mlp::new(&sizes, seed)?,
             nq,
             nv,
             nu,
             model: None,
-            output: Output::Controls,
+            output,
         })
     }
 
@@ -282,20 +297,9 @@ impl Policy {
         hidden: &[usize],
         seed: u64,
     ) -> Result<Self, PolicyError> {
-        let (nq, nv, nu) = (model.nq(), model.nv(), model.nu());
-        let mut sizes = vec![nq + nv];
-        sizes.extend_from_slice(hidden);
-        sizes.push(match output {
-            Output::Controls => nu,
-            Output::NextState => nv,
-        });
         Ok(Policy {
-            net: Mlp::new(&sizes, seed)?,
-            nq,
-            nv,
-            nu,
             model: Some(ModelIdentity::of(model)),
-            output,
+            ..Self::build(model.nq(), model.nv(), model.nu(), output, hidden, seed)?
         })
     }
 

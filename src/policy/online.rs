@@ -129,7 +129,8 @@ pub fn online_rollout(
     let mut sim = Simulator::new(truth);
     let mut ws = policy.net.workspace();
     let (mut x, mut v, mut v_next) = (vec![0.0; n + nv], vec![0.0; nv], vec![0.0; nv]);
-    let (mut out, mut desired) = (vec![0.0; policy.width()], vec![0.0; nv]);
+    let (mut out, mut response) = (vec![0.0; policy.width()], vec![0.0; nv]);
+    let mut solved = vec![0.0; nu];
     let mut window = vec![0.0; 3 * n];
     let mut estimates = Vec::new();
     let mut diverged = false;
@@ -138,29 +139,32 @@ pub fn online_rollout(
         differentiate(truth, prev, cur, h, &mut v);
         let mut u_t = vec![0.0; nu];
         policy.control(cur, &v, &mut x, &mut ws, &mut out);
-        let nominal_now = nominal_known.linearize(cur, &v);
-        match policy.output {
-            Output::Controls => {
-                u_t.copy_from_slice(&out);
-                if let Some(m) = &nominal_now {
-                    // The desired acceleration: what the nominal model does under the policy.
-                    m.acceleration(&actuation, &u_t, &mut desired);
-                }
-            }
-            Output::NextState => desired.copy_from_slice(&out),
+        if policy.output == Output::Controls {
+            u_t.copy_from_slice(&out);
         }
-        if mode != Mode::Torque && (nominal_now.is_some() || policy.output == Output::NextState) {
+        if mode != Mode::Torque {
+            let nominal_now = nominal_known.linearize(cur, &v);
+            // The desired acceleration: a next-state policy's output, or what the nominal model
+            // does under a controls policy's u (none where the nominal model cannot say).
+            let desired = match policy.output {
+                Output::NextState => Some(&out[..]),
+                Output::Controls => nominal_now.as_ref().map(|m| {
+                    m.acceleration(&actuation, &out, &mut response);
+                    &response[..]
+                }),
+            };
             // Realized under the controller's model (the nominal one's linearization serves
             // when it is the nominal model); where that model cannot be inverted (a learned
             // estimate early on), under the nominal model, else the controls stay.
-            let own = controller.as_mut().and_then(|c| c.linearize(cur, &v));
-            let mut solved = vec![0.0; nu];
-            if own
-                .as_ref()
-                .or(nominal_now.as_ref())
-                .is_some_and(|m| m.realizing_controls(&actuation, &desired, &mut solved))
-            {
-                u_t = solved;
+            if let Some(target) = desired {
+                let own = controller.as_mut().and_then(|c| c.linearize(cur, &v));
+                if own
+                    .as_ref()
+                    .or(nominal_now.as_ref())
+                    .is_some_and(|m| m.realizing_controls(&actuation, target, &mut solved))
+                {
+                    u_t.copy_from_slice(&solved);
+                }
             }
         }
         let ok = step(&mut sim, truth, [prev, cur], &u_t, h, &mut window);
