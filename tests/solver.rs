@@ -647,6 +647,28 @@ fn an_unconstrained_raise_converges_with_the_defaults() {
     assert!(solution.cost < 0.14, "cost {}", solution.cost);
 }
 
+/// A fully actuated arm reach whose only hard rows are torque bounds (±15 N·m,
+/// `benches/zoo/arm7_bounded.toml`). The bounds join after a first inner solve without them,
+/// which is an unconstrained problem; it was run as a constrained one (Gauss-Newton until the
+/// multipliers move), crept, and stopped at `max_iterations` at violation 19. With Newton's
+/// endgame in that first solve it converges (290 iterations, cost 0.526; the largest torque
+/// is then 13.2 N·m, so the bounds are inactive at this answer).
+#[test]
+fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
+    let path = format!(
+        "{}/benches/zoo/arm7_bounded.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let file = dircol::problem::file::load(&path).unwrap();
+    assert_eq!(file.settings, Settings::default());
+    let solution = solve(&file.problems[0]);
+    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    assert!(solution.constraint_violation <= 1e-8);
+    let largest = solution.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    assert!(largest <= 15.0 + 1e-6, "a torque of {largest} N·m");
+    assert!(solution.cost < 0.6, "cost {}", solution.cost);
+}
+
 /// The acrobot swing-up from the straight-line guess with hard torque bounds
 /// (`examples/acrobot_swingup.toml`, which has no `[solver]` table): the guess violates the
 /// shoulder's dynamics by hundreds of N·m, and with the first penalty at its cap of 100 the

@@ -400,7 +400,11 @@ impl Instance {
             predicted: relative,
             kind: Kind::Batch,
         });
-        let hard = self.layout.constraint_count() > 0;
+        // Rows that are not in the merit yet (hard bounds before they join) do not make this a
+        // constrained step: the first inner solve of a problem whose only hard rows are bounds
+        // is unconstrained, and gets Newton's endgame like one (before, it stayed Gauss-Newton
+        // and the arm7 reach under effort bounds crept to `max_iterations`).
+        let hard = self.rows_in_merit();
         let feasible = self.feasible(settings);
         let mu = self.damping.mu();
         if StopTest::new(settings).optimal(relative, mu) {
@@ -493,6 +497,13 @@ impl Instance {
         if !self.recover(settings) {
             self.finish(Status::Stalled);
         }
+    }
+
+    /// Whether hard rows take part in the merit now: the equality rows always, the bound rows
+    /// once they joined ([`Multipliers::bounds_active`]).
+    fn rows_in_merit(&self) -> bool {
+        let equalities = self.layout.hard_dynamics && !self.layout.unactuated.is_empty();
+        equalities || (self.layout.hard_bounds && self.mult.bounds_active)
     }
 
     /// The feasibility test at the current point: no hard constraints, or every one of them
