@@ -66,6 +66,7 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ZOO = ROOT / "benches" / "zoo"
 DIRCOL = os.environ.get("DIRCOL", str(ROOT / "target" / "release" / "dircol"))
+OPTIMA = pathlib.Path(tempfile.gettempdir()) / "zoo_ipopt"  # `solve` writes IPOPT's optima here
 
 
 class Skip(Exception):
@@ -529,6 +530,8 @@ def solve_all(pattern=None):
         for start, traj in prob.starts():
             r = prob.solve(traj)
             rows.append((path.stem, start, r, None))
+            OPTIMA.mkdir(exist_ok=True)
+            (OPTIMA / f"{path.stem}_{start}.json").write_text(json.dumps(r))
             print(f"| {path.stem} | {start} | {r['status']} | {r['iterations']} | {r['cost']:.6f} | "
                   f"{r['violation']:.1e} | {duration(r['seconds'])} |", flush=True)
     return rows
@@ -568,25 +571,31 @@ def with_guess(prob, traj):
 
 
 def objective(pattern=None):
-    print("| problem | start | our cost at dircol's start | dircol's first cost | rel. diff "
-          "| IPOPT objective | dircol's first cost from it | rel. diff | dircol merit there "
-          "| dircol status, iterations from it | dircol final cost |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    """Both optima in the other solver, and the cost of dircol's straight-line guess."""
+    rel = lambda a, b: abs(a - b) / max(abs(b), 1e-300)
+    print("| problem | cost at dircol's guess: here / dircol (rel.) | IPOPT's optimum: objective "
+          "/ dircol's first cost (rel.), merit | dircol from it: status, it., cost "
+          "| dircol's optimum: cost / here (rel.) | IPOPT from it: status, it., objective |")
+    print("|---|---|---|---|---|---|")
     for path in zoo_files(pattern):
         try:
             prob = Problem(path)
         except Skip as e:
-            print(f"| {path.stem} | skipped: {e} |")
+            print(f"| {path.stem} | skipped: {e} | | | | |")
             continue
         ours, _ = prob.evaluate(prob.line())
-        (_, theirs), _ = dircol_trace(path)
-        r = prob.solve(prob.line(), repeats=1)
+        (_, theirs), mine = dircol_trace(path)
+        saved = OPTIMA / f"{path.stem}_line.json"
+        r = json.loads(saved.read_text()) if saved.exists() else prob.solve(prob.line(), repeats=1)
         (merit, first), result = dircol_trace(with_guess(prob, r["q"]))
-        rel = lambda a, b: abs(a - b) / max(abs(b), 1e-300)
-        print(f"| {path.stem} | line | {ours:.10g} | {theirs:.10g} | {rel(ours, theirs):.1e} | "
-              f"{r['objective']:.10g} | {first:.10g} | {rel(r['objective'], first):.1e} | "
-              f"{merit:.10g} | {'converged' if result['converged'] else 'not converged'}, "
-              f"{result['iterations']} | {result['cost']:.10g} |", flush=True)
+        here, _ = prob.evaluate(mine["q"])
+        back = prob.solve(mine["q"], repeats=1)
+        status = lambda x: "converged" if x["converged"] else "not converged"
+        print(f"| {path.stem} | {ours:.10g} / {theirs:.10g} ({rel(ours, theirs):.0e}) | "
+              f"{r['objective']:.10g} / {first:.10g} ({rel(r['objective'], first):.0e}), "
+              f"{merit:.10g} | {status(result)}, {result['iterations']}, {result['cost']:.8g} | "
+              f"{mine['cost']:.10g} / {here:.10g} ({rel(here, mine['cost']):.0e}) | "
+              f"{back['status']}, {back['iterations']}, {back['objective']:.8g} |", flush=True)
 
 
 def table(zoo_output, pattern=None):
