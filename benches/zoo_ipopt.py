@@ -29,16 +29,20 @@ configurations with the pins in place (`Problem::initial_trajectory`; no pins: t
 configuration), and, where a goal is pinned, rest at the first pin. The time is the solve call
 alone (NLP built before), median of 3 unless the first takes over a second.
 
-    python3 benches/zoo_ipopt.py check [NAME]        # ID and sites against `dircol inverse`
-    python3 benches/zoo_ipopt.py solve [NAME]        # IPOPT on every zoo file (or those matching)
-    python3 benches/zoo_ipopt.py objective [NAME]    # IPOPT's optimum as dircol's initial_guess
-    python3 benches/zoo_ipopt.py table ZOO_OUTPUT    # IPOPT beside the rows of `cargo bench --bench zoo`
+    python3 benches/zoo_ipopt.py check [NAMES]       # ID and sites against `dircol inverse`
+    python3 benches/zoo_ipopt.py solve [NAMES]       # IPOPT on every zoo file (or those matching)
+    python3 benches/zoo_ipopt.py objective [NAMES]   # each solver started at the other's optimum
+    python3 benches/zoo_ipopt.py table ZOO_OUTPUT [NAMES]  # IPOPT beside `cargo bench --bench zoo`
 
-`objective` solves each file from the line, writes the file again with IPOPT's optimum as
-`initial_guess` (under /tmp), runs `DIRCOL_TRACE=1 dircol solve` on it and compares the cost of
-dircol's first iteration with IPOPT's objective, and prints dircol's iteration count from there;
-it also compares this script's cost at dircol's own straight-line guess with dircol's first
-iteration on the unchanged file. `DIRCOL` (environment) names the binary, default
+NAMES: comma-separated parts of file names (`cartpole,arm7_reach`); default every file.
+
+`solve` writes each optimum to /tmp/zoo_ipopt/NAME_START.json. `objective` takes IPOPT's
+optimum from the line (from there, or solves again), writes the file with it as `initial_guess`
+(/tmp/zoo_ipopt_NAME.toml), runs `DIRCOL_TRACE=1 dircol solve` on it and compares the cost of
+dircol's first iteration with IPOPT's objective, and prints dircol's status and iterations from
+there. It also compares this script's cost at dircol's straight-line guess with dircol's first
+iteration on the file as it is, and at dircol's own optimum with dircol's cost, and (where dircol
+converged) starts IPOPT there. `DIRCOL` (environment) names the binary, default
 target/release/dircol. Needs `pip install casadi mujoco`.
 """
 import os
@@ -469,7 +473,9 @@ class Problem:
 
 
 def zoo_files(pattern=None):
-    return [p for p in sorted(ZOO.glob("*.toml")) if pattern is None or pattern in p.stem]
+    """The zoo files, or those whose name contains one of the comma-separated `pattern`."""
+    pats = pattern.split(",") if pattern else None
+    return [p for p in sorted(ZOO.glob("*.toml")) if pats is None or any(s in p.stem for s in pats)]
 
 
 def duration(s):
@@ -589,7 +595,9 @@ def objective(pattern=None):
         r = json.loads(saved.read_text()) if saved.exists() else prob.solve(prob.line(), repeats=1)
         (merit, first), result = dircol_trace(with_guess(prob, r["q"]))
         here, _ = prob.evaluate(mine["q"])
-        back = prob.solve(mine["q"], repeats=1)
+        # IPOPT from dircol's point only where dircol converged (else it is no optimum).
+        back = (prob.solve(mine["q"], repeats=1) if mine["converged"] else
+                {"status": "(dircol not converged)", "iterations": "", "objective": math.nan})
         status = lambda x: "converged" if x["converged"] else "not converged"
         print(f"| {path.stem} | {ours:.10g} / {theirs:.10g} ({rel(ours, theirs):.0e}) | "
               f"{r['objective']:.10g} / {first:.10g} ({rel(r['objective'], first):.0e}), "
@@ -599,6 +607,7 @@ def objective(pattern=None):
 
 
 def table(zoo_output, pattern=None):
+    """IPOPT's rows (those `solve` saved under /tmp/zoo_ipopt, else solved now) beside dircol's."""
     dircol = {}
     for line in pathlib.Path(zoo_output).read_text().splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -607,23 +616,21 @@ def table(zoo_output, pattern=None):
     print("| problem | start | dircol status | it. | cost | violation | time "
           "| IPOPT status | it. | cost | violation | time |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name, start, r, skipped in solve_all_quiet(pattern):
-        if skipped:
+    for path in zoo_files(pattern):
+        name = path.stem
+        try:
+            prob = Problem(path)
+        except Skip as e:
             for (n, s), d in dircol.items():
                 if n == name:
-                    print(f"| {name} | {s} | {' | '.join(d)} | skipped: {skipped} | | | | |")
+                    print(f"| {name} | {s} | {' | '.join(d)} | skipped: {e} | | | | |")
             continue
-        d = dircol.get((name, start), ["?"] * 5)
-        print(f"| {name} | {start} | {' | '.join(d)} | {r['status']} | {r['iterations']} | "
-              f"{r['cost']:.6f} | {r['violation']:.1e} | {duration(r['seconds'])} |", flush=True)
-
-
-def solve_all_quiet(pattern):
-    import contextlib
-    import io
-    with contextlib.redirect_stdout(io.StringIO()):
-        rows = solve_all(pattern)
-    return rows
+        for start, traj in prob.starts():
+            saved = OPTIMA / f"{name}_{start}.json"
+            r = json.loads(saved.read_text()) if saved.exists() else prob.solve(traj)
+            d = dircol.get((name, start), ["?"] * 5)
+            print(f"| {name} | {start} | {' | '.join(d)} | {r['status']} | {r['iterations']} | "
+                  f"{r['cost']:.6f} | {r['violation']:.1e} | {duration(r['seconds'])} |", flush=True)
 
 
 def main():
