@@ -669,6 +669,58 @@ fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
     assert!(solution.cost < 0.6, "cost {}", solution.cost);
 }
 
+/// Started at a local optimum another solver found (IPOPT's, from the straight line, on
+/// `benches/zoo/acrobot_hard.toml`: `tests/data/zoo/acrobot_hard_from_ipopt.toml`), the solve
+/// must say so in a few iterations and stay there. It took 50: the hand-over to SQP came with
+/// multipliers λ + ρc ≈ 0 (λ starts at 0, and c ≈ 0 at a feasible point), so the Lagrangian
+/// Hessian lacked Σ λ ∇²c and the filter rejected every step until μ reached 1e7.
+#[test]
+fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
+    let path = format!(
+        "{}/tests/data/zoo/acrobot_hard_from_ipopt.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let file = dircol::problem::file::load(&path).unwrap();
+    assert_eq!(file.settings, Settings::default());
+    let solution = solve(&file.problems[0]);
+    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    assert!(
+        solution.iterations <= 5,
+        "{} iterations",
+        solution.iterations
+    );
+    assert!(solution.constraint_violation <= 1e-8);
+    // IPOPT's objective there (tol 1e-8): the point is kept, not left for another optimum.
+    let ipopt = 107.212424;
+    assert!(
+        (solution.cost - ipopt).abs() <= 1e-6 * ipopt,
+        "cost {}",
+        solution.cost
+    );
+}
+
+/// Started at its own optimum, the solve converges at once too (the same hand-over with
+/// λ = 0 at a feasible point).
+#[test]
+fn started_at_its_own_optimum_the_solve_converges_at_once() {
+    let path = format!(
+        "{}/benches/zoo/acrobot_hard.toml",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let file = dircol::problem::file::load(&path).unwrap();
+    let first = solve(&file.problems[0]);
+    assert_eq!(first.status, Status::Converged);
+    let again = solve(&file.problems[0].clone().with_initial_guess(first.q.clone()));
+    assert_eq!(again.status, Status::Converged, "{:?}", again.status);
+    assert!(again.iterations <= 5, "{} iterations", again.iterations);
+    assert!(
+        (again.cost - first.cost).abs() <= 1e-9 * first.cost,
+        "{} against {}",
+        again.cost,
+        first.cost
+    );
+}
+
 /// The acrobot swing-up from the straight-line guess with hard torque bounds
 /// (`examples/acrobot_swingup.toml`, which has no `[solver]` table): the guess violates the
 /// shoulder's dynamics by hundreds of N·m, and with the first penalty at its cap of 100 the

@@ -114,6 +114,9 @@ pub(super) struct SqpState {
     /// Whether the trial is a second-order correction, and the correction.
     correcting: bool,
     correction: Vec<f64>,
+    /// Whether the next step is the first after the hand-over (whose λ⁺ replaces poor
+    /// multipliers, see [`Instance::plan_sqp_step`]).
+    pub(super) estimate: bool,
     /// Whether the trial is expected to be the solution (see [`FINAL_STEP`]): evaluated without
     /// speculative bands, and accepted and feasible it ends the solve.
     pub(super) final_step: bool,
@@ -168,6 +171,7 @@ impl Instance {
         self.al_rho = rho;
         self.sqp.filter.clear();
         self.sqp.theta_max = 0.0;
+        self.sqp.estimate = true;
         self.mult.rho = REGULARIZATION;
         self.mult.sqp = true;
         self.use_sqp = true;
@@ -284,6 +288,17 @@ impl Instance {
                 newton: self.newton,
             },
         });
+        // The first step after the hand-over predicts an increase: its multipliers λ + ρc are
+        // poor (λ = 0 and c ≈ 0 where the solve starts at a feasible point, e.g. at another
+        // solver's optimum), so H_L lacks Σ λ ∇²c and the filter rejected that step and the
+        // next ones until μ reached 1e7 (50 iterations from IPOPT's acrobot optimum). Its λ⁺
+        // is the KKT system's estimate at this point (exact at a KKT point as the
+        // regularization grows, whatever H_L): adopt it and evaluate again, without moving.
+        if std::mem::take(&mut self.sqp.estimate) && relative < NEGATIVE_ROUNDING {
+            copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
+            self.phase = Phase::Evaluate;
+            return;
+        }
         // A negative prediction this small is rounding (g_f and Cᵀλ cancel): nothing left to
         // gain; a larger one says nothing about stationarity.
         let rounded = relative.max(0.0);
@@ -294,7 +309,15 @@ impl Instance {
         });
         let stop = StopTest::new(settings);
         let feasible = stop.feasible(self.eval.violation);
-        let flat = relative >= NEGATIVE_ROUNDING && stop.optimal(relative, self.damping.mu());
+        // Stationary: the whole prediction is within the tolerance, or, at a feasible point,
+        // its objective part is. The rest, ν (‖c‖₁ − ‖c + Cδ‖₁) ≤ ν ‖c‖₁, is feasibility's,
+        // which the violation test judges: at a feasible point ‖c‖₁ is a sum of rounding over
+        // the knots, and ν times it can exceed the tolerance on its own (the acrobot started at
+        // IPOPT's optimum: 2.6e-12 relative, against 1e-12).
+        let objective_relative = lagrangian_decrease / (1.0 + phi.abs());
+        let flat = relative >= NEGATIVE_ROUNDING
+            && (stop.optimal(relative, self.damping.mu())
+                || feasible && stop.optimal(objective_relative, self.damping.mu()));
         if flat && feasible {
             self.finish(Status::Converged);
             return;
