@@ -1,7 +1,8 @@
 //! The problem zoo (issue 16): every problem file in `benches/zoo/`, solved with the default
 //! settings (no file there has a `[solver]` table) from its straight-line guess and, where a
 //! goal is pinned, also from rest (every knot at the start). One table row per start: status,
-//! iterations, cost, violation and the median wall time of up to three solves of one instance.
+//! iterations, cost, violation, the median wall time of up to three solves of one instance, and
+//! where it converged, the solve started again at its own answer.
 //!
 //! `cargo bench --bench zoo` (all problems) or `cargo bench --bench zoo -- NAME` (those whose
 //! file name contains NAME). One instance at a time, on the rayon pool's threads.
@@ -26,8 +27,10 @@ fn main() {
         })
         .collect();
     files.sort();
-    println!("| problem | start | status | iterations | cost | violation | time |");
-    println!("|---|---|---|---|---|---|---|");
+    println!(
+        "| problem | start | status | iterations | cost | violation | time | from its answer |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
     let (mut solved, mut runs) = (0, 0);
     for path in &files {
         let name = path.file_stem().unwrap().to_string_lossy().into_owned();
@@ -48,8 +51,9 @@ fn main() {
                 let (solution, seconds) = timed(&p);
                 runs += 1;
                 solved += usize::from(solution.converged());
+                let restart = restarted(&p, &solution);
                 println!(
-                    "| {name} | {start} | {} | {} | {:.6} | {:.1e} | {} |",
+                    "| {name} | {start} | {} | {} | {:.6} | {:.1e} | {} | {restart} |",
                     solution.status.as_str(),
                     solution.iterations,
                     solution.cost,
@@ -78,6 +82,22 @@ fn starts(problem: &Problem) -> Vec<(&'static str, Problem)> {
         }
     }
     out
+}
+
+/// A converged solve started again at its own answer (which must be recognised at once, issue
+/// 16): its status and iterations, and the relative change of the cost where it is above 1e-9.
+fn restarted(problem: &Problem, solution: &Solution) -> String {
+    if !solution.converged() {
+        return String::new();
+    }
+    let again = dircol::solver::solve(&problem.clone().with_initial_guess(solution.q.clone()));
+    let change = (again.cost - solution.cost).abs() / solution.cost.abs().max(1e-300);
+    let moved = if change > 1e-9 {
+        format!(", cost {change:.0e} off")
+    } else {
+        String::new()
+    };
+    format!("{} in {}{moved}", again.status.as_str(), again.iterations)
 }
 
 /// The solution and the median wall time of up to three solves (one if the first takes over

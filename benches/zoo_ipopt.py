@@ -611,8 +611,10 @@ def table(zoo_output, pattern=None):
     dircol = {}
     for line in pathlib.Path(zoo_output).read_text().splitlines():
         cells = [c.strip() for c in line.strip().strip("|").split("|")]
-        if len(cells) == 7 and cells[0] not in ("problem", "---"):
-            dircol[(cells[0], cells[1])] = cells[2:]
+        # The bench's rows: problem, start, status, iterations, cost, violation, time (and,
+        # since the restart column, "from its answer", not shown here).
+        if len(cells) in (7, 8) and cells[0] not in ("problem", "---"):
+            dircol[(cells[0], cells[1])] = cells[2:7]
     print("| problem | start | dircol status | it. | cost | violation | time "
           "| IPOPT status | it. | cost | violation | time |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")

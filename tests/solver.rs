@@ -673,7 +673,7 @@ fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
 /// `benches/zoo/acrobot_hard.toml`: `tests/data/zoo/acrobot_hard_from_ipopt.toml`), the solve
 /// must say so in a few iterations and stay there. It took 50: the hand-over to SQP came with
 /// multipliers λ + ρc ≈ 0 (λ starts at 0, and c ≈ 0 at a feasible point), so the Lagrangian
-/// Hessian lacked Σ λ ∇²c and the filter rejected every step until μ reached 1e7.
+/// Hessian lacked Σ λ ∇²c and the filter rejected every step until μ reached 1e7. Now 2.
 #[test]
 fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
     let path = format!(
@@ -685,7 +685,7 @@ fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
     let solution = solve(&file.problems[0]);
     assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
     assert!(
-        solution.iterations <= 5,
+        solution.iterations <= 3,
         "{} iterations",
         solution.iterations
     );
@@ -699,26 +699,35 @@ fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
     );
 }
 
-/// Started at its own optimum, the solve converges at once too (the same hand-over with
-/// λ = 0 at a feasible point).
+/// Started at its own optimum, the solve converges at once too. A feasible guess tries SQP
+/// first, with multipliers from one KKT solve: with the augmented Lagrangian's λ = 0 the first
+/// step traded feasibility for cost and left the point (cart-pole 10 iterations, acrobot 40).
 #[test]
 fn started_at_its_own_optimum_the_solve_converges_at_once() {
-    let path = format!(
-        "{}/benches/zoo/acrobot_hard.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let file = dircol::problem::file::load(&path).unwrap();
-    let first = solve(&file.problems[0]);
-    assert_eq!(first.status, Status::Converged);
-    let again = solve(&file.problems[0].clone().with_initial_guess(first.q.clone()));
-    assert_eq!(again.status, Status::Converged, "{:?}", again.status);
-    assert!(again.iterations <= 5, "{} iterations", again.iterations);
-    assert!(
-        (again.cost - first.cost).abs() <= 1e-9 * first.cost,
-        "{} against {}",
-        again.cost,
-        first.cost
-    );
+    for name in ["acrobot_hard", "cartpole_hard", "cartpole_soft_terminal"] {
+        let path = format!("{}/benches/zoo/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let file = dircol::problem::file::load(&path).unwrap();
+        let first = solve(&file.problems[0]);
+        assert_eq!(first.status, Status::Converged, "{name}");
+        let again = solve(&file.problems[0].clone().with_initial_guess(first.q.clone()));
+        assert_eq!(
+            again.status,
+            Status::Converged,
+            "{name}: {:?}",
+            again.status
+        );
+        assert!(
+            again.iterations <= 3,
+            "{name}: {} iterations",
+            again.iterations
+        );
+        assert!(
+            (again.cost - first.cost).abs() <= 1e-9 * first.cost,
+            "{name}: {} against {}",
+            again.cost,
+            first.cost
+        );
+    }
 }
 
 /// The acrobot swing-up from the straight-line guess with hard torque bounds

@@ -89,20 +89,31 @@ const PENALTY_BALANCE: f64 = 3000.0;
 /// ρ₀ never falls below this fraction of [`Settings::initial_penalty`].
 const LEAST_INITIAL_PENALTY: f64 = 1e-5;
 
-/// The first penalty: [`Settings::initial_penalty`], lowered where the starting guess violates
-/// the hard equality rows so much that `ρ Σ c²` would dwarf the cost, to
-/// `PENALTY_BALANCE · f₀ / Σ c₀²` (f₀, c₀ at the guess). A penalty that large at the start makes
-/// the first steps restore feasibility alone, along whatever path is nearest: the acrobot
+/// What the solve starts from, read off one evaluation at the guess.
+struct Start {
+    /// The first penalty ρ₀.
+    rho: f64,
+    /// Whether the guess meets the hard rows (within the constraint tolerance).
+    feasible: bool,
+}
+
+/// The start at `q`. The first penalty is [`Settings::initial_penalty`], lowered where the
+/// starting guess violates the hard equality rows so much that `ρ Σ c²` would dwarf the cost,
+/// to `PENALTY_BALANCE · f₀ / Σ c₀²` (f₀, c₀ at the guess). A penalty that large at the start
+/// makes the first steps restore feasibility alone, along whatever path is nearest: the acrobot
 /// swung up from the straight-line guess stalled in an infeasible valley with ρ₀ = 100 and
 /// needed `initial_penalty = 1` in its file; with the balance it converges by default, and the
 /// zoo converges two more starts (`docs/benchmarks.md`). Bounds join later, so only equality
 /// rows count.
-fn initial_penalty(problem: &Problem, layout: &Layout, q: &[f64], settings: &Settings) -> f64 {
+fn start(problem: &Problem, layout: &Layout, q: &[f64], settings: &Settings) -> Start {
     let cap = settings.initial_penalty;
     if layout.constraint_count() == 0 {
-        return cap;
+        return Start {
+            rho: cap,
+            feasible: true,
+        };
     }
-    let mut start = Evaluation::default();
+    let mut at = Evaluation::default();
     crate::eval::cpu::evaluate_instance(
         problem,
         layout,
@@ -110,15 +121,18 @@ fn initial_penalty(problem: &Problem, layout: &Layout, q: &[f64], settings: &Set
         &Multipliers::new(layout, 1.0),
         None,
         false,
-        &mut start,
+        &mut at,
         &mut crate::eval::cpu::Scratch::new(problem),
     );
+    let feasible = at.violation <= settings.constraint_tolerance;
     // With ρ = 1 and no multipliers the equality rows' part of the merit is Σ c².
-    let squares = start.penalty;
-    if !(squares > 0.0 && squares.is_finite() && start.cost.is_finite()) {
-        return cap;
-    }
-    (PENALTY_BALANCE * start.cost / squares).clamp(LEAST_INITIAL_PENALTY * cap, cap)
+    let squares = at.penalty;
+    let rho = if squares > 0.0 && squares.is_finite() && at.cost.is_finite() {
+        (PENALTY_BALANCE * at.cost / squares).clamp(LEAST_INITIAL_PENALTY * cap, cap)
+    } else {
+        cap
+    };
+    Start { rho, feasible }
 }
 
 impl Instance {
@@ -142,7 +156,8 @@ impl Instance {
                 && !layout.unactuated.is_empty()
                 && !layout.hard_bounds;
         let scaling = Scaling::for_rows(layout.constraint_count());
-        let rho = initial_penalty(&problem, &layout, &q, settings);
+        let start = start(&problem, &layout, &q, settings);
+        let rho = start.rho;
         let mult = Multipliers {
             bounds_active: !layout.hard_bounds,
             ..Multipliers::new(&layout, rho)
@@ -159,7 +174,7 @@ impl Instance {
                 Bands::new(&layout)
             }
         };
-        Instance {
+        let mut instance = Instance {
             use_sqp: false,
             sqp_allowed: sqp_eligible,
             al_rho: rho,
@@ -191,7 +206,13 @@ impl Instance {
             status: Status::MaxIterations,
             layout,
             problem,
+        };
+        if sqp_eligible && start.feasible {
+            // A feasible guess tries SQP first ([`sqp::Probe`]).
+            instance.start_sqp();
+            instance.sqp.probe = sqp::Probe::Estimate;
         }
+        instance
     }
 
     pub(super) fn request(&mut self, second_order: bool) -> Request<'_> {

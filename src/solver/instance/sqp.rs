@@ -87,6 +87,25 @@ const SWITCHING_THETA: f64 = 1.1;
 /// wandered to 70× its violation and back, stalling 9 of 48 instances).
 const THETA_MAX: f64 = 10.0;
 
+/// A guess that meets the hard rows (an earlier answer, another solver's optimum) starts in
+/// SQP: with the augmented Lagrangian's λ = 0 its first step would trade feasibility for cost
+/// and leave the point (the cart-pole started at its own optimum took 10 iterations to come
+/// back). The first step only estimates the multipliers (its λ⁺); if the step from there
+/// predicts at most [`SWITCH`], the point is near a solution and SQP goes on, otherwise the
+/// solve starts afresh in the augmented Lagrangian as it would have (a feasible guess far from
+/// any optimum, such as hanging at rest, converged in fewer iterations that way: the cart-pole
+/// with a soft terminal cost failed when SQP went on from rest).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub(super) enum Probe {
+    /// Not probing.
+    #[default]
+    Off,
+    /// The next step estimates the multipliers.
+    Estimate,
+    /// The next step says whether SQP goes on.
+    Judge,
+}
+
 /// SQP bookkeeping of one instance.
 #[derive(Default)]
 pub(super) struct SqpState {
@@ -117,6 +136,8 @@ pub(super) struct SqpState {
     /// Whether the next step is the first after the hand-over (whose λ⁺ replaces poor
     /// multipliers, see [`Instance::plan_sqp_step`]).
     pub(super) estimate: bool,
+    /// Where a feasible guess's trial of SQP stands ([`Probe`]).
+    pub(super) probe: Probe,
     /// Whether the trial is expected to be the solution (see [`FINAL_STEP`]): evaluated without
     /// speculative bands, and accepted and feasible it ends the solve.
     pub(super) final_step: bool,
@@ -294,6 +315,27 @@ impl Instance {
         // next ones until μ reached 1e7 (50 iterations from IPOPT's acrobot optimum). Its λ⁺
         // is the KKT system's estimate at this point (exact at a KKT point as the
         // regularization grows, whatever H_L): adopt it and evaluate again, without moving.
+        match std::mem::take(&mut self.sqp.probe) {
+            Probe::Estimate => {
+                copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
+                self.sqp.estimate = false;
+                self.sqp.probe = Probe::Judge;
+                self.phase = Phase::Evaluate;
+                return;
+            }
+            Probe::Judge if !(NEGATIVE_ROUNDING..=SWITCH).contains(&relative) => {
+                self.mult.lambda.fill(0.0);
+                self.mult.sqp = false;
+                self.mult.rho = self.al_rho;
+                self.use_sqp = false;
+                self.sqp_eligible = true;
+                self.newton = false;
+                self.damping = driver::Damping::new(self.scaling.rule(settings.initial_damping));
+                self.phase = Phase::Evaluate;
+                return;
+            }
+            _ => {}
+        }
         if std::mem::take(&mut self.sqp.estimate) && relative < NEGATIVE_ROUNDING {
             copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
             self.phase = Phase::Evaluate;
