@@ -25,7 +25,8 @@ compares its RNEA, mass matrix and site position with `dircol inverse` at random
     python3 benches/crocoddyl_arm7.py batch [N]    # 256 reaches, N alternating runs (default 3)
 
 `single`: FDDP with default settings from solve([], [], 1000) (xs all x_0 = 0, us all zero:
-the straight-standing, zero-control guess; `objective` prints it), one thread; dircol `solve examples/arm7_reach.toml --threads 1`
+the straight-standing, zero-control guess; `objective` prints it), one thread (the problem's
+nthreads set to 1: Crocoddyl's default is the core count, whatever OMP_NUM_THREADS says); dircol `solve examples/arm7_reach.toml --threads 1`
 (RAYON_NUM_THREADS=1), its wall_seconds from --out (the figure it prints); medians of N.
 `batch`: the 256 reaches of benches/arm7_reach_batch.toml (hand targets uniform in the box
 [0.55, 0.4, 0.6] ± 0.15 m, numpy default_rng(16)); Crocoddyl on 2 processes (128 each,
@@ -124,7 +125,9 @@ def build(p, m, pos=None):
     terminal = crocoddyl.IntegratedActionModelEuler(
         crocoddyl.DifferentialActionModelFreeFwdDynamics(state, act, term), 0.0)
     x0 = np.zeros(nq + nv)
-    return crocoddyl.ShootingProblem(x0, [running] * (p["T"] - 1), terminal)
+    problem = crocoddyl.ShootingProblem(x0, [running] * (p["T"] - 1), terminal)
+    problem.nthreads = 1  # its default is the core count (OpenMP; OMP_NUM_THREADS does not set it)
+    return problem
 
 
 def fddp(problem):
@@ -255,6 +258,8 @@ def batchfile():
     ]
     src = PROBLEM.read_text()
     body = [l for l in src.splitlines() if not l.startswith("#")]
+    while body and body[0] == "":
+        body.pop(0)
     lines += body
     while lines[-1] == "":
         lines.pop()
