@@ -22,7 +22,8 @@ compares its RNEA, mass matrix and site position with `dircol inverse` at random
     python3 benches/crocoddyl_arm7.py objective    # both costs on dircol's optimum
     python3 benches/crocoddyl_arm7.py single [N]   # one reach, N alternating runs (default 7)
     python3 benches/crocoddyl_arm7.py batchfile    # (re)writes benches/arm7_reach_batch.toml
-    python3 benches/crocoddyl_arm7.py batch [N]    # 256 reaches, N alternating runs (default 3)
+    python3 benches/crocoddyl_arm7.py batch [N [P]] # 256 reaches, N alternating runs (default 3)
+                                                   # on P processes / threads (default 2)
 
 `single`: FDDP with default settings from solve([], [], 1000) (xs all x_0 = 0, us all zero:
 the straight-standing, zero-control guess; `objective` prints it), one thread (the problem's
@@ -33,12 +34,15 @@ nthreads set to 1: Crocoddyl's default is the core count, whatever OMP_NUM_THREA
 problems built first, then a barrier, then the timed solves; the batch time is the slower
 process's), dircol `solve` with 2 threads (its default here); throughput = reaches per second.
 It prints per run the ratio, and the iterations, convergence and per-instance cost agreement.
+Both also print CPU time (FDDP: process_time of the solves; dircol: the child process's user +
+system time, start-up, parsing and writing included), less disturbed by a loaded machine.
 
 `DIRCOL` (environment) names the binary, default target/release/dircol. Needs
 `pip install crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 numpy` (crocoddyl 3.2.1 needs
 exactly pin 4.0.0). Python ≥ 3.11 (tomllib).
 """
 import os
+import resource
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
@@ -132,13 +136,19 @@ def build(p, m, pos=None):
 
 def fddp(problem):
     s = crocoddyl.SolverFDDP(problem)
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     ok = s.solve([], [], MAXITER)
-    return dict(seconds=time.perf_counter() - t, converged=bool(ok), iterations=s.iter, cost=s.cost)
+    return dict(seconds=time.perf_counter() - t, cpu=time.process_time() - c, converged=bool(ok),
+                iterations=s.iter, cost=s.cost)
+
+
+def children_cpu():
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
 
 
 def dircol(path, threads, out=None):
-    """`dircol solve`: (parsed --out JSON, stdout)."""
+    """`dircol solve`: (parsed --out JSON with cpu_seconds added: the whole process's)."""
     with tempfile.TemporaryDirectory() as d:
         o = out or os.path.join(d, "r.json")
         env = dict(os.environ)
@@ -147,8 +157,11 @@ def dircol(path, threads, out=None):
         cmd = [DIRCOL, "solve", str(path), "--backend", "cpu", "--out", o]
         if threads:
             cmd += ["--threads", str(threads)]
+        c = children_cpu()
         r = subprocess.run(cmd, capture_output=True, text=True, check=True, env=env)
-        return json.loads(pathlib.Path(o).read_text()), r.stdout
+        res = json.loads(pathlib.Path(o).read_text())
+        res["cpu_seconds"] = children_cpu() - c
+        return res, r.stdout
 
 
 def dircol_inverse(model, samples):
@@ -229,7 +242,8 @@ def single(n=7):
         rows["fddp"].append(f)
         res, _ = dircol(PROBLEM, 1)
         i = res["instances"][0]
-        rows["dircol"].append(dict(seconds=res["wall_seconds"], iterations=i["iterations"],
+        rows["dircol"].append(dict(seconds=res["wall_seconds"], cpu=res["cpu_seconds"],
+                                   iterations=i["iterations"],
                                    converged=i["converged"], cost=i["cost"]))
         print(f"run {r + 1}: FDDP {f['seconds'] * 1e3:.2f} ms ({f['iterations']} it, cost "
               f"{f['cost']:.10f}, converged {f['converged']}); dircol "
@@ -238,9 +252,17 @@ def single(n=7):
     mf = statistics.median(x["seconds"] for x in rows["fddp"])
     md = statistics.median(x["seconds"] for x in rows["dircol"])
     f0, d0 = rows["fddp"][0], rows["dircol"][0]
-    print(f"| solver | iterations | cost | wall time (median of {n}) |")
-    print(f"| FDDP | {f0['iterations']} | {f0['cost']:.10f} | {mf * 1e3:.2f} ms |")
-    print(f"| dircol | {d0['iterations']} | {d0['cost']:.10f} | {md * 1e3:.2f} ms |")
+    span = lambda k: (f"{min(x['seconds'] for x in rows[k]) * 1e3:.1f}–"
+                      f"{max(x['seconds'] for x in rows[k]) * 1e3:.1f} ms")
+    print(f"| solver | iterations | cost | wall time (median of {n}) | range | per iteration |")
+    print(f"| FDDP | {f0['iterations']} | {f0['cost']:.10f} | {mf * 1e3:.2f} ms | {span('fddp')} | "
+          f"{mf / f0['iterations'] * 1e3:.2f} ms |")
+    print(f"| dircol | {d0['iterations']} | {d0['cost']:.10f} | {md * 1e3:.2f} ms | {span('dircol')} | "
+          f"{md / d0['iterations'] * 1e3:.2f} ms |")
+    cf = statistics.median(x["cpu"] for x in rows["fddp"])
+    cd = statistics.median(x["cpu"] for x in rows["dircol"])
+    print(f"CPU time, median: FDDP {cf * 1e3:.2f} ms (the solve), dircol {cd * 1e3:.2f} ms (the whole "
+          f"process: start, parse, solve, write): {cf / cd:.2f}×")
     print(f"FDDP time / dircol time: {mf / md:.2f}×; cost rel. diff {abs(f0['cost'] - d0['cost']) / d0['cost']:.1e}")
 
 
@@ -278,42 +300,44 @@ def _worker(args):
     pts = targets(BATCH)[lo:hi]
     problems = [build(p, m, x) for x in pts]
     barrier.wait()
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     out = [fddp(pr) for pr in problems]
-    q.put((lo, time.perf_counter() - t, out))
+    q.put((lo, time.perf_counter() - t, time.process_time() - c, out))
 
 
-def crocoddyl_batch(n_inst):
-    barrier = mp.Barrier(2)
+def crocoddyl_batch(n_inst, procs=2):
+    barrier = mp.Barrier(procs)
     q = mp.Queue()
-    half = n_inst // 2
-    ps = [mp.Process(target=_worker, args=((lo, hi, barrier, q),)) for lo, hi in
-          ((0, half), (half, n_inst))]
+    cut = [n_inst * k // procs for k in range(procs + 1)]
+    ps = [mp.Process(target=_worker, args=((cut[k], cut[k + 1], barrier, q),)) for k in range(procs)]
     for pr in ps:
         pr.start()
     got = sorted(q.get() for _ in ps)
     for pr in ps:
         pr.join()
     seconds = max(g[1] for g in got)
-    return seconds, [r for g in got for r in g[2]]
+    return seconds, sum(g[2] for g in got), [r for g in got for r in g[3]]
 
 
-def batch(n=3):
+def batch(n=3, procs=2):
     n_inst = len(targets(BATCH))
-    ratios = []
+    ratios, cratios = [], []
     for r in range(n):
-        cs, cres = crocoddyl_batch(n_inst)
+        cs, ccpu, cres = crocoddyl_batch(n_inst, procs)
         t = time.perf_counter()
-        res, _ = dircol(BATCH, 2)
+        res, _ = dircol(BATCH, procs)
         outer = time.perf_counter() - t
         ds = res["wall_seconds"]
         di = res["instances"]
         ct, dt = n_inst / cs, n_inst / ds
         ratios.append(dt / ct)
+        cratios.append(ccpu / res["cpu_seconds"])
         rel = [abs(c["cost"] - d["cost"]) / abs(d["cost"]) for c, d in zip(cres, di)
                if d.get("cost") is not None]
-        print(f"run {r + 1}: Crocoddyl 2 processes {cs:.3f} s = {ct:.1f} reaches/s; dircol 2 threads "
-              f"{ds:.3f} s = {dt:.1f} reaches/s (process {outer:.3f} s); ratio {dt / ct:.2f}×", flush=True)
+        print(f"run {r + 1}: Crocoddyl {procs} processes {cs:.3f} s = {ct:.1f} reaches/s; dircol {procs} threads "
+              f"{ds:.3f} s = {dt:.1f} reaches/s (process {outer:.3f} s); ratio {dt / ct:.2f}×; CPU time: "
+              f"Crocoddyl {ccpu:.2f} s (the solves), dircol {res['cpu_seconds']:.2f} s (the whole process), "
+              f"{ccpu / res['cpu_seconds']:.2f}×", flush=True)
         if r == 0:
             fit = [c["iterations"] for c in cres]
             dit = [d["iterations"] for d in di]
@@ -324,16 +348,22 @@ def batch(n=3):
             rel_sorted = sorted(rel)
             print(f"  cost rel. diff per instance: median {statistics.median(rel):.1e}, max {max(rel):.1e}; "
                   f"≤ 1e-6: {sum(x <= 1e-6 for x in rel)}, ≤ 1e-3: {sum(x <= 1e-3 for x in rel)} of {len(rel)}")
-            worse = [(i, c["cost"], d["cost"]) for i, (c, d) in enumerate(zip(cres, di)) if
+            worse = [(i, c, d) for i, (c, d) in enumerate(zip(cres, di)) if
                      abs(c["cost"] - d["cost"]) / abs(d["cost"]) > 1e-6]
             for i, c, d in worse[:10]:
-                print(f"    instance {i}: FDDP {c:.8f}, dircol {d:.8f}")
+                print(f"    instance {i} (target {targets(BATCH)[i]}): FDDP {c['cost']:.8f} "
+                      f"({c['iterations']} it), dircol {d['cost']:.8f} ({d['iterations']} it)")
+            tf, td = sum(fit), sum(dit)
+            print(f"  iterations in all: FDDP {tf}, dircol {td}; per iteration FDDP "
+                  f"{procs * cs / tf * 1e3:.2f} ms, dircol {procs * ds / td * 1e3:.2f} ms (core-time)")
     print(f"ratios {' / '.join(f'{x:.2f}' for x in ratios)}; median {statistics.median(ratios):.2f}×")
+    print(f"CPU-time ratios {' / '.join(f'{x:.2f}' for x in cratios)}; "
+          f"median {statistics.median(cratios):.2f}×")
 
 
 if __name__ == "__main__":
     cmd = sys.argv[1] if len(sys.argv) > 1 else "check"
-    arg = [int(a) for a in sys.argv[2:3]]
+    arg = [int(a) for a in sys.argv[2:4]]
     if cmd == "check":
         sys.exit(0 if check() else 1)
     elif cmd == "objective":
