@@ -27,15 +27,17 @@ compares its RNEA, mass matrix and site position with `dircol inverse` at random
 
 `single`: FDDP with default settings from solve([], [], 1000) (xs all x_0 = 0, us all zero:
 the straight-standing, zero-control guess; `objective` prints it), one thread (the problem's
-nthreads set to 1: Crocoddyl's default is the core count, whatever OMP_NUM_THREADS says); dircol `solve examples/arm7_reach.toml --threads 1`
-(RAYON_NUM_THREADS=1), its wall_seconds from --out (the figure it prints); medians of N.
+nthreads set to 1: Crocoddyl's default is the core count, whatever OMP_NUM_THREADS says);
+dircol `solve examples/arm7_reach.toml --backend cpu --threads 1` (RAYON_NUM_THREADS=1), its
+wall_seconds from --out (the figure it prints); medians of N.
 `batch`: the 256 reaches of benches/arm7_reach_batch.toml (hand targets uniform in the box
 [0.55, 0.4, 0.6] ± 0.15 m, numpy default_rng(16)); Crocoddyl on 2 processes (128 each,
 problems built first, then a barrier, then the timed solves; the batch time is the slower
-process's), dircol `solve` with 2 threads (its default here); throughput = reaches per second.
+process's), dircol `solve --backend cpu --threads 2` (2 = this machine's cores); throughput = reaches per second.
 It prints per run the ratio, and the iterations, convergence and per-instance cost agreement.
 Both also print CPU time (FDDP: process_time of the solves; dircol: the child process's user +
-system time, start-up, parsing and writing included), less disturbed by a loaded machine.
+system time, start-up, parsing and writing included): a second view on a loaded machine
+(contention inflates CPU time too, less than wall time).
 
 `DIRCOL` (environment) names the binary, default target/release/dircol. Needs
 `pip install crocoddyl==3.2.1 pin==4.0.0 libpinocchio==4.0.0 numpy` (crocoddyl 3.2.1 needs
