@@ -516,6 +516,11 @@ fn a_missing_key_of_a_command_table_is_named_at_its_table() {
         .map(|l| format!("{l}\n"))
         .collect();
     let problem = write(&dir, "p.toml", &text);
+    // The error points at the `[policy.success]` header (1-based line, column 1).
+    let header = 1 + text
+        .lines()
+        .position(|l| l.starts_with("[policy.success]"))
+        .expect("the example has a [policy.success] table");
     let run = dircol(&[
         "policy",
         "eval",
@@ -524,7 +529,10 @@ fn a_missing_key_of_a_command_table_is_named_at_its_table() {
     ]);
     fails_with(
         &run,
-        &["p.toml:53:", "policy.success.from: is required but missing"],
+        &[
+            &format!("p.toml:{header}:1:"),
+            "policy.success.from: is required but missing",
+        ],
     );
 }
 
