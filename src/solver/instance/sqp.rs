@@ -309,14 +309,10 @@ impl Instance {
                 newton: self.newton,
             },
         });
-        // The first step after the hand-over predicts an increase: its multipliers λ + ρc are
-        // poor (λ = 0 and c ≈ 0 where the solve starts at a feasible point, e.g. at another
-        // solver's optimum), so H_L lacks Σ λ ∇²c and the filter rejected that step and the
-        // next ones until μ reached 1e7 (50 iterations from IPOPT's acrobot optimum). Its λ⁺
-        // is the KKT system's estimate at this point (exact at a KKT point as the
-        // regularization grows, whatever H_L): adopt it and evaluate again, without moving.
+        // A feasible guess's trial of SQP ([`Probe`]).
         match std::mem::take(&mut self.sqp.probe) {
             Probe::Estimate => {
+                // λ⁺ as below; this hand-over's estimate is then done.
                 copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
                 self.sqp.estimate = false;
                 self.sqp.probe = Probe::Judge;
@@ -324,6 +320,8 @@ impl Instance {
                 return;
             }
             Probe::Judge if !(NEGATIVE_ROUNDING..=SWITCH).contains(&relative) => {
+                // Not near a solution: the augmented Lagrangian from scratch, as without the
+                // probe.
                 self.mult.lambda.fill(0.0);
                 self.mult.sqp = false;
                 self.mult.rho = self.al_rho;
@@ -336,6 +334,12 @@ impl Instance {
             }
             _ => {}
         }
+        // The first step after the hand-over predicts an increase: its multipliers λ + ρc are
+        // poor (λ = 0 and c ≈ 0 where the solve reaches SQP from a feasible point), so H_L
+        // lacks Σ λ ∇²c, and the filter rejected that step and the next ones until μ reached
+        // 1e7 (50 iterations from IPOPT's acrobot optimum). Its λ⁺ is the KKT system's
+        // estimate at this point (exact at a KKT point as the regularization grows, whatever
+        // H_L): adopt it and evaluate again, without moving.
         if std::mem::take(&mut self.sqp.estimate) && relative < NEGATIVE_ROUNDING {
             copy_equality_rows(&self.sqp.lambda_next, &self.layout, &mut self.mult.lambda);
             self.phase = Phase::Evaluate;
