@@ -63,10 +63,10 @@ import numpy as np
 import pinocchio as pin
 import crocoddyl
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+from dircol_cli import DIRCOL, ROOT, dircol_inverse
+
 PROBLEM = ROOT / "examples" / "arm7_reach.toml"
 BATCH = ROOT / "benches" / "arm7_reach_batch.toml"
-DIRCOL = os.environ.get("DIRCOL", str(ROOT / "target" / "release" / "dircol"))
 MAXITER = 1000
 SEED, COUNT, CENTRE, HALF = 16, 256, (0.55, 0.4, 0.6), 0.15
 
@@ -164,18 +164,6 @@ def dircol(path, threads, out=None):
         res = json.loads(pathlib.Path(o).read_text())
         res["cpu_seconds"] = children_cpu() - c
         return res, r.stdout
-
-
-def dircol_inverse(model, samples):
-    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
-        json.dump({"samples": [{"q": list(q), "v": list(v), "a": list(a)} for q, v, a in samples]}, f)
-        name = f.name
-    try:
-        out = subprocess.run([DIRCOL, "inverse", "--model", str(model), "--input", name],
-                             capture_output=True, text=True, check=True).stdout
-    finally:
-        os.unlink(name)
-    return json.loads(out)
 
 
 def check():

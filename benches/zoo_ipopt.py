@@ -67,9 +67,9 @@ import casadi as ca
 import mujoco
 import numpy as np
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+from dircol_cli import DIRCOL, ROOT, dircol_inverse
+
 ZOO = ROOT / "benches" / "zoo"
-DIRCOL = os.environ.get("DIRCOL", str(ROOT / "target" / "release" / "dircol"))
 OPTIMA = pathlib.Path(tempfile.gettempdir()) / "zoo_ipopt"  # `solve` writes IPOPT's optima here
 
 
@@ -79,19 +79,6 @@ class Skip(Exception):
 
 # ---------------------------------------------------------------------------------------------
 # The model: MuJoCo's compiled data, in dircol's dof order, and an RNEA in CasADi SX.
-
-
-def dircol_inverse(model_path, samples):
-    """`dircol inverse` on [(q, v, a), ...]: the parsed JSON."""
-    with tempfile.NamedTemporaryFile("w", suffix=".json", delete=False) as f:
-        json.dump({"samples": [{"q": list(q), "v": list(v), "a": list(a)} for q, v, a in samples]}, f)
-        name = f.name
-    try:
-        out = subprocess.run([DIRCOL, "inverse", "--model", str(model_path), "--input", name],
-                             capture_output=True, text=True, check=True).stdout
-    finally:
-        os.unlink(name)
-    return json.loads(out)
 
 
 def quat_matrix(w, x, y, z):

@@ -625,17 +625,19 @@ fn an_infeasible_stall_restarts_with_a_smaller_penalty() {
     }
 }
 
+/// A problem file shipped with the crate (`path` relative to its root).
+fn shipped(path: &str) -> dircol::problem::file::ProblemFile {
+    let path = format!("{}/{path}", env!("CARGO_MANIFEST_DIR"));
+    dircol::problem::file::load(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
+}
+
 /// A fully actuated five-link chain raised through 90° in 1 s (no hard rows: an unconstrained
 /// least-squares problem, `benches/zoo/chain5_raise.toml`). With Marquardt's scaling of the
 /// damping it crept and stopped at `max_iterations` at cost 0.78; Levenberg's scaling
 /// (`solver::driver::Scaling`) converges in 83 iterations to 0.1349.
 #[test]
 fn an_unconstrained_raise_converges_with_the_defaults() {
-    let path = format!(
-        "{}/benches/zoo/chain5_raise.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let file = dircol::problem::file::load(&path).unwrap();
+    let file = shipped("benches/zoo/chain5_raise.toml");
     assert_eq!(file.settings, Settings::default());
     let solution = solve(&file.problems[0]);
     assert_eq!(solution.status, Status::Converged);
@@ -655,11 +657,7 @@ fn an_unconstrained_raise_converges_with_the_defaults() {
 /// is then 13.2 N·m, so the bounds are inactive at this answer).
 #[test]
 fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
-    let path = format!(
-        "{}/benches/zoo/arm7_bounded.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let file = dircol::problem::file::load(&path).unwrap();
+    let file = shipped("benches/zoo/arm7_bounded.toml");
     assert_eq!(file.settings, Settings::default());
     let solution = solve(&file.problems[0]);
     assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
@@ -676,11 +674,7 @@ fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
 /// Hessian lacked Σ λ ∇²c and the filter rejected every step until μ reached 1e7. Now 2.
 #[test]
 fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
-    let path = format!(
-        "{}/tests/data/zoo/acrobot_hard_from_ipopt.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let file = dircol::problem::file::load(&path).unwrap();
+    let file = shipped("tests/data/zoo/acrobot_hard_from_ipopt.toml");
     assert_eq!(file.settings, Settings::default());
     let solution = solve(&file.problems[0]);
     assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
@@ -705,8 +699,7 @@ fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
 #[test]
 fn started_at_its_own_optimum_the_solve_converges_at_once() {
     for name in ["acrobot_hard", "cartpole_hard", "cartpole_soft_terminal"] {
-        let path = format!("{}/benches/zoo/{name}.toml", env!("CARGO_MANIFEST_DIR"));
-        let file = dircol::problem::file::load(&path).unwrap();
+        let file = shipped(&format!("benches/zoo/{name}.toml"));
         let first = solve(&file.problems[0]);
         assert_eq!(first.status, Status::Converged, "{name}");
         let again = solve(&file.problems[0].clone().with_initial_guess(first.q.clone()));
@@ -738,11 +731,7 @@ fn started_at_its_own_optimum_the_solve_converges_at_once() {
 /// on the version without bounds).
 #[test]
 fn the_acrobot_swings_up_with_the_defaults() {
-    let path = format!(
-        "{}/examples/acrobot_swingup.toml",
-        env!("CARGO_MANIFEST_DIR")
-    );
-    let file = dircol::problem::file::load(&path).unwrap();
+    let file = shipped("examples/acrobot_swingup.toml");
     assert_eq!(file.settings, Settings::default());
     let solution = solve(&file.problems[0]);
     assert_eq!(solution.status, Status::Converged, "{solution:?}");

@@ -212,6 +212,14 @@ impl Output {
         }
     }
 
+    /// The network's output width for a model with `nu` controls and `nv` velocities.
+    pub fn width(self, nu: usize, nv: usize) -> usize {
+        match self {
+            Output::Controls => nu,
+            Output::NextState => nv,
+        }
+    }
+
     /// The output named `name` ([`Output::as_str`]).
     pub fn parse(name: &str) -> Option<Self> {
         [Output::Controls, Output::NextState]
@@ -270,10 +278,7 @@ impl Policy {
     ) -> Result<Self, PolicyError> {
         let mut sizes = vec![nq + nv];
         sizes.extend_from_slice(hidden);
-        sizes.push(match output {
-            Output::Controls => nu,
-            Output::NextState => nv,
-        });
+        sizes.push(output.width(nu, nv));
         Ok(Policy {
             net: Mlp::new(&sizes, seed)?,
             nq,
@@ -305,10 +310,7 @@ impl Policy {
 
     /// The network's output width: nu, or nv for a next-state policy.
     pub fn width(&self) -> usize {
-        match self.output {
-            Output::Controls => self.nu,
-            Output::NextState => self.nv,
-        }
+        self.output.width(self.nu, self.nv)
     }
 
     /// Whether the policy is for `model`: same nq, nu and topology. A policy that records no

@@ -220,10 +220,7 @@ pub fn from_bytes(data: &[u8]) -> Result<Policy, PolicyError> {
             )
         })?,
     };
-    let width = match output {
-        Output::Controls => nu,
-        Output::NextState => nv,
-    };
+    let width = output.width(nu, nv);
     let layers = st
         .names()
         .iter()

@@ -496,7 +496,17 @@ impl Instance {
         } else {
             self.mult.rho
         };
-        let rho = (rho * RECOVERY_PENALTY_CUT).max(LEAST_RECOVERY_PENALTY);
+        self.restart_lagrangian(
+            (rho * RECOVERY_PENALTY_CUT).max(LEAST_RECOVERY_PENALTY),
+            settings,
+        );
+        self.outer_iterations += 1;
+        true
+    }
+
+    /// The augmented Lagrangian from the current point as at a fresh start: penalty `rho`,
+    /// zero multipliers, fresh damping and inner tolerance, Gauss-Newton, SQP allowed again.
+    pub(super) fn restart_lagrangian(&mut self, rho: f64, settings: &Settings) {
         self.mult = Multipliers {
             bounds_active: self.mult.bounds_active,
             ..Multipliers::new(&self.layout, rho)
@@ -507,9 +517,7 @@ impl Instance {
         self.damping = Damping::new(self.scaling.rule(settings.initial_damping));
         self.inner_tolerance = settings.inner_tolerance;
         self.last_violation = f64::INFINITY;
-        self.outer_iterations += 1;
         self.phase = Phase::Evaluate;
-        true
     }
 
     /// An infeasible stall: a recovery ([`Instance::recover`]) if one is left, otherwise the

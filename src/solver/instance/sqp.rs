@@ -322,14 +322,7 @@ impl Instance {
             Probe::Judge if !(NEGATIVE_ROUNDING..=SWITCH).contains(&relative) => {
                 // Not near a solution: the augmented Lagrangian from scratch, as without the
                 // probe.
-                self.mult.lambda.fill(0.0);
-                self.mult.sqp = false;
-                self.mult.rho = self.al_rho;
-                self.use_sqp = false;
-                self.sqp_eligible = true;
-                self.newton = false;
-                self.damping = driver::Damping::new(self.scaling.rule(settings.initial_damping));
-                self.phase = Phase::Evaluate;
+                self.restart_lagrangian(self.al_rho, settings);
                 return;
             }
             _ => {}
