@@ -5,7 +5,9 @@
 /// Solver settings; [`Settings::default`] reaches a violation ≤ 1e-8.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// Gauss-Newton iterations (linear solves) per instance.
+    /// Gauss-Newton iterations (linear solves) per instance. 3000 by default, IPOPT's cap: the
+    /// unconstrained zoo problems in curved valleys (the arm7 reach with effort only, the long
+    /// five-link raise, the Z1 reach) converge in 900 to 1800, and stopped at the earlier 500.
     pub max_iterations: usize,
     /// Largest hard-constraint violation accepted at convergence.
     pub constraint_tolerance: f64,
@@ -37,7 +39,7 @@ pub struct Settings {
 impl Default for Settings {
     fn default() -> Self {
         Settings {
-            max_iterations: 500,
+            max_iterations: 3000,
             constraint_tolerance: 1e-8,
             optimality_tolerance: 1e-12,
             inner_tolerance: 1e-4,

@@ -667,6 +667,43 @@ fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
     assert!(solution.cost < 0.6, "cost {}", solution.cost);
 }
 
+/// The double pendulum (URDF, `benches/zoo/pendulum2_swingup.toml`) swung up from rest: its only
+/// hard rows are the shoulder's ±10 N·m bounds, which join after a first solve without them. That
+/// solve ends 51 N·m over the bound, and with the start's ρ = 100 the penalty dwarfed the cost
+/// (1.7e6 against 1.2e3): the solve ended at `max_iterations`, cost 4.4e4, violation 1.6
+/// (IPOPT from the same start: 1901.8). The penalty at the join now weighs the excess at most
+/// as much as the cost (`Instance::joining_penalty`): 768 iterations, cost 105.7.
+#[test]
+fn bounds_joining_far_from_feasible_weigh_no_more_than_the_cost() {
+    let file = shipped("benches/zoo/pendulum2_swingup.toml");
+    assert_eq!(file.settings, Settings::default());
+    let problem = &file.problems[0];
+    let nq = problem.nq();
+    let start = problem.initial_trajectory()[..nq].to_vec();
+    let rest = (0..=problem.horizon).flat_map(|_| start.clone()).collect();
+    let solution = solve(&problem.clone().with_initial_guess(rest));
+    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    assert!(solution.constraint_violation <= 1e-8);
+    let shoulder = solution.u.chunks(2).fold(0.0f64, |m, u| m.max(u[0].abs()));
+    assert!(
+        shoulder <= 10.0 + 1e-6,
+        "a shoulder torque of {shoulder} N·m"
+    );
+    assert!(solution.cost < 200.0, "cost {}", solution.cost);
+}
+
+/// The arm7 reach with effort only (`benches/zoo/arm7_effort_only.toml`, no hard rows) creeps
+/// along a curved valley: it converges in 1760 iterations (cost 0.3646; IPOPT: 1.0718 after 240),
+/// and stopped unconverged at the former cap of 500. The default cap is IPOPT's 3000.
+#[test]
+fn an_effort_only_reach_converges_within_the_default_cap() {
+    let file = shipped("benches/zoo/arm7_effort_only.toml");
+    assert_eq!(file.settings, Settings::default());
+    let solution = solve(&file.problems[0]);
+    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    assert!(solution.cost < 1.0, "cost {}", solution.cost);
+}
+
 /// Started at a local optimum another solver found (IPOPT's, from the straight line, on
 /// `benches/zoo/acrobot_hard.toml`: `tests/data/zoo/acrobot_hard_from_ipopt.toml`), the solve
 /// must say so in a few iterations and stay there. It took 50: the hand-over to SQP came with

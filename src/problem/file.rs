@@ -42,7 +42,7 @@
 //! inertia = [0.001, 0.001, 0.001]  # optional: diagonal, or ixx iyy izz ixy ixz iyz
 //!
 //! [solver]                         # optional overrides of solver::Settings (whole file)
-//! max_iterations = 500
+//! max_iterations = 3000
 //! sqp = true                       # false: augmented Lagrangian for the dynamics rows too
 //! ```
 //!

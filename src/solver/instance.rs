@@ -86,6 +86,12 @@ const LEAST_RECOVERY_PENALTY: f64 = 1e-8;
 /// (when that is below [`Settings::initial_penalty`]), see [`initial_penalty`].
 const PENALTY_BALANCE: f64 = 3000.0;
 
+/// As the bounds join, ρ makes the excess `ρ Σ max(0, c)²` (with the equality rows' `ρ Σ c²`)
+/// at most the cost ([`Instance::joining_penalty`]). Not [`PENALTY_BALANCE`]: the start's guess
+/// is a line through the pins whose cost means little, while the join's point is the optimum
+/// without the bounds, whose cost the path into the bounds should weigh as much as the excess.
+const JOIN_BALANCE: f64 = 1.0;
+
 /// ρ₀ never falls below this fraction of [`Settings::initial_penalty`].
 const LEAST_INITIAL_PENALTY: f64 = 1e-5;
 
@@ -113,6 +119,17 @@ fn start(problem: &Problem, layout: &Layout, q: &[f64], settings: &Settings) -> 
             feasible: true,
         };
     }
+    let at = unit_penalty_evaluation(problem, layout, q);
+    let feasible = at.violation <= settings.constraint_tolerance;
+    // With ρ = 1 and no multipliers the equality rows' part of the merit is Σ c².
+    Start {
+        rho: balanced_penalty(PENALTY_BALANCE * at.cost, at.penalty, cap),
+        feasible,
+    }
+}
+
+/// The evaluation at `q` with ρ = 1, no multipliers and the bounds active (merit only).
+fn unit_penalty_evaluation(problem: &Problem, layout: &Layout, q: &[f64]) -> Evaluation {
     let mut at = Evaluation::default();
     crate::eval::cpu::evaluate_instance(
         problem,
@@ -124,15 +141,17 @@ fn start(problem: &Problem, layout: &Layout, q: &[f64], settings: &Settings) -> 
         &mut at,
         &mut crate::eval::cpu::Scratch::new(problem),
     );
-    let feasible = at.violation <= settings.constraint_tolerance;
-    // With ρ = 1 and no multipliers the equality rows' part of the merit is Σ c².
-    let squares = at.penalty;
-    let rho = if squares > 0.0 && squares.is_finite() && at.cost.is_finite() {
-        (PENALTY_BALANCE * at.cost / squares).clamp(LEAST_INITIAL_PENALTY * cap, cap)
+    at
+}
+
+/// `weight / squares` within `[LEAST_INITIAL_PENALTY · cap, cap]` (`cap` where the squares are
+/// zero or either is not finite).
+fn balanced_penalty(weight: f64, squares: f64, cap: f64) -> f64 {
+    if squares > 0.0 && squares.is_finite() && weight.is_finite() {
+        (weight / squares).clamp(LEAST_INITIAL_PENALTY * cap, cap)
     } else {
         cap
-    };
-    Start { rho, feasible }
+    }
 }
 
 impl Instance {
@@ -308,6 +327,7 @@ impl Instance {
         if !self.mult.bounds_active {
             // First inner solve done without the bounds: switch them on (multipliers start at 0).
             self.mult.bounds_active = true;
+            self.mult.rho = self.mult.rho.min(self.joining_penalty());
             self.phase = Phase::Evaluate;
             self.outer_iterations += 1;
             return;
@@ -321,6 +341,32 @@ impl Instance {
         self.outer_iterations += 1;
         self.newton = true;
         self.phase = Phase::Evaluate;
+    }
+
+    /// The penalty as the bounds join: the start's balance ([`start`]) at the current point,
+    /// the bound rows' excess `Σ max(0, c)²` counted with the equality rows' `Σ c²`. The first
+    /// inner solve ran without the bounds, so its answer may exceed them by far: the double
+    /// pendulum swung up from rest exceeded its 10 N·m by 51 N·m there, and with the start's
+    /// ρ = 100 the merit (1.7e6 against a cost of 1.2e3) pushed the path onto the bounds
+    /// along the nearest way, which ended at `max_iterations` with cost 4.4e4 and violation
+    /// 1.6 (IPOPT: 1.9e3).
+    fn joining_penalty(&self) -> f64 {
+        let at = unit_penalty_evaluation(&self.problem, &self.layout, &self.q);
+        let per_knot = self.layout.constraints_per_knot().max(1);
+        let n_eq = per_knot
+            - if self.layout.hard_bounds {
+                2 * self.layout.nu
+            } else {
+                0
+            };
+        let excess: f64 = at
+            .constraints
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| i % per_knot >= n_eq)
+            .map(|(_, c)| c.max(0.0).powi(2))
+            .sum();
+        balanced_penalty(JOIN_BALANCE * at.cost, at.penalty + excess, self.mult.rho)
     }
 
     /// Factors `H + diag(shift)` (growing μ and the shift tenfold until it is positive
