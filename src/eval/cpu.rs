@@ -27,9 +27,12 @@ pub struct Scratch {
     tau: Vec<f64>,
     /// ∂tau/∂(q_{t−1}, q_t, q_{t+1}), nv × 3nv row-major.
     dtau: Vec<f64>,
-    /// One knot's residual rows and their Jacobian (rows × 3nv, row-major).
-    r: Vec<f64>,
-    jac: Vec<f64>,
+    /// One knot's residual rows, by the row of tau each is a multiple of: Σ coef² and
+    /// Σ coef · value per joint ([`push_tau_row`]).
+    row_square: Vec<f64>,
+    row_linear: Vec<f64>,
+    /// One column of ∂tau scaled by `row_square` ([`normal_equations`]).
+    dtau_tw: Vec<f64>,
     /// The 3nv × 3nv window of JᵀJ and its 3nv gradient.
     hw: Vec<f64>,
     gw: Vec<f64>,
@@ -87,15 +90,14 @@ impl Scratch {
     /// Buffers sized for `problem`, not recording forces.
     pub fn new(problem: &Problem) -> Self {
         let nv = problem.model.nv();
-        let nu = problem.model.nu();
-        let rows = nu + nv + 2 * nu + 3;
         Scratch {
             ws: Workspace::new(&problem.model),
             d: Derivatives::new(nv),
             tau: vec![0.0; nv],
             dtau: vec![0.0; nv * 3 * nv],
-            r: vec![0.0; rows],
-            jac: vec![0.0; rows * 3 * nv],
+            row_square: vec![0.0; nv],
+            row_linear: vec![0.0; nv],
+            dtau_tw: vec![0.0; nv],
             hw: vec![0.0; 9 * nv * nv],
             gw: vec![0.0; 3 * nv],
             lanes: None,
@@ -147,48 +149,57 @@ impl Scratch {
     }
 }
 
-/// Accumulates a residual row `value` with Jacobian `coef * dtau[j, :]` into (r, jac) at `row`.
+/// Accumulates a residual row `value` with Jacobian `coef * dtau[j, :]`. Every row of a knot is
+/// a multiple of a row of ∂tau, so only Σ coef² and Σ coef · value per joint are kept
+/// ([`normal_equations`]).
 #[inline(always)]
-fn push_tau_row(s: &mut Scratch, row: usize, width: usize, value: f64, coef: f64, j: usize) {
-    s.r[row] = value;
+fn push_tau_row(s: &mut Scratch, value: f64, coef: f64, j: usize) {
     s.weights[j] += value * coef;
-    let src = &s.dtau[j * width..(j + 1) * width];
-    for (dst, &x) in s.jac[row * width..(row + 1) * width].iter_mut().zip(src) {
-        *dst = coef * x;
-    }
+    s.row_linear[j] += value * coef;
+    s.row_square[j] += coef * coef;
 }
 
-/// `hw = JᵀJ`, `gw = Jᵀr` for the first `rows` rows of a `width`-column Jacobian.
+/// `hw = JᵀJ = ∂tauᵀ diag(Σ coef²) ∂tau` (lower triangle; the strict upper triangle is zeroed
+/// for the curvature, which adds to whole rows) and `gw = Jᵀr = ∂tauᵀ (Σ coef · value)` for the
+/// rows [`push_tau_row`] gathered. Row a of hw is `Σ_j (coef²_j ∂tau_ja) ∂tau_j`, four columns
+/// at a time in independent accumulators over the contiguous rows of ∂tau (the row-by-row
+/// update it replaces read and wrote every entry once per row, and took 12% of the arm7 batch).
 #[inline(always)]
-fn normal_equations(s: &mut Scratch, rows: usize, width: usize) {
-    if rows == 0 {
-        s.hw[..width * width].fill(0.0);
-        s.gw[..width].fill(0.0);
-        return;
-    }
-    // The first row sets the window (no fill to clear it first); the strict upper triangle is
-    // zeroed for the curvature, which adds to whole rows.
-    let (j0, r0) = (&s.jac[..width], s.r[0]);
-    for i in 0..width {
-        s.gw[i] = j0[i] * r0;
-        let hrow = &mut s.hw[i * width..(i + 1) * width];
-        for j in 0..=i {
-            hrow[j] = j0[i] * j0[j];
+fn normal_equations(s: &mut Scratch, n: usize) {
+    let width = 3 * n;
+    let dtau = &s.dtau[..n * width];
+    for a in 0..width {
+        let mut g = 0.0;
+        for j in 0..n {
+            let x = dtau[j * width + a];
+            s.dtau_tw[j] = s.row_square[j] * x;
+            g += s.row_linear[j] * x;
         }
-        hrow[i + 1..].fill(0.0);
-    }
-    for row in 1..rows {
-        let jr = &s.jac[row * width..(row + 1) * width];
-        let r = s.r[row];
-        for i in 0..width {
-            // No test for zero entries: the rows are rows of dense Jacobian windows, and the
-            // branch cost 2% of a swing-up.
-            let ji = jr[i];
-            s.gw[i] += ji * r;
-            for j in 0..=i {
-                s.hw[i * width + j] += ji * jr[j];
+        s.gw[a] = g;
+        let scaled = &s.dtau_tw[..n];
+        let hrow = &mut s.hw[a * width..(a + 1) * width];
+        let mut b = 0;
+        while b <= a {
+            if b + 4 <= width {
+                let mut acc = [0.0; 4];
+                for (j, &w) in scaled.iter().enumerate() {
+                    let d = &dtau[j * width + b..j * width + b + 4];
+                    for k in 0..4 {
+                        acc[k] += w * d[k];
+                    }
+                }
+                hrow[b..b + 4].copy_from_slice(&acc);
+                b += 4;
+            } else {
+                hrow[b] = scaled
+                    .iter()
+                    .enumerate()
+                    .map(|(j, &w)| w * dtau[j * width + b])
+                    .sum();
+                b += 1;
             }
         }
+        hrow[a + 1..].fill(0.0);
     }
 }
 
@@ -297,8 +308,9 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
         if let Some(forces) = s.forces.as_mut() {
             forces[(t - 1) * n..t * n].copy_from_slice(&s.tau[..n]);
         }
-        let mut rows = 0;
         s.weights[..n].fill(0.0);
+        s.row_square[..n].fill(0.0);
+        s.row_linear[..n].fill(0.0);
         // Effort: sqrt(h R_k) u_k with u_k = tau_j / gear_k.
         for k in 0..layout.nu {
             let j = layout.actuated_joint[k];
@@ -307,8 +319,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             cost += r * r;
             merit += r * r;
             if bands.is_some() {
-                push_tau_row(s, rows, width, r, coef, j);
-                rows += 1;
+                push_tau_row(s, r, coef, j);
             }
         }
         let c_knot = &mut out.constraints[(t - 1) * per_knot..t * per_knot];
@@ -327,8 +338,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                     merit += rho * shifted * shifted - lambda * lambda / rho;
                     penalty += rho * c * c + 2.0 * lambda * c;
                     if bands.is_some() {
-                        push_tau_row(s, rows, width, rho.sqrt() * shifted, rho.sqrt(), j);
-                        rows += 1;
+                        push_tau_row(s, rho.sqrt() * shifted, rho.sqrt(), j);
                     }
                     if record_jacobian {
                         // Lagrangian curvature: λ ∇²c rather than (λ + ρ c) ∇²c.
@@ -343,8 +353,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                     cost += r * r;
                     merit += r * r;
                     if bands.is_some() {
-                        push_tau_row(s, rows, width, r, w.sqrt(), j);
-                        rows += 1;
+                        push_tau_row(s, r, w.sqrt(), j);
                     }
                 }
             }
@@ -375,15 +384,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                                 let shifted = (g + lambda / rho).max(0.0);
                                 merit += rho * shifted * shifted - lambda * lambda / rho;
                                 if shifted > 0.0 && bands.is_some() {
-                                    push_tau_row(
-                                        s,
-                                        rows,
-                                        width,
-                                        rho.sqrt() * shifted,
-                                        rho.sqrt() * coef,
-                                        j,
-                                    );
-                                    rows += 1;
+                                    push_tau_row(s, rho.sqrt() * shifted, rho.sqrt() * coef, j);
                                 }
                             }
                         }
@@ -393,8 +394,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
                                 cost += r * r;
                                 merit += r * r;
                                 if bands.is_some() {
-                                    push_tau_row(s, rows, width, r, w.sqrt() * coef, j);
-                                    rows += 1;
+                                    push_tau_row(s, r, w.sqrt() * coef, j);
                                 }
                             }
                         }
@@ -403,7 +403,7 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             }
         }
         if let Some(b) = bands.as_deref_mut() {
-            normal_equations(s, rows, width);
+            normal_equations(s, n);
             if second_order && on_manifold {
                 manifold::add_curvature(model, q, t, h, s);
             } else if second_order {
@@ -515,7 +515,6 @@ impl Evaluator for CpuEvaluator {
                             == crate::dynamics::configuration::rotation_groups(model).len()
                         && s.on_manifold == needs_manifold(model)
                         && s.lanes_fit == lanes_fit(model)
-                        && s.r.len() == model.nu() * 3 + model.nv() + 3
                         && s.ws.fits(model)
                 });
                 if !fits {

@@ -5,7 +5,6 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::Scratch;
-use crate::dynamics::Derivatives;
 
 /// Adds `Pᵀ hqva P` (lower triangle) to `out`, where P maps the knot window
 /// (q_{t−1}, q_t, q_{t+1}) to (q, v, a) per coordinate: q = q_t, v = (q_t − q_{t−1})/h,
@@ -55,11 +54,6 @@ pub(super) fn tau_hessians(n: usize, s: &Scratch, t: usize, out: &mut [f64]) {
     let block = w3 * w3;
     let knots = s.knot_d.len();
     out[..n * block].fill(0.0);
-    let entry = |d: &Derivatives, j: usize, r: usize| match r / n {
-        0 => d.dtau_dq[j * n + r],
-        1 => d.dtau_dv[j * n + r - n],
-        _ => d.mass_matrix[j * n + r - 2 * n],
-    };
     for k in 0..n {
         if s.ws.translation_only[k] {
             // tau is affine in this dof's q and v: its Hessian columns are zero.
@@ -73,9 +67,19 @@ pub(super) fn tau_hessians(n: usize, s: &Scratch, t: usize, out: &mut [f64]) {
             }
         }
         let (d2, eps) = (&s.knot_d2[slot], s.knot_eps[slot]);
+        let inverse = 1.0 / eps;
         for j in 0..n {
-            for r in 0..w3 {
-                out[j * block + r * w3 + k] = (entry(d2, j, r) - entry(&s.d, j, r)) / eps;
+            // Rows r of the (q, v, a) blocks: ∂tau/∂q, ∂tau/∂v, M, each n wide.
+            let blocks = [
+                (&d2.dtau_dq, &s.d.dtau_dq),
+                (&d2.dtau_dv, &s.d.dtau_dv),
+                (&d2.mass_matrix, &s.d.mass_matrix),
+            ];
+            for (part, (after, before)) in blocks.into_iter().enumerate() {
+                let (after, before) = (&after[j * n..(j + 1) * n], &before[j * n..(j + 1) * n]);
+                for (c, (x, y)) in after.iter().zip(before).enumerate() {
+                    out[j * block + (part * n + c) * w3 + k] = (x - y) * inverse;
+                }
             }
         }
     }
