@@ -672,7 +672,7 @@ fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
 /// solve ends 51 N·m over the bound, and with the start's ρ = 100 the penalty dwarfed the cost
 /// (1.7e6 against 1.2e3): the solve ended at `max_iterations`, cost 4.4e4, violation 1.6
 /// (IPOPT from the same start: 1901.8). The penalty at the join now weighs the excess at most
-/// as much as the cost (`Instance::joining_penalty`): 768 iterations, cost 105.7.
+/// as much as the cost (`Instance::joining_penalty`): about 760 iterations, cost 105.7.
 #[test]
 fn bounds_joining_far_from_feasible_weigh_no_more_than_the_cost() {
     let file = shipped("benches/zoo/pendulum2_swingup.toml");
@@ -693,7 +693,7 @@ fn bounds_joining_far_from_feasible_weigh_no_more_than_the_cost() {
 }
 
 /// The arm7 reach with effort only (`benches/zoo/arm7_effort_only.toml`, no hard rows) creeps
-/// along a curved valley: it converges in 1760 iterations (cost 0.3646; IPOPT: 1.0718 after 240),
+/// along a curved valley: it converges in about 1700 iterations (cost 0.36; IPOPT: 1.0718 after 240),
 /// and stopped unconverged at the former cap of 500. The default cap is IPOPT's 3000.
 #[test]
 fn an_effort_only_reach_converges_within_the_default_cap() {
