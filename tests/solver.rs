@@ -631,16 +631,38 @@ fn shipped(path: &str) -> dircol::problem::file::ProblemFile {
     dircol::problem::file::load(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
+/// A shipped file that leaves every solver setting at its default.
+fn with_defaults(path: &str) -> dircol::problem::file::ProblemFile {
+    let file = shipped(path);
+    assert_eq!(file.settings, Settings::default(), "{path} sets [solver]");
+    file
+}
+
+/// The solution of `problem`, which must have converged and met its hard rows.
+fn converged(problem: &dircol::problem::Problem) -> dircol::solver::Solution {
+    let solution = solve(problem);
+    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    assert!(
+        solution.constraint_violation <= 1e-8,
+        "violation {}",
+        solution.constraint_violation
+    );
+    solution
+}
+
+/// The largest |u_k| over the knots (`u` is (T−1) × nu row-major).
+fn largest_control(u: &[f64], nu: usize, k: usize) -> f64 {
+    u.chunks(nu).fold(0.0f64, |m, row| m.max(row[k].abs()))
+}
+
 /// A fully actuated five-link chain raised through 90° in 1 s (no hard rows: an unconstrained
 /// least-squares problem, `benches/zoo/chain5_raise.toml`). With Marquardt's scaling of the
 /// damping it crept and stopped at `max_iterations` at cost 0.78; Levenberg's scaling
 /// (`solver::driver::Scaling`) converges in 83 iterations to 0.1349.
 #[test]
 fn an_unconstrained_raise_converges_with_the_defaults() {
-    let file = shipped("benches/zoo/chain5_raise.toml");
-    assert_eq!(file.settings, Settings::default());
-    let solution = solve(&file.problems[0]);
-    assert_eq!(solution.status, Status::Converged);
+    let file = with_defaults("benches/zoo/chain5_raise.toml");
+    let solution = converged(&file.problems[0]);
     assert!(
         solution.iterations <= 150,
         "{} iterations",
@@ -657,12 +679,9 @@ fn an_unconstrained_raise_converges_with_the_defaults() {
 /// is then 13.2 N·m, so the bounds are inactive at this answer).
 #[test]
 fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
-    let file = shipped("benches/zoo/arm7_bounded.toml");
-    assert_eq!(file.settings, Settings::default());
-    let solution = solve(&file.problems[0]);
-    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
-    assert!(solution.constraint_violation <= 1e-8);
-    let largest = solution.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+    let file = with_defaults("benches/zoo/arm7_bounded.toml");
+    let solution = converged(&file.problems[0]);
+    let largest = (0..7).fold(0.0f64, |m, k| m.max(largest_control(&solution.u, 7, k)));
     assert!(largest <= 15.0 + 1e-6, "a torque of {largest} N·m");
     assert!(solution.cost < 0.6, "cost {}", solution.cost);
 }
@@ -675,16 +694,13 @@ fn a_reach_whose_only_hard_rows_are_bounds_converges_with_the_defaults() {
 /// as much as the cost (`Instance::joining_penalty`): about 760 iterations, cost 105.7.
 #[test]
 fn bounds_joining_far_from_feasible_weigh_no_more_than_the_cost() {
-    let file = shipped("benches/zoo/pendulum2_swingup.toml");
-    assert_eq!(file.settings, Settings::default());
+    let file = with_defaults("benches/zoo/pendulum2_swingup.toml");
     let problem = &file.problems[0];
     let nq = problem.nq();
     let start = problem.initial_trajectory()[..nq].to_vec();
     let rest = (0..=problem.horizon).flat_map(|_| start.clone()).collect();
-    let solution = solve(&problem.clone().with_initial_guess(rest));
-    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
-    assert!(solution.constraint_violation <= 1e-8);
-    let shoulder = solution.u.chunks(2).fold(0.0f64, |m, u| m.max(u[0].abs()));
+    let solution = converged(&problem.clone().with_initial_guess(rest));
+    let shoulder = largest_control(&solution.u, 2, 0);
     assert!(
         shoulder <= 10.0 + 1e-6,
         "a shoulder torque of {shoulder} N·m"
@@ -697,10 +713,8 @@ fn bounds_joining_far_from_feasible_weigh_no_more_than_the_cost() {
 /// and stopped unconverged at the former cap of 500. The default cap is IPOPT's 3000.
 #[test]
 fn an_effort_only_reach_converges_within_the_default_cap() {
-    let file = shipped("benches/zoo/arm7_effort_only.toml");
-    assert_eq!(file.settings, Settings::default());
-    let solution = solve(&file.problems[0]);
-    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    let file = with_defaults("benches/zoo/arm7_effort_only.toml");
+    let solution = converged(&file.problems[0]);
     assert!(solution.cost < 1.0, "cost {}", solution.cost);
 }
 
@@ -711,16 +725,13 @@ fn an_effort_only_reach_converges_within_the_default_cap() {
 /// Hessian lacked Σ λ ∇²c and the filter rejected every step until μ reached 1e7. Now 2.
 #[test]
 fn started_at_another_solvers_optimum_the_solve_converges_at_once() {
-    let file = shipped("tests/data/zoo/acrobot_hard_from_ipopt.toml");
-    assert_eq!(file.settings, Settings::default());
-    let solution = solve(&file.problems[0]);
-    assert_eq!(solution.status, Status::Converged, "{:?}", solution.status);
+    let file = with_defaults("tests/data/zoo/acrobot_hard_from_ipopt.toml");
+    let solution = converged(&file.problems[0]);
     assert!(
         solution.iterations <= 3,
         "{} iterations",
         solution.iterations
     );
-    assert!(solution.constraint_violation <= 1e-8);
     // IPOPT's objective there (tol 1e-8): the point is kept, not left for another optimum.
     let ipopt = 107.212424;
     assert!(
@@ -764,14 +775,11 @@ fn started_at_its_own_optimum_the_solve_converges_at_once() {
 /// (`examples/acrobot_swingup.toml`, which has no `[solver]` table): the guess violates the
 /// shoulder's dynamics by hundreds of N·m, and with the first penalty at its cap of 100 the
 /// solver sank into an infeasible valley (violation 789 after 500 iterations); balanced
-/// against the cost at the guess it converges (348 iterations, cost 45.55; IPOPT finds 56.6
+/// against the cost at the guess it converges (366 iterations, cost 45.01; IPOPT finds 56.6
 /// on the version without bounds).
 #[test]
 fn the_acrobot_swings_up_with_the_defaults() {
-    let file = shipped("examples/acrobot_swingup.toml");
-    assert_eq!(file.settings, Settings::default());
-    let solution = solve(&file.problems[0]);
-    assert_eq!(solution.status, Status::Converged, "{solution:?}");
-    assert!(solution.constraint_violation <= 1e-8);
+    let file = with_defaults("examples/acrobot_swingup.toml");
+    let solution = converged(&file.problems[0]);
     assert!(solution.cost < 50.0, "cost {}", solution.cost);
 }

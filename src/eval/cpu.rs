@@ -28,7 +28,8 @@ pub struct Scratch {
     /// ∂tau/∂(q_{t−1}, q_t, q_{t+1}), nv × 3nv row-major.
     dtau: Vec<f64>,
     /// One knot's residual rows, by the row of tau each is a multiple of: Σ coef² and
-    /// Σ coef · value per joint ([`push_tau_row`]).
+    /// Σ coef · value per joint ([`push_tau_row`]). `row_linear` starts as `weights` does, but
+    /// SQP then moves `weights` to the Lagrangian's λ (the curvature's weights), not the gradient.
     row_square: Vec<f64>,
     row_linear: Vec<f64>,
     /// One column of ∂tau scaled by `row_square` ([`normal_equations`]).

@@ -60,15 +60,20 @@ impl Layout {
         }
     }
 
-    /// Hard-constraint rows at each knot 1..T-1.
+    /// Hard-constraint rows at each knot 1..T-1: the equality rows first, then the bound rows.
     pub fn constraints_per_knot(&self) -> usize {
-        let dynamics = if self.hard_dynamics {
+        let bounds = if self.hard_bounds { 2 * self.nu } else { 0 };
+        self.equality_rows_per_knot() + bounds
+    }
+
+    /// The hard equality rows (unactuated dynamics) at each knot, the first of its
+    /// [`Layout::constraints_per_knot`].
+    pub fn equality_rows_per_knot(&self) -> usize {
+        if self.hard_dynamics {
             self.unactuated.len()
         } else {
             0
-        };
-        let bounds = if self.hard_bounds { 2 * self.nu } else { 0 };
-        dynamics + bounds
+        }
     }
 
     /// Total hard-constraint rows.

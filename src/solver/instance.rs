@@ -305,11 +305,7 @@ impl Instance {
     /// Moves the multipliers; returns false when the penalty cannot grow any more.
     pub(super) fn update_multipliers(&mut self, settings: &Settings) {
         let per_knot = self.layout.constraints_per_knot();
-        let n_eq = if self.layout.hard_dynamics {
-            self.layout.unactuated.len()
-        } else {
-            0
-        };
+        let n_eq = self.layout.equality_rows_per_knot();
         let rho = self.mult.rho;
         for (i, (l, c)) in self
             .mult
@@ -353,12 +349,7 @@ impl Instance {
     fn joining_penalty(&self) -> f64 {
         let at = unit_penalty_evaluation(&self.problem, &self.layout, &self.q);
         let per_knot = self.layout.constraints_per_knot().max(1);
-        let n_eq = per_knot
-            - if self.layout.hard_bounds {
-                2 * self.layout.nu
-            } else {
-                0
-            };
+        let n_eq = self.layout.equality_rows_per_knot();
         let excess: f64 = at
             .constraints
             .iter()
