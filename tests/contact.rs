@@ -110,8 +110,8 @@ fn inner_residual_jacobian_matches_finite_differences() {
         }
         // At least some points must have forces on the cone's edge or zero (an active set).
         checked_active += force
-            .chunks(2)
-            .filter(|f| (f[0].abs() - cp.contact.friction * f[1]).abs() < 1e-9)
+            .chunks(3)
+            .filter(|f| (f[0].abs() - cp.contact.friction * f[2]).abs() < 1e-9)
             .count();
     }
     assert!(
@@ -189,14 +189,14 @@ fn inner_solve_keeps_forces_in_the_cone_and_off_inactive_sites() {
     let weight = cp.problem.model.total_mass() * 9.81;
     for t in [10, 50, 90] {
         let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, false).unwrap();
-        for f in force.chunks(2) {
+        for f in force.chunks(3) {
             assert!(
-                f[1] >= 0.0 && f[0].abs() <= mu * f[1] + 1e-9,
+                f[1] == 0.0 && f[2] >= 0.0 && f[0].abs() <= mu * f[2] + 1e-9,
                 "outside the cone: {f:?}"
             );
         }
-        let inactive = (force[0].hypot(force[1])).max(force[2].hypot(force[3]));
-        let active: f64 = force[5] + force[7];
+        let inactive = (force[0].hypot(force[2])).max(force[3].hypot(force[5]));
+        let active: f64 = force[8] + force[11];
         assert!(
             inactive < 1e-3 * weight,
             "inactive sites carry {inactive} N"
@@ -219,7 +219,7 @@ fn walker_example_walks_with_consistent_contacts() {
     let cp = walker();
     let sol = solve_contact(&cp).unwrap();
     let f = Figures::of(&cp, &sol, Thresholds::default());
-    let misses = f.misses(1.0);
+    let misses = f.misses(1.0, 0.9);
     assert!(misses.is_empty(), "{misses:?}\n{:#?}", f.schedule);
     assert!(
         f.min_root_height > 0.9,
@@ -344,6 +344,210 @@ fn contact_cost_includes_outside_residuals() {
         let cp_ = evaluate(&cp, &layout, &xp, w, &fixed, &mut scratch, None, None).unwrap();
         let cm = evaluate(&cp, &layout, &xm, w, &fixed, &mut scratch, None, None).unwrap();
         let (fd, an) = ((cp_ - cm) / (2.0 * eps), 2.0 * normal.gradient[i]);
+        assert!(
+            (fd - an).abs() < 1e-6 * an.abs() + 1e-8 * cost / eps,
+            "variable {i}: fd {fd} vs 2Jᵀr {an}"
+        );
+    }
+}
+
+// ---- 3-D: a free-floating quadruped, the friction pyramid, slip in x and y ----
+
+/// The quadruped trot example (a free root, 12 hinges, four point feet: the 8-edge pyramid).
+fn quadruped() -> ContactProblem {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/quadruped_trot.toml");
+    file::load(path).unwrap().problems.remove(0)
+}
+
+/// Standing (the example's start) moved along a seeded random tangent step at every knot, with
+/// random logits: quaternions stay unit, no knot sits at a kink of a one-sided term.
+fn random_point_3d(cp: &ContactProblem, layout: &VariableLayout, seed: u64) -> Vec<f64> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let model = &cp.problem.model;
+    let q0 = cp.problem.initial_trajectory();
+    let mut base = vec![0.0; layout.point_len()];
+    for t in 0..=cp.problem.horizon {
+        let at = layout.q(t);
+        base[at..at + layout.nq].copy_from_slice(&q0[t * layout.nq..(t + 1) * layout.nq]);
+    }
+    let mut step = vec![0.0; layout.len()];
+    for t in 0..=cp.problem.horizon {
+        for i in 0..layout.nv {
+            step[layout.dq(t) + i] = rng.random_range(-0.05..0.05);
+        }
+    }
+    let mut x = base.clone();
+    layout.retract(model, &base, &step, &mut x);
+    for b in 0..layout.blocks {
+        for k in 0..layout.sites {
+            x[layout.s(b, k)] = rng.random_range(-2.0..2.0);
+        }
+    }
+    x
+}
+
+/// `x ⊕ eps e_i` (i a step index: a tangent direction of a knot, or a logit).
+fn moved(cp: &ContactProblem, layout: &VariableLayout, x: &[f64], i: usize, eps: f64) -> Vec<f64> {
+    let mut step = vec![0.0; layout.len()];
+    step[i] = eps;
+    let mut out = x.to_vec();
+    layout.retract(&cp.problem.model, x, &step, &mut out);
+    out
+}
+
+#[test]
+fn a_free_floating_model_gets_the_friction_pyramid_and_a_planar_one_the_exact_cone() {
+    use dircol::contact::cone::{is_planar, Cone};
+    let (quad, walk) = (quadruped(), walker());
+    assert!(!is_planar(&quad.problem.model));
+    assert!(is_planar(&walk.problem.model));
+    let pyramid = Cone::new(&quad.problem.model, 0.8, 8);
+    assert_eq!(pyramid.edges.len(), 8);
+    assert!((pyramid.friction_loss() - (1.0 - (std::f64::consts::PI / 8.0).cos())).abs() < 1e-15);
+    let exact = Cone::new(&walk.problem.model, 0.8, 8);
+    assert_eq!(exact.edges.len(), 2);
+    assert_eq!(exact.friction_loss(), 0.0);
+}
+
+#[test]
+fn inner_residual_jacobian_in_3d_matches_finite_differences() {
+    let cp = quadruped();
+    let layout = VariableLayout::of(&cp);
+    let mut scratch = Scratch::new(&cp);
+    let (nv, kk) = (layout.nv, layout.sites);
+    let mu = cp.contact.friction;
+    let mut on_boundary = 0;
+    for (seed, t) in [(1, 5), (2, 20), (3, 47), (4, 80)] {
+        let x = random_point_3d(&cp, &layout, seed);
+        site_pass(&cp, &layout, &x, &mut scratch);
+        let (rho, jac, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true).unwrap();
+        let jac = jac.unwrap();
+        let m = rho.len();
+        let mut cols: Vec<usize> = Vec::new();
+        for tt in [t - 1, t, t + 1] {
+            cols.extend(layout.dq(tt)..layout.dq(tt) + nv);
+        }
+        cols.extend((0..kk).map(|k| layout.ds(layout.phase(t), k)));
+        let nx = cols.len();
+        assert_eq!(nx, 3 * nv + kk);
+        let eps = 1e-6;
+        for (a, &col) in cols.iter().enumerate() {
+            let xp = moved(&cp, &layout, &x, col, eps);
+            site_pass(&cp, &layout, &xp, &mut scratch);
+            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false).unwrap();
+            let xm = moved(&cp, &layout, &x, col, -eps);
+            site_pass(&cp, &layout, &xm, &mut scratch);
+            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false).unwrap();
+            for r in 0..m {
+                let fd = (rp[r] - rm[r]) / (2.0 * eps);
+                let an = jac[r * nx + a];
+                let tol = 1e-5 * (1.0 + an.abs().max(fd.abs()));
+                assert!(
+                    (fd - an).abs() < tol,
+                    "t {t} row {r} var {a}: fd {fd} vs {an}"
+                );
+            }
+        }
+        // Forces inside the exact cone; the random accelerations (~100 m/s²) ask for more
+        // than friction gives, so some sit on the pyramid's boundary (an active set).
+        for f in force.chunks(3) {
+            assert!(f[2] >= 0.0 && f[0].hypot(f[1]) <= mu * f[2] + 1e-9, "{f:?}");
+            if f[0].hypot(f[1]) > 0.9 * mu * f[2] || f[2] == 0.0 {
+                on_boundary += 1;
+            }
+        }
+    }
+    assert!(on_boundary > 0, "no force exercised the pyramid's bounds");
+}
+
+/// Standing still on two diagonal feet (fl, hr active; fr, hl at c ≈ 3e-4): the active pair
+/// carries the weight with almost no friction, the inactive pair nothing, and little is left
+/// unexplained (the centre of mass lies near the diagonal).
+#[test]
+fn a_quadruped_stands_on_a_diagonal_pair_inside_the_cone() {
+    let cp = quadruped();
+    let layout = VariableLayout::of(&cp);
+    let mut scratch = Scratch::new(&cp);
+    let mut x = random_point_3d(&cp, &layout, 0);
+    let q0 = cp.problem.initial_trajectory();
+    for t in 0..=cp.problem.horizon {
+        let at = layout.q(t);
+        x[at..at + layout.nq].copy_from_slice(&q0[..layout.nq]);
+    }
+    for b in 0..layout.blocks {
+        for (k, s) in [8.0, -8.0, -8.0, 8.0].into_iter().enumerate() {
+            x[layout.s(b, k)] = s;
+        }
+    }
+    site_pass(&cp, &layout, &x, &mut scratch);
+    let weight = cp.problem.model.total_mass() * 9.81;
+    let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, 50, &mut scratch, false).unwrap();
+    let f: Vec<&[f64]> = force.chunks(3).collect();
+    for k in [1, 2] {
+        assert!(f[k][2] < 0.01, "inactive site {k} carries {:?}", f[k]);
+    }
+    assert!(
+        (f[0][2] + f[3][2] - weight).abs() < 0.01 * weight,
+        "the active pair carries {} + {} of {weight} N",
+        f[0][2],
+        f[3][2]
+    );
+    // The legs' masses sit a little behind their hips, so the centre of mass is slightly off
+    // the diagonal: the split is uneven and a little torque stays unexplained.
+    for k in [0, 3] {
+        assert!(
+            (0.4 * weight..0.6 * weight).contains(&f[k][2]),
+            "site {k} carries {:?} of {weight} N",
+            f[k]
+        );
+        assert!(
+            f[k][0].hypot(f[k][1]) < 0.01 * weight,
+            "site {k}: {:?}",
+            f[k]
+        );
+    }
+    let unexplained = rho[..layout.nv].iter().map(|r| r * r).sum::<f64>().sqrt();
+    assert!(unexplained < 0.02 * weight, "unexplained {unexplained} N");
+}
+
+#[test]
+fn cost_gradient_in_3d_matches_finite_differences() {
+    let cp = quadruped();
+    let layout = VariableLayout::of(&cp);
+    let fixed = fixed_mask(&cp, &layout);
+    let mut scratch = Scratch::new(&cp);
+    let mut normal = Normal::new(&layout);
+    let x = random_point_3d(&cp, &layout, 11);
+    let w = StageWeights {
+        physics: 1.0,
+        consistency: 1.0,
+    };
+    let cost = evaluate(
+        &cp,
+        &layout,
+        &x,
+        w,
+        &fixed,
+        &mut scratch,
+        Some(&mut normal),
+        None,
+    )
+    .unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut checked = 0;
+    while checked < 40 {
+        let i = rng.random_range(0..layout.len());
+        if fixed[i] {
+            continue;
+        }
+        checked += 1;
+        let eps = 1e-6;
+        let xp = moved(&cp, &layout, &x, i, eps);
+        let xm = moved(&cp, &layout, &x, i, -eps);
+        let cp_ = evaluate(&cp, &layout, &xp, w, &fixed, &mut scratch, None, None).unwrap();
+        let cm = evaluate(&cp, &layout, &xm, w, &fixed, &mut scratch, None, None).unwrap();
+        let fd = (cp_ - cm) / (2.0 * eps);
+        let an = 2.0 * normal.gradient[i];
         assert!(
             (fd - an).abs() < 1e-6 * an.abs() + 1e-8 * cost / eps,
             "variable {i}: fd {fd} vs 2Jᵀr {an}"

@@ -230,13 +230,14 @@ fn nan_figures_miss_every_threshold() {
         max_loaded_distance: f64::NAN,
         max_loaded_slip: f64::NAN,
         max_cone_violation: f64::NAN,
+        cone_friction_loss: 0.0,
         min_root_height: f64::NAN,
         max_penetration: f64::NAN,
         final_root_speed: f64::NAN,
         final_max_angular_speed: f64::NAN,
         schedule: Vec::new(),
     };
-    assert_eq!(nan.misses(1.0).len(), 8, "{:?}", nan.misses(1.0));
+    assert_eq!(nan.misses(1.0, 0.9).len(), 9, "{:?}", nan.misses(1.0, 0.9));
     // And a clean set passes, so the count above is the NaNs' doing.
     let clean = Figures {
         advance: 1.1,
@@ -251,7 +252,11 @@ fn nan_figures_miss_every_threshold() {
         final_max_angular_speed: 0.0,
         ..nan
     };
-    assert!(clean.misses(1.0).is_empty(), "{:?}", clean.misses(1.0));
+    assert!(
+        clean.misses(1.0, 0.9).is_empty(),
+        "{:?}",
+        clean.misses(1.0, 0.9)
+    );
 }
 
 #[test]

@@ -18,13 +18,15 @@
 //!
 //! - dynamics consistency, t = 1..T−1: `√w_phys ρ*_t`, the inner solve's residual
 //!   ([`super::inner`]): unexplained force, `√w(c) f`, `√R u`;
-//! - contact consistency, per site: `√(w_d c) p_z` (t = 0..T) and `√(w_s c) ṗ_x` (t = 1..T, the
-//!   backward difference): `c (w_d d² + w_s |ṗ_tangential|²)`, the term with weights;
+//! - contact consistency, per site: `√(w_d c) p_z` (t = 0..T) and `√(w_s c) ṗ_x`, `√(w_s c) ṗ_y`
+//!   (t = 1..T, the backward difference; no y row for planar models):
+//!   `c (w_d d² + w_s |ṗ_tangential|²)`, the term with weights;
 //! - non-penetration `√w_pen min(p_z, 0)` for every site at every knot, whatever c;
 //! - joint limits `√w_lim (q − clamp(q, lo, hi))` (hinges and slides);
 //! - the plain problem's configuration, velocity and site targets;
 //! - activity smoothness between neighbouring phases, `√w_sm (c_b − c_{b−1})`.
 
+use super::cone::Cone;
 use super::inner::{bounded_least_squares, residual_jacobian, InnerError};
 use super::{ContactProblem, Stage};
 use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
@@ -88,9 +90,9 @@ pub fn force_weight(c: f64, w_on: f64, steepness: f64) -> (f64, f64) {
 /// What the evaluation reports per knot besides the cost (for results and checks).
 #[derive(Clone, Debug, Default)]
 pub struct KnotReport {
-    /// Per knot 1..T−1: controls (nu), site forces (K × 2: x, z), unexplained force norm.
+    /// Per knot 1..T−1: controls (nu).
     pub u: Vec<f64>,
-    /// Site forces, K × 2 (x, z) per knot, N.
+    /// Site forces, K × 3 (world x, y, z) per knot, N.
     pub force: Vec<f64>,
     /// Norm of the force the contacts leave unexplained, one per knot.
     pub unexplained: Vec<f64>,
@@ -114,6 +116,8 @@ pub struct Scratch {
     before: Vec<[DMat3; 2]>,
     after: Vec<[DMat3; 2]>,
     next_v: Vec<f64>,
+    /// The friction cone's edges and regularization rows.
+    cone: Cone,
 }
 
 impl Scratch {
@@ -135,6 +139,7 @@ impl Scratch {
             before: Vec::new(),
             after: Vec::new(),
             next_v: vec![0.0; nv],
+            cone: Cone::new(model, cp.contact.friction, cp.contact.cone_edges),
         }
     }
 }
@@ -155,10 +160,81 @@ pub enum EvalError {
     NonFinite,
 }
 
+/// One knot's inner least-squares problem `min |b − A z|², α ≥ 0` ([`super::inner`]): the
+/// matrix (`m × ncol`, row-major), the right-hand side, `d√w(c)/ds` per site, and the cone it
+/// was built with.
+struct InnerProblem {
+    a: Vec<f64>,
+    b: Vec<f64>,
+    m: usize,
+    ncol: usize,
+    dsqrtw: Vec<f64>,
+    cone: Cone,
+}
+
+impl InnerProblem {
+    /// The problem of knot t with joint forces `tau`, the site Jacobians of `site_jac` (all
+    /// knots, [`site_pass`]) and `cone`.
+    fn new(
+        cp: &ContactProblem,
+        layout: &VariableLayout,
+        x: &[f64],
+        t: usize,
+        cone: &Cone,
+        site_jac: &[f64],
+        tau: &[f64],
+    ) -> InnerProblem {
+        let model = &cp.problem.model;
+        let spec = &cp.contact;
+        let (nv, nu, kk) = (model.nv(), model.nu(), spec.sites.len());
+        let (ne, nr) = (cone.edges.len(), cone.rows_per_site());
+        let m = nv + nr * kk + nu;
+        let ncol = nu + ne * kk;
+        let mut a = vec![0.0; m * ncol];
+        let mut b = vec![0.0; m];
+        b[..nv].copy_from_slice(tau);
+        let mut dsqrtw = vec![0.0; kk];
+        let jac_t = t * kk * 3 * nv;
+        for k in 0..kk {
+            let c = activity(x[layout.s(layout.phase(t), k)]);
+            let (w, ds) = force_weight(c, spec.force_weight, spec.force_steepness);
+            dsqrtw[k] = ds * c * (1.0 - c);
+            let jac = &site_jac[jac_t + k * 3 * nv..jac_t + (k + 1) * 3 * nv];
+            for (e, edge) in cone.edges.iter().enumerate() {
+                let col = nu + ne * k + e;
+                for j in 0..nv {
+                    a[j * ncol + col] = (0..3)
+                        .filter(|&d| edge[d] != 0.0)
+                        .map(|d| edge[d] * jac[d * nv + j])
+                        .sum();
+                }
+                for (r, row) in cone.rows.iter().enumerate() {
+                    a[(nv + nr * k + r) * ncol + col] = -w.sqrt() * row[e];
+                }
+            }
+        }
+        // Validated problems have motors on single dofs (`Problem::validate`).
+        let dofs = model.motor_dofs().unwrap_or_default();
+        for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
+            a[dof * ncol + ai] = act.gear;
+            a[(nv + nr * kk + ai) * ncol + ai] = -cp.problem.effort[ai].sqrt();
+        }
+        InnerProblem {
+            a,
+            b,
+            m,
+            ncol,
+            dsqrtw,
+            cone: cone.clone(),
+        }
+    }
+}
+
 /// The inner solve of knot t (1 ≤ t ≤ T−1), after [`evaluate`] (or [`site_pass`]) has filled
-/// the site data of `scratch` at x. Returns ρ* (`m = nv + 2K + nu` rows: unexplained force,
+/// the site data of `scratch` at x. Returns ρ* (`m = nv + L K + nu` rows: unexplained force,
 /// `√w(c) f`, `√R u`), when `derivatives` its Jacobian (`m × (3 nv + K)`, row-major, over
-/// `[δ_{t−1}, δ_t, δ_{t+1}, s_phase(t)]`), the forces (K × (x, z)) and the controls.
+/// `[δ_{t−1}, δ_t, δ_{t+1}, s_phase(t)]`), the forces (K × (x, y, z)) and the controls; L is
+/// the cone's regularization rows per site ([`Cone::rows`]).
 ///
 /// Velocity and acceleration come from the transcription: the finite differences of q for
 /// hinge and slide models, `v_t = (q_t ⊖ q_{t−1})/h`, `a_t = (v_{t+1} − v_t)/h` on the
@@ -212,47 +288,34 @@ pub fn dynamics_knot(
     } else {
         inverse_dynamics(model, &mut scratch.ws, state, &mut tau);
     }
-    // ws now holds the kinematics at q_t.
-    let mu = spec.friction;
-    let edges = [[mu, 1.0], [-mu, 1.0]];
-    let m = nv + 2 * kk + nu;
-    let ncol = nu + 2 * kk;
-    let mut amat = vec![0.0; m * ncol];
-    let mut b = vec![0.0; m];
-    b[..nv].copy_from_slice(&tau);
-    let mut c = vec![0.0; kk];
-    let mut dsqrtw = vec![0.0; kk];
-    let jac_t = t * kk * 3 * nv;
-    for (k, &site) in spec.sites.iter().enumerate() {
-        let s = x[layout.s(layout.phase(t), k)];
-        c[k] = activity(s);
-        let (w, ds) = force_weight(c[k], spec.force_weight, spec.force_steepness);
-        dsqrtw[k] = ds * c[k] * (1.0 - c[k]);
-        let _ = site;
-        let jac = &scratch.site_jac[jac_t + k * 3 * nv..jac_t + (k + 1) * 3 * nv];
-        for (e, edge) in edges.iter().enumerate() {
-            let col = nu + 2 * k + e;
-            for j in 0..nv {
-                amat[j * ncol + col] = edge[0] * jac[j] + edge[1] * jac[2 * nv + j];
-            }
-            amat[(nv + 2 * k) * ncol + col] = -w.sqrt() * edge[0];
-            amat[(nv + 2 * k + 1) * ncol + col] = -w.sqrt() * edge[1];
+    // ws now holds the kinematics at q_t. A singular inner problem (round-off freeing a fourth
+    // edge of a pyramid) is solved again with the edges regularized (`cone` module docs).
+    let mut inner = InnerProblem::new(cp, layout, x, t, &scratch.cone, &scratch.site_jac, &tau);
+    let sol = match bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, nu) {
+        Err(InnerError::Singular) if !scratch.cone.planar => {
+            let cone = scratch.cone.regularized();
+            inner = InnerProblem::new(cp, layout, x, t, &cone, &scratch.site_jac, &tau);
+            bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, nu)?
         }
-    }
-    // Validated problems have motors on single dofs (`Problem::validate`).
-    let dofs = model.motor_dofs().unwrap_or_default();
-    for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
-        amat[dof * ncol + ai] = act.gear;
-        amat[(nv + 2 * kk + ai) * ncol + ai] = -cp.problem.effort[ai].sqrt();
-    }
-    let sol = bounded_least_squares(&amat, &b, m, ncol, nu)?;
+        other => other?,
+    };
+    let InnerProblem {
+        a: amat,
+        m,
+        ncol,
+        dsqrtw,
+        cone,
+        ..
+    } = inner;
+    let (ne, nr) = (cone.edges.len(), cone.rows_per_site());
     let u = sol.z[..nu].to_vec();
-    let mut force = vec![0.0; 2 * kk];
+    let mut force = vec![0.0; 3 * kk];
     for k in 0..kk {
-        for (e, edge) in edges.iter().enumerate() {
-            let alpha = sol.z[nu + 2 * k + e];
-            force[2 * k] += alpha * edge[0];
-            force[2 * k + 1] += alpha * edge[1];
+        for (e, edge) in cone.edges.iter().enumerate() {
+            let alpha = sol.z[nu + ne * k + e];
+            for d in 0..3 {
+                force[3 * k + d] += alpha * edge[d];
+            }
         }
     }
     if !derivatives {
@@ -278,33 +341,49 @@ pub fn dynamics_knot(
         );
     }
     // − ∂(Jᵀ f)/∂δ_t and dA_Fᵀ ρ (site_hessian: the Jacobian's derivative along δ_t).
+    let dims: Vec<usize> = (0..3)
+        .filter(|&d| cone.edges.iter().any(|e| e[d] != 0.0))
+        .collect();
     let mut dmat = vec![0.0; ncol * nx];
     for (k, &site) in spec.sites.iter().enumerate() {
         let hk = &mut scratch.hess[k * 3 * nv * nv..(k + 1) * 3 * nv * nv];
         site_hessian(model, &scratch.ws, site, hk);
-        let (fx, fz) = (force[2 * k], force[2 * k + 1]);
+        let f = &force[3 * k..3 * k + 3];
         for j in 0..nv {
             for i in 0..nv {
-                let hx = hk[j * nv + i];
-                let hz = hk[(2 * nv + j) * nv + i];
-                g[j * nx + nv + i] -= fx * hx + fz * hz;
+                g[j * nx + nv + i] -= dims
+                    .iter()
+                    .map(|&dd| f[dd] * hk[(dd * nv + j) * nv + i])
+                    .sum::<f64>();
             }
         }
-        for (e, edge) in edges.iter().enumerate() {
-            let col = nu + 2 * k + e;
+        // ρ's regularization rows of site k, and Lα (the rows' values at the solution).
+        let reg = nv + nr * k;
+        for (e, edge) in cone.edges.iter().enumerate() {
+            let col = nu + ne * k + e;
             for i in 0..nv {
                 let mut s = 0.0;
                 for j in 0..nv {
-                    s += sol.residual[j]
-                        * (edge[0] * hk[j * nv + i] + edge[1] * hk[(2 * nv + j) * nv + i]);
+                    let dj: f64 = dims
+                        .iter()
+                        .map(|&dd| edge[dd] * hk[(dd * nv + j) * nv + i])
+                        .sum();
+                    s += sol.residual[j] * dj;
                 }
                 dmat[col * nx + nv + i] = s;
             }
             dmat[col * nx + 3 * nv + k] = -dsqrtw[k]
-                * (edge[0] * sol.residual[nv + 2 * k] + edge[1] * sol.residual[nv + 2 * k + 1]);
+                * cone
+                    .rows
+                    .iter()
+                    .enumerate()
+                    .map(|(r, row)| row[e] * sol.residual[reg + r])
+                    .sum::<f64>();
         }
-        g[(nv + 2 * k) * nx + 3 * nv + k] = dsqrtw[k] * fx;
-        g[(nv + 2 * k + 1) * nx + 3 * nv + k] = dsqrtw[k] * fz;
+        for (r, row) in cone.rows.iter().enumerate() {
+            let l_alpha: f64 = (0..ne).map(|e| row[e] * sol.z[nu + ne * k + e]).sum();
+            g[(reg + r) * nx + 3 * nv + k] = dsqrtw[k] * l_alpha;
+        }
     }
     let jac = residual_jacobian(&amat, m, ncol, &sol, &g, &dmat, nx)?;
     Ok((sol.residual, Some(jac), force, u))
@@ -427,28 +506,32 @@ pub fn evaluate(
                     add(&mut normal, &cols, &jac, &[r]);
                 }
             }
-            // slip
+            // slip: x, and y unless the model is planar (its sites never move in y)
             if t >= 1 {
                 let prev = ((t - 1) * kk + k) * 3 * nv;
-                let vx =
-                    (scratch.site_pos[t * kk + k][0] - scratch.site_pos[(t - 1) * kk + k][0]) / h;
-                let r = wsl.sqrt() * sqrt_c * vx;
-                cost += r * r;
-                if want {
-                    cols.clear();
-                    jac.clear();
-                    cols.extend(layout.dq(t - 1)..layout.dq(t - 1) + nv);
-                    cols.extend(layout.dq(t)..layout.dq(t) + nv);
-                    cols.push(si);
-                    let f = wsl.sqrt() * sqrt_c / h;
-                    for i in 0..nv {
-                        jac.push(-f * scratch.site_jac[prev + i]);
+                let dims: &[usize] = if scratch.cone.planar { &[0] } else { &[0, 1] };
+                for &d in dims {
+                    let vd = (scratch.site_pos[t * kk + k][d]
+                        - scratch.site_pos[(t - 1) * kk + k][d])
+                        / h;
+                    let r = wsl.sqrt() * sqrt_c * vd;
+                    cost += r * r;
+                    if want {
+                        cols.clear();
+                        jac.clear();
+                        cols.extend(layout.dq(t - 1)..layout.dq(t - 1) + nv);
+                        cols.extend(layout.dq(t)..layout.dq(t) + nv);
+                        cols.push(si);
+                        let f = wsl.sqrt() * sqrt_c / h;
+                        for i in 0..nv {
+                            jac.push(-f * scratch.site_jac[prev + d * nv + i]);
+                        }
+                        for i in 0..nv {
+                            jac.push(f * scratch.site_jac[at + d * nv + i]);
+                        }
+                        jac.push(wsl.sqrt() * dsqrt_c * vd);
+                        add(&mut normal, &cols, &jac, &[r]);
                     }
-                    for i in 0..nv {
-                        jac.push(f * scratch.site_jac[at + i]);
-                    }
-                    jac.push(wsl.sqrt() * dsqrt_c * vx);
-                    add(&mut normal, &cols, &jac, &[r]);
                 }
             }
         }

@@ -35,14 +35,19 @@ pub struct Figures {
     pub max_unexplained: f64,
     /// max |f_k| over (knot, site) with c < 0.1 (N); 0 when there are none.
     pub max_inactive_force: f64,
-    /// max |d| and |ṗ_x| over (knot, site) with |f| > 5 N (m, m/s).
+    /// max |d| over (knot, site) with |f| > 5 N (m).
     pub max_loaded_distance: f64,
-    /// max |ṗ_x| over the same loaded (knot, site) pairs (m/s).
+    /// max tangential site speed |(ṗ_x, ṗ_y)| over the same loaded (knot, site) pairs (m/s).
     pub max_loaded_slip: f64,
-    /// max over sites and knots of max(|f_x| − μ f_z, −f_z) (N): ≤ 0 inside the cone.
+    /// max over sites and knots of max(|f_t| − μ f_z, −f_z) (N), against the exact cone
+    /// (f_t = (f_x, f_y)): ≤ 0 inside it.
     pub max_cone_violation: f64,
-    /// Lowest height of the root body's origin over knots 0..=T (m), for the task's "origin
-    /// above 0.9 m" (reported, not one of the issue's pass/fail figures).
+    /// The largest fraction of the exact cone's friction μ f_z that the inner solve's cone
+    /// cannot use (0: planar, exact; `1 − cos(π / N)` for the pyramid of N edges,
+    /// [`super::cone::Cone::friction_loss`]).
+    pub cone_friction_loss: f64,
+    /// Lowest height of the root body's origin over knots 0..=T (m): checked against
+    /// `contact.min_root_height` where the file sets it.
     pub min_root_height: f64,
     /// Deepest site below the ground plane over every site and knot, loaded or not (m; 0 when
     /// none penetrates). Reported so an unloaded foot sunk into the floor cannot hide.
@@ -111,6 +116,8 @@ impl Figures {
             max_loaded_distance: 0.0,
             max_loaded_slip: 0.0,
             max_cone_violation: f64::NEG_INFINITY,
+            cone_friction_loss: super::cone::Cone::new(model, mu, cp.contact.cone_edges)
+                .friction_loss(),
             min_root_height,
             max_penetration: sol.distance.iter().fold(0.0, |m, &d| m.max(-d)),
             final_root_speed,
@@ -120,8 +127,9 @@ impl Figures {
         for t in 1..big_t {
             for k in 0..kk {
                 let at = ((t - 1) * kk + k) * 3;
-                let (fx, fz) = (sol.force[at], sol.force[at + 2]);
-                let norm = (fx * fx + fz * fz).sqrt();
+                let (fx, fy, fz) = (sol.force[at], sol.force[at + 1], sol.force[at + 2]);
+                let tangential = fx.hypot(fy);
+                let norm = tangential.hypot(fz);
                 let c = sol.activity[t * kk + k];
                 if c < th.inactive_activity {
                     f.max_inactive_force = f.max_inactive_force.max(norm);
@@ -132,7 +140,7 @@ impl Figures {
                         f.max_loaded_distance.max(sol.distance[t * kk + k].abs());
                     f.max_loaded_slip = f.max_loaded_slip.max(sol.slip[t * kk + k]);
                 }
-                f.max_cone_violation = f.max_cone_violation.max((fx.abs() - mu * fz).max(-fz));
+                f.max_cone_violation = f.max_cone_violation.max((tangential - mu * fz).max(-fz));
                 f.schedule[k].push(if loaded { '#' } else { '.' });
             }
         }
@@ -140,13 +148,20 @@ impl Figures {
     }
 
     /// Lines of the issue's targets that these figures miss (empty: all met), "end at rest"
-    /// included. `advance` is the required advance in metres. Every test is written so that a
-    /// NaN figure misses (`!(figure <= limit)`), never passes.
+    /// included. `advance` is the required advance and `root_height` the lowest root-body
+    /// height allowed, in metres (−∞: no requirement). Every test is written so that a NaN
+    /// figure misses (`!(figure <= limit)`), never passes.
     #[allow(clippy::neg_cmp_op_on_partial_ord)]
-    pub fn misses(&self, advance: f64) -> Vec<String> {
+    pub fn misses(&self, advance: f64, root_height: f64) -> Vec<String> {
         let mut out = Vec::new();
         if !(self.advance >= advance) {
             out.push(format!("advance {:.4} m < {advance} m", self.advance));
+        }
+        if !(self.min_root_height >= root_height) {
+            out.push(format!(
+                "the root body's origin drops to {:.4} m (< {root_height} m)",
+                self.min_root_height
+            ));
         }
         if !(self.max_unexplained <= 0.01 * self.body_weight) {
             out.push(format!(

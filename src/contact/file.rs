@@ -4,7 +4,9 @@
 //! [contact]
 //! sites = ["heel_r", "toe_r", "heel_l", "toe_l"]   # contact sites; ground is z = 0; each
 //!                             # listed once, each moved by some joint
-//! friction = 1.0              # μ: |f_x| ≤ μ f_z
+//! friction = 1.0              # μ: |f_t| ≤ μ f_z
+//! cone_edges = 8              # friction pyramid's edges for models that move in space (≥ 8;
+//!                             # planar models use the exact cone)
 //! initial_activity = 0.5      # c everywhere in the initial guess
 //! phase_knots = 2             # c constant over phases of this many knots (2 ..= horizon)
 //! force_weight = 1e-3         # w_on in w(c) = w_on e^{κ (1 − c)}
@@ -17,6 +19,7 @@
 //! seed = 0                    # stage perturbations (ChaCha8)
 //! tolerance = 1e-9            # a stage ends when a step predicts less relative decrease
 //! min_advance = 1.0           # what `dircol solve --check` requires (or one per instance)
+//! min_root_height = 0.2       # the same for the root body's lowest height (m)
 //! [contact.limits]            # joint = [lower, upper], soft
 //! rootz = [-0.13, 0.2]
 //! [[contact.stages]]          # continuation stages, in order
@@ -50,6 +53,7 @@ macro_rules! with_scalar_keys {
     ($m:ident) => {
         $m! {
             friction: f64,
+            cone_edges: usize,
             initial_activity: f64,
             phase_knots: usize,
             force_weight: f64,
@@ -91,8 +95,10 @@ macro_rules! contact_table {
             $($f: Option<Spanned<$t>>,)*
             limits: Option<Spanned<Limits>>,
             stages: Option<Spanned<Vec<StageTable>>>,
-            /// A number, or one number per instance (read by [`min_advance`]).
+            /// A number, or one number per instance (read by [`per_instance`]).
             min_advance: Option<Spanned<toml::Value>>,
+            /// A number, or one number per instance (read by [`per_instance`]).
+            min_root_height: Option<Spanned<toml::Value>>,
         }
     };
 }
@@ -128,6 +134,9 @@ pub struct ContactFile {
     /// Per instance, the advance `dircol solve --check` requires (`contact.min_advance`; none:
     /// no advance check).
     pub min_advance: Vec<Option<f64>>,
+    /// Per instance, the lowest root-body height `--check` allows (`contact.min_root_height`;
+    /// none: no height check).
+    pub min_root_height: Vec<Option<f64>>,
 }
 
 /// Why a contact problem file could not be read. Displays as
@@ -219,6 +228,7 @@ impl ContactTable {
                     "limits" => self.limits.as_ref().map(Spanned::span),
                     "stages" => self.stages.as_ref().map(Spanned::span),
                     "min_advance" => self.min_advance.as_ref().map(Spanned::span),
+                    "min_root_height" => self.min_root_height.as_ref().map(Spanned::span),
                     $(stringify!($f) => self.$f.as_ref().map(Spanned::span),)*
                     _ => None,
                 }
@@ -347,7 +357,14 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<ContactFile, Conta
             }
         }
     }
-    let min_advance = min_advance(&doc, problems.len())?;
+    let table = doc.table.get_ref();
+    let min_advance = per_instance(&doc, "min_advance", &table.min_advance, problems.len())?;
+    let min_root_height = per_instance(
+        &doc,
+        "min_root_height",
+        &table.min_root_height,
+        problems.len(),
+    )?;
     let batch = problems.len() > 1;
     let mut out = Vec::with_capacity(problems.len());
     for (i, problem) in problems.into_iter().enumerate() {
@@ -368,14 +385,22 @@ pub fn parse_as(text: &str, path: impl AsRef<Path>) -> Result<ContactFile, Conta
         name: problem_name,
         problems: out,
         min_advance,
+        min_root_height,
     })
 }
 
-/// `contact.min_advance`: one finite number for every instance, or one per instance.
-fn min_advance(doc: &Located<'_>, instances: usize) -> Result<Vec<Option<f64>>, ContactFileError> {
-    let Some(value) = &doc.table.get_ref().min_advance else {
+/// `contact.KEY` (`min_advance`, `min_root_height`, in metres): one finite number for every
+/// instance, or one per instance.
+fn per_instance(
+    doc: &Located<'_>,
+    key: &str,
+    value: &Option<Spanned<toml::Value>>,
+    instances: usize,
+) -> Result<Vec<Option<f64>>, ContactFileError> {
+    let Some(value) = value else {
         return Ok(vec![None; instances]);
     };
+    let field = format!("contact.{key}");
     let fail = |field: String, message: String| doc.error(field, Some(value.span()), None, message);
     let number = |field: String, v: &toml::Value| match v {
         toml::Value::Float(x) if x.is_finite() => Ok(*x),
@@ -390,20 +415,17 @@ fn min_advance(doc: &Located<'_>, instances: usize) -> Result<Vec<Option<f64>>, 
         toml::Value::Array(list) if list.len() == instances => list
             .iter()
             .enumerate()
-            .map(|(i, v)| number(format!("contact.min_advance[{i}]"), v).map(Some))
+            .map(|(i, v)| number(format!("{field}[{i}]"), v).map(Some))
             .collect(),
         toml::Value::Array(list) => Err(fail(
-            "contact.min_advance".into(),
+            field.clone(),
             format!(
                 "lists {} values for {instances} instance{}",
                 list.len(),
                 if instances == 1 { "" } else { "s" }
             ),
         )),
-        v => Ok(vec![
-            Some(number("contact.min_advance".into(), v)?);
-            instances
-        ]),
+        v => Ok(vec![Some(number(field.clone(), v)?); instances]),
     }
 }
 

@@ -30,6 +30,7 @@
 //! evaluator would mean a variable layout per problem in [`crate::eval::Layout`] — a larger
 //! change to shared code than this issue should make on its own.
 
+pub mod cone;
 pub mod eval;
 pub mod figures;
 pub mod file;
@@ -122,8 +123,11 @@ pub struct Stage {
 pub struct ContactSpec {
     /// Contact sites (model site indices); the ground is the plane z = 0.
     pub sites: Vec<usize>,
-    /// Friction coefficient μ: `|f_x| ≤ μ f_z`.
+    /// Friction coefficient μ: `|f_t| ≤ μ f_z` (f_t = f_x in the plane, (f_x, f_y) in space).
     pub friction: f64,
+    /// Edges of the inscribed friction pyramid for models that move in space (at least
+    /// [`cone::MIN_EDGES`]); planar models use the exact two-edge cone ([`cone`]).
+    pub cone_edges: usize,
     /// Initial activity of every site at every phase.
     pub initial_activity: f64,
     /// Knots per contact phase (c constant within a phase), at least 2.
@@ -132,7 +136,8 @@ pub struct ContactSpec {
     pub force_weight: f64,
     /// κ of `w(c)`: `w(0) / w(1) = e^κ`.
     pub force_steepness: f64,
-    /// w_d, w_s: contact-consistency weights on d² (m²) and |ṗ_x|² (m²/s²).
+    /// w_d, w_s: contact-consistency weights on d² (m²) and |ṗ_t|² (m²/s², the tangential
+    /// site velocity).
     pub distance_weight: f64,
     /// w_s (see `distance_weight`).
     pub slip_weight: f64,
@@ -157,6 +162,7 @@ impl Default for ContactSpec {
         ContactSpec {
             sites: Vec::new(),
             friction: 1.0,
+            cone_edges: 8,
             initial_activity: 0.5,
             phase_knots: 2,
             force_weight: 1e-3,
@@ -254,6 +260,17 @@ impl ContactProblem {
             }
         };
         positive("friction", c.friction)?;
+        if !(cone::MIN_EDGES..=cone::MAX_EDGES).contains(&c.cone_edges) {
+            return Err(invalid(
+                "contact.cone_edges",
+                format!(
+                    "must be between {} and {}, got {}",
+                    cone::MIN_EDGES,
+                    cone::MAX_EDGES,
+                    c.cone_edges
+                ),
+            ));
+        }
         positive("force_weight", c.force_weight)?;
         positive("force_steepness", c.force_steepness)?;
         non_negative("distance_weight", c.distance_weight)?;

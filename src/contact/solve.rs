@@ -100,11 +100,11 @@ pub struct ContactSolution {
     pub activity: Vec<f64>,
     /// (T+1) × K: site height above the ground plane.
     pub distance: Vec<f64>,
-    /// (T+1) × K: tangential site speed |ṗ_x| (backward difference).
+    /// (T+1) × K: tangential site speed |(ṗ_x, ṗ_y)| (backward difference).
     pub slip: Vec<f64>,
     /// (T−1) × nu.
     pub u: Vec<f64>,
-    /// (T−1) × K × 3: world-frame contact force of each site (y = 0: planar).
+    /// (T−1) × K × 3: world-frame contact force of each site (y = 0 for planar models).
     pub force: Vec<f64>,
     /// T−1: norm of the generalized force left unexplained, |τ − Bu − Σ Jᵀf|.
     pub unexplained: Vec<f64>,
@@ -448,15 +448,11 @@ fn finish(
                 if t == 0 {
                     0.0
                 } else {
-                    ((pos[t * kk + k].x - pos[(t - 1) * kk + k].x) / h).abs()
+                    let d = pos[t * kk + k] - pos[(t - 1) * kk + k];
+                    d.x.hypot(d.y) / h
                 }
             })
         })
-        .collect();
-    let force = report
-        .force
-        .chunks(2)
-        .flat_map(|f| [f[0], 0.0, f[1]])
         .collect();
     ContactSolution {
         q,
@@ -464,7 +460,7 @@ fn finish(
         distance,
         slip,
         u: report.u,
-        force,
+        force: report.force,
         unexplained: report.unexplained,
         cost,
         iterations,

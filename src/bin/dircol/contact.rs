@@ -65,6 +65,7 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
         name,
         problems,
         min_advance,
+        min_root_height,
     } = file::parse_as(text, &args.problem)?;
     let start = Instant::now();
     let outcomes: Vec<Outcome> = problems.par_iter().map(solve_one).collect();
@@ -96,9 +97,26 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
             )),
         }
     }
+    if let Some(page) = &args.html {
+        match drawn {
+            Some((i, (s, _))) => crate::player::write(page, &name, &problems[i], s)?,
+            None => errors.push(format!(
+                "--html {}: no instance has a solution to play; nothing written",
+                page.display()
+            )),
+        }
+    }
     crate::output::print_stdout(&summary(&name, &problems, &outcomes, wall));
     if let Some(out) = &args.outputs.out {
         say!("  wrote {}", out.display());
+    }
+    if let (Some(page), Some((i, _))) = (&args.html, drawn) {
+        let which = if i == 0 {
+            String::new()
+        } else {
+            format!(" (instance {i}, the first with a solution)")
+        };
+        say!("  wrote {}{which}", page.display());
     }
     if let (Some(fig), Some((i, _))) = (&args.outputs.plot, drawn) {
         let which = if i == 0 {
@@ -110,10 +128,12 @@ pub fn run(args: &SolveArgs, text: &str) -> Result<(), CliError> {
     }
     if args.check {
         let mut misses = Vec::new();
-        for (i, (o, adv)) in outcomes.iter().zip(&min_advance).enumerate() {
+        let required = min_advance.iter().zip(&min_root_height);
+        for (i, (o, (adv, height))) in outcomes.iter().zip(required).enumerate() {
             match o {
                 Outcome::Solved(b) => {
-                    for m in b.1.misses(adv.unwrap_or(f64::NEG_INFINITY)) {
+                    let none = f64::NEG_INFINITY;
+                    for m in b.1.misses(adv.unwrap_or(none), height.unwrap_or(none)) {
                         misses.push(format!("instance {i}: {m}"));
                     }
                 }
@@ -185,8 +205,10 @@ fn summary(name: &str, problems: &[ContactProblem], outcomes: &[Outcome], wall: 
             1e2 * f.max_loaded_slip
         );
         out += &format!(
-            "  cone         max(|f_x| − μ f_z, −f_z) = {:.2e} N\n",
-            f.max_cone_violation
+            "  cone         max(|f_t| − μ f_z, −f_z) = {:.2e} N (the solve's cone uses {:.1}% \
+             less friction at worst)\n",
+            f.max_cone_violation,
+            1e2 * f.cone_friction_loss
         );
         out += &format!(
             "  torso        origin min height {:.3} m; deepest site below ground {:.2} mm\n",
@@ -314,6 +336,7 @@ fn solved_json(p: &ContactProblem, s: &ContactSolution, f: &Figures) -> Value {
             "max_loaded_distance": f.max_loaded_distance,
             "max_loaded_slip": f.max_loaded_slip,
             "max_cone_violation": f.max_cone_violation,
+            "cone_friction_loss": f.cone_friction_loss,
             "min_root_height": f.min_root_height,
             "max_penetration": f.max_penetration,
             "final_root_speed": f.final_root_speed,

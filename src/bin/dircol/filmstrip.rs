@@ -1,11 +1,15 @@
 //! The `--plot` figure of a contact-invariant solution: a filmstrip of the model's stick figure
-//! (every body joined to its parent, every contact site to its body, in the x–z plane) at
-//! evenly spaced times with the contact forces as arrows, over a contact-schedule chart (which
-//! sites carry load when, and their activity c).
+//! (every body joined to its parent, every contact site to its body) at evenly spaced times with
+//! the contact forces as arrows, over a contact-schedule chart (which sites carry load when, and
+//! their activity c). Planar models are drawn in their x–z plane; models that move in space in
+//! perspective, from a camera that follows the root body from the front left and above, over a
+//! ground grid of 0.25 m squares ([`View`]).
 
 use crate::CliError;
+use dircol::contact::cone::is_planar;
 use dircol::contact::{ContactProblem, ContactSolution};
 use dircol::dynamics::{forward_kinematics, site_position, Workspace};
+use glam::DVec3;
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -27,6 +31,216 @@ const SITE_COLOURS: [RGBColor; 6] = [
 
 fn colour(k: usize) -> RGBColor {
     SITE_COLOURS[k % SITE_COLOURS.len()]
+}
+
+/// What a line of a frame shows.
+#[derive(Clone, Copy)]
+enum Segment {
+    /// A body joined to its parent (or a root body's axis).
+    Body,
+    /// A site joined to its body.
+    Site,
+    /// The contact force of site k (its colour).
+    Force(usize),
+}
+
+/// A line of a frame, in world coordinates.
+struct Line {
+    a: DVec3,
+    b: DVec3,
+    kind: Segment,
+}
+
+/// One frame: its lines and the root body's origin.
+struct Frame {
+    lines: Vec<Line>,
+    root: DVec3,
+}
+
+/// The stick figure at knot t (configuration q) and its loaded sites' force arrows; with
+/// `boxes`, root bodies also as the edges of their inertia boxes.
+fn segments(
+    cp: &ContactProblem,
+    sol: &ContactSolution,
+    ws: &mut Workspace,
+    q: &[f64],
+    t: usize,
+    weight: f64,
+    boxes: bool,
+) -> Result<Frame, String> {
+    let model = &cp.problem.model;
+    let (kk, big_t) = (cp.contact.sites.len(), cp.problem.horizon);
+    forward_kinematics(model, ws, q).map_err(|e| e.to_string())?;
+    let mut lines = Vec::new();
+    for (b, bd) in model.bodies.iter().enumerate() {
+        let p = ws.body_position(b);
+        let a = match bd.parent {
+            Some(parent) => ws.body_position(parent),
+            // A root body: a segment from its origin through twice its centre of mass.
+            None => p + ws.body_rotation(b) * (bd.com * 2.0),
+        };
+        lines.push(Line {
+            a,
+            b: p,
+            kind: Segment::Body,
+        });
+        // In space, a root body is also drawn as the edges of its inertia box.
+        if let (true, None) = (boxes, bd.parent) {
+            let inertia = DVec3::new(
+                bd.inertia.x_axis.x,
+                bd.inertia.y_axis.y,
+                bd.inertia.z_axis.z,
+            );
+            if let Some(edges) = inertia_box(bd.mass, inertia) {
+                let half = DVec3::from(edges) * 0.5;
+                let corner = |i: usize| {
+                    let sign = |bit: usize| if i & bit == 0 { -1.0 } else { 1.0 };
+                    let local = bd.com + DVec3::new(sign(1), sign(2), sign(4)) * half;
+                    p + ws.body_rotation(b) * local
+                };
+                for i in 0..8 {
+                    for bit in [1, 2, 4] {
+                        if i & bit == 0 {
+                            lines.push(Line {
+                                a: corner(i),
+                                b: corner(i | bit),
+                                kind: Segment::Body,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for (s, site) in model.sites.iter().enumerate() {
+        if let Some(b) = site.body {
+            lines.push(Line {
+                a: ws.body_position(b),
+                b: site_position(model, ws, s).map_err(|e| e.to_string())?,
+                kind: Segment::Site,
+            });
+        }
+    }
+    if t >= 1 && t < big_t {
+        for (k, &s) in cp.contact.sites.iter().enumerate() {
+            let at = ((t - 1) * kk + k) * 3;
+            let f = DVec3::new(sol.force[at], sol.force[at + 1], sol.force[at + 2]);
+            if f.length() <= 5.0 {
+                continue;
+            }
+            let p = site_position(model, ws, s).map_err(|e| e.to_string())?;
+            lines.push(Line {
+                a: p,
+                b: p + f * (ARROW_PER_WEIGHT / weight),
+                kind: Segment::Force(k),
+            });
+        }
+    }
+    Ok(Frame {
+        lines,
+        root: ws.body_position(0),
+    })
+}
+
+/// The box with mass m and principal moments `i` (the diagonal of the body-frame inertia):
+/// full edges `√(6 (I_j + I_k − I_i) / m)` along the body's x, y, z, each at least a fifth of
+/// the longest; `None` for a massless body.
+pub fn inertia_box(mass: f64, i: DVec3) -> Option<[f64; 3]> {
+    // `!(mass > 0)`, so that a NaN mass has no box either.
+    if mass.is_nan() || mass <= 0.0 {
+        return None;
+    }
+    let edge = |a: f64, b: f64, c: f64| (6.0 * (b + c - a) / mass).max(0.0).sqrt();
+    let e = [
+        edge(i.x, i.y, i.z),
+        edge(i.y, i.z, i.x),
+        edge(i.z, i.x, i.y),
+    ];
+    let floor = 0.2 * e.iter().fold(0.0_f64, |m, &x| m.max(x));
+    (floor > 0.0).then(|| e.map(|x| x.max(floor)))
+}
+
+/// The ground: in the side view the line z = 0 with ticks every 0.25 m of world x; in
+/// perspective a grid of 0.25 m squares around the root's foot point.
+fn ground_lines(view: View, root: DVec3, size: f64) -> Vec<(DVec3, DVec3)> {
+    let step = 0.25;
+    match view {
+        View::Side => {
+            let (lo, hi) = (root.x - 0.6, root.x + 0.6);
+            let mut out = vec![(DVec3::new(lo, 0.0, 0.0), DVec3::new(hi, 0.0, 0.0))];
+            let (first, last) = ((lo / step).ceil() as i64, (hi / step).floor() as i64);
+            for m in first..=last {
+                let x = m as f64 * step;
+                out.push((DVec3::new(x, 0.0, 0.0), DVec3::new(x, 0.0, -0.05)));
+            }
+            out
+        }
+        View::Perspective { .. } => {
+            let reach = 1.5 * size.max(0.1);
+            let (x0, x1) = (root.x - reach, root.x + reach);
+            let (y0, y1) = (root.y - reach, root.y + reach);
+            let mut out = Vec::new();
+            for m in (x0 / step).ceil() as i64..=(x1 / step).floor() as i64 {
+                let x = m as f64 * step;
+                out.push((DVec3::new(x, y0, 0.0), DVec3::new(x, y1, 0.0)));
+            }
+            for m in (y0 / step).ceil() as i64..=(y1 / step).floor() as i64 {
+                let y = m as f64 * step;
+                out.push((DVec3::new(x0, y, 0.0), DVec3::new(x1, y, 0.0)));
+            }
+            out
+        }
+    }
+}
+
+/// How a frame maps world points to the page.
+#[derive(Clone, Copy)]
+enum View {
+    /// The x–z plane, x centred on the root body.
+    Side,
+    /// A pinhole camera looking at the root body from `offset` (world, relative to the root).
+    Perspective { offset: DVec3 },
+}
+
+impl View {
+    /// The view of a model (planar or not); `size` is its extent (m), which sets the camera's
+    /// distance.
+    fn of(planar: bool, size: f64) -> View {
+        if planar {
+            return View::Side;
+        }
+        // From the front left (55° from +x towards +y), 25° above the horizon.
+        let (azimuth, elevation) = (55f64.to_radians(), 25f64.to_radians());
+        let distance = 3.0 * size.max(0.1);
+        let offset = DVec3::new(
+            azimuth.cos() * elevation.cos(),
+            azimuth.sin() * elevation.cos(),
+            elevation.sin(),
+        ) * distance;
+        View::Perspective { offset }
+    }
+
+    /// Page coordinates of world point `p` in a frame centred on `root`.
+    fn project(self, p: DVec3, root: DVec3) -> (f64, f64) {
+        match self {
+            View::Side => (p.x, p.z),
+            View::Perspective { offset } => {
+                // Look at the root's ground point, so the ground stays level on the page.
+                let target = DVec3::new(root.x, root.y, 0.5 * root.z);
+                let eye = target + offset;
+                let forward = (target - eye).normalize();
+                let right = forward.cross(DVec3::Z).normalize();
+                let up = right.cross(forward);
+                let d = p - eye;
+                let depth = d.dot(forward).max(1e-3);
+                let focal = offset.length();
+                (
+                    focal * d.dot(right) / depth,
+                    focal * d.dot(up) / depth + 0.5 * root.z,
+                )
+            }
+        }
+    }
 }
 
 pub fn draw(
@@ -62,78 +276,77 @@ fn draw_inner(
         .map_err(|e| e.to_string())?;
     let weight = model.total_mass() * model.gravity.length();
     let mut ws = Workspace::new(model);
-    let frames = strip.split_evenly((1, FRAMES));
-    for (i, area) in frames.iter().enumerate() {
-        let t = (i * big_t) / (FRAMES - 1);
+    let times: Vec<usize> = (0..FRAMES).map(|i| (i * big_t) / (FRAMES - 1)).collect();
+    let planar = is_planar(model);
+    // Every frame's line segments in world coordinates, then one page range for all frames.
+    let mut frames_3d = Vec::with_capacity(FRAMES);
+    for &t in &times {
         let q = &sol.q[t * nq..(t + 1) * nq];
-        forward_kinematics(model, &mut ws, q).map_err(|e| e.to_string())?;
-        let cx = ws.body_position(0).x;
+        frames_3d.push(segments(cp, sol, &mut ws, q, t, weight, !planar)?);
+    }
+    let size = frames_3d
+        .iter()
+        .flat_map(|f| {
+            f.lines
+                .iter()
+                .flat_map(|l| [l.a, l.b])
+                .map(move |p| (p - f.root).length())
+        })
+        .fold(0.0_f64, f64::max);
+    let view = View::of(planar, size);
+    let (half_width, v_range) = match view {
+        View::Side => (0.6, -0.08..1.6),
+        View::Perspective { .. } => {
+            let (mut w, mut lo, mut hi) = (0.0_f64, f64::INFINITY, f64::NEG_INFINITY);
+            for f in &frames_3d {
+                for l in &f.lines {
+                    for p in [l.a, l.b] {
+                        let (u, v) = view.project(p, f.root);
+                        w = w.max(u.abs());
+                        lo = lo.min(v);
+                        hi = hi.max(v);
+                    }
+                }
+            }
+            let margin = 0.1 * (hi - lo).max(1e-3);
+            (1.15 * w.max(1e-3), (lo - margin)..(hi + margin))
+        }
+    };
+    let frames = strip.split_evenly((1, FRAMES));
+    for ((area, &t), f) in frames.iter().zip(&times).zip(&frames_3d) {
+        let centre = match view {
+            View::Side => f.root.x,
+            View::Perspective { .. } => 0.0,
+        };
         let mut chart = ChartBuilder::on(area)
             .caption(format!("t = {:.2} s", t as f64 * h), ("sans-serif", 13))
             .margin(4)
-            .build_cartesian_2d((cx - 0.6)..(cx + 0.6), -0.08..1.6)
+            .build_cartesian_2d(
+                (centre - half_width)..(centre + half_width),
+                v_range.clone(),
+            )
             .map_err(|e| e.to_string())?;
+        let ground = ground_lines(view, f.root, size);
         chart
-            .draw_series(LineSeries::new(
-                [(cx - 0.6, 0.0), (cx + 0.6, 0.0)],
-                BLACK.stroke_width(1),
-            ))
+            .draw_series(ground.into_iter().map(|(a, b)| {
+                PathElement::new(
+                    [view.project(a, f.root), view.project(b, f.root)],
+                    BLACK.mix(0.35),
+                )
+            }))
             .map_err(|e| e.to_string())?;
-        // Ground ticks every 0.25 m of world x, so progress shows from frame to frame.
-        let first = ((cx - 0.6) / 0.25).ceil() as i64;
-        let last = ((cx + 0.6) / 0.25).floor() as i64;
-        for m in first..=last {
-            let x = m as f64 * 0.25;
+        for l in &f.lines {
+            let style = match l.kind {
+                Segment::Body => RGBColor(40, 40, 40).stroke_width(3),
+                Segment::Site => RGBColor(90, 90, 90).stroke_width(2),
+                Segment::Force(k) => colour(k).stroke_width(3),
+            };
             chart
-                .draw_series(LineSeries::new([(x, 0.0), (x, -0.05)], BLACK.mix(0.5)))
+                .draw_series(LineSeries::new(
+                    [view.project(l.a, f.root), view.project(l.b, f.root)],
+                    style,
+                ))
                 .map_err(|e| e.to_string())?;
-        }
-        let body = RGBColor(40, 40, 40).stroke_width(3);
-        for (b, bd) in model.bodies.iter().enumerate() {
-            let p = ws.body_position(b);
-            if let Some(parent) = bd.parent {
-                let pp = ws.body_position(parent);
-                chart
-                    .draw_series(LineSeries::new([(pp.x, pp.z), (p.x, p.z)], body))
-                    .map_err(|e| e.to_string())?;
-            } else {
-                // A root body: a segment from its origin through twice its centre of mass.
-                let top = p + ws.body_rotation(b) * (bd.com * 2.0);
-                chart
-                    .draw_series(LineSeries::new([(p.x, p.z), (top.x, top.z)], body))
-                    .map_err(|e| e.to_string())?;
-            }
-        }
-        for (s, site) in model.sites.iter().enumerate() {
-            if let Some(b) = site.body {
-                let (p, ps) = (
-                    ws.body_position(b),
-                    site_position(model, &ws, s).map_err(|e| e.to_string())?,
-                );
-                chart
-                    .draw_series(LineSeries::new(
-                        [(p.x, p.z), (ps.x, ps.z)],
-                        RGBColor(90, 90, 90).stroke_width(2),
-                    ))
-                    .map_err(|e| e.to_string())?;
-            }
-        }
-        if t >= 1 && t < big_t {
-            for (k, &s) in cp.contact.sites.iter().enumerate() {
-                let at = ((t - 1) * kk + k) * 3;
-                let (fx, fz) = (sol.force[at], sol.force[at + 2]);
-                if (fx * fx + fz * fz).sqrt() <= 5.0 {
-                    continue;
-                }
-                let p = site_position(model, &ws, s).map_err(|e| e.to_string())?;
-                let scale = ARROW_PER_WEIGHT / weight;
-                chart
-                    .draw_series(LineSeries::new(
-                        [(p.x, p.z), (p.x + scale * fx, p.z + scale * fz)],
-                        colour(k).stroke_width(3),
-                    ))
-                    .map_err(|e| e.to_string())?;
-            }
         }
     }
     // The contact schedule: per site, bars where it carries > 5 N and its activity c.

@@ -10,6 +10,7 @@ mod contact;
 mod filmstrip;
 mod identify;
 mod inverse;
+mod player;
 mod plot;
 mod policy;
 mod robust;

@@ -90,6 +90,11 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
             "--check applies to problems with a [contact] table".into(),
         ));
     }
+    if args.html.is_some() {
+        return Err(CliError(
+            "--html applies to problems with a [contact] table".into(),
+        ));
+    }
     let source = file::open_as(text, &args.problem)?;
     let total = source.count();
     let evaluator = choose_evaluator(args.backend, total)?;

@@ -33,6 +33,10 @@ pub struct SolveArgs {
     /// friction cone, and the file's `contact.min_advance`).
     #[arg(long)]
     pub check: bool,
+    /// Contact problems: write a self-contained page that plays the first solved instance's
+    /// motion in 3-D in a browser (three.js inlined; no network needed to view it).
+    #[arg(long, value_name = "MOTION.html")]
+    pub html: Option<std::path::PathBuf>,
 }
 
 /// The most worker threads `--threads` accepts, as a multiple of the cores: more only adds
@@ -67,7 +71,11 @@ pub enum ProblemText {
 
 /// Checks the output paths, starts the worker threads and reads the problem file.
 pub fn read_problem(args: &SolveArgs) -> Result<ProblemText, CliError> {
-    args.outputs.preflight()?;
+    crate::output::preflight([
+        ("--out", args.outputs.out.as_deref()),
+        ("--plot", args.outputs.plot.as_deref()),
+        ("--html", args.html.as_deref()),
+    ])?;
     start_threads(args.threads)?;
     // A problem with a [contact] table is a contact-invariant problem (dircol::contact).
     let text = std::fs::read_to_string(&args.problem).map_err(|e| {
