@@ -481,3 +481,43 @@ fn small_and_plain_inputs_still_solve() {
     assert_eq!(sol.stages.len(), 3);
     assert_eq!(sol.stages[2].iterations, 0);
 }
+
+#[test]
+fn cone_edges_lie_between_8_and_64() {
+    for value in ["0", "3", "7", "65", "1000000"] {
+        let err = parse_err(&(plain("") + &contact(&format!("cone_edges = {value}"))));
+        assert!(
+            err.starts_with(&format!(
+                "hostile.toml:10:14: contact.cone_edges: must be between 8 and 64, got {value}"
+            )),
+            "{err}"
+        );
+    }
+    let ok = parse(&(plain("") + &contact("cone_edges = 16"))).unwrap();
+    assert_eq!(ok.problems[0].contact.cone_edges, 16);
+}
+
+/// `--html` with no solved instance writes nothing and says so (exit 2); on a plain problem it
+/// is refused, like `--check`.
+#[test]
+fn html_needs_a_solution_and_a_contact_file() {
+    let dir = scratch("html");
+    let page = dir.join("motion.html");
+    let absurd = plain("").replace("q = [0.0,", "q = [1e300,") + &contact("seed = 0");
+    let run = solve(&dir, &absurd, &["--html", page.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(
+        text(&run.stderr).contains("no instance has a solution to play; nothing written"),
+        "{}",
+        text(&run.stderr)
+    );
+    assert!(!page.exists());
+    let plain_file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/cartpole_swingup.toml");
+    let run = dircol(&["solve", plain_file, "--html", page.to_str().unwrap()]);
+    assert_eq!(run.status.code(), Some(2));
+    assert!(
+        text(&run.stderr).contains("--html applies to problems with a [contact] table"),
+        "{}",
+        text(&run.stderr)
+    );
+}
