@@ -160,14 +160,26 @@ pub enum EvalError {
     NonFinite,
 }
 
-/// One knot's inner least-squares problem `min |b − A z|², α ≥ 0` ([`super::inner`]): the
-/// matrix (`m × ncol`, row-major), the right-hand side, `d√w(c)/ds` per site, and the cone it
-/// was built with.
+/// One knot's inner least-squares problem in the edge weights alone,
+/// `min |b − A α|², α ≥ 0` ([`super::inner`]), with the controls eliminated in closed form:
+/// the matrix (`m × ncol`, row-major), the right-hand side, the row scales σ, `d√w(c)/ds` per
+/// site, and the cone it was built with.
+///
+/// A motor acts on one dof (`Problem::validate`), so for the joint force left after the
+/// contacts, `s_j = τ_j − (Jᵀ f)_j`, the controls on dof j solve
+/// `min_u (s_j − Σ_a g_a u_a)² + Σ_a R_a u_a²` in closed form: the unexplained force is
+/// `σ_j² s_j` and `u_a = (g_a / R_a) σ_j² s_j`, with `σ_j = (1 + Σ_a g_a² / R_a)^(−1/2)` (1 on
+/// unactuated dofs), and the two rows' squares sum to `(σ_j s_j)²`. So the inner problem is the
+/// dof rows scaled by σ and the force rows, in α alone; the full residual
+/// `[unexplained; √w(c) L α; √R u]` is this one's dof rows scaled by σ (and by `g_a/√R_a σ_j` for
+/// the effort rows), with the same sum of squares and, since that map C has `CᵀC = I`, the same
+/// Gauss-Newton matrix.
 struct InnerProblem {
     a: Vec<f64>,
     b: Vec<f64>,
     m: usize,
     ncol: usize,
+    sigma: Vec<f64>,
     dsqrtw: Vec<f64>,
     cone: Cone,
 }
@@ -186,13 +198,15 @@ impl InnerProblem {
     ) -> InnerProblem {
         let model = &cp.problem.model;
         let spec = &cp.contact;
-        let (nv, nu, kk) = (model.nv(), model.nu(), spec.sites.len());
+        let (nv, kk) = (model.nv(), spec.sites.len());
         let (ne, nr) = (cone.edges.len(), cone.rows_per_site());
-        let m = nv + nr * kk + nu;
-        let ncol = nu + ne * kk;
+        let m = nv + nr * kk;
+        let ncol = ne * kk;
+        let sigma = row_scales(cp);
         let mut a = vec![0.0; m * ncol];
-        let mut b = vec![0.0; m];
-        b[..nv].copy_from_slice(tau);
+        let b: Vec<f64> = (0..m)
+            .map(|j| if j < nv { sigma[j] * tau[j] } else { 0.0 })
+            .collect();
         let mut dsqrtw = vec![0.0; kk];
         let jac_t = t * kk * 3 * nv;
         for k in 0..kk {
@@ -201,33 +215,61 @@ impl InnerProblem {
             dsqrtw[k] = ds * c * (1.0 - c);
             let jac = &site_jac[jac_t + k * 3 * nv..jac_t + (k + 1) * 3 * nv];
             for (e, edge) in cone.edges.iter().enumerate() {
-                let col = nu + ne * k + e;
+                let col = ne * k + e;
                 for j in 0..nv {
-                    a[j * ncol + col] = (0..3)
-                        .filter(|&d| edge[d] != 0.0)
-                        .map(|d| edge[d] * jac[d * nv + j])
-                        .sum();
+                    a[j * ncol + col] = sigma[j]
+                        * (0..3)
+                            .filter(|&d| edge[d] != 0.0)
+                            .map(|d| edge[d] * jac[d * nv + j])
+                            .sum::<f64>();
                 }
                 for (r, row) in cone.rows.iter().enumerate() {
                     a[(nv + nr * k + r) * ncol + col] = -w.sqrt() * row[e];
                 }
             }
         }
-        // Validated problems have motors on single dofs (`Problem::validate`).
-        let dofs = model.motor_dofs().unwrap_or_default();
-        for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
-            a[dof * ncol + ai] = act.gear;
-            a[(nv + nr * kk + ai) * ncol + ai] = -cp.problem.effort[ai].sqrt();
-        }
         InnerProblem {
             a,
             b,
             m,
             ncol,
+            sigma,
             dsqrtw,
             cone: cone.clone(),
         }
     }
+}
+
+/// σ_j = (1 + Σ_{motors a on dof j} g_a² / R_a)^(−1/2) per dof ([`InnerProblem`]).
+fn row_scales(cp: &ContactProblem) -> Vec<f64> {
+    let model = &cp.problem.model;
+    let mut sum = vec![1.0; model.nv()];
+    // Validated problems have motors on single dofs (`Problem::validate`).
+    let dofs = model.motor_dofs().unwrap_or_default();
+    for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
+        sum[dof] += act.gear * act.gear / cp.problem.effort[ai];
+    }
+    sum.into_iter().map(|s| 1.0 / s.sqrt()).collect()
+}
+
+/// The full residual `[unexplained (nv); force rows; √R u (nu)]` (or its Jacobian, `cols`
+/// numbers a row) from the reduced one of [`InnerProblem`]: dof rows times σ, force rows as they
+/// are, effort row a the reduced row of its dof times `g_a σ_j / √R_a`.
+fn full_rows(cp: &ContactProblem, sigma: &[f64], reduced: &[f64], cols: usize) -> Vec<f64> {
+    let model = &cp.problem.model;
+    let nv = model.nv();
+    let m_red = reduced.len() / cols;
+    let mut out = Vec::with_capacity((m_red + model.nu()) * cols);
+    for r in 0..m_red {
+        let scale = if r < nv { sigma[r] } else { 1.0 };
+        out.extend(reduced[r * cols..(r + 1) * cols].iter().map(|v| scale * v));
+    }
+    let dofs = model.motor_dofs().unwrap_or_default();
+    for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
+        let scale = act.gear * sigma[dof] / cp.problem.effort[ai].sqrt();
+        out.extend(reduced[dof * cols..(dof + 1) * cols].iter().map(|v| scale * v));
+    }
+    out
 }
 
 /// The inner solve of knot t (1 ≤ t ≤ T−1), after [`evaluate`] (or [`site_pass`]) has filled
@@ -249,6 +291,32 @@ pub fn dynamics_knot(
     scratch: &mut Scratch,
     derivatives: bool,
 ) -> Result<(Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>), InnerError> {
+    let k = knot_inner(cp, layout, x, t, scratch, derivatives)?;
+    let nx = 3 * cp.problem.model.nv() + cp.contact.sites.len();
+    let jac = k.jacobian.map(|j| full_rows(cp, &k.sigma, &j, nx));
+    Ok((k.residual, jac, k.force, k.u))
+}
+
+/// One knot's inner solve as [`evaluate`] uses it: the full residual (for the report) and the
+/// reduced one of [`InnerProblem`] with its Jacobian (the same sum of squares and Gauss-Newton
+/// matrix, in fewer rows).
+struct KnotInner {
+    residual: Vec<f64>,
+    reduced: Vec<f64>,
+    jacobian: Option<Vec<f64>>,
+    sigma: Vec<f64>,
+    force: Vec<f64>,
+    u: Vec<f64>,
+}
+
+fn knot_inner(
+    cp: &ContactProblem,
+    layout: &VariableLayout,
+    x: &[f64],
+    t: usize,
+    scratch: &mut Scratch,
+    derivatives: bool,
+) -> Result<KnotInner, InnerError> {
     let model = &cp.problem.model;
     let spec = &cp.contact;
     let (nv, nu, kk) = (model.nv(), model.nu(), spec.sites.len());
@@ -291,11 +359,11 @@ pub fn dynamics_knot(
     // ws now holds the kinematics at q_t. A singular inner problem (round-off freeing a fourth
     // edge of a pyramid) is solved again with the edges regularized (`cone` module docs).
     let mut inner = InnerProblem::new(cp, layout, x, t, &scratch.cone, &scratch.site_jac, &tau);
-    let sol = match bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, nu) {
+    let sol = match bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0) {
         Err(InnerError::Singular) if !scratch.cone.planar => {
             let cone = scratch.cone.regularized();
             inner = InnerProblem::new(cp, layout, x, t, &cone, &scratch.site_jac, &tau);
-            bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, nu)?
+            bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0)?
         }
         other => other?,
     };
@@ -303,23 +371,34 @@ pub fn dynamics_knot(
         a: amat,
         m,
         ncol,
+        sigma,
         dsqrtw,
         cone,
         ..
     } = inner;
     let (ne, nr) = (cone.edges.len(), cone.rows_per_site());
-    let u = sol.z[..nu].to_vec();
+    let residual = full_rows(cp, &sigma, &sol.residual, 1);
+    let u: Vec<f64> = (0..nu)
+        .map(|a| residual[nv + nr * kk + a] / cp.problem.effort[a].sqrt())
+        .collect();
     let mut force = vec![0.0; 3 * kk];
     for k in 0..kk {
         for (e, edge) in cone.edges.iter().enumerate() {
-            let alpha = sol.z[nu + ne * k + e];
+            let alpha = sol.z[ne * k + e];
             for d in 0..3 {
                 force[3 * k + d] += alpha * edge[d];
             }
         }
     }
     if !derivatives {
-        return Ok((sol.residual, None, force, u));
+        return Ok(KnotInner {
+            residual,
+            reduced: sol.residual,
+            jacobian: None,
+            sigma,
+            force,
+            u,
+        });
     }
     // G = ∂ρ/∂x at fixed z, x = [q_{t−1}, q_t, q_{t+1}, s_phase(t)].
     let nx = 3 * nv + kk;
@@ -360,7 +439,7 @@ pub fn dynamics_knot(
         // ρ's regularization rows of site k, and Lα (the rows' values at the solution).
         let reg = nv + nr * k;
         for (e, edge) in cone.edges.iter().enumerate() {
-            let col = nu + ne * k + e;
+            let col = ne * k + e;
             for i in 0..nv {
                 let mut s = 0.0;
                 for j in 0..nv {
@@ -368,7 +447,7 @@ pub fn dynamics_knot(
                         .iter()
                         .map(|&dd| edge[dd] * hk[(dd * nv + j) * nv + i])
                         .sum();
-                    s += sol.residual[j] * dj;
+                    s += sigma[j] * sol.residual[j] * dj;
                 }
                 dmat[col * nx + nv + i] = s;
             }
@@ -381,12 +460,25 @@ pub fn dynamics_knot(
                     .sum::<f64>();
         }
         for (r, row) in cone.rows.iter().enumerate() {
-            let l_alpha: f64 = (0..ne).map(|e| row[e] * sol.z[nu + ne * k + e]).sum();
+            let l_alpha: f64 = (0..ne).map(|e| row[e] * sol.z[ne * k + e]).sum();
             g[(reg + r) * nx + 3 * nv + k] = dsqrtw[k] * l_alpha;
         }
     }
+    // The dof rows of G so far are ∂(τ − Jᵀ f)/∂x; the reduced problem's are σ times that.
+    for (j, &sj) in sigma.iter().enumerate() {
+        for v in &mut g[j * nx..(j + 1) * nx] {
+            *v *= sj;
+        }
+    }
     let jac = residual_jacobian(&amat, m, ncol, &sol, &g, &dmat, nx)?;
-    Ok((sol.residual, Some(jac), force, u))
+    Ok(KnotInner {
+        residual,
+        reduced: sol.residual,
+        jacobian: Some(jac),
+        sigma,
+        force,
+        u,
+    })
 }
 
 /// Site positions and Jacobians at every knot of x, into `scratch` (the first pass of
@@ -441,16 +533,19 @@ pub fn evaluate(
     // Dynamics consistency.
     let sw = weights.physics.sqrt();
     for t in 1..big_t {
-        let (rho, jac, force, u) = dynamics_knot(cp, layout, x, t, scratch, want)
+        let knot = knot_inner(cp, layout, x, t, scratch, want)
             .map_err(|source| EvalError::Inner { knot: t, source })?;
+        // The reduced residual has the full one's sum of squares and Gauss-Newton matrix
+        // ([`InnerProblem`]) in nu fewer rows.
+        let rho = &knot.reduced;
         cost += weights.physics * rho.iter().map(|r| r * r).sum::<f64>();
         if let Some(rep) = report.as_deref_mut() {
-            rep.u.extend_from_slice(&u);
-            rep.force.extend_from_slice(&force);
+            rep.u.extend_from_slice(&knot.u);
+            rep.force.extend_from_slice(&knot.force);
             rep.unexplained
-                .push(rho[..nv].iter().map(|r| r * r).sum::<f64>().sqrt());
+                .push(knot.residual[..nv].iter().map(|r| r * r).sum::<f64>().sqrt());
         }
-        if let Some(jac) = jac {
+        if let Some(jac) = &knot.jacobian {
             let mut cols = Vec::with_capacity(3 * nv + kk);
             for tt in [t - 1, t, t + 1] {
                 cols.extend(layout.dq(tt)..layout.dq(tt) + nv);

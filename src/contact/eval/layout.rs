@@ -162,24 +162,26 @@ impl Normal {
     /// Adds rows `r` with Jacobian `jac` (`rows × cols.len()`, row-major) over the variables
     /// `cols`; columns marked fixed are skipped.
     pub(super) fn add(&mut self, cols: &[usize], jac: &[f64], r: &[f64], fixed: &[bool]) {
-        let (n, nc) = (self.n, cols.len());
-        for (a, &ga) in cols.iter().enumerate() {
-            if fixed[ga] {
-                continue;
+        let (n, nc, rows) = (self.n, cols.len(), r.len());
+        // The free columns, transposed (contiguous per column) for the dot products.
+        let free: Vec<usize> = (0..nc).filter(|&a| !fixed[cols[a]]).collect();
+        let mut columns = vec![0.0; free.len() * rows];
+        for row in 0..rows {
+            for (p, &a) in free.iter().enumerate() {
+                columns[p * rows + row] = jac[row * nc + a];
             }
-            let mut g = 0.0;
-            for (row, ri) in r.iter().enumerate() {
-                g += jac[row * nc + a] * ri;
-            }
-            self.gradient[ga] += g;
-            for (b, &gb) in cols.iter().enumerate() {
-                if fixed[gb] || gb > ga {
+        }
+        let column = |p: usize| &columns[p * rows..(p + 1) * rows];
+        for (p, &a) in free.iter().enumerate() {
+            let ga = cols[a];
+            let ca = column(p);
+            self.gradient[ga] += dot(ca, r);
+            for (q, &b) in free.iter().enumerate() {
+                let gb = cols[b];
+                if gb > ga {
                     continue;
                 }
-                let mut v = 0.0;
-                for row in 0..r.len() {
-                    v += jac[row * nc + a] * jac[row * nc + b];
-                }
+                let v = dot(ca, column(q));
                 if v == 0.0 {
                     continue;
                 }
@@ -218,4 +220,18 @@ pub fn fixed_mask(cp: &ContactProblem, layout: &VariableLayout) -> Vec<bool> {
         fixed[start..start + layout.nv].fill(true);
     }
     fixed
+}
+
+/// `Σ a_i b_i` in four interleaved partial sums (so that it vectorizes).
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
