@@ -79,7 +79,9 @@ fn inner_residual_jacobian_matches_finite_differences() {
     for (seed, t) in [(1, 5), (2, 20), (3, 47), (4, 80)] {
         let x = random_point(&cp, &layout, seed);
         site_pass(&cp, &layout, &x, &mut scratch);
-        let (rho, jac, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true).unwrap();
+        let (rho, jac, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true)
+            .unwrap()
+            .into_parts(&cp);
         let jac = jac.unwrap();
         let m = rho.len();
         let mut cols: Vec<usize> = Vec::new();
@@ -93,11 +95,15 @@ fn inner_residual_jacobian_matches_finite_differences() {
             let mut xp = x.clone();
             xp[col] += eps;
             site_pass(&cp, &layout, &xp, &mut scratch);
-            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false).unwrap();
+            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false)
+                .unwrap()
+                .into_parts(&cp);
             let mut xm = x.clone();
             xm[col] -= eps;
             site_pass(&cp, &layout, &xm, &mut scratch);
-            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false).unwrap();
+            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false)
+                .unwrap()
+                .into_parts(&cp);
             for r in 0..m {
                 let fd = (rp[r] - rm[r]) / (2.0 * eps);
                 let an = jac[r * nx + a];
@@ -188,7 +194,9 @@ fn inner_solve_keeps_forces_in_the_cone_and_off_inactive_sites() {
     site_pass(&cp, &layout, &x, &mut scratch);
     let weight = cp.problem.model.total_mass() * 9.81;
     for t in [10, 50, 90] {
-        let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, false).unwrap();
+        let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, false)
+            .unwrap()
+            .into_parts(&cp);
         for f in force.chunks(3) {
             assert!(
                 f[1] == 0.0 && f[2] >= 0.0 && f[0].abs() <= mu * f[2] + 1e-9,
@@ -420,7 +428,9 @@ fn inner_residual_jacobian_in_3d_matches_finite_differences() {
     for (seed, t) in [(1, 5), (2, 20), (3, 47), (4, 80)] {
         let x = random_point_3d(&cp, &layout, seed);
         site_pass(&cp, &layout, &x, &mut scratch);
-        let (rho, jac, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true).unwrap();
+        let (rho, jac, force, _) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true)
+            .unwrap()
+            .into_parts(&cp);
         let jac = jac.unwrap();
         let m = rho.len();
         let mut cols: Vec<usize> = Vec::new();
@@ -434,10 +444,14 @@ fn inner_residual_jacobian_in_3d_matches_finite_differences() {
         for (a, &col) in cols.iter().enumerate() {
             let xp = moved(&cp, &layout, &x, col, eps);
             site_pass(&cp, &layout, &xp, &mut scratch);
-            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false).unwrap();
+            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false)
+                .unwrap()
+                .into_parts(&cp);
             let xm = moved(&cp, &layout, &x, col, -eps);
             site_pass(&cp, &layout, &xm, &mut scratch);
-            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false).unwrap();
+            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false)
+                .unwrap()
+                .into_parts(&cp);
             for r in 0..m {
                 let fd = (rp[r] - rm[r]) / (2.0 * eps);
                 let an = jac[r * nx + a];
@@ -481,7 +495,9 @@ fn a_quadruped_stands_on_a_diagonal_pair_inside_the_cone() {
     }
     site_pass(&cp, &layout, &x, &mut scratch);
     let weight = cp.problem.model.total_mass() * 9.81;
-    let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, 50, &mut scratch, false).unwrap();
+    let (rho, _, force, _) = dynamics_knot(&cp, &layout, &x, 50, &mut scratch, false)
+        .unwrap()
+        .into_parts(&cp);
     let f: Vec<&[f64]> = force.chunks(3).collect();
     for k in [1, 2] {
         assert!(f[k][2] < 0.01, "inactive site {k} carries {:?}", f[k]);
@@ -552,5 +568,28 @@ fn cost_gradient_in_3d_matches_finite_differences() {
             (fd - an).abs() < 1e-6 * an.abs() + 1e-8 * cost / eps,
             "variable {i}: fd {fd} vs 2Jᵀr {an}"
         );
+    }
+}
+
+/// The 3-D examples load as contact problems in space: the quadruped (and its batch of three
+/// gaits) and the dm_control humanoid with its four sole sites.
+#[test]
+fn the_3d_examples_load_with_the_pyramid() {
+    use dircol::contact::cone::is_planar;
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/examples");
+    for (name, instances, nv, sites) in [
+        ("quadruped_trot.toml", 1, 18, 4),
+        ("quadruped_trot_batch.toml", 3, 18, 4),
+        ("humanoid_walk.toml", 1, 27, 4),
+    ] {
+        let f = file::load(format!("{dir}/{name}")).unwrap();
+        assert_eq!(f.problems.len(), instances, "{name}");
+        for cp in &f.problems {
+            assert_eq!(cp.problem.model.nv(), nv, "{name}");
+            assert_eq!(cp.contact.sites.len(), sites, "{name}");
+            assert_eq!(cp.contact.cone_edges, 8, "{name}");
+            assert!(!is_planar(&cp.problem.model), "{name}");
+        }
+        assert!(f.min_root_height.iter().all(Option::is_some), "{name}");
     }
 }

@@ -290,7 +290,9 @@ fn contact_jacobians_match_central_differences_on_the_manifold() {
     for (seed, t) in [(1, 5), (2, 12), (3, 18)] {
         let x = manifold_point(&cp, &layout, seed);
         site_pass(&cp, &layout, &x, &mut scratch);
-        let (rho, jac, ..) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true).unwrap();
+        let (rho, jac, ..) = dynamics_knot(&cp, &layout, &x, t, &mut scratch, true)
+            .unwrap()
+            .into_parts(&cp);
         let jac = jac.unwrap();
         let mut cols: Vec<usize> = Vec::new();
         for tt in [t - 1, t, t + 1] {
@@ -301,10 +303,14 @@ fn contact_jacobians_match_central_differences_on_the_manifold() {
         for (a, &col) in cols.iter().enumerate() {
             let xp = moved(&cp, &layout, &x, col, eps);
             site_pass(&cp, &layout, &xp, &mut scratch);
-            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false).unwrap();
+            let (rp, ..) = dynamics_knot(&cp, &layout, &xp, t, &mut scratch, false)
+                .unwrap()
+                .into_parts(&cp);
             let xm = moved(&cp, &layout, &x, col, -eps);
             site_pass(&cp, &layout, &xm, &mut scratch);
-            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false).unwrap();
+            let (rm, ..) = dynamics_knot(&cp, &layout, &xm, t, &mut scratch, false)
+                .unwrap()
+                .into_parts(&cp);
             for r in 0..rho.len() {
                 let fd = (rp[r] - rm[r]) / (2.0 * eps);
                 let an = jac[r * nx + a];
@@ -496,7 +502,9 @@ fn tendon_spring_is_the_joint_spring_in_the_contact_cost() {
     let u_knee = |cp: &ContactProblem| {
         let mut scratch = Scratch::new(cp);
         site_pass(cp, &layout, &x, &mut scratch);
-        let (.., u) = dynamics_knot(cp, &layout, &x, knot, &mut scratch, false).unwrap();
+        let (.., u) = dynamics_knot(cp, &layout, &x, knot, &mut scratch, false)
+            .unwrap()
+            .into_parts(cp);
         u[1]
     };
     let (knee, knee_rate) = (x[layout.q(knot) + 4], 1.0);

@@ -512,7 +512,10 @@ fn html_needs_a_solution_and_a_contact_file() {
         text(&run.stderr)
     );
     assert!(!page.exists());
-    let plain_file = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/cartpole_swingup.toml");
+    let plain_file = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/cartpole_swingup.toml"
+    );
     let run = dircol(&["solve", plain_file, "--html", page.to_str().unwrap()]);
     assert_eq!(run.status.code(), Some(2));
     assert!(

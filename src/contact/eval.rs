@@ -267,22 +267,55 @@ fn full_rows(cp: &ContactProblem, sigma: &[f64], reduced: &[f64], cols: usize) -
     let dofs = model.motor_dofs().unwrap_or_default();
     for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
         let scale = act.gear * sigma[dof] / cp.problem.effort[ai].sqrt();
-        out.extend(reduced[dof * cols..(dof + 1) * cols].iter().map(|v| scale * v));
+        out.extend(
+            reduced[dof * cols..(dof + 1) * cols]
+                .iter()
+                .map(|v| scale * v),
+        );
     }
     out
 }
 
+/// One knot's inner solve ([`dynamics_knot`]): the full residual ρ* (`[unexplained (nv);
+/// force rows; √R u (nu)]`), the forces and controls, and — for [`evaluate`] — the reduced
+/// residual of [`InnerProblem`] with its Jacobian, which has the full one's sum of squares and
+/// Gauss-Newton matrix in nu fewer rows.
+pub struct KnotSolution {
+    /// ρ*, `m = nv + L K + nu` rows.
+    pub residual: Vec<f64>,
+    /// Site forces, K × (x, y, z), N.
+    pub force: Vec<f64>,
+    /// Controls, nu.
+    pub u: Vec<f64>,
+    reduced: Vec<f64>,
+    jacobian: Option<Vec<f64>>,
+    sigma: Vec<f64>,
+}
+
+impl KnotSolution {
+    /// `(ρ*, its Jacobian when derivatives were asked for (m × (3 nv + K), row-major), forces,
+    /// controls)`, with the Jacobian of the full residual.
+    #[allow(clippy::type_complexity)]
+    pub fn into_parts(
+        self,
+        cp: &ContactProblem,
+    ) -> (Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>) {
+        let nx = 3 * cp.problem.model.nv() + cp.contact.sites.len();
+        let jac = self.jacobian.map(|j| full_rows(cp, &self.sigma, &j, nx));
+        (self.residual, jac, self.force, self.u)
+    }
+}
+
 /// The inner solve of knot t (1 ≤ t ≤ T−1), after [`evaluate`] (or [`site_pass`]) has filled
-/// the site data of `scratch` at x. Returns ρ* (`m = nv + L K + nu` rows: unexplained force,
-/// `√w(c) f`, `√R u`), when `derivatives` its Jacobian (`m × (3 nv + K)`, row-major, over
-/// `[δ_{t−1}, δ_t, δ_{t+1}, s_phase(t)]`), the forces (K × (x, y, z)) and the controls; L is
-/// the cone's regularization rows per site ([`Cone::rows`]).
+/// the site data of `scratch` at x: ρ* (`m = nv + L K + nu` rows: unexplained force, `√w(c) f`,
+/// `√R u`; L is the cone's regularization rows per site, [`Cone::rows`]), the forces
+/// (K × (x, y, z)) and the controls, and when `derivatives` the Jacobian over
+/// `[δ_{t−1}, δ_t, δ_{t+1}, s_phase(t)]` ([`KnotSolution::into_parts`]).
 ///
 /// Velocity and acceleration come from the transcription: the finite differences of q for
 /// hinge and slide models, `v_t = (q_t ⊖ q_{t−1})/h`, `a_t = (v_{t+1} − v_t)/h` on the
 /// manifold otherwise (the same numbers up to round-off for hinges and slides; the scalar form
 /// keeps the fixed-base path's numbers). The inverse dynamics include tendon and fluid forces.
-#[allow(clippy::type_complexity)]
 pub fn dynamics_knot(
     cp: &ContactProblem,
     layout: &VariableLayout,
@@ -290,33 +323,7 @@ pub fn dynamics_knot(
     t: usize,
     scratch: &mut Scratch,
     derivatives: bool,
-) -> Result<(Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>), InnerError> {
-    let k = knot_inner(cp, layout, x, t, scratch, derivatives)?;
-    let nx = 3 * cp.problem.model.nv() + cp.contact.sites.len();
-    let jac = k.jacobian.map(|j| full_rows(cp, &k.sigma, &j, nx));
-    Ok((k.residual, jac, k.force, k.u))
-}
-
-/// One knot's inner solve as [`evaluate`] uses it: the full residual (for the report) and the
-/// reduced one of [`InnerProblem`] with its Jacobian (the same sum of squares and Gauss-Newton
-/// matrix, in fewer rows).
-struct KnotInner {
-    residual: Vec<f64>,
-    reduced: Vec<f64>,
-    jacobian: Option<Vec<f64>>,
-    sigma: Vec<f64>,
-    force: Vec<f64>,
-    u: Vec<f64>,
-}
-
-fn knot_inner(
-    cp: &ContactProblem,
-    layout: &VariableLayout,
-    x: &[f64],
-    t: usize,
-    scratch: &mut Scratch,
-    derivatives: bool,
-) -> Result<KnotInner, InnerError> {
+) -> Result<KnotSolution, InnerError> {
     let model = &cp.problem.model;
     let spec = &cp.contact;
     let (nv, nu, kk) = (model.nv(), model.nu(), spec.sites.len());
@@ -391,7 +398,7 @@ fn knot_inner(
         }
     }
     if !derivatives {
-        return Ok(KnotInner {
+        return Ok(KnotSolution {
             residual,
             reduced: sol.residual,
             jacobian: None,
@@ -471,7 +478,7 @@ fn knot_inner(
         }
     }
     let jac = residual_jacobian(&amat, m, ncol, &sol, &g, &dmat, nx)?;
-    Ok(KnotInner {
+    Ok(KnotSolution {
         residual,
         reduced: sol.residual,
         jacobian: Some(jac),
@@ -533,7 +540,7 @@ pub fn evaluate(
     // Dynamics consistency.
     let sw = weights.physics.sqrt();
     for t in 1..big_t {
-        let knot = knot_inner(cp, layout, x, t, scratch, want)
+        let knot = dynamics_knot(cp, layout, x, t, scratch, want)
             .map_err(|source| EvalError::Inner { knot: t, source })?;
         // The reduced residual has the full one's sum of squares and Gauss-Newton matrix
         // ([`InnerProblem`]) in nu fewer rows.
@@ -542,8 +549,13 @@ pub fn evaluate(
         if let Some(rep) = report.as_deref_mut() {
             rep.u.extend_from_slice(&knot.u);
             rep.force.extend_from_slice(&knot.force);
-            rep.unexplained
-                .push(knot.residual[..nv].iter().map(|r| r * r).sum::<f64>().sqrt());
+            rep.unexplained.push(
+                knot.residual[..nv]
+                    .iter()
+                    .map(|r| r * r)
+                    .sum::<f64>()
+                    .sqrt(),
+            );
         }
         if let Some(jac) = &knot.jacobian {
             let mut cols = Vec::with_capacity(3 * nv + kk);

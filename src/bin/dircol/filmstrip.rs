@@ -9,7 +9,7 @@ use crate::CliError;
 use dircol::contact::cone::is_planar;
 use dircol::contact::{ContactProblem, ContactSolution};
 use dircol::dynamics::{forward_kinematics, site_position, Workspace};
-use glam::DVec3;
+use glam::{DMat3, DQuat, DVec3};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -86,16 +86,11 @@ fn segments(
         });
         // In space, a root body is also drawn as the edges of its inertia box.
         if let (true, None) = (boxes, bd.parent) {
-            let inertia = DVec3::new(
-                bd.inertia.x_axis.x,
-                bd.inertia.y_axis.y,
-                bd.inertia.z_axis.z,
-            );
-            if let Some(edges) = inertia_box(bd.mass, inertia) {
+            if let Some((edges, axes)) = inertia_box(bd.mass, bd.inertia) {
                 let half = DVec3::from(edges) * 0.5;
                 let corner = |i: usize| {
                     let sign = |bit: usize| if i & bit == 0 { -1.0 } else { 1.0 };
-                    let local = bd.com + DVec3::new(sign(1), sign(2), sign(4)) * half;
+                    let local = bd.com + axes * (DVec3::new(sign(1), sign(2), sign(4)) * half);
                     p + ws.body_rotation(b) * local
                 };
                 for i in 0..8 {
@@ -142,14 +137,16 @@ fn segments(
     })
 }
 
-/// The box with mass m and principal moments `i` (the diagonal of the body-frame inertia):
-/// full edges `√(6 (I_j + I_k − I_i) / m)` along the body's x, y, z, each at least a fifth of
-/// the longest; `None` for a massless body.
-pub fn inertia_box(mass: f64, i: DVec3) -> Option<[f64; 3]> {
+/// The box with mass m and rotational inertia `inertia` (about the centre of mass, body frame):
+/// full edges `√(6 (I_j + I_k − I_i) / m)` along the principal axes, each at least a fifth of
+/// the longest, and the rotation from the box's axes to the body frame; `None` for a massless
+/// body.
+pub fn inertia_box(mass: f64, inertia: DMat3) -> Option<([f64; 3], DQuat)> {
     // `!(mass > 0)`, so that a NaN mass has no box either.
     if mass.is_nan() || mass <= 0.0 {
         return None;
     }
+    let (i, axes) = principal_axes(inertia);
     let edge = |a: f64, b: f64, c: f64| (6.0 * (b + c - a) / mass).max(0.0).sqrt();
     let e = [
         edge(i.x, i.y, i.z),
@@ -157,7 +154,85 @@ pub fn inertia_box(mass: f64, i: DVec3) -> Option<[f64; 3]> {
         edge(i.z, i.x, i.y),
     ];
     let floor = 0.2 * e.iter().fold(0.0_f64, |m, &x| m.max(x));
-    (floor > 0.0).then(|| e.map(|x| x.max(floor)))
+    (floor > 0.0).then(|| (e.map(|x| x.max(floor)), DQuat::from_mat3(&axes)))
+}
+
+/// Eigenvalues and eigenvectors (the columns, a proper rotation) of a symmetric 3 × 3 matrix,
+/// by cyclic Jacobi rotations.
+#[allow(clippy::needless_range_loop)] // a rotation reads rows p, q and columns p, q together
+fn principal_axes(m: DMat3) -> (DVec3, DMat3) {
+    let mut a = m.to_cols_array_2d(); // symmetric: a[i][j] = A_ij
+    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for _ in 0..50 {
+        let off = a[0][1].abs() + a[0][2].abs() + a[1][2].abs();
+        if off <= 1e-15 * (a[0][0].abs() + a[1][1].abs() + a[2][2].abs()) {
+            break;
+        }
+        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
+            if a[p][q] == 0.0 {
+                continue;
+            }
+            let theta = 0.5 * (a[q][q] - a[p][p]) / a[p][q];
+            let t = if theta == 0.0 {
+                1.0
+            } else {
+                theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt())
+            };
+            let c = 1.0 / (t * t + 1.0).sqrt();
+            let s = t * c;
+            for k in 0..3 {
+                let (akp, akq) = (a[k][p], a[k][q]);
+                a[k][p] = c * akp - s * akq;
+                a[k][q] = s * akp + c * akq;
+            }
+            for k in 0..3 {
+                let (apk, aqk) = (a[p][k], a[q][k]);
+                a[p][k] = c * apk - s * aqk;
+                a[q][k] = s * apk + c * aqk;
+            }
+            for row in &mut v {
+                let (vp, vq) = (row[p], row[q]);
+                row[p] = c * vp - s * vq;
+                row[q] = s * vp + c * vq;
+            }
+        }
+    }
+    // v[row][col]: column j is the eigenvector of a[j][j].
+    let col = |j: usize| DVec3::new(v[0][j], v[1][j], v[2][j]);
+    let (x, y) = (col(0), col(1));
+    // A proper rotation whatever the signs Jacobi left.
+    (
+        DVec3::new(a[0][0], a[1][1], a[2][2]),
+        DMat3::from_cols(x, y, x.cross(y)),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A box turned about two axes: its inertia's principal box is the box again.
+    #[test]
+    fn the_inertia_box_of_a_turned_box_is_the_box() {
+        let (mass, edges) = (3.0, DVec3::new(0.5, 0.2, 0.1));
+        let d = |a: f64, b: f64| mass * (a * a + b * b) / 12.0;
+        let local = DMat3::from_diagonal(DVec3::new(
+            d(edges.y, edges.z),
+            d(edges.x, edges.z),
+            d(edges.x, edges.y),
+        ));
+        let r = DMat3::from_quat(DQuat::from_euler(glam::EulerRot::XYZ, 0.4, -0.7, 0.2));
+        let (got, axes) = inertia_box(mass, r * local * r.transpose()).unwrap();
+        let mut sorted = got;
+        sorted.sort_by(f64::total_cmp);
+        for (g, e) in sorted.iter().zip([0.1, 0.2, 0.5]) {
+            assert!((g - e).abs() < 1e-12, "{got:?}");
+        }
+        // The longest edge lies along the turned x axis.
+        let longest = (0..3).max_by(|&i, &j| got[i].total_cmp(&got[j])).unwrap();
+        let axis = DMat3::from_quat(axes).col(longest);
+        assert!((axis.dot(r.col(0)).abs() - 1.0).abs() < 1e-12);
+    }
 }
 
 /// The ground: in the side view the line z = 0 with ticks every 0.25 m of world x; in

@@ -3,7 +3,7 @@
 //! so it needs no network at view time.
 //!
 //! Every body is drawn as the box with its mass and rotational inertia (edges
-//! `√(6 (I_j + I_k − I_i) / m)` about its centre of mass), every joint chain as cylinders from
+//! `√(6 (I_j + I_k − I_i) / m)` along its principal axes, about its centre of mass), every joint chain as cylinders from
 //! a body's origin to its parent's, every contact site as a sphere that fades with its activity
 //! c, and every contact force above 5 N as an arrow. The camera follows the root body; drag to
 //! turn it, wheel to zoom. The page checks itself when it loads (every frame renders, the first
@@ -92,8 +92,11 @@ fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
         .bodies
         .iter()
         .map(|b| {
-            let i = DVec3::new(b.inertia.x_axis.x, b.inertia.y_axis.y, b.inertia.z_axis.z);
-            json!({"name": b.name, "box": inertia_box(b.mass, i), "com": [b.com.x, b.com.y, b.com.z]})
+            let (edges, axes) = match inertia_box(b.mass, b.inertia) {
+                Some((e, r)) => (json!(e), json!([r.w, r.x, r.y, r.z])),
+                None => (Value::Null, Value::Null),
+            };
+            json!({"name": b.name, "box": edges, "axes": axes, "com": [b.com.x, b.com.y, b.com.z]})
         })
         .collect();
     // Links: [parent or null, child] between body origins, [body, "site", s] to sites.
