@@ -278,7 +278,8 @@ fn full_rows(cp: &ContactProblem, sigma: &[f64], reduced: &[f64], cols: usize) -
 
 /// One knot's inner solve ([`dynamics_knot`]): the full residual ρ* (`[unexplained (nv);
 /// force rows; √R u (nu)]`), the forces and controls, and — for [`evaluate`] — the reduced
-/// residual of [`InnerProblem`] with its Jacobian, which has the full one's sum of squares and
+/// residual of the inner problem in the edge weights alone (the controls eliminated in closed
+/// form, see `InnerProblem` in the source) with its Jacobian, which has the full one's sum of squares and
 /// Gauss-Newton matrix in nu fewer rows.
 pub struct KnotSolution {
     /// ρ*, `m = nv + L K + nu` rows.
