@@ -157,9 +157,14 @@ pub fn inertia_box(mass: f64, inertia: DMat3) -> Option<([f64; 3], DQuat)> {
     (floor > 0.0).then(|| (e.map(|x| x.max(floor)), DQuat::from_mat3(&axes)))
 }
 
+/// Mutable references to entries p < q of a row.
+fn pair(row: &mut [f64; 3], p: usize, q: usize) -> (&mut f64, &mut f64) {
+    let (left, right) = row.split_at_mut(q);
+    (&mut left[p], &mut right[0])
+}
+
 /// Eigenvalues and eigenvectors (the columns, a proper rotation) of a symmetric 3 × 3 matrix,
 /// by cyclic Jacobi rotations.
-#[allow(clippy::needless_range_loop)] // a rotation reads rows p, q and columns p, q together
 fn principal_axes(m: DMat3) -> (DVec3, DMat3) {
     let mut a = m.to_cols_array_2d(); // symmetric: a[i][j] = A_ij
     let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
@@ -180,20 +185,22 @@ fn principal_axes(m: DMat3) -> (DVec3, DMat3) {
             };
             let c = 1.0 / (t * t + 1.0).sqrt();
             let s = t * c;
-            for k in 0..3 {
-                let (akp, akq) = (a[k][p], a[k][q]);
-                a[k][p] = c * akp - s * akq;
-                a[k][q] = s * akp + c * akq;
+            // The plane rotation (x, y) ← (c x − s y, s x + c y) on columns p, q of a, then
+            // on its rows p, q, and on columns p, q of v.
+            let turn = |x: &mut f64, y: &mut f64| {
+                (*x, *y) = (c * *x - s * *y, s * *x + c * *y);
+            };
+            for col in &mut a {
+                let (x, y) = pair(col, p, q);
+                turn(x, y);
             }
-            for k in 0..3 {
-                let (apk, aqk) = (a[p][k], a[q][k]);
-                a[p][k] = c * apk - s * aqk;
-                a[q][k] = s * apk + c * aqk;
+            let (low, high) = a.split_at_mut(q);
+            for (x, y) in low[p].iter_mut().zip(high[0].iter_mut()) {
+                turn(x, y);
             }
             for row in &mut v {
-                let (vp, vq) = (row[p], row[q]);
-                row[p] = c * vp - s * vq;
-                row[q] = s * vp + c * vq;
+                let (x, y) = pair(row, p, q);
+                turn(x, y);
             }
         }
     }
