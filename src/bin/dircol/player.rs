@@ -50,11 +50,22 @@ pub fn write(
     crate::output::write_atomic(path, page.as_bytes())
 }
 
+/// `x` to 1e-6 (m, and quaternion components): far below what a page shows, and a third of
+/// the digits.
+fn micro(x: f64) -> f64 {
+    (x * 1e6).round() / 1e6
+}
+
+/// `x` to 1e-3 (N).
+fn milli(x: f64) -> f64 {
+    (x * 1e3).round() / 1e3
+}
+
 fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
     let model = &cp.problem.model;
     let (nq, kk, big_t) = (model.nq(), cp.contact.sites.len(), cp.problem.horizon);
     let mut ws = Workspace::new(model);
-    let (mut pose, mut site_pos, mut contact_pos) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut pose, mut contact_pos) = (Vec::new(), Vec::new());
     let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
     let mut size = 0.0_f64;
     for t in 0..=big_t {
@@ -63,7 +74,7 @@ fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
         let frame: Vec<Value> = (0..model.bodies.len())
             .map(|b| {
                 let (p, r) = (ws.body_position(b), DQuat::from_mat3(&ws.body_rotation(b)));
-                json!([p.x, p.y, p.z, r.w, r.x, r.y, r.z])
+                json!([p.x, p.y, p.z, r.w, r.x, r.y, r.z].map(micro))
             })
             .collect();
         pose.push(frame);
@@ -71,22 +82,15 @@ fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
         lo = lo.min(root);
         hi = hi.max(root);
         let mut sites = Vec::new();
-        for s in 0..model.sites.len() {
+        for &s in &cp.contact.sites {
             let p = site_position(model, &ws, s).map_err(|e| e.to_string())?;
             size = size.max((p - root).length());
-            sites.push(json!([p.x, p.y, p.z]));
+            sites.push(json!([p.x, p.y, p.z].map(micro)));
         }
         for b in 0..model.bodies.len() {
             size = size.max((ws.body_position(b) - root).length());
         }
-        contact_pos.push(
-            cp.contact
-                .sites
-                .iter()
-                .map(|&s| sites[s].clone())
-                .collect::<Vec<_>>(),
-        );
-        site_pos.push(sites);
+        contact_pos.push(sites);
     }
     let bodies: Vec<Value> = model
         .bodies
@@ -99,16 +103,16 @@ fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
             json!({"name": b.name, "box": edges, "axes": axes, "com": [b.com.x, b.com.y, b.com.z]})
         })
         .collect();
-    // Links: [parent or null, child] between body origins, [body, "site", s] to sites.
+    // Links: [parent, child] between body origins, [body, "site", k] to contact site k.
     let mut links: Vec<Value> = model
         .bodies
         .iter()
         .enumerate()
         .filter_map(|(b, bd)| bd.parent.map(|p| json!([p, b])))
         .collect();
-    for (s, site) in model.sites.iter().enumerate() {
-        if let Some(b) = site.body {
-            links.push(json!([b, "site", s]));
+    for (k, &s) in cp.contact.sites.iter().enumerate() {
+        if let Some(b) = model.sites[s].body {
+            links.push(json!([b, "site", k]));
         }
     }
     let force: Vec<Vec<Value>> = (0..=big_t)
@@ -119,7 +123,7 @@ fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
                         json!([0.0, 0.0, 0.0])
                     } else {
                         let at = ((t - 1) * kk + k) * 3;
-                        json!(&sol.force[at..at + 3])
+                        json!([0, 1, 2].map(|d| milli(sol.force[at + d])))
                     }
                 })
                 .collect::<Vec<_>>()
@@ -133,7 +137,6 @@ fn data(cp: &ContactProblem, sol: &ContactSolution) -> Result<Value, String> {
         "links": links,
         "contacts": cp.contact.sites.iter().map(|&s| model.sites[s].name.clone()).collect::<Vec<_>>(),
         "pose": pose,
-        "site_pos": site_pos,
         "contact_pos": contact_pos,
         "force": force,
         "activity": activity,
