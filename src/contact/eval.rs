@@ -118,6 +118,8 @@ pub struct Scratch {
     next_v: Vec<f64>,
     /// The friction cone's edges and regularization rows.
     cone: Cone,
+    /// How the inner problem's reduced rows map to the full residual ([`RowMap`]).
+    rows: RowMap,
 }
 
 impl Scratch {
@@ -140,6 +142,7 @@ impl Scratch {
             after: Vec::new(),
             next_v: vec![0.0; nv],
             cone: Cone::new(model, cp.contact.friction, cp.contact.cone_edges),
+            rows: RowMap::of(cp),
         }
     }
 }
@@ -179,20 +182,20 @@ struct InnerProblem {
     b: Vec<f64>,
     m: usize,
     ncol: usize,
-    sigma: Vec<f64>,
     dsqrtw: Vec<f64>,
-    cone: Cone,
 }
 
 impl InnerProblem {
     /// The problem of knot t with joint forces `tau`, the site Jacobians of `site_jac` (all
-    /// knots, [`site_pass`]) and `cone`.
+    /// knots, [`site_pass`]), `cone` and the dof rows' scales `sigma` ([`RowMap`]).
+    #[allow(clippy::too_many_arguments)]
     fn new(
         cp: &ContactProblem,
         layout: &VariableLayout,
         x: &[f64],
         t: usize,
         cone: &Cone,
+        sigma: &[f64],
         site_jac: &[f64],
         tau: &[f64],
     ) -> InnerProblem {
@@ -202,7 +205,6 @@ impl InnerProblem {
         let (ne, nr) = (cone.edges.len(), cone.rows_per_site());
         let m = nv + nr * kk;
         let ncol = ne * kk;
-        let sigma = row_scales(cp);
         let mut a = vec![0.0; m * ncol];
         let b: Vec<f64> = (0..m)
             .map(|j| if j < nv { sigma[j] * tau[j] } else { 0.0 })
@@ -233,47 +235,60 @@ impl InnerProblem {
             b,
             m,
             ncol,
-            sigma,
             dsqrtw,
-            cone: cone.clone(),
         }
     }
 }
 
-/// σ_j = (1 + Σ_{motors a on dof j} g_a² / R_a)^(−1/2) per dof ([`InnerProblem`]).
-fn row_scales(cp: &ContactProblem) -> Vec<f64> {
-    let model = &cp.problem.model;
-    let mut sum = vec![1.0; model.nv()];
-    // Validated problems have motors on single dofs (`Problem::validate`).
-    let dofs = model.motor_dofs().unwrap_or_default();
-    for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
-        sum[dof] += act.gear * act.gear / cp.problem.effort[ai];
-    }
-    sum.into_iter().map(|s| 1.0 / s.sqrt()).collect()
+/// How the reduced rows of [`InnerProblem`] map to the full residual
+/// `[unexplained (nv); force rows; √R u (nu)]`: dof row j times `σ_j`, force rows as they are,
+/// effort row a the reduced row of its dof times `g_a σ_j / √R_a`. Fixed for a problem, so
+/// [`Scratch`] holds it.
+struct RowMap {
+    /// `σ_j = (1 + Σ_{motors a on dof j} g_a² / R_a)^(−1/2)` per dof.
+    sigma: Vec<f64>,
+    /// Per motor: its dof and `g_a σ_j / √R_a`.
+    effort: Vec<(usize, f64)>,
 }
 
-/// The full residual `[unexplained (nv); force rows; √R u (nu)]` (or its Jacobian, `cols`
-/// numbers a row) from the reduced one of [`InnerProblem`]: dof rows times σ, force rows as they
-/// are, effort row a the reduced row of its dof times `g_a σ_j / √R_a`.
-fn full_rows(cp: &ContactProblem, sigma: &[f64], reduced: &[f64], cols: usize) -> Vec<f64> {
-    let model = &cp.problem.model;
-    let nv = model.nv();
-    let m_red = reduced.len() / cols;
-    let mut out = Vec::with_capacity((m_red + model.nu()) * cols);
-    for r in 0..m_red {
-        let scale = if r < nv { sigma[r] } else { 1.0 };
-        out.extend(reduced[r * cols..(r + 1) * cols].iter().map(|v| scale * v));
+impl RowMap {
+    fn of(cp: &ContactProblem) -> RowMap {
+        let model = &cp.problem.model;
+        let mut sum = vec![1.0; model.nv()];
+        // Validated problems have motors on single dofs (`Problem::validate`).
+        let dofs = model.motor_dofs().unwrap_or_default();
+        for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
+            sum[dof] += act.gear * act.gear / cp.problem.effort[ai];
+        }
+        let sigma: Vec<f64> = sum.into_iter().map(|s| 1.0 / s.sqrt()).collect();
+        let effort = model
+            .actuators
+            .iter()
+            .enumerate()
+            .zip(&dofs)
+            .map(|((ai, act), &dof)| (dof, act.gear * sigma[dof] / cp.problem.effort[ai].sqrt()))
+            .collect();
+        RowMap { sigma, effort }
     }
-    let dofs = model.motor_dofs().unwrap_or_default();
-    for ((ai, act), &dof) in model.actuators.iter().enumerate().zip(&dofs) {
-        let scale = act.gear * sigma[dof] / cp.problem.effort[ai].sqrt();
-        out.extend(
-            reduced[dof * cols..(dof + 1) * cols]
-                .iter()
-                .map(|v| scale * v),
-        );
+
+    /// The full rows (a residual, or a Jacobian of `cols` columns a row) from the reduced ones.
+    fn full(&self, reduced: &[f64], cols: usize) -> Vec<f64> {
+        let nv = self.sigma.len();
+        let m_red = reduced.len() / cols;
+        let mut out = Vec::with_capacity((m_red + self.effort.len()) * cols);
+        for r in 0..m_red {
+            let scale = if r < nv { self.sigma[r] } else { 1.0 };
+            out.extend(reduced[r * cols..(r + 1) * cols].iter().map(|v| scale * v));
+        }
+        for &(dof, scale) in &self.effort {
+            out.extend(
+                reduced[dof * cols..(dof + 1) * cols]
+                    .iter()
+                    .map(|v| scale * v),
+            );
+        }
+        out
     }
-    out
 }
 
 /// One knot's inner solve ([`dynamics_knot`]): the full residual ρ* (`[unexplained (nv);
@@ -290,7 +305,6 @@ pub struct KnotSolution {
     pub u: Vec<f64>,
     reduced: Vec<f64>,
     jacobian: Option<Vec<f64>>,
-    sigma: Vec<f64>,
 }
 
 impl KnotSolution {
@@ -302,7 +316,7 @@ impl KnotSolution {
         cp: &ContactProblem,
     ) -> (Vec<f64>, Option<Vec<f64>>, Vec<f64>, Vec<f64>) {
         let nx = 3 * cp.problem.model.nv() + cp.contact.sites.len();
-        let jac = self.jacobian.map(|j| full_rows(cp, &self.sigma, &j, nx));
+        let jac = self.jacobian.map(|j| RowMap::of(cp).full(&j, nx));
         (self.residual, jac, self.force, self.u)
     }
 }
@@ -366,26 +380,45 @@ pub fn dynamics_knot(
     }
     // ws now holds the kinematics at q_t. A singular inner problem (round-off freeing a fourth
     // edge of a pyramid) is solved again with the edges regularized (`cone` module docs).
-    let mut inner = InnerProblem::new(cp, layout, x, t, &scratch.cone, &scratch.site_jac, &tau);
-    let sol = match bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0) {
+    let sigma = &scratch.rows.sigma;
+    let mut inner = InnerProblem::new(
+        cp,
+        layout,
+        x,
+        t,
+        &scratch.cone,
+        sigma,
+        &scratch.site_jac,
+        &tau,
+    );
+    let regularized;
+    let (sol, cone) = match bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0) {
         Err(InnerError::Singular) if !scratch.cone.planar => {
-            let cone = scratch.cone.regularized();
-            inner = InnerProblem::new(cp, layout, x, t, &cone, &scratch.site_jac, &tau);
-            bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0)?
+            regularized = scratch.cone.regularized();
+            inner = InnerProblem::new(
+                cp,
+                layout,
+                x,
+                t,
+                &regularized,
+                sigma,
+                &scratch.site_jac,
+                &tau,
+            );
+            let sol = bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0)?;
+            (sol, &regularized)
         }
-        other => other?,
+        other => (other?, &scratch.cone),
     };
     let InnerProblem {
         a: amat,
         m,
         ncol,
-        sigma,
         dsqrtw,
-        cone,
         ..
     } = inner;
     let (ne, nr) = (cone.edges.len(), cone.rows_per_site());
-    let residual = full_rows(cp, &sigma, &sol.residual, 1);
+    let residual = scratch.rows.full(&sol.residual, 1);
     let u: Vec<f64> = (0..nu)
         .map(|a| residual[nv + nr * kk + a] / cp.problem.effort[a].sqrt())
         .collect();
@@ -403,7 +436,6 @@ pub fn dynamics_knot(
             residual,
             reduced: sol.residual,
             jacobian: None,
-            sigma,
             force,
             u,
         });
@@ -483,7 +515,6 @@ pub fn dynamics_knot(
         residual,
         reduced: sol.residual,
         jacobian: Some(jac),
-        sigma,
         force,
         u,
     })

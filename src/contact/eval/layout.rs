@@ -139,6 +139,9 @@ pub struct Normal {
     pub sub_diagonal: Vec<f64>,
     /// `Jᵀr`, blocks × n.
     pub gradient: Vec<f64>,
+    /// [`Normal::add`]'s buffers: the free columns and their transposed entries.
+    free: Vec<usize>,
+    columns: Vec<f64>,
 }
 
 impl Normal {
@@ -150,6 +153,8 @@ impl Normal {
             diagonal: vec![0.0; nb * n * n],
             sub_diagonal: vec![0.0; nb.saturating_sub(1) * n * n],
             gradient: vec![0.0; nb * n],
+            free: Vec::new(),
+            columns: Vec::new(),
         }
     }
 
@@ -164,8 +169,14 @@ impl Normal {
     pub(super) fn add(&mut self, cols: &[usize], jac: &[f64], r: &[f64], fixed: &[bool]) {
         let (n, nc, rows) = (self.n, cols.len(), r.len());
         // The free columns, transposed (contiguous per column) for the dot products.
-        let free: Vec<usize> = (0..nc).filter(|&a| !fixed[cols[a]]).collect();
-        let mut columns = vec![0.0; free.len() * rows];
+        let (mut free, mut columns) = (
+            std::mem::take(&mut self.free),
+            std::mem::take(&mut self.columns),
+        );
+        free.clear();
+        free.extend((0..nc).filter(|&a| !fixed[cols[a]]));
+        columns.clear();
+        columns.resize(free.len() * rows, 0.0);
         for row in 0..rows {
             for (p, &a) in free.iter().enumerate() {
                 columns[p * rows + row] = jac[row * nc + a];
@@ -199,6 +210,7 @@ impl Normal {
                 }
             }
         }
+        (self.free, self.columns) = (free, columns);
     }
 }
 
