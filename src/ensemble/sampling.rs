@@ -15,37 +15,21 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-/// How much each parameter varies (uniformly, ± the spread), and which bodies and sites.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// How much each parameter varies (uniformly, ± the spread), and which bodies and sites. The
+/// problem file's `[robust]` table ([`RobustSpec`](super::file::RobustSpec)) names the same
+/// five fields.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Perturbation {
     /// Relative mass spread: a factor in [1 − s, 1 + s] (0 ≤ s < 1).
-    #[serde(default)]
     pub mass_spread: f64,
     /// COM offset per coordinate, metres.
-    #[serde(default)]
     pub com_spread: f64,
     /// Site offset per coordinate, metres.
-    #[serde(default)]
     pub site_spread: f64,
     /// Bodies to perturb; `None`: every body with positive mass.
-    #[serde(default)]
     pub bodies: Option<Vec<String>>,
     /// Sites to move; `None`: every site.
-    #[serde(default)]
     pub sites: Option<Vec<String>>,
-}
-
-impl Default for Perturbation {
-    fn default() -> Self {
-        Perturbation {
-            mass_spread: 0.0,
-            com_spread: 0.0,
-            site_spread: 0.0,
-            bodies: None,
-            sites: None,
-        }
-    }
 }
 
 /// One body's sampled parameters.
