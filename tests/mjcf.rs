@@ -771,7 +771,7 @@ fn errors_name_element_attribute_and_line() {
         }
         count += 1;
     }
-    assert_eq!(count, 37);
+    assert_eq!(count, 38);
 }
 
 #[test]

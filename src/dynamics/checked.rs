@@ -57,10 +57,18 @@ pub enum DynamicsError {
     /// [`inverse_dynamics_derivatives_at_same_q`] reuses an earlier call's kinematics.
     #[error("inverse_dynamics_derivatives_at_same_q needs forward kinematics at q first")]
     NoKinematics,
+    /// The mass matrix at the reference configuration is not positive definite, so the
+    /// actuators' `acc0` ([`super::Actuation::acc0`]) does not exist.
+    #[error("the mass matrix at the reference configuration is not positive definite")]
+    SingularMassMatrix,
 }
 
 /// `Err(Length)` unless `slice` has `expected` elements.
-fn length<T>(argument: &'static str, slice: &[T], expected: usize) -> Result<(), DynamicsError> {
+pub(super) fn length<T>(
+    argument: &'static str,
+    slice: &[T],
+    expected: usize,
+) -> Result<(), DynamicsError> {
     if slice.len() == expected {
         Ok(())
     } else {

@@ -101,6 +101,7 @@ macro_rules! fieldwise {
     };
 }
 
+pub mod actuation;
 mod checked;
 pub mod configuration;
 pub mod derivatives;
@@ -112,6 +113,7 @@ pub mod simulate;
 pub mod site_hessian;
 pub(crate) mod spatial;
 
+pub use actuation::Actuation;
 pub use checked::{
     bias_force, forward_kinematics, inverse_dynamics, inverse_dynamics_derivatives,
     inverse_dynamics_derivatives_at_same_q, mass_matrix, site_jacobian, site_position,

@@ -58,6 +58,13 @@ pub enum SimulateError {
         /// t, the knot whose step failed.
         knot: usize,
     },
+    /// The model has a muscle: the open-loop controls here are joint forces `B u`, which a
+    /// muscle's state-dependent force is not.
+    #[error("actuator '{actuator}' is a muscle; open-loop simulation drives motors only")]
+    Muscle {
+        /// The muscle's name.
+        actuator: String,
+    },
 }
 
 /// What an open-loop run starts from and is driven by: q_0 and q_1 (nq each), the controls
@@ -154,6 +161,11 @@ impl Simulator {
                 u: u.len(),
                 nq,
                 expected_u,
+            });
+        }
+        if let Some(a) = model.actuators.iter().find(|a| a.muscle.is_some()) {
+            return Err(SimulateError::Muscle {
+                actuator: a.name.clone(),
             });
         }
         if !self.fits(model) {

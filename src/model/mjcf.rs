@@ -77,6 +77,18 @@ pub(super) struct Compiler {
     pub autolimits: bool,
     /// The total mass the bodies are scaled to, when positive.
     pub settotalmass: Option<f64>,
+    /// `<compiler><lengthrange>`: how muscles get their length range.
+    pub lengthrange: LengthRangeOptions,
+}
+
+/// MuJoCo's `mjLROpt`, the parts that decide a muscle's length range without simulating:
+/// `mode` (`none` computes nothing), `useexisting` (a given `lengthrange` wins), `uselimit`
+/// (a limited joint's or tendon's range is copied).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) struct LengthRangeOptions {
+    pub compute: bool,
+    pub useexisting: bool,
+    pub uselimit: bool,
 }
 
 impl Default for Compiler {
@@ -87,6 +99,11 @@ impl Default for Compiler {
             inertia_group_range: [0, 5],
             autolimits: true,
             settotalmass: None,
+            lengthrange: LengthRangeOptions {
+                compute: true,
+                useexisting: true,
+                uselimit: false,
+            },
         }
     }
 }
@@ -195,10 +212,7 @@ fn read_document(text: &str, notes: &Notes) -> Result<Model> {
     tree.world(&worlds)?;
     tree.check_moving_bodies()?;
     let mut tendons = Vec::new();
-    let mut tendon_names = TendonNames {
-        fixed: Vec::new(),
-        spatial: Vec::new(),
-    };
+    let mut tendon_names = TendonNames::default();
     let context = TendonContext {
         joints: &tree.joints,
         defaults: &defaults,
@@ -317,11 +331,46 @@ fn read_compiler(node: Node, compiler: &mut Compiler) -> Result<()> {
     attrs.refuse_true("fusestatic", "fusestatic merges bodies")?;
     for child in elements(node) {
         match tag(child)? {
-            "lengthrange" => {} // muscle and tendon lengths only
+            "lengthrange" => read_lengthrange(child, &mut compiler.lengthrange)?,
             other => return Err(refuse_element(child, other)),
         }
     }
     Ok(())
+}
+
+/// `<compiler><lengthrange>`. The simulation's parameters (accel, maxforce, timeconst,
+/// timestep, inttotal, interval, tolrange) are read and unused: the loader does not simulate
+/// (see [`super::mjcf_actuator`]).
+fn read_lengthrange(node: Node, options: &mut LengthRangeOptions) -> Result<()> {
+    let simulation = [
+        "accel",
+        "maxforce",
+        "timeconst",
+        "timestep",
+        "inttotal",
+        "interval",
+        "tolrange",
+    ];
+    let mut known = vec!["mode", "useexisting", "uselimit"];
+    known.extend(simulation);
+    let attrs = Attrs::new(node, &known)?;
+    for name in simulation {
+        attrs.f64(name)?;
+    }
+    let modes = ["none", "muscle", "muscleuser", "all"];
+    if let Some(mode) = attrs.keyword("mode", &modes)? {
+        options.compute = mode != "none";
+    }
+    if let Some(on) = attrs.bool("useexisting")? {
+        options.useexisting = on;
+    }
+    if let Some(on) = attrs.bool("uselimit")? {
+        options.uselimit = on;
+    }
+    match elements(node).next() {
+        Some(child) => Err(refuse_element(child, tag(child)?)),
+        None => Ok(()),
+    }
 }
 
 fn read_option(

@@ -17,11 +17,12 @@
 use roxmltree::Node;
 
 use super::mjcf::Compiler;
+use super::mjcf::LengthRangeOptions;
 use super::mjcf_attrs::{elements, invalid, line_of, tag, AttrMap, Attrs, Count, Notes, Result};
 use super::mjcf_body::refuse_element;
 use super::mjcf_defaults::Defaults;
 use super::mjcf_schema as schema;
-use super::{Activation, Actuator, Joint, Transmission};
+use super::{Activation, Actuator, Joint, Muscle, Transmission};
 
 /// MuJoCo's `mjNDYN`, `mjNGAIN`, `mjNBIAS`.
 const NPRM: usize = 10;
@@ -67,7 +68,10 @@ fn dynprm_default() -> [f64; NPRM] {
 
 /// Whether `kind` is an actuator element this loader reads.
 pub(super) fn is_supported(kind: &str) -> bool {
-    matches!(kind, "motor" | "general" | "position" | "velocity")
+    matches!(
+        kind,
+        "motor" | "general" | "position" | "velocity" | "muscle"
+    )
 }
 
 /// The attributes an actuator of `kind` may carry (in `<default>` when `in_default`).
@@ -172,8 +176,71 @@ impl ActuatorSpec {
                 self.biasprm[2] = -kv;
                 (self.dyntype, self.gaintype, self.biastype) = ("none", "fixed", "affine");
             }
+            "muscle" => self.set_to_muscle(attrs)?,
             _ => unreachable!("only supported kinds are applied"),
         }
+        Ok(())
+    }
+}
+
+impl ActuatorSpec {
+    /// `mjs_setToMuscle` with the attributes of a `<muscle>` element: MuJoCo's muscle defaults
+    /// where the class left the global ones, then what the element gives (a negative number
+    /// keeps what was there), and `biasprm = gainprm`.
+    fn set_to_muscle(&mut self, attrs: &Attrs) -> Result<()> {
+        if self.dynprm[0] == 1.0 {
+            self.dynprm[0] = 0.01;
+        }
+        if self.dynprm[1] == 0.0 {
+            self.dynprm[1] = 0.04;
+        }
+        // (global default, muscle default) of gainprm[0..9]: range, force, scale, lmin,
+        // lmax, vmax, fpmax, fvmax.
+        let defaults = [
+            (1.0, 0.75),
+            (0.0, 1.05),
+            (0.0, -1.0),
+            (0.0, 200.0),
+            (0.0, 0.5),
+            (0.0, 1.6),
+            (0.0, 1.5),
+            (0.0, 1.3),
+            (0.0, 1.2),
+        ];
+        for (p, (global, muscle)) in self.gainprm.iter_mut().zip(defaults) {
+            if *p == global {
+                *p = muscle;
+            }
+        }
+        let tausmooth = attrs.f64_or("tausmooth", self.dynprm[2])?;
+        if tausmooth < 0.0 {
+            let message = "muscle tausmooth cannot be negative";
+            return Err(attrs.invalid(Some("tausmooth"), message));
+        }
+        self.dynprm[2] = tausmooth;
+        let given = |p: &mut f64, x: f64| {
+            if x >= 0.0 {
+                *p = x;
+            }
+        };
+        if let Some(timeconst) = attrs.floats("timeconst", Count::UpTo(2))? {
+            for (p, x) in self.dynprm.iter_mut().zip(timeconst) {
+                given(p, x);
+            }
+        }
+        if let Some(range) = attrs.floats("range", Count::UpTo(2))? {
+            for (p, x) in self.gainprm.iter_mut().zip(range) {
+                given(p, x);
+            }
+        }
+        let scalars = ["force", "scale", "lmin", "lmax", "vmax", "fpmax", "fvmax"];
+        for (i, name) in scalars.into_iter().enumerate() {
+            if let Some(x) = attrs.f64(name)? {
+                given(&mut self.gainprm[2 + i], x);
+            }
+        }
+        self.biasprm[..9].copy_from_slice(&self.gainprm[..9]);
+        (self.dyntype, self.gaintype, self.biastype) = ("muscle", "muscle", "muscle");
         Ok(())
     }
 }
@@ -207,10 +274,16 @@ pub(super) fn read_actuators(
 }
 
 /// The tendons an actuator may name: the fixed ones by index into `Model::tendons`, the
-/// spatial ones only to refuse them.
+/// spatial ones only to refuse them. For a muscle's length range, each fixed tendon's limits
+/// (`range`, when limited) and the lengths its joints' limits allow ([`Self::extents`]).
+#[derive(Default)]
 pub(super) struct TendonNames {
     pub(crate) fixed: Vec<String>,
     pub(crate) spatial: Vec<String>,
+    pub(crate) limits: Vec<Option<[f64; 2]>>,
+    /// The tendon lengths within every joint's limits and the tendon's own; `None` where a
+    /// joint is unlimited.
+    pub(crate) extents: Vec<Option<[f64; 2]>>,
 }
 
 /// One actuator element. Its class is its own or "main" (actuators are outside bodies, so no
@@ -304,15 +377,59 @@ fn read_actuator(
         ctrlrange = Some([center - half, center + half]);
     }
     let forcerange = attrs.limits("forcelimited", "forcerange", compiler.autolimits)?;
-    if spec.gaintype != "fixed" {
-        let reason = format!("gaintype '{}' is not supported (only fixed)", spec.gaintype);
+    let muscle = match (spec.gaintype, spec.biastype) {
+        ("muscle", "muscle") if spec.gainprm[..9] != spec.biasprm[..9] => {
+            let reason = "a muscle with different gainprm and biasprm is not supported";
+            return Err(attrs.unsupported(Some("biasprm"), reason));
+        }
+        ("muscle", "muscle") => {
+            let p = &spec.gainprm;
+            let lengthrange = muscle_lengthrange(
+                &attrs,
+                transmission,
+                gear,
+                joints,
+                tendons,
+                &compiler.lengthrange,
+                notes,
+            )?;
+            Some(Muscle {
+                range: [p[0], p[1]],
+                force: p[2],
+                scale: p[3],
+                lmin: p[4],
+                lmax: p[5],
+                vmax: p[6],
+                fpmax: p[7],
+                fvmax: p[8],
+                lengthrange,
+            })
+        }
+        ("muscle", _) | (_, "muscle") => {
+            let reason = "a muscle gain needs a muscle bias and the other way round (the \
+                          <muscle> element sets both)";
+            let attribute = if spec.gaintype == "muscle" {
+                "biastype"
+            } else {
+                "gaintype"
+            };
+            return Err(attrs.unsupported(Some(attribute), reason));
+        }
+        _ => None,
+    };
+    if !matches!(spec.gaintype, "fixed" | "muscle") {
+        let reason = format!(
+            "gaintype '{}' is not supported (only fixed and muscle)",
+            spec.gaintype
+        );
         return Err(attrs.unsupported(Some("gaintype"), reason));
     }
     let bias = match spec.biastype {
-        "none" => [0.0; 3],
+        "none" | "muscle" => [0.0; 3],
         "affine" => [spec.biasprm[0], spec.biasprm[1], spec.biasprm[2]],
         other => {
-            let reason = format!("biastype '{other}' is not supported (only none and affine)");
+            let reason =
+                format!("biastype '{other}' is not supported (only none, affine and muscle)");
             return Err(attrs.unsupported(Some("biastype"), reason));
         }
     };
@@ -338,9 +455,15 @@ fn read_actuator(
         }
         "filter" => Activation::Filter { timeconst },
         "filterexact" => Activation::FilterExact { timeconst },
+        "muscle" => Activation::Muscle {
+            activation: spec.dynprm[0],
+            deactivation: spec.dynprm[1],
+            smoothing: spec.dynprm[2],
+        },
         other => {
             let reason = format!(
-                "dyntype '{other}' is not supported (only none, integrator, filter, filterexact)"
+                "dyntype '{other}' is not supported (only none, integrator, filter, filterexact, \
+                 muscle)"
             );
             return Err(attrs.unsupported(Some("dyntype"), reason));
         }
@@ -373,11 +496,65 @@ fn read_actuator(
         transmission,
         gear,
         ctrlrange,
-        gain: spec.gainprm[0],
+        gain: if muscle.is_some() {
+            0.0
+        } else {
+            spec.gainprm[0]
+        },
         bias,
         activation,
         forcerange,
+        muscle,
     })
+}
+
+/// A muscle's `actuator_lengthrange` as MuJoCo's compiler leaves it (`mj_setLengthRange`):
+/// with `mode="none"` what the element gives (else 0 0); a given `lengthrange` (lo < hi)
+/// when `useexisting`; with `uselimit`, a limited joint's or tendon's range, copied as it is
+/// (MuJoCo does not multiply a joint's range by the gear). Otherwise MuJoCo finds the range by
+/// simulating the model pushed both ways; this loader takes the actuator lengths at the
+/// transmission's limits instead (what that simulation converges to, but for how far the
+/// soft limits let the joints through, about 1e-5 here) and says so in a note. Without limits
+/// it cannot, and asks for `lengthrange`.
+fn muscle_lengthrange(
+    attrs: &Attrs,
+    transmission: Transmission,
+    gear: f64,
+    joints: &[Joint],
+    tendons: &TendonNames,
+    options: &LengthRangeOptions,
+    notes: &Notes,
+) -> Result<[f64; 2]> {
+    let given = attrs.array::<2>("lengthrange")?.unwrap_or([0.0, 0.0]);
+    if !options.compute || (options.useexisting && given[0] < given[1]) {
+        return Ok(given);
+    }
+    let (limit, extent) = match transmission {
+        Transmission::Joint(j) => (joints[j].range, joints[j].range),
+        Transmission::Tendon(t) => (tendons.limits[t], tendons.extents[t]),
+    };
+    if let (true, Some(range)) = (options.uselimit, limit) {
+        return Ok(range);
+    }
+    let name = attrs.str("name").unwrap_or_default();
+    let Some([lo, hi]) = extent else {
+        let message = format!(
+            "muscle '{name}': its length range cannot be found without simulating (an unlimited \
+             joint): give lengthrange=\"lo hi\" (MuJoCo's model.actuator_lengthrange)"
+        );
+        return Err(attrs.unsupported(Some("lengthrange"), message));
+    };
+    let (a, b) = (gear * lo, gear * hi);
+    notes.add(
+        "muscle lengthrange",
+        attrs.line,
+        format!(
+            "muscle '{name}': lengthrange taken at the transmission's limits, where MuJoCo \
+             simulates (its range differs by the soft limits' give, ~1e-4 relative); give \
+             lengthrange or <compiler><lengthrange uselimit=\"true\"/> for MuJoCo's exact forces"
+        ),
+    );
+    Ok([a.min(b), a.max(b)])
 }
 
 #[cfg(test)]

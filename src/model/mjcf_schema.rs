@@ -241,6 +241,18 @@ pub(super) fn actuator_specific(kind: &str) -> &'static [&'static str] {
         ],
         "position" => &["inheritrange", "kp", "kv", "dampratio", "timeconst"],
         "velocity" => &["kv"],
+        "muscle" => &[
+            "timeconst",
+            "tausmooth",
+            "range",
+            "force",
+            "scale",
+            "lmin",
+            "lmax",
+            "vmax",
+            "fpmax",
+            "fvmax",
+        ],
         _ => &[],
     }
 }
@@ -334,10 +346,10 @@ pub(super) fn refusal(element: &str) -> Option<&'static str> {
         "frame" => "<frame> is not supported yet: put its pose on the bodies and geoms inside",
         "replicate" => "<replicate> is not supported: write the copies out",
         "attach" => "<attach> is not supported: copy the attached model in",
-        "intvelocity" | "damper" | "cylinder" | "muscle" | "adhesion" | "orientation" | "pid"
-        | "dcmotor" => {
-            "only <motor>, <general>, <position> and <velocity> actuators are supported (their \
-             force is gain * control + an affine bias in the transmission's length and velocity)"
+        "intvelocity" | "damper" | "cylinder" | "adhesion" | "orientation" | "pid" | "dcmotor" => {
+            "only <motor>, <general>, <position>, <velocity> and <muscle> actuators are supported \
+             (their force is gain * control + an affine bias in the transmission's length and \
+             velocity, or MuJoCo's muscle)"
         }
         _ => return None,
     })

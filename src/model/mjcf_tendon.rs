@@ -98,7 +98,10 @@ pub(super) fn read_tendons(
             Some(&[lo, hi]) => [lo, hi],
             Some(_) => unreachable!("at most two numbers"),
         };
+        let limit = attrs.limits("limited", "range", context.autolimits)?;
         names.fixed.push(name.clone());
+        names.limits.push(limit);
+        names.extents.push(extent(&joints, context.joints, limit));
         tendons.push(Tendon {
             name,
             joints,
@@ -109,6 +112,21 @@ pub(super) fn read_tendons(
         });
     }
     Ok(())
+}
+
+/// The lengths a fixed tendon can take within its joints' limits and its own: `None` when a
+/// joint is unlimited.
+fn extent(path: &[(usize, f64)], joints: &[Joint], limit: Option<[f64; 2]>) -> Option<[f64; 2]> {
+    let mut span = [0.0, 0.0];
+    for &(j, coef) in path {
+        let [lo, hi] = joints[j].range?;
+        span[0] += (coef * lo).min(coef * hi);
+        span[1] += (coef * lo).max(coef * hi);
+    }
+    Some(match limit {
+        Some([lo, hi]) => [span[0].max(lo), span[1].min(hi)],
+        None => span,
+    })
 }
 
 /// The linear coefficient of a `stiffness` or `damping` attribute; MuJoCo 4 lets it carry

@@ -74,11 +74,13 @@ pub fn to_mjcf(model: &Model) -> String {
             };
             let _ = write!(
                 out,
-                "    <general name=\"{}\" {target} gear=\"{}\" gainprm=\"{}\"",
+                "    <general name=\"{}\" {target} gear=\"{}\"",
                 escape(&a.name),
                 a.gear,
-                a.gain
             );
+            if a.muscle.is_none() {
+                let _ = write!(out, " gainprm=\"{}\"", a.gain);
+            }
             if a.bias != [0.0; 3] {
                 let [b0, b1, b2] = a.bias;
                 let _ = write!(out, " biastype=\"affine\" biasprm=\"{b0} {b1} {b2}\"");
@@ -92,6 +94,36 @@ pub fn to_mjcf(model: &Model) -> String {
                     let _ = write!(out, " dyntype=\"filterexact\" dynprm=\"{timeconst}\"");
                 }
                 Activation::Integrator => out.push_str(" dyntype=\"integrator\""),
+                Activation::Muscle {
+                    activation,
+                    deactivation,
+                    smoothing,
+                } => {
+                    let _ = write!(
+                        out,
+                        " dyntype=\"muscle\" dynprm=\"{activation} {deactivation} {smoothing}\""
+                    );
+                }
+            }
+            if let Some(m) = &a.muscle {
+                let prm = format!(
+                    "{} {} {} {} {} {} {} {} {}",
+                    m.range[0],
+                    m.range[1],
+                    m.force,
+                    m.scale,
+                    m.lmin,
+                    m.lmax,
+                    m.vmax,
+                    m.fpmax,
+                    m.fvmax
+                );
+                let [lo, hi] = m.lengthrange;
+                let _ = write!(
+                    out,
+                    " gaintype=\"muscle\" biastype=\"muscle\" gainprm=\"{prm}\" biasprm=\"{prm}\" \
+                     lengthrange=\"{lo} {hi}\""
+                );
             }
             if let Some([lo, hi]) = a.ctrlrange {
                 let _ = write!(out, " ctrllimited=\"true\" ctrlrange=\"{lo} {hi}\"");

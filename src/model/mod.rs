@@ -14,6 +14,7 @@ mod mjcf_tendon;
 mod mjcf_write;
 #[allow(clippy::module_inception)]
 mod model;
+pub mod muscle;
 mod orientation;
 pub mod random;
 pub mod urdf;
@@ -23,6 +24,7 @@ pub use mjcf_write::to_mjcf;
 pub use model::{
     Activation, Actuator, Body, Fluid, Joint, JointKind, Model, Site, Tendon, Transmission,
 };
+pub use muscle::Muscle;
 
 use std::path::Path;
 

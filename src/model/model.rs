@@ -14,6 +14,7 @@
 //! (glam's `x, y, z, w` fields), positions and axes are in the parent body's frame,
 //! inertias are about the body's centre of mass in the body frame.
 
+use super::muscle::Muscle;
 use glam::{DMat3, DQuat, DVec3};
 
 /// What kind of joint connects a body to its parent.
@@ -198,6 +199,36 @@ pub enum Activation {
     },
     /// `d act/dt = u` (MuJoCo's `integrator`).
     Integrator,
+    /// MuJoCo's muscle activation ([`super::muscle::activation_rate`]): a first-order lag
+    /// whose time constant depends on the activation and on whether it rises or falls.
+    Muscle {
+        /// Activation time constant in seconds (`dynprm[0]`, `timeconst[0]`, default 0.01).
+        activation: f64,
+        /// Deactivation time constant in seconds (`dynprm[1]`, `timeconst[1]`, default 0.04).
+        deactivation: f64,
+        /// Width of the sigmoid that blends the two (`dynprm[2]`, `tausmooth`; 0: a switch).
+        smoothing: f64,
+    },
+}
+
+impl Activation {
+    /// d act/dt for control `ctrl` and activation `act` (MuJoCo's `act_dot`; `None` has no
+    /// activation and gives 0). The control is taken as given: MuJoCo clamps it to a limited
+    /// `ctrlrange` first.
+    pub fn rate(&self, ctrl: f64, act: f64) -> f64 {
+        match *self {
+            Activation::None => 0.0,
+            Activation::Filter { timeconst } | Activation::FilterExact { timeconst } => {
+                (ctrl - act) / timeconst.max(1e-15)
+            }
+            Activation::Integrator => ctrl,
+            Activation::Muscle {
+                activation,
+                deactivation,
+                smoothing,
+            } => super::muscle::activation_rate(ctrl, act, activation, deactivation, smoothing),
+        }
+    }
 }
 
 /// An actuator with MuJoCo's fixed gain and affine bias: its scalar force is
@@ -210,6 +241,8 @@ pub enum Activation {
 /// `gear` times the joint's position or the tendon's length; the generalized force is `gear ·
 /// force` on the joint's dof (`gear · coef_i · force` on a tendon's joints). A plain motor
 /// (MJCF `<motor>`, URDF) has gain 1, no bias, no activation: generalized force `gear · u`.
+/// A muscle ([`Actuator::muscle`]) has MuJoCo's muscle gain and bias in place of `gain` and
+/// `bias`: `force = gain(L, dL/dt) · act + bias(L)` ([`Actuator::force`]).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Actuator {
     /// The actuator's name.
@@ -229,6 +262,8 @@ pub struct Actuator {
     pub activation: Activation,
     /// Force bounds (MuJoCo clamps the scalar force), when the force is limited.
     pub forcerange: Option<[f64; 2]>,
+    /// MuJoCo's muscle force law, which then replaces `gain` and `bias` (both 0).
+    pub muscle: Option<Muscle>,
 }
 
 impl Actuator {
@@ -248,6 +283,7 @@ impl Actuator {
             bias: [0.0; 3],
             activation: Activation::None,
             forcerange: None,
+            muscle: None,
         }
     }
 
@@ -266,6 +302,28 @@ impl Actuator {
             && self.bias == [0.0; 3]
             && self.activation == Activation::None
             && self.forcerange.is_none()
+            && self.muscle.is_none()
+    }
+
+    /// The scalar force (MuJoCo's `actuator_force`) at actuator length `length` and velocity
+    /// `velocity` for input `w`: the activation when the actuator has one, else the control
+    /// (which MuJoCo clamps to a limited `ctrlrange` first, as
+    /// [`crate::dynamics::Actuation::forces`] does). `acc0` matters only for a
+    /// muscle whose peak force is `scale / acc0` ([`crate::dynamics::Actuation::acc0`]). The
+    /// result is clamped to `forcerange` when the force is limited.
+    pub fn force(&self, length: f64, velocity: f64, w: f64, acc0: f64) -> f64 {
+        let force = match &self.muscle {
+            Some(m) => m.gain(length, velocity, acc0) * w + m.bias(length, acc0),
+            None => {
+                let [b0, b1, b2] = self.bias;
+                self.gain * w + b0 + b1 * length + b2 * velocity
+            }
+        };
+        match self.forcerange {
+            // MuJoCo's mju_clip (never panics, unlike f64::clamp with lo > hi).
+            Some([lo, hi]) => force.max(lo).min(hi),
+            None => force,
+        }
     }
 }
 

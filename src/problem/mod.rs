@@ -373,6 +373,13 @@ impl Problem {
                 format!("must be positive, got {}", self.timestep),
             ));
         }
+        if let Some(a) = self.model.actuators.iter().find(|a| a.muscle.is_some()) {
+            return Err(invalid(
+                format!("actuator '{}'", a.name),
+                "is a muscle: trajectory optimization drives joints with motors only so far \
+                 (muscle forces are computed by dynamics::Actuation)",
+            ));
+        }
         let dofs = self.model.motor_dofs().map_err(|k| {
             invalid(
                 format!("actuator '{}'", self.model.actuators[k].name),
