@@ -101,6 +101,7 @@ pub mod eval;
 pub mod identify;
 pub mod linalg;
 pub mod model;
+pub mod muscle;
 pub mod policy;
 pub mod problem;
 pub mod residual;

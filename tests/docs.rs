@@ -812,6 +812,17 @@ max_iterations = 10
 
 const FAMILY: &str = "[batch]\ncount = 2\n[batch.uniform]\n\"pins.start.q[0]\" = [-0.1, 0.1]\n";
 
+/// A small muscle-driven problem (the elbow).
+const MUSCLES: &str = r#"model = "../models/elbow_muscles.xml"
+horizon = 8
+timestep = 0.02
+[pins.start]
+knots = [0, 1]
+q = [0.2]
+[muscles]
+effort = 1.0
+"#;
+
 /// A small contact problem (the walker's feet).
 const CONTACT: &str = r#"model = "../models/walker.xml"
 horizon = 8
@@ -850,10 +861,11 @@ fn reference_lists_every_key_the_parser_accepts() {
         ("robust", robust.as_str()),
         ("policy", policy.as_str()),
         ("contact", CONTACT),
+        ("problem", MUSCLES),
     ] {
         load_as(kind, text).unwrap_or_else(|e| panic!("the base file must read: {e}"));
     }
-    let tables: [(&str, &str, &str, Option<&str>); 16] = [
+    let tables: [(&str, &str, &str, Option<&str>); 17] = [
         ("top", "problem", &family, None),
         ("pins.NAME", "problem", &family, Some("[pins.start]")),
         ("targets.NAME", "problem", &family, Some("[targets.t]")),
@@ -870,6 +882,7 @@ fn reference_lists_every_key_the_parser_accepts() {
             Some("[site_targets.s]"),
         ),
         ("bounds", "problem", &family, Some("[bounds]")),
+        ("muscles", "problem", MUSCLES, Some("[muscles]")),
         ("bodies.NAME", "problem", &family, Some("[bodies.pole]")),
         ("solver", "problem", &family, Some("[solver]")),
         ("batch", "problem", &family, Some("[batch]")),
@@ -1175,6 +1188,16 @@ fn output_reference_matches_the_written_files() {
     run_ok(
         &dir,
         &[
+            "solve",
+            "examples/elbow_muscles.toml",
+            "--out",
+            "muscles.json",
+        ],
+    );
+    let muscles = json(&dir.join("muscles.json"))["instances"][0]["muscles"].clone();
+    run_ok(
+        &dir,
+        &[
             "identify",
             "--model",
             "tests/data/identify/arm7_prior.xml",
@@ -1195,6 +1218,11 @@ fn output_reference_matches_the_written_files() {
     let objects: Vec<(&str, Value)> = vec![
         ("solve", solve.clone()),
         ("solve.instances", solve["instances"][0].clone()),
+        ("solve.instances.muscles", muscles.clone()),
+        (
+            "solve.instances.muscles.actuators.NAME",
+            first(&muscles["actuators"]),
+        ),
         ("contact", contact.clone()),
         ("contact.instances", contact["instances"][0].clone()),
         (

@@ -14,7 +14,7 @@ const LAYERS: &[&[&str]] = &[
     &["model"],
     &["dynamics"],
     &["residual", "identify"],
-    &["problem"],
+    &["problem", "muscle"],
     &["eval"],
     &["solver"],
     &["ensemble", "contact"],

@@ -231,7 +231,10 @@ fn optimization_and_open_loop_simulation_refuse_muscles() {
     let e = Problem::new(model.clone().into(), 10)
         .validate()
         .unwrap_err();
-    assert!(e.to_string().contains("is a muscle"), "{e}");
+    assert!(
+        e.to_string().contains("is a muscle") && e.to_string().contains("[muscles]"),
+        "{e}"
+    );
     let (nq, t) = (model.nq(), 5);
     let (q0, u) = (vec![0.5; nq], vec![0.0; (t - 1) * model.nu()]);
     let mut q = vec![0.0; (t + 1) * nq];

@@ -44,7 +44,7 @@
 //! theorem — which `tests/contact.rs` checks along with the Jacobian itself against finite
 //! differences.
 
-use crate::linalg::dense::{cholesky_in_place, cholesky_solve};
+use crate::linalg::dense::{cholesky_in_place, cholesky_solve, projected_jacobian};
 
 /// Why the inner solve failed: a NaN or infinity in its matrix or right-hand side (from the
 /// knot's accelerations, Jacobians or weights), or a normal matrix that is singular, which only
@@ -208,47 +208,7 @@ pub fn residual_jacobian(
     d: &[f64],
     nx: usize,
 ) -> Result<Vec<f64>, InnerError> {
-    let idx: Vec<usize> = (0..n).filter(|&i| sol.free[i]).collect();
-    let k = idx.len();
-    let mut out = g.to_vec();
-    if k == 0 {
-        return Ok(out);
-    }
-    let mut nmat = vec![0.0; k * k];
-    for r in 0..m {
-        for (p, &i) in idx.iter().enumerate() {
-            let ai = a[r * n + i];
-            if ai == 0.0 {
-                continue;
-            }
-            for (q, &j) in idx.iter().enumerate() {
-                nmat[p * k + q] += ai * a[r * n + j];
-            }
-        }
-    }
-    cholesky_in_place(&mut nmat, k).map_err(|_| InnerError::Singular)?;
-    let l = nmat;
-    // Y = A_Fᵀ G + D_F, one column per x; X = N⁻¹ Y; out = G − A_F X.
-    let mut col = vec![0.0; k];
-    for x in 0..nx {
-        for (p, &i) in idx.iter().enumerate() {
-            let mut s = d[i * nx + x];
-            for r in 0..m {
-                s += a[r * n + i] * g[r * nx + x];
-            }
-            col[p] = s;
-        }
-        cholesky_solve(&l, k, &mut col);
-        for r in 0..m {
-            let s: f64 = idx
-                .iter()
-                .enumerate()
-                .map(|(p, &i)| a[r * n + i] * col[p])
-                .sum();
-            out[r * nx + x] -= s;
-        }
-    }
-    Ok(out)
+    projected_jacobian(a, m, n, &sol.free, g, d, nx).map_err(|_| InnerError::Singular)
 }
 
 #[cfg(test)]

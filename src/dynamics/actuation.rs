@@ -13,8 +13,7 @@
 //! acc0` needs MuJoCo's `actuator_acc0`, ‖M(qpos0)⁻¹ moment_k‖, which [`Actuation::new`]
 //! computes once.
 //!
-//! The trajectory optimization does not use this module yet: its controls are the joint
-//! forces of plain motors ([`crate::problem::Problem::validate`] refuses muscles).
+//! Trajectory optimization with muscles (`crate::muscle`) evaluates the same law per knot.
 
 use super::checked::length;
 use super::kinematics::Workspace;

@@ -85,6 +85,64 @@ pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
+/// The Jacobian of the residual ρ*(x) = A(x) z*(x) + c(x) of a bound-constrained least-squares
+/// problem, its active set held fixed (the free entries re-optimized): `dρ* = G − A_F N⁻¹
+/// (A_Fᵀ G + D)`, `N = A_Fᵀ A_F`, with `A` (m × n, row-major), `G = ∂ρ/∂x` at fixed z (m × nx,
+/// row-major) and `D = (∂A/∂x)ᵀ ρ` (n × nx, row-major; rows of entries at a bound are
+/// ignored). Returns m × nx, row-major; fails where `N` is not positive definite. The inner
+/// solves of contacts and of muscles use it.
+pub(crate) fn projected_jacobian(
+    a: &[f64],
+    m: usize,
+    n: usize,
+    free: &[bool],
+    g: &[f64],
+    d: &[f64],
+    nx: usize,
+) -> Result<Vec<f64>, usize> {
+    let idx: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
+    let k = idx.len();
+    let mut out = g.to_vec();
+    if k == 0 {
+        return Ok(out);
+    }
+    let mut nmat = vec![0.0; k * k];
+    for r in 0..m {
+        for (p, &i) in idx.iter().enumerate() {
+            let ai = a[r * n + i];
+            if ai == 0.0 {
+                continue;
+            }
+            for (q, &j) in idx.iter().enumerate() {
+                nmat[p * k + q] += ai * a[r * n + j];
+            }
+        }
+    }
+    cholesky_in_place(&mut nmat, k)?;
+    let l = nmat;
+    // Y = A_Fᵀ G + D_F, one column per x; X = N⁻¹ Y; out = G − A_F X.
+    let mut col = vec![0.0; k];
+    for x in 0..nx {
+        for (p, &i) in idx.iter().enumerate() {
+            let mut s = d[i * nx + x];
+            for r in 0..m {
+                s += a[r * n + i] * g[r * nx + x];
+            }
+            col[p] = s;
+        }
+        cholesky_solve(&l, k, &mut col);
+        for r in 0..m {
+            let s: f64 = idx
+                .iter()
+                .enumerate()
+                .map(|(p, &i)| a[r * n + i] * col[p])
+                .sum();
+            out[r * nx + x] -= s;
+        }
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -106,6 +106,74 @@ impl Muscle {
     }
 }
 
+impl Muscle {
+    /// [`Muscle::gain`] and its derivatives with respect to the length and the velocity:
+    /// `(gain, ∂gain/∂L, ∂gain/∂(dL/dt))` (one-sided where the curves' pieces meet, as their
+    /// values are continuous there).
+    pub fn gain_derivatives(&self, length: f64, velocity: f64, acc0: f64) -> [f64; 3] {
+        let l0 = self.optimal_length().max(MINVAL);
+        let vscale = (self.optimal_length() * self.vmax).max(MINVAL);
+        let l = self.normalized_length(length);
+        let w = velocity / vscale;
+        let y = self.fvmax - 1.0;
+        let (fv, dfv) = if w <= -1.0 {
+            (0.0, 0.0)
+        } else if w <= 0.0 {
+            ((w + 1.0) * (w + 1.0), 2.0 * (w + 1.0))
+        } else if w <= y {
+            let ym = y.max(MINVAL);
+            (self.fvmax - (y - w) * (y - w) / ym, 2.0 * (y - w) / ym)
+        } else {
+            (self.fvmax, 0.0)
+        };
+        let (fl, dfl) = force_length_derivative(l, self.lmin, self.lmax);
+        let f0 = -self.peak_force(acc0);
+        [f0 * fl * fv, f0 * dfl * fv / l0, f0 * fl * dfv / vscale]
+    }
+
+    /// [`Muscle::bias`] and its derivative with respect to the length.
+    pub fn bias_derivative(&self, length: f64, acc0: f64) -> [f64; 2] {
+        let l0 = self.optimal_length().max(MINVAL);
+        let l = self.normalized_length(length);
+        let b = 0.5 * (1.0 + self.lmax);
+        let span = (b - 1.0).max(MINVAL);
+        let f = self.peak_force(acc0) * self.fpmax;
+        if l <= 1.0 {
+            [0.0, 0.0]
+        } else if l <= b {
+            let x = (l - 1.0) / span;
+            [-f * 0.5 * x * x, -f * x / span / l0]
+        } else {
+            let x = (l - b) / span;
+            [-f * (0.5 + x), -f / span / l0]
+        }
+    }
+}
+
+/// FL(l) and dFL/dl.
+fn force_length_derivative(l: f64, lmin: f64, lmax: f64) -> (f64, f64) {
+    if !(lmin <= l && l <= lmax) {
+        return (0.0, 0.0);
+    }
+    let a = 0.5 * (lmin + 1.0);
+    let b = 0.5 * (1.0 + lmax);
+    let fl = force_length(l, lmin, lmax);
+    let d = if l <= a {
+        let s = (a - lmin).max(MINVAL);
+        (l - lmin) / s / s
+    } else if l <= 1.0 {
+        let s = (1.0 - a).max(MINVAL);
+        (1.0 - l) / s / s
+    } else if l <= b {
+        let s = (b - 1.0).max(MINVAL);
+        -(l - 1.0) / s / s
+    } else {
+        let s = (lmax - b).max(MINVAL);
+        -(lmax - l) / s / s
+    };
+    (fl, d)
+}
+
 /// The active force–length curve FL(l): 0 outside [lmin, lmax], 1 at l = 1, four
 /// half-quadratics between (`mju_muscleGainLength`).
 pub fn force_length(l: f64, lmin: f64, lmax: f64) -> f64 {
@@ -180,6 +248,48 @@ mod tests {
         // Continuous where the half-quadratics meet: a = 0.75 and b = 1.3 give 1/2.
         assert!((force_length(0.75, 0.5, 1.6) - 0.5).abs() < 1e-15);
         assert!((force_length(1.3, 0.5, 1.6) - 0.5).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_derivatives_match_central_differences() {
+        let m = Muscle {
+            range: [0.7, 1.1],
+            force: 180.0,
+            scale: 200.0,
+            lmin: 0.45,
+            lmax: 1.65,
+            vmax: 1.4,
+            fpmax: 1.2,
+            fvmax: 1.3,
+            lengthrange: [-0.09, 0.0675],
+        };
+        let l0 = m.optimal_length();
+        let eps = 1e-7;
+        let mut checked = 0;
+        for i in 0..400 {
+            // Normalized lengths 0.3..1.9 and velocities −1.5..1.5 vmax, off the breakpoints.
+            let l = 0.3 + 1.6 * (i as f64 + 0.37) / 400.0;
+            let w = -1.5 + 3.0 * ((i * 7919 % 400) as f64 + 0.61) / 400.0;
+            let length = m.lengthrange[0] + (l - m.range[0]) * l0;
+            let velocity = w * l0 * m.vmax;
+            let [g, dl, dv] = m.gain_derivatives(length, velocity, 1.0);
+            assert_eq!(g, m.gain(length, velocity, 1.0));
+            let fd_l = (m.gain(length + eps, velocity, 1.0) - m.gain(length - eps, velocity, 1.0))
+                / (2.0 * eps);
+            let fd_v = (m.gain(length, velocity + eps, 1.0) - m.gain(length, velocity - eps, 1.0))
+                / (2.0 * eps);
+            let [b, db] = m.bias_derivative(length, 1.0);
+            assert_eq!(b, m.bias(length, 1.0));
+            let fd_b = (m.bias(length + eps, 1.0) - m.bias(length - eps, 1.0)) / (2.0 * eps);
+            for (what, a, fd) in [("dL", dl, fd_l), ("dV", dv, fd_v), ("bias", db, fd_b)] {
+                assert!(
+                    (a - fd).abs() <= 1e-5 * (1.0 + fd.abs()),
+                    "{what} at l {l}, w {w}: {a} vs {fd}"
+                );
+            }
+            checked += usize::from(dl != 0.0 && dv != 0.0);
+        }
+        assert!(checked > 100, "{checked}");
     }
 
     #[test]

@@ -160,6 +160,10 @@ pub struct Problem {
     /// Initial trajectory, (T+1) × nq row-major; `None`: the straight line between the earliest
     /// and latest pinned configurations (or the model's reference pose).
     pub initial_guess: Option<Vec<f64>>,
+    /// The muscles that drive the model, when the problem was built by
+    /// [`MusclePlan::apply`](crate::muscle::MusclePlan::apply) (its `model` is then the
+    /// stand-in, with one unweighted motor per muscle-driven dof).
+    pub muscles: Option<Arc<crate::muscle::MusclePlan>>,
 }
 
 impl Problem {
@@ -199,6 +203,7 @@ impl Problem {
             site_targets: Vec::new(),
             control_bounds,
             residuals: Vec::new(),
+            muscles: None,
             initial_guess: None,
         }
     }
@@ -376,8 +381,8 @@ impl Problem {
         if let Some(a) = self.model.actuators.iter().find(|a| a.muscle.is_some()) {
             return Err(invalid(
                 format!("actuator '{}'", a.name),
-                "is a muscle: trajectory optimization drives joints with motors only so far \
-                 (muscle forces are computed by dynamics::Actuation)",
+                "is a muscle: give the problem file a [muscles] table (or build the problem \
+                 with muscle::MusclePlan), so the muscles explain the joint forces",
             ));
         }
         let dofs = self.model.motor_dofs().map_err(|k| {

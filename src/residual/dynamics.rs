@@ -21,7 +21,7 @@ use crate::dynamics::JointState;
 use crate::model::Model;
 
 /// tau_t and ∂tau_t/∂(q_{t−1}, q_t, q_{t+1}) (nv × 3nv, row-major) of a collocation window.
-fn knot_forces(at: &mut Knots<'_>) -> (Vec<f64>, Vec<f64>) {
+pub(crate) fn knot_forces(at: &mut Knots<'_>) -> (Vec<f64>, Vec<f64>) {
     let (n, h) = (at.model().nv(), at.timestep());
     let q: Vec<f64> = (0..3).flat_map(|i| at.q(i).to_vec()).collect();
     let (mut v, mut a) = (vec![0.0; n], vec![0.0; n]);

@@ -110,6 +110,55 @@ fn panel<DB: DrawingBackend>(
     Ok(())
 }
 
+/// The right column's panels, a title and the instances' curves each: the controls, or for a
+/// muscle-driven problem the muscles' activations (its controls are stand-in joint forces).
+fn right_column(
+    model: &dircol::model::Model,
+    drawn: &[(&Problem, &Solution)],
+) -> Vec<(String, Vec<Curve>)> {
+    if let Some(plan) = drawn.first().and_then(|(p, _)| p.muscles.clone()) {
+        let muscles = plan.model().nu();
+        let activations: Vec<Vec<f64>> = drawn
+            .iter()
+            .map(|(p, s)| {
+                plan.knots(&p.model, &s.q, p.timestep)
+                    .into_iter()
+                    .flat_map(|k| k.activation)
+                    .collect()
+            })
+            .collect();
+        return plan
+            .model()
+            .actuators
+            .iter()
+            .enumerate()
+            .map(|(k, muscle)| {
+                let curves = drawn
+                    .iter()
+                    .zip(&activations)
+                    .map(|((p, _), a)| curve(a, muscles, k, 1, p.timestep))
+                    .collect();
+                (format!("a[{k}] {} (activation)", muscle.name), curves)
+            })
+            .collect();
+    }
+    let nu = model.nu();
+    (0..nu)
+        .map(|k| {
+            let actuator = &model.actuators[k];
+            let curves = drawn
+                .iter()
+                .map(|(p, s)| curve(&s.u, nu, k, 1, p.timestep))
+                .collect();
+            let on = match actuator.transmission {
+                dircol::model::Transmission::Joint(j) => model.joints[j].name.as_str(),
+                dircol::model::Transmission::Tendon(t) => model.tendons[t].name.as_str(),
+            };
+            (format!("u[{k}] {} (on {on})", actuator.name), curves)
+        })
+        .collect()
+}
+
 /// Draws q and u of the solved instances (invalid ones, with no trajectory, are skipped).
 pub fn draw(
     path: &Path,
@@ -144,8 +193,9 @@ pub fn draw(
         .iter()
         .map(|(p, _)| p.horizon as f64 * p.timestep)
         .fold(0.0, f64::max);
-    let rows = nq.max(nu).max(1);
-    let columns = if nu > 0 { 2 } else { 1 };
+    let right = right_column(model, &drawn);
+    let rows = nq.max(right.len()).max(1);
+    let columns = if right.is_empty() { 1 } else { 2 };
     let size = (PANEL_WIDTH * columns, PANEL_HEIGHT * rows as u32 + 40);
     let fail = |e: String| CliError(format!("cannot draw {}: {e}", path.display()));
     let file = crate::output::TempPath::new(path);
@@ -193,18 +243,8 @@ pub fn draw(
         )
         .map_err(fail)?;
     }
-    for k in 0..nu {
-        let actuator = &model.actuators[k];
-        let curves: Vec<Curve> = drawn
-            .iter()
-            .map(|(p, s)| curve(&s.u, nu, k, 1, p.timestep))
-            .collect();
-        let on = match actuator.transmission {
-            dircol::model::Transmission::Joint(j) => model.joints[j].name.as_str(),
-            dircol::model::Transmission::Tendon(t) => model.tendons[t].name.as_str(),
-        };
-        let title = format!("u[{k}] {} (on {on})", actuator.name);
-        panel(&panels[k * 2 + 1], &title, &curves, U_COLOURS, t_end).map_err(fail)?;
+    for (k, (title, curves)) in right.iter().enumerate() {
+        panel(&panels[k * 2 + 1], title, curves, U_COLOURS, t_end).map_err(fail)?;
     }
     root.present().map_err(|e| fail(e.to_string()))?;
     file.commit()

@@ -289,7 +289,42 @@ pub fn instance_json(p: &Problem, s: &Solution) -> Value {
     if !s.converged() {
         value["message"] = json!(s.status.to_string());
     }
+    if let Some(plan) = &p.muscles {
+        value["muscles"] = muscles_json(plan, p, &s.q);
+    }
     value
+}
+
+/// `"muscles"` of a muscle-driven instance: per muscle its activation, force, length and fiber
+/// length at knots 1..T−1, and the torque they leave unexplained.
+fn muscles_json(plan: &dircol::muscle::MusclePlan, p: &Problem, q: &[f64]) -> Value {
+    let knots = plan.knots(&p.model, q, p.timestep);
+    let series = |k: usize, pick: fn(&dircol::muscle::KnotMuscles) -> &Vec<f64>| -> Value {
+        json!(knots.iter().map(|m| pick(m)[k]).collect::<Vec<f64>>())
+    };
+    let mut by_name = serde_json::Map::new();
+    for (k, a) in plan.model().actuators.iter().enumerate() {
+        by_name.insert(
+            a.name.clone(),
+            json!({
+                "activation": series(k, |m| &m.activation),
+                "force": series(k, |m| &m.force),
+                "length": series(k, |m| &m.length),
+                "fiber_length": series(k, |m| &m.fiber_length),
+            }),
+        );
+    }
+    let worst = knots
+        .iter()
+        .flat_map(|m| &m.unexplained)
+        .fold(0.0f64, |w, x| w.max(x.abs()));
+    let dof_names = p.model.dof_names();
+    json!({
+        "actuators": Value::Object(by_name),
+        "dofs": plan.dofs().iter().map(|&d| dof_names[d].clone()).collect::<Vec<_>>(),
+        "unexplained": knots.iter().map(|m| m.unexplained.clone()).collect::<Vec<_>>(),
+        "max_unexplained": worst,
+    })
 }
 
 /// An instance that could not be built (its draws are invalid): no trajectory, its message.

@@ -3,6 +3,7 @@
 
 use super::batch::{BatchSpec, FieldPath};
 use crate::model::{self, LoadOptions, Model, ModelError, Root};
+use crate::muscle::{MusclePlan, MuscleSettings};
 use crate::problem::{ControlBounds, Enforcement, Pin, Problem, ProblemError, StateTarget};
 use crate::settings::Settings;
 use serde::Deserialize;
@@ -37,8 +38,17 @@ pub(super) struct Spec {
     #[serde(default)]
     pub bodies: BTreeMap<String, BodySpec>,
     pub solver: Option<SolverSpec>,
+    pub muscles: Option<MuscleSpec>,
     pub batch: Option<BatchSpec>,
     pub instances: Option<Vec<toml::Table>>,
+}
+
+/// `[muscles]`: the model's muscles explain the joint forces ([`crate::muscle`]).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(super) struct MuscleSpec {
+    effort: Option<f64>,
+    dynamics: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -403,6 +413,40 @@ impl Spec {
         if !self.bodies.is_empty() {
             model = Arc::new(override_bodies(&model, &self.bodies)?);
         }
+        let muscles = match &self.muscles {
+            None => None,
+            Some(spec) => {
+                let defaults = MuscleSettings::default();
+                let settings = MuscleSettings {
+                    effort: spec.effort.unwrap_or(defaults.effort),
+                    dynamics: spec.dynamics.unwrap_or(defaults.dynamics),
+                };
+                for (key, w) in [("effort", settings.effort), ("dynamics", settings.dynamics)] {
+                    if !(w.is_finite() && w > 0.0) {
+                        return bad(
+                            &root("muscles").key(key),
+                            format!("must be a positive number, got {w}"),
+                        );
+                    }
+                }
+                for (key, given) in [("effort", &self.effort), ("bounds", &self.bounds)] {
+                    if given.is_some() {
+                        return bad(
+                            &root(key),
+                            "with [muscles] the controls are the activations, bounded to [0, 1] \
+                             and weighted by muscles.effort: remove this key",
+                        );
+                    }
+                }
+                let (plan, stand_in) =
+                    MusclePlan::new(&model, settings).map_err(|message| BuildError::Field {
+                        field: root("muscles"),
+                        message,
+                    })?;
+                model = Arc::new(stand_in);
+                Some(plan)
+            }
+        };
         let t = self.horizon;
         if !(2..=MAX_HORIZON).contains(&t) {
             return bad(
@@ -569,6 +613,9 @@ impl Spec {
                     "must be \"linear\" or a list of T+1 configurations",
                 )
             }
+        }
+        if let Some(plan) = &muscles {
+            p = plan.apply(p);
         }
         p.validate().map_err(BuildError::Problem)?;
         Ok(p)

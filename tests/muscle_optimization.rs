@@ -1,0 +1,161 @@
+//! Trajectory optimization with muscles (issue 21): the elbow reach converges with the
+//! default settings, its activations stay in [0, 1], and the muscle residual's Jacobian gives
+//! the cost's gradient (finite differences).
+
+use dircol::dynamics::Workspace;
+use dircol::model::load;
+use dircol::muscle::{MusclePlan, MuscleSettings};
+use dircol::problem::Problem;
+use dircol::residual::Knots;
+use std::sync::Arc;
+
+fn reach() -> (Arc<MusclePlan>, Problem) {
+    let model = load("models/elbow_muscles.xml").unwrap();
+    let (plan, stand_in) = MusclePlan::new(&model, MuscleSettings::default()).unwrap();
+    let t = 50;
+    let problem = Problem::new(stand_in.into(), t)
+        .with_timestep(0.02)
+        .with_pin(0, vec![0.2])
+        .with_pin(1, vec![0.2])
+        .with_pin(t - 1, vec![1.6])
+        .with_pin(t, vec![1.6]);
+    (plan.clone(), plan.apply(problem))
+}
+
+#[test]
+fn the_elbow_reach_converges_with_the_muscles_explaining_the_torque() {
+    let (plan, problem) = reach();
+    problem.validate().unwrap();
+    let (worst, peak) = muscles_at_solution(&plan, &problem);
+    assert!(worst < 1e-4, "{worst}");
+    assert!(peak > 0.05, "the muscles do the work: {peak}");
+}
+
+/// Solves `problem`, checks that it converged with every activation in [0, 1], and returns
+/// the largest unexplained torque and the peak activation.
+fn muscles_at_solution(plan: &MusclePlan, problem: &Problem) -> (f64, f64) {
+    let solution = dircol::solver::solve(problem);
+    println!(
+        "status {}, cost {}, iterations {}",
+        solution.status, solution.cost, solution.iterations
+    );
+    assert!(solution.converged(), "{}", solution.status);
+    let knots = plan.knots(&problem.model, &solution.q, problem.timestep);
+    let activations = || knots.iter().flat_map(|k| k.activation.iter().copied());
+    assert!(activations().all(|a| (0.0..=1.0).contains(&a)));
+    let worst = knots
+        .iter()
+        .flat_map(|k| k.unexplained.iter())
+        .fold(0.0f64, |m, x| m.max(x.abs()));
+    let peak = activations().fold(0.0f64, f64::max);
+    println!("unexplained torque ≤ {worst:.2e} N·m, peak activation {peak:.3}");
+    (worst, peak)
+}
+
+#[test]
+fn the_muscle_jacobian_matches_finite_differences() {
+    let (_, problem) = reach();
+    let model = problem.model.clone();
+    let mut ws = Workspace::new(&model);
+    let mut checked = 0;
+    for (knot, residual) in problem.residuals.iter().enumerate().step_by(3) {
+        let t = knot + 1;
+        // A window between the pins, moving and accelerating.
+        let window: Vec<f64> = (0..3)
+            .map(|i| 0.2 + 1.4 * ((t + i) as f64 / 50.0).powi(2))
+            .collect();
+        let rows = residual.rows();
+        let value = |q: &[f64], ws: &mut Workspace| {
+            let mut at = Knots::new(&model, problem.timestep, t - 1, q, ws).unwrap();
+            let mut r = vec![0.0; rows];
+            residual.evaluate(&mut at, &mut r, None);
+            r
+        };
+        let mut at = Knots::new(&model, problem.timestep, t - 1, &window, &mut ws).unwrap();
+        let (mut r, mut jac) = (vec![0.0; rows], vec![0.0; rows * 3]);
+        residual.evaluate(&mut at, &mut r, Some(&mut jac));
+        for x in 0..3 {
+            let eps = 1e-6;
+            let (mut up, mut down) = (window.clone(), window.clone());
+            up[x] += eps;
+            down[x] -= eps;
+            let (ru, rd) = (value(&up, &mut ws), value(&down, &mut ws));
+            for i in 0..rows {
+                let fd = (ru[i] - rd[i]) / (2.0 * eps);
+                assert!(
+                    (jac[i * 3 + x] - fd).abs() <= 1e-5 * (1.0 + fd.abs()),
+                    "knot {t}, row {i}, column {x}: {} vs {fd}",
+                    jac[i * 3 + x]
+                );
+                checked += 1;
+            }
+        }
+    }
+    assert!(checked >= 100, "{checked}");
+}
+
+fn read(text: &str) -> Result<dircol::problem::file::ProblemFile, String> {
+    let base = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    dircol::problem::file::parse(text, base).map_err(|e| e.to_string())
+}
+
+#[test]
+fn the_muscles_table_is_checked_where_it_is_written() {
+    let elbow = "model = \"../models/elbow_muscles.xml\"\nhorizon = 10\ntimestep = 0.02\n";
+    // Muscles without the table: refused, naming the table to add.
+    let e = read(elbow).unwrap_err();
+    assert!(e.contains("is a muscle") && e.contains("[muscles]"), "{e}");
+    let file = read(&format!("{elbow}[muscles]\neffort = 2.0\n")).unwrap();
+    let problem = &file.problems[0];
+    assert!(problem.muscles.is_some());
+    assert_eq!(
+        problem.residuals.len(),
+        9,
+        "one muscle residual per knot 1..T−1"
+    );
+    // Keys about motors are refused with [muscles], at their line.
+    let e = read(&format!("effort = 1.0\n{elbow}[muscles]\n")).unwrap_err();
+    assert!(
+        e.contains(":1:") && e.contains("effort") && e.contains("activations"),
+        "{e}"
+    );
+    let e = read(&format!("{elbow}[muscles]\ndynamics = -1.0\n")).unwrap_err();
+    assert!(
+        e.contains(":5:") && e.contains("muscles.dynamics: must be a positive"),
+        "{e}"
+    );
+    let e = read(&format!("{elbow}[muscles]\nweight = 1.0\n")).unwrap_err();
+    assert!(e.contains("weight") && e.contains(":5:"), "{e}");
+    // A model without muscles.
+    let cartpole = "model = \"../models/cartpole.xml\"\nhorizon = 10\n[muscles]\n";
+    let e = read(cartpole).unwrap_err();
+    assert!(e.contains("muscles") && e.contains("no muscle"), "{e}");
+}
+
+#[test]
+fn a_two_link_arm_with_biarticular_muscles_converges() {
+    // tests/data/muscles.xml: seven muscles on two joints, two on fixed tendons spanning both,
+    // one stateless, peak forces given and derived from acc0 (its force limit removed: the
+    // plan refuses clamped muscles).
+    let text = std::fs::read_to_string("tests/data/muscles.xml").unwrap();
+    let clamped = dircol::model::mjcf::parse(&text).unwrap();
+    let e = MusclePlan::new(&clamped, MuscleSettings::default()).unwrap_err();
+    assert!(
+        e.contains("stateless_muscle") && e.contains("forcerange"),
+        "{e}"
+    );
+    let model = dircol::model::mjcf::parse(&text.replace(r#" forcerange="-120 0""#, "")).unwrap();
+    let (plan, stand_in) = MusclePlan::new(&model, MuscleSettings::default()).unwrap();
+    assert_eq!(plan.dofs(), &[0, 1]);
+    let t = 50;
+    let problem = plan.apply(
+        Problem::new(stand_in.into(), t)
+            .with_timestep(0.02)
+            .with_pin(0, vec![0.3, 0.5])
+            .with_pin(1, vec![0.3, 0.5])
+            .with_pin(t - 1, vec![1.0, 1.2])
+            .with_pin(t, vec![1.0, 1.2]),
+    );
+    let (worst, _) = muscles_at_solution(&plan, &problem);
+    assert!(worst < 1e-3, "{worst}");
+}
