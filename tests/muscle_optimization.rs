@@ -159,3 +159,15 @@ fn a_two_link_arm_with_biarticular_muscles_converges() {
     let (worst, _) = muscles_at_solution(&plan, &problem);
     assert!(worst < 1e-3, "{worst}");
 }
+
+#[test]
+fn contact_problems_refuse_muscles() {
+    let text = "model = \"../models/elbow_muscles.xml\"\nhorizon = 10\ntimestep = 0.02\n\
+                [muscles]\n[contact]\nsites = [\"hand\"]\n";
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/muscle_contact.toml");
+    let e = dircol::contact::file::parse_as(text, &path)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("muscles") && e.contains("not supported"), "{e}");
+}

@@ -214,6 +214,13 @@ impl ContactProblem {
         let p = &self.problem;
         let c = &self.contact;
         let model = &p.model;
+        if p.muscles.is_some() {
+            // The inner solve eliminates motors; muscles would need their activations there.
+            return Err(invalid(
+                "muscles",
+                "contact-invariant optimization with muscles is not supported yet",
+            ));
+        }
         if c.sites.is_empty() {
             return Err(invalid("contact.sites", "lists no contact sites"));
         }
