@@ -32,7 +32,7 @@ use crate::linalg::dense::{cholesky_in_place, cholesky_solve, projected_jacobian
 use crate::model::{Actuator, Model, Transmission};
 use crate::problem::Problem;
 use crate::residual::dynamics::knot_forces;
-use crate::residual::{Knots, Residual, Window};
+use crate::residual::{Knots, Residual, ResidualError, Window};
 use std::sync::Arc;
 
 /// The weights of the muscle residual.
@@ -164,15 +164,29 @@ impl MusclePlan {
     }
 
     /// The muscles at every knot 1..T−1 of trajectory `q` ((T+1) × nq) with step `h`, as the
-    /// residual solves for them; `stand_in` is the problem's model.
-    pub fn knots(&self, stand_in: &Model, q: &[f64], h: f64) -> Vec<KnotMuscles> {
+    /// residual solves for them; `stand_in` is the problem's model. Errors when `q` is not a
+    /// whole trajectory of that model, or the model is not this plan's stand-in.
+    pub fn knots(
+        &self,
+        stand_in: &Model,
+        q: &[f64],
+        h: f64,
+    ) -> Result<Vec<KnotMuscles>, ResidualError> {
         let nq = stand_in.nq();
         let horizon = (q.len() / nq.max(1)).saturating_sub(1);
+        let fits = stand_in.nv() == self.model.nv() && stand_in.nu() == self.dofs.len();
+        if !fits || q.len() != (horizon + 1) * nq {
+            return Err(ResidualError::Size {
+                actual: q.len(),
+                knots: horizon + 1,
+                nq,
+            });
+        }
         let mut ws = Workspace::new(stand_in);
         (1..horizon)
             .map(|t| {
                 let window = &q[(t - 1) * nq..(t + 2) * nq];
-                let mut at = Knots::unchecked(stand_in, h, t - 1, window, &mut ws);
+                let mut at = Knots::new(stand_in, h, t - 1, window, &mut ws)?;
                 let knot = self.solve(&mut at, None);
                 let nu = self.model.nu();
                 let (length, velocity) = self.lengths(&window[..nq], &window[nq..2 * nq], h);
@@ -197,13 +211,13 @@ impl MusclePlan {
                         m.range[0] * l0 + (l - m.lengthrange[0])
                     })
                     .collect();
-                KnotMuscles {
+                Ok(KnotMuscles {
                     activation: knot.activation,
                     force,
                     length,
                     fiber_length,
                     unexplained: knot.unexplained,
-                }
+                })
             })
             .collect()
     }

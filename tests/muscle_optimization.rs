@@ -40,7 +40,14 @@ fn muscles_at_solution(plan: &MusclePlan, problem: &Problem) -> (f64, f64) {
         solution.status, solution.cost, solution.iterations
     );
     assert!(solution.converged(), "{}", solution.status);
-    let knots = plan.knots(&problem.model, &solution.q, problem.timestep);
+    let knots = plan
+        .knots(&problem.model, &solution.q, problem.timestep)
+        .unwrap();
+    assert!(
+        plan.knots(plan.model(), &solution.q, problem.timestep)
+            .is_err(),
+        "the muscle model itself is not the stand-in"
+    );
     let activations = || knots.iter().flat_map(|k| k.activation.iter().copied());
     assert!(activations().all(|a| (0.0..=1.0).contains(&a)));
     let worst = knots

@@ -122,6 +122,7 @@ fn right_column(
             .iter()
             .map(|(p, s)| {
                 plan.knots(&p.model, &s.q, p.timestep)
+                    .unwrap_or_default()
                     .into_iter()
                     .flat_map(|k| k.activation)
                     .collect()

@@ -298,7 +298,12 @@ pub fn instance_json(p: &Problem, s: &Solution) -> Value {
 /// `"muscles"` of a muscle-driven instance: per muscle its activation, force, length and fiber
 /// length at knots 1..T−1, and the torque they leave unexplained.
 fn muscles_json(plan: &dircol::muscle::MusclePlan, p: &Problem, q: &[f64]) -> Value {
-    let knots = plan.knots(&p.model, q, p.timestep);
+    // The solution is a whole trajectory of the problem's model, so this cannot fail; if it
+    // ever did, the instance says why instead of losing its other numbers.
+    let knots = match plan.knots(&p.model, q, p.timestep) {
+        Ok(knots) => knots,
+        Err(e) => return json!({ "error": e.to_string() }),
+    };
     let series = |k: usize, pick: fn(&dircol::muscle::KnotMuscles) -> &Vec<f64>| -> Value {
         json!(knots.iter().map(|m| pick(m)[k]).collect::<Vec<f64>>())
     };
