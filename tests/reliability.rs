@@ -567,3 +567,24 @@ fn a_figure_that_cannot_be_drawn_keeps_the_result_and_the_summary() {
     assert_eq!(json(&out)["instances"].as_array().unwrap().len(), 3);
     assert!(!fig.exists());
 }
+
+/// Two motors on one hinge of a free-floating model: refused, naming the hinge (the check
+/// counts per dof, and a free joint's six dofs come first, so the dof is not a joint index;
+/// the fuzzer found this panic with DIRCOL_FUZZ_SEED=191251262120468).
+#[test]
+fn two_motors_on_one_joint_of_a_floating_model_are_refused_by_name() {
+    let xml = r#"<mujoco><worldbody><body><freejoint/>
+        <geom type="sphere" size="0.1" mass="1"/>
+        <body><joint name="knee" axis="0 1 0"/><geom type="sphere" size="0.05" mass="0.1"/>
+        </body></body></worldbody>
+        <actuator><motor joint="knee"/><motor joint="knee"/></actuator></mujoco>"#;
+    let model = dircol::model::mjcf::parse(xml).unwrap();
+    let e = dircol::problem::Problem::new(model.into(), 10)
+        .validate()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("joint 'knee'") && e.contains("more than one motor"),
+        "{e}"
+    );
+}

@@ -402,9 +402,11 @@ impl Problem {
                 ));
             }
         }
-        if let Some(j) = seen.iter().position(|&c| c > 1) {
+        if let Some(d) = seen.iter().position(|&c| c > 1) {
+            // `seen` counts per dof; with ball or free joints a dof is not a joint index.
+            let joint = self.model.dof_joints()[d];
             return Err(invalid(
-                format!("joint '{}'", self.model.joints[j].name),
+                format!("joint '{}'", self.model.joints[joint].name),
                 "is driven by more than one motor; one motor per joint is supported",
             ));
         }
