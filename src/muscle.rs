@@ -188,33 +188,20 @@ impl MusclePlan {
                 let window = &q[(t - 1) * nq..(t + 2) * nq];
                 let mut at = Knots::new(stand_in, h, t - 1, window, &mut ws)?;
                 let knot = self.solve(&mut at, None);
-                let nu = self.model.nu();
-                let (length, velocity) = self.lengths(&window[..nq], &window[nq..2 * nq], h);
-                let force = (0..nu)
-                    .map(|k| {
-                        self.model.actuators[k].force(
-                            length[k],
-                            velocity[k],
-                            knot.activation[k],
-                            self.actuation.acc0()[k],
-                        )
-                    })
-                    .collect();
                 let fiber_length = self
                     .model
                     .actuators
                     .iter()
-                    .zip(&length)
+                    .zip(&knot.length)
                     .map(|(a, &l)| {
                         let m = a.muscle.expect("every actuator is a muscle");
-                        let l0 = m.optimal_length();
-                        m.range[0] * l0 + (l - m.lengthrange[0])
+                        m.normalized_length(l) * m.optimal_length()
                     })
                     .collect();
                 Ok(KnotMuscles {
                     activation: knot.activation,
-                    force,
-                    length,
+                    force: knot.force,
+                    length: knot.length,
                     fiber_length,
                     unexplained: knot.unexplained,
                 })
@@ -326,7 +313,12 @@ impl MusclePlan {
                 Err(_) => jac[..rows * cols].fill(f64::NAN),
             }
         }
+        let force = (0..nu)
+            .map(|k| law[k].0[0] * activation[k] + law[k].1[0])
+            .collect();
         Solved {
+            force,
+            length,
             activation,
             unexplained: r[..nd].iter().map(|x| x / sd).collect(),
             rows: r,
@@ -334,8 +326,12 @@ impl MusclePlan {
     }
 }
 
+/// One knot's inner solution: the activations, the muscles' forces and lengths there, the
+/// torque left unexplained, and the residual rows.
 struct Solved {
     activation: Vec<f64>,
+    force: Vec<f64>,
+    length: Vec<f64>,
     unexplained: Vec<f64>,
     rows: Vec<f64>,
 }

@@ -66,43 +66,20 @@ impl Muscle {
         (hi - lo) / (self.range[1] - self.range[0]).max(MINVAL)
     }
 
-    /// The normalized length l of actuator length `length`.
-    fn normalized_length(&self, length: f64) -> f64 {
+    /// The normalized length l of actuator length `length` (1 at the optimal length).
+    pub fn normalized_length(&self, length: f64) -> f64 {
         self.range[0] + (length - self.lengthrange[0]) / self.optimal_length().max(MINVAL)
     }
 
     /// The active force per unit activation at actuator length `length` and velocity
     /// `velocity` (`mju_muscleGain`; negative).
     pub fn gain(&self, length: f64, velocity: f64, acc0: f64) -> f64 {
-        let l = self.normalized_length(length);
-        let w = velocity / (self.optimal_length() * self.vmax).max(MINVAL);
-        let y = self.fvmax - 1.0;
-        let fv = if w <= -1.0 {
-            0.0
-        } else if w <= 0.0 {
-            (w + 1.0) * (w + 1.0)
-        } else if w <= y {
-            self.fvmax - (y - w) * (y - w) / y.max(MINVAL)
-        } else {
-            self.fvmax
-        };
-        -self.peak_force(acc0) * force_length(l, self.lmin, self.lmax) * fv
+        self.gain_derivatives(length, velocity, acc0)[0]
     }
 
     /// The passive force at actuator length `length` (`mju_muscleBias`; negative or zero).
     pub fn bias(&self, length: f64, acc0: f64) -> f64 {
-        let l = self.normalized_length(length);
-        let b = 0.5 * (1.0 + self.lmax);
-        let f = self.peak_force(acc0) * self.fpmax;
-        if l <= 1.0 {
-            0.0
-        } else if l <= b {
-            let x = (l - 1.0) / (b - 1.0).max(MINVAL);
-            -f * 0.5 * x * x
-        } else {
-            let x = (l - b) / (b - 1.0).max(MINVAL);
-            -f * (0.5 + x)
-        }
+        self.bias_derivative(length, acc0)[0]
     }
 }
 
@@ -150,51 +127,36 @@ impl Muscle {
     }
 }
 
-/// FL(l) and dFL/dl.
+/// FL(l) and dFL/dl: per piece x ∈ [0, 1] across it, FL = x²/2 or 1 − x²/2.
 fn force_length_derivative(l: f64, lmin: f64, lmax: f64) -> (f64, f64) {
     if !(lmin <= l && l <= lmax) {
         return (0.0, 0.0);
     }
     let a = 0.5 * (lmin + 1.0);
     let b = 0.5 * (1.0 + lmax);
-    let fl = force_length(l, lmin, lmax);
-    let d = if l <= a {
+    if l <= a {
         let s = (a - lmin).max(MINVAL);
-        (l - lmin) / s / s
+        let x = (l - lmin) / s;
+        (0.5 * x * x, x / s)
     } else if l <= 1.0 {
         let s = (1.0 - a).max(MINVAL);
-        (1.0 - l) / s / s
+        let x = (1.0 - l) / s;
+        (1.0 - 0.5 * x * x, x / s)
     } else if l <= b {
         let s = (b - 1.0).max(MINVAL);
-        -(l - 1.0) / s / s
+        let x = (l - 1.0) / s;
+        (1.0 - 0.5 * x * x, -x / s)
     } else {
         let s = (lmax - b).max(MINVAL);
-        -(lmax - l) / s / s
-    };
-    (fl, d)
+        let x = (lmax - l) / s;
+        (0.5 * x * x, -x / s)
+    }
 }
 
 /// The active force–length curve FL(l): 0 outside [lmin, lmax], 1 at l = 1, four
 /// half-quadratics between (`mju_muscleGainLength`).
 pub fn force_length(l: f64, lmin: f64, lmax: f64) -> f64 {
-    if !(lmin <= l && l <= lmax) {
-        return 0.0;
-    }
-    let a = 0.5 * (lmin + 1.0);
-    let b = 0.5 * (1.0 + lmax);
-    if l <= a {
-        let x = (l - lmin) / (a - lmin).max(MINVAL);
-        0.5 * x * x
-    } else if l <= 1.0 {
-        let x = (1.0 - l) / (1.0 - a).max(MINVAL);
-        1.0 - 0.5 * x * x
-    } else if l <= b {
-        let x = (l - 1.0) / (b - 1.0).max(MINVAL);
-        1.0 - 0.5 * x * x
-    } else {
-        let x = (lmax - l) / (lmax - b).max(MINVAL);
-        0.5 * x * x
-    }
+    force_length_derivative(l, lmin, lmax).0
 }
 
 /// d act/dt of MuJoCo's muscle activation (`mju_muscleDynamics`, Millard et al. 2013): the
