@@ -1,5 +1,6 @@
 //! `dircol solve --backend gpu` against `--backend cpu` on a small cart-pole swing-up batch, and
-//! `dircol bench` end to end.
+//! `dircol bench` end to end (its rates and, with an adapter, its share of a solve's knot
+//! evaluations on the GPU).
 //!
 //! Without an adapter the GPU test prints why and passes; with `DIRCOL_REQUIRE_GPU=1` (CI, which
 //! installs Mesa's software Vulkan driver) it fails instead, as in tests/gpu.rs.
@@ -165,6 +166,26 @@ fn bench_prints_a_rate() {
     let fields: Vec<&str> = row.split_whitespace().collect();
     let cpu_rate: f64 = fields[fields.len() - 3].parse().unwrap();
     assert!(cpu_rate > 0.0, "{row}");
+
+    // With an adapter, the share of a solve's knot evaluations: model, batch, converged,
+    // iterations, gpu_knots, cpu_knots, the share and the wall time.
+    if stdout.contains("gpu: none") {
+        return;
+    }
+    let (_, share) = stdout
+        .split_once("share of a solve's knot evaluations on the GPU")
+        .unwrap_or_else(|| panic!("no share table in {stdout}"));
+    let row = share
+        .lines()
+        .find(|l| l.starts_with("cartpole"))
+        .unwrap_or_else(|| panic!("no cartpole share row in {stdout}"));
+    let fields: Vec<&str> = row.split_whitespace().collect();
+    let number = |i: usize| -> f64 { fields[i].trim_end_matches('%').parse().unwrap() };
+    let (batch, converged, gpu, cpu, percent) =
+        (number(1), number(2), number(4), number(5), number(6));
+    assert_eq!((batch, converged), (4.0, 4.0), "{row}");
+    assert!(gpu > 0.0 && cpu > 0.0, "{row}");
+    assert!((percent - 100.0 * gpu / (gpu + cpu)).abs() <= 0.05, "{row}");
 }
 
 #[test]
@@ -173,6 +194,7 @@ fn bench_rejects_bad_input() {
         &["bench", "--models", "no_such_model", "--batches", "1"][..],
         &["bench", "--batches", "0"][..],
         &["bench", "--horizon", "2"][..],
+        &["bench", "--share-batch", "4097"][..],
     ] {
         let run = dircol(args);
         assert_eq!(run.status.code(), Some(2), "{args:?}");

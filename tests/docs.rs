@@ -1217,6 +1217,7 @@ fn output_reference_matches_the_written_files() {
     let first = |v: &Value| v.as_object().unwrap().values().next().unwrap().clone();
     let objects: Vec<(&str, Value)> = vec![
         ("solve", solve.clone()),
+        ("solve.evaluations", solve["evaluations"].clone()),
         ("solve.instances", solve["instances"][0].clone()),
         ("solve.instances.muscles", muscles.clone()),
         (

@@ -269,7 +269,12 @@ fn compare_bands(
     got: &(Bands, Evaluation),
     want: &(Bands, Evaluation),
 ) -> (f64, f64) {
-    assert_eq!(got.1, want.1, "{name}: merits must be the CPU's own");
+    // Everything but where the bands came from.
+    let merits = Evaluation {
+        device: want.1.device,
+        ..got.1.clone()
+    };
+    assert_eq!(merits, want.1, "{name}: merits must be the CPU's own");
     let (gh, wh) = (got.0.hessian.to_dense(), want.0.hessian.to_dense());
     let n = case.layout.paired_variables();
     let h_max = (0..n * n)

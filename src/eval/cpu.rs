@@ -10,7 +10,7 @@ mod passes;
 
 use super::bands::{control_reference, fix_pinned, scatter_any, worst};
 use super::terms::{add_residuals, TermScratch};
-use super::{Bands, Evaluation, Evaluator, Layout, Multipliers, Request};
+use super::{Bands, Device, Evaluation, Evaluator, Layout, Multipliers, Request};
 use crate::dynamics::lanes::{LaneWorkspace, F4, LANES};
 use crate::dynamics::{Derivatives, Workspace};
 use crate::problem::transcription::collocation_jacobian_sized;
@@ -204,7 +204,8 @@ fn normal_equations(s: &mut Scratch, n: usize) {
     }
 }
 
-/// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands.
+/// Evaluates one instance: merit, cost, constraints and (when `bands` is given) the bands;
+/// `out.device` becomes [`Device::Cpu`].
 #[allow(clippy::too_many_arguments)]
 pub fn evaluate_instance(
     problem: &Problem,
@@ -216,6 +217,7 @@ pub fn evaluate_instance(
     out: &mut Evaluation,
     s: &mut Scratch,
 ) {
+    out.device = Device::Cpu;
     // Small models get a copy compiled for their size (the per-knot loops unroll; a cart-pole
     // evaluation spent more on loop control than on arithmetic with run-time sizes).
     let args = (problem, layout, q, mult, bands, second_order, out, s);

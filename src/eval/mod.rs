@@ -73,6 +73,92 @@ pub struct Evaluation {
     /// With [`Multipliers::sqp`] and bands: ∂c/∂(q_{t−1}, q_t, q_{t+1}) of every equality row,
     /// per knot 1..T−1 and row, 3·nq numbers each.
     pub constraint_jacobian: Vec<f64>,
+    /// The processor whose evaluation of the request's knots this is: [`Device::Gpu`] where
+    /// the GPU evaluator's kernels formed the bands, [`Device::Cpu`] for everything the CPU
+    /// evaluator's code computed (which sets it at every evaluation). The solver counts it into
+    /// [`EvaluationCounts`].
+    pub device: Device,
+}
+
+/// The processor that evaluated a request's knots.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Device {
+    /// The CPU: the native evaluator, and the GPU evaluator's trial points, Newton steps,
+    /// unsupported models and fallbacks. An evaluator that does not set
+    /// [`Evaluation::device`] is taken to be this.
+    #[default]
+    Cpu,
+    /// A GPU: the Jacobian blocks and bands came from the kernels (the merit and constraint
+    /// values still come from the host, in f64).
+    Gpu,
+}
+
+/// Knot evaluations by the processor that did them. A knot evaluation is one knot t ∈ 1..T−1
+/// of one instance evaluated once, of any kind: a trial point's merit, Gauss-Newton bands or
+/// Newton curvature; a request of horizon T counts T − 1. What a request counts for is its
+/// [`Evaluation::device`], the side whose answer the solver used.
+///
+/// # Example
+///
+/// ```
+/// use dircol::eval::{Device, EvaluationCounts};
+/// let mut counts = EvaluationCounts::default();
+/// counts.add(Device::Gpu, 99);
+/// counts.add(Device::Cpu, 33);
+/// assert_eq!((counts.gpu_knots, counts.cpu_knots, counts.total()), (99, 33, 132));
+/// assert_eq!(counts.gpu_share(), Some(0.75));
+/// assert_eq!(EvaluationCounts::default().gpu_share(), None);
+/// ```
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct EvaluationCounts {
+    /// Knots evaluated on a GPU.
+    pub gpu_knots: u64,
+    /// Knots evaluated on the CPU.
+    pub cpu_knots: u64,
+}
+
+impl EvaluationCounts {
+    /// Counts `knots` knot evaluations on `device`.
+    pub fn add(&mut self, device: Device, knots: u64) {
+        match device {
+            Device::Cpu => self.cpu_knots += knots,
+            Device::Gpu => self.gpu_knots += knots,
+        }
+    }
+
+    /// Knot evaluations on both sides.
+    pub fn total(&self) -> u64 {
+        self.gpu_knots + self.cpu_knots
+    }
+
+    /// The GPU's fraction of the knot evaluations, or `None` when there were none.
+    pub fn gpu_share(&self) -> Option<f64> {
+        let total = self.total();
+        (total > 0).then(|| self.gpu_knots as f64 / total as f64)
+    }
+}
+
+impl std::ops::AddAssign for EvaluationCounts {
+    fn add_assign(&mut self, other: Self) {
+        self.gpu_knots += other.gpu_knots;
+        self.cpu_knots += other.cpu_knots;
+    }
+}
+
+impl std::iter::Sum for EvaluationCounts {
+    fn sum<I: Iterator<Item = Self>>(iter: I) -> Self {
+        iter.fold(EvaluationCounts::default(), |mut sum, c| {
+            sum += c;
+            sum
+        })
+    }
+}
+
+impl<'a> std::iter::Sum<&'a EvaluationCounts> for EvaluationCounts {
+    fn sum<I: Iterator<Item = &'a Self>>(iter: I) -> Self {
+        iter.copied().sum()
+    }
 }
 
 /// One instance to evaluate.
@@ -98,7 +184,8 @@ pub struct Request<'a> {
 pub trait Evaluator: Send + Sync {
     /// A short description for summaries (backend and device).
     fn describe(&self) -> String;
-    /// Evaluates every request (in parallel where the backend can).
+    /// Evaluates every request (in parallel where the backend can), setting each
+    /// [`Request::out`] (with [`Evaluation::device`], where its knots were evaluated).
     fn evaluate(&self, requests: &mut [Request<'_>]);
     /// Whether the evaluator honours [`Multipliers::sqp`] (the solver falls back to the
     /// augmented Lagrangian otherwise).

@@ -4,7 +4,7 @@
 use super::driver::{self, Damping, Scaling, StopTest};
 use super::{Iteration, Kind, Observer, Settings, Solution, Status};
 use crate::dynamics::configuration::retract_trajectory;
-use crate::eval::{Bands, Evaluation, Layout, Multipliers, Request};
+use crate::eval::{Bands, Evaluation, EvaluationCounts, Layout, Multipliers, Request};
 use crate::linalg::FactorError;
 use crate::problem::Problem;
 
@@ -71,6 +71,8 @@ pub(super) struct Instance {
     al_rho: f64,
     /// Recoveries from stalls so far ([`Instance::recover`]).
     recoveries: usize,
+    /// Knot evaluations asked of the evaluator so far, by where they ran.
+    evaluations: EvaluationCounts,
 }
 
 /// The most stalls an instance recovers from.
@@ -198,6 +200,7 @@ impl Instance {
             sqp_allowed: sqp_eligible,
             al_rho: rho,
             recoveries: 0,
+            evaluations: EvaluationCounts::default(),
             sqp_eligible,
             sqp: Default::default(),
             trial: q.clone(),
@@ -281,6 +284,17 @@ impl Instance {
             second_order,
             out: &mut self.trial_eval,
         }
+    }
+
+    /// Counts the request just evaluated (the one [`Instance::request`] made in this phase):
+    /// its T − 1 knots, on the device its evaluation reports.
+    pub(super) fn count_evaluation(&mut self) {
+        let out = match self.phase {
+            Phase::Trial => &self.trial_eval,
+            _ => &self.eval,
+        };
+        let knots = self.layout.horizon.saturating_sub(1) as u64;
+        self.evaluations.add(out.device, knots);
     }
 
     /// Moves to the trial point; with speculative bands there, they and its evaluation become
@@ -624,13 +638,16 @@ impl Instance {
 
     pub(super) fn into_solution(self) -> Solution {
         let multipliers = self.dynamics_multipliers();
-        Solution::from_trajectory(
-            &self.problem,
-            self.q,
-            self.status,
-            self.iterations,
-            self.outer_iterations,
-            multipliers,
-        )
+        Solution {
+            evaluations: self.evaluations,
+            ..Solution::from_trajectory(
+                &self.problem,
+                self.q,
+                self.status,
+                self.iterations,
+                self.outer_iterations,
+                multipliers,
+            )
+        }
     }
 }

@@ -243,7 +243,13 @@ fn evaluate_phase(
             s.request(newton)
         })
         .collect();
-    if !requests.is_empty() {
-        evaluator.evaluate(&mut requests);
+    if requests.is_empty() {
+        return;
     }
+    evaluator.evaluate(&mut requests);
+    drop(requests);
+    instances
+        .iter_mut()
+        .filter(|s| s.phase == phase)
+        .for_each(Instance::count_evaluation);
 }

@@ -1,7 +1,7 @@
 //! What a solve returns: trajectory, controls, forces, cost, violation, status.
 
 use crate::eval::cpu::{evaluate_instance, Scratch};
-use crate::eval::{Evaluation, Layout, Multipliers};
+use crate::eval::{Evaluation, EvaluationCounts, Layout, Multipliers};
 use crate::problem::Problem;
 
 /// How an instance ended. [`Status::as_str`] is the word written to RESULT.json; `Display`
@@ -107,6 +107,11 @@ pub struct Solution {
     /// (no unactuated joint, or soft dynamics), and for an invalid problem. For a solve that
     /// did not converge they are the solver's last estimate.
     pub dynamics_multipliers: Option<Vec<f64>>,
+    /// The knot evaluations this instance's solve asked of the evaluator, by the processor that
+    /// did them ([`EvaluationCounts`]): every request counts T − 1. The solver's own evaluations
+    /// of the starting guess and of the answer (on the CPU, for the penalty and this report)
+    /// are not requests and are not counted; an invalid instance has none.
+    pub evaluations: EvaluationCounts,
 }
 
 impl Solution {
@@ -174,6 +179,7 @@ impl Solution {
             outer_iterations,
             status,
             dynamics_multipliers,
+            evaluations: EvaluationCounts::default(),
         }
     }
 
@@ -188,6 +194,7 @@ impl Solution {
             outer_iterations: 0,
             status: Status::Invalid(format!("{} (horizon {})", message, problem.horizon)),
             dynamics_multipliers: None,
+            evaluations: EvaluationCounts::default(),
         }
     }
 }

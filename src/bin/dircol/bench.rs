@@ -1,13 +1,19 @@
 //! `dircol bench`: knot evaluations per second (residual rows, Jacobian blocks and band
 //! assembly) of one Gauss-Newton iteration on the GPU and on the native CPU path, per model and
 //! batch, with the per-iteration breakdown (host, upload, dispatch, readback, CPU solve). The
-//! timing itself is [`dircol::eval::gpu::benchmark`], shared with `benches/gpu.rs`.
+//! timing itself is [`dircol::eval::gpu::benchmark`], shared with `benches/gpu.rs`. Then, with
+//! a GPU, the share of a whole solve's knot evaluations that the GPU takes, per model
+//! ([`share_row`]).
 
 use crate::solve_args::Backend;
 use crate::CliError;
-use dircol::eval::gpu::{benchmark, BenchReport, GpuEvaluator, GpuOptions};
+use dircol::eval::gpu::{bench_problems, benchmark, BenchReport, GpuEvaluator, GpuOptions};
+use dircol::eval::EvaluationCounts;
+use dircol::model::Model;
+use dircol::solver::{solve_batch, Settings};
 use std::path::PathBuf;
 use std::sync::Arc;
+use std::time::Instant;
 
 #[derive(clap::Args)]
 pub struct BenchArgs {
@@ -37,6 +43,10 @@ pub struct BenchArgs {
     /// any adapter (the software one included) exists.
     #[arg(long, value_enum, default_value_t = Backend::Auto)]
     pub backend: Backend,
+    /// Instances of each model's share solve (the GPU's share of a whole solve's knot
+    /// evaluations); 0 skips it.
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    pub share_batch: usize,
 }
 
 /// The largest batch measured: the bench holds every instance's bands at once.
@@ -47,6 +57,12 @@ const MAX_HORIZON: usize = 10_000;
 const MAX_REPS: usize = 1000;
 /// The most rows (models × batches) in one run.
 const MAX_ROWS: usize = 64;
+/// The largest share solve.
+const MAX_SHARE_BATCH: usize = 4096;
+/// The iteration budget of a share solve: the benchmark's goals move every coordinate, which a
+/// model with unactuated joints (the walker's floating base) cannot follow, so its solve would
+/// otherwise run to the default budget of 3000.
+const SHARE_MAX_ITERATIONS: usize = 200;
 
 /// `models/NAME.xml` under `$DIRCOL_ROOT`, else the current folder, else the source tree the
 /// binary was built from.
@@ -83,6 +99,12 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
         return Err(CliError(format!(
             "--reps must be from 1 to {MAX_REPS}, got {}",
             args.reps
+        )));
+    }
+    if args.share_batch > MAX_SHARE_BATCH {
+        return Err(CliError(format!(
+            "--share-batch must be from 0 to {MAX_SHARE_BATCH}, got {}",
+            args.share_batch
         )));
     }
     if args.batches.len() * args.models.len() > MAX_ROWS {
@@ -134,5 +156,63 @@ pub fn run(args: &BenchArgs) -> Result<(), CliError> {
             say!("{}", report.row());
         }
     }
+    if let Some(gpu) = gpu.as_ref().filter(|_| args.share_batch > 0) {
+        say!(
+            "share of a solve's knot evaluations on the GPU: {} instances per model, default \
+             settings but at most {SHARE_MAX_ITERATIONS} iterations",
+            args.share_batch
+        );
+        say!("{}", share_header());
+        for model in &models {
+            say!("{}", share_row(gpu, model, args.share_batch, args.horizon));
+        }
+    }
     Ok(())
+}
+
+/// Column names of [`share_row`].
+fn share_header() -> String {
+    format!(
+        "{:<9} {:>6} {:>9} {:>10} {:>12} {:>12} {:>9} {:>9}",
+        "model",
+        "batch",
+        "converged",
+        "iterations",
+        "gpu_knots",
+        "cpu_knots",
+        "gpu_share",
+        "wall_s"
+    )
+}
+
+/// Solves `batch` of the benchmark's problems ([`bench_problems`], the seed of the throughput
+/// rows) on `gpu` and reports where their knot evaluations ran ([`EvaluationCounts`]): trial
+/// points and Newton steps on the CPU, Gauss-Newton bands on the GPU.
+fn share_row(gpu: &GpuEvaluator, model: &Arc<Model>, batch: usize, horizon: usize) -> String {
+    let problems = bench_problems(model, batch, horizon, 7);
+    let settings = Settings {
+        max_iterations: SHARE_MAX_ITERATIONS,
+        ..Settings::default()
+    };
+    // Profiling synchronizes every transfer; a solve's wall time should not pay for it.
+    let profiling = gpu.profiling();
+    gpu.set_profile(false);
+    let start = Instant::now();
+    let solutions = solve_batch(&problems, &settings, gpu, None);
+    let wall = start.elapsed().as_secs_f64();
+    gpu.set_profile(profiling);
+    let counts: EvaluationCounts = solutions.iter().map(|s| &s.evaluations).sum();
+    let converged = solutions.iter().filter(|s| s.converged()).count();
+    let iterations: usize = solutions.iter().map(|s| s.iterations).sum();
+    format!(
+        "{:<9} {:>6} {:>9} {:>10} {:>12} {:>12} {:>8.1}% {:>9.3}",
+        model.name,
+        batch,
+        converged,
+        iterations,
+        counts.gpu_knots,
+        counts.cpu_knots,
+        100.0 * counts.gpu_share().unwrap_or(0.0),
+        wall
+    )
 }

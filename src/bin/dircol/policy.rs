@@ -485,6 +485,7 @@ fn run_eval(args: &EvalArgs) -> Result<(), CliError> {
                 outer_iterations: 0,
                 status: Status::Converged,
                 dynamics_multipliers: None,
+                evaluations: Default::default(),
             })
             .collect();
         let title = format!(

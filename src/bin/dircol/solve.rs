@@ -6,7 +6,7 @@ use crate::solve_args::{Backend, SolveArgs};
 use crate::{plot, CliError};
 #[cfg(feature = "gpu")]
 use dircol::eval::gpu::{GpuEvaluator, GpuOptions};
-use dircol::eval::{CpuEvaluator, Evaluator};
+use dircol::eval::{CpuEvaluator, EvaluationCounts, Evaluator};
 use dircol::problem::file;
 use dircol::problem::Problem;
 use dircol::solver::{solve_chunked, Solution, Summary};
@@ -117,6 +117,7 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
     // The first instances with a trajectory, for the fan plot.
     let mut drawn: Vec<(Problem, Solution)> = Vec::new();
     let mut write_error = None;
+    let mut evaluations = EvaluationCounts::default();
     let start = Instant::now();
     solve_chunked(
         source.instances(),
@@ -132,6 +133,7 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
         |_, solved| {
             let (record, value) = match solved {
                 Ok((p, s)) => {
+                    evaluations += s.evaluations;
                     let value = result.as_ref().map(|_| instance_json(p, &s));
                     let record = Summary::of(&s);
                     if args.outputs.plot.is_some() && drawn.len() < plot::MAX_FAN && !s.q.is_empty()
@@ -158,7 +160,7 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
         return Err(e);
     }
     if let Some(w) = result {
-        w.finish(wall)?;
+        w.finish(wall, &evaluations)?;
     }
     // A figure that cannot be drawn (no instance has a trajectory) still leaves RESULT.json
     // and the summary; its error is the exit status.
@@ -166,7 +168,9 @@ pub fn run(args: &SolveArgs, text: String) -> Result<(), CliError> {
         let (problems, solutions): (Vec<Problem>, Vec<Solution>) = drawn.into_iter().unzip();
         plot::draw(fig, &source.name, &problems, &solutions, total)
     });
-    crate::output::print_stdout(&summary(&source.name, &backend, &records, wall));
+    // The share is news only where a GPU could take part.
+    let shown = (args.backend == Backend::Gpu || evaluations.gpu_knots > 0).then_some(&evaluations);
+    crate::output::print_stdout(&summary(&source.name, &backend, &records, wall, shown));
     if let Some(out) = &args.outputs.out {
         say!("  wrote {}", out.display());
     }
@@ -198,8 +202,15 @@ fn duration(seconds: f64) -> String {
     }
 }
 
-/// The terminal summary: counts, cost, violation and iteration statistics, timing, failures.
-pub fn summary(name: &str, backend: &str, records: &[Summary], wall: f64) -> String {
+/// The terminal summary: counts, cost, violation and iteration statistics, timing, the share of
+/// knot evaluations on the GPU (when `evaluations` is given), failures.
+pub fn summary(
+    name: &str,
+    backend: &str,
+    records: &[Summary],
+    wall: f64,
+    evaluations: Option<&EvaluationCounts>,
+) -> String {
     let n = records.len();
     let converged = records.iter().filter(|s| s.converged).count();
     let costs: Vec<f64> = records.iter().map(|s| s.cost).collect();
@@ -237,6 +248,13 @@ pub fn summary(name: &str, backend: &str, records: &[Summary], wall: f64) -> Str
         duration(wall),
         n as f64 / wall.max(1e-9)
     );
+    if let Some(e) = evaluations {
+        out += &format!(
+            "  on the GPU   {:.1}% of {} knot evaluations\n",
+            100.0 * e.gpu_share().unwrap_or(0.0),
+            e.total()
+        );
+    }
     let failed: Vec<(usize, &Summary)> = records
         .iter()
         .enumerate()
@@ -351,8 +369,8 @@ fn invalid_json(record: &Summary) -> Value {
 }
 
 /// RESULT.json written as the instances finish: `{"backend": …, "instances": [ … ],
-/// "wall_seconds": …}`, one instance per line, through a temporary file that replaces the
-/// target only when the batch is complete.
+/// "evaluations": {"gpu_knots": …, "cpu_knots": …}, "wall_seconds": …}`, one instance per
+/// line, through a temporary file that replaces the target only when the batch is complete.
 pub struct ResultWriter {
     file: AtomicFile,
     path: PathBuf,
@@ -381,8 +399,17 @@ impl ResultWriter {
             .map_err(|e| CliError(format!("cannot write {}: {e}", self.path.display())))
     }
 
-    pub fn finish(mut self, wall: f64) -> Result<(), CliError> {
-        let tail = format!("\n],\"wall_seconds\":{}}}\n", json!(wall));
+    /// Closes the instance list with the batch's knot evaluations and wall time, and replaces
+    /// the target.
+    pub fn finish(mut self, wall: f64, evaluations: &EvaluationCounts) -> Result<(), CliError> {
+        let counts = json!({
+            "gpu_knots": evaluations.gpu_knots,
+            "cpu_knots": evaluations.cpu_knots,
+        });
+        let tail = format!(
+            "\n],\"evaluations\":{counts},\"wall_seconds\":{}}}\n",
+            json!(wall)
+        );
         self.file
             .write_all(tail.as_bytes())
             .map_err(|e| CliError(format!("cannot write {}: {e}", self.path.display())))?;

@@ -112,13 +112,20 @@ impl BenchReport {
     }
 }
 
-/// The benchmark batch: swing-ups from the reference pose at rest to random goals at rest.
-pub(crate) fn bench_problems(
-    model: &Arc<Model>,
-    batch: usize,
-    horizon: usize,
-    seed: u64,
-) -> Vec<Problem> {
+/// The benchmark batch: `batch` swing-ups of `horizon` knots from the reference pose at rest to
+/// random goals at rest (every coordinate moved by up to ±1), each starting from the straight
+/// line between them perturbed by up to ±0.1 at the free knots; `seed` draws the goals and the
+/// perturbations. [`benchmark`] evaluates these with seed 7. (A model with unactuated joints,
+/// like the walker's floating base, cannot reach most of these goals: a solve of it stops at
+/// its iteration budget.)
+///
+/// ```
+/// let model = std::sync::Arc::new(dircol::model::load("models/cartpole.xml").unwrap());
+/// let problems = dircol::eval::gpu::bench_problems(&model, 3, 40, 7);
+/// assert_eq!(problems.len(), 3);
+/// assert!(problems.iter().all(|p| p.horizon == 40 && p.validate().is_ok()));
+/// ```
+pub fn bench_problems(model: &Arc<Model>, batch: usize, horizon: usize, seed: u64) -> Vec<Problem> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let nq = model.nq();
     (0..batch)

@@ -5,7 +5,7 @@ use super::buffers::{read_mapped, wait};
 use super::host;
 use super::kernels::{self, InstanceRecord, Topology};
 use super::{scratch_for, GpuError, GpuEvaluator, State};
-use crate::eval::Request;
+use crate::eval::{Device, Request};
 use crate::model::Model;
 use rayon::prelude::*;
 use std::collections::HashMap;
@@ -174,6 +174,9 @@ impl GpuEvaluator {
                     let sc = scratch_for(slot, r.problem);
                     let bands = r.bands.as_deref_mut().expect("GPU requests have bands");
                     host::finish_bands(r.problem, r.layout, r.q, raw, bands, &mut sc.host);
+                    // The host half above set `Device::Cpu`; the bands are the kernels'. A
+                    // later chunk's failure re-evaluates the group on the CPU, which resets it.
+                    r.out.device = Device::Gpu;
                 },
             );
         })?;

@@ -17,7 +17,11 @@
 //!    RNEA, ∂τ/∂q, ∂τ/∂v, M), then kernel `assemble_bands` (one invocation per instance × knot
 //!    pair × row: gathers the three overlapping knot windows of JᵀJ and Jᵀr into the paired
 //!    blocks, no atomics). Only the bands come back.
-//! 4. Host: widen to f64, add the target terms and the pinned-knot identity rows.
+//! 4. Host: widen to f64, add the target terms and the pinned-knot identity rows; the request's
+//!    [`Evaluation::device`](crate::eval::Evaluation::device) becomes
+//!    [`Device::Gpu`](crate::eval::Device::Gpu) (everything evaluated on the CPU says
+//!    [`Device::Cpu`](crate::eval::Device::Cpu)), which the solver counts per instance
+//!    ([`crate::solver::Solution::evaluations`]).
 //!
 //! Buffers persist across calls and grow when needed; a group larger than the adapter's
 //! `max_storage_buffer_binding_size` / `max_buffer_size` (capped at 1 GiB) runs in chunks.
@@ -62,7 +66,7 @@ mod host;
 #[doc(hidden)] // public for tests/gpu.rs only (the shader sources and their line map)
 pub mod kernels;
 
-pub use bench::{benchmark, BenchReport, PhaseTimes};
+pub use bench::{bench_problems, benchmark, BenchReport, PhaseTimes};
 pub use context::{AdapterSummary, GpuError, GpuOptions};
 
 use context::GpuContext;
