@@ -27,7 +27,7 @@
 //! - activity smoothness between neighbouring phases, `√w_sm (c_b − c_{b−1})`.
 
 use super::cone::Cone;
-use super::inner::{bounded_least_squares, residual_jacobian, InnerError};
+use super::inner::{bounded_least_squares_from, residual_jacobian, InnerError};
 use super::{ContactProblem, Stage};
 use crate::dynamics::configuration::{difference_jacobians, rotation_groups};
 use crate::dynamics::site_hessian::site_hessian;
@@ -120,6 +120,8 @@ pub struct Scratch {
     cone: Cone,
     /// How the inner problem's reduced rows map to the full residual ([`RowMap`]).
     rows: RowMap,
+    /// Per knot, the free set of its last inner solve: the next solve's warm start.
+    free_sets: Vec<Vec<bool>>,
 }
 
 impl Scratch {
@@ -143,6 +145,7 @@ impl Scratch {
             next_v: vec![0.0; nv],
             cone: Cone::new(model, cp.contact.friction, cp.contact.cone_edges),
             rows: RowMap::of(cp),
+            free_sets: vec![Vec::new(); t + 1],
         }
     }
 }
@@ -392,7 +395,9 @@ pub fn dynamics_knot(
         &tau,
     );
     let regularized;
-    let (sol, cone) = match bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0) {
+    let warm = scratch.free_sets.get(t).map(Vec::as_slice);
+    let solved = bounded_least_squares_from(&inner.a, &inner.b, inner.m, inner.ncol, 0, warm);
+    let (sol, cone) = match solved {
         Err(InnerError::Singular) if !scratch.cone.planar => {
             regularized = scratch.cone.regularized();
             inner = InnerProblem::new(
@@ -405,11 +410,14 @@ pub fn dynamics_knot(
                 &scratch.site_jac,
                 &tau,
             );
-            let sol = bounded_least_squares(&inner.a, &inner.b, inner.m, inner.ncol, 0)?;
+            let sol = bounded_least_squares_from(&inner.a, &inner.b, inner.m, inner.ncol, 0, None)?;
             (sol, &regularized)
         }
         other => (other?, &scratch.cone),
     };
+    if let Some(slot) = scratch.free_sets.get_mut(t) {
+        slot.clone_from(&sol.free);
+    }
     let InnerProblem {
         a: amat,
         m,
@@ -464,32 +472,42 @@ pub fn dynamics_knot(
         .filter(|&d| cone.edges.iter().any(|e| e[d] != 0.0))
         .collect();
     let mut dmat = vec![0.0; ncol * nx];
+    let mut pulled = vec![0.0; 3 * nv];
     for (k, &site) in spec.sites.iter().enumerate() {
         let hk = &mut scratch.hess[k * 3 * nv * nv..(k + 1) * 3 * nv * nv];
         site_hessian(model, &scratch.ws, site, hk);
         let f = &force[3 * k..3 * k + 3];
-        for j in 0..nv {
-            for i in 0..nv {
-                g[j * nx + nv + i] -= dims
-                    .iter()
-                    .map(|&dd| f[dd] * hk[(dd * nv + j) * nv + i])
-                    .sum::<f64>();
+        for &dd in dims.iter().filter(|&&dd| f[dd] != 0.0) {
+            for j in 0..nv {
+                let hj = &hk[(dd * nv + j) * nv..(dd * nv + j + 1) * nv];
+                for (x, h) in g[j * nx + nv..j * nx + 2 * nv].iter_mut().zip(hj) {
+                    *x -= f[dd] * h;
+                }
             }
         }
         // ρ's regularization rows of site k, and Lα (the rows' values at the solution).
+        // dA_colᵀ ρ along δ_t: Σ_j σ_j ρ_j Σ_d edge_d ∂J_dj/∂δ_t, with the sum over j taken
+        // once per direction d (`pulled`), not once per edge.
         let reg = nv + nr * k;
+        pulled.fill(0.0);
+        for &dd in &dims {
+            let row = &mut pulled[dd * nv..(dd + 1) * nv];
+            for j in 0..nv {
+                let weight = sigma[j] * sol.residual[j];
+                if weight == 0.0 {
+                    continue;
+                }
+                let hj = &hk[(dd * nv + j) * nv..(dd * nv + j + 1) * nv];
+                for (p, h) in row.iter_mut().zip(hj) {
+                    *p += weight * h;
+                }
+            }
+        }
         for (e, edge) in cone.edges.iter().enumerate() {
             let col = ne * k + e;
             for i in 0..nv {
-                let mut s = 0.0;
-                for j in 0..nv {
-                    let dj: f64 = dims
-                        .iter()
-                        .map(|&dd| edge[dd] * hk[(dd * nv + j) * nv + i])
-                        .sum();
-                    s += sigma[j] * sol.residual[j] * dj;
-                }
-                dmat[col * nx + nv + i] = s;
+                dmat[col * nx + nv + i] =
+                    dims.iter().map(|&dd| edge[dd] * pulled[dd * nv + i]).sum();
             }
             dmat[col * nx + 3 * nv + k] = -dsqrtw[k]
                 * cone

@@ -84,53 +84,78 @@ pub fn bounded_least_squares(
     n: usize,
     n_free: usize,
 ) -> Result<BoundedSolution, InnerError> {
-    // Normal equations: H = AᵀA, g = Aᵀb; the problem is min ½ zᵀHz − gᵀz.
-    let mut h = vec![0.0; n * n];
-    let mut g = vec![0.0; n];
-    for r in 0..m {
-        let row = &a[r * n..(r + 1) * n];
-        for i in 0..n {
-            if row[i] == 0.0 {
-                continue;
-            }
-            g[i] += row[i] * b[r];
-            for j in 0..=i {
-                h[i * n + j] += row[i] * row[j];
-            }
-        }
-    }
-    for i in 0..n {
-        for j in 0..i {
-            h[j * n + i] = h[i * n + j];
-        }
-    }
-    if h.iter().chain(&g).any(|x| !x.is_finite()) {
+    bounded_least_squares_from(a, b, m, n, n_free, None)
+}
+
+/// [`bounded_least_squares`] started from the free set `start` (n entries; e.g. the last
+/// solution's at this knot, which the outer iterations mostly leave unchanged): where the
+/// minimizer over that set is feasible (its constrained entries positive), Lawson–Hanson
+/// continues from it, and one factorization often proves it optimal; otherwise it starts cold,
+/// from z = 0. The minimizer is the same either way (A has full column rank); only a
+/// degenerate entry (at its bound with a zero multiplier) may end on the other side of `free`.
+pub fn bounded_least_squares_from(
+    a: &[f64],
+    b: &[f64],
+    m: usize,
+    n: usize,
+    n_free: usize,
+    start: Option<&[bool]>,
+) -> Result<BoundedSolution, InnerError> {
+    // The problem is min ½ zᵀHz − gᵀz with H = AᵀA, g = Aᵀb. H is never formed whole: each
+    // free set's block comes from A's columns, and the multipliers of the bound entries are
+    // Aᵀρ at the current residual ρ = b − A z (m n, against m n² for all of H).
+    if a[..m * n].iter().chain(&b[..m]).any(|x| !x.is_finite()) {
         return Err(InnerError::NonFinite);
     }
-    let scale = (0..n)
-        .map(|i| h[i * n + i])
-        .fold(0.0_f64, f64::max)
-        .max(1e-300);
+    let (mut g, mut diagonal) = (vec![0.0; n], vec![0.0; n]);
+    for r in 0..m {
+        for (i, &x) in a[r * n..(r + 1) * n].iter().enumerate() {
+            if x != 0.0 {
+                g[i] += x * b[r];
+                diagonal[i] += x * x;
+            }
+        }
+    }
+    if g.iter().chain(&diagonal).any(|x| !x.is_finite()) {
+        return Err(InnerError::NonFinite);
+    }
+    let scale = diagonal.iter().fold(0.0_f64, |s, &x| s.max(x)).max(1e-300);
     let gscale = g.iter().fold(0.0_f64, |s, x| s.max(x.abs())).max(1e-300);
     let tol = 1e-13 * gscale.max(scale);
     let mut free: Vec<bool> = (0..n).map(|i| i < n_free).collect();
     let mut z = vec![0.0; n];
-    // Solution of the unconstrained problem restricted to the free set.
-    let solve_free = |free: &[bool]| -> Result<Vec<f64>, InnerError> {
+    // Solution of the unconstrained problem restricted to the free set: H_FF from the rows'
+    // free nonzeros.
+    let mut position = vec![usize::MAX; n];
+    let mut nonzero: Vec<(usize, f64)> = Vec::with_capacity(n);
+    let mut solve_free = |free: &[bool]| -> Result<Vec<f64>, InnerError> {
         let idx: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
         let k = idx.len();
         let mut s = vec![0.0; n];
         if k == 0 {
             return Ok(s);
         }
-        let mut hf = vec![0.0; k * k];
-        let mut rhs = vec![0.0; k];
         for (p, &i) in idx.iter().enumerate() {
-            rhs[p] = g[i];
-            for (q, &j) in idx.iter().enumerate() {
-                hf[p * k + q] = h[i * n + j];
+            position[i] = p;
+        }
+        let mut hf = vec![0.0; k * k];
+        for r in 0..m {
+            let row = &a[r * n..(r + 1) * n];
+            nonzero.clear();
+            nonzero.extend(
+                idx.iter()
+                    .filter(|&&i| row[i] != 0.0)
+                    .map(|&i| (position[i], row[i])),
+            );
+            for (u, &(p, x)) in nonzero.iter().enumerate() {
+                for &(q, y) in &nonzero[..u] {
+                    hf[p * k + q] += x * y;
+                    hf[q * k + p] += x * y;
+                }
+                hf[p * k + p] += x * x;
             }
         }
+        let mut rhs: Vec<f64> = idx.iter().map(|&i| g[i]).collect();
         cholesky_in_place(&mut hf, k).map_err(|_| InnerError::Singular)?;
         cholesky_solve(&hf, k, &mut rhs);
         for (p, &i) in idx.iter().enumerate() {
@@ -138,18 +163,39 @@ pub fn bounded_least_squares(
         }
         Ok(s)
     };
-    z.copy_from_slice(&solve_free(&free)?);
+    let residual_at = |z: &[f64]| -> Vec<f64> {
+        (0..m)
+            .map(|r| b[r] - (0..n).map(|i| a[r * n + i] * z[i]).sum::<f64>())
+            .collect()
+    };
+    let warm = match start.filter(|s| s.len() == n) {
+        Some(start) => {
+            let set: Vec<bool> = (0..n).map(|i| i < n_free || start[i]).collect();
+            // A singular warm set (round-off freeing a dependent edge) just starts cold.
+            solve_free(&set)
+                .ok()
+                .filter(|s| (n_free..n).all(|i| !set[i] || s[i] > 0.0))
+                .map(|s| (set, s))
+        }
+        None => None,
+    };
+    match warm {
+        Some((set, s)) => (free, z) = (set, s),
+        None => z.copy_from_slice(&solve_free(&free)?),
+    }
     // Each outer pass frees one variable; each inner pass fixes at least one. 3n passes bound
     // the work against cycling from round-off.
     for _ in 0..3 * n + 3 {
-        // w = g − H z: the negative gradient; a bound variable with w_j > 0 wants to move up.
+        // w = g − H z = Aᵀρ: the negative gradient; a bound variable with w_j > 0 wants to
+        // move up.
+        let rho = residual_at(&z);
         let mut best = None;
         let mut best_w = tol;
         for j in n_free..n {
             if free[j] {
                 continue;
             }
-            let w = g[j] - (0..n).map(|i| h[j * n + i] * z[i]).sum::<f64>();
+            let w: f64 = (0..m).map(|r| a[r * n + j] * rho[r]).sum();
             if w > best_w {
                 best_w = w;
                 best = Some(j);
@@ -189,9 +235,7 @@ pub fn bounded_least_squares(
             free[i] = false;
         }
     }
-    let residual = (0..m)
-        .map(|r| b[r] - (0..n).map(|i| a[r * n + i] * z[i]).sum::<f64>())
-        .collect();
+    let residual = residual_at(&z);
     Ok(BoundedSolution { z, free, residual })
 }
 
@@ -244,5 +288,43 @@ mod tests {
             sol.free.iter().skip(1).any(|f| !f),
             "some bound must be active"
         );
+    }
+
+    /// Warm starts from the right free set, from wrong ones (infeasible there, or missing
+    /// entries) and from one of the wrong length all end at the cold start's minimizer.
+    #[test]
+    fn warm_starts_reach_the_cold_minimizer() {
+        let (m, n) = (9, 6);
+        let mut state = 7_u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        for _ in 0..50 {
+            let a: Vec<f64> = (0..m * n).map(|_| next()).collect();
+            let b: Vec<f64> = (0..m).map(|_| 3.0 * next()).collect();
+            let cold = bounded_least_squares(&a, &b, m, n, 1).unwrap();
+            let mut starts = vec![
+                cold.free.clone(),
+                vec![true; n],
+                vec![false; n],
+                vec![true; 2],
+            ];
+            starts.push(cold.free.iter().map(|f| !f).collect());
+            for start in &starts {
+                let warm = bounded_least_squares_from(&a, &b, m, n, 1, Some(start)).unwrap();
+                for (x, y) in warm.z.iter().zip(&cold.z) {
+                    assert!(
+                        (x - y).abs() <= 1e-10 * (1.0 + y.abs()),
+                        "{:?} vs {:?}",
+                        warm.z,
+                        cold.z
+                    );
+                }
+                assert!(warm.z[1..].iter().all(|&x| x >= 0.0));
+            }
+        }
     }
 }

@@ -45,6 +45,7 @@ macro_rules! with_avx2_copy {
         }
     };
 }
+pub(crate) use with_avx2_copy;
 
 /// The operators of a struct whose arithmetic is its fields' arithmetic:
 /// `fieldwise!(#[inline] Force { n, f }: Add, AddAssign, Scale)` writes `impl Add for Force`

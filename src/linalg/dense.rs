@@ -80,6 +80,14 @@ pub(crate) fn solve_lower_transpose(g: &[f64], b: &mut [f64], n: usize) {
     }
 }
 
+/// `y ← y + alpha x` (nothing where `alpha` is 0: the inner problems' matrices are sparse).
+#[inline(always)]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    if alpha != 0.0 {
+        y.iter_mut().zip(x).for_each(|(y, x)| *y += alpha * x);
+    }
+}
+
 #[inline(always)]
 pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
@@ -129,24 +137,39 @@ pub(crate) fn projected_jacobian(
     }
     cholesky_in_place(&mut nmat, k)?;
     let l = nmat;
-    // Y = A_Fᵀ G + D_F, one column per x; X = N⁻¹ Y; out = G − A_F X.
-    let mut col = vec![0.0; k];
-    for x in 0..nx {
-        for (p, &i) in idx.iter().enumerate() {
-            let mut s = d[i * nx + x];
-            for r in 0..m {
-                s += a[r * n + i] * g[r * nx + x];
-            }
-            col[p] = s;
-        }
-        cholesky_solve(&l, k, &mut col);
+    // Y = A_Fᵀ G + D_F (k × nx, row-major), X = N⁻¹ Y in place, out = G − A_F X: row
+    // operations of length nx throughout (contiguous, unlike a column of G at a time).
+    let mut y = vec![0.0; k * nx];
+    for (p, &i) in idx.iter().enumerate() {
+        let yp = &mut y[p * nx..(p + 1) * nx];
+        yp.copy_from_slice(&d[i * nx..(i + 1) * nx]);
         for r in 0..m {
-            let s: f64 = idx
-                .iter()
-                .enumerate()
-                .map(|(p, &i)| a[r * n + i] * col[p])
-                .sum();
-            out[r * nx + x] -= s;
+            axpy(a[r * n + i], &g[r * nx..(r + 1) * nx], yp);
+        }
+    }
+    // G Gᵀ X = Y: forward, then back substitution, a row of X at a time (G(i, j) = l[i + j k]).
+    for j in 0..k {
+        let (done, rest) = y.split_at_mut((j + 1) * nx);
+        let xj = &mut done[j * nx..];
+        let inv = 1.0 / l[j + j * k];
+        xj.iter_mut().for_each(|v| *v *= inv);
+        for i in j + 1..k {
+            axpy(-l[i + j * k], xj, &mut rest[(i - j - 1) * nx..(i - j) * nx]);
+        }
+    }
+    for j in (0..k).rev() {
+        let (head, tail) = y.split_at_mut((j + 1) * nx);
+        let xj = &mut head[j * nx..];
+        for i in j + 1..k {
+            axpy(-l[i + j * k], &tail[(i - j - 1) * nx..(i - j) * nx], xj);
+        }
+        let inv = 1.0 / l[j + j * k];
+        xj.iter_mut().for_each(|v| *v *= inv);
+    }
+    for r in 0..m {
+        let row = &mut out[r * nx..(r + 1) * nx];
+        for (p, &i) in idx.iter().enumerate() {
+            axpy(-a[r * n + i], &y[p * nx..(p + 1) * nx], row);
         }
     }
     Ok(out)

@@ -3,6 +3,7 @@
 
 use crate::contact::ContactProblem;
 use crate::dynamics::configuration::retract_trajectory;
+use crate::dynamics::with_avx2_copy;
 use crate::model::Model;
 
 /// Where each number lives in a point x and in a step δ (and in the block-tridiagonal matrix).
@@ -139,9 +140,11 @@ pub struct Normal {
     pub sub_diagonal: Vec<f64>,
     /// `Jᵀr`, blocks × n.
     pub gradient: Vec<f64>,
-    /// [`Normal::add`]'s buffers: the free columns and their transposed entries.
+    /// [`Normal::add`]'s buffers: the free columns, their packed entries, and their JᵀJ and
+    /// Jᵀr.
     free: Vec<usize>,
     columns: Vec<f64>,
+    local: Vec<f64>,
 }
 
 impl Normal {
@@ -155,6 +158,7 @@ impl Normal {
             gradient: vec![0.0; nb * n],
             free: Vec::new(),
             columns: Vec::new(),
+            local: Vec::new(),
         }
     }
 
@@ -168,36 +172,45 @@ impl Normal {
     /// `cols`; columns marked fixed are skipped.
     pub(super) fn add(&mut self, cols: &[usize], jac: &[f64], r: &[f64], fixed: &[bool]) {
         let (n, nc, rows) = (self.n, cols.len(), r.len());
-        // The free columns, transposed (contiguous per column) for the dot products.
-        let (mut free, mut columns) = (
+        let (mut free, mut packed, mut local) = (
             std::mem::take(&mut self.free),
             std::mem::take(&mut self.columns),
+            std::mem::take(&mut self.local),
         );
         free.clear();
         free.extend((0..nc).filter(|&a| !fixed[cols[a]]));
-        columns.clear();
-        columns.resize(free.len() * rows, 0.0);
-        for row in 0..rows {
-            for (p, &a) in free.iter().enumerate() {
-                columns[p * rows + row] = jac[row * nc + a];
+        let nf = free.len();
+        // The free columns packed row by row, then their JᵀJ (lower triangle) and Jᵀr from
+        // row updates over contiguous memory; then one scatter into the blocks.
+        packed.resize(rows * nf, 0.0);
+        for (row, out) in packed.chunks_exact_mut(nf.max(1)).enumerate().take(rows) {
+            for (o, &a) in out.iter_mut().zip(&free) {
+                *o = jac[row * nc + a];
             }
         }
-        let column = |p: usize| &columns[p * rows..(p + 1) * rows];
-        for (p, &a) in free.iter().enumerate() {
-            let ga = cols[a];
-            let ca = column(p);
-            self.gradient[ga] += dot(ca, r);
-            for (q, &b) in free.iter().enumerate() {
-                let gb = cols[b];
-                if gb > ga {
-                    continue;
-                }
-                let v = dot(ca, column(q));
+        local.clear();
+        local.resize(nf * nf + nf, 0.0);
+        let (hess, grad) = local.split_at_mut(nf * nf);
+        packed_normal_equations(&packed, r, nf, hess, grad);
+        // Each free column's block and row within it, divided out once (not per pair).
+        let place: Vec<(usize, usize, usize)> = free
+            .iter()
+            .map(|&a| (cols[a], cols[a] / n, cols[a] % n))
+            .collect();
+        for (p, &(global, _, _)) in place.iter().enumerate() {
+            self.gradient[global] += grad[p];
+            for q in 0..=p {
+                let v = hess[p * nf + q];
                 if v == 0.0 {
                     continue;
                 }
-                let (ba, bb) = (ga / n, gb / n);
-                let (ia, ib) = (ga % n, gb % n);
+                // The entry below the diagonal: the larger global index is the row.
+                let (row, col) = if place[p].0 >= place[q].0 {
+                    (place[p], place[q])
+                } else {
+                    (place[q], place[p])
+                };
+                let ((_, ba, ia), (_, bb, ib)) = (row, col);
                 if ba == bb {
                     let base = ba * n * n;
                     self.diagonal[base + ia + ib * n] += v;
@@ -210,7 +223,32 @@ impl Normal {
                 }
             }
         }
-        (self.free, self.columns) = (free, columns);
+        (self.free, self.columns, self.local) = (free, packed, local);
+    }
+}
+
+with_avx2_copy! {
+    /// `hess += Jᵀ J` (lower triangle, row-major `nf × nf`) and `grad += Jᵀ r` for the packed
+    /// rows `packed` (`r.len() × nf`, row-major): one update per row over contiguous memory.
+    fn packed_normal_equations(
+        packed: &[f64],
+        r: &[f64],
+        nf: usize,
+        hess: &mut [f64],
+        grad: &mut [f64],
+    ) {
+        for (row, &rv) in r.iter().enumerate() {
+            let jr = &packed[row * nf..(row + 1) * nf];
+            for (p, &x) in jr.iter().enumerate() {
+                if x == 0.0 {
+                    continue;
+                }
+                grad[p] += x * rv;
+                for (h, &y) in hess[p * nf..p * nf + p + 1].iter_mut().zip(&jr[..=p]) {
+                    *h += x * y;
+                }
+            }
+        }
     }
 }
 
@@ -232,18 +270,4 @@ pub fn fixed_mask(cp: &ContactProblem, layout: &VariableLayout) -> Vec<bool> {
         fixed[start..start + layout.nv].fill(true);
     }
     fixed
-}
-
-/// `Σ a_i b_i` in four interleaved partial sums (so that it vectorizes).
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut acc = [0.0; 4];
-    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
-    let (ra, rb) = (ca.remainder(), cb.remainder());
-    for (x, y) in ca.zip(cb) {
-        for i in 0..4 {
-            acc[i] += x[i] * y[i];
-        }
-    }
-    let tail: f64 = ra.iter().zip(rb).map(|(x, y)| x * y).sum();
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
