@@ -98,7 +98,9 @@ pub struct KnotReport {
     pub unexplained: Vec<f64>,
 }
 
-/// Scratch for one evaluation.
+/// Scratch for the evaluations of one contact problem. Besides buffers it keeps each knot's last
+/// inner free set as the next solve's warm start, so the round-off of an evaluation (and which
+/// of several equivalent edges a degenerate solve frees) depends on the evaluations before it.
 pub struct Scratch {
     ws: Workspace,
     deriv: Derivatives,
@@ -415,8 +417,15 @@ pub fn dynamics_knot(
         }
         other => (other?, &scratch.cone),
     };
+    // The next solve of this knot starts from this free set, except after a regularized one:
+    // that problem may free more edges than a site has directions, which the plain one cannot
+    // factor.
     if let Some(slot) = scratch.free_sets.get_mut(t) {
-        slot.clone_from(&sol.free);
+        if std::ptr::eq(cone, &scratch.cone) {
+            slot.clone_from(&sol.free);
+        } else {
+            slot.clear();
+        }
     }
     let InnerProblem {
         a: amat,
@@ -489,6 +498,7 @@ pub fn dynamics_knot(
         // dA_colᵀ ρ along δ_t: Σ_j σ_j ρ_j Σ_d edge_d ∂J_dj/∂δ_t, with the sum over j taken
         // once per direction d (`pulled`), not once per edge.
         let reg = nv + nr * k;
+        // pulled[d nv + i] = Σ_j σ_j ρ_j ∂J_dj/∂δ_t,i (J the site's Jacobian, d its direction).
         pulled.fill(0.0);
         for &dd in &dims {
             let row = &mut pulled[dd * nv..(dd + 1) * nv];

@@ -63,6 +63,10 @@ pub enum InnerError {
     NonFinite,
 }
 
+/// The least ratio of a pivot of a warm start's Cholesky factor to its column's norm: below it,
+/// the warm set's columns count as dependent ([`bounded_least_squares_from`]).
+const WARM_INDEPENDENCE: f64 = 1e-6;
+
 /// The solution of `min |b − A z|², z_i ≥ 0 for i ≥ n_free` (A row-major, `m × n`).
 #[derive(Clone, Debug)]
 pub struct BoundedSolution {
@@ -87,12 +91,14 @@ pub fn bounded_least_squares(
     bounded_least_squares_from(a, b, m, n, n_free, None)
 }
 
-/// [`bounded_least_squares`] started from the free set `start` (n entries; e.g. the last
-/// solution's at this knot, which the outer iterations mostly leave unchanged): where the
-/// minimizer over that set is feasible (its constrained entries positive), Lawson–Hanson
-/// continues from it, and one factorization often proves it optimal; otherwise it starts cold,
-/// from z = 0. The minimizer is the same either way (A has full column rank); only a
-/// degenerate entry (at its bound with a zero multiplier) may end on the other side of `free`.
+/// [`bounded_least_squares`] started from the free set `start` (e.g. the last solution's at
+/// this knot, which the outer iterations mostly leave unchanged; ignored unless it has n
+/// entries): where the minimizer over that set is feasible (its constrained entries positive)
+/// and its columns are well independent (every pivot of its Cholesky factor above 1e-6 of its
+/// column's norm, so a set of dependent edges is not taken), Lawson–Hanson continues from it,
+/// and one factorization often proves it optimal; otherwise it starts cold, from z = 0. Where A
+/// has full column rank the minimizer is the same either way; where it does not (more pyramid
+/// edges than a site's three directions), the residual ρ is, and z and `free` may differ.
 pub fn bounded_least_squares_from(
     a: &[f64],
     b: &[f64],
@@ -102,8 +108,8 @@ pub fn bounded_least_squares_from(
     start: Option<&[bool]>,
 ) -> Result<BoundedSolution, InnerError> {
     // The problem is min ½ zᵀHz − gᵀz with H = AᵀA, g = Aᵀb. H is never formed whole: each
-    // free set's block comes from A's columns, and the multipliers of the bound entries are
-    // Aᵀρ at the current residual ρ = b − A z (m n, against m n² for all of H).
+    // free set's block comes from A's rows (m k² for k free entries), and the multipliers of
+    // the bound entries are Aᵀρ at the current residual ρ = b − A z (m n).
     if a[..m * n].iter().chain(&b[..m]).any(|x| !x.is_finite()) {
         return Err(InnerError::NonFinite);
     }
@@ -128,12 +134,14 @@ pub fn bounded_least_squares_from(
     // free nonzeros.
     let mut position = vec![usize::MAX; n];
     let mut nonzero: Vec<(usize, f64)> = Vec::with_capacity(n);
-    let mut solve_free = |free: &[bool]| -> Result<Vec<f64>, InnerError> {
+    // Also returns the least ratio of a pivot of the factor to its column's norm (1 for an
+    // empty set): near 0 where the free columns are nearly dependent.
+    let mut solve_free = |free: &[bool]| -> Result<(Vec<f64>, f64), InnerError> {
         let idx: Vec<usize> = (0..n).filter(|&i| free[i]).collect();
         let k = idx.len();
         let mut s = vec![0.0; n];
         if k == 0 {
-            return Ok(s);
+            return Ok((s, 1.0));
         }
         for (p, &i) in idx.iter().enumerate() {
             position[i] = p;
@@ -161,7 +169,12 @@ pub fn bounded_least_squares_from(
         for (p, &i) in idx.iter().enumerate() {
             s[i] = rhs[p];
         }
-        Ok(s)
+        let independence = idx
+            .iter()
+            .enumerate()
+            .map(|(p, &i)| hf[p * k + p] / diagonal[i].sqrt())
+            .fold(1.0_f64, f64::min);
+        Ok((s, independence))
     };
     let residual_at = |z: &[f64]| -> Vec<f64> {
         (0..m)
@@ -171,17 +184,20 @@ pub fn bounded_least_squares_from(
     let warm = match start.filter(|s| s.len() == n) {
         Some(start) => {
             let set: Vec<bool> = (0..n).map(|i| i < n_free || start[i]).collect();
-            // A singular warm set (round-off freeing a dependent edge) just starts cold.
+            // A singular or nearly dependent warm set (e.g. from a regularized solve, where
+            // more edges than directions may be free) just starts cold.
             solve_free(&set)
                 .ok()
-                .filter(|s| (n_free..n).all(|i| !set[i] || s[i] > 0.0))
-                .map(|s| (set, s))
+                .filter(|&(ref s, independence)| {
+                    independence > WARM_INDEPENDENCE && (n_free..n).all(|i| !set[i] || s[i] > 0.0)
+                })
+                .map(|(s, _)| (set, s))
         }
         None => None,
     };
     match warm {
         Some((set, s)) => (free, z) = (set, s),
-        None => z.copy_from_slice(&solve_free(&free)?),
+        None => z.copy_from_slice(&solve_free(&free)?.0),
     }
     // Each outer pass frees one variable; each inner pass fixes at least one. 3n passes bound
     // the work against cycling from round-off.
@@ -204,7 +220,7 @@ pub fn bounded_least_squares_from(
         let Some(j) = best else { break };
         free[j] = true;
         for _ in 0..n + 1 {
-            let s = solve_free(&free)?;
+            let (s, _) = solve_free(&free)?;
             let blocking = (n_free..n).filter(|&i| free[i] && s[i] <= 0.0);
             let mut step = 1.0_f64;
             let mut any = false;
@@ -326,5 +342,30 @@ mod tests {
                 assert!(warm.z[1..].iter().all(|&x| x >= 0.0));
             }
         }
+        // Rank-deficient, as a pyramid's edges of one site are: the last column is the sum of
+        // two others. z need not be unique, ρ is; a warm set freeing all three dependent
+        // columns is refused (it would not factor, or barely) and the solve starts cold.
+        let mut solved = 0;
+        for _ in 0..50 {
+            let mut a: Vec<f64> = (0..m * n).map(|_| next()).collect();
+            for r in 0..m {
+                a[r * n + n - 1] = a[r * n + 2] + a[r * n + 3];
+            }
+            let b: Vec<f64> = (0..m).map(|_| 3.0 * next()).collect();
+            let Ok(cold) = bounded_least_squares(&a, &b, m, n, 1) else {
+                continue;
+            };
+            solved += 1;
+            for start in [cold.free.clone(), vec![true; n]] {
+                let warm = bounded_least_squares_from(&a, &b, m, n, 1, Some(&start)).unwrap();
+                for (x, y) in warm.residual.iter().zip(&cold.residual) {
+                    assert!((x - y).abs() <= 1e-9 * (1.0 + y.abs()), "{x} vs {y}");
+                }
+            }
+        }
+        assert!(
+            solved >= 40,
+            "cold starts solved {solved} of 50 rank-deficient problems"
+        );
     }
 }

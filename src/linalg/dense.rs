@@ -58,6 +58,31 @@ pub(crate) fn cholesky_solve(g: &[f64], n: usize, b: &mut [f64]) {
     solve_lower_transpose(g, b, n);
 }
 
+/// Solves `G Gᵀ X = Y` in place for `nx` right-hand sides at once, `Y` (`n × nx`) stored
+/// row-major: the substitutions of [`cholesky_solve`] a row of X at a time, so each step is an
+/// update of a contiguous row.
+#[inline(always)]
+pub(crate) fn cholesky_solve_rows(g: &[f64], n: usize, y: &mut [f64], nx: usize) {
+    for j in 0..n {
+        let (done, rest) = y.split_at_mut((j + 1) * nx);
+        let xj = &mut done[j * nx..];
+        let inv = 1.0 / g[j + j * n];
+        xj.iter_mut().for_each(|v| *v *= inv);
+        for i in j + 1..n {
+            axpy(-g[i + j * n], xj, &mut rest[(i - j - 1) * nx..(i - j) * nx]);
+        }
+    }
+    for j in (0..n).rev() {
+        let (head, tail) = y.split_at_mut((j + 1) * nx);
+        let xj = &mut head[j * nx..];
+        for i in j + 1..n {
+            axpy(-g[i + j * n], &tail[(i - j - 1) * nx..(i - j) * nx], xj);
+        }
+        let inv = 1.0 / g[j + j * n];
+        xj.iter_mut().for_each(|v| *v *= inv);
+    }
+}
+
 /// `b ← G⁻¹ b` for lower-triangular `G` (forward substitution, column-oriented).
 #[inline(always)]
 pub(crate) fn solve_lower(g: &[f64], b: &mut [f64], n: usize) {
@@ -137,8 +162,8 @@ pub(crate) fn projected_jacobian(
     }
     cholesky_in_place(&mut nmat, k)?;
     let l = nmat;
-    // Y = A_Fᵀ G + D_F (k × nx, row-major), X = N⁻¹ Y in place, out = G − A_F X: row
-    // operations of length nx throughout (contiguous, unlike a column of G at a time).
+    // Y = A_Fᵀ G + D_F (k × nx, row-major), X = N⁻¹ Y in place (N = L Lᵀ), out = G − A_F X:
+    // row operations of length nx throughout (contiguous, unlike a column of G at a time).
     let mut y = vec![0.0; k * nx];
     for (p, &i) in idx.iter().enumerate() {
         let yp = &mut y[p * nx..(p + 1) * nx];
@@ -147,25 +172,7 @@ pub(crate) fn projected_jacobian(
             axpy(a[r * n + i], &g[r * nx..(r + 1) * nx], yp);
         }
     }
-    // G Gᵀ X = Y: forward, then back substitution, a row of X at a time (G(i, j) = l[i + j k]).
-    for j in 0..k {
-        let (done, rest) = y.split_at_mut((j + 1) * nx);
-        let xj = &mut done[j * nx..];
-        let inv = 1.0 / l[j + j * k];
-        xj.iter_mut().for_each(|v| *v *= inv);
-        for i in j + 1..k {
-            axpy(-l[i + j * k], xj, &mut rest[(i - j - 1) * nx..(i - j) * nx]);
-        }
-    }
-    for j in (0..k).rev() {
-        let (head, tail) = y.split_at_mut((j + 1) * nx);
-        let xj = &mut head[j * nx..];
-        for i in j + 1..k {
-            axpy(-l[i + j * k], &tail[(i - j - 1) * nx..(i - j) * nx], xj);
-        }
-        let inv = 1.0 / l[j + j * k];
-        xj.iter_mut().for_each(|v| *v *= inv);
-    }
+    cholesky_solve_rows(&l, k, &mut y, nx);
     for r in 0..m {
         let row = &mut out[r * nx..(r + 1) * nx];
         for (p, &i) in idx.iter().enumerate() {
@@ -218,6 +225,16 @@ mod tests {
             for i in 0..n {
                 let ax: f64 = (0..n).map(|j| a[(i, j)] * x[j]).sum();
                 assert!((ax - b[i]).abs() < 1e-10, "n={n} row {i}: {ax} vs {}", b[i]);
+            }
+            // Three right-hand sides at once, b in the middle column: each column as alone.
+            let mut rows: Vec<f64> = b.iter().flat_map(|&v| [1.0, v, -2.0 * v]).collect();
+            cholesky_solve_rows(&g, n, &mut rows, 3);
+            for i in 0..n {
+                assert!((rows[3 * i + 1] - x[i]).abs() < 1e-12, "n={n} row {i}");
+                assert!(
+                    (rows[3 * i + 2] + 2.0 * x[i]).abs() < 1e-11,
+                    "n={n} row {i}"
+                );
             }
         }
     }

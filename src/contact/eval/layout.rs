@@ -140,11 +140,12 @@ pub struct Normal {
     pub sub_diagonal: Vec<f64>,
     /// `Jᵀr`, blocks × n.
     pub gradient: Vec<f64>,
-    /// [`Normal::add`]'s buffers: the free columns, their packed entries, and their JᵀJ and
-    /// Jᵀr.
+    /// [`Normal::add`]'s buffers: the free columns, their packed entries, their JᵀJ and Jᵀr,
+    /// and each one's (variable, block, row in the block).
     free: Vec<usize>,
-    columns: Vec<f64>,
+    packed: Vec<f64>,
     local: Vec<f64>,
+    place: Vec<(usize, usize, usize)>,
 }
 
 impl Normal {
@@ -157,8 +158,9 @@ impl Normal {
             sub_diagonal: vec![0.0; nb.saturating_sub(1) * n * n],
             gradient: vec![0.0; nb * n],
             free: Vec::new(),
-            columns: Vec::new(),
+            packed: Vec::new(),
             local: Vec::new(),
+            place: Vec::new(),
         }
     }
 
@@ -169,13 +171,18 @@ impl Normal {
     }
 
     /// Adds rows `r` with Jacobian `jac` (`rows × cols.len()`, row-major) over the variables
-    /// `cols`; columns marked fixed are skipped.
+    /// `cols` (distinct); columns marked fixed are skipped.
     pub(super) fn add(&mut self, cols: &[usize], jac: &[f64], r: &[f64], fixed: &[bool]) {
         let (n, nc, rows) = (self.n, cols.len(), r.len());
-        let (mut free, mut packed, mut local) = (
+        debug_assert!(
+            (1..nc).all(|a| !cols[..a].contains(&cols[a])),
+            "a residual's columns are distinct"
+        );
+        let (mut free, mut packed, mut local, mut place) = (
             std::mem::take(&mut self.free),
-            std::mem::take(&mut self.columns),
+            std::mem::take(&mut self.packed),
             std::mem::take(&mut self.local),
+            std::mem::take(&mut self.place),
         );
         free.clear();
         free.extend((0..nc).filter(|&a| !fixed[cols[a]]));
@@ -183,9 +190,11 @@ impl Normal {
         // The free columns packed row by row, then their JᵀJ (lower triangle) and Jᵀr from
         // row updates over contiguous memory; then one scatter into the blocks.
         packed.resize(rows * nf, 0.0);
-        for (row, out) in packed.chunks_exact_mut(nf.max(1)).enumerate().take(rows) {
-            for (o, &a) in out.iter_mut().zip(&free) {
-                *o = jac[row * nc + a];
+        if nf > 0 {
+            for (row, out) in packed.chunks_exact_mut(nf).enumerate() {
+                for (o, &a) in out.iter_mut().zip(&free) {
+                    *o = jac[row * nc + a];
+                }
             }
         }
         local.clear();
@@ -193,10 +202,8 @@ impl Normal {
         let (hess, grad) = local.split_at_mut(nf * nf);
         packed_normal_equations(&packed, r, nf, hess, grad);
         // Each free column's block and row within it, divided out once (not per pair).
-        let place: Vec<(usize, usize, usize)> = free
-            .iter()
-            .map(|&a| (cols[a], cols[a] / n, cols[a] % n))
-            .collect();
+        place.clear();
+        place.extend(free.iter().map(|&a| (cols[a], cols[a] / n, cols[a] % n)));
         for (p, &(global, _, _)) in place.iter().enumerate() {
             self.gradient[global] += grad[p];
             for q in 0..=p {
@@ -223,7 +230,7 @@ impl Normal {
                 }
             }
         }
-        (self.free, self.columns, self.local) = (free, packed, local);
+        (self.free, self.packed, self.local, self.place) = (free, packed, local, place);
     }
 }
 
@@ -270,4 +277,59 @@ pub fn fixed_mask(cp: &ContactProblem, layout: &VariableLayout) -> Vec<bool> {
         fixed[start..start + layout.nv].fill(true);
     }
     fixed
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `add` over columns in two neighbouring blocks, out of order and with fixed ones, against
+    /// the dense JᵀJ and Jᵀr of the same rows.
+    #[test]
+    fn add_scatters_the_dense_normal_equations() {
+        let layout = VariableLayout::new(2, 2, 1, 2, 3); // blocks of 2·2 + 1 = 5, two blocks
+        let mut normal = Normal::new(&layout);
+        let dim = layout.blocks * layout.block;
+        let cols = [7, 2, 5, 0, 9, 3];
+        let mut fixed = vec![false; dim];
+        fixed[0] = true;
+        let rows = 4;
+        let jac: Vec<f64> = (0..rows * cols.len())
+            .map(|k| ((k * 37 % 11) as f64 - 5.0) / 3.0)
+            .collect();
+        let r = [0.5, -1.0, 2.0, 0.25];
+        normal.add(&cols, &jac, &r, &fixed);
+        normal.add(&cols[..2], &jac[..2], &r[..1], &fixed);
+        let (mut hess, mut grad) = (vec![0.0; dim * dim], vec![0.0; dim]);
+        let mut dense = |cols: &[usize], jac: &[f64], r: &[f64]| {
+            for (row, &rv) in r.iter().enumerate() {
+                for (a, &ca) in cols.iter().enumerate().filter(|&(_, &c)| !fixed[c]) {
+                    let ja = jac[row * cols.len() + a];
+                    grad[ca] += ja * rv;
+                    for (b, &cb) in cols.iter().enumerate().filter(|&(_, &c)| !fixed[c]) {
+                        hess[ca * dim + cb] += ja * jac[row * cols.len() + b];
+                    }
+                }
+            }
+        };
+        dense(&cols, &jac, &r);
+        dense(&cols[..2], &jac[..2], &r[..1]);
+        let n = layout.block;
+        for i in 0..dim {
+            assert!((normal.gradient[i] - grad[i]).abs() < 1e-12, "gradient {i}");
+            for j in 0..=i {
+                let (bi, bj) = (i / n, j / n);
+                let got = if bi == bj {
+                    normal.diagonal[bi * n * n + i % n + (j % n) * n]
+                } else if bi == bj + 1 {
+                    normal.sub_diagonal[bj * n * n + i % n + (j % n) * n]
+                } else {
+                    0.0
+                };
+                assert!((got - hess[i * dim + j]).abs() < 1e-12, "H({i}, {j})");
+            }
+        }
+        assert!(normal.diagonal.iter().any(|&v| v != 0.0));
+        assert!(normal.sub_diagonal.iter().any(|&v| v != 0.0));
+    }
 }
