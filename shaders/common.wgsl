@@ -19,7 +19,8 @@ struct Params {
     knot_stride: u32,
     // Floats per knot in `blocks`: tau (nv), then dtau/dq, dtau/dv, M (nv x nv row-major each).
     block_stride: u32,
-    _pad0: u32,
+    // 1.0 (forces.wgsl: hides the value from the compiler's algebra).
+    one: f32,
     _pad1: u32,
 }
 

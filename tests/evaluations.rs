@@ -1,7 +1,7 @@
 //! The knot-evaluation accounting: [`Solution::evaluations`] and RESULT.json's
 //! `"evaluations": {"gpu_knots": N, "cpu_knots": M}`, against an evaluator wrapped here that
-//! counts every request the solver makes (T − 1 knots each) and those the GPU takes (bands
-//! without second-order terms, of a model the kernels support).
+//! counts every request the solver makes (T − 1 knots each) and those the GPU takes (trial
+//! points, and bands without second-order terms, of a model the kernels support).
 //!
 //! The GPU tests skip without an adapter unless `DIRCOL_REQUIRE_GPU=1` (CI), as in tests/gpu.rs.
 
@@ -96,7 +96,9 @@ impl Evaluator for Counting<'_> {
             let knots = r.problem.horizon as u64 - 1;
             self.requests.fetch_add(1, Ordering::Relaxed);
             self.knots.fetch_add(knots, Ordering::Relaxed);
-            if r.bands.is_some() && !r.second_order && GpuEvaluator::supports(&r.problem.model) {
+            // A merit-only request ignores `second_order`.
+            let on_gpu = r.bands.is_none() || !r.second_order;
+            if on_gpu && GpuEvaluator::supports(&r.problem.model) {
                 self.gpu_knots.fetch_add(knots, Ordering::Relaxed);
             }
         }
@@ -179,7 +181,7 @@ fn a_cpu_solve_counts_every_request_on_the_cpu() {
 }
 
 #[test]
-fn a_gpu_solve_counts_its_bands_on_the_gpu_and_the_rest_on_the_cpu() {
+fn a_gpu_solve_counts_its_bands_and_trial_points_on_the_gpu_and_newton_on_the_cpu() {
     let Some(gpu) = gpu() else { return };
     let dir = scratch("gpu");
     let path = small_batch(&dir, 4);
@@ -195,7 +197,7 @@ fn a_gpu_solve_counts_its_bands_on_the_gpu_and_the_rest_on_the_cpu() {
     assert_eq!(counts.gpu_knots, Counting::get(&counting.gpu_knots));
     // The evaluator's own count of what its kernels did.
     assert_eq!(counts.gpu_knots, timings.knots);
-    // Gauss-Newton bands on the GPU; trial points and the Newton phase on the CPU.
+    // Gauss-Newton bands and trial points on the GPU; the Newton phase on the CPU.
     assert!(counts.gpu_knots > 0 && counts.cpu_knots > 0, "{counts:?}");
     assert!(solutions.iter().all(|s| s.evaluations.gpu_knots > 0));
 
@@ -262,10 +264,17 @@ fn evaluations_say_where_they_ran() {
         out.device
     };
     assert_eq!(run(&gpu, true, false), Device::Gpu);
+    // A trial point's merit comes from the df64 forces kernel.
+    assert_eq!(run(&gpu, false, false), Device::Gpu);
     // The same output object, evaluated next where the GPU does not go, is reset.
-    assert_eq!(run(&gpu, false, false), Device::Cpu);
-    assert_eq!(run(&gpu, true, false), Device::Gpu);
     assert_eq!(run(&gpu, true, true), Device::Cpu);
     assert_eq!(run(&gpu, true, false), Device::Gpu);
     assert_eq!(run(&CpuEvaluator, true, false), Device::Cpu);
+    assert_eq!(run(&gpu, false, false), Device::Gpu);
+    // Merits from the host's inverse dynamics (the measurement hook) are the CPU's.
+    gpu.set_host_merits(true);
+    assert_eq!(run(&gpu, false, false), Device::Cpu);
+    assert_eq!(run(&gpu, true, false), Device::Gpu);
+    gpu.set_host_merits(false);
+    assert_eq!(run(&gpu, false, false), Device::Gpu);
 }

@@ -108,7 +108,7 @@ fn shaders_parse_and_validate() {
                 .map_or(("?", 0), |l| shader_line(l.line_number as usize));
             panic!("{file}:{line}: {}", e.emit_to_string(&source));
         }
-        for entry in ["knot_blocks", "assemble_bands"] {
+        for entry in ["knot_blocks", "assemble_bands", "knot_forces"] {
             assert!(
                 module.entry_points.iter().any(|e| e.name == entry),
                 "{entry} missing"
@@ -178,6 +178,62 @@ fn knot_kernel_matches_cpu_dynamics_on_random_trees() {
             "random tree {seed} ({} dofs): worst {worst:.2e}",
             model.nv()
         );
+    }
+}
+
+/// Largest |gpu − cpu| of kernel `knot_forces` (df64) over a random trajectory of `model`,
+/// each knot relative to the larger of 1 and its largest |τ_j| (CPU, f64).
+fn check_forces_kernel(gpu: &GpuEvaluator, model: Arc<Model>, seed: u64) -> f64 {
+    let horizon = 20;
+    let problem = Problem::new(model.clone(), horizon).with_timestep(0.02);
+    let (nq, nv) = (model.nq(), model.nv());
+    let q = random_vec((horizon + 1) * nq, seed, 1.5);
+    let got = gpu.trajectory_forces(&problem, &q).unwrap();
+    let mut ws = Workspace::new(&model);
+    let (mut tau, mut worst) = (vec![0.0; nv], 0.0f64);
+    let h = problem.timestep;
+    for t in 1..horizon {
+        let at = |k: usize| &q[k * nq..(k + 1) * nq];
+        let v: Vec<f64> = (0..nv).map(|i| (at(t)[i] - at(t - 1)[i]) / h).collect();
+        let a: Vec<f64> = (0..nv)
+            .map(|i| (at(t + 1)[i] - 2.0 * at(t)[i] + at(t - 1)[i]) / (h * h))
+            .collect();
+        dircol::dynamics::inverse_dynamics(&model, &mut ws, at(t), &v, &a, &mut tau).unwrap();
+        let g = &got[(t - 1) * nv..t * nv];
+        let scale = tau.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        let e = g
+            .iter()
+            .zip(&tau)
+            .map(|(g, w)| (g - w).abs())
+            .fold(0.0, f64::max)
+            / scale;
+        assert!(
+            e < 1e-12,
+            "{}: knot {t}: df64 tau off by {e:.2e} (relative)\n gpu {g:?}\n cpu {tau:?}",
+            model.name
+        );
+        worst = worst.max(e);
+    }
+    worst
+}
+
+/// The df64 forces behind the GPU's merits agree with the f64 inverse dynamics to ~1e-14 of
+/// the knot's forces (f32 would leave ~1e-7): |a| reaches ~1e4 here (random q at h = 0.02).
+#[test]
+fn forces_kernel_matches_cpu_in_double_f32() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    for (i, name) in MODELS.iter().enumerate() {
+        let worst = check_forces_kernel(gpu, load(name), 40 + i as u64);
+        eprintln!("{name}: df64 forces, worst relative error {worst:.2e}");
+    }
+    for seed in 0..6 {
+        let model = random_tree(3 + seed as usize, 100 + seed);
+        if !GpuEvaluator::supports(&model) {
+            continue;
+        }
+        let nv = model.nv();
+        let worst = check_forces_kernel(gpu, Arc::new(model), seed);
+        eprintln!("random tree {seed} ({nv} dofs): df64 forces, worst {worst:.2e}");
     }
 }
 
@@ -269,12 +325,27 @@ fn compare_bands(
     got: &(Bands, Evaluation),
     want: &(Bands, Evaluation),
 ) -> (f64, f64) {
-    // Everything but where the bands came from.
-    let merits = Evaluation {
-        device: want.1.device,
-        ..got.1.clone()
+    // The merits come from the df64 forces: the CPU's to ~1e-14 of the forces.
+    let close = |what: &str, a: f64, b: f64, scale: f64| {
+        let e = (a - b).abs() / scale.max(1.0);
+        assert!(
+            e < 1e-11,
+            "{name}: {what} {a} against the CPU's {b} ({e:.1e})"
+        );
     };
-    assert_eq!(merits, want.1, "{name}: merits must be the CPU's own");
+    let (g, w) = (&got.1, &want.1);
+    close("merit", g.merit, w.merit, w.merit.abs());
+    close("cost", g.cost, w.cost, w.cost.abs());
+    close("penalty", g.penalty, w.penalty, w.penalty.abs());
+    let c_scale = w
+        .constraints
+        .iter()
+        .fold(w.violation, |m, x| m.max(x.abs()));
+    close("violation", g.violation, w.violation, c_scale);
+    assert_eq!(g.constraints.len(), w.constraints.len());
+    for (a, b) in g.constraints.iter().zip(&w.constraints) {
+        close("constraint", *a, *b, c_scale);
+    }
     let (gh, wh) = (got.0.hessian.to_dense(), want.0.hessian.to_dense());
     let n = case.layout.paired_variables();
     let h_max = (0..n * n)
@@ -350,7 +421,8 @@ fn chunked_and_mixed_batches_match_cpu() {
         let (p, q, m) = rich_problem(model, 10 + i as usize, 50 + i);
         cases.push(Case::new(p, q, m));
     }
-    gpu.set_max_chunk_floats(Some(3000));
+    // (The df64 forces' scratch, 24 nb + 78 nv floats a knot, is the largest buffer here.)
+    gpu.set_max_chunk_floats(Some(8000));
     gpu.take_timings();
     let got = evaluate_all(gpu, &cases);
     assert_eq!(
@@ -390,6 +462,20 @@ fn cartpole_swingup_batch_matches_cpu() {
     let on_gpu = solve_batch(&problems, &settings, gpu, None);
     let timings = gpu.take_timings();
     let on_cpu = solve_batch(&problems, &settings, &CpuEvaluator, None);
+    // The same on the GPU with the merits from the host's f64 inverse dynamics (as before the
+    // df64 kernel): the df64 merits must not change the answers.
+    gpu.set_host_merits(true);
+    let host_merits = solve_batch(&problems, &settings, gpu, None);
+    gpu.set_host_merits(false);
+    for (i, (g, h)) in on_gpu.iter().zip(&host_merits).enumerate() {
+        let rel = (g.cost - h.cost).abs() / h.cost;
+        assert!(
+            rel < 1e-6,
+            "instance {i}: df64 merits give {} against {}",
+            g.cost,
+            h.cost
+        );
+    }
     let mut worst = 0.0f64;
     for (i, (g, c)) in on_gpu.iter().zip(&on_cpu).enumerate() {
         assert_eq!(
@@ -418,14 +504,22 @@ fn cartpole_swingup_batch_matches_cpu() {
         .map(|g| g.constraint_violation)
         .fold(0.0, f64::max);
     let iterations = |s: &[dircol::solver::Solution]| s.iter().map(|x| x.iterations).sum::<usize>();
+    let share = |s: &[dircol::solver::Solution]| {
+        let counts: dircol::eval::EvaluationCounts = s.iter().map(|x| &x.evaluations).sum();
+        100.0 * counts.gpu_share().unwrap_or(0.0)
+    };
     eprintln!(
         "cart-pole batch: worst cost difference {worst:.2e}, max violation {violation:.2e}, \
-         iterations {} (gpu) vs {} (cpu); GPU took {} band evaluations ({} knots), CPU {} requests",
+         iterations {} (gpu) vs {} (cpu) vs {} (gpu, host merits); GPU took {} requests ({} \
+         knots), CPU {} requests; GPU share {:.1}% ({:.1}% with host merits)",
         iterations(&on_gpu),
         iterations(&on_cpu),
+        iterations(&host_merits),
         timings.gpu_requests,
         timings.knots,
-        timings.cpu_requests
+        timings.cpu_requests,
+        share(&on_gpu),
+        share(&host_merits),
     );
     assert!(
         timings.gpu_requests > 0,

@@ -220,8 +220,36 @@ pub fn evaluate_instance(
     out.device = Device::Cpu;
     // Small models get a copy compiled for their size (the per-knot loops unroll; a cart-pole
     // evaluation spent more on loop control than on arithmetic with run-time sizes).
-    let args = (problem, layout, q, mult, bands, second_order, out, s);
-    match layout.nq {
+    let args = (problem, layout, q, mult, bands, second_order, out, s, None);
+    dispatch_sized(layout.nq, args)
+}
+
+/// The merit-only [`evaluate_instance`] with tau_t of every knot 1..T−1 given ((T−1) × nv
+/// row-major, e.g. from the GPU's df64 kernel) in place of the evaluation's own inverse
+/// dynamics; `out.device` becomes [`Device::Cpu`] (the caller says where `forces` came from).
+/// Models with ball or free joints or non-lane forces are not taken (they need their own pass).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn evaluate_merit_from_forces(
+    problem: &Problem,
+    layout: &Layout,
+    q: &[f64],
+    mult: &Multipliers,
+    forces: &[f64],
+    out: &mut Evaluation,
+    s: &mut Scratch,
+) {
+    debug_assert!(
+        !s.on_manifold,
+        "merits from given forces need a scalar model"
+    );
+    debug_assert_eq!(forces.len(), (layout.horizon - 1) * layout.nq);
+    out.device = Device::Cpu;
+    let args = (problem, layout, q, mult, None, false, out, s, Some(forces));
+    dispatch_sized(layout.nq, args)
+}
+
+fn dispatch_sized(nq: usize, args: EvaluateArgs<'_, '_>) {
+    match nq {
         1 => evaluate_sized::<1>(args),
         2 => evaluate_sized::<2>(args),
         3 => evaluate_sized::<3>(args),
@@ -239,6 +267,7 @@ type EvaluateArgs<'a, 'b> = (
     bool,
     &'b mut Evaluation,
     &'b mut Scratch,
+    Option<&'a [f64]>,
 );
 
 fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
@@ -248,7 +277,7 @@ fn evaluate_sized<const N: usize>(args: EvaluateArgs<'_, '_>) {
 /// [`evaluate_instance`] for `n = layout.nq` (a constant in the sized copies).
 #[inline(always)]
 fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
-    let (problem, layout, q, mult, mut bands, second_order, out, s) = args;
+    let (problem, layout, q, mult, mut bands, second_order, out, s, given_forces) = args;
     let model = &*problem.model;
     // Ball and free joints, fluid forces and tendon forces: see `manifold`.
     let on_manifold = s.on_manifold;
@@ -281,7 +310,13 @@ fn evaluate_with(n: usize, args: EvaluateArgs<'_, '_>) {
             .is_some_and(|b| b.curvature.is_empty() || b.refresh_curvature || !b.curvature_valid);
     match (bands.is_some(), on_manifold) {
         (true, false) => derivative_pass(n, model, q, h, t_max, fresh_curvature, s),
-        (false, false) => force_pass(n, model, q, h, t_max, s),
+        (false, false) => match given_forces {
+            Some(forces) => {
+                s.knot_tau.clear();
+                s.knot_tau.extend_from_slice(forces);
+            }
+            None => force_pass(n, model, q, h, t_max, s),
+        },
         (true, true) => manifold::derivative_pass(model, q, h, t_max, s),
         (false, true) => manifold::force_pass(model, q, h, t_max, s),
     }

@@ -84,13 +84,13 @@ pub struct Evaluation {
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Device {
-    /// The CPU: the native evaluator, and the GPU evaluator's trial points, Newton steps,
-    /// unsupported models and fallbacks. An evaluator that does not set
+    /// The CPU: the native evaluator, and the GPU evaluator's Newton steps, unsupported
+    /// models and fallbacks. An evaluator that does not set
     /// [`Evaluation::device`] is taken to be this.
     #[default]
     Cpu,
-    /// A GPU: the Jacobian blocks and bands came from the kernels (the merit and constraint
-    /// values still come from the host, in f64).
+    /// A GPU: the forces behind the merit (df64) and, with bands, the Jacobian blocks and
+    /// bands came from the kernels; the host sums the merit from those forces in f64.
     Gpu,
 }
 

@@ -73,6 +73,12 @@ pub(crate) struct Buffers {
     pub(crate) knots: GrowBuffer,
     pub(crate) blocks: GrowBuffer,
     pub(crate) bands: GrowBuffer,
+    /// forces.wgsl: the df64 model records and knot inputs, and tau (hi, lo) per knot.
+    pub(crate) wide_models: GrowBuffer,
+    pub(crate) wide_knots: GrowBuffer,
+    pub(crate) forces: GrowBuffer,
+    pub(crate) wide_dims: GrowBuffer,
+    pub(crate) wide_scratch: GrowBuffer,
     pub(crate) staging: GrowBuffer,
 }
 
@@ -89,6 +95,11 @@ impl Buffers {
             knots: GrowBuffer::new("knots", storage),
             blocks: GrowBuffer::new("blocks", storage | U::COPY_SRC),
             bands: GrowBuffer::new("bands", storage | U::COPY_SRC),
+            wide_models: GrowBuffer::new("wide_models", storage),
+            wide_knots: GrowBuffer::new("wide_knots", storage),
+            forces: GrowBuffer::new("forces", storage | U::COPY_SRC),
+            wide_dims: GrowBuffer::new("wide_dims", storage),
+            wide_scratch: GrowBuffer::new("wide_scratch", U::STORAGE),
             staging: GrowBuffer::new("staging", U::MAP_READ | U::COPY_DST),
         }
     }
@@ -110,6 +121,11 @@ impl Buffers {
             &self.knots,
             &self.blocks,
             &self.bands,
+            &self.wide_models,
+            &self.wide_knots,
+            &self.forces,
+            &self.wide_dims,
+            &self.wide_scratch,
         ];
         let entries: Vec<wgpu::BindGroupEntry<'_>> = bindings
             .iter()

@@ -4,7 +4,7 @@
 use super::buffers::{read_mapped, wait};
 use super::host;
 use super::kernels::{self, InstanceRecord, Topology};
-use super::{scratch_for, GpuError, GpuEvaluator, State};
+use super::{cpu, forces, scratch_for, GpuError, GpuEvaluator, State};
 use crate::eval::{Device, Request};
 use crate::model::Model;
 use rayon::prelude::*;
@@ -12,11 +12,13 @@ use std::collections::HashMap;
 use std::time::Instant;
 
 impl GpuEvaluator {
-    /// Splits one topology group into chunks that fit the binding limits and runs them.
+    /// Splits one topology group into chunks that fit the binding limits and runs them:
+    /// requests with bands (`with_bands`) or merit-only requests (trial points).
     pub(super) fn evaluate_group(
         &self,
         st: &mut State,
         topo: &Topology,
+        with_bands: bool,
         reqs: &mut [&mut Request<'_>],
     ) -> Result<(), GpuError> {
         let nv = topo.nv;
@@ -30,14 +32,20 @@ impl GpuEvaluator {
             let mut end = start;
             while end < reqs.len() {
                 let layout = reqs[end].layout;
-                let (k, r, b) = (
-                    layout.horizon - 1,
-                    layout.pairs * 2 * nv,
-                    kernels::band_len(nv, layout.horizon),
-                );
+                let (k, r, b) = match with_bands {
+                    true => (
+                        layout.horizon - 1,
+                        layout.pairs * 2 * nv,
+                        kernels::band_len(nv, layout.horizon),
+                    ),
+                    false => (layout.horizon - 1, 0, 0),
+                };
                 let (k2, r2, b2) = (knots + k, rows + r, band + b);
                 let fits = k2 * kernels::block_stride(nv) <= max
                     && k2 * kernels::knot_stride(nv) <= max
+                    && k2 * kernels::wide_knot_stride(nv) <= max
+                    && k2 * kernels::wide_scratch_stride(nv, topo.nb) <= max
+                    && 2 * (end - start + 1) * topo.model_stride() <= max
                     && b2 <= max
                     && k2 + r2 <= max
                     && (end - start + 1) * topo.model_stride() <= max;
@@ -53,16 +61,26 @@ impl GpuEvaluator {
                 (knots, rows, band) = (k2, r2, b2);
                 end += 1;
             }
-            self.run_chunk(st, topo, &mut reqs[start..end], knots, rows, band)?;
+            self.run_chunk(
+                st,
+                topo,
+                with_bands,
+                &mut reqs[start..end],
+                knots,
+                rows,
+                band,
+            )?;
             start = end;
         }
         Ok(())
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn run_chunk(
         &self,
         st: &mut State,
         topo: &Topology,
+        with_bands: bool,
         chunk: &mut [&mut Request<'_>],
         knot_count: usize,
         row_count: usize,
@@ -99,8 +117,81 @@ impl GpuEvaluator {
             row_base += r.layout.pairs * 2 * nv;
             out_base += kernels::band_len(nv, t);
         }
-        for (i, r) in chunk.iter().enumerate() {
-            owners.extend(std::iter::repeat_n(i as u32, r.layout.pairs * 2 * nv));
+        if with_bands {
+            for (i, r) in chunk.iter().enumerate() {
+                owners.extend(std::iter::repeat_n(i as u32, r.layout.pairs * 2 * nv));
+            }
+        }
+        // tau of every knot in df64 on the GPU, unless this topology failed its check.
+        let t_forces = Instant::now();
+        let use_kernel = !st.host_merits && !st.forces_on_host.contains(topo);
+        let mut forces = match use_kernel {
+            true => Some(self.chunk_forces(st, topo, chunk, &instances, &owners, knot_count)?),
+            false => None,
+        };
+        if let Some(tau) = forces
+            .as_ref()
+            .filter(|_| !st.forces_checked.contains(topo))
+        {
+            let gap = forces::forces_gap(chunk[0], tau);
+            if gap <= forces::FORCES_TOLERANCE {
+                st.forces_checked.insert(topo.clone());
+            } else {
+                eprintln!(
+                    "dircol: the GPU's df64 forces are {gap:.1e} (relative) from the CPU's \
+                     on this adapter; merits stay on the CPU"
+                );
+                st.forces_on_host.insert(topo.clone());
+                forces = None;
+            }
+        }
+        let forces_time = t_forces.elapsed();
+        let mut force_slices = Vec::with_capacity(chunk.len());
+        if let Some(tau) = forces.as_deref() {
+            let mut rest = tau;
+            for r in chunk.iter() {
+                let (head, tail) = rest.split_at((r.layout.horizon - 1) * nv);
+                force_slices.push(Some(head));
+                rest = tail;
+            }
+        } else {
+            force_slices.resize(chunk.len(), None);
+        }
+        let device = match forces.is_some() {
+            true => Device::Gpu,
+            false => Device::Cpu,
+        };
+        if !with_bands {
+            // Trial points: the merits from the kernel's tau (no RNEA on the host).
+            let t0 = Instant::now();
+            chunk
+                .par_iter_mut()
+                .zip(force_slices.par_iter())
+                .for_each_init(
+                    || None,
+                    |slot, (r, tau)| {
+                        let sc = scratch_for(slot, r.problem);
+                        match tau {
+                            Some(tau) => {
+                                let (p, l, q, m) = (r.problem, r.layout, r.q, r.multipliers);
+                                cpu::evaluate_merit_from_forces(p, l, q, m, tau, r.out, &mut sc.cpu)
+                            }
+                            None => super::evaluate_request_on_cpu(r, false, &mut sc.cpu),
+                        }
+                        r.out.device = device;
+                    },
+                );
+            let tm = &mut st.timings;
+            tm.host += t0.elapsed();
+            tm.dispatch += forces_time;
+            match device {
+                Device::Gpu => {
+                    tm.gpu_requests += chunk.len() as u64;
+                    tm.knots += knot_count as u64;
+                }
+                Device::Cpu => tm.cpu_requests += chunk.len() as u64,
+            }
+            return Ok(());
         }
         // Host f64 half: merits (the CPU evaluator's own code) and the knot inputs.
         let stride = kernels::knot_stride(nv);
@@ -115,12 +206,19 @@ impl GpuEvaluator {
         chunk
             .par_iter_mut()
             .zip(slices.par_iter_mut())
+            .zip(force_slices.par_iter())
             .for_each_init(
                 || None,
-                |slot, (r, out)| {
+                |slot, ((r, out), tau)| {
                     let sc = scratch_for(slot, r.problem);
-                    super::evaluate_request_on_cpu(r, false, &mut sc.cpu);
-                    host::knot_inputs(r.problem, r.layout, r.q, r.multipliers, &mut sc.host, out);
+                    let (p, l, q, m) = (r.problem, r.layout, r.q, r.multipliers);
+                    match tau {
+                        Some(tau) => {
+                            cpu::evaluate_merit_from_forces(p, l, q, m, tau, r.out, &mut sc.cpu)
+                        }
+                        None => super::evaluate_request_on_cpu(r, false, &mut sc.cpu),
+                    }
+                    host::knot_inputs(p, l, q, m, *tau, &mut sc.host, out);
                 },
             );
         let t1 = Instant::now();
@@ -182,7 +280,8 @@ impl GpuEvaluator {
         })?;
         let t4 = Instant::now();
         let tm = &mut st.timings;
-        tm.host += (t1 - t0) + (t4 - mapped);
+        tm.host += (t1 - t0) + (t4 - mapped) - forces_time;
+        tm.dispatch += forces_time;
         tm.upload += t2 - t1;
         if profile {
             tm.dispatch += t3 - t2;

@@ -53,12 +53,14 @@ impl HostScratch {
 }
 
 /// Writes the knot records (q_t, v_t, a_t, w, s as f32, knots 1..T−1) of one instance into
-/// `out` ((T−1)·5nv floats).
+/// `out` ((T−1)·5nv floats). The residuals come from `forces` (tau_t of knots 1..T−1 from the
+/// df64 kernel) where given, else from the host's inverse dynamics.
 pub(crate) fn knot_inputs(
     problem: &Problem,
     layout: &Layout,
     q: &[f64],
     mult: &Multipliers,
+    forces: Option<&[f64]>,
     sc: &mut HostScratch,
     out: &mut [f32],
 ) {
@@ -70,12 +72,15 @@ pub(crate) fn knot_inputs(
     for (t, rec) in (1..layout.horizon).zip(out.chunks_exact_mut(5 * n)) {
         knot_state(q, n, t, h, &mut sc.v, &mut sc.a);
         let q_t = &q[t * n..(t + 1) * n];
-        inverse_dynamics(
-            model,
-            &mut sc.ws,
-            JointState::new(q_t, &sc.v, &sc.a),
-            &mut sc.tau,
-        );
+        match forces {
+            Some(f) => sc.tau.copy_from_slice(&f[(t - 1) * n..t * n]),
+            None => inverse_dynamics(
+                model,
+                &mut sc.ws,
+                JointState::new(q_t, &sc.v, &sc.a),
+                &mut sc.tau,
+            ),
+        }
         sc.w.fill(0.0);
         sc.s.fill(0.0);
         let (w, s, tau) = (&mut sc.w, &mut sc.s, &sc.tau);
@@ -133,6 +138,42 @@ pub(crate) fn knot_inputs(
         for (dst, src) in rec.chunks_exact_mut(n).zip(fields) {
             for (d, &x) in dst.iter_mut().zip(src) {
                 *d = x as f32;
+            }
+        }
+    }
+}
+
+/// Writes the df64 knot records of kernel `knot_forces` (knots 1..T−1, layout `wide_knots` in
+/// forces.wgsl) of one instance into `out` ((T−1)·10nv floats): per dof the hinge's sine and
+/// versine of q − ref (a slide's q − ref and 0), v, a and q − springref, each as a
+/// [`split`](super::kernels::split) pair, all formed in f64.
+pub(crate) fn wide_knot_inputs(
+    problem: &Problem,
+    layout: &Layout,
+    q: &[f64],
+    sc: &mut HostScratch,
+    out: &mut [f32],
+) {
+    use super::kernels::split;
+    let model = &*problem.model;
+    let (n, h) = (layout.nq, problem.timestep);
+    let stride = super::kernels::wide_knot_stride(n);
+    for (t, rec) in (1..layout.horizon).zip(out.chunks_exact_mut(stride)) {
+        knot_state(q, n, t, h, &mut sc.v, &mut sc.a);
+        let q_t = &q[t * n..(t + 1) * n];
+        for (j, dof) in rec.chunks_exact_mut(10).enumerate() {
+            let joint = &model.joints[j];
+            let x = q_t[j] - joint.reference;
+            let (p0, p1) = match joint.kind {
+                crate::model::JointKind::Hinge => {
+                    let half = (0.5 * x).sin();
+                    (x.sin(), 2.0 * half * half)
+                }
+                _ => (x, 0.0),
+            };
+            let values = [p0, p1, sc.v[j], sc.a[j], q_t[j] - joint.springref];
+            for (pair, value) in dof.chunks_exact_mut(2).zip(values) {
+                pair.copy_from_slice(&split(value));
             }
         }
     }

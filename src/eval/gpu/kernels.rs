@@ -4,13 +4,14 @@
 use crate::model::{JointKind, Model};
 
 /// Shader sources, in the order they are concatenated (WGSL has no `#include`).
-pub(crate) const SHADER_FILES: [(&str, &str); 3] = [
+pub(crate) const SHADER_FILES: [(&str, &str); 4] = [
     ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("rnea.wgsl", include_str!("../../../shaders/rnea.wgsl")),
     (
         "assemble.wgsl",
         include_str!("../../../shaders/assemble.wgsl"),
     ),
+    ("forces.wgsl", include_str!("../../../shaders/forces.wgsl")),
 ];
 
 /// Largest number of degrees of freedom a GPU kernel handles; bigger models run on the CPU.
@@ -150,38 +151,70 @@ impl Topology {
     }
 }
 
-/// Appends the f32 model record of `model` (layout in common.wgsl) to `out`.
-pub(crate) fn push_model_record(model: &Model, out: &mut Vec<f32>) {
+/// The model record of `model` (layout in common.wgsl) in f64, in the order the kernels read it.
+fn model_values(model: &Model) -> Vec<f64> {
+    let mut out = Vec::new();
     let g = model.gravity;
-    out.extend([g.x, g.y, g.z].map(|x| x as f32));
+    out.extend([g.x, g.y, g.z]);
     for body in &model.bodies {
         let rot = glam::DMat3::from_quat(body.quat);
-        out.extend(rot.to_cols_array().map(|x| x as f32));
-        out.extend(body.pos.to_array().map(|x| x as f32));
-        out.push(body.mass as f32);
-        out.extend(body.com.to_array().map(|x| x as f32));
+        out.extend(rot.to_cols_array());
+        out.extend(body.pos.to_array());
+        out.push(body.mass);
+        out.extend(body.com.to_array());
         let i = body.inertia;
-        out.extend(
-            [
-                i.x_axis.x, i.y_axis.y, i.z_axis.z, i.y_axis.x, i.z_axis.x, i.z_axis.y,
-            ]
-            .map(|x| x as f32),
-        );
+        out.extend([
+            i.x_axis.x, i.y_axis.y, i.z_axis.z, i.y_axis.x, i.z_axis.x, i.z_axis.y,
+        ]);
     }
     for joint in &model.joints {
-        out.extend(joint.axis.to_array().map(|x| x as f32));
-        out.extend(joint.pos.to_array().map(|x| x as f32));
-        out.extend(
-            [
-                joint.reference,
-                joint.armature,
-                joint.damping,
-                joint.stiffness,
-                joint.springref,
-            ]
-            .map(|x| x as f32),
-        );
+        out.extend(joint.axis.to_array());
+        out.extend(joint.pos.to_array());
+        out.extend([
+            joint.reference,
+            joint.armature,
+            joint.damping,
+            joint.stiffness,
+            joint.springref,
+        ]);
     }
+    out
+}
+
+/// Appends the f32 model record of `model` (layout in common.wgsl) to `out`.
+pub(crate) fn push_model_record(model: &Model, out: &mut Vec<f32>) {
+    out.extend(model_values(model).into_iter().map(|x| x as f32));
+}
+
+/// Appends the df64 model record of `model` (`wide_models` in forces.wgsl: the values of
+/// [`push_model_record`], each as its [`split`] pair) to `out`.
+pub(crate) fn push_wide_model_record(model: &Model, out: &mut Vec<f32>) {
+    for x in model_values(model) {
+        out.extend(split(x));
+    }
+}
+
+/// `x` as a df64 pair hi + lo of f32 values: hi the nearest f32, lo the nearest f32 to the rest
+/// (about 48 significant bits together).
+pub(crate) fn split(x: f64) -> [f32; 2] {
+    let hi = x as f32;
+    [hi, (x - hi as f64) as f32]
+}
+
+/// The f64 value of a df64 pair.
+pub(crate) fn join(pair: &[f32]) -> f64 {
+    pair[0] as f64 + pair[1] as f64
+}
+
+/// Floats of one knot item's `wide_scratch` in forces.wgsl: body rotations and positions, and
+/// per dof an axis, inertia, velocity, acceleration and force, all df64.
+pub(crate) fn wide_scratch_stride(nv: usize, nb: usize) -> usize {
+    24 * nb + 78 * nv
+}
+
+/// Floats per knot record in the `wide_knots` buffer (`WIDE_DOF` in forces.wgsl per dof).
+pub(crate) fn wide_knot_stride(nv: usize) -> usize {
+    10 * nv
 }
 
 /// Per-instance record (`Instance` in common.wgsl).
@@ -208,7 +241,10 @@ pub(crate) struct Params {
     pub(crate) nb: u32,
     pub(crate) knot_stride: u32,
     pub(crate) block_stride: u32,
-    pub(crate) pad: [u32; 2],
+    /// 1.0, which the df64 arithmetic of forces.wgsl multiplies by so that the compiler
+    /// cannot simplify its error-free transformations.
+    pub(crate) one: f32,
+    pub(crate) pad: u32,
 }
 
 /// Floats per knot record in the `knots` buffer: q, v, a, w, s.

@@ -5,19 +5,24 @@
 //!
 //! # Data flow of one [`Evaluator::evaluate`] call
 //!
-//! 1. Requests are split: those with bands, without `second_order`, whose model fits the kernels
-//!    (16 dofs, 64 bodies, a body's joints consecutive: [`GpuEvaluator::supports`]) go to the
-//!    GPU, grouped by kernel topology (models of one topology may
-//!    differ in every parameter: masses, inertias, frames, axes, armature, damping, springs,
-//!    gravity, and in horizon and time step). Everything else runs on the CPU evaluator's code.
-//! 2. Host, f64, in parallel: the merit, cost, violation and constraint values (exactly the CPU
-//!    evaluator's, from [`cpu::evaluate_instance`] without bands), and per knot the differences
-//!    v_t, a_t and the residual weights w, s (`host.rs`; RNEA only: cheap).
-//! 3. GPU, f32: kernel `knot_blocks` (one invocation per instance × knot: forward kinematics,
+//! 1. Requests are split: those whose model fits the kernels (16 dofs, 64 bodies, a body's
+//!    joints consecutive: [`GpuEvaluator::supports`]) go to the GPU, grouped by kernel topology
+//!    (models of one topology may differ in every parameter: masses, inertias, frames, axes,
+//!    armature, damping, springs, gravity, and in horizon and time step) and by kind: merit only
+//!    (trial points) or bands without `second_order`. Requests with `second_order` (the Newton
+//!    phase) and unsupported models run on the CPU evaluator's code.
+//! 2. GPU, df64: kernel `knot_forces` (shaders/forces.wgsl; one invocation per instance × knot)
+//!    computes τ_t by forward kinematics and the RNEA in double-f32 arithmetic from inputs the
+//!    host formed in f64 (v_t, a_t by differences, the hinge angles' sine and versine). Only τ
+//!    comes back.
+//! 3. Host, f64, in parallel: from that τ, the merit, cost, violation and constraint values
+//!    (the CPU evaluator's own code, [`cpu::evaluate_merit_from_forces`]; no RNEA on the host)
+//!    and for bands the residual weights w, s per knot (`host.rs`). A trial point is done here.
+//! 4. GPU, f32: kernel `knot_blocks` (one invocation per instance × knot: forward kinematics,
 //!    RNEA, ∂τ/∂q, ∂τ/∂v, M), then kernel `assemble_bands` (one invocation per instance × knot
 //!    pair × row: gathers the three overlapping knot windows of JᵀJ and Jᵀr into the paired
 //!    blocks, no atomics). Only the bands come back.
-//! 4. Host: widen to f64, add the target terms and the pinned-knot identity rows; the request's
+//! 5. Host: widen to f64, add the target terms and the pinned-knot identity rows; the request's
 //!    [`Evaluation::device`](crate::eval::Evaluation::device) becomes
 //!    [`Device::Gpu`](crate::eval::Device::Gpu) (everything evaluated on the CPU says
 //!    [`Device::Cpu`](crate::eval::Device::Cpu)), which the solver counts per instance
@@ -28,14 +33,18 @@
 //!
 //! # Precision
 //!
-//! WGSL computes in f32. What needs f64 stays in f64:
+//! WGSL computes in f32. What needs f64 gets f64 or df64:
 //!
 //! - v = Δq/h and a = Δ²q/h² are formed in f64 before upload (in f32 the second difference of
 //!   q ≈ π at h = 0.02 would carry errors of ~1e-3 rad/s²).
-//! - The merit, constraint values and residuals r come from the host in f64: the trial points
-//!   (merit only) run on the CPU, so the gain ratio compares f64 merits, and the gradient
-//!   weights s = Σ coef·r are f64 values rounded once. Computing r from the kernels' f32 τ would
-//!   not do: the augmented-Lagrangian rows are √ρ (c + λ/ρ) with ρ up to 1e8.
+//! - τ for the merits and residuals is df64 (~48 bits): the augmented-Lagrangian rows are
+//!   √ρ (c + λ/ρ) with ρ up to 1e8, and an f32 c (errors ~1e-6 N·m) would swamp both the
+//!   multiplier and the gain ratio near convergence. On every shipped model the df64 τ is
+//!   within 8e-14 of the f64 RNEA, relative to the knot's largest force (tests/gpu.rs). Each
+//!   topology's first evaluation checks it against the host's RNEA at a few knots
+//!   (`forces::FORCES_TOLERANCE`, 1e-11); a driver whose compiler broke the error-free
+//!   transformations would fail that check, and its merits then stay on the host.
+//! - The gradient weights s = Σ coef·r are f64 values rounded once to f32.
 //! - The f32 parts are the derivative blocks, hence H (a model of the merit's curvature, whose
 //!   relative error of ~1e-6 only perturbs the step) and g = Σ dtauᵀ s, whose error of
 //!   ~1e-7·|dtau|·|s| displaces the fixed point of pure Gauss-Newton slightly.
@@ -62,6 +71,7 @@ mod bench;
 mod buffers;
 mod chunks;
 mod context;
+mod forces;
 mod host;
 #[doc(hidden)] // public for tests/gpu.rs only (the shader sources and their line map)
 pub mod kernels;
@@ -97,9 +107,9 @@ pub struct Timings {
     pub dispatch: Duration,
     /// Mapping the bands and copying them back.
     pub readback: Duration,
-    /// Knots (instance × t) evaluated on the GPU.
+    /// Knots (instance × t) evaluated on the GPU: bands, and trial points' merits.
     pub knots: u64,
-    /// Time spent on requests the GPU does not take (trial points, Newton steps).
+    /// Time spent on requests the GPU does not take (Newton steps, unsupported models).
     pub cpu: Duration,
     /// Requests evaluated on the GPU.
     pub gpu_requests: u64,
@@ -110,6 +120,7 @@ pub struct Timings {
 struct Pipelines {
     knot_blocks: wgpu::ComputePipeline,
     assemble: wgpu::ComputePipeline,
+    knot_forces: wgpu::ComputePipeline,
 }
 
 struct State {
@@ -118,6 +129,13 @@ struct State {
     pipelines: HashMap<SizeClass, Pipelines>,
     buffers: Buffers,
     timings: Timings,
+    /// Topologies whose df64 forces kernel agreed with the host's f64 inverse dynamics at
+    /// their first use, and those where it did not (their merits stay on the host).
+    forces_checked: std::collections::HashSet<Topology>,
+    forces_on_host: std::collections::HashSet<Topology>,
+    /// Test and measurement hook: merits (and the residuals of the bands) from the host's
+    /// inverse dynamics instead of the df64 kernel ([`GpuEvaluator::set_host_merits`]).
+    host_merits: bool,
 }
 
 /// Per-thread scratch of both halves, for one (nv, nu).
@@ -176,6 +194,9 @@ impl GpuEvaluator {
                 pipelines: HashMap::new(),
                 buffers: Buffers::new(),
                 timings: Timings::default(),
+                forces_checked: Default::default(),
+                forces_on_host: Default::default(),
+                host_merits: false,
             }),
         })
     }
@@ -204,6 +225,13 @@ impl GpuEvaluator {
     /// tests can exercise the chunking with small batches. `None` restores the adapter's limit.
     pub fn set_max_chunk_floats(&self, floats: Option<usize>) {
         self.lock().max_chunk_floats = floats;
+    }
+
+    /// With `true`, merits and the residuals behind the bands come from the host's f64 inverse
+    /// dynamics (every knot through the CPU's RNEA, as before the df64 kernel), and trial
+    /// points run on the CPU; `false` (the default) computes tau in df64 on the GPU.
+    pub fn set_host_merits(&self, on: bool) {
+        self.lock().host_merits = on;
     }
 
     /// Returns and resets the accumulated [`Timings`].
@@ -315,6 +343,7 @@ impl GpuEvaluator {
             let pipelines = Pipelines {
                 knot_blocks: make("knot_blocks"),
                 assemble: make("assemble_bands"),
+                knot_forces: make("knot_forces"),
             };
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Runtime(format!("compiling the kernels: {e}")));
@@ -346,7 +375,8 @@ impl GpuEvaluator {
             nb: topo.nb as u32,
             knot_stride: kernels::knot_stride(nv) as u32,
             block_stride: kernels::block_stride(nv) as u32,
-            pad: [0; 2],
+            one: 1.0,
+            pad: 0,
         };
         let ctx = &self.ctx;
         let b = &mut st.buffers;
@@ -438,20 +468,23 @@ fn evaluate_request_on_cpu(r: &mut Request<'_>, with_bands: bool, sc: &mut Scrat
 impl Evaluator for GpuEvaluator {
     fn describe(&self) -> String {
         format!(
-            "gpu: {} (f32 bands; f64 merits and Newton steps on the CPU)",
+            "gpu: {} (f32 bands, df64 merits; Newton steps on the CPU)",
             self.ctx.adapter
         )
     }
 
     fn evaluate(&self, requests: &mut [Request<'_>]) {
         let mut on_cpu = Vec::new();
-        let mut groups: HashMap<Topology, Vec<&mut Request<'_>>> = HashMap::new();
+        // Groups by topology and kind: bands (Gauss-Newton), or merits only (trial points).
+        let mut groups: HashMap<(Topology, bool), Vec<&mut Request<'_>>> = HashMap::new();
+        let host_merits = self.lock().host_merits;
         for r in requests.iter_mut() {
-            let topo = (r.bands.is_some() && !r.second_order)
+            let with_bands = r.bands.is_some();
+            let topo = ((with_bands && !r.second_order) || (!with_bands && !host_merits))
                 .then(|| Topology::of(&r.problem.model))
                 .flatten();
             match topo {
-                Some(topo) => groups.entry(topo).or_default().push(r),
+                Some(topo) => groups.entry((topo, with_bands)).or_default().push(r),
                 None => on_cpu.push(r),
             }
         }
@@ -462,8 +495,8 @@ impl Evaluator for GpuEvaluator {
         let mut st = self.lock();
         st.timings.cpu_requests += cpu_count as u64;
         st.timings.cpu += cpu_time;
-        for (topo, mut group) in groups {
-            if let Err(e) = self.evaluate_group(&mut st, &topo, &mut group) {
+        for ((topo, with_bands), mut group) in groups {
+            if let Err(e) = self.evaluate_group(&mut st, &topo, with_bands, &mut group) {
                 // The device failed (lost, out of memory): these requests still get answers.
                 eprintln!("dircol: GPU evaluation failed ({e}); evaluating on the CPU");
                 evaluate_on_cpu(&mut group);
