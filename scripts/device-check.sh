@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # GPU checks on a machine with a GPU but without Rust (or network): run the prebuilt GPU test and
-# benchmark binaries and print the figures, in well under 8 minutes.
+# benchmark binaries and the shipped 1024-instance swing-up batch on both backends, print the
+# figures and write them to $DIRCOL_DEVICE_OUT/figures.json (default DIR/out), in under 8
+# minutes.
 #
 #   scripts/device-check.sh --build [DIR]   # here, with Rust: build, strip and copy the binaries
 #                                           # (and the Vulkan loader, for machines without one)
@@ -11,7 +13,9 @@
 # DIRCOL_BENCH_MODELS (default cartpole,arm7,walker; walker stops at 4096 unless
 # DIRCOL_WALKER_65536=1, its f64 bands need ~35 GB of host memory), DIRCOL_BENCH_REPS (3),
 # DIRCOL_FORCE_FALLBACK=1 (software adapter), DIRCOL_DEVICE_TIMEOUT (seconds per benchmarked
-# model, 110; the tests get 90): at most 7.5 minutes in all.
+# model, 110; the tests get 90; each batch solve 30): at most 8 minutes in all with the
+# default models (3 × 110 + 90 + 2 × 30 s; the batch solves take seconds on a
+# GPU machine).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -31,9 +35,11 @@ for line in sys.stdin:
   test_bin=$(cargo test --release --test gpu --no-run --message-format=json | executable gpu)
   bench_bin=$(cargo bench --bench gpu --no-run --message-format=json | executable gpu)
   [[ -x "$test_bin" && -x "$bench_bin" ]] || { echo "could not locate the built binaries" >&2; exit 1; }
+  cargo build --release --bin dircol
   cp "$test_bin" "$dir/gpu-tests"
   cp "$bench_bin" "$dir/gpu-bench"
-  strip "$dir/gpu-tests" "$dir/gpu-bench" 2>/dev/null || true
+  cp target/release/dircol "$dir/dircol"
+  strip "$dir/gpu-tests" "$dir/gpu-bench" "$dir/dircol" 2>/dev/null || true
   loader=$(ldconfig -p | awk '/libvulkan\.so\.1 / {print $NF; exit}')
   if [[ -n "$loader" ]]; then cp -L "$loader" "$dir/lib/libvulkan.so.1"; fi
   ls -la "$dir" "$dir/lib"
@@ -42,7 +48,7 @@ for line in sys.stdin:
 fi
 
 dir=${1:-target/device-check}
-[[ -x "$dir/gpu-tests" && -x "$dir/gpu-bench" ]] || {
+[[ -x "$dir/gpu-tests" && -x "$dir/gpu-bench" && -x "$dir/dircol" ]] || {
   echo "no binaries in $dir: run 'scripts/device-check.sh --build' on a machine with Rust first" >&2
   exit 1
 }
@@ -72,4 +78,36 @@ for model in ${models//,/ }; do
   DIRCOL_BENCH_MODELS=$model DIRCOL_BENCH_BATCHES=$b \
     timeout "$step_timeout" "$dir/gpu-bench" 2>&1 | grep -v XDG_RUNTIME_DIR || status=1
 done
+
+# The shipped 1024-instance swing-up batch on both backends: the GPU's share of the knot
+# evaluations, wall times, and the GPU's costs against the CPU's; one JSON of figures.
+echo "== swing-up batch, --backend gpu and cpu"
+out=${DIRCOL_DEVICE_OUT:-$dir/out}
+mkdir -p "$out"
+for backend in gpu cpu; do
+  timeout 30 "$dir/dircol" solve examples/cartpole_swingup_batch.toml --backend "$backend" \
+    --out "$out/batch_$backend.json" 2>&1 | grep -v XDG_RUNTIME_DIR || status=1
+done
+if command -v python3 >/dev/null && [[ -f "$out/batch_gpu.json" && -f "$out/batch_cpu.json" ]]; then
+  python3 - "$out" <<'PY' || status=1
+import json, sys
+out = sys.argv[1]
+g, c = (json.load(open(f"{out}/batch_{b}.json")) for b in ("gpu", "cpu"))
+gi, ci = g["instances"], c["instances"]
+e = g["evaluations"]
+figures = {
+    "instances": len(gi),
+    "gpu_share": e["gpu_knots"] / max(1, e["gpu_knots"] + e["cpu_knots"]),
+    "evaluations_gpu_backend": e,
+    "evaluations_cpu_backend": c["evaluations"],
+    "converged_gpu": sum(bool(i["converged"]) for i in gi),
+    "max_relative_cost_difference": max(abs(a["cost"] - b["cost"]) / abs(b["cost"]) for a, b in zip(gi, ci)),
+    "max_violation_gpu": max(i["constraint_violation"] for i in gi),
+    "backend_gpu": g.get("backend"),
+    "wall_s": {"gpu": g.get("wall_seconds"), "cpu": c.get("wall_seconds")},
+}
+json.dump(figures, open(f"{out}/figures.json", "w"), indent=1)
+print(json.dumps(figures, indent=1))
+PY
+fi
 exit $status

@@ -89,9 +89,11 @@ fn assemble_bands(
     if p + 1u < inst.pairs {
         write_row(inst, ka + 2u, i, p, inst.out_base + (inst.pairs + p) * block + r);
     }
-    // Gradient entry (ka, i), for real knots.
+    // Gradient entry (ka, i), for real knots, and the sum of its terms' magnitudes (the host's
+    // estimate of its rounding error).
     if ka <= inst.horizon {
         var acc = 0.0;
+        var magnitude = 0.0;
         let t_lo = max(select(0u, ka - 1u, ka >= 1u), 1u);
         let t_hi = min(ka + 1u, inst.horizon - 1u);
         for (var t = t_lo; t <= t_hi; t++) {
@@ -99,9 +101,13 @@ fn assemble_bands(
             let at = kitem * params.block_stride;
             for (var m = 0u; m < nv; m++) {
                 let s = knots[kitem * params.knot_stride + 4u * nv + m];
-                acc += s * dtau_window(at, ka + 1u - t, m, i, inst.ih, inst.ih2);
+                let term = s * dtau_window(at, ka + 1u - t, m, i, inst.ih, inst.ih2);
+                acc += term;
+                magnitude += abs(term);
             }
         }
-        bands[inst.out_base + (2u * inst.pairs - 1u) * block + ka * nv + i] = acc;
+        let g_at = inst.out_base + (2u * inst.pairs - 1u) * block;
+        bands[g_at + ka * nv + i] = acc;
+        bands[g_at + (inst.horizon + 1u) * nv + ka * nv + i] = magnitude;
     }
 }

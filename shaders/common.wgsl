@@ -19,9 +19,10 @@ struct Params {
     knot_stride: u32,
     // Floats per knot in `blocks`: tau (nv), then dtau/dq, dtau/dv, M (nv x nv row-major each).
     block_stride: u32,
-    // 1.0 (forces.wgsl: hides the value from the compiler's algebra).
+    // 1.0 (unused: forces.wgsl reads its 1.0 from a storage buffer).
     one: f32,
-    _pad1: u32,
+    // Kernel `knot_curvature`: the chunk's knot items before the perturbed ones.
+    curvature_base: u32,
 }
 
 struct Instance {

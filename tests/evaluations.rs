@@ -1,7 +1,8 @@
 //! The knot-evaluation accounting: [`Solution::evaluations`] and RESULT.json's
 //! `"evaluations": {"gpu_knots": N, "cpu_knots": M}`, against an evaluator wrapped here that
-//! counts every request the solver makes (T − 1 knots each) and those the GPU takes (trial
-//! points, and bands without second-order terms, of a model the kernels support).
+//! counts every request the solver makes (T − 1 knots each) and those the evaluator says the
+//! GPU did (trial points and bands of a model the kernels support, but for the bands it
+//! evaluated again on the CPU near a stationary point).
 //!
 //! The GPU tests skip without an adapter unless `DIRCOL_REQUIRE_GPU=1` (CI), as in tests/gpu.rs.
 
@@ -92,17 +93,16 @@ impl Evaluator for Counting<'_> {
     }
 
     fn evaluate(&self, requests: &mut [Request<'_>]) {
+        self.inner.evaluate(requests);
         for r in requests.iter() {
             let knots = r.problem.horizon as u64 - 1;
             self.requests.fetch_add(1, Ordering::Relaxed);
             self.knots.fetch_add(knots, Ordering::Relaxed);
-            // A merit-only request ignores `second_order`.
-            let on_gpu = r.bands.is_none() || !r.second_order;
-            if on_gpu && GpuEvaluator::supports(&r.problem.model) {
+            if r.out.device == Device::Gpu {
+                assert!(GpuEvaluator::supports(&r.problem.model));
                 self.gpu_knots.fetch_add(knots, Ordering::Relaxed);
             }
         }
-        self.inner.evaluate(requests);
     }
 }
 
@@ -181,7 +181,7 @@ fn a_cpu_solve_counts_every_request_on_the_cpu() {
 }
 
 #[test]
-fn a_gpu_solve_counts_its_bands_and_trial_points_on_the_gpu_and_newton_on_the_cpu() {
+fn a_gpu_solve_counts_what_the_gpu_did_and_the_f64_refinement_on_the_cpu() {
     let Some(gpu) = gpu() else { return };
     let dir = scratch("gpu");
     let path = small_batch(&dir, 4);
@@ -197,8 +197,13 @@ fn a_gpu_solve_counts_its_bands_and_trial_points_on_the_gpu_and_newton_on_the_cp
     assert_eq!(counts.gpu_knots, Counting::get(&counting.gpu_knots));
     // The evaluator's own count of what its kernels did.
     assert_eq!(counts.gpu_knots, timings.knots);
-    // Gauss-Newton bands and trial points on the GPU; the Newton phase on the CPU.
+    // Trial points and bands on the GPU, but for the f64 refinement near stationary points.
     assert!(counts.gpu_knots > 0 && counts.cpu_knots > 0, "{counts:?}");
+    assert_eq!(
+        counts.cpu_knots,
+        timings.refined * (source.problems[0].horizon as u64 - 1)
+    );
+    assert!(counts.gpu_share().unwrap() > 0.5, "{counts:?}");
     assert!(solutions.iter().all(|s| s.evaluations.gpu_knots > 0));
 
     // RESULT.json and the summary of the same batch (the solve is deterministic: no atomics in
@@ -266,13 +271,16 @@ fn evaluations_say_where_they_ran() {
     assert_eq!(run(&gpu, true, false), Device::Gpu);
     // A trial point's merit comes from the df64 forces kernel.
     assert_eq!(run(&gpu, false, false), Device::Gpu);
-    // The same output object, evaluated next where the GPU does not go, is reset.
-    assert_eq!(run(&gpu, true, true), Device::Cpu);
+    // Newton bands (far from a stationary point: no f64 refinement).
+    assert_eq!(run(&gpu, true, true), Device::Gpu);
     assert_eq!(run(&gpu, true, false), Device::Gpu);
     assert_eq!(run(&CpuEvaluator, true, false), Device::Cpu);
     assert_eq!(run(&gpu, false, false), Device::Gpu);
-    // Merits from the host's inverse dynamics (the measurement hook) are the CPU's.
+    // Merits from the host's inverse dynamics (the measurement hook) are the CPU's, and so is
+    // the Newton phase then; the same output object, evaluated next where the GPU does not go,
+    // is reset.
     gpu.set_host_merits(true);
+    assert_eq!(run(&gpu, true, true), Device::Cpu);
     assert_eq!(run(&gpu, false, false), Device::Cpu);
     assert_eq!(run(&gpu, true, false), Device::Gpu);
     gpu.set_host_merits(false);

@@ -108,7 +108,12 @@ fn shaders_parse_and_validate() {
                 .map_or(("?", 0), |l| shader_line(l.line_number as usize));
             panic!("{file}:{line}: {}", e.emit_to_string(&source));
         }
-        for entry in ["knot_blocks", "assemble_bands", "knot_forces"] {
+        for entry in [
+            "knot_blocks",
+            "assemble_bands",
+            "knot_forces",
+            "knot_curvature",
+        ] {
             assert!(
                 module.entry_points.iter().any(|e| e.name == entry),
                 "{entry} missing"
@@ -289,6 +294,14 @@ impl Case {
 }
 
 fn evaluate_all(evaluator: &dyn Evaluator, cases: &[Case]) -> Vec<(Bands, Evaluation)> {
+    evaluate_all_order(evaluator, cases, false)
+}
+
+fn evaluate_all_order(
+    evaluator: &dyn Evaluator,
+    cases: &[Case],
+    second_order: bool,
+) -> Vec<(Bands, Evaluation)> {
     let mut outs: Vec<(Bands, Evaluation)> = cases
         .iter()
         .map(|c| (Bands::new(&c.layout), Evaluation::default()))
@@ -302,7 +315,7 @@ fn evaluate_all(evaluator: &dyn Evaluator, cases: &[Case]) -> Vec<(Bands, Evalua
             q: &c.q,
             multipliers: &c.mult,
             bands: Some(b),
-            second_order: false,
+            second_order,
             out: e,
         })
         .collect();
@@ -377,17 +390,22 @@ fn compare_bands(
     (h_rel, g_rel)
 }
 
-#[test]
-fn bands_match_cpu_on_every_model() {
-    let Some((_guard, gpu)) = gpu() else { return };
-    let cases: Vec<Case> = MODELS
+/// A [`rich_problem`] on every shipped model.
+fn model_cases() -> Vec<Case> {
+    MODELS
         .iter()
         .enumerate()
         .map(|(i, name)| {
             let (p, q, m) = rich_problem(load(name), 12 + i % 2, i as u64);
             Case::new(p, q, m)
         })
-        .collect();
+        .collect()
+}
+
+#[test]
+fn bands_match_cpu_on_every_model() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let cases = model_cases();
     gpu.take_timings();
     let got = evaluate_all(gpu, &cases);
     assert_eq!(
@@ -399,6 +417,36 @@ fn bands_match_cpu_on_every_model() {
     for (i, name) in MODELS.iter().enumerate() {
         let (h, g) = compare_bands(name, &cases[i], &got[i], &want[i]);
         eprintln!("{name}: H error {h:.2e}, g error {g:.2e} (relative)");
+    }
+}
+
+/// The Newton bands (Gauss-Newton plus the residual curvature Σ W_j ∇²τ_j in the knot
+/// windows): central differences of the f32 blocks on the GPU against forward differences of
+/// the f64 blocks and the exact (v, v) block on the CPU.
+#[test]
+fn newton_bands_match_cpu_on_every_model() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let cases = model_cases();
+    gpu.take_timings();
+    let got = evaluate_all_order(gpu, &cases, true);
+    assert_eq!(gpu.take_timings().gpu_requests, cases.len() as u64);
+    let want = evaluate_all_order(&CpuEvaluator, &cases, true);
+    let gauss_newton = evaluate_all(&CpuEvaluator, &cases);
+    for (i, name) in MODELS.iter().enumerate() {
+        // How much the curvature adds, beside how far the GPU is from the CPU.
+        let (w, gn) = (
+            want[i].0.hessian.to_dense(),
+            gauss_newton[i].0.hessian.to_dense(),
+        );
+        let n = cases[i].layout.paired_variables();
+        let mut added = 0.0f64;
+        for r in 0..n {
+            for c in 0..n {
+                added = added.max((w[(r, c)] - gn[(r, c)]).abs());
+            }
+        }
+        let (h, g) = compare_bands(name, &cases[i], &got[i], &want[i]);
+        eprintln!("{name}: Newton H error {h:.2e} (the curvature adds up to {added:.2e}), g error {g:.2e}");
     }
 }
 
@@ -511,13 +559,14 @@ fn cartpole_swingup_batch_matches_cpu() {
     eprintln!(
         "cart-pole batch: worst cost difference {worst:.2e}, max violation {violation:.2e}, \
          iterations {} (gpu) vs {} (cpu) vs {} (gpu, host merits); GPU took {} requests ({} \
-         knots), CPU {} requests; GPU share {:.1}% ({:.1}% with host merits)",
+         knots), CPU {} requests ({} refined); GPU share {:.1}% ({:.1}% with host merits)",
         iterations(&on_gpu),
         iterations(&on_cpu),
         iterations(&host_merits),
         timings.gpu_requests,
         timings.knots,
         timings.cpu_requests,
+        timings.refined,
         share(&on_gpu),
         share(&host_merits),
     );

@@ -4,7 +4,7 @@
 // Index loops over rows and columns read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 
-mod curvature;
+pub(crate) mod curvature;
 mod manifold;
 mod passes;
 

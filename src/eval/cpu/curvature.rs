@@ -11,7 +11,7 @@ use super::Scratch;
 /// a = (q_{t+1} − 2 q_t + q_{t−1})/h². `hqva` is symmetric, 3n × 3n; `g` is 9n² scratch for
 /// `hqva P`.
 #[inline(always)]
-pub(super) fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
+pub(crate) fn knot_window(hqva: &[f64], n: usize, h: f64, g: &mut [f64], out: &mut [f64]) {
     let w3 = 3 * n;
     let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
     // p[x][k]: coefficient of window knot k in x ∈ (q, v, a).

@@ -79,6 +79,8 @@ pub(crate) struct Buffers {
     pub(crate) forces: GrowBuffer,
     pub(crate) wide_dims: GrowBuffer,
     pub(crate) wide_scratch: GrowBuffer,
+    /// curvature.wgsl: the weighted Newton curvature columns per knot.
+    pub(crate) curvature: GrowBuffer,
     pub(crate) staging: GrowBuffer,
 }
 
@@ -100,6 +102,7 @@ impl Buffers {
             forces: GrowBuffer::new("forces", storage | U::COPY_SRC),
             wide_dims: GrowBuffer::new("wide_dims", storage),
             wide_scratch: GrowBuffer::new("wide_scratch", U::STORAGE),
+            curvature: GrowBuffer::new("curvature", storage | U::COPY_SRC),
             staging: GrowBuffer::new("staging", U::MAP_READ | U::COPY_DST),
         }
     }
@@ -126,6 +129,7 @@ impl Buffers {
             &self.forces,
             &self.wide_dims,
             &self.wide_scratch,
+            &self.curvature,
         ];
         let entries: Vec<wgpu::BindGroupEntry<'_>> = bindings
             .iter()

@@ -11,14 +11,46 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::time::Instant;
 
+/// The largest rounding share of the gradient ([`host::finish_bands`]'s bound ‖δg‖/‖g‖) at
+/// which GPU bands are used: beyond it, near a stationary point, the request is evaluated again
+/// on the CPU in f64 (the f64 refinement), so that the solver's stationarity test can be met.
+///
+/// Measured on the 16 cart-pole swing-ups of tests/gpu.rs (llvmpipe), iterations in all and the
+/// GPU's share of the knot evaluations:
+///
+/// | limit | iterations | GPU share |
+/// |---|---|---|
+/// | 1e-3 | 639 | 48.1% |
+/// | 1e-2 | 643 | 63.4% |
+/// | 1e-1 | 670 | 77.2% |
+/// | 1 | 787 | 79.4% |
+/// | 10 | 793 | 83.6% |
+/// | none (everything on the GPU) | 3535 | 100% |
+///
+/// (Newton on the CPU, as before: 649.) Without refinement the solver creeps: once the
+/// augmented Lagrangian's λ·∇c and ∇f nearly cancel, the f32 gradient is rounding.
+pub(super) const GRADIENT_NOISE_LIMIT: f64 = 1e-1;
+
+/// What a group of requests asks of the GPU.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(super) enum Kind {
+    /// Merits only (trial points): kernel `knot_forces`.
+    Merits,
+    /// Gauss-Newton bands: then `knot_blocks` and `assemble_bands`.
+    Bands,
+    /// Bands with the Newton curvature: `knot_blocks` also at 3nv perturbed states a knot,
+    /// then `knot_curvature`.
+    Newton,
+}
+
 impl GpuEvaluator {
-    /// Splits one topology group into chunks that fit the binding limits and runs them:
-    /// requests with bands (`with_bands`) or merit-only requests (trial points).
+    /// Splits one topology group of one [`Kind`] into chunks that fit the binding limits and
+    /// runs them.
     pub(super) fn evaluate_group(
         &self,
         st: &mut State,
         topo: &Topology,
-        with_bands: bool,
+        kind: Kind,
         reqs: &mut [&mut Request<'_>],
     ) -> Result<(), GpuError> {
         let nv = topo.nv;
@@ -32,17 +64,25 @@ impl GpuEvaluator {
             let mut end = start;
             while end < reqs.len() {
                 let layout = reqs[end].layout;
-                let (k, r, b) = match with_bands {
-                    true => (
+                let (k, r, b) = match kind {
+                    Kind::Bands | Kind::Newton => (
                         layout.horizon - 1,
                         layout.pairs * 2 * nv,
                         kernels::band_len(nv, layout.horizon),
                     ),
-                    false => (layout.horizon - 1, 0, 0),
+                    Kind::Merits => (layout.horizon - 1, 0, 0),
                 };
                 let (k2, r2, b2) = (knots + k, rows + r, band + b);
-                let fits = k2 * kernels::block_stride(nv) <= max
-                    && k2 * kernels::knot_stride(nv) <= max
+                // Knot items of kernel `knot_blocks` (the perturbed ones too) and the
+                // curvature columns.
+                let (items, columns) = match kind {
+                    Kind::Newton => (k2 * (1 + 3 * nv), k2 * 6 * nv * nv),
+                    _ => (k2, 0),
+                };
+                let fits = items * kernels::block_stride(nv) <= max
+                    && items * kernels::knot_stride(nv) <= max
+                    && b2 + columns <= max
+                    && items + r2 <= max
                     && k2 * kernels::wide_knot_stride(nv) <= max
                     && k2 * kernels::wide_scratch_stride(nv, topo.nb) <= max
                     && 2 * (end - start + 1) * topo.model_stride() <= max
@@ -61,15 +101,7 @@ impl GpuEvaluator {
                 (knots, rows, band) = (k2, r2, b2);
                 end += 1;
             }
-            self.run_chunk(
-                st,
-                topo,
-                with_bands,
-                &mut reqs[start..end],
-                knots,
-                rows,
-                band,
-            )?;
+            self.run_chunk(st, topo, kind, &mut reqs[start..end], knots, rows, band)?;
             start = end;
         }
         Ok(())
@@ -80,7 +112,7 @@ impl GpuEvaluator {
         &self,
         st: &mut State,
         topo: &Topology,
-        with_bands: bool,
+        kind: Kind,
         chunk: &mut [&mut Request<'_>],
         knot_count: usize,
         row_count: usize,
@@ -117,7 +149,17 @@ impl GpuEvaluator {
             row_base += r.layout.pairs * 2 * nv;
             out_base += kernels::band_len(nv, t);
         }
-        if with_bands {
+        // Owners of the perturbed items (Newton), then of the assembly rows.
+        let newton = kind == Kind::Newton;
+        if newton {
+            for (i, r) in chunk.iter().enumerate() {
+                owners.extend(std::iter::repeat_n(
+                    i as u32,
+                    (r.layout.horizon - 1) * 3 * nv,
+                ));
+            }
+        }
+        if kind != Kind::Merits {
             for (i, r) in chunk.iter().enumerate() {
                 owners.extend(std::iter::repeat_n(i as u32, r.layout.pairs * 2 * nv));
             }
@@ -161,7 +203,7 @@ impl GpuEvaluator {
             true => Device::Gpu,
             false => Device::Cpu,
         };
-        if !with_bands {
+        if kind == Kind::Merits {
             // Trial points: the merits from the kernel's tau (no RNEA on the host).
             let t0 = Instant::now();
             chunk
@@ -193,15 +235,21 @@ impl GpuEvaluator {
             }
             return Ok(());
         }
-        // Host f64 half: merits (the CPU evaluator's own code) and the knot inputs.
+        // Host f64 half: merits (the CPU evaluator's own code) and the knot inputs, then for
+        // Newton the perturbed records after all of them.
         let stride = kernels::knot_stride(nv);
-        let mut knots = vec![0f32; knot_count * stride];
+        let extra = if newton { 3 * nv } else { 0 };
+        let item_count = knot_count * (1 + extra);
+        let mut knots = vec![0f32; item_count * stride];
         let mut slices = Vec::with_capacity(chunk.len());
-        let mut rest = &mut knots[..];
+        let (mut rest, mut rest_extra) = knots.split_at_mut(knot_count * stride);
         for r in chunk.iter() {
-            let (head, tail) = rest.split_at_mut((r.layout.horizon - 1) * stride);
-            slices.push(head);
+            let len = (r.layout.horizon - 1) * stride;
+            let (head, tail) = rest.split_at_mut(len);
+            let (extra_head, extra_tail) = rest_extra.split_at_mut(len * extra);
+            slices.push((head, extra_head));
             rest = tail;
+            rest_extra = extra_tail;
         }
         chunk
             .par_iter_mut()
@@ -209,7 +257,7 @@ impl GpuEvaluator {
             .zip(force_slices.par_iter())
             .for_each_init(
                 || None,
-                |slot, ((r, out), tau)| {
+                |slot, ((r, (out, out_extra)), tau)| {
                     let sc = scratch_for(slot, r.problem);
                     let (p, l, q, m) = (r.problem, r.layout, r.q, r.multipliers);
                     match tau {
@@ -219,6 +267,9 @@ impl GpuEvaluator {
                         None => super::evaluate_request_on_cpu(r, false, &mut sc.cpu),
                     }
                     host::knot_inputs(p, l, q, m, *tau, &mut sc.host, out);
+                    if newton {
+                        host::perturbed_inputs(nv, out, out_extra);
+                    }
                 },
             );
         let t1 = Instant::now();
@@ -229,19 +280,30 @@ impl GpuEvaluator {
             &instances,
             &owners,
             &knots,
-            knot_count,
+            item_count,
             row_count,
             band_floats,
+            if newton { knot_count } else { 0 },
         )?;
+        let column_floats = if newton { knot_count * 6 * nv * nv } else { 0 };
         let bytes = (band_floats * 4) as u64;
-        st.buffers.staging.ensure(&self.ctx, bytes);
+        let column_bytes = (column_floats * 4) as u64;
+        st.buffers.staging.ensure(&self.ctx, bytes + column_bytes);
         if profile {
             self.ctx.queue.submit([]);
             wait(&self.ctx)?;
         }
         let t2 = Instant::now();
         let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
-        self.encode_kernels(st, topo, &mut encoder, knot_count, row_count)?;
+        let curvature_base = if newton { knot_count } else { 0 };
+        self.encode_kernels(
+            st,
+            topo,
+            &mut encoder,
+            item_count,
+            row_count,
+            curvature_base,
+        )?;
         if profile {
             self.ctx.queue.submit([encoder.finish()]);
             wait(&self.ctx)?;
@@ -255,29 +317,62 @@ impl GpuEvaluator {
             0,
             bytes,
         );
+        if newton {
+            encoder.copy_buffer_to_buffer(
+                st.buffers.curvature.buffer(),
+                0,
+                st.buffers.staging.buffer(),
+                bytes,
+                column_bytes,
+            );
+        }
         self.ctx.queue.submit([encoder.finish()]);
         let mut mapped = t3;
-        read_mapped(&self.ctx, st.buffers.staging.buffer(), bytes, |raw| {
+        let mut precise = Vec::with_capacity(chunk.len());
+        let total = bytes + column_bytes;
+        read_mapped(&self.ctx, st.buffers.staging.buffer(), total, |raw| {
             mapped = Instant::now();
+            let (raw, columns) = raw.split_at(band_floats);
             let mut parts = Vec::with_capacity(chunk.len());
-            let mut rest = raw;
+            let (mut rest, mut rest_columns) = (raw, columns);
             for r in chunk.iter() {
                 let (head, tail) = rest.split_at(kernels::band_len(nv, r.layout.horizon));
-                parts.push(head);
+                let (column_head, column_tail) = match newton {
+                    true => rest_columns.split_at((r.layout.horizon - 1) * 6 * nv * nv),
+                    false => (&rest_columns[..0], rest_columns),
+                };
+                parts.push((head, newton.then_some(column_head)));
                 rest = tail;
+                rest_columns = column_tail;
             }
-            chunk.par_iter_mut().zip(parts.par_iter()).for_each_init(
-                || None,
-                |slot, (r, raw)| {
-                    let sc = scratch_for(slot, r.problem);
-                    let bands = r.bands.as_deref_mut().expect("GPU requests have bands");
-                    host::finish_bands(r.problem, r.layout, r.q, raw, bands, &mut sc.host);
-                    // The host half above set `Device::Cpu`; the bands are the kernels'. A
-                    // later chunk's failure re-evaluates the group on the CPU, which resets it.
-                    r.out.device = Device::Gpu;
-                },
-            );
+            chunk
+                .par_iter_mut()
+                .zip(parts.par_iter())
+                .map_init(
+                    || None,
+                    |slot, (r, (raw, columns))| {
+                        let sc = scratch_for(slot, r.problem);
+                        let bands = r.bands.as_deref_mut().expect("GPU requests have bands");
+                        let (p, l, q) = (r.problem, r.layout, r.q);
+                        let noise = host::finish_bands(p, l, q, raw, *columns, bands, &mut sc.host);
+                        // The host half above set `Device::Cpu`; the bands are the kernels'. A
+                        // later chunk's failure re-evaluates the group on the CPU, which
+                        // resets it.
+                        r.out.device = Device::Gpu;
+                        noise <= GRADIENT_NOISE_LIMIT
+                    },
+                )
+                .collect_into_vec(&mut precise);
         })?;
+        // Near a stationary point the f32 gradient is mostly rounding: the f64 refinement.
+        let mut refine: Vec<&mut Request<'_>> = chunk
+            .iter_mut()
+            .zip(&precise)
+            .filter(|(_, &ok)| !ok)
+            .map(|(r, _)| &mut **r)
+            .collect();
+        let refined = refine.len();
+        super::evaluate_on_cpu(&mut refine);
         let t4 = Instant::now();
         let tm = &mut st.timings;
         tm.host += (t1 - t0) + (t4 - mapped) - forces_time;
@@ -289,8 +384,15 @@ impl GpuEvaluator {
         } else {
             tm.dispatch += mapped - t2;
         }
-        tm.knots += knot_count as u64;
-        tm.gpu_requests += chunk.len() as u64;
+        tm.refined += refined as u64;
+        tm.gpu_requests += (chunk.len() - refined) as u64;
+        tm.cpu_requests += refined as u64;
+        tm.knots += chunk
+            .iter()
+            .zip(&precise)
+            .filter(|(_, &ok)| ok)
+            .map(|(r, _)| r.layout.horizon as u64 - 1)
+            .sum::<u64>();
         Ok(())
     }
 }

@@ -129,7 +129,7 @@ impl GpuEvaluator {
             knot_stride: stride as u32,
             block_stride: 0,
             one: 1.0,
-            pad: 0,
+            curvature_base: 0,
         };
         let ctx = &self.ctx;
         let b = &mut st.buffers;

@@ -31,6 +31,12 @@ pub(crate) struct HostScratch {
     w: Vec<f64>,
     s: Vec<f64>,
     terms: TermScratch,
+    /// [`add_curvature`]: one knot's (q, v, a) Hessian, its product with the window map, the
+    /// window, and a zero gradient.
+    hqva: Vec<f64>,
+    hqva_p: Vec<f64>,
+    window: Vec<f64>,
+    zeros: Vec<f64>,
 }
 
 impl HostScratch {
@@ -44,6 +50,10 @@ impl HostScratch {
             w: vec![0.0; n],
             s: vec![0.0; n],
             terms: TermScratch::default(),
+            hqva: vec![0.0; 9 * n * n],
+            hqva_p: vec![0.0; 9 * n * n],
+            window: vec![0.0; 9 * n * n],
+            zeros: vec![0.0; 3 * n],
         }
     }
 
@@ -179,17 +189,98 @@ pub(crate) fn wide_knot_inputs(
     }
 }
 
+/// Writes the perturbed knot records of the Newton curvature (kernel `knot_curvature`) of one
+/// instance into `out` ((T−1)·3nv records): per knot, its record (from `base`, the instance's
+/// records of [`knot_inputs`]) with q_k + ε_k (k < nv), q_k − ε_k and v_k + δ_k, where
+/// ε_k = 4e-3 max(1, |q_k|) (central differences in f32: truncation ~ε², rounding ~6e-8/ε) and
+/// δ_k = max(1, |v_k|) (∂τ/∂v is linear in v, so any δ is exact but for rounding).
+pub(crate) fn perturbed_inputs(nv: usize, base: &[f32], out: &mut [f32]) {
+    let stride = super::kernels::knot_stride(nv);
+    for (rec, group) in base
+        .chunks_exact(stride)
+        .zip(out.chunks_exact_mut(3 * nv * stride))
+    {
+        for (m, dst) in group.chunks_exact_mut(stride).enumerate() {
+            dst.copy_from_slice(rec);
+            let k = m % nv;
+            match m / nv {
+                0 | 1 => {
+                    let q = rec[k];
+                    let eps = 4e-3 * q.abs().max(1.0);
+                    dst[k] = if m < nv { q + eps } else { q - eps };
+                }
+                _ => {
+                    let v = rec[nv + k];
+                    dst[nv + k] = v + v.abs().max(1.0);
+                }
+            }
+        }
+    }
+}
+
+/// Adds the Newton curvature of the dynamics rows to `bands` from kernel `knot_curvature`'s
+/// columns (`raw`: per knot 1..T−1, 3nv rows × 2nv columns): the q and (v, v) columns made
+/// symmetric and completed as [`crate::eval::cpu`]'s `tau_hessians` does (the (q, v), (q, a)
+/// rows from the q columns; a enters linearly), zero for dofs on which tau is affine (slides
+/// below no hinge), mapped to the knot window and scattered into the bands.
+pub(crate) fn add_curvature(
+    problem: &Problem,
+    layout: &Layout,
+    raw: &[f32],
+    bands: &mut Bands,
+    sc: &mut HostScratch,
+) {
+    let n = layout.nq;
+    let (w3, width) = (3 * n, 2 * n);
+    let h = problem.timestep;
+    for t in 1..layout.horizon {
+        let cols = &raw[(t - 1) * w3 * width..t * w3 * width];
+        let hq = &mut sc.hqva;
+        hq.fill(0.0);
+        for k in 0..n {
+            if sc.ws.translation_only[k] {
+                continue;
+            }
+            for r in 0..w3 {
+                hq[r * w3 + k] = cols[r * width + k] as f64;
+            }
+            for i in 0..n {
+                hq[(n + i) * w3 + n + k] = cols[(n + i) * width + n + k] as f64;
+            }
+        }
+        for i in 0..n {
+            for c in 0..i {
+                for o in [0, n] {
+                    let (a, b) = ((o + i) * w3 + o + c, (o + c) * w3 + o + i);
+                    let m = 0.5 * (hq[a] + hq[b]);
+                    hq[a] = m;
+                    hq[b] = m;
+                }
+            }
+            for c in n..w3 {
+                hq[i * w3 + c] = hq[c * w3 + i];
+            }
+        }
+        sc.window.fill(0.0);
+        crate::eval::cpu::curvature::knot_window(hq, n, h, &mut sc.hqva_p, &mut sc.window);
+        crate::eval::bands::scatter_any(n, bands, t - 1, 3, &sc.window, &sc.zeros);
+    }
+}
+
 /// Copies one instance's bands from the kernels' f32 output (`raw`, layout of
-/// [`super::kernels::band_len`]) and adds the terms the kernels leave out: configuration,
-/// velocity and site targets, then the identity rows of pinned knots.
+/// [`super::kernels::band_len`]) and adds the terms the kernels leave out: the Newton
+/// curvature of the dynamics rows from kernel `knot_curvature` where given ([`add_curvature`]),
+/// configuration, velocity and site targets (with their second-order terms then), and the
+/// identity rows of pinned knots. Returns [`gradient_noise`].
 pub(crate) fn finish_bands(
     problem: &Problem,
     layout: &Layout,
     q: &[f64],
     raw: &[f32],
+    curvature: Option<&[f32]>,
     bands: &mut Bands,
     sc: &mut HostScratch,
-) {
+) -> f64 {
     let n = layout.nq;
     let block = 4 * n * n;
     let (d_len, l_len) = (layout.pairs * block, (layout.pairs - 1) * block);
@@ -203,7 +294,14 @@ pub(crate) fn finish_bands(
         bands.hessian.sub_diagonal_blocks_mut(),
         &raw[d_len..d_len + l_len],
     );
-    widen(&mut bands.gradient, &raw[d_len + l_len..]);
+    let g_len = bands.gradient.len();
+    let (gradient, magnitudes) = raw[d_len + l_len..].split_at(g_len);
+    widen(&mut bands.gradient, gradient);
+    if let Some(curvature) = curvature {
+        add_curvature(problem, layout, curvature, bands, sc);
+        // Fresh at every evaluation here: a cache the CPU filled earlier is stale now.
+        bands.curvature_valid = false;
+    }
 
     add_residuals(
         problem,
@@ -212,7 +310,28 @@ pub(crate) fn finish_bands(
         &mut sc.ws,
         &mut sc.terms,
         Some(bands),
-        false,
+        curvature.is_some(),
     );
     fix_pinned(layout, bands);
+    gradient_noise(layout, &bands.gradient, magnitudes)
+}
+
+/// How much of the gradient f32 may have left uncertain: ‖δg‖ / ‖g‖ over the free knots, with
+/// δg_i = 1e-5 Σ|terms_i| (`magnitudes`, from kernel `assemble_bands`). The factor covers the
+/// derivative blocks' f32 error, ≤ 1e-5 of each block's largest entry on the shipped models
+/// (tests/gpu.rs), and the products and sums after them. Infinite when g = 0.
+fn gradient_noise(layout: &Layout, gradient: &[f64], magnitudes: &[f32]) -> f64 {
+    let n = layout.nq;
+    let (mut noise, mut norm) = (0.0f64, 0.0f64);
+    for k in (0..=layout.horizon).filter(|&k| !layout.pinned[k]) {
+        for i in k * n..(k + 1) * n {
+            noise += (1e-5 * magnitudes[i] as f64).powi(2);
+            norm += gradient[i] * gradient[i];
+        }
+    }
+    if norm > 0.0 {
+        (noise / norm).sqrt()
+    } else {
+        f64::INFINITY
+    }
 }

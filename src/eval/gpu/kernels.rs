@@ -4,7 +4,7 @@
 use crate::model::{JointKind, Model};
 
 /// Shader sources, in the order they are concatenated (WGSL has no `#include`).
-pub(crate) const SHADER_FILES: [(&str, &str); 4] = [
+pub(crate) const SHADER_FILES: [(&str, &str); 5] = [
     ("common.wgsl", include_str!("../../../shaders/common.wgsl")),
     ("rnea.wgsl", include_str!("../../../shaders/rnea.wgsl")),
     (
@@ -12,6 +12,10 @@ pub(crate) const SHADER_FILES: [(&str, &str); 4] = [
         include_str!("../../../shaders/assemble.wgsl"),
     ),
     ("forces.wgsl", include_str!("../../../shaders/forces.wgsl")),
+    (
+        "curvature.wgsl",
+        include_str!("../../../shaders/curvature.wgsl"),
+    ),
 ];
 
 /// Largest number of degrees of freedom a GPU kernel handles; bigger models run on the CPU.
@@ -241,10 +245,11 @@ pub(crate) struct Params {
     pub(crate) nb: u32,
     pub(crate) knot_stride: u32,
     pub(crate) block_stride: u32,
-    /// 1.0, which the df64 arithmetic of forces.wgsl multiplies by so that the compiler
-    /// cannot simplify its error-free transformations.
+    /// 1.0 (unused: forces.wgsl reads its 1.0 from a storage buffer, which a compiler cannot
+    /// specialize on).
     pub(crate) one: f32,
-    pub(crate) pad: u32,
+    /// Kernel `knot_curvature`: the chunk's knot items before the perturbed ones (0 without).
+    pub(crate) curvature_base: u32,
 }
 
 /// Floats per knot record in the `knots` buffer: q, v, a, w, s.
@@ -258,11 +263,11 @@ pub(crate) fn block_stride(nv: usize) -> usize {
 }
 
 /// Floats of one instance's bands: pairs diagonal and pairs − 1 sub-diagonal blocks of
-/// (2nv)², then the (T+1)·nv gradient.
+/// (2nv)², then the (T+1)·nv gradient and as many sums of its terms' magnitudes.
 pub(crate) fn band_len(nv: usize, horizon: usize) -> usize {
     let pairs = (horizon + 2) / 2;
     let bs = 2 * nv;
-    (2 * pairs - 1) * bs * bs + (horizon + 1) * nv
+    (2 * pairs - 1) * bs * bs + 2 * (horizon + 1) * nv
 }
 
 /// Workgroup counts covering `items` (2-D past the 65 535 per-dimension limit).
@@ -279,9 +284,9 @@ mod tests {
     #[test]
     fn band_len_matches_the_pairing() {
         // T = 100: 101 knots, 51 pairs (one padding knot).
-        assert_eq!(band_len(2, 100), (2 * 51 - 1) * 16 + 101 * 2);
+        assert_eq!(band_len(2, 100), (2 * 51 - 1) * 16 + 2 * 101 * 2);
         // T = 3: 4 knots, 2 pairs.
-        assert_eq!(band_len(1, 3), 3 * 4 + 4);
+        assert_eq!(band_len(1, 3), 3 * 4 + 2 * 4);
     }
 
     #[test]

@@ -9,8 +9,8 @@
 //!    joints consecutive: [`GpuEvaluator::supports`]) go to the GPU, grouped by kernel topology
 //!    (models of one topology may differ in every parameter: masses, inertias, frames, axes,
 //!    armature, damping, springs, gravity, and in horizon and time step) and by kind: merit only
-//!    (trial points) or bands without `second_order`. Requests with `second_order` (the Newton
-//!    phase) and unsupported models run on the CPU evaluator's code.
+//!    (trial points), Gauss-Newton bands, or bands with `second_order` (the Newton phase).
+//!    Unsupported models run on the CPU evaluator's code.
 //! 2. GPU, df64: kernel `knot_forces` (shaders/forces.wgsl; one invocation per instance × knot)
 //!    computes τ_t by forward kinematics and the RNEA in double-f32 arithmetic from inputs the
 //!    host formed in f64 (v_t, a_t by differences, the hinge angles' sine and versine). Only τ
@@ -19,10 +19,16 @@
 //!    (the CPU evaluator's own code, [`cpu::evaluate_merit_from_forces`]; no RNEA on the host)
 //!    and for bands the residual weights w, s per knot (`host.rs`). A trial point is done here.
 //! 4. GPU, f32: kernel `knot_blocks` (one invocation per instance × knot: forward kinematics,
-//!    RNEA, ∂τ/∂q, ∂τ/∂v, M), then kernel `assemble_bands` (one invocation per instance × knot
-//!    pair × row: gathers the three overlapping knot windows of JᵀJ and Jᵀr into the paired
-//!    blocks, no atomics). Only the bands come back.
-//! 5. Host: widen to f64, add the target terms and the pinned-knot identity rows; the request's
+//!    RNEA, ∂τ/∂q, ∂τ/∂v, M; for Newton also at q_t ± ε_k e_k and v_t + δ_k e_k), then kernel
+//!    `assemble_bands` (one invocation per instance × knot pair × row: gathers the three
+//!    overlapping knot windows of JᵀJ and Jᵀr into the paired blocks, no atomics), and for
+//!    Newton kernel `knot_curvature` (the weighted (q, v, a) Hessian columns of each knot from
+//!    differences of those blocks, shaders/curvature.wgsl). Only the bands (and the columns)
+//!    come back.
+//! 5. Host: widen to f64, add the Newton curvature in the knot windows, the target terms and the
+//!    pinned-knot identity rows. Where the f32 gradient is mostly rounding (near a stationary
+//!    point; `chunks::GRADIENT_NOISE_LIMIT`) the request is evaluated again on the CPU in f64:
+//!    the f64 refinement. The request's
 //!    [`Evaluation::device`](crate::eval::Evaluation::device) becomes
 //!    [`Device::Gpu`](crate::eval::Device::Gpu) (everything evaluated on the CPU says
 //!    [`Device::Cpu`](crate::eval::Device::Cpu)), which the solver counts per instance
@@ -48,22 +54,24 @@
 //! - The f32 parts are the derivative blocks, hence H (a model of the merit's curvature, whose
 //!   relative error of ~1e-6 only perturbs the step) and g = Σ dtauᵀ s, whose error of
 //!   ~1e-7·|dtau|·|s| displaces the fixed point of pure Gauss-Newton slightly.
-//! - Requests with `second_order` (the solver's Newton phase, after the first multiplier update)
-//!   run on the CPU in f64: that phase is the f64 refinement, and it converges to the CPU's
-//!   answer.
+//! - The Newton curvature is f32 too: central differences of the blocks in q (truncation
+//!   ~ε², rounding ~1e-5/ε of the blocks' scale) and a difference in v (exact but for rounding).
+//!   The Newton bands agree with the CPU's to ≤ 2.5e-5 of max |H| on the shipped models.
+//! - Bands whose gradient is mostly rounding are evaluated again on the CPU in f64 (the f64
+//!   refinement): near a stationary point of an augmented-Lagrangian subproblem ∇f and λ·∇c
+//!   nearly cancel, and without it the solver creeps (5× the iterations on the cart-pole).
 //!
-//! Measured on the cart-pole swing-up to goals x ∈ [−1, 1] (tests/gpu.rs, llvmpipe; CPU figures
-//! from the CPU evaluator on the same problems):
+//! Measured on the 16 cart-pole swing-ups to goals x ∈ [−1, 1] of tests/gpu.rs (llvmpipe; the
+//! CPU evaluator takes 266 iterations with its SQP endgame, which the GPU evaluator lacks):
 //!
-//! | strategy | cost vs CPU (relative) | violation | iterations |
-//! | --- | --- | --- | --- |
-//! | f32 bands for Gauss-Newton, f64 Newton phase on the CPU (default), 16 instances | ≤ 2.1e-9 | ≤ 8.6e-9 | 615 in all vs the CPU's 633 |
-//! | the same, the shipped 1024-instance batch (all converged) | ≤ 8.6e-9 | ≤ 1.0e-8 | |
-//! | f32 bands for every step (`second_order: false`), 4 instances | ≤ 1.6e-8 | ≤ 2.6e-10 | 51–189 vs the CPU's 68–135 |
+//! | strategy | cost vs CPU (relative) | violation | iterations | GPU share |
+//! | --- | --- | --- | --- | --- |
+//! | f32 bands and curvature, df64 merits, f64 refinement (default) | ≤ 8.5e-10 | ≤ 3.3e-9 | 670 | 77.2% |
+//! | the same without refinement | ≤ 1.4e-8 | ≤ 9.0e-9 | 3535 | 100% |
+//! | f32 Gauss-Newton bands, merits and Newton phase on the CPU (before) | ≤ 1.8e-9 | ≤ 8.2e-9 | 649 | 25.9% |
 //!
-//! So f32 bands with f64 residuals already reach the CPU's optimum; the f64 refinement buys the
-//! quadratic Newton convergence (pure Gauss-Newton on f32 bands needs up to 1.4× the
-//! iterations), not the accuracy. Per
+//! So f32 bands with f64-accurate residuals reach the CPU's optimum; the f64 refinement buys
+//! convergence (the stationarity test), not the accuracy. Per
 //! kernel, the f32 blocks agree with the f64 dynamics to ≤ 1e-5 of each block's largest entry
 //! and the bands to ≤ 1.1e-6 of max |H| on every shipped model.
 
@@ -86,6 +94,7 @@ use super::{Evaluator, Request};
 use crate::dynamics::Derivatives;
 use crate::model::Model;
 use buffers::{read_mapped, Buffers};
+use chunks::Kind;
 use host::HostScratch;
 use kernels::{InstanceRecord, Params, SizeClass, Topology};
 use rayon::prelude::*;
@@ -115,12 +124,16 @@ pub struct Timings {
     pub gpu_requests: u64,
     /// Requests evaluated on the CPU.
     pub cpu_requests: u64,
+    /// Of those, bands requests evaluated again on the CPU because their f32 gradient was
+    /// mostly rounding (near a stationary point: the f64 refinement).
+    pub refined: u64,
 }
 
 struct Pipelines {
     knot_blocks: wgpu::ComputePipeline,
     assemble: wgpu::ComputePipeline,
     knot_forces: wgpu::ComputePipeline,
+    curvature: wgpu::ComputePipeline,
 }
 
 struct State {
@@ -289,10 +302,10 @@ impl GpuEvaluator {
         let st = &mut *st;
         let block_stride = kernels::block_stride(nv);
         let bytes = (count * block_stride * 4) as u64;
-        self.upload(st, &topo, &records, &inst, &owners, &knots, count, 0, 0)?;
+        self.upload(st, &topo, &records, &inst, &owners, &knots, count, 0, 0, 0)?;
         st.buffers.staging.ensure(&self.ctx, bytes);
         let mut encoder = self.ctx.device.create_command_encoder(&Default::default());
-        self.encode_kernels(st, &topo, &mut encoder, count, 0)?;
+        self.encode_kernels(st, &topo, &mut encoder, count, 0, 0)?;
         encoder.copy_buffer_to_buffer(
             st.buffers.blocks.buffer(),
             0,
@@ -344,6 +357,7 @@ impl GpuEvaluator {
                 knot_blocks: make("knot_blocks"),
                 assemble: make("assemble_bands"),
                 knot_forces: make("knot_forces"),
+                curvature: make("knot_curvature"),
             };
             if let Some(e) = pollster::block_on(scope.pop()) {
                 return Err(GpuError::Runtime(format!("compiling the kernels: {e}")));
@@ -366,6 +380,7 @@ impl GpuEvaluator {
         knot_count: usize,
         row_count: usize,
         band_floats: usize,
+        curvature_base: usize,
     ) -> Result<(), GpuError> {
         let nv = topo.nv;
         let params = Params {
@@ -376,7 +391,7 @@ impl GpuEvaluator {
             knot_stride: kernels::knot_stride(nv) as u32,
             block_stride: kernels::block_stride(nv) as u32,
             one: 1.0,
-            pad: 0,
+            curvature_base: curvature_base as u32,
         };
         let ctx = &self.ctx;
         let b = &mut st.buffers;
@@ -389,10 +404,13 @@ impl GpuEvaluator {
         b.blocks
             .ensure(ctx, (knot_count * kernels::block_stride(nv) * 4) as u64);
         b.bands.ensure(ctx, (band_floats * 4) as u64);
+        b.curvature
+            .ensure(ctx, (curvature_base * 6 * nv * nv * 4) as u64);
         Ok(())
     }
 
-    /// Records both kernels (the second only when `row_count > 0`).
+    /// Records kernel `knot_blocks` over `knot_count` items, `assemble_bands` over `row_count`
+    /// rows (when > 0), and `knot_curvature` over the first `curvature_base` items (when > 0).
     fn encode_kernels(
         &self,
         st: &mut State,
@@ -400,6 +418,7 @@ impl GpuEvaluator {
         encoder: &mut wgpu::CommandEncoder,
         knot_count: usize,
         row_count: usize,
+        curvature_base: usize,
     ) -> Result<(), GpuError> {
         let max_groups = self.ctx.limits.max_compute_workgroups_per_dimension;
         self.pipelines(st, topo.class())?;
@@ -416,6 +435,13 @@ impl GpuEvaluator {
                 &[0, 3, 4, 5, 6, 7],
             )
         });
+        let group_c = (curvature_base > 0).then(|| {
+            st.buffers.bind_group(
+                &self.ctx,
+                &p.curvature.get_bind_group_layout(0),
+                &[0, 5, 6, 13],
+            )
+        });
         let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
             label: Some("dircol"),
             timestamp_writes: None,
@@ -430,12 +456,19 @@ impl GpuEvaluator {
             let (x, y) = kernels::workgroups(row_count, max_groups);
             pass.dispatch_workgroups(x, y, 1);
         }
+        if let Some(group_c) = &group_c {
+            pass.set_pipeline(&p.curvature);
+            pass.set_bind_group(0, group_c, &[]);
+            let items = curvature_base * 2 * topo.nv;
+            let (x, y) = kernels::workgroups(items, max_groups);
+            pass.dispatch_workgroups(x, y, 1);
+        }
         Ok(())
     }
 }
 
 /// Evaluates requests with the CPU evaluator's code, in parallel.
-fn evaluate_on_cpu(requests: &mut [&mut Request<'_>]) {
+pub(super) fn evaluate_on_cpu(requests: &mut [&mut Request<'_>]) {
     requests.par_iter_mut().for_each_init(
         || None,
         |slot, r| {
@@ -468,23 +501,25 @@ fn evaluate_request_on_cpu(r: &mut Request<'_>, with_bands: bool, sc: &mut Scrat
 impl Evaluator for GpuEvaluator {
     fn describe(&self) -> String {
         format!(
-            "gpu: {} (f32 bands, df64 merits; Newton steps on the CPU)",
+            "gpu: {} (f32 bands and curvature, df64 merits; f64 refinement on the CPU)",
             self.ctx.adapter
         )
     }
 
     fn evaluate(&self, requests: &mut [Request<'_>]) {
         let mut on_cpu = Vec::new();
-        // Groups by topology and kind: bands (Gauss-Newton), or merits only (trial points).
-        let mut groups: HashMap<(Topology, bool), Vec<&mut Request<'_>>> = HashMap::new();
+        // Groups by topology and kind. With the host-merits hook, only Gauss-Newton bands.
+        let mut groups: HashMap<(Topology, Kind), Vec<&mut Request<'_>>> = HashMap::new();
         let host_merits = self.lock().host_merits;
         for r in requests.iter_mut() {
-            let with_bands = r.bands.is_some();
-            let topo = ((with_bands && !r.second_order) || (!with_bands && !host_merits))
-                .then(|| Topology::of(&r.problem.model))
-                .flatten();
-            match topo {
-                Some(topo) => groups.entry((topo, with_bands)).or_default().push(r),
+            let kind = match (r.bands.is_some(), r.second_order) {
+                (false, _) => Kind::Merits,
+                (true, false) => Kind::Bands,
+                (true, true) => Kind::Newton,
+            };
+            let taken = kind == Kind::Bands || !host_merits;
+            match taken.then(|| Topology::of(&r.problem.model)).flatten() {
+                Some(topo) => groups.entry((topo, kind)).or_default().push(r),
                 None => on_cpu.push(r),
             }
         }
@@ -495,8 +530,8 @@ impl Evaluator for GpuEvaluator {
         let mut st = self.lock();
         st.timings.cpu_requests += cpu_count as u64;
         st.timings.cpu += cpu_time;
-        for ((topo, with_bands), mut group) in groups {
-            if let Err(e) = self.evaluate_group(&mut st, &topo, with_bands, &mut group) {
+        for ((topo, kind), mut group) in groups {
+            if let Err(e) = self.evaluate_group(&mut st, &topo, kind, &mut group) {
                 // The device failed (lost, out of memory): these requests still get answers.
                 eprintln!("dircol: GPU evaluation failed ({e}); evaluating on the CPU");
                 evaluate_on_cpu(&mut group);
