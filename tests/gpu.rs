@@ -420,6 +420,38 @@ fn bands_match_cpu_on_every_model() {
     }
 }
 
+/// The df64 gradient (central differences of s·τ with the df64 forces kernel, which the GPU
+/// evaluator takes near stationary points where the f32 gradient is mostly rounding): within
+/// 1e-9 of the CPU's f64 gradient relative to its scale, against f32's ~1e-7, on every model.
+#[test]
+fn df64_gradient_matches_cpu_on_every_model() {
+    let Some((_guard, gpu)) = gpu() else { return };
+    let cases = model_cases();
+    gpu.set_always_df64_gradient(true);
+    let got = evaluate_all_order(gpu, &cases, true);
+    gpu.set_always_df64_gradient(false);
+    let f32_gradient = evaluate_all_order(gpu, &cases, true);
+    let want = evaluate_all_order(&CpuEvaluator, &cases, true);
+    for (i, name) in MODELS.iter().enumerate() {
+        let error = |g: &[f64]| {
+            let w = &want[i].0.gradient;
+            let scale = w.iter().fold(1e-300f64, |m, x| m.max(x.abs()));
+            g.iter()
+                .zip(w)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+                / scale
+        };
+        let (df64, f32) = (
+            error(&got[i].0.gradient),
+            error(&f32_gradient[i].0.gradient),
+        );
+        eprintln!("{name}: df64 gradient error {df64:.2e}, f32 {f32:.2e} (of max |g|)");
+        assert!(df64 < 1e-9, "{name}: df64 gradient off by {df64:.2e}");
+        assert_eq!(got[i].1.device, dircol::eval::Device::Gpu);
+    }
+}
+
 /// The Newton bands (Gauss-Newton plus the residual curvature Σ W_j ∇²τ_j in the knot
 /// windows): central differences of the f32 blocks on the GPU against forward differences of
 /// the f64 blocks and the exact (v, v) block on the CPU.

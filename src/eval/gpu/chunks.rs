@@ -11,25 +11,42 @@ use rayon::prelude::*;
 use std::collections::HashMap;
 use std::time::Instant;
 
-/// The largest rounding share of the gradient ([`host::finish_bands`]'s bound ‖δg‖/‖g‖) at
-/// which GPU bands are used: beyond it, near a stationary point, the request is evaluated again
-/// on the CPU in f64 (the f64 refinement), so that the solver's stationarity test can be met.
+/// The largest rounding share of the f32 gradient ([`host::finish_bands`]'s bound ‖δg‖/‖g‖)
+/// at which GPU bands are used as they are. Beyond it, near a stationary point, the dynamics
+/// rows' gradient is computed again in df64 on the GPU ([`host::df64_gradient`]), and where
+/// that is not precise enough either ([`DF64_NOISE_LIMIT`]), the request is evaluated on the
+/// CPU in f64 (the f64 refinement), so that the solver's stationarity test can be met.
 ///
-/// Measured on the 16 cart-pole swing-ups of tests/gpu.rs (llvmpipe), iterations in all and the
-/// GPU's share of the knot evaluations:
+/// Measured on the 16 cart-pole swing-ups of tests/gpu.rs (llvmpipe), iterations in all, CPU
+/// requests and the GPU's share of the knot evaluations. With the CPU refinement alone:
 ///
-/// | limit | iterations | GPU share |
-/// |---|---|---|
-/// | 1e-3 | 639 | 48.1% |
-/// | 1e-2 | 643 | 63.4% |
-/// | 1e-1 | 670 | 77.2% |
-/// | 1 | 787 | 79.4% |
-/// | 10 | 793 | 83.6% |
-/// | none (everything on the GPU) | 3535 | 100% |
+/// | limit | iterations | CPU requests | GPU share |
+/// |---|---|---|---|
+/// | 1e-3 | 639 | 586 | 48.1% |
+/// | 1e-2 | 643 | 417 | 63.4% |
+/// | 1e-1 | 670 | 271 | 77.2% |
+/// | 10 | 793 | 234 | 83.6% |
+/// | none (everything on the GPU) | 3535 | 0 | 100% |
 ///
-/// (Newton on the CPU, as before: 649.) Without refinement the solver creeps: once the
-/// augmented Lagrangian's λ·∇c and ∇f nearly cancel, the f32 gradient is rounding.
+/// With the df64 gradient between (this limit, then [`DF64_NOISE_LIMIT`]):
+///
+/// | limits | iterations | CPU requests | GPU share |
+/// |---|---|---|---|
+/// | 1e-1, 1e-1 | 944 | 186 | 89.1% |
+/// | **1e-1, 1e-2** (shipped) | 735 | 173 | 86.8% |
+/// | 1e-1, 1e-3 | 757 | 254 | 81.3% |
+/// | 1, 1e-2 | 751 | 204 | 84.9% |
+/// | 1e-2, 1e-2 | 861 | 290 | 81.5% |
+///
+/// (Newton on the CPU, as before: 649 iterations.) Without any refinement the solver creeps:
+/// once the augmented Lagrangian's λ·∇c and ∇f nearly cancel, the f32 gradient is rounding; the
+/// iterations the df64 gradient adds come from the f32 H, which is coarse in the flat
+/// directions that the endgame resolves.
 pub(super) const GRADIENT_NOISE_LIMIT: f64 = 1e-1;
+
+/// The largest rounding share of the df64 gradient ([`host::DF64_GRADIENT_ROUNDING`]) at which
+/// the GPU's bands are kept; see [`GRADIENT_NOISE_LIMIT`].
+pub(super) const DF64_NOISE_LIMIT: f64 = 1e-2;
 
 /// What a group of requests asks of the GPU.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -168,7 +185,7 @@ impl GpuEvaluator {
         let t_forces = Instant::now();
         let use_kernel = !st.host_merits && !st.forces_on_host.contains(topo);
         let mut forces = match use_kernel {
-            true => Some(self.chunk_forces(st, topo, chunk, &instances, &owners, knot_count)?),
+            true => Some(self.chunk_forces(st, topo, chunk, None)?),
             false => None,
         };
         if let Some(tau) = forces
@@ -328,7 +345,14 @@ impl GpuEvaluator {
         }
         self.ctx.queue.submit([encoder.finish()]);
         let mut mapped = t3;
-        let mut precise = Vec::with_capacity(chunk.len());
+        let mut noisy = Vec::with_capacity(chunk.len());
+        let always = st.always_df64_gradient;
+        let f32_limit = if always { -1.0 } else { GRADIENT_NOISE_LIMIT };
+        let df64_limit = if always {
+            f64::INFINITY
+        } else {
+            DF64_NOISE_LIMIT
+        };
         let total = bytes + column_bytes;
         read_mapped(&self.ctx, st.buffers.staging.buffer(), total, |raw| {
             mapped = Instant::now();
@@ -359,20 +383,46 @@ impl GpuEvaluator {
                         // later chunk's failure re-evaluates the group on the CPU, which
                         // resets it.
                         r.out.device = Device::Gpu;
-                        noise <= GRADIENT_NOISE_LIMIT
+                        // Mostly rounding: keep the f32 gradient for the df64 one.
+                        (noise > f32_limit).then(|| {
+                            let (g32, magnitudes) = host::raw_gradient(l, raw);
+                            (g32.to_vec(), magnitudes.to_vec())
+                        })
                     },
                 )
-                .collect_into_vec(&mut precise);
+                .collect_into_vec(&mut noisy);
         })?;
-        // Near a stationary point the f32 gradient is mostly rounding: the f64 refinement.
-        let mut refine: Vec<&mut Request<'_>> = chunk
+        // Near a stationary point the f32 gradient is mostly rounding: the df64 gradient on the
+        // GPU where the forces are df64, and where that is not enough either, the CPU in f64.
+        let mut precise = vec![true; chunk.len()];
+        let mut refine_gpu = Vec::new();
+        let mut refine_cpu = Vec::new();
+        for ((i, r), (noise, tau)) in chunk
             .iter_mut()
-            .zip(&precise)
-            .filter(|(_, &ok)| !ok)
-            .map(|(r, _)| &mut **r)
-            .collect();
-        let refined = refine.len();
-        super::evaluate_on_cpu(&mut refine);
+            .enumerate()
+            .zip(noisy.into_iter().zip(&force_slices))
+        {
+            match (noise, tau) {
+                (None, _) => {}
+                (Some(kept), Some(tau)) => refine_gpu.push((i, &mut **r, kept, *tau)),
+                (Some(_), None) => {
+                    precise[i] = false;
+                    refine_cpu.push(&mut **r);
+                }
+            }
+        }
+        for (i, ok) in self.refine_gradients(st, topo, &mut refine_gpu, df64_limit)? {
+            if !ok {
+                precise[i] = false;
+            }
+        }
+        for (i, r, _, _) in refine_gpu {
+            if !precise[i] {
+                refine_cpu.push(r);
+            }
+        }
+        let refined = refine_cpu.len();
+        super::evaluate_on_cpu(&mut refine_cpu);
         let t4 = Instant::now();
         let tm = &mut st.timings;
         tm.host += (t1 - t0) + (t4 - mapped) - forces_time;
@@ -394,5 +444,82 @@ impl GpuEvaluator {
             .map(|(r, _)| r.layout.horizon as u64 - 1)
             .sum::<u64>();
         Ok(())
+    }
+
+    /// The df64 gradient ([`host::df64_gradient`]) of each request (index in its chunk, the
+    /// request, its kept f32 gradient and magnitudes, its df64 tau) in batches that fit the
+    /// binding limits; returns per index whether the gradient is now precise enough (its
+    /// rounding share with [`host::DF64_GRADIENT_ROUNDING`] at most `limit`, normally
+    /// [`DF64_NOISE_LIMIT`]).
+    #[allow(clippy::type_complexity)]
+    fn refine_gradients(
+        &self,
+        st: &mut State,
+        topo: &Topology,
+        reqs: &mut [(usize, &mut Request<'_>, (Vec<f32>, Vec<f32>), &[f64])],
+        limit: f64,
+    ) -> Result<Vec<(usize, bool)>, GpuError> {
+        let nv = topo.nv;
+        let adapter_max = self.ctx.max_binding() as usize / 4;
+        let max = st
+            .max_chunk_floats
+            .map_or(adapter_max, |m| m.min(adapter_max));
+        let per_item = kernels::wide_scratch_stride(nv, topo.nb)
+            .max(kernels::wide_knot_stride(nv))
+            .max(2 * nv);
+        let mut results = Vec::with_capacity(reqs.len());
+        let mut start = 0;
+        while start < reqs.len() {
+            let mut end = start;
+            let mut items = 0;
+            while end < reqs.len() {
+                let more = (reqs[end].1.layout.horizon - 1) * 6 * nv;
+                if (items + more) * per_item > max && end > start {
+                    break;
+                }
+                items += more;
+                end += 1;
+            }
+            if items * per_item > max {
+                // One instance alone is too large: the CPU does it.
+                results.extend(reqs[start..end].iter().map(|x| (x.0, false)));
+                start = end;
+                continue;
+            }
+            let batch = &mut reqs[start..end];
+            let mut requests: Vec<&mut Request<'_>> = batch.iter_mut().map(|x| &mut *x.1).collect();
+            let mut steps = Vec::new();
+            let moved = self.chunk_forces(st, topo, &mut requests, Some(&mut steps))?;
+            drop(requests);
+            let (mut moved_at, mut steps_at) = (0, 0);
+            for (i, r, (g32, magnitudes), tau) in batch.iter_mut() {
+                let knots = r.layout.horizon - 1;
+                let (m_len, s_len) = (knots * 6 * nv * nv, knots * 3 * nv);
+                let mut sc = host::HostScratch::new(r.problem);
+                let bands = r.bands.as_deref_mut().expect("bands requests");
+                host::df64_gradient(
+                    r.problem,
+                    r.layout,
+                    r.multipliers,
+                    tau,
+                    &moved[moved_at..moved_at + m_len],
+                    &steps[steps_at..steps_at + s_len],
+                    g32,
+                    bands,
+                    &mut sc,
+                );
+                moved_at += m_len;
+                steps_at += s_len;
+                let noise = host::gradient_noise(
+                    r.layout,
+                    &bands.gradient,
+                    magnitudes,
+                    host::DF64_GRADIENT_ROUNDING,
+                );
+                results.push((*i, noise <= limit));
+            }
+            start = end;
+        }
+        Ok(results)
     }
 }

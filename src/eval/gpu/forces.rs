@@ -58,69 +58,94 @@ impl GpuEvaluator {
             second_order: false,
             out: &mut out,
         };
-        let knots = layout.horizon - 1;
-        let instances = [InstanceRecord {
-            horizon: layout.horizon as u32,
-            pairs: layout.pairs as u32,
-            ..Default::default()
-        }];
-        let owners = vec![0u32; knots];
         let mut st = self.lock();
-        self.chunk_forces(
-            &mut st,
-            &topo,
-            &mut [&mut request],
-            &instances,
-            &owners,
-            knots,
-        )
+        self.chunk_forces(&mut st, &topo, &mut [&mut request], None)
     }
 
     /// tau_t at knots 1..T−1 of every request of `chunk` ((T−1) × nv row-major per request,
-    /// concatenated in chunk order), from kernel `knot_forces`. `instances` and `owners` are the
-    /// chunk's records (only their knot part is read).
+    /// concatenated in chunk order), from kernel `knot_forces`; with `perturbed`, tau at the
+    /// 6nv states [`host::perturbed_wide_inputs`] makes of each knot instead (their f64 steps
+    /// in `steps`, (T−1)·3nv per request).
     pub(super) fn chunk_forces(
         &self,
         st: &mut State,
         topo: &Topology,
         chunk: &mut [&mut Request<'_>],
-        instances: &[InstanceRecord],
-        owners: &[u32],
-        knot_count: usize,
+        perturbed: Option<&mut Vec<f64>>,
     ) -> Result<Vec<f64>, GpuError> {
         let nv = topo.nv;
         let stride = kernels::wide_knot_stride(nv);
+        let per_knot = if perturbed.is_some() { 6 * nv } else { 1 };
         let mut wide_models = Vec::new();
         let mut seen: Vec<*const crate::model::Model> = Vec::new();
-        for r in chunk.iter() {
+        let mut instances = Vec::with_capacity(chunk.len());
+        let mut owners = Vec::new();
+        for (i, r) in chunk.iter().enumerate() {
             let model = &*r.problem.model;
-            if !seen.contains(&(model as *const _)) {
-                seen.push(model);
-                kernels::push_wide_model_record(model, &mut wide_models);
-            }
+            let at = match seen.iter().position(|&m| std::ptr::eq(m, model)) {
+                Some(at) => at,
+                None => {
+                    seen.push(model);
+                    kernels::push_wide_model_record(model, &mut wide_models);
+                    seen.len() - 1
+                }
+            };
+            instances.push(InstanceRecord {
+                model: (at * topo.model_stride()) as u32,
+                horizon: r.layout.horizon as u32,
+                ..Default::default()
+            });
+            owners.extend(std::iter::repeat_n(
+                i as u32,
+                (r.layout.horizon - 1) * per_knot,
+            ));
         }
+        let knot_count = owners.len();
         let mut knots = vec![0f32; knot_count * stride];
         let mut slices = Vec::with_capacity(chunk.len());
         let mut rest = &mut knots[..];
         for r in chunk.iter() {
-            let (head, tail) = rest.split_at_mut((r.layout.horizon - 1) * stride);
+            let (head, tail) = rest.split_at_mut((r.layout.horizon - 1) * per_knot * stride);
             slices.push(head);
             rest = tail;
+        }
+        let mut step_store = Vec::new();
+        let mut step_slices: Vec<&mut [f64]> = Vec::with_capacity(chunk.len());
+        if perturbed.is_some() {
+            let total: usize = chunk.iter().map(|r| (r.layout.horizon - 1) * 3 * nv).sum();
+            step_store = vec![0.0; total];
+            let mut rest = &mut step_store[..];
+            for r in chunk.iter() {
+                let (head, tail) = rest.split_at_mut((r.layout.horizon - 1) * 3 * nv);
+                step_slices.push(head);
+                rest = tail;
+            }
+        } else {
+            step_slices.resize_with(chunk.len(), || &mut []);
         }
         chunk
             .par_iter_mut()
             .zip(slices.par_iter_mut())
+            .zip(step_slices.par_iter_mut())
             .for_each_init(
                 || None,
-                |slot: &mut Option<HostScratch>, (r, out)| {
+                |slot: &mut Option<HostScratch>, ((r, out), steps)| {
                     let fits = slot.as_ref().is_some_and(|s| s.fits(r.problem));
                     if !fits {
                         *slot = Some(HostScratch::new(r.problem));
                     }
                     let sc = slot.as_mut().expect("just made");
-                    host::wide_knot_inputs(r.problem, r.layout, r.q, sc, out);
+                    if per_knot == 1 {
+                        host::wide_knot_inputs(r.problem, r.layout, r.q, sc, out);
+                    } else {
+                        host::perturbed_wide_inputs(r.problem, r.layout, r.q, sc, out, steps);
+                    }
                 },
             );
+        drop(step_slices);
+        if let Some(steps) = perturbed {
+            *steps = step_store;
+        }
         let params = Params {
             knot_count: knot_count as u32,
             row_count: 0,
@@ -136,8 +161,8 @@ impl GpuEvaluator {
         b.params.write(ctx, &[params]);
         b.topo.write(ctx, &topo.words);
         b.wide_models.write(ctx, &wide_models);
-        b.instances.write(ctx, instances);
-        b.owners.write(ctx, &owners[..knot_count]);
+        b.instances.write(ctx, &instances);
+        b.owners.write(ctx, &owners);
         b.wide_knots.write(ctx, &knots);
         // Sizes and 1.0 from a storage buffer, not the uniform (see forces.wgsl).
         let scratch = kernels::wide_scratch_stride(nv, topo.nb);

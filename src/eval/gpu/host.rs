@@ -76,9 +76,6 @@ pub(crate) fn knot_inputs(
 ) {
     let model = &*problem.model;
     let (n, h) = (layout.nq, problem.timestep);
-    let per_knot = layout.constraints_per_knot();
-    let rho = mult.rho;
-    let bounds = problem.control_bounds.as_ref();
     for (t, rec) in (1..layout.horizon).zip(out.chunks_exact_mut(5 * n)) {
         knot_state(q, n, t, h, &mut sc.v, &mut sc.a);
         let q_t = &q[t * n..(t + 1) * n];
@@ -91,63 +88,80 @@ pub(crate) fn knot_inputs(
                 &mut sc.tau,
             ),
         }
-        sc.w.fill(0.0);
-        sc.s.fill(0.0);
-        let (w, s, tau) = (&mut sc.w, &mut sc.s, &sc.tau);
-        let mut push = |j: usize, value: f64, coef: f64| {
-            w[j] += coef * coef;
-            s[j] += coef * value;
-        };
-        for k in 0..layout.nu {
-            let j = layout.actuated_joint[k];
-            let coef = (h * problem.effort[k]).sqrt() / layout.gear[k];
-            let reference = layout.gear[k] * control_reference(problem, t, k);
-            push(j, coef * (tau[j] - reference), coef);
-        }
-        let l_knot = &mult.lambda[(t - 1) * per_knot..t * per_knot];
-        let mut c_row = 0;
-        for &j in &layout.unactuated {
-            let c = tau[j];
-            match problem.dynamics {
-                Enforcement::Hard => {
-                    let shifted = c + l_knot[c_row] / rho;
-                    c_row += 1;
-                    push(j, rho.sqrt() * shifted, rho.sqrt());
-                }
-                Enforcement::Soft(wt) => push(j, wt.sqrt() * c, wt.sqrt()),
-            }
-        }
-        if let Some(b) = bounds {
-            for k in 0..layout.nu {
-                let j = layout.actuated_joint[k];
-                let u = tau[j] / layout.gear[k];
-                for (side, sign, limit) in [(0, 1.0, b.upper[k]), (1, -1.0, b.lower[k])] {
-                    if !limit.is_finite() {
-                        continue;
-                    }
-                    let g = sign * (u - limit);
-                    let coef = sign / layout.gear[k];
-                    match b.enforcement {
-                        Enforcement::Hard => {
-                            let lambda = l_knot[c_row + 2 * k + side];
-                            let shifted = (g + lambda / rho).max(0.0);
-                            if shifted > 0.0 {
-                                push(j, rho.sqrt() * shifted, rho.sqrt() * coef);
-                            }
-                        }
-                        Enforcement::Soft(wt) => {
-                            if g > 0.0 {
-                                push(j, wt.sqrt() * g, wt.sqrt() * coef);
-                            }
-                        }
-                    }
-                }
-            }
-        }
+        knot_weights(problem, layout, mult, t, &sc.tau, &mut sc.w, &mut sc.s);
         let fields = [q_t, &sc.v[..], &sc.a[..], &sc.w[..], &sc.s[..]];
         for (dst, src) in rec.chunks_exact_mut(n).zip(fields) {
             for (d, &x) in dst.iter_mut().zip(src) {
                 *d = x as f32;
+            }
+        }
+    }
+}
+
+/// The residual weights of knot t from its tau: w_j = Σ coef², s_j = Σ coef · r over the
+/// effort, unactuated-dynamics and bound rows on joint j (see the module documentation).
+pub(crate) fn knot_weights(
+    problem: &Problem,
+    layout: &Layout,
+    mult: &Multipliers,
+    t: usize,
+    tau: &[f64],
+    w: &mut [f64],
+    s: &mut [f64],
+) {
+    let h = problem.timestep;
+    let per_knot = layout.constraints_per_knot();
+    let rho = mult.rho;
+    let bounds = problem.control_bounds.as_ref();
+    w.fill(0.0);
+    s.fill(0.0);
+    let mut push = |j: usize, value: f64, coef: f64| {
+        w[j] += coef * coef;
+        s[j] += coef * value;
+    };
+    for k in 0..layout.nu {
+        let j = layout.actuated_joint[k];
+        let coef = (h * problem.effort[k]).sqrt() / layout.gear[k];
+        let reference = layout.gear[k] * control_reference(problem, t, k);
+        push(j, coef * (tau[j] - reference), coef);
+    }
+    let l_knot = &mult.lambda[(t - 1) * per_knot..t * per_knot];
+    let mut c_row = 0;
+    for &j in &layout.unactuated {
+        let c = tau[j];
+        match problem.dynamics {
+            Enforcement::Hard => {
+                let shifted = c + l_knot[c_row] / rho;
+                c_row += 1;
+                push(j, rho.sqrt() * shifted, rho.sqrt());
+            }
+            Enforcement::Soft(wt) => push(j, wt.sqrt() * c, wt.sqrt()),
+        }
+    }
+    if let Some(b) = bounds {
+        for k in 0..layout.nu {
+            let j = layout.actuated_joint[k];
+            let u = tau[j] / layout.gear[k];
+            for (side, sign, limit) in [(0, 1.0, b.upper[k]), (1, -1.0, b.lower[k])] {
+                if !limit.is_finite() {
+                    continue;
+                }
+                let g = sign * (u - limit);
+                let coef = sign / layout.gear[k];
+                match b.enforcement {
+                    Enforcement::Hard => {
+                        let lambda = l_knot[c_row + 2 * k + side];
+                        let shifted = (g + lambda / rho).max(0.0);
+                        if shifted > 0.0 {
+                            push(j, rho.sqrt() * shifted, rho.sqrt() * coef);
+                        }
+                    }
+                    Enforcement::Soft(wt) => {
+                        if g > 0.0 {
+                            push(j, wt.sqrt() * g, wt.sqrt() * coef);
+                        }
+                    }
+                }
             }
         }
     }
@@ -164,7 +178,6 @@ pub(crate) fn wide_knot_inputs(
     sc: &mut HostScratch,
     out: &mut [f32],
 ) {
-    use super::kernels::split;
     let model = &*problem.model;
     let (n, h) = (layout.nq, problem.timestep);
     let stride = super::kernels::wide_knot_stride(n);
@@ -172,18 +185,67 @@ pub(crate) fn wide_knot_inputs(
         knot_state(q, n, t, h, &mut sc.v, &mut sc.a);
         let q_t = &q[t * n..(t + 1) * n];
         for (j, dof) in rec.chunks_exact_mut(10).enumerate() {
-            let joint = &model.joints[j];
-            let x = q_t[j] - joint.reference;
-            let (p0, p1) = match joint.kind {
-                crate::model::JointKind::Hinge => {
-                    let half = (0.5 * x).sin();
-                    (x.sin(), 2.0 * half * half)
+            wide_dof(&model.joints[j], q_t[j], sc.v[j], sc.a[j], dof);
+        }
+    }
+}
+
+/// One dof's five df64 pairs of a `wide_knots` record at (q, v, a).
+fn wide_dof(joint: &crate::model::Joint, q: f64, v: f64, a: f64, dof: &mut [f32]) {
+    let x = q - joint.reference;
+    let (p0, p1) = match joint.kind {
+        crate::model::JointKind::Hinge => {
+            let half = (0.5 * x).sin();
+            (x.sin(), 2.0 * half * half)
+        }
+        _ => (x, 0.0),
+    };
+    let values = [p0, p1, v, a, q - joint.springref];
+    for (pair, value) in dof.chunks_exact_mut(2).zip(values) {
+        pair.copy_from_slice(&super::kernels::split(value));
+    }
+}
+
+/// The df64 gradient's knot states: per knot 1..T−1, 6nv `wide_knots` records, (q, v, a) with
+/// one coordinate x moved by +d then −d, for x = q_k, v_k, a_k (k-major within q, then v, then
+/// a), into `out`; the f64 widths x₊ − x₋ into `steps` ((T−1)·3nv). d = 1e-4 max(1, |q_k|) in
+/// q (central differences: truncation ~1e-9 relative, rounding ~1e-10), 1e-3 max(1, |x|) in v
+/// and a (tau is quadratic in v and linear in a: central differences are exact there but for
+/// rounding).
+pub(crate) fn perturbed_wide_inputs(
+    problem: &Problem,
+    layout: &Layout,
+    q: &[f64],
+    sc: &mut HostScratch,
+    out: &mut [f32],
+    steps: &mut [f64],
+) {
+    let model = &*problem.model;
+    let (n, h) = (layout.nq, problem.timestep);
+    let stride = super::kernels::wide_knot_stride(n);
+    let knots = out.chunks_exact_mut(6 * n * stride);
+    for ((t, group), widths) in (1..layout.horizon)
+        .zip(knots)
+        .zip(steps.chunks_exact_mut(3 * n))
+    {
+        knot_state(q, n, t, h, &mut sc.v, &mut sc.a);
+        let q_t = &q[t * n..(t + 1) * n];
+        let mut records = group.chunks_exact_mut(stride);
+        for (var, width) in widths.iter_mut().enumerate() {
+            let (field, k) = (var / n, var % n);
+            let base = [q_t[k], sc.v[k], sc.a[k]][field];
+            let d = base.abs().max(1.0) * if field == 0 { 1e-4 } else { 1e-3 };
+            let (plus, minus) = (base + d, base - d);
+            *width = plus - minus;
+            for moved in [plus, minus] {
+                let rec = records.next().expect("6n records a knot");
+                for (j, dof) in rec.chunks_exact_mut(10).enumerate() {
+                    let mut x = [q_t[j], sc.v[j], sc.a[j]];
+                    if j == k {
+                        x[field] = moved;
+                    }
+                    wide_dof(&model.joints[j], x[0], x[1], x[2], dof);
                 }
-                _ => (x, 0.0),
-            };
-            let values = [p0, p1, sc.v[j], sc.a[j], q_t[j] - joint.springref];
-            for (pair, value) in dof.chunks_exact_mut(2).zip(values) {
-                pair.copy_from_slice(&split(value));
             }
         }
     }
@@ -313,19 +375,88 @@ pub(crate) fn finish_bands(
         curvature.is_some(),
     );
     fix_pinned(layout, bands);
-    gradient_noise(layout, &bands.gradient, magnitudes)
+    gradient_noise(layout, &bands.gradient, magnitudes, F32_GRADIENT_ROUNDING)
 }
 
-/// How much of the gradient f32 may have left uncertain: ‖δg‖ / ‖g‖ over the free knots, with
-/// δg_i = 1e-5 Σ|terms_i| (`magnitudes`, from kernel `assemble_bands`). The factor covers the
-/// derivative blocks' f32 error, ≤ 1e-5 of each block's largest entry on the shipped models
-/// (tests/gpu.rs), and the products and sums after them. Infinite when g = 0.
-fn gradient_noise(layout: &Layout, gradient: &[f64], magnitudes: &[f32]) -> f64 {
+/// Replaces the dynamics rows' f32 gradient `g32` (from [`raw_gradient`], already in
+/// `bands.gradient`) by the df64 one: Σ_t ∂(s_t·τ_t)/∂(q_{t−1}, q_t, q_{t+1}) with s_t the f64
+/// weights of the knot's tau (`forces`), the (q, v, a) derivatives by central differences of the
+/// df64 kernel's tau at the states of [`perturbed_wide_inputs`] (`moved`, per knot 6nv × nv;
+/// `steps` their widths) and the chain rule of the finite differences. Pinned knots keep zero.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn df64_gradient(
+    problem: &Problem,
+    layout: &Layout,
+    mult: &Multipliers,
+    forces: &[f64],
+    moved: &[f64],
+    steps: &[f64],
+    g32: &[f32],
+    bands: &mut Bands,
+    sc: &mut HostScratch,
+) {
+    let n = layout.nq;
+    let h = problem.timestep;
+    let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
+    let mut g = vec![0.0; (layout.horizon + 1) * n];
+    for t in 1..layout.horizon {
+        let tau = &forces[(t - 1) * n..t * n];
+        knot_weights(problem, layout, mult, t, tau, &mut sc.w, &mut sc.s);
+        let states = &moved[(t - 1) * 6 * n * n..t * 6 * n * n];
+        let widths = &steps[(t - 1) * 3 * n..t * 3 * n];
+        let dot = |m: usize| -> f64 {
+            let x = &states[m * n..(m + 1) * n];
+            sc.s.iter().zip(x).map(|(a, b)| a * b).sum()
+        };
+        let dx: Vec<f64> = (0..3 * n)
+            .map(|var| (dot(2 * var) - dot(2 * var + 1)) / widths[var])
+            .collect();
+        for k in 0..n {
+            let (gq, gv, ga) = (dx[k], dx[n + k], dx[2 * n + k]);
+            g[(t - 1) * n + k] += -gv * ih + ga * ih2;
+            g[t * n + k] += gq + gv * ih - 2.0 * ga * ih2;
+            g[(t + 1) * n + k] += ga * ih2;
+        }
+    }
+    for k in (0..=layout.horizon).filter(|&k| !layout.pinned[k]) {
+        for i in k * n..(k + 1) * n {
+            bands.gradient[i] += g[i] - g32[i] as f64;
+        }
+    }
+}
+
+/// The relative rounding of the f32 gradient: the derivative blocks' f32 error is ≤ 1e-5 of
+/// each block's largest entry on the shipped models (tests/gpu.rs), with the products and sums
+/// after them.
+pub(crate) const F32_GRADIENT_ROUNDING: f64 = 1e-5;
+
+/// The same for the df64 gradient of [`df64_gradient`]: central differences of s·τ with steps
+/// of 1e-4 (q) and 1e-3 (v, a), truncation ~2e-9 and rounding ~1e-10 of the terms.
+pub(crate) const DF64_GRADIENT_ROUNDING: f64 = 1e-8;
+
+/// The gradient's part from kernel `assemble_bands` in one instance's output `raw`: the
+/// dynamics rows' Jᵀr ((T+1)·nv, f32) and each entry's Σ|terms|.
+pub(crate) fn raw_gradient<'a>(layout: &Layout, raw: &'a [f32]) -> (&'a [f32], &'a [f32]) {
+    let n = layout.nq;
+    let blocks = (2 * layout.pairs - 1) * 4 * n * n;
+    let g_len = (layout.horizon + 1) * n;
+    raw[blocks..blocks + 2 * g_len].split_at(g_len)
+}
+
+/// How much of the gradient rounding may have left uncertain: ‖δg‖ / ‖g‖ over the free knots,
+/// with δg_i = `rounding` Σ|terms_i| (`magnitudes`, from kernel `assemble_bands`). Infinite when
+/// g = 0.
+pub(crate) fn gradient_noise(
+    layout: &Layout,
+    gradient: &[f64],
+    magnitudes: &[f32],
+    rounding: f64,
+) -> f64 {
     let n = layout.nq;
     let (mut noise, mut norm) = (0.0f64, 0.0f64);
     for k in (0..=layout.horizon).filter(|&k| !layout.pinned[k]) {
         for i in k * n..(k + 1) * n {
-            noise += (1e-5 * magnitudes[i] as f64).powi(2);
+            noise += (rounding * magnitudes[i] as f64).powi(2);
             norm += gradient[i] * gradient[i];
         }
     }

@@ -16,7 +16,7 @@
 //!    host formed in f64 (v_t, a_t by differences, the hinge angles' sine and versine). Only τ
 //!    comes back.
 //! 3. Host, f64, in parallel: from that τ, the merit, cost, violation and constraint values
-//!    (the CPU evaluator's own code, [`cpu::evaluate_merit_from_forces`]; no RNEA on the host)
+//!    (the CPU evaluator's own code, `cpu::evaluate_merit_from_forces`; no RNEA on the host)
 //!    and for bands the residual weights w, s per knot (`host.rs`). A trial point is done here.
 //! 4. GPU, f32: kernel `knot_blocks` (one invocation per instance × knot: forward kinematics,
 //!    RNEA, ∂τ/∂q, ∂τ/∂v, M; for Newton also at q_t ± ε_k e_k and v_t + δ_k e_k), then kernel
@@ -27,8 +27,11 @@
 //!    come back.
 //! 5. Host: widen to f64, add the Newton curvature in the knot windows, the target terms and the
 //!    pinned-knot identity rows. Where the f32 gradient is mostly rounding (near a stationary
-//!    point; `chunks::GRADIENT_NOISE_LIMIT`) the request is evaluated again on the CPU in f64:
-//!    the f64 refinement. The request's
+//!    point; `chunks::GRADIENT_NOISE_LIMIT`) the dynamics rows' gradient is formed again in
+//!    df64: central differences of s·τ with kernel `knot_forces` at 6nv moved states a knot
+//!    (`host::df64_gradient`, ~1e-10 relative against f32's ~1e-7). Where even that is mostly
+//!    rounding, the request is evaluated again on the CPU in f64: the f64 refinement. The
+//!    request's
 //!    [`Evaluation::device`](crate::eval::Evaluation::device) becomes
 //!    [`Device::Gpu`](crate::eval::Device::Gpu) (everything evaluated on the CPU says
 //!    [`Device::Cpu`](crate::eval::Device::Cpu)), which the solver counts per instance
@@ -57,17 +60,19 @@
 //! - The Newton curvature is f32 too: central differences of the blocks in q (truncation
 //!   ~ε², rounding ~1e-5/ε of the blocks' scale) and a difference in v (exact but for rounding).
 //!   The Newton bands agree with the CPU's to ≤ 2.5e-5 of max |H| on the shipped models.
-//! - Bands whose gradient is mostly rounding are evaluated again on the CPU in f64 (the f64
-//!   refinement): near a stationary point of an augmented-Lagrangian subproblem ∇f and λ·∇c
-//!   nearly cancel, and without it the solver creeps (5× the iterations on the cart-pole).
+//! - Near a stationary point of an augmented-Lagrangian subproblem ∇f and λ·∇c nearly cancel
+//!   and the f32 gradient is mostly rounding; without a remedy the solver creeps (5× the
+//!   iterations on the cart-pole). Such bands get the df64 gradient, and where that is still
+//!   mostly rounding they are evaluated again on the CPU in f64 (the f64 refinement).
 //!
 //! Measured on the 16 cart-pole swing-ups to goals x ∈ [−1, 1] of tests/gpu.rs (llvmpipe; the
 //! CPU evaluator takes 266 iterations with its SQP endgame, which the GPU evaluator lacks):
 //!
 //! | strategy | cost vs CPU (relative) | violation | iterations | GPU share |
 //! | --- | --- | --- | --- | --- |
-//! | f32 bands and curvature, df64 merits, f64 refinement (default) | ≤ 8.5e-10 | ≤ 3.3e-9 | 670 | 77.2% |
-//! | the same without refinement | ≤ 1.4e-8 | ≤ 9.0e-9 | 3535 | 100% |
+//! | f32 bands and curvature, df64 merits and gradient refinement, f64 refinement (default) | ≤ 1.5e-9 | ≤ 5.1e-9 | 735 | 86.8% |
+//! | the same without the df64 gradient | ≤ 8.5e-10 | ≤ 3.3e-9 | 670 | 77.2% |
+//! | the same without any refinement | ≤ 1.4e-8 | ≤ 9.0e-9 | 3535 | 100% |
 //! | f32 Gauss-Newton bands, merits and Newton phase on the CPU (before) | ≤ 1.8e-9 | ≤ 8.2e-9 | 649 | 25.9% |
 //!
 //! So f32 bands with f64-accurate residuals reach the CPU's optimum; the f64 refinement buys
@@ -149,6 +154,9 @@ struct State {
     /// Test and measurement hook: merits (and the residuals of the bands) from the host's
     /// inverse dynamics instead of the df64 kernel ([`GpuEvaluator::set_host_merits`]).
     host_merits: bool,
+    /// Test hook: every bands request takes the df64 gradient and keeps it
+    /// ([`GpuEvaluator::set_always_df64_gradient`]).
+    always_df64_gradient: bool,
 }
 
 /// Per-thread scratch of both halves, for one (nv, nu).
@@ -210,6 +218,7 @@ impl GpuEvaluator {
                 forces_checked: Default::default(),
                 forces_on_host: Default::default(),
                 host_merits: false,
+                always_df64_gradient: false,
             }),
         })
     }
@@ -245,6 +254,15 @@ impl GpuEvaluator {
     /// points run on the CPU; `false` (the default) computes tau in df64 on the GPU.
     pub fn set_host_merits(&self, on: bool) {
         self.lock().host_merits = on;
+    }
+
+    /// Test hook: with `true`, every bands request's dynamics gradient is computed again in
+    /// df64 (central differences of s·τ with the df64 forces kernel) and kept, however small its
+    /// f32 rounding; `false` (the default) does so only where the f32 gradient is mostly
+    /// rounding.
+    #[doc(hidden)] // a test hook (tests/gpu.rs)
+    pub fn set_always_df64_gradient(&self, on: bool) {
+        self.lock().always_df64_gradient = on;
     }
 
     /// Returns and resets the accumulated [`Timings`].
@@ -501,7 +519,7 @@ fn evaluate_request_on_cpu(r: &mut Request<'_>, with_bands: bool, sc: &mut Scrat
 impl Evaluator for GpuEvaluator {
     fn describe(&self) -> String {
         format!(
-            "gpu: {} (f32 bands and curvature, df64 merits; f64 refinement on the CPU)",
+            "gpu: {} (f32 bands and curvature, df64 merits and refined gradients; f64 refinement on the CPU)",
             self.ctx.adapter
         )
     }
