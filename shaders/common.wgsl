@@ -19,8 +19,7 @@ struct Params {
     knot_stride: u32,
     // Floats per knot in `blocks`: tau (nv), then dtau/dq, dtau/dv, M (nv x nv row-major each).
     block_stride: u32,
-    // 1.0 (unused: forces.wgsl reads its 1.0 from a storage buffer).
-    one: f32,
+    _pad0: u32,
     // Kernel `knot_curvature`: the chunk's knot items before the perturbed ones.
     curvature_base: u32,
 }

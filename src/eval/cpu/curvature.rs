@@ -84,18 +84,25 @@ pub(super) fn tau_hessians(n: usize, s: &Scratch, t: usize, out: &mut [f64]) {
         }
     }
     for j in 0..n {
-        let hj = &mut out[j * block..(j + 1) * block];
-        for i in 0..n {
-            for c in 0..i {
-                let m = 0.5 * (hj[i * w3 + c] + hj[c * w3 + i]);
-                hj[i * w3 + c] = m;
-                hj[c * w3 + i] = m;
-            }
-            // (q, v) and (q, a) from the (v, q) and (a, q) rows of the q columns; (v, a) and
-            // (a, a) are zero.
-            for c in n..w3 {
-                hj[i * w3 + c] = hj[c * w3 + i];
-            }
+        complete_qva(&mut out[j * block..(j + 1) * block], n);
+    }
+}
+
+/// Completes a (q, v, a) Hessian (3n × 3n row-major) whose q columns (and (v, v) block) are
+/// filled: the (q, q) block made symmetric, and the (q, v) and (q, a) rows from the (v, q) and
+/// (a, q) rows of the q columns ((v, a) and (a, a) are zero: a enters tau linearly). Also the
+/// GPU host's, on the kernel's columns.
+#[inline(always)]
+pub(crate) fn complete_qva(h: &mut [f64], n: usize) {
+    let w3 = 3 * n;
+    for i in 0..n {
+        for c in 0..i {
+            let m = 0.5 * (h[i * w3 + c] + h[c * w3 + i]);
+            h[i * w3 + c] = m;
+            h[c * w3 + i] = m;
+        }
+        for c in n..w3 {
+            h[i * w3 + c] = h[c * w3 + i];
         }
     }
 }

@@ -17,31 +17,11 @@ use std::time::Instant;
 /// that is not precise enough either ([`DF64_NOISE_LIMIT`]), the request is evaluated on the
 /// CPU in f64 (the f64 refinement), so that the solver's stationarity test can be met.
 ///
-/// Measured on the 16 cart-pole swing-ups of tests/gpu.rs (llvmpipe), iterations in all, CPU
-/// requests and the GPU's share of the knot evaluations. With the CPU refinement alone:
-///
-/// | limit | iterations | CPU requests | GPU share |
-/// |---|---|---|---|
-/// | 1e-3 | 639 | 586 | 48.1% |
-/// | 1e-2 | 643 | 417 | 63.4% |
-/// | 1e-1 | 670 | 271 | 77.2% |
-/// | 10 | 793 | 234 | 83.6% |
-/// | none (everything on the GPU) | 3535 | 0 | 100% |
-///
-/// With the df64 gradient between (this limit, then [`DF64_NOISE_LIMIT`]):
-///
-/// | limits | iterations | CPU requests | GPU share |
-/// |---|---|---|---|
-/// | 1e-1, 1e-1 | 944 | 186 | 89.1% |
-/// | **1e-1, 1e-2** (shipped) | 735 | 173 | 86.8% |
-/// | 1e-1, 1e-3 | 757 | 254 | 81.3% |
-/// | 1, 1e-2 | 751 | 204 | 84.9% |
-/// | 1e-2, 1e-2 | 861 | 290 | 81.5% |
-///
-/// (Newton on the CPU, as before: 649 iterations.) Without any refinement the solver creeps:
-/// once the augmented Lagrangian's λ·∇c and ∇f nearly cancel, the f32 gradient is rounding; the
-/// iterations the df64 gradient adds come from the f32 H, which is coarse in the flat
-/// directions that the endgame resolves.
+/// The shipped pair (0.1, then 0.01) was chosen on the 16 cart-pole swing-ups of tests/gpu.rs:
+/// 735 iterations, 173 CPU requests, 86.8% of the knot evaluations on the GPU; the table of
+/// the pairs tried is in docs/design/gpu.md. Without any refinement the solver creeps (3535
+/// iterations): once the augmented Lagrangian's λ·∇c and ∇f nearly cancel, the f32 gradient is
+/// rounding.
 pub(super) const GRADIENT_NOISE_LIMIT: f64 = 1e-1;
 
 /// The largest rounding share of the df64 gradient ([`host::DF64_GRADIENT_ROUNDING`]) at which
@@ -96,16 +76,15 @@ impl GpuEvaluator {
                     Kind::Newton => (k2 * (1 + 3 * nv), k2 * 6 * nv * nv),
                     _ => (k2, 0),
                 };
+                // The largest buffers: blocks, knot records, bands with the curvature columns,
+                // owners; the df64 kernel's knot records and scratch; its (double) model records.
                 let fits = items * kernels::block_stride(nv) <= max
                     && items * kernels::knot_stride(nv) <= max
                     && b2 + columns <= max
                     && items + r2 <= max
                     && k2 * kernels::wide_knot_stride(nv) <= max
                     && k2 * kernels::wide_scratch_stride(nv, topo.nb) <= max
-                    && 2 * (end - start + 1) * topo.model_stride() <= max
-                    && b2 <= max
-                    && k2 + r2 <= max
-                    && (end - start + 1) * topo.model_stride() <= max;
+                    && 2 * (end - start + 1) * topo.model_stride() <= max;
                 if !fits {
                     if end == start {
                         return Err(GpuError::Unsupported(format!(
@@ -285,7 +264,7 @@ impl GpuEvaluator {
                     }
                     host::knot_inputs(p, l, q, m, *tau, &mut sc.host, out);
                     if newton {
-                        host::perturbed_inputs(nv, out, out_extra);
+                        host::curvature_inputs(nv, out, out_extra);
                     }
                 },
             );
@@ -492,10 +471,11 @@ impl GpuEvaluator {
             let moved = self.chunk_forces(st, topo, &mut requests, Some(&mut steps))?;
             drop(requests);
             let (mut moved_at, mut steps_at) = (0, 0);
+            let mut slot = None;
             for (i, r, (g32, magnitudes), tau) in batch.iter_mut() {
                 let knots = r.layout.horizon - 1;
                 let (m_len, s_len) = (knots * 6 * nv * nv, knots * 3 * nv);
-                let mut sc = host::HostScratch::new(r.problem);
+                let sc = &mut scratch_for(&mut slot, r.problem).host;
                 let bands = r.bands.as_deref_mut().expect("bands requests");
                 host::df64_gradient(
                     r.problem,
@@ -506,7 +486,7 @@ impl GpuEvaluator {
                     &steps[steps_at..steps_at + s_len],
                     g32,
                     bands,
-                    &mut sc,
+                    sc,
                 );
                 moved_at += m_len;
                 steps_at += s_len;

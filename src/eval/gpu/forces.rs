@@ -3,9 +3,9 @@
 //! host's f64 inverse dynamics on each topology's first use.
 
 use super::buffers::read_mapped;
-use super::host::{self, HostScratch};
+use super::host;
 use super::kernels::{self, InstanceRecord, Params, Topology};
-use super::{GpuError, GpuEvaluator, State};
+use super::{scratch_for, GpuError, GpuEvaluator, State};
 use crate::dynamics::unchecked::inverse_dynamics;
 use crate::dynamics::JointState;
 use crate::eval::Request;
@@ -31,13 +31,7 @@ impl GpuEvaluator {
         q: &[f64],
     ) -> Result<Vec<f64>, GpuError> {
         let model = &problem.model;
-        let topo = Topology::of(model).ok_or_else(|| {
-            GpuError::Unsupported(format!(
-                "{} dofs, {} bodies",
-                model.nv(),
-                model.bodies.len()
-            ))
-        })?;
+        let topo = Topology::require(model)?;
         let layout = crate::eval::Layout::new(problem);
         if q.len() != (layout.horizon + 1) * layout.nq {
             return Err(GpuError::Size(format!(
@@ -64,7 +58,7 @@ impl GpuEvaluator {
 
     /// tau_t at knots 1..T−1 of every request of `chunk` ((T−1) × nv row-major per request,
     /// concatenated in chunk order), from kernel `knot_forces`; with `perturbed`, tau at the
-    /// 6nv states [`host::perturbed_wide_inputs`] makes of each knot instead (their f64 steps
+    /// 6nv states [`host::gradient_wide_inputs`] makes of each knot instead (their f64 steps
     /// in `steps`, (T−1)·3nv per request).
     pub(super) fn chunk_forces(
         &self,
@@ -129,16 +123,12 @@ impl GpuEvaluator {
             .zip(step_slices.par_iter_mut())
             .for_each_init(
                 || None,
-                |slot: &mut Option<HostScratch>, ((r, out), steps)| {
-                    let fits = slot.as_ref().is_some_and(|s| s.fits(r.problem));
-                    if !fits {
-                        *slot = Some(HostScratch::new(r.problem));
-                    }
-                    let sc = slot.as_mut().expect("just made");
+                |slot, ((r, out), steps)| {
+                    let sc = &mut scratch_for(slot, r.problem).host;
                     if per_knot == 1 {
                         host::wide_knot_inputs(r.problem, r.layout, r.q, sc, out);
                     } else {
-                        host::perturbed_wide_inputs(r.problem, r.layout, r.q, sc, out, steps);
+                        host::gradient_wide_inputs(r.problem, r.layout, r.q, sc, out, steps);
                     }
                 },
             );
@@ -153,7 +143,7 @@ impl GpuEvaluator {
             nb: topo.nb as u32,
             knot_stride: stride as u32,
             block_stride: 0,
-            one: 1.0,
+            pad: 0,
             curvature_base: 0,
         };
         let ctx = &self.ctx;

@@ -37,6 +37,9 @@ pub(crate) struct HostScratch {
     hqva_p: Vec<f64>,
     window: Vec<f64>,
     zeros: Vec<f64>,
+    /// [`df64_gradient`]: one knot's (q, v, a) derivatives of s·τ, and the whole gradient.
+    dx: Vec<f64>,
+    gradient: Vec<f64>,
 }
 
 impl HostScratch {
@@ -54,6 +57,8 @@ impl HostScratch {
             hqva_p: vec![0.0; 9 * n * n],
             window: vec![0.0; 9 * n * n],
             zeros: vec![0.0; 3 * n],
+            dx: vec![0.0; 3 * n],
+            gradient: Vec::new(),
         }
     }
 
@@ -212,7 +217,7 @@ fn wide_dof(joint: &crate::model::Joint, q: f64, v: f64, a: f64, dof: &mut [f32]
 /// q (central differences: truncation ~1e-9 relative, rounding ~1e-10), 1e-3 max(1, |x|) in v
 /// and a (tau is quadratic in v and linear in a: central differences are exact there but for
 /// rounding).
-pub(crate) fn perturbed_wide_inputs(
+pub(crate) fn gradient_wide_inputs(
     problem: &Problem,
     layout: &Layout,
     q: &[f64],
@@ -256,7 +261,7 @@ pub(crate) fn perturbed_wide_inputs(
 /// records of [`knot_inputs`]) with q_k + ε_k (k < nv), q_k − ε_k and v_k + δ_k, where
 /// ε_k = 4e-3 max(1, |q_k|) (central differences in f32: truncation ~ε², rounding ~6e-8/ε) and
 /// δ_k = max(1, |v_k|) (∂τ/∂v is linear in v, so any δ is exact but for rounding).
-pub(crate) fn perturbed_inputs(nv: usize, base: &[f32], out: &mut [f32]) {
+pub(crate) fn curvature_inputs(nv: usize, base: &[f32], out: &mut [f32]) {
     let stride = super::kernels::knot_stride(nv);
     for (rec, group) in base
         .chunks_exact(stride)
@@ -310,19 +315,16 @@ pub(crate) fn add_curvature(
                 hq[(n + i) * w3 + n + k] = cols[(n + i) * width + n + k] as f64;
             }
         }
+        // The (v, v) block made symmetric (f32 columns), then as the CPU completes its own.
         for i in 0..n {
             for c in 0..i {
-                for o in [0, n] {
-                    let (a, b) = ((o + i) * w3 + o + c, (o + c) * w3 + o + i);
-                    let m = 0.5 * (hq[a] + hq[b]);
-                    hq[a] = m;
-                    hq[b] = m;
-                }
-            }
-            for c in n..w3 {
-                hq[i * w3 + c] = hq[c * w3 + i];
+                let (a, b) = ((n + i) * w3 + n + c, (n + c) * w3 + n + i);
+                let m = 0.5 * (hq[a] + hq[b]);
+                hq[a] = m;
+                hq[b] = m;
             }
         }
+        crate::eval::cpu::curvature::complete_qva(hq, n);
         sc.window.fill(0.0);
         crate::eval::cpu::curvature::knot_window(hq, n, h, &mut sc.hqva_p, &mut sc.window);
         crate::eval::bands::scatter_any(n, bands, t - 1, 3, &sc.window, &sc.zeros);
@@ -381,7 +383,7 @@ pub(crate) fn finish_bands(
 /// Replaces the dynamics rows' f32 gradient `g32` (from [`raw_gradient`], already in
 /// `bands.gradient`) by the df64 one: Σ_t ∂(s_t·τ_t)/∂(q_{t−1}, q_t, q_{t+1}) with s_t the f64
 /// weights of the knot's tau (`forces`), the (q, v, a) derivatives by central differences of the
-/// df64 kernel's tau at the states of [`perturbed_wide_inputs`] (`moved`, per knot 6nv × nv;
+/// df64 kernel's tau at the states of [`gradient_wide_inputs`] (`moved`, per knot 6nv × nv;
 /// `steps` their widths) and the chain rule of the finite differences. Pinned knots keep zero.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn df64_gradient(
@@ -398,19 +400,25 @@ pub(crate) fn df64_gradient(
     let n = layout.nq;
     let h = problem.timestep;
     let (ih, ih2) = (1.0 / h, 1.0 / (h * h));
-    let mut g = vec![0.0; (layout.horizon + 1) * n];
+    let g = &mut sc.gradient;
+    g.clear();
+    g.resize((layout.horizon + 1) * n, 0.0);
     for t in 1..layout.horizon {
         let tau = &forces[(t - 1) * n..t * n];
         knot_weights(problem, layout, mult, t, tau, &mut sc.w, &mut sc.s);
         let states = &moved[(t - 1) * 6 * n * n..t * 6 * n * n];
         let widths = &steps[(t - 1) * 3 * n..t * 3 * n];
+        let s_t = &sc.s;
         let dot = |m: usize| -> f64 {
-            let x = &states[m * n..(m + 1) * n];
-            sc.s.iter().zip(x).map(|(a, b)| a * b).sum()
+            s_t.iter()
+                .zip(&states[m * n..(m + 1) * n])
+                .map(|(a, b)| a * b)
+                .sum()
         };
-        let dx: Vec<f64> = (0..3 * n)
-            .map(|var| (dot(2 * var) - dot(2 * var + 1)) / widths[var])
-            .collect();
+        for (var, d) in sc.dx.iter_mut().enumerate() {
+            *d = (dot(2 * var) - dot(2 * var + 1)) / widths[var];
+        }
+        let dx = &sc.dx;
         for k in 0..n {
             let (gq, gv, ga) = (dx[k], dx[n + k], dx[2 * n + k]);
             g[(t - 1) * n + k] += -gv * ih + ga * ih2;

@@ -145,6 +145,17 @@ impl Topology {
         Some(Topology { nv, nb, words })
     }
 
+    /// [`Topology::of`], or the error that says why the kernels cannot take `model`.
+    pub(crate) fn require(model: &Model) -> Result<Topology, super::GpuError> {
+        Topology::of(model).ok_or_else(|| {
+            super::GpuError::Unsupported(format!(
+                "{} dofs, {} bodies",
+                model.nv(),
+                model.bodies.len()
+            ))
+        })
+    }
+
     pub(crate) fn class(&self) -> SizeClass {
         SizeClass::for_model(self.nv, self.nb).expect("a topology is only built for a class")
     }
@@ -245,9 +256,7 @@ pub(crate) struct Params {
     pub(crate) nb: u32,
     pub(crate) knot_stride: u32,
     pub(crate) block_stride: u32,
-    /// 1.0 (unused: forces.wgsl reads its 1.0 from a storage buffer, which a compiler cannot
-    /// specialize on).
-    pub(crate) one: f32,
+    pub(crate) pad: u32,
     /// Kernel `knot_curvature`: the chunk's knot items before the perturbed ones (0 without).
     pub(crate) curvature_base: u32,
 }

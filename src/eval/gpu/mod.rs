@@ -284,13 +284,7 @@ impl GpuEvaluator {
         v: &[f64],
         a: &[f64],
     ) -> Result<Vec<Derivatives>, GpuError> {
-        let topo = Topology::of(model).ok_or_else(|| {
-            GpuError::Unsupported(format!(
-                "{} dofs, {} bodies",
-                model.nv(),
-                model.bodies.len()
-            ))
-        })?;
+        let topo = Topology::require(model)?;
         let nv = topo.nv;
         if q.len() % nv != 0 || v.len() != q.len() || a.len() != q.len() {
             return Err(GpuError::Size(format!(
@@ -408,7 +402,7 @@ impl GpuEvaluator {
             nb: topo.nb as u32,
             knot_stride: kernels::knot_stride(nv) as u32,
             block_stride: kernels::block_stride(nv) as u32,
-            one: 1.0,
+            pad: 0,
             curvature_base: curvature_base as u32,
         };
         let ctx = &self.ctx;
